@@ -1,0 +1,28 @@
+# Set-up and the two commands of the README. Everything installs into .venv on first use.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+
+.PHONY: run test lint bench clean
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,dev]'
+	touch $@
+
+run: $(BIN)/.installed           ## every shipped experiment end to end, into runs/
+	$(BIN)/pipeline run
+
+test: $(BIN)/.installed          ## the whole test suite
+	$(BIN)/python -m pytest -q
+
+lint: $(BIN)/.installed
+	$(BIN)/ruff check pipeline tests benchmarks
+	$(BIN)/mypy
+
+bench: $(BIN)/.installed         ## speed and accuracy figures (not asserted)
+	$(BIN)/python benchmarks/bench_solver.py
+
+clean:
+	rm -rf $(VENV) runs

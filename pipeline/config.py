@@ -1,0 +1,332 @@
+"""Simulation configuration: TOML in, validated frozen objects out, and back to TOML.
+
+A configuration file has the sections ``[vessel]``, ``[fluid]``, ``[inlet]``, ``[outlet]``,
+``[model]`` and ``[numerics]``; every key carries its SI unit in its name, unknown keys are
+errors, and every error names the file, the key, the value and what was expected
+(:class:`~pipeline.errors.ConfigError`). Tables of boundary pressure are CSV files with the
+columns ``time_s`` and ``pressure_pa`` (lines starting with ``#`` are comments), relative to
+the configuration file.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import math
+import tomllib
+from dataclasses import MISSING as NO_DEFAULT
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import MISSING, ConfigError
+from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterError, Problem, TablePressure, Vessel
+from .model.boundary import Waveform
+from .model.resolution import default_numerics
+
+__all__ = ["SimulationConfig", "load_config", "config_from_dict", "read_pressure_table", "to_toml"]
+
+_VESSEL_KEYS = {f.name for f in fields(Vessel)}
+_FLUID_KEYS = {f.name for f in fields(Fluid)}
+_NUMERICS_KEYS = {
+    "axial_elements": "axial_cells",
+    "radial_nodes": "radial_nodes",
+    "time_step_s": "time_step_s",
+    "duration_s": "duration_s",
+    "output_interval_s": "output_interval_s",
+    "field_interval_s": "field_interval_s",
+    "field_start_s": "field_start_s",
+}
+_MODEL_KEYS = {"corrections", "scheme", "delta_boundary"}
+_FOURIER_KEYS = {"kind", "frequency_hz", "mean_pa", "cos_pa", "sin_pa"}
+_TABLE_KEYS = {"kind", "file", "periodic"}
+SECTIONS = ("vessel", "fluid", "inlet", "outlet", "model", "numerics")
+
+
+@dataclass(frozen=True)
+class BoundarySpec:
+    """How a boundary pressure was given: the waveform plus what is needed to write it back."""
+
+    waveform: Waveform
+    kind: str
+    file: Path | None = None  # absolute path of a table
+    sha256: str | None = None
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """A fully resolved simulation: problem, options and numerics (defaults filled in).
+
+    Attributes
+    ----------
+    problem : Problem
+    options : ModelOptions
+    numerics : Numerics
+    inlet, outlet : BoundarySpec
+    source : Path or None
+        The file it was read from.
+    """
+
+    problem: Problem
+    options: ModelOptions
+    numerics: Numerics
+    inlet: BoundarySpec
+    outlet: BoundarySpec
+    source: Path | None = None
+
+
+def _num(file, section, key, value, expected="a number"):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(file, f"[{section}] {key}", value, expected)
+    return float(value)
+
+
+def _check_keys(file, section: str, table: dict, allowed: set[str]) -> None:
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(file, f"[{section}] {k}", table[k], f"one of the keys {sorted(allowed)}")
+
+
+def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]:
+    """Read a CSV of ``time_s, pressure_pa`` [s, Pa]; raise :class:`ConfigError` on bad rows."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(label, "file", str(path), f"a readable CSV file ({exc.strerror})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise ConfigError(path, "header", None, "a header with the columns time_s, pressure_pa")
+    rows = list(csv.reader(lines))
+    header = [h.strip() for h in rows[0]]
+    for col in ("time_s", "pressure_pa"):
+        if col not in header:
+            raise ConfigError(path, f"column {col}", MISSING, f"a column named {col} (found {header})")
+    it, ip = header.index("time_s"), header.index("pressure_pa")
+    t: list[float] = []
+    p: list[float] = []
+    for n, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ConfigError(path, f"row {n}", ",".join(row), f"{len(header)} comma-separated fields")
+        for col, idx, out in (("time_s", it, t), ("pressure_pa", ip, p)):
+            try:
+                x = float(row[idx])
+            except ValueError:
+                raise ConfigError(path, f"{col} (row {n})", row[idx], "a number") from None
+            if not math.isfinite(x):
+                raise ConfigError(path, f"{col} (row {n})", row[idx], "a finite number")
+            out.append(x)
+    return np.array(t), np.array(p)
+
+
+def _boundary(file: Path | str, base_dir: Path, section: str, table: Any) -> BoundarySpec:
+    if not isinstance(table, dict):
+        raise ConfigError(file, f"[{section}]", table, 'a table with kind = "fourier" or "table"')
+    kind = table.get("kind", MISSING)
+    if kind == "fourier":
+        _check_keys(file, section, table, _FOURIER_KEYS)
+        if "frequency_hz" not in table:
+            raise ConfigError(file, f"[{section}] frequency_hz", MISSING, "a frequency > 0 Hz")
+        coeffs = {}
+        for key in ("cos_pa", "sin_pa"):
+            vals = table.get(key, [])
+            if not isinstance(vals, list):
+                raise ConfigError(file, f"[{section}] {key}", vals, "a list of pressures in Pa")
+            coeffs[key] = tuple(_num(file, section, key, v, "a list of finite pressures in Pa") for v in vals)
+        try:
+            wf = FourierPressure(
+                frequency_hz=_num(file, section, "frequency_hz", table["frequency_hz"]),
+                mean_pa=_num(file, section, "mean_pa", table.get("mean_pa", 0.0)),
+                cos_pa=coeffs["cos_pa"],
+                sin_pa=coeffs["sin_pa"],
+            )
+        except ParameterError as exc:
+            raise ConfigError(file, f"[{section}] {exc.name}", exc.value, exc.expected) from None
+        return BoundarySpec(wf, "fourier")
+    if kind == "table":
+        _check_keys(file, section, table, _TABLE_KEYS)
+        name = table.get("file", MISSING)
+        if not isinstance(name, str):
+            raise ConfigError(file, f"[{section}] file", name, "a CSV file name relative to the configuration")
+        periodic = table.get("periodic", True)
+        if not isinstance(periodic, bool):
+            raise ConfigError(file, f"[{section}] periodic", periodic, "true or false")
+        path = (base_dir / name).resolve()
+        t, p = read_pressure_table(path, f"{file}: [{section}]")
+        try:
+            table_wf = TablePressure(t, p, periodic, source=str(path))
+        except ParameterError as exc:
+            raise ConfigError(path, exc.name.split(": ", 1)[-1], exc.value, exc.expected) from None
+        return BoundarySpec(table_wf, "table", path, hashlib.sha256(path.read_bytes()).hexdigest())
+    raise ConfigError(file, f"[{section}] kind", kind, '"fourier" or "table"')
+
+
+def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str | None = None) -> SimulationConfig:
+    """Build a :class:`SimulationConfig` from parsed TOML (or an equivalent dict).
+
+    Parameters
+    ----------
+    data : dict
+        Sections as in the module docstring.
+    base_dir : Path
+        Directory that table file names are relative to.
+    source : Path, optional
+        File name used in error messages.
+    """
+    file = source if source is not None else "<config>"
+    base = Path(base_dir)
+    for sec in data:
+        if sec not in SECTIONS:
+            raise ConfigError(file, f"[{sec}]", "...", f"one of the sections {list(SECTIONS)}")
+    for sec in ("vessel", "inlet", "outlet", "numerics"):
+        if sec not in data:
+            raise ConfigError(file, f"[{sec}]", MISSING, "this section")
+    sections = {}
+    for sec in ("vessel", "fluid", "model", "numerics"):
+        t = data.get(sec, {})
+        if not isinstance(t, dict):
+            raise ConfigError(file, f"[{sec}]", t, "a table of key = value")
+        sections[sec] = t
+    vt, ft, mt, nt = sections["vessel"], sections["fluid"], sections["model"], sections["numerics"]
+    _check_keys(file, "vessel", vt, _VESSEL_KEYS)
+    _check_keys(file, "fluid", ft, _FLUID_KEYS)
+    _check_keys(file, "model", mt, _MODEL_KEYS)
+    _check_keys(file, "numerics", nt, set(_NUMERICS_KEYS))
+
+    def build(cls, sec, table):
+        try:
+            return cls(**{k: _num(file, sec, k, v) for k, v in table.items()})
+        except ParameterError as exc:
+            raise ConfigError(file, f"[{sec}] {exc.name}", exc.value, exc.expected) from None
+        except TypeError:
+            missing = sorted({f.name for f in fields(cls) if f.default is NO_DEFAULT} - set(table))
+            raise ConfigError(file, f"[{sec}] {missing[0] if missing else '?'}", MISSING, "this key") from None
+
+    vessel = build(Vessel, "vessel", vt)
+    fluid = build(Fluid, "fluid", ft)
+    inlet = _boundary(file, base, "inlet", data["inlet"])
+    outlet = _boundary(file, base, "outlet", data["outlet"])
+    corr = mt.get("corrections", ["delta", "epsilon"])
+    if not isinstance(corr, list) or not all(isinstance(c, str) for c in corr):
+        raise ConfigError(file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"] or []')
+    try:
+        options = ModelOptions(
+            corrections=tuple(corr),
+            scheme=mt.get("scheme", "second-order"),
+            delta_boundary=mt.get("delta_boundary", "pressure"),
+        )
+    except ParameterError as exc:
+        raise ConfigError(file, f"[model] {exc.name}", exc.value, exc.expected) from None
+    if "duration_s" not in nt:
+        raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")
+    given: dict[str, Any] = {}
+    for key, attr in _NUMERICS_KEYS.items():
+        if key in nt and key != "duration_s":
+            val = nt[key]
+            if key in ("axial_elements", "radial_nodes"):
+                if isinstance(val, bool) or not isinstance(val, int):
+                    raise ConfigError(file, f"[numerics] {key}", val, "an integer")
+                given[attr] = val
+            else:
+                given[attr] = _num(file, "numerics", key, val, "a time in s")
+    duration = _num(file, "numerics", "duration_s", nt["duration_s"], "a time in s")
+    problem = Problem(vessel, fluid, inlet.waveform, outlet.waveform)
+    try:
+        numerics = default_numerics(problem, duration, options.scheme, **given)
+        numerics.validate()
+        for spec in (inlet, outlet):
+            check = getattr(spec.waveform, "check_covers", None)
+            if check is not None:
+                check(duration)
+    except ParameterError as exc:
+        name = {v: k for k, v in _NUMERICS_KEYS.items()}.get(exc.name, exc.name)
+        if ": " in name:  # a table's own field
+            f, fld = name.split(": ", 1)
+            raise ConfigError(f, fld, exc.value, exc.expected) from None
+        raise ConfigError(file, f"[numerics] {name}", exc.value, exc.expected) from None
+    return SimulationConfig(problem, options, numerics, inlet, outlet, Path(source) if source else None)
+
+
+def load_config(path: str | Path) -> SimulationConfig:
+    """Read and validate a simulation configuration file (TOML)."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(p, "file", str(p), f"a readable TOML file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
+    return config_from_dict(data, p.parent, p)
+
+
+# -- writing back ------------------------------------------------------------------------------
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def to_toml(sections: dict[str, dict[str, Any]], header: str = "") -> str:
+    """Write a dict of flat sections as TOML (the subset this project uses)."""
+    out = [f"# {line}" for line in header.splitlines()] if header else []
+    for sec, table in sections.items():
+        out.append(f"\n[{sec}]" if out else f"[{sec}]")
+        for k, v in table.items():
+            out.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(out) + "\n"
+
+
+def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None = None) -> dict[str, dict[str, Any]]:
+    """The configuration with every default filled in, as TOML sections.
+
+    Parameters
+    ----------
+    table_names : dict, optional
+        File names to write for table boundaries (``{"inlet": "inlet.csv"}``), e.g. copies
+        placed beside the written file; by default the absolute paths.
+    """
+    pr, num, opt = cfg.problem, cfg.numerics, cfg.options
+    secs: dict[str, dict[str, Any]] = {
+        "vessel": {f.name: float(getattr(pr.vessel, f.name)) for f in fields(Vessel)},
+        "fluid": {f.name: float(getattr(pr.fluid, f.name)) for f in fields(Fluid)},
+    }
+    for name, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)):
+        w = spec.waveform
+        if isinstance(w, FourierPressure):
+            secs[name] = {
+                "kind": "fourier",
+                "frequency_hz": float(w.frequency_hz),
+                "mean_pa": float(w.mean_pa),
+                "cos_pa": [float(x) for x in w.cos_pa],
+                "sin_pa": [float(x) for x in w.sin_pa],
+            }
+        else:
+            assert isinstance(w, TablePressure)
+            fname = (table_names or {}).get(name, str(spec.file))
+            secs[name] = {"kind": "table", "file": fname, "periodic": bool(w.periodic)}
+    secs["model"] = {
+        "corrections": list(opt.corrections),
+        "scheme": opt.scheme,
+        "delta_boundary": opt.delta_boundary,
+    }
+    secs["numerics"] = {
+        "axial_elements": int(num.axial_cells),
+        "radial_nodes": int(num.radial_nodes),
+        "time_step_s": float(num.time_step_s),
+        "duration_s": float(num.duration_s),
+        "output_interval_s": float(num.output_interval_s),
+        "field_interval_s": float(num.field_interval_s),
+        "field_start_s": float(num.field_start_s),
+    }
+    return secs

@@ -1,0 +1,225 @@
+"""Boundary pressure waveforms P_0(t), P_L(t) of (3.5)/(5.1).
+
+Values are pressures relative to the reference pressure p_ref [Pa], as the reduced model uses
+them. Two kinds: a Fourier series and a sampled table (periodic or not). Both evaluate on
+arrays and know their highest significant frequency, which the automatic resolution uses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from .errors import ParameterError
+
+__all__ = ["Waveform", "FourierPressure", "TablePressure"]
+
+
+class Waveform:
+    """Interface of a boundary pressure waveform [Pa] as a function of time [s]."""
+
+    #: period [s] if the waveform is periodic, else None
+    period_s: float | None = None
+
+    def __call__(self, t_s):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def derivative(self, t_s):  # pragma: no cover - interface
+        """dP/dt [Pa/s]."""
+        raise NotImplementedError
+
+    def spectrum(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - interface
+        """Frequencies [Hz] and amplitudes [Pa] of the oscillating part (no mean)."""
+        raise NotImplementedError
+
+    def max_frequency_hz(self) -> float:
+        """Highest frequency whose amplitude exceeds 1e-3 of the largest one [Hz]."""
+        freq, amp = self.spectrum()
+        if amp.size == 0 or amp.max() == 0:
+            return float(freq[0]) if freq.size else 1.0
+        return float(freq[np.nonzero(amp > 1e-3 * amp.max())[0][-1]])
+
+    def amplitude_pa(self) -> float:  # pragma: no cover - interface
+        """Largest |P(t)| [Pa]: the pressure scale 𝒫 of (3.22)."""
+        raise NotImplementedError
+
+    def harmonics(self) -> tuple[float, np.ndarray] | None:
+        """(frequency [Hz], complex amplitudes [Pa] for n = 0..N) when exactly a Fourier series.
+
+        The amplitudes follow P(t) = Re Σ_n P̂_n exp(2πi n f t), so P̂_0 is the mean.
+        """
+        return None
+
+
+@dataclass(frozen=True)
+class FourierPressure(Waveform):
+    """P(t) = mean + Σ_n cos_n cos(2πnft) + sin_n sin(2πnft) [Pa].
+
+    Parameters
+    ----------
+    frequency_hz : float
+        Fundamental frequency f [Hz], > 0.
+    mean_pa : float
+        Mean value [Pa].
+    cos_pa, sin_pa : tuple of float
+        Coefficients of harmonics n = 1, 2, ... [Pa]; the shorter is padded with zeros.
+    """
+
+    frequency_hz: float
+    mean_pa: float = 0.0
+    cos_pa: tuple[float, ...] = ()
+    sin_pa: tuple[float, ...] = ()
+    _a: np.ndarray = field(init=False, repr=False, compare=False)
+    _b: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        f = self.frequency_hz
+        if not (isinstance(f, (int, float)) and math.isfinite(f) and f > 0):
+            raise ParameterError("frequency_hz", f, "a frequency > 0 Hz")
+        for name, vals in (("mean_pa", (self.mean_pa,)), ("cos_pa", self.cos_pa), ("sin_pa", self.sin_pa)):
+            for v in vals:
+                if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                    raise ParameterError(name, v, "finite pressures in Pa")
+        n = max(len(self.cos_pa), len(self.sin_pa))
+        a = np.zeros(n)
+        b = np.zeros(n)
+        a[: len(self.cos_pa)] = self.cos_pa
+        b[: len(self.sin_pa)] = self.sin_pa
+        object.__setattr__(self, "_a", a)
+        object.__setattr__(self, "_b", b)
+
+    @property
+    def period_s(self) -> float:  # type: ignore[override]
+        return 1.0 / self.frequency_hz
+
+    def _phases(self, t_s):
+        t = np.asarray(t_s, dtype=float)
+        n = np.arange(1, self._a.size + 1)
+        return 2.0 * math.pi * self.frequency_hz * np.multiply.outer(t, n), n
+
+    def __call__(self, t_s):
+        if self._a.size == 0:
+            return np.full(np.shape(t_s), float(self.mean_pa))
+        ph, _ = self._phases(t_s)
+        return self.mean_pa + np.cos(ph) @ self._a + np.sin(ph) @ self._b
+
+    def derivative(self, t_s):
+        if self._a.size == 0:
+            return np.zeros(np.shape(t_s))
+        ph, n = self._phases(t_s)
+        w = 2.0 * math.pi * self.frequency_hz * n
+        return np.sin(ph) @ (-w * self._a) + np.cos(ph) @ (w * self._b)
+
+    def spectrum(self) -> tuple[np.ndarray, np.ndarray]:
+        n = np.arange(1, self._a.size + 1)
+        return self.frequency_hz * n, np.hypot(self._a, self._b)
+
+    def amplitude_pa(self) -> float:
+        t = np.linspace(0.0, self.period_s, 64 * max(1, self._a.size) + 1)
+        return float(np.max(np.abs(self(t))))
+
+    def harmonics(self) -> tuple[float, np.ndarray]:
+        amps = np.concatenate([[self.mean_pa + 0j], self._a - 1j * self._b])
+        return self.frequency_hz, amps
+
+
+class TablePressure(Waveform):
+    """A sampled pressure P(t_i) [Pa], interpolated monotonically (PCHIP, C¹, no overshoot).
+
+    Parameters
+    ----------
+    time_s : array_like
+        Strictly increasing sample times [s]. A periodic table spans one period: its last
+        time is the period, and its last value should equal its first.
+    pressure_pa : array_like
+        Samples [Pa], finite.
+    periodic : bool
+        If True the table repeats with period ``time_s[-1] − time_s[0]``; otherwise it must
+        cover the simulated interval, which :meth:`check_covers` verifies.
+    source : str
+        Where the table came from (file name), used in error messages.
+    """
+
+    def __init__(self, time_s, pressure_pa, periodic: bool, source: str = "table") -> None:
+        t = np.asarray(time_s, dtype=float)
+        p = np.asarray(pressure_pa, dtype=float)
+        if t.ndim != 1 or t.size < 2 or t.shape != p.shape:
+            raise ParameterError(f"{source}: time_s", t.size, "at least two rows of time_s, pressure_pa")
+        bad = np.nonzero(~np.isfinite(t))[0]
+        if bad.size:
+            raise ParameterError(f"{source}: time_s (row {bad[0] + 1})", t[bad[0]], "a finite time in s")
+        bad = np.nonzero(~np.isfinite(p))[0]
+        if bad.size:
+            raise ParameterError(f"{source}: pressure_pa (row {bad[0] + 1})", p[bad[0]], "a finite pressure in Pa")
+        steps = np.diff(t)
+        bad = np.nonzero(steps <= 0)[0]
+        if bad.size:
+            raise ParameterError(
+                f"{source}: time_s (row {bad[0] + 2})", t[bad[0] + 1], f"times increasing past {t[bad[0]]} s"
+            )
+        self.source = source
+        self.periodic = bool(periodic)
+        self.time_s = t
+        self.pressure_pa = p
+        if self.periodic:
+            span = t[-1] - t[0]
+            self.period_s = float(span)
+            # Interpolate one period padded by a period on each side, so that the periodic
+            # extension is C¹ across the seam (the last sample is the first one again).
+            tt = np.concatenate([t[:-1] - span, t[:-1], t + span])
+            pp = np.concatenate([p[:-1], p[:-1], p])
+            self._interp = PchipInterpolator(tt, pp, extrapolate=False)
+        else:
+            self.period_s = None
+            self._interp = PchipInterpolator(t, p, extrapolate=False)
+        self._d = self._interp.derivative()
+
+    def _wrap(self, t_s):
+        t = np.asarray(t_s, dtype=float)
+        if self.period_s is not None:
+            t0 = self.time_s[0]
+            return t0 + np.mod(t - t0, self.period_s)
+        return np.clip(t, self.time_s[0], self.time_s[-1])
+
+    def __call__(self, t_s):
+        return self._interp(self._wrap(t_s))
+
+    def derivative(self, t_s):
+        return self._d(self._wrap(t_s))
+
+    def check_covers(self, t_end_s: float) -> None:
+        """Raise if a non-periodic table does not cover [0, t_end] [s]."""
+        if self.periodic:
+            return
+        if self.time_s[0] > 0.0:
+            raise ParameterError(f"{self.source}: time_s (row 1)", self.time_s[0], "a first time <= 0 s")
+        if self.time_s[-1] < t_end_s * (1 - 1e-12):
+            raise ParameterError(
+                f"{self.source}: time_s (last row)",
+                self.time_s[-1],
+                f"a table reaching the duration {t_end_s} s (or periodic = true)",
+            )
+
+    def spectrum(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.period_s is not None:
+            n = 2048
+            tt = self.time_s[0] + np.arange(n) * self.period_s / n
+            x = self(tt)
+            fs = n / self.period_s
+        else:
+            dt = float(np.min(np.diff(self.time_s)))
+            n = int(min(2**16, max(64, math.ceil((self.time_s[-1] - self.time_s[0]) / dt) + 1)))
+            tt = np.linspace(self.time_s[0], self.time_s[-1], n)
+            x = self(tt)
+            # remove the linear trend so that the ends do not look like a jump
+            x = x - np.polyval(np.polyfit(tt, x, 1), tt)
+            fs = (n - 1) / (self.time_s[-1] - self.time_s[0])
+        amp = 2.0 * np.abs(np.fft.rfft(x)) / n
+        freq = np.fft.rfftfreq(n, 1.0 / fs)
+        return freq[1:], amp[1:]
+
+    def amplitude_pa(self) -> float:
+        return float(np.max(np.abs(self.pressure_pa)))

@@ -1,0 +1,90 @@
+"""The δ-correction (5.3)–(5.4) and the ε-correction (5.5)–(5.6) as functions of the
+zeroth-order solution.
+
+δ-correction
+    Expanding the free-boundary problem (4.17), with the dynamic condition
+    p (1 + η/R) = C η + D ∂η/∂t of (3.10), around the fixed radius R gives (5.3) with
+
+        s = −(1/(2R)) ∂(η⁰⁰)²/∂t,             (mass source)
+        q = −(η⁰⁰/R) p⁰⁰,                      (pressure-law offset, (5.4))
+        v⁰¹(R) = g := −η⁰⁰ ∂v⁰⁰/∂r|_R.          (no-slip moved from R + η to R)
+
+    (5.4) written as q = −(η⁰⁰/R)(Cη⁰⁰ + D∂η⁰⁰/∂t) is the paper's formula with the second
+    viscous factor read as ∂η⁰⁰/∂t (ERRATA). The wall value is lifted by a function constant
+    in r: v⁰¹ = w + g, w(R) = 0, so that the heat equation for w gets the extra uniform
+    forcing ρ ∂g/∂t and the flow rate the extra π R² g.
+
+    At the ends the paper prescribes η⁰¹ = 0; since the *total* pressure is prescribed there,
+    we default to p⁰¹ = 0 instead (``delta_boundary = "pressure"``), which is the consistent
+    expansion of the end condition (see ``docs/model.md`` and the test that shows the
+    difference on the exact steady solution of the nonlinear problem).
+
+ε-correction
+    v_r¹⁰ of (5.5) and the heat equation (5.6) for v_z¹⁰, driven by
+    −ρ (v_r¹⁰ ∂_r v_z⁰⁰ + v_z⁰⁰ ∂_z v_z⁰⁰).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .axial import AxialGrid
+from .radial import RadialMesh
+
+__all__ = ["radial_velocity_nodes", "radial_velocity_cells", "convective_source"]
+
+
+def radial_velocity_nodes(
+    radial: RadialMesh, axial: AxialGrid, vz_full_cells: np.ndarray, deta_dt_interior: np.ndarray
+) -> np.ndarray:
+    """v_r¹⁰ of (5.5) at the interior axial nodes [m/s].
+
+    v_r(r) = (R ∂η/∂t + ∫_r^R ξ ∂v_z/∂z dξ)/r, with ∂v_z/∂z the centred difference of the two
+    neighbouring cells. With ∂η/∂t from the discrete mass equation this satisfies the
+    kinematic condition v_r(R) = ∂η/∂t exactly and vanishes on the axis to round-off
+    (the discrete mass balance of the node's control volume).
+
+    Parameters
+    ----------
+    vz_full_cells : ndarray (N_r, N_z)
+        Axial velocity at all radial nodes of every cell [m/s].
+    deta_dt_interior : ndarray (N_z−1,)
+        ∂η/∂t at the interior nodes [m/s].
+
+    Returns
+    -------
+    ndarray (N_r, N_z−1)
+    """
+    r = radial.r
+    dvz = (vz_full_cells[:, 1:] - vz_full_cells[:, :-1]) / axial.dz
+    inner = radial.cumulative_r_integral(dvz)
+    outer = inner[-1] - inner  # ∫_r^R
+    num = radial.R * deta_dt_interior[None, :] + outer
+    vr = np.zeros_like(num)
+    vr[1:] = num[1:] / r[1:, None]
+    return vr
+
+
+def radial_velocity_cells(radial: RadialMesh, dvz_dz_cells: np.ndarray) -> np.ndarray:
+    """v_r¹⁰ at the cells from v_r = −(1/r)∫_0^r ξ ∂v_z/∂z dξ [m/s].
+
+    Equal to (5.5) wherever the mass equation holds; it needs no ∂η/∂t, which makes it the
+    form used inside the source of (5.6).
+    """
+    inner = radial.cumulative_r_integral(dvz_dz_cells)
+    vr = np.zeros_like(inner)
+    vr[1:] = -inner[1:] / radial.r[1:, None]
+    return vr
+
+
+def convective_source(radial: RadialMesh, axial: AxialGrid, vz_full_cells: np.ndarray, rho: float) -> np.ndarray:
+    """Load vector of the right-hand side of (5.6) in every cell [Pa·m].
+
+    f = −ρ (v_r ∂v_z/∂r + v_z ∂v_z/∂z) at the radial nodes, loaded with the consistent mass
+    matrix (∫ f φ_i r dr of its P1 interpolant).
+    """
+    dz = axial.cell_derivative(vz_full_cells)
+    vr = radial_velocity_cells(radial, dz)
+    dr = radial.gradient_nodes(vz_full_cells)
+    f = -rho * (vr * dr + vz_full_cells * dz)
+    return np.asfortranarray(radial.full_mass_matvec(f))

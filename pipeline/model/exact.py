@@ -1,0 +1,205 @@
+"""The exact time-periodic solution of the zeroth-order problem (5.1)–(5.2).
+
+For boundary pressures P(t) = Re Σ_n P̂_n e^{i n ω t} every harmonic solves, on (0, L),
+
+    η̂ = p̂ / (C + i ω D),                                   (pressure law (5.2))
+    v̂(r) = −p̂'/(iωρ) · [1 − J₀(k r)/J₀(k R)],  k = i^{3/2} α / R,  (Womersley)
+    Q̂ = −(π R² p̂'/(iωρ)) F₁₀,   F₁₀ = 1 − 2 J₁(kR)/(kR J₀(kR)),
+    p̂'' + κ² p̂ = 0,  κ² = 2ρω² / (R F₁₀ (C + iωD)),          (complex dispersion relation)
+    p̂(z) = [P̂₀ sin κ(L−z) + P̂_L sin κz] / sin κL,
+
+and v̂_r follows from (5.5). The mean (n = 0) is steady Poiseuille flow with a linear
+pressure. Bessel functions are evaluated exponentially scaled (``jve``) so that large
+Womersley numbers do not overflow. μ = 0 gives plug flow (F₁₀ = 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import jve
+
+from .parameters import Fluid, Vessel
+
+__all__ = ["PeriodicSolution", "womersley_f10"]
+
+_I32 = np.exp(0.75j * np.pi)  # i^{3/2}
+
+
+def womersley_f10(alpha: float) -> complex:
+    """F₁₀(α) = 1 − 2J₁(Λ)/(ΛJ₀(Λ)), Λ = i^{3/2}α: the flow/inviscid-flow ratio [-]."""
+    if math.isinf(alpha):
+        return 1.0 + 0j
+    lam = _I32 * alpha
+    return complex(1.0 - 2.0 * jve(1, lam) / (lam * jve(0, lam)))
+
+
+def _bessel_ratio(order: int, k: complex, r: np.ndarray, R: float) -> np.ndarray:
+    """J_order(k r)/J₀(k R), evaluated with exponential scaling."""
+    kr = k * np.asarray(r, dtype=float)
+    kR = k * R
+    return jve(order, kr) / jve(0, kR) * np.exp(np.abs(kr.imag) - abs(kR.imag))
+
+
+@dataclass
+class _Harmonic:
+    omega: float
+    p0: complex
+    pL: complex
+    kappa: complex
+    k: complex | None  # radial wavenumber, None for μ = 0
+    f10: complex
+
+
+class PeriodicSolution:
+    """The exact periodic state for Fourier boundary pressures of a common frequency.
+
+    Parameters
+    ----------
+    vessel, fluid : Vessel, Fluid
+    frequency_hz : float
+        Fundamental frequency [Hz].
+    inlet, outlet : array_like of complex
+        P̂_n at z = 0 and z = L for n = 0..N [Pa] (see
+        :meth:`pipeline.model.boundary.FourierPressure.harmonics`).
+    """
+
+    def __init__(self, vessel: Vessel, fluid: Fluid, frequency_hz: float, inlet, outlet) -> None:
+        self.vessel, self.fluid, self.f = vessel, fluid, float(frequency_hz)
+        a = np.asarray(inlet, dtype=complex)
+        b = np.asarray(outlet, dtype=complex)
+        n = max(a.size, b.size)
+        a = np.pad(a, (0, n - a.size))
+        b = np.pad(b, (0, n - b.size))
+        self.mean = (a[0].real, b[0].real)
+        R = vessel.radius_m
+        C, D = vessel.stiffness_pa_m, vessel.damping_pa_s_m
+        rho, mu = fluid.density_kg_m3, fluid.viscosity_pa_s
+        if mu == 0 and self.mean[0] != self.mean[1]:
+            raise ValueError("an inviscid fluid has no steady state under a mean pressure drop")
+        self.harmonics: list[_Harmonic] = []
+        for j in range(1, n):
+            if a[j] == 0 and b[j] == 0:
+                continue
+            w = 2.0 * math.pi * self.f * j
+            if mu > 0:
+                alpha = R * math.sqrt(w * rho / mu)
+                k = _I32 * alpha / R
+                f10 = womersley_f10(alpha)
+            else:
+                k, f10 = None, 1.0 + 0j
+            kappa = np.sqrt(2.0 * rho * w * w / (R * f10 * (C + 1j * w * D)))
+            self.harmonics.append(_Harmonic(w, a[j], b[j], complex(kappa), k, complex(f10)))
+
+    # -- complex amplitudes at a position z ----------------------------------------------
+    def _p_hat(self, h: _Harmonic, z: float):
+        L = self.vessel.length_m
+        s = np.sin(h.kappa * L)
+        p = (h.p0 * np.sin(h.kappa * (L - z)) + h.pL * np.sin(h.kappa * z)) / s
+        dp = h.kappa * (-h.p0 * np.cos(h.kappa * (L - z)) + h.pL * np.cos(h.kappa * z)) / s
+        return p, dp, -(h.kappa**2) * p
+
+    def _mean(self, z: float):
+        L = self.vessel.length_m
+        p = self.mean[0] + (self.mean[1] - self.mean[0]) * z / L
+        dp = (self.mean[1] - self.mean[0]) / L
+        return p, dp
+
+    # -- time series at a position ---------------------------------------------------------
+    def at(self, z_m: float, t_s, r_m=None) -> dict[str, np.ndarray]:
+        """The exact solution at axial position ``z_m`` [m] and times ``t_s`` [s].
+
+        Returns
+        -------
+        dict
+            ``eta_m``, ``pressure_pa``, ``flow_m3_s`` of shape (n_t,), and if ``r_m`` is
+            given, ``vz_m_s`` and ``vr_m_s`` of shape (n_t, n_r).
+        """
+        t = np.asarray(t_s, dtype=float)
+        R = self.vessel.radius_m
+        C, D = self.vessel.stiffness_pa_m, self.vessel.damping_pa_s_m
+        rho, mu = self.fluid.density_kg_m3, self.fluid.viscosity_pa_s
+        pm, dpm = self._mean(z_m)
+        out = {
+            "eta_m": np.full(t.shape, pm / C),
+            "pressure_pa": np.full(t.shape, pm),
+            "flow_m3_s": np.full(t.shape, -math.pi * R**4 * dpm / (8 * mu) if mu > 0 else 0.0),
+        }
+        if r_m is not None:
+            r = np.asarray(r_m, dtype=float)
+            vz_mean = -dpm * (R * R - r * r) / (4 * mu) if mu > 0 else np.zeros_like(r)
+            out["vz_m_s"] = np.tile(vz_mean, (t.size, 1))
+            out["vr_m_s"] = np.zeros((t.size, r.size))
+        for h in self.harmonics:
+            ph = np.exp(1j * h.omega * t)
+            p, dp, d2p = self._p_hat(h, z_m)
+            eta = p / (C + 1j * h.omega * D)
+            q = -math.pi * R * R * dp / (1j * h.omega * rho) * h.f10
+            out["eta_m"] += (eta * ph).real
+            out["pressure_pa"] += (p * ph).real
+            out["flow_m3_s"] += (q * ph).real
+            if r_m is not None:
+                amp = -1.0 / (1j * h.omega * rho)
+                if h.k is None:
+                    vz = amp * dp * np.ones_like(r)
+                    vr = -0.5 * r * amp * d2p
+                else:
+                    vz = amp * dp * (1.0 - _bessel_ratio(0, h.k, r, R))
+                    # (5.5): r v_r = R iωη̂ + ∫_r^R ξ ∂_z v̂ dξ, in closed form
+                    integral = (
+                        0.5 * (R * R - r * r)
+                        - (R * _bessel_ratio(1, h.k, np.array([R]), R)[0] - r * _bessel_ratio(1, h.k, r, R)) / h.k
+                    )
+                    with np.errstate(invalid="ignore", divide="ignore"):
+                        vr = (R * 1j * h.omega * eta + amp * d2p * integral) / r
+                    vr = np.where(r > 0, vr, 0.0)
+                out["vz_m_s"] += (np.multiply.outer(ph, vz)).real
+                out["vr_m_s"] += (np.multiply.outer(ph, vr)).real
+        return out
+
+    def loop_area_pa_m(self, z_m: float) -> float:
+        """∮ p dη over one period at ``z_m`` [Pa·m]: Σ_n π D_n |η̂_n|² with D_n = n ωD·(1/(nω))."""
+        C, D = self.vessel.stiffness_pa_m, self.vessel.damping_pa_s_m
+        area = 0.0
+        for h in self.harmonics:
+            p, _, _ = self._p_hat(h, z_m)
+            eta = p / (C + 1j * h.omega * D)
+            # ∮ p dη = ∫ p η̇ dt = (T/2) Re(p̂ · conj(iωη̂)) = π D |η̂|² per harmonic
+            area += math.pi * D * abs(eta) ** 2 * (h.omega / (2 * math.pi * self.f))
+        return area
+
+    def wavelength_m(self) -> float:
+        """Shortest wavelength 2π/Re κ among the harmonics [m]."""
+        return min(2 * math.pi / abs(h.kappa.real) for h in self.harmonics)
+
+
+def steady_nonlinear(vessel: Vessel, fluid: Fluid, p_in_pa: float, p_out_pa: float, z_m):
+    """Exact steady solution of the free-boundary problem (4.17) with the dynamic condition
+    p (1 + η/R) = C η of (3.10), the reference for the δ-correction.
+
+    Steady flow makes Q constant and every section a Poiseuille flow of radius
+    a = R + η = C R²/(C R − p); then ∫ a⁴ dp = −(8μQ/π) dz integrates in closed form:
+    F(p) = C⁴R⁸ / (3 (C R − p)³) is linear in z.
+
+    Returns
+    -------
+    dict
+        ``eta_m`` and ``pressure_pa`` at ``z_m``, and the flow ``flow_m3_s`` (scalar).
+    """
+    R, L = vessel.radius_m, vessel.length_m
+    C, mu = vessel.stiffness_pa_m, fluid.viscosity_pa_s
+    if not (max(p_in_pa, p_out_pa) < C * R):
+        raise ValueError("pressure too high for the nonlinear law (C R - p must stay positive)")
+    z = np.asarray(z_m, dtype=float)
+
+    def F(p):
+        return C**4 * R**8 / (3.0 * (C * R - p) ** 3)
+
+    f0, f1 = F(p_in_pa), F(p_out_pa)
+    fz = f0 + (f1 - f0) * z / L
+    p = C * R - (C**4 * R**8 / (3.0 * fz)) ** (1.0 / 3.0)
+    eta = p * R / (C * R - p)
+    q = -math.pi * (f1 - f0) / (8.0 * mu * L)
+    return {"eta_m": eta, "pressure_pa": p, "flow_m3_s": q}

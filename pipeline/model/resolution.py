@@ -1,0 +1,143 @@
+"""Default resolution: grid and time step chosen from the physics of the input.
+
+Each significant harmonic n of the boundary pressures (frequency f_n, amplitude a_n relative
+to the largest one) contributes an error; each of the three discretisation errors is kept
+below ``TARGET`` per harmonic, weighted by a_n:
+
+* radial (P1 on the sine-graded mesh; the boundary layer of thickness R/α_n):
+  relative profile error ≈ 0.15 max(α_n, 13) / (N_r − 1)², kept below ``RADIAL_TARGET``;
+* axial (second-order staggered grid): relative error ≈ G_n (|κ_n| Δz)² max(1, |κ_n| L) / 24,
+  with κ_n the complex wavenumber of the exact dispersion relation (``exact``), so short
+  waves, viscoelastic walls and low Womersley numbers are all covered, and G_n >= 1 the
+  gain of the tube at that frequency (large near a resonance, κL ≈ mπ);
+* time (Crank–Nicolson): relative error ≈ G_n max(1, |κ_n| L) (ω_n Δt)² / 12.
+
+The constants were measured against the exact periodic solution (``tests/test_exact.py``
+checks the resulting accuracy) and the Douglas–Rachford scheme, being first order, gets a
+time step ``DR_FACTOR`` times smaller.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import ParameterError
+from .exact import womersley_f10
+from .simulation import Numerics, Problem
+
+__all__ = ["default_numerics", "TARGET"]
+
+TARGET = 2.0e-4
+RADIAL_CONSTANT = 0.15
+RADIAL_TARGET = 4.0e-4
+RADIAL_ALPHA_FLOOR = 13.0
+DR_FACTOR = 0.05
+FIELDS_PER_CYCLE = 8
+
+
+def _harmonics(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    f_all, a_all = [], []
+    for w in (problem.inlet, problem.outlet):
+        f, a = w.spectrum()
+        f_all.append(np.asarray(f))
+        a_all.append(np.asarray(a))
+    f = np.concatenate(f_all)
+    a = np.concatenate(a_all)
+    if a.size == 0 or a.max() == 0:
+        return np.array([1.0]), np.array([0.0])
+    keep = a > 1e-3 * a.max()
+    return f[keep], a[keep] / a.max()
+
+
+def _wavenumber(w: float, R: float, C: float, D: float, rho: float, mu: float) -> complex:
+    """κ of the exact dispersion relation κ² = 2ρω²/(R F₁₀ (C + iωD)) [1/m]."""
+    f10 = womersley_f10(R * math.sqrt(w * rho / mu) if mu > 0 else math.inf)
+    return complex(np.sqrt(2 * rho * w * w / (R * f10 * (C + 1j * w * D))))
+
+
+def _snap_step(dt_max: float, interval: float) -> float:
+    """The largest Δt <= dt_max that divides ``interval`` a whole number of times."""
+    k = max(1, math.ceil(interval / dt_max - 1e-9))
+    return interval / k
+
+
+def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-order", **given) -> Numerics:
+    """Fill in the numerics not ``given`` (keys of :class:`Numerics`) from the problem.
+
+    Parameters
+    ----------
+    problem : Problem
+    duration_s : float
+        Simulated time [s].
+    scheme : str
+        The time scheme; Douglas–Rachford needs a much smaller step.
+    **given
+        Any of ``axial_cells``, ``radial_nodes``, ``time_step_s``, ``output_interval_s``,
+        ``field_interval_s``, ``field_start_s``.
+    """
+    if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and duration_s > 0):
+        raise ParameterError("duration_s", duration_s, "a time > 0 s")
+    unknown = set(given) - {
+        "axial_cells",
+        "radial_nodes",
+        "time_step_s",
+        "output_interval_s",
+        "field_interval_s",
+        "field_start_s",
+    }
+    if unknown:
+        raise ParameterError(sorted(unknown)[0], given[sorted(unknown)[0]], "a key of [numerics]")
+    v, fl = problem.vessel, problem.fluid
+    R, L = v.radius_m, v.length_m
+    C, D = v.stiffness_pa_m, v.damping_pa_s_m
+    rho, mu = fl.density_kg_m3, fl.viscosity_pa_s
+    f, a = _harmonics(problem)
+    w = 2.0 * math.pi * f
+    # radial
+    if mu == 0:
+        nr = 9
+    else:
+        alpha = R * np.sqrt(w * rho / mu)
+        alpha_eff = np.maximum(alpha, RADIAL_ALPHA_FLOOR)  # below it the profile error stops shrinking with α
+        nr = 1 + int(math.ceil(math.sqrt(max(RADIAL_CONSTANT * float(np.max(alpha_eff * a)) / RADIAL_TARGET, 256.0))))
+        nr = min(nr, 257)
+    # axial
+    kappa = np.array([_wavenumber(wi, R, C, D, rho, mu) for wi in w])
+    zs = np.linspace(0.0, L, 33)
+    gain = np.array([max(1.0, float(np.max(np.abs(np.sin(k * zs)))) / abs(np.sin(k * L))) for k in kappa])
+    kk = np.abs(kappa)
+    err_unit = a * gain * kk**2 * np.maximum(1.0, kk * L) / 24.0  # error per Δz²
+    nz = int(math.ceil(L * math.sqrt(float(np.max(err_unit)) / TARGET)))
+    nz = min(max(16, nz + nz % 2), 4096)
+    # time
+    # CN shifts each frequency by (ωΔt)²/12, which the tube amplifies like an error in κ
+    dt_max = float(np.min(np.sqrt(12.0 * TARGET / np.maximum(a * gain * np.maximum(1.0, kk * L), 1e-12)) / w))
+    if scheme != "second-order":
+        dt_max *= DR_FACTOR
+    period = problem.period_s or duration_s
+    out = given.get("output_interval_s")
+    if out is None:
+        out = min(period / 200.0, 1.0 / (20.0 * float(np.max(f))), duration_s)
+        out = duration_s / math.ceil(duration_s / out - 1e-9)
+    dt = given.get("time_step_s")
+    if dt is None:
+        dt = _snap_step(dt_max, out)
+    elif "output_interval_s" not in given:
+        out = dt * max(1, round(out / dt))
+    f_int = given.get("field_interval_s")
+    if f_int is None:
+        f_int = dt * max(1, round(min(period, duration_s) / FIELDS_PER_CYCLE / dt))
+    f_start = given.get("field_start_s")
+    if f_start is None:
+        f_start = min(dt * math.ceil(max(0.0, duration_s - period) / dt - 1e-9), duration_s)
+    return Numerics(
+        duration_s=float(duration_s),
+        axial_cells=int(given.get("axial_cells", nz)),
+        radial_nodes=int(given.get("radial_nodes", nr)),
+        time_step_s=float(dt),
+        output_interval_s=float(out),
+        field_interval_s=float(f_int),
+        field_start_s=float(f_start),
+    )
