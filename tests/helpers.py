@@ -31,6 +31,12 @@ def smooth_start(amp_pa: float, f_hz: float = 1.0) -> FourierPressure:
     return FourierPressure(f_hz, amp_pa, (-amp_pa,), ())
 
 
+def quiet_start(amp_pa: float, f_hz: float = 1.0) -> FourierPressure:
+    """A (1 - cos 2 pi f t)^2 = A (3/2 - 2 cos + cos(2.)/2): its first three derivatives vanish
+    at t = 0, so a start from rest sends no weak singularity along the waves."""
+    return FourierPressure(f_hz, 1.5 * amp_pa, (-2.0 * amp_pa, 0.5 * amp_pa), ())
+
+
 def numerics(duration_s, nz, nr, dt, out=None, fields=None) -> Numerics:
     out = out or dt
     return Numerics(duration_s, nz, nr, dt, out, fields or duration_s, duration_s)

@@ -160,14 +160,14 @@ class PeriodicSolution:
         return out
 
     def loop_area_pa_m(self, z_m: float) -> float:
-        """∮ p dη over one period at ``z_m`` [Pa·m]: Σ_n π D_n |η̂_n|² with D_n = n ωD·(1/(nω))."""
+        """∮ p dη over one period of the fundamental at ``z_m`` [Pa·m]: Σ_n π n ω_n D |η̂_n|²."""
         C, D = self.vessel.stiffness_pa_m, self.vessel.damping_pa_s_m
         area = 0.0
         for h in self.harmonics:
             p, _, _ = self._p_hat(h, z_m)
             eta = p / (C + 1j * h.omega * D)
-            # ∮ p dη = ∫ p η̇ dt = (T/2) Re(p̂ · conj(iωη̂)) = π D |η̂|² per harmonic
-            area += math.pi * D * abs(eta) ** 2 * (h.omega / (2 * math.pi * self.f))
+            # ∮ p dη = ∫_0^T p η̇ dt = (T/2) Re(p̂ · conj(iωη̂)) = (T/2) ω² D |η̂|², T = 1/f
+            area += 0.5 / self.f * h.omega**2 * D * abs(eta) ** 2
         return area
 
     def wavelength_m(self) -> float:
