@@ -14,7 +14,7 @@ $(BIN)/.installed: pyproject.toml
 run: $(BIN)/.installed           ## every shipped experiment end to end, into runs/
 	$(BIN)/pipeline run
 
-test: $(BIN)/.installed          ## the whole test suite
+test: lint                       ## the linters and the whole test suite
 	$(BIN)/python -m pytest -q
 
 lint: $(BIN)/.installed

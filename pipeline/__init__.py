@@ -7,6 +7,6 @@ configuration and returns its arrays (SI units).
 __version__ = "0.1.0"
 
 from .config import SimulationConfig, config_from_dict, load_config  # noqa: E402
-from .simulate import simulate, write_result  # noqa: E402
+from .runs import simulate, write_result  # noqa: E402
 
 __all__ = ["__version__", "SimulationConfig", "config_from_dict", "load_config", "simulate", "write_result"]

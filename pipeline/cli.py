@@ -18,7 +18,7 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 def _simulate(config: Path, out: Path, quiet: bool) -> Path:
     from .config import load_config
-    from .simulate import simulate, write_result
+    from .runs import simulate, write_result
 
     cfg = load_config(config)
     bar = Progress(f"simulate {config.name}")

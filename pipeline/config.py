@@ -95,10 +95,14 @@ def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(label, "file", str(path), f"a readable CSV file ({exc.strerror})") from None
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
+    numbered = [
+        (i, ln) for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() and not ln.lstrip().startswith("#")
+    ]
+    if not numbered:
         raise ConfigError(path, "header", None, "a header with the columns time_s, pressure_pa")
-    rows = list(csv.reader(lines))
+    line_no, rows = zip(
+        *[(i, row) for (i, _), row in zip(numbered, csv.reader([ln for _, ln in numbered]), strict=True)], strict=True
+    )
     header = [h.strip() for h in rows[0]]
     for col in ("time_s", "pressure_pa"):
         if col not in header:
@@ -106,17 +110,21 @@ def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]
     it, ip = header.index("time_s"), header.index("pressure_pa")
     t: list[float] = []
     p: list[float] = []
-    for n, row in enumerate(rows[1:], start=2):
+    for n, row in zip(line_no[1:], rows[1:], strict=True):
         if len(row) != len(header):
-            raise ConfigError(path, f"row {n}", ",".join(row), f"{len(header)} comma-separated fields")
+            raise ConfigError(path, f"line {n}", ",".join(row), f"{len(header)} comma-separated fields")
         for col, idx, out in (("time_s", it, t), ("pressure_pa", ip, p)):
             try:
                 x = float(row[idx])
             except ValueError:
-                raise ConfigError(path, f"{col} (row {n})", row[idx], "a number") from None
+                raise ConfigError(path, f"{col} (line {n})", row[idx].strip(), "a number") from None
             if not math.isfinite(x):
-                raise ConfigError(path, f"{col} (row {n})", row[idx], "a finite number")
+                raise ConfigError(path, f"{col} (line {n})", row[idx].strip(), "a finite number")
             out.append(x)
+        if len(t) > 1 and t[-1] <= t[-2]:
+            raise ConfigError(path, f"time_s (line {n})", t[-1], f"a time after {t[-2]} s (times must increase)")
+    if len(t) < 2:
+        raise ConfigError(path, "rows", len(t), "at least two rows of time_s, pressure_pa")
     return np.array(t), np.array(p)
 
 

@@ -150,15 +150,17 @@ class TablePressure(Waveform):
             raise ParameterError(f"{source}: time_s", t.size, "at least two rows of time_s, pressure_pa")
         bad = np.nonzero(~np.isfinite(t))[0]
         if bad.size:
-            raise ParameterError(f"{source}: time_s (row {bad[0] + 1})", t[bad[0]], "a finite time in s")
+            raise ParameterError(f"{source}: time_s (row {bad[0] + 1})", float(t[bad[0]]), "a finite time in s")
         bad = np.nonzero(~np.isfinite(p))[0]
         if bad.size:
-            raise ParameterError(f"{source}: pressure_pa (row {bad[0] + 1})", p[bad[0]], "a finite pressure in Pa")
+            raise ParameterError(
+                f"{source}: pressure_pa (row {bad[0] + 1})", float(p[bad[0]]), "a finite pressure in Pa"
+            )
         steps = np.diff(t)
         bad = np.nonzero(steps <= 0)[0]
         if bad.size:
             raise ParameterError(
-                f"{source}: time_s (row {bad[0] + 2})", t[bad[0] + 1], f"times increasing past {t[bad[0]]} s"
+                f"{source}: time_s (row {bad[0] + 2})", float(t[bad[0] + 1]), f"times increasing past {t[bad[0]]} s"
             )
         self.source = source
         self.periodic = bool(periodic)
@@ -195,11 +197,11 @@ class TablePressure(Waveform):
         if self.periodic:
             return
         if self.time_s[0] > 0.0:
-            raise ParameterError(f"{self.source}: time_s (row 1)", self.time_s[0], "a first time <= 0 s")
+            raise ParameterError(f"{self.source}: time_s (row 1)", float(self.time_s[0]), "a first time <= 0 s")
         if self.time_s[-1] < t_end_s * (1 - 1e-12):
             raise ParameterError(
                 f"{self.source}: time_s (last row)",
-                self.time_s[-1],
+                float(self.time_s[-1]),
                 f"a table reaching the duration {t_end_s} s (or periodic = true)",
             )
 

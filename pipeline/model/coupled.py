@@ -153,6 +153,8 @@ class CoupledSystem:
             self.heat_rhs = SymTridiagonal(rho / dt * md - 0.5 * mu * kd, rho / dt * mo - 0.5 * mu * ko)
             self.w = self.heat.solve(m.copy())
             self.S = math.pi * float(m @ self.w)  # Q^{n+1/2} = Q* − S·G
+            # Q* = π m·(v^n + A⁻¹B v^n) = π (m + B A⁻¹ m)·v^n  (A, B symmetric)
+            self._qstar_row = math.pi * (m + self.heat_rhs.matvec(self.w))
             self.gamma = 0.5 * self.C + self.D / dt
             cond = self.S
         else:
@@ -249,8 +251,8 @@ class CoupledSystem:
     def _step_cn(self, st: CoupledState, src: StepSources) -> StepReport:
         ax, dt, C = self.axial, self.dt, self.C
         two_pi_r = 2.0 * math.pi * self.R
+        qstar = self._qstar_row @ st.vel
         vhat = self.heat.solve(self.heat_rhs.matvec(st.vel))
-        qstar = math.pi * (self.radial.load @ (st.vel + vhat))
         if src.flux_mid is not None:
             qstar += src.flux_mid
         if src.e_mid is not None:

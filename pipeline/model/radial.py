@@ -115,6 +115,17 @@ class RadialMesh:
         self.stiff = (kd[:nf].copy(), ko[: nf - 1].copy())
         self.load = ld[:nf].copy()
         self.load_full = ld
+        # coefficients of gradient_nodes and cumulative_r_integral, computed once
+        h0, h1 = r[1:-1] - r[:-2], r[2:] - r[1:-1]
+        self._g_abc = (
+            (-h1 / (h0 * (h0 + h1)))[:, None],
+            ((h1 - h0) / (h0 * h1))[:, None],
+            (h0 / (h1 * (h0 + h1)))[:, None],
+        )
+        hA, hB = r[-1] - r[-2], r[-2] - r[-3]
+        self._g_wall = (hA / (hB * (hA + hB)), -(hA + hB) / (hA * hB), (2 * hA + hB) / (hA * (hA + hB)))
+        self._int_a = (h * (2 * ra + rb) / 6.0)[:, None]
+        self._int_b = (h * (ra + 2 * rb) / 6.0)[:, None]
 
     # ---------------------------------------------------------------------------------
     def operator(self, a: float, b: float) -> TridiagonalSPD:
@@ -140,38 +151,23 @@ class RadialMesh:
         return self._mass_full_op.matvec(f_full)[: self.n_free]
 
     def gradient_nodes(self, v_full: np.ndarray) -> np.ndarray:
-        """∂v/∂r at the nodes [1/m · unit of v], second order on the smooth mesh.
+        """∂v/∂r at the nodes (rows; columns = cells) [1/m · unit of v], second order on the
+        smooth mesh.
 
         Interior nodes: derivative of the parabola through three neighbours; r = 0: zero by
         symmetry; r = R: one-sided three-point formula.
         """
-        r = self.r
+        a, b, c = self._g_abc
         g = np.empty_like(v_full)
-        h0 = r[1:-1] - r[:-2]
-        h1 = r[2:] - r[1:-1]
-        sh = (slice(None),) + (None,) * (v_full.ndim - 1)
-        a = (-h1 / (h0 * (h0 + h1)))[sh]
-        b = ((h1 - h0) / (h0 * h1))[sh]
-        c = (h0 / (h1 * (h0 + h1)))[sh]
         g[1:-1] = a * v_full[:-2] + b * v_full[1:-1] + c * v_full[2:]
         g[0] = 0.0
-        hA = r[-1] - r[-2]
-        hB = r[-2] - r[-3]
-        # one-sided parabola through r[-3], r[-2], r[-1], derivative at r[-1]
-        g[-1] = (
-            v_full[-3] * hA / (hB * (hA + hB))
-            - v_full[-2] * (hA + hB) / (hA * hB)
-            + v_full[-1] * (2 * hA + hB) / (hA * (hA + hB))
-        )
+        wa, wb, wc = self._g_wall
+        g[-1] = wa * v_full[-3] + wb * v_full[-2] + wc * v_full[-1]
         return g
 
     def cumulative_r_integral(self, w_full: np.ndarray) -> np.ndarray:
-        """I(r_i) = ∫_0^{r_i} ξ w(ξ) dξ for a P1 function w given at all nodes (exact)."""
-        r = self.r
-        sh = (slice(None),) + (None,) * (w_full.ndim - 1)
-        ra, rb, h = r[:-1][sh], r[1:][sh], self.h[sh]
-        wa, wb = w_full[:-1], w_full[1:]
-        seg = h / 6.0 * (wa * (2 * ra + rb) + wb * (ra + 2 * rb))
+        """I(r_i) = ∫_0^{r_i} ξ w(ξ) dξ for a P1 function w given at all nodes (rows; columns =
+        cells), exactly."""
         out = np.zeros_like(w_full)
-        np.cumsum(seg, axis=0, out=out[1:])
+        np.cumsum(self._int_a * w_full[:-1] + self._int_b * w_full[1:], axis=0, out=out[1:])
         return out

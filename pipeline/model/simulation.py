@@ -334,7 +334,7 @@ class Simulation:
         for _ in range(n_steps):
             t_new = (self.n + 1) * dt
             b_old, b_new = self._boundary_at_step(self.n), self._boundary_at_step(self.n + 1)
-            eta0_old = self.state0.eta.copy()
+            eta0_old = self.state0.eta.copy() if self.delta else self.state0.eta
             sysm.step(self.state0, StepSources(end_new=b_new, end_mid=0.5 * (b_old + b_new)))
             self._z0 = None
             if self.delta:
@@ -405,35 +405,57 @@ class Simulation:
         out["vz"] = vz
         return out
 
-    def _probe_row(self, obs: dict[str, np.ndarray]) -> tuple[list[float], np.ndarray, np.ndarray]:
-        j = self.axial.mid
+    def observe_probes(self) -> tuple[list[float], np.ndarray, np.ndarray]:
+        """The probe row (:data:`PROBE_COLUMNS`) and the mid-tube profiles v_z(r), v_r(r).
+
+        Only the two cells around z = L/2 are expanded to profiles, so this is cheap enough to
+        call at every output time.
+        """
+        sysm, ax, rad = self.system, self.axial, self.radial
+        j = ax.mid
         R = self.problem.vessel.radius_m
-        flow = obs["flow"]
-
-        def mid_cells(a):
-            return 0.5 * (a[..., j - 1] + a[..., j])
-
-        vz_mid = mid_cells(obs["vz"])
-        vr_mid = obs["vr"][:, j - 1]
+        two = slice(j - 1, j + 1)
+        st0 = self.state0
+        q00 = sysm.flow(st0.vel)
+        vol_j = ax.volume[j]
+        deta0 = (q00[j - 1] - q00[j]) / (2 * math.pi * R * vol_j)
+        p = sysm.C * st0.eta[j] + sysm.D * deta0
+        vz = rad.full(st0.vel[:, two])
+        vr = radial_velocity_nodes(rad, ax, vz, np.array([deta0]))[:, 0]
+        eta01 = 0.0
+        q01 = np.zeros_like(q00)
+        q10 = np.zeros_like(q00)
+        if self.delta:
+            st1 = self.state1
+            q01 = sysm.flow(st1.vel) + math.pi * R * R * self._g
+            deta1 = (q01[j - 1] - q01[j]) / (2 * math.pi * R * vol_j) - st0.eta[j] * deta0 / R
+            p += sysm.C * st1.eta[j] + sysm.D * deta1 + self._q[j]
+            eta01 = st1.eta[j]
+            vz = vz + rad.full(st1.vel[:, two]) + self._g[None, two]
+        if self.epsilon:
+            q10 = sysm.flow(self.v10)
+            vz = vz + rad.full(self.v10[:, two])
+        flow = q00 + q01 + q10
         b = self._boundary_at_step(self.n)
+        eta = st0.eta[j] + eta01
         row = [
             self.t,
-            obs["eta"][j],
-            2.0 * (R + obs["eta"][j]),
+            eta,
+            2.0 * (R + eta),
             b[0],
-            obs["pressure"][j],
+            p,
             b[1],
             1.5 * flow[0] - 0.5 * flow[1],
-            mid_cells(flow),
+            0.5 * (flow[j - 1] + flow[j]),
             1.5 * flow[-1] - 0.5 * flow[-2],
-            vz_mid[0],
-            obs["eta00"][j],
-            obs["eta01"][j],
-            mid_cells(obs["flow00"]),
-            mid_cells(obs["flow01"]),
-            mid_cells(obs["flow10"]),
+            0.5 * (vz[0, 0] + vz[0, 1]),
+            st0.eta[j],
+            eta01,
+            0.5 * (q00[j - 1] + q00[j]),
+            0.5 * (q01[j - 1] + q01[j]),
+            0.5 * (q10[j - 1] + q10[j]),
         ]
-        return row, vz_mid, vr_mid
+        return row, 0.5 * (vz[:, 0] + vz[:, 1]), vr
 
     def run(self, progress: Callable[[float], None] | None = None) -> SimulationResult:
         """Run the whole duration and collect the outputs.
@@ -465,10 +487,8 @@ class Simulation:
         tick = max(1, n_steps // 100)
 
         def record(k: int) -> None:
-            obs = None
             if k % every == 0:
-                obs = self.observe()
-                row, vzm, vrm = self._probe_row(obs)
+                row, vzm, vrm = self.observe_probes()
                 i = k // every
                 probes[i] = row
                 vz_mid[i], vr_mid[i] = vzm, vrm
@@ -478,7 +498,7 @@ class Simulation:
                         "check the parameters and try a smaller time_step_s"
                     )
             if k in f_set:
-                obs = obs if obs is not None else self.observe()
+                obs = self.observe()
                 i = f_set[k]
                 f_time[i] = self.t
                 f_eta[i] = obs["eta"]
@@ -490,10 +510,12 @@ class Simulation:
                 f_vr[i][:, -1] = 2 * vr[:, -1] - vr[:, -2] if vr.shape[1] > 1 else vr[:, -1]
 
         record(0)
-        for k in self.advance(n_steps):
-            record(k)
-            if progress is not None and k % tick == 0:
-                progress(k / n_steps)
+        # overflow is caught by the finiteness check at the next output, with a clear message
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in self.advance(n_steps):
+                record(k)
+                if progress is not None and k % tick == 0:
+                    progress(k / n_steps)
         if not np.all(np.isfinite(self.state0.eta)):
             raise SimulationError(f"the solution became non-finite before t = {self.t:.6g} s")
         return SimulationResult(

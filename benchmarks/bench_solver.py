@@ -1,0 +1,84 @@
+"""Speed against accuracy of the solver, and the memory of a long run (not a test).
+
+1. The latex tube of Table 4.1 driven by a 1 Hz pressure (4 kPa sin at the inlet, 2 kPa at
+   the outlet), started from the exact periodic state and run for ten cycles: CPU time per
+   cardiac cycle (one core) against the error in eta at mid-tube over the last cycle,
+   relative to its amplitude; zeroth order, and with both corrections.
+2. Peak memory of the shipped latex-tube simulation run for 120 s at default numerics (in a
+   fresh process, so the figure is that run's own).
+
+Run: ``python benchmarks/bench_solver.py`` (``make bench``).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from helpers import exact_for, fluid, sine, start_from_exact, vessel  # noqa: E402
+
+from pipeline.model import ModelOptions, Numerics, Problem, Simulation  # noqa: E402
+
+CYCLES = 10
+
+
+def one(nz: int, nr: int, steps_per_cycle: int, corrections=(), out_every: int = 1):
+    pr = Problem(vessel(), fluid(), sine(4000.0), sine(2000.0))
+    ex = exact_for(pr)
+    dt = 1.0 / steps_per_cycle
+    num = Numerics(float(CYCLES), nz, nr, dt, dt * out_every, float(CYCLES), float(CYCLES))
+    sim = Simulation(pr, num, ModelOptions(tuple(corrections)))
+    start_from_exact(sim, ex)
+    t0 = time.process_time()
+    res = sim.run()
+    cpu = time.process_time() - t0
+    sel = res.time_s >= CYCLES - 1 - 1e-9
+    e = ex.at(0.17, res.time_s[sel])["eta_m"]
+    err = np.abs(res.probes["eta00_mid_m"][sel] - e).max() / np.abs(e).max()
+    return cpu / CYCLES, err
+
+
+def speed_table() -> None:
+    print("latex tube, 1 Hz; CPU time per cardiac cycle vs relative error of eta at mid-tube")
+    print(
+        f"{'axial':>6} {'radial':>6} {'steps/cycle':>11} {'ms/cycle (0th)':>15} {'error (0th)':>12}"
+        f" {'ms/cycle (+delta+eps)':>22}"
+    )
+    for nz, nr, spc in [(8, 9, 50), (8, 17, 100), (16, 17, 100), (16, 33, 200), (16, 33, 400), (32, 65, 800)]:
+        t0, e0 = one(nz, nr, spc, out_every=max(1, spc // 100))
+        t1, _ = one(nz, nr, spc, ("delta", "epsilon"), out_every=max(1, spc // 100))
+        print(f"{nz:6d} {nr:6d} {spc:11d} {1e3 * t0:15.2f} {e0:12.2e} {1e3 * t1:22.2f}")
+
+
+def memory_120s() -> None:
+    code = (
+        "import resource, pipeline\n"
+        "from pipeline.config import load_config\n"
+        "import dataclasses\n"
+        f"cfg = load_config({str(ROOT / 'experiments/simulations/texas-heart-latex-tube.toml')!r})\n"
+        "from pipeline.model.resolution import default_numerics\n"
+        "num = default_numerics(cfg.problem, 120.0)\n"
+        "cfg = dataclasses.replace(cfg, numerics=num)\n"
+        "import time; t = time.perf_counter(); res = pipeline.simulate(cfg); el = time.perf_counter() - t\n"
+        "print(res.steps, num.axial_cells, num.radial_nodes, num.time_step_s, el,"
+        " resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT).stdout
+    steps, nz, nr, dt, el, mb = out.split()
+    print(
+        f"120 s latex-tube run (both corrections, defaults {nz} x {nr}, dt = {float(dt):.3g} s, {steps} steps): "
+        f"{float(el):.1f} s wall, peak RSS {float(mb):.0f} MB"
+    )
+
+
+if __name__ == "__main__":
+    speed_table()
+    memory_120s()

@@ -1,0 +1,189 @@
+"""The command line contract: files written, runs repeatable, bad input refused cleanly."""
+
+import csv
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline import cli
+from pipeline.atomic import atomic_directory
+from pipeline.progress import Progress
+
+BASE = """
+[vessel]
+radius_m = 0.011
+length_m = 0.34
+wall_thickness_m = 0.0009
+young_modulus_pa = 1.0587e6
+wall_viscosity_pa_s = 100.0
+[fluid]
+viscosity_pa_s = 3.5e-3
+[inlet]
+kind = "fourier"
+frequency_hz = 1.0
+mean_pa = 2000.0
+cos_pa = [-2000.0]
+[outlet]
+kind = "table"
+file = "outlet.csv"
+periodic = true
+[numerics]
+duration_s = 0.5
+"""
+
+TABLE = "# synthetic test table\ntime_s,pressure_pa\n0.0,0.0\n0.25,1500.0\n0.5,2500.0\n0.75,1200.0\n1.0,0.0\n"
+
+
+def _write(tmp_path: Path, text: str = BASE, table: str = TABLE) -> Path:
+    (tmp_path / "outlet.csv").write_text(table)
+    cfg = tmp_path / "sim.toml"
+    cfg.write_text(text)
+    return cfg
+
+
+def test_simulate_writes_the_contract_files(tmp_path):
+    cfg = _write(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    with open(out / "probes.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    for col in ("time_s", "eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s"):
+        assert col in rows[0]
+    assert float(rows[0]["time_s"]) == 0.0
+    times = [float(r["time_s"]) for r in rows]
+    assert times[-1] == pytest.approx(0.5)
+    prof = np.loadtxt(out / "profiles_mid.csv", delimiter=",", skiprows=1)
+    assert set(np.unique(prof[:, 0])) == set(np.round(times, 12)) or len(np.unique(prof[:, 0])) == len(times)
+    r0 = prof[prof[:, 0] == prof[-1, 0], 1]
+    assert r0[0] == 0.0 and r0[-1] == pytest.approx(0.011)
+    fields = np.load(out / "fields.npz")
+    assert fields["eta_m"].shape[1] == fields["z_m"].size
+    assert (out / "outlet.csv").exists() and (out / "summary.json").exists()
+
+
+def test_resolved_configuration_repeats_the_run(tmp_path):
+    cfg = _write(tmp_path)
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert cli.main(["simulate", str(cfg), "--out", str(a), "--quiet"]) == 0
+    assert cli.main(["simulate", str(a / "config.resolved.toml"), "--out", str(b), "--quiet"]) == 0
+    assert (a / "probes.csv").read_bytes() == (b / "probes.csv").read_bytes()
+    assert (a / "profiles_mid.csv").read_bytes() == (b / "profiles_mid.csv").read_bytes()
+
+
+BAD = [
+    # (replace this, by this, text expected in the one-line error)
+    ("radius_m = 0.011", "radius_m = -0.011", "[vessel] radius_m = -0.011"),
+    ("wall_viscosity_pa_s = 100.0", "wall_viscosity_pa_s = 100.0\npoisson_ratio = 0.7", "poisson_ratio = 0.7"),
+    ("viscosity_pa_s = 3.5e-3", "viscosity_pa_s = -1e-3", "[fluid] viscosity_pa_s"),
+    ("young_modulus_pa = 1.0587e6", "young_modulus_pa = 1.0587e6\nyoungs_modulus = 3", "[vessel] youngs_modulus"),
+    ("duration_s = 0.5", "duration_s = 0.5\ntime_step_s = 0.3", "duration_s = 0.5"),
+    ("duration_s = 0.5", "duration_s = 0.5\noutput_interval_s = 1.0", "output_interval_s = 1.0"),
+    ("duration_s = 0.5", "time_step_s = 1e-3", "duration_s missing"),
+    ("[fluid]", "[fluids]", "[fluids]"),
+    ('kind = "fourier"', 'kind = "sine"', "[inlet] kind = 'sine'"),
+    ('file = "outlet.csv"', 'file = "nothere.csv"', "nothere.csv"),
+    ("radius_m = 0.011", "radius_m = ", "valid TOML"),
+    ("radius_m = 0.011", 'radius_m = "big"', "[vessel] radius_m = 'big'"),
+    ("duration_s = 0.5", "duration_s = 0.5\naxial_elements = 15", "axial_elements = 15"),
+    ("mean_pa = 2000.0", "mean_pa = nan", "mean_pa"),
+]
+
+
+@pytest.mark.parametrize("old,new,message", BAD)
+def test_bad_configuration_gives_one_line_and_exit_2(tmp_path, capsys, old, new, message):
+    cfg = _write(tmp_path, BASE.replace(old, new, 1))
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(cfg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    assert message in err, err
+    assert str(cfg) in err or "csv" in err
+    assert not out.exists()
+    assert not list(tmp_path.glob(".out.tmp-*"))
+
+
+TABLE_BAD = [
+    ("time_s,pressure_pa\n0.0,0\n0.5,1\n0.4,2\n1.0,0\n", "time_s (line 4) = 0.4"),
+    ("# comment\ntime_s,pressure_pa\n0.0,0\n0.5,nan\n1.0,0\n", "pressure_pa (line 4) = 'nan'"),
+    ("time,pressure_pa\n0.0,0\n1.0,0\n", "column time_s"),
+    ("time_s,pressure_pa\n0.0,0\n0.5\n1.0,0\n", "line 3"),
+    ("time_s,pressure_pa\n0.0,0\n0.5,abc\n1.0,0\n", "'abc'"),
+]
+
+
+@pytest.mark.parametrize("table,message", TABLE_BAD)
+def test_bad_table_names_file_row_and_value(tmp_path, capsys, table, message):
+    cfg = _write(tmp_path, table=table)
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "outlet.csv" in err and message in err, err
+
+
+def test_non_periodic_table_too_short_for_the_run(tmp_path, capsys):
+    cfg = _write(
+        tmp_path, BASE.replace("periodic = true", "periodic = false").replace("duration_s = 0.5", "duration_s = 2.0")
+    )
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    assert "duration" in capsys.readouterr().err
+
+
+def test_failed_run_keeps_the_earlier_result(tmp_path, capsys):
+    cfg = _write(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    before = (out / "probes.csv").read_bytes()
+    # a solution that turns non-finite: pressures so large that eta00^2 overflows
+    huge = "time_s,pressure_pa\n0.0,0\n0.5,1e200\n1.0,0\n"
+    cfg2 = tmp_path / "b"
+    cfg2.mkdir()
+    bad = _write(cfg2, table=huge)
+    assert cli.main(["simulate", str(bad), "--out", str(out)]) == 2
+    assert "non-finite" in capsys.readouterr().err
+    assert (out / "probes.csv").read_bytes() == before
+
+
+def test_interrupted_run_leaves_nothing(tmp_path, monkeypatch, capsys):
+    cfg = _write(tmp_path)
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("pipeline.runs.Simulation.run", interrupt)
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 130
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(RuntimeError):
+        with atomic_directory(tmp_path / "d") as d:
+            (d / "half.csv").write_text("x")
+            raise RuntimeError("boom")
+    assert not (tmp_path / "d").exists() and not list(tmp_path.glob(".d.tmp-*"))
+
+
+def test_progress_only_on_a_terminal():
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    quiet, tty = io.StringIO(), Tty()
+    for stream in (quiet, tty):
+        p = Progress("x", stream=stream, min_seconds=0.0)
+        p(0.5)
+        p.close()
+    assert quiet.getvalue() == ""
+    assert "50.0%" in tty.getvalue()
+
+
+def test_module_entry_point_runs_and_stays_quiet_off_a_terminal(tmp_path):
+    cfg = _write(tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pipeline", "simulate", str(cfg), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    assert "steps" in proc.stdout
