@@ -46,6 +46,8 @@ EXPECTED = {("second-order", "t"): 2.0, ("douglas-rachford", "t"): 1.0}
 @pytest.mark.parametrize("wall", [0.0, 1.0e3])
 def test_observed_order(scheme, direction, wall):
     levels, build = STUDIES[direction]
+    if (scheme, direction) == ("douglas-rachford", "t"):
+        levels = [lv / 4 for lv in levels]  # first order is asymptotic only below ~1 ms here
     pr = _problem(wall)
     out = []
     for lv in levels:
