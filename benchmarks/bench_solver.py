@@ -58,6 +58,23 @@ def speed_table() -> None:
         print(f"{nz:6d} {nr:6d} {spc:11d} {1e3 * t0:15.2f} {e0:12.2e} {1e3 * t1:22.2f}")
 
 
+def step_cost_scaling() -> None:
+    """Time per step against the number of unknowns: the cost must grow linearly."""
+    print("cost of one step (zeroth order, no output) against axial x radial unknowns")
+    pr = Problem(vessel(), fluid(), sine(4000.0), sine(2000.0))
+    for nz, nr in [(64, 33), (128, 65), (256, 129), (512, 257)]:
+        num = Numerics(0.2, nz, nr, 1e-3, 0.2, 0.2, 0.2)
+        sim = Simulation(pr, num, ModelOptions(()))
+        t0 = time.process_time()
+        for _ in sim.advance(200):
+            pass
+        us = 1e6 * (time.process_time() - t0) / 200
+        print(
+            f"  {nz:4d} x {nr:4d} = {nz * (nr - 1):7d} unknowns: {us:8.1f} us/step,"
+            f" {1e3 * us / (nz * (nr - 1)):.1f} ns/unknown"
+        )
+
+
 def memory_120s() -> None:
     code = (
         "import resource, pipeline\n"
@@ -81,4 +98,5 @@ def memory_120s() -> None:
 
 if __name__ == "__main__":
     speed_table()
+    step_cost_scaling()
     memory_120s()
