@@ -1,0 +1,127 @@
+"""Error metrics and loop measures: pure functions on arrays (SI in, SI out).
+
+Definitions (``ref`` is the measurement or reference, ``x`` the simulation, sampled at the
+same times):
+
+* relative L2 error  ‖x − ref‖₂ / ‖ref‖₂                      [-]
+* RMS error          sqrt(mean((x − ref)²))                     [unit of x]
+* maximum error      max |x − ref|                             [unit of x]
+* peak error         max x − max ref, and the time between the two maxima [unit, s]
+* phase lag          the time shift τ maximising the circular cross-correlation of the
+                     two (mean-removed) periodic signals, refined by a parabola through the
+                     peak; positive when ``x`` lags ``ref``                          [s]
+* loop area          ∮ y dx by the shoelace formula over a closed loop        [unit x · unit y]
+* Armentano moduli   the least-squares fit p = p₀ + E_D (D − D̄) + η_D dD/dt of a pressure–
+                     diameter loop: E_D [Pa/m] is the elastic and η_D [Pa·s/m] the viscous
+                     coefficient, η_D being the ∂D/∂t coefficient that closes the loop onto a
+                     line (Armentano et al. 1995)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "relative_l2",
+    "rms_error",
+    "max_error",
+    "peak_error",
+    "phase_lag_s",
+    "loop_area",
+    "armentano_moduli",
+]
+
+
+def _pair(x, ref):
+    a = np.asarray(x, dtype=float)
+    b = np.asarray(ref, dtype=float)
+    if a.shape != b.shape or a.ndim != 1 or a.size == 0:
+        raise ValueError(f"expected two 1-D series of equal length, got {a.shape} and {b.shape}")
+    return a, b
+
+
+def relative_l2(x, ref) -> float:
+    """‖x − ref‖₂ / ‖ref‖₂ [-]."""
+    a, b = _pair(x, ref)
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+def rms_error(x, ref) -> float:
+    """Root-mean-square difference [unit of x]."""
+    a, b = _pair(x, ref)
+    return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def max_error(x, ref) -> float:
+    """Largest absolute difference [unit of x]."""
+    a, b = _pair(x, ref)
+    return float(np.max(np.abs(a - b)))
+
+
+def peak_error(t_s, x, ref) -> tuple[float, float]:
+    """(max x − max ref [unit of x], time of max x − time of max ref [s])."""
+    a, b = _pair(x, ref)
+    t = np.asarray(t_s, dtype=float)
+    i, j = int(np.argmax(a)), int(np.argmax(b))
+    return float(a[i] - b[j]), float(t[i] - t[j])
+
+
+def phase_lag_s(t_s, x, ref) -> float:
+    """Lag of ``x`` behind ``ref`` [s] for signals sampled uniformly over whole periods.
+
+    The circular cross-correlation c(k) = Σ_n x̃[n+k] r̃[n] (tildes: mean removed) is
+    maximised over the shift k and refined to sub-sample accuracy by a parabola through the
+    peak and its neighbours.
+    """
+    a, b = _pair(x, ref)
+    t = np.asarray(t_s, dtype=float)
+    dt = float(np.mean(np.diff(t)))
+    a = a - a.mean()
+    b = b - b.mean()
+    c = np.fft.irfft(np.fft.rfft(a) * np.conj(np.fft.rfft(b)), n=a.size)
+    k = int(np.argmax(c))
+    cm, c0, cp = c[k - 1], c[k], c[(k + 1) % a.size]
+    denom = cm - 2 * c0 + cp
+    frac = 0.5 * (cm - cp) / denom if denom != 0 else 0.0
+    lag = (k + frac) * dt
+    period = a.size * dt
+    if lag > period / 2:
+        lag -= period
+    return float(lag)
+
+
+def loop_area(x, y) -> float:
+    """Area enclosed by the closed curve (x_i, y_i) [unit x · unit y] (shoelace; ≥ 0).
+
+    The curve is closed implicitly (the last point joins the first); pass one period.
+    """
+    a, b = _pair(x, y)
+    return float(0.5 * abs(np.sum(a * np.roll(b, -1) - np.roll(a, -1) * b)))
+
+
+def armentano_moduli(t_s, diameter_m, pressure_pa) -> dict[str, float]:
+    """Elastic and viscous coefficients of a pressure–diameter loop (Armentano's method).
+
+    Fits p = p₀ + E_D (D − D̄) + η_D dD/dt by least squares, dD/dt from central differences
+    (periodic wrap for a whole period).
+
+    Returns
+    -------
+    dict
+        ``elastic_pa_m`` E_D [Pa/m], ``viscous_pa_s_m`` η_D [Pa·s/m], ``offset_pa`` p₀ [Pa]
+        and ``residual_pa`` (RMS of the fit) [Pa]. For the reduced model's wall,
+        p − p_ref = C0 η + D0 ∂η/∂t with D = 2(R + η), so E_D = C0/2 and η_D = D0/2.
+    """
+    t = np.asarray(t_s, dtype=float)
+    d, p = _pair(diameter_m, pressure_pa)
+    dt = float(np.mean(np.diff(t)))
+    ddt = (np.roll(d, -1) - np.roll(d, 1)) / (2 * dt)
+    a = np.column_stack([np.ones_like(d), d - d.mean(), ddt])
+    coef, *_ = np.linalg.lstsq(a, p, rcond=None)
+    res = p - a @ coef
+    return {
+        "offset_pa": float(coef[0]),
+        "elastic_pa_m": float(coef[1]),
+        "viscous_pa_s_m": float(coef[2]),
+        "residual_pa": float(np.sqrt(np.mean(res**2))),
+    }
