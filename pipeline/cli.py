@@ -57,6 +57,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_dataset_checksums(args: argparse.Namespace) -> int:
+    """Refresh the SHA-256 checksums of a dataset's manifest after a deliberate edit."""
+    from .datasets import DATASETS_DIR, update_checksums
+
+    for rel, digest in update_checksums(args.name, Path(args.root) if args.root else DATASETS_DIR).items():
+        print(f"{args.name}/{rel}: {digest}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pipeline", description=__doc__)
     p.add_argument("--version", action="version", version=f"pipeline {__version__}")
@@ -72,6 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--runs", default="runs", help="output folder (default: runs)")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=cmd_run)
+    d = sub.add_parser("dataset-checksums", help="rewrite a dataset manifest's checksums after editing its files")
+    d.add_argument("name", help="dataset folder name under datasets/")
+    d.add_argument("--root", default=None, help="datasets folder (default: the project's datasets/)")
+    d.set_defaults(func=cmd_dataset_checksums)
     return p
 
 

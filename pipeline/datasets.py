@@ -1,0 +1,228 @@
+"""Datasets: a folder per source under ``datasets/`` with a ``manifest.toml``, its CSV files
+and their SHA-256 checksums, loaded into tidy pandas frames in SI units.
+
+Manifest::
+
+    [dataset]
+    name = "..."                 # the folder name
+    citation = "..."             # full reference
+    doi = "..."                  # where one exists ("" otherwise)
+    description = "..."
+
+    [[files]]
+    path = "reported.csv"        # inside the dataset folder
+    sha256 = "..."               # verified on every load
+    description = "..."
+    [files.columns.<name>]       # one table per CSV column
+    quantity = "..."
+    unit = "Pa" | "row"          # "row": the row's own `unit` column gives it
+    kind = "measured" | "reported" | "digitised" | "reconstructed" | "row"
+    source = "..."               # table / figure / page (or "row": a `source` column)
+    recipe = "..."               # required when kind = "reconstructed"
+
+Two layouts: *facts* files (columns ``quantity, value, unit, kind, uncertainty, source``,
+one reported number per row, ``note`` optional) and *series* files (one quantity per column,
+e.g. ``time_s, pressure_inlet_pa``). Loaders convert units at the edge (``pipeline.units``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from .errors import MISSING, ConfigError
+from .units import UNITS, to_si
+
+__all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS"]
+
+DATASETS_DIR = Path(__file__).resolve().parent.parent / "datasets"
+KINDS = ("measured", "reported", "digitised", "reconstructed")
+FACT_COLUMNS = ("quantity", "value", "unit", "kind", "uncertainty", "source")
+
+
+@dataclass
+class Dataset:
+    """A loaded dataset.
+
+    Attributes
+    ----------
+    name : str
+    citation, doi, description : str
+    facts : DataFrame
+        Columns ``quantity, value, unit, kind, uncertainty, source, note, file`` with value
+        and uncertainty in SI and unit the SI unit.
+    series : dict of str -> DataFrame
+        Series files by file name, columns in SI (renamed to their canonical names).
+    checksums : dict of str -> str
+        SHA-256 of every file, as verified.
+    """
+
+    name: str
+    citation: str
+    doi: str
+    description: str
+    facts: pd.DataFrame
+    series: dict[str, pd.DataFrame] = field(default_factory=dict)
+    checksums: dict[str, str] = field(default_factory=dict)
+
+    def fact(self, quantity: str) -> float:
+        """The SI value of a reported quantity; KeyError if absent."""
+        rows = self.facts[self.facts["quantity"] == quantity]
+        if rows.empty:
+            raise KeyError(f"{self.name}: no quantity {quantity!r}")
+        return float(rows["value"].iloc[0])
+
+
+def _inside(root: Path, path: Path, file: Path, fld: str) -> Path:
+    p = path.resolve()
+    if not p.is_relative_to(root.resolve()):
+        raise ConfigError(file, fld, str(path), f"a path inside {root}")
+    return p
+
+
+def _unit(file, fld, unit) -> None:
+    if unit not in UNITS and unit != "row":
+        raise ConfigError(file, fld, unit, f'a known unit ({", ".join(UNITS)}) or "row"')
+
+
+def _kind(file, fld, kind) -> None:
+    if kind not in KINDS and kind != "row":
+        raise ConfigError(file, fld, kind, f'one of {list(KINDS)} or "row"')
+
+
+def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
+    out = []
+    for i, row in frame.iterrows():
+        line = int(i) + 2  # header is line 1
+        unit = str(row["unit"]).strip()
+        if unit not in UNITS:
+            raise ConfigError(csv_path, f"unit (line {line})", unit, f"a known unit ({', '.join(UNITS)})")
+        kind = str(row["kind"]).strip()
+        if kind not in KINDS:
+            raise ConfigError(csv_path, f"kind (line {line})", kind, f"one of {list(KINDS)}")
+        try:
+            value = float(row["value"])
+        except (TypeError, ValueError):
+            raise ConfigError(csv_path, f"value (line {line})", row["value"], "a number") from None
+        if not math.isfinite(value):
+            raise ConfigError(csv_path, f"value (line {line})", row["value"], "a finite number")
+        unc = row["uncertainty"]
+        unc_v = float(unc) if pd.notna(unc) and str(unc).strip() != "" else math.nan
+        if not str(row["source"]).strip() or pd.isna(row["source"]):
+            raise ConfigError(csv_path, f"source (line {line})", row["source"], "the table/figure/page it comes from")
+        v_si, u_si = to_si(value, unit)
+        out.append(
+            {
+                "quantity": str(row["quantity"]).strip(),
+                "value": v_si,
+                "unit": u_si,
+                "kind": kind,
+                "uncertainty": to_si(unc_v, unit)[0],
+                "source": str(row["source"]).strip(),
+                "note": "" if "note" not in row or pd.isna(row.get("note")) else str(row["note"]),
+                "as_reported": f"{row['value']} {unit}",
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
+    """Load ``root/name`` (manifest, checksums, units, kinds), or raise :class:`ConfigError`."""
+    root = Path(root)
+    folder = _inside(root, root / name, root, "dataset")
+    manifest = folder / "manifest.toml"
+    try:
+        data = tomllib.loads(manifest.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(manifest, "file", str(manifest), "a dataset folder with a manifest.toml") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(manifest, "syntax", str(exc), "valid TOML") from None
+    head = data.get("dataset", {})
+    for key in ("name", "citation", "description"):
+        if not isinstance(head.get(key), str) or not head.get(key):
+            raise ConfigError(manifest, f"[dataset] {key}", head.get(key, MISSING), "a non-empty string")
+    facts, series, sums = [], {}, {}
+    files = data.get("files", [])
+    if not files:
+        raise ConfigError(manifest, "[[files]]", MISSING, "at least one file")
+    for n, spec in enumerate(files):
+        where = f"[[files]] #{n + 1}"
+        rel = spec.get("path")
+        if not isinstance(rel, str):
+            raise ConfigError(manifest, f"{where} path", rel if rel is not None else MISSING, "a file name")
+        path = _inside(folder, folder / rel, manifest, f"{where} path")
+        if not path.exists():
+            raise ConfigError(manifest, f"{where} path", rel, "an existing file in the dataset folder")
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if spec.get("sha256") != digest:
+            raise ConfigError(
+                manifest, f"{where} sha256", spec.get("sha256", MISSING), f"{digest} (the file's checksum)"
+            )
+        sums[rel] = digest
+        cols = spec.get("columns", {})
+        frame = pd.read_csv(path, comment="#", skipinitialspace=True)
+        for col in frame.columns:
+            if col not in cols:
+                raise ConfigError(
+                    manifest, f"{where} columns.{col}", MISSING, f"a description of column {col} of {rel}"
+                )
+        for col, meta in cols.items():
+            fld = f"{where} columns.{col}"
+            if col not in frame.columns:
+                raise ConfigError(
+                    path, f"column {col}", MISSING, f"the column the manifest describes (found {list(frame.columns)})"
+                )
+            for key in ("quantity", "unit", "kind", "source"):
+                if key not in meta:
+                    raise ConfigError(manifest, f"{fld}.{key}", MISSING, f"the column's {key}")
+            _unit(manifest, f"{fld}.unit", meta["unit"])
+            _kind(manifest, f"{fld}.kind", meta["kind"])
+            if meta["kind"] == "reconstructed" and not meta.get("recipe"):
+                raise ConfigError(manifest, f"{fld}.recipe", MISSING, "the recipe of a reconstructed column")
+        if set(FACT_COLUMNS) <= set(frame.columns):
+            f = _facts(path, frame)
+            f["file"] = rel
+            facts.append(f)
+        else:
+            renamed = {}
+            for col, meta in cols.items():
+                if meta["unit"] == "row":
+                    raise ConfigError(
+                        manifest, f"{where} columns.{col}.unit", "row", "a unit (series files have no unit column)"
+                    )
+                factor, _ = UNITS[meta["unit"]]
+                renamed[meta.get("canonical", col)] = frame[col].astype(float) * factor
+            series[rel] = pd.DataFrame(renamed)
+    all_facts = pd.concat(facts, ignore_index=True) if facts else pd.DataFrame(columns=[*FACT_COLUMNS, "note", "file"])
+    return Dataset(head["name"], head["citation"], head.get("doi", ""), head["description"], all_facts, series, sums)
+
+
+def update_checksums(name: str, root: Path | str = DATASETS_DIR) -> dict[str, str]:
+    """Rewrite the ``sha256`` of every file of a dataset's manifest (after a deliberate edit).
+
+    Returns the new checksums by file. The manifest is rewritten in place; nothing else is
+    touched.
+    """
+    import re
+
+    root = Path(root)
+    folder = _inside(root, root / name, root, "dataset")
+    manifest = folder / "manifest.toml"
+    text = manifest.read_text(encoding="utf-8")
+    data = tomllib.loads(text)
+    sums = {}
+    for spec in data.get("files", []):
+        rel = spec["path"]
+        digest = hashlib.sha256(_inside(folder, folder / rel, manifest, "path").read_bytes()).hexdigest()
+        pattern = re.compile(r'(path = "' + re.escape(rel) + r'"\s*\nsha256 = ")[0-9a-f]*(")')
+        text, n = pattern.subn(r"\g<1>" + digest + r"\g<2>", text)
+        if n != 1:
+            raise ConfigError(manifest, f"[[files]] {rel}", MISSING, 'a "sha256 = ..." line right after its path')
+        sums[rel] = digest
+    manifest.write_text(text, encoding="utf-8")
+    return sums

@@ -1,0 +1,42 @@
+"""Units met at the edges (data files, display), converted to SI once, on loading.
+
+``to_si(value, unit)`` returns (value in SI, SI unit). Unknown units are an error: a unit this
+table does not hold is never guessed.
+"""
+
+from __future__ import annotations
+
+__all__ = ["UNITS", "to_si", "MMHG_PA"]
+
+MMHG_PA = 133.322387415  # 1 mmHg [Pa] (conventional millimetre of mercury)
+
+#: unit -> (factor to SI, SI unit)
+UNITS: dict[str, tuple[float, str]] = {
+    "-": (1.0, "-"),
+    "m": (1.0, "m"),
+    "cm": (1e-2, "m"),
+    "mm": (1e-3, "m"),
+    "s": (1.0, "s"),
+    "ms": (1e-3, "s"),
+    "Hz": (1.0, "Hz"),
+    "Pa": (1.0, "Pa"),
+    "kPa": (1e3, "Pa"),
+    "mmHg": (MMHG_PA, "Pa"),
+    "dyn/cm^2": (0.1, "Pa"),
+    "Pa*s": (1.0, "Pa*s"),
+    "dyn*s/cm^2": (0.1, "Pa*s"),
+    "Pa*s/m": (1.0, "Pa*s/m"),
+    "kg/m^3": (1.0, "kg/m^3"),
+    "g/cm^3": (1e3, "kg/m^3"),
+    "m/s": (1.0, "m/s"),
+    "cm/s": (1e-2, "m/s"),
+    "m^3/s": (1.0, "m^3/s"),
+    "ml/s": (1e-6, "m^3/s"),
+    "l/min": (1e-3 / 60.0, "m^3/s"),
+}
+
+
+def to_si(value: float, unit: str) -> tuple[float, str]:
+    """Convert ``value`` in ``unit`` to SI; raise KeyError for an unknown unit."""
+    factor, si = UNITS[unit]
+    return value * factor, si

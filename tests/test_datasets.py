@@ -1,0 +1,121 @@
+"""Datasets: manifests, checksums, units at the edge, kinds, and clear errors."""
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from pipeline.datasets import DATASETS_DIR, KINDS, load_dataset
+from pipeline.errors import ConfigError
+from pipeline.units import MMHG_PA, to_si
+
+SHIPPED = ["texas-heart-mock-loop", "armentano-canine-aorta", "armentano-human-femoral"]
+TESTDATA = Path(__file__).parent / "data"
+
+
+def test_unit_conversions():
+    assert to_si(84, "mmHg") == (pytest.approx(84 * 133.322387415), "Pa")
+    assert to_si(3.8e4, "dyn*s/cm^2") == (pytest.approx(3.8e3), "Pa*s")
+    assert to_si(2.22, "cm") == (pytest.approx(0.0222), "m")
+    assert to_si(6.25, "mm") == (pytest.approx(0.00625), "m")
+    assert to_si(10, "dyn/cm^2") == (pytest.approx(1.0), "Pa")
+    with pytest.raises(KeyError):
+        to_si(1.0, "furlong")
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_datasets_load_with_provenance(name):
+    d = load_dataset(name)
+    assert d.citation and d.description
+    assert set(d.facts["kind"]) <= set(KINDS)
+    assert (d.facts["source"].str.len() > 0).all()
+    assert len(d.checksums) == 1
+
+
+def test_values_are_si_and_match_the_paper():
+    t = load_dataset("texas-heart-mock-loop")
+    assert t.fact("diameter_at_reference_pressure") == pytest.approx(0.0222)
+    assert t.fact("peak_systolic_pressure") == pytest.approx(148 * MMHG_PA)
+    assert t.fact("maximal_displacement_mid") == pytest.approx(0.0008)
+    c = load_dataset("armentano-canine-aorta")
+    assert c.fact("viscous_modulus_lower") == pytest.approx(3.8e3)
+    assert c.fact("viscous_modulus_upper") == pytest.approx(7.8e3)
+    # C_v = (h Cv/R) R / h reproduces the paper's interval to its printed precision
+    R, h = c.fact("radius"), c.fact("wall_thickness")
+    assert c.fact("viscous_modulus_lower") * R / h == pytest.approx(c.fact("cv_lower"), rel=2e-3)
+    assert c.fact("viscous_modulus_upper") * R / h == pytest.approx(c.fact("cv_upper"), rel=2e-3)
+    f = load_dataset("armentano-human-femoral")
+    note = f.facts.set_index("quantity").loc["ddt_diameter_coefficient", "note"]
+    assert "UNCERTAIN" in note
+
+
+def test_user_series_dataset_in_the_drop_in_format():
+    d = load_dataset("synthetic-bench", root=TESTDATA)
+    s = d.series["series.csv"]
+    assert list(s.columns) == ["time_s", "pressure_inlet_pa", "diameter_mid_m"]
+    assert s["pressure_inlet_pa"].iloc[1] == pytest.approx(110 * MMHG_PA)
+    assert s["diameter_mid_m"].iloc[1] == pytest.approx(0.0202)
+
+
+@pytest.fixture
+def copy(tmp_path):
+    shutil.copytree(DATASETS_DIR / "texas-heart-mock-loop", tmp_path / "texas")
+    return tmp_path
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new, 1))
+
+
+def test_checksum_mismatch(copy):
+    _edit(copy / "texas" / "reported.csv", "2.22,cm", "2.23,cm")
+    with pytest.raises(ConfigError, match="sha256"):
+        load_dataset("texas", root=copy)
+
+
+def test_manifest_missing_a_unit(copy):
+    _edit(
+        copy / "texas" / "manifest.toml",
+        'quantity = "the number as printed"\nunit = "row"\n',
+        'quantity = "the number as printed"\n',
+    )
+    with pytest.raises(ConfigError, match=r"columns.value.unit missing"):
+        load_dataset("texas", root=copy)
+
+
+def test_manifest_unknown_kind(copy):
+    _edit(copy / "texas" / "manifest.toml", 'unit = "row"\nkind = "row"', 'unit = "row"\nkind = "guessed"')
+    with pytest.raises(ConfigError, match="guessed"):
+        load_dataset("texas", root=copy)
+
+
+def test_unknown_unit_in_a_row(copy):
+    csv = copy / "texas" / "reported.csv"
+    _edit(csv, "2.22,cm", "2.22,inch")
+    import hashlib
+
+    digest = hashlib.sha256(csv.read_bytes()).hexdigest()
+    man = copy / "texas" / "manifest.toml"
+    text = man.read_text()
+    import re
+
+    man.write_text(re.sub(r'sha256 = "[0-9a-f]+"', f'sha256 = "{digest}"', text))
+    with pytest.raises(ConfigError, match=r"unit \(line 2\) = 'inch'"):
+        load_dataset("texas", root=copy)
+
+
+def test_dataset_path_outside_the_datasets_folder(copy):
+    with pytest.raises(ConfigError, match="a path inside"):
+        load_dataset("../elsewhere", root=copy)
+    _edit(copy / "texas" / "manifest.toml", 'path = "reported.csv"', 'path = "../../etc/passwd"')
+    with pytest.raises(ConfigError, match="a path inside"):
+        load_dataset("texas", root=copy)
+
+
+def test_reconstructed_column_needs_a_recipe(tmp_path):
+    shutil.copytree(TESTDATA / "synthetic-bench", tmp_path / "s")
+    _edit(tmp_path / "s" / "manifest.toml", 'recipe = "synthetic sine, see the file header"\n', "")
+    with pytest.raises(ConfigError, match="recipe"):
+        load_dataset("s", root=tmp_path)
