@@ -40,20 +40,90 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _experiments(root: Path, names: list[str]):
+    from .datasets import DATASETS_DIR
+    from .experiments import load_experiment
+    from .extract import EXTRACTORS
+
+    files = sorted((root / "experiments").glob("*.toml"))
+    by_name = {f.stem: f for f in files}
+    for n in names:
+        if n not in by_name:
+            raise PipelineError(f"unknown experiment {n!r}: expected one of {sorted(by_name)}")
+    chosen = [by_name[n] for n in names] if names else files
+    if not chosen:
+        raise PipelineError(f"{root / 'experiments'}: no experiment (*.toml) found")
+    known = {d.name for d in DATASETS_DIR.iterdir() if d.is_dir()} if DATASETS_DIR.exists() else set()
+    return [load_experiment(f, EXTRACTORS, known) for f in chosen]
+
+
+def _verdict(m: dict) -> str:
+    return {True: "pass", False: "FAIL", None: "info"}[m["passed"]]
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    """Run every shipped simulation configuration (or those named) into runs/<name>/."""
-    root = Path(args.root)
-    configs = sorted((root / "experiments" / "simulations").glob("*.toml"))
-    if args.names:
-        by_name = {c.stem: c for c in configs}
-        missing = [n for n in args.names if n not in by_name]
-        if missing:
-            raise PipelineError(f"unknown experiment {missing[0]!r}: expected one of {sorted(by_name)}")
-        configs = [by_name[n] for n in args.names]
-    if not configs:
-        raise PipelineError(f"{root / 'experiments' / 'simulations'}: no *.toml simulation found")
-    for c in configs:
-        _simulate(c, Path(args.runs) / c.stem, args.quiet)
+    """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
+    from .validation import run_experiment
+
+    exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
+    for exp in exps:
+        bar = Progress(f"run {exp.name}")
+        try:
+            run = run_experiment(exp, Path(args.runs), progress=bar)
+        finally:
+            bar.close()
+        if not args.quiet:
+            n_fail = sum(m["passed"] is False for m in run.metrics)
+            print(f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {Path(args.runs) / exp.name}")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """Exit 1 and list every metric over its threshold."""
+    from .validation import check_metrics
+
+    exps = _experiments(Path(args.root), args.names)
+    failed = 0
+    for exp in exps:
+        for m in check_metrics(Path(args.runs) / exp.name):
+            failed += 1
+            print(
+                f"FAIL {exp.name} {m['id']}: value {m['value']:.6g} {m['unit']}, {m['compare']} score "
+                f"{m['score']} against threshold {m['threshold']} {m['threshold_unit']}"
+            )
+    if failed:
+        print(f"{failed} metric(s) over threshold")
+        return 1
+    print(f"all metrics of {len(exps)} experiment(s) within their thresholds")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """Fit the wall parameters an experiment's data allow; print values, uncertainty, residual."""
+    from .validation import _datasets, calibrate
+
+    (exp,) = _experiments(Path(args.root), [args.experiment])
+    from .datasets import DATASETS_DIR
+
+    cal = calibrate(exp, _datasets(exp, DATASETS_DIR))
+    if not cal:
+        print(f"{exp.name}: the data hold no series to fit (only reported moduli); nothing to calibrate")
+        return 0
+    e, s = cal["vessel.young_modulus_pa"], cal["vessel.young_modulus_pa.sigma"]
+    print(f"{exp.name}: E = {e:.6g} Pa +- {s:.3g} Pa (reading resolution), residual {cal['residual_pa']} Pa")
+    print(f"  method: {cal['method']}")
+    print(f"  paper: E = {cal['paper_value_pa']:.6g} Pa; readings of section 7 tried:")
+    for c in cal["conventions"]:
+        print(
+            f"    {c['young_modulus_pa']:.6g} Pa  ({c['radius']}, sigma = {c['poisson_ratio']}, {c['prestress']}, "
+            f"bending factor {'on' if c['bending_factor'] else 'off'})"
+        )
+    cc = cal["closest_convention"]
+    dev = cc["young_modulus_pa"] / cal["paper_value_pa"] - 1
+    print(
+        f"  closest to the paper: {cc['young_modulus_pa']:.6g} Pa ({100 * dev:+.2f} %), {cc['radius']}, sigma = "
+        f"{cc['poisson_ratio']}, {cc['prestress']}"
+    )
     return 0
 
 
@@ -75,12 +145,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="output directory (replaced only when the run completes)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_simulate)
-    r = sub.add_parser("run", help="run every shipped experiment end to end")
-    r.add_argument("names", nargs="*", help="experiment names (default: all)")
-    r.add_argument("--root", default=str(PROJECT_ROOT), help="project root holding experiments/")
-    r.add_argument("--runs", default="runs", help="output folder (default: runs)")
-    r.add_argument("--quiet", action="store_true")
-    r.set_defaults(func=cmd_run)
+    for name, func, text in (
+        ("run", cmd_run, "run every shipped experiment (or those named) end to end"),
+        ("check", cmd_check, "exit 1 if any metric of the finished runs is over its threshold"),
+    ):
+        r = sub.add_parser(name, help=text)
+        r.add_argument("names", nargs="*", help="experiment names (default: all)")
+        r.add_argument("--root", default=str(PROJECT_ROOT), help="project root holding experiments/")
+        r.add_argument("--runs", default="runs", help="runs folder (default: runs)")
+        r.add_argument("--quiet", action="store_true")
+        r.set_defaults(func=func)
+    c = sub.add_parser("calibrate", help="fit wall parameters to an experiment's data")
+    c.add_argument("experiment")
+    c.add_argument("--root", default=str(PROJECT_ROOT))
+    c.set_defaults(func=cmd_calibrate)
     d = sub.add_parser("dataset-checksums", help="rewrite a dataset manifest's checksums after editing its files")
     d.add_argument("name", help="dataset folder name under datasets/")
     d.add_argument("--root", default=None, help="datasets folder (default: the project's datasets/)")

@@ -1,0 +1,228 @@
+"""Experiment definitions: which data, which matched simulation(s), which metrics.
+
+An experiment file (``experiments/<name>.toml``)::
+
+    [experiment]
+    title = "..."
+    question = "..."                    # what the comparison answers
+    paper = "Section 7, Fig. 7.3"       # what it reproduces
+    datasets = ["texas-heart-mock-loop"]
+
+    [inputs]                            # optional: boundary pressures built from reported facts
+    kind = "reconstructed-cosine"       # p - p_ref = (P_high - P_low)/2 (1 - cos 2 pi f t)
+    dataset = "texas-heart-mock-loop"
+    low = "reference_pressure"          # dataset quantities
+    high = "peak_systolic_pressure"
+    frequency_hz = 1.0                  # an assumption, stated in `recipe`
+    outlet = "delayed"                  # "same", or "delayed" by the transit time L/c
+    recipe = "..."
+
+    [calibration]                       # optional
+    method = "two-point-diameter"
+    dataset = "texas-heart-mock-loop"
+
+    [[simulations]]                     # one or more
+    label = "latex"
+    config = "simulations/x.toml"       # a `pipeline simulate` configuration, relative to this file
+    calibrated = true                   # take E from the calibration
+    [simulations.set]                   # dotted overrides of the configuration
+    "vessel.wall_viscosity_pa_s" = 0.0
+
+    [[metrics]]
+    id = "..."
+    description = "..."
+    extract = "probe_max"               # see pipeline.extract.EXTRACTORS
+    simulation = "latex"
+    column = "eta_mid_m"                # extractor arguments
+    compare = "relative_error"          # see pipeline.validation.COMPARISONS
+    reference = { dataset = "...", quantity = "..." }   # or { value = 1.0, unit = "m", source = "..." }
+    threshold = 0.1
+    threshold_unit = "-"
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import MISSING, ConfigError
+
+__all__ = ["Experiment", "SimulationSpec", "MetricSpec", "load_experiment", "EXPERIMENTS_DIR", "COMPARISONS"]
+
+EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
+COMPARISONS = ("relative_error", "absolute_error", "within", "less_than", "greater_than", "ratio_within", "none")
+_TOP = {"experiment", "inputs", "calibration", "simulations", "metrics"}
+_EXP_KEYS = {"title", "question", "paper", "datasets", "notes"}
+_SIM_KEYS = {"label", "config", "calibrated", "set"}
+_METRIC_KEYS = {
+    "id",
+    "description",
+    "extract",
+    "simulation",
+    "compare",
+    "reference",
+    "threshold",
+    "threshold_unit",
+    "args",
+    "depends_on_inputs",
+}
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    label: str
+    config: Path
+    calibrated: bool = False
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    id: str
+    description: str
+    extract: str
+    simulation: str | None
+    compare: str
+    reference: dict[str, Any] | None
+    threshold: Any
+    threshold_unit: str | None
+    args: dict[str, Any]
+    depends_on_inputs: bool
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    path: Path
+    title: str
+    question: str
+    paper: str
+    datasets: tuple[str, ...]
+    inputs: dict[str, Any] | None
+    calibration: dict[str, Any] | None
+    simulations: tuple[SimulationSpec, ...]
+    metrics: tuple[MetricSpec, ...]
+    notes: str = ""
+
+
+def _keys(file, where, table, allowed):
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(file, f"{where} {k}", table[k], f"one of {sorted(allowed)}")
+
+
+def load_experiment(path: str | Path, known_extractors=None, known_datasets=None) -> Experiment:
+    """Read and check an experiment file; raise :class:`ConfigError` naming file and field."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(p, "file", str(p), "an experiment TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
+    _keys(p, "", data, _TOP)
+    head = data.get("experiment", MISSING)
+    if not isinstance(head, dict):
+        raise ConfigError(p, "[experiment]", head, "a table with title, question, paper, datasets")
+    _keys(p, "[experiment]", head, _EXP_KEYS)
+    for key in ("title", "question", "paper"):
+        if not isinstance(head.get(key), str):
+            raise ConfigError(p, f"[experiment] {key}", head.get(key, MISSING), "a string")
+    datasets = head.get("datasets", [])
+    if not isinstance(datasets, list):
+        raise ConfigError(p, "[experiment] datasets", datasets, "a list of dataset names")
+    if known_datasets is not None:
+        for d in datasets:
+            if d not in known_datasets:
+                raise ConfigError(p, "[experiment] datasets", d, f"one of the datasets {sorted(known_datasets)}")
+    sims = []
+    for n, s in enumerate(data.get("simulations", [])):
+        where = f"[[simulations]] #{n + 1}"
+        _keys(p, where, s, _SIM_KEYS)
+        if not isinstance(s.get("label"), str) or not isinstance(s.get("config"), str):
+            raise ConfigError(p, f"{where} label/config", s.get("label", MISSING), "a label and a config file")
+        cfg = (p.parent / s["config"]).resolve()
+        if not cfg.exists():
+            raise ConfigError(p, f"{where} config", s["config"], "an existing simulation configuration")
+        sims.append(SimulationSpec(s["label"], cfg, bool(s.get("calibrated", False)), dict(s.get("set", {}))))
+    if not sims:
+        raise ConfigError(p, "[[simulations]]", MISSING, "at least one simulation")
+    labels = {s.label for s in sims}
+    metrics = []
+    for n, m in enumerate(data.get("metrics", [])):
+        where = f"[[metrics]] #{n + 1}"
+        _keys(p, where, m, _METRIC_KEYS)
+        mid = m.get("id")
+        if not isinstance(mid, str):
+            raise ConfigError(p, f"{where} id", mid if mid is not None else MISSING, "a metric id")
+        where = f"[[metrics]] {mid}"
+        ext = m.get("extract", MISSING)
+        if known_extractors is not None and ext not in known_extractors:
+            raise ConfigError(p, f"{where} extract", ext, f"one of {sorted(known_extractors)}")
+        comp = m.get("compare", MISSING)
+        if comp not in COMPARISONS:
+            raise ConfigError(p, f"{where} compare", comp, f"one of {list(COMPARISONS)}")
+        sim = m.get("simulation")
+        if sim is not None and sim not in labels:
+            raise ConfigError(p, f"{where} simulation", sim, f"one of the simulation labels {sorted(labels)}")
+        if comp != "none":
+            if "threshold" not in m:
+                raise ConfigError(p, f"{where} threshold", MISSING, "a threshold")
+            if not isinstance(m.get("threshold_unit"), str):
+                raise ConfigError(
+                    p, f"{where} threshold_unit", m.get("threshold_unit", MISSING), "the threshold's unit"
+                )
+        ref = m.get("reference")
+        if ref is not None:
+            if "dataset" in ref:
+                if ref["dataset"] not in datasets:
+                    raise ConfigError(
+                        p, f"{where} reference.dataset", ref["dataset"], f"one of this experiment's datasets {datasets}"
+                    )
+                if "quantity" not in ref:
+                    raise ConfigError(p, f"{where} reference.quantity", MISSING, "a quantity of the dataset")
+            elif "computed" in ref:
+                if known_extractors is not None and ref["computed"] not in known_extractors:
+                    raise ConfigError(
+                        p, f"{where} reference.computed", ref["computed"], f"one of {sorted(known_extractors)}"
+                    )
+                if "source" not in ref:
+                    raise ConfigError(
+                        p, f"{where} reference.source", MISSING, "where the computed reference comes from"
+                    )
+            elif not {"value", "unit", "source"} <= set(ref):
+                raise ConfigError(
+                    p, f"{where} reference", ref, "{dataset, quantity}, {computed, source} or {value, unit, source}"
+                )
+        metrics.append(
+            MetricSpec(
+                mid,
+                str(m.get("description", "")),
+                ext,
+                sim,
+                comp,
+                copy.deepcopy(ref),
+                m.get("threshold"),
+                m.get("threshold_unit"),
+                dict(m.get("args", {})),
+                bool(m.get("depends_on_inputs", False)),
+            )
+        )
+    if not metrics:
+        raise ConfigError(p, "[[metrics]]", MISSING, "at least one metric")
+    return Experiment(
+        name=p.stem,
+        path=p,
+        title=head["title"],
+        question=head["question"],
+        paper=head["paper"],
+        datasets=tuple(datasets),
+        inputs=data.get("inputs"),
+        calibration=data.get("calibration"),
+        simulations=tuple(sims),
+        metrics=tuple(metrics),
+        notes=str(head.get("notes", "")),
+    )

@@ -1,0 +1,227 @@
+"""Metric extractors: from the results of an experiment's simulations to one number and its
+SI unit. Each takes the run context and the metric's arguments; all work over the last
+cardiac cycle unless they say otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import metrics as mt
+from .calibration import fit_wall
+from .model import SimulationResult
+
+__all__ = ["Context", "EXTRACTORS", "unit_of_column", "last_cycle"]
+
+
+@dataclass
+class Context:
+    """What an extractor can see: the simulations by label, the calibration, the datasets."""
+
+    results: dict[str, SimulationResult]
+    calibration: dict[str, Any] = field(default_factory=dict)
+    datasets: dict[str, Any] = field(default_factory=dict)
+
+
+def unit_of_column(column: str) -> str:
+    """The SI unit a column name ends with (``eta_mid_m`` → ``m``)."""
+    for suffix, unit in (("_m3_s", "m^3/s"), ("_m_s", "m/s"), ("_pa", "Pa"), ("_s", "s"), ("_m", "m")):
+        if column.endswith(suffix):
+            return unit
+    return "-"
+
+
+def last_cycle(res: SimulationResult) -> np.ndarray:
+    """Mask of the output times of the last period, without repeating its first point."""
+    period = res.problem.period_s or res.numerics.duration_s
+    t = res.time_s
+    return t > t[-1] - period + 1e-9 * period
+
+
+def _series(ctx: Context, sim: str, column: str) -> tuple[np.ndarray, np.ndarray]:
+    res = ctx.results[sim]
+    sel = last_cycle(res)
+    return res.time_s[sel], res.probes[column][sel]
+
+
+def probe_max(ctx, sim, column):
+    return float(np.max(_series(ctx, sim, column)[1])), unit_of_column(column)
+
+
+def probe_min(ctx, sim, column):
+    return float(np.min(_series(ctx, sim, column)[1])), unit_of_column(column)
+
+
+def probe_range(ctx, sim, column):
+    return float(np.ptp(_series(ctx, sim, column)[1])), unit_of_column(column)
+
+
+def phase_lag(ctx, sim, column, reference_column):
+    """Lag of ``column`` behind ``reference_column`` [s] (cross-correlation)."""
+    t, x = _series(ctx, sim, column)
+    _, r = _series(ctx, sim, reference_column)
+    return mt.phase_lag_s(t, x, r), "s"
+
+
+def exact_wall_lag(ctx, sim):
+    """Lag of η behind p at a node for the fundamental, from (5.2): atan(ωD0/C0)/ω [s]."""
+    res = ctx.results[sim]
+    v = res.problem.vessel
+    w = 2.0 * math.pi / (res.problem.period_s or 1.0)
+    return math.atan(w * v.damping_pa_s_m / v.stiffness_pa_m) / w, "s"
+
+
+def loop_area(ctx, sim, x="diameter_mid_m", y="pressure_mid_pa"):
+    _, a = _series(ctx, sim, x)
+    _, b = _series(ctx, sim, y)
+    return mt.loop_area(a, b), f"{unit_of_column(y)}*{unit_of_column(x)}"
+
+
+def normalised_loop_area(ctx, sim, x="diameter_mid_m", y="pressure_mid_pa"):
+    """Loop area over the area of its bounding box [-]: 0 for a line, π/4 for a circle."""
+    _, a = _series(ctx, sim, x)
+    _, b = _series(ctx, sim, y)
+    return mt.loop_area(a, b) / (np.ptp(a) * np.ptp(b)), "-"
+
+
+def _wall_fit(ctx, sim):
+    res = ctx.results[sim]
+    t, d = _series(ctx, sim, "diameter_mid_m")
+    _, p = _series(ctx, sim, "pressure_mid_pa")
+    v = res.problem.vessel
+    return fit_wall(t, d, p, v.radius_m, v.wall_thickness_m, v.poisson_ratio, v.reference_pressure_pa)
+
+
+def loop_viscous_modulus(ctx, sim):
+    """hC_v/R recovered from the mid-tube pressure–diameter loop by least squares [Pa·s]."""
+    return _wall_fit(ctx, sim).viscous_modulus_pa_s, "Pa*s"
+
+
+def loop_young_modulus(ctx, sim):
+    """E recovered from the mid-tube pressure–diameter loop by least squares [Pa]."""
+    return _wall_fit(ctx, sim).young_modulus_pa, "Pa"
+
+
+def armentano_ddt_coefficient(ctx, sim):
+    """Armentano's coefficient of ∂D/∂t from the mid-tube loop [Pa·s/m]."""
+    t, d = _series(ctx, sim, "diameter_mid_m")
+    _, p = _series(ctx, sim, "pressure_mid_pa")
+    return mt.armentano_moduli(t, d, p)["viscous_pa_s_m"], "Pa*s/m"
+
+
+def stress_strain_loop_area(ctx, sim):
+    """Area of the stress–strain loop with τ, e of (8.1) [Pa]:
+    τ = 2p (r_e r_i)² / ((r_e² − r_i²) R²), e = (R + η)/R, r_{e,i} = R ± h/2."""
+    res = ctx.results[sim]
+    v = res.problem.vessel
+    _, p = _series(ctx, sim, "pressure_mid_pa")
+    _, eta = _series(ctx, sim, "eta_mid_m")
+    R, h = v.radius_m, v.wall_thickness_m
+    re, ri = R + h / 2, R - h / 2
+    tau = 2 * p * (re * ri) ** 2 / ((re**2 - ri**2) * R**2)
+    return mt.loop_area((R + eta) / R, tau), "Pa"
+
+
+def calibrated(ctx, parameter):
+    return float(ctx.calibration[parameter]), ctx.calibration.get(parameter + ".unit", "-")
+
+
+def field_max(ctx, sim, quantity, cycle_fraction):
+    """max |v| over the (r, z) field at the field time nearest to the given fraction of the
+    last cycle [m/s] (``quantity`` = "vz" or "vr")."""
+    res = ctx.results[sim]
+    period = res.problem.period_s or res.numerics.duration_s
+    target = res.numerics.duration_s - period + cycle_fraction * period
+    i = int(np.argmin(np.abs(res.field_time_s - target)))
+    arr = res.vz_field_m_s if quantity == "vz" else res.vr_field_m_s
+    return float(np.max(np.abs(arr[i]))), "m/s"
+
+
+def roughness_ratio(ctx, sim, other, column="eta_mid_m"):
+    """RMS second difference of ``column`` over the whole run, ``sim`` over ``other`` [-]:
+    below 1 when ``sim`` is the smoother."""
+
+    def rough(label):
+        x = ctx.results[label].probes[column]
+        return float(np.sqrt(np.mean(np.diff(x, 2) ** 2)))
+
+    return rough(sim) / rough(other), "-"
+
+
+def mean_difference(ctx, sim, other, column="eta_mid_m"):
+    """|mean − mean of ``other``| / |mean of ``other``| of ``column`` over the last cycle [-]."""
+    a = _series(ctx, sim, column)[1].mean()
+    b = _series(ctx, other, column)[1].mean()
+    return float(abs(a - b) / abs(b)), "-"
+
+
+def relative_difference(ctx, sim, other, column="eta_mid_m"):
+    """Relative L2 difference of ``column`` between two simulations over the whole run [-]."""
+    return mt.relative_l2(ctx.results[sim].probes[column], ctx.results[other].probes[column]), "-"
+
+
+def series_error(ctx, sim, column, dataset, file, series_column, metric="relative_l2"):
+    """Error of a simulated probe against a measured series of a dataset (e.g. a user's own
+    bench data), over one cycle: the series' times are read modulo the period and matched to
+    the last simulated cycle, the simulation interpolated onto them [-, or the column's unit].
+
+    ``metric``: "relative_l2", "rms", "max" or "phase_lag" (s).
+    """
+    res = ctx.results[sim]
+    period = res.problem.period_s or res.numerics.duration_s
+    data = ctx.datasets[dataset].series[file]
+    t_data = np.mod(data["time_s"].to_numpy(), period)
+    ref = data[series_column].to_numpy()
+    t0 = res.time_s[-1] - period
+    t_sim = res.time_s[res.time_s >= t0 - 1e-12] - t0
+    x_sim = res.probes[column][res.time_s >= t0 - 1e-12]
+    x = np.interp(t_data, t_sim, x_sim)
+    if metric == "relative_l2":
+        return mt.relative_l2(x, ref), "-"
+    if metric == "rms":
+        return mt.rms_error(x, ref), unit_of_column(column)
+    if metric == "max":
+        return mt.max_error(x, ref), unit_of_column(column)
+    order = np.argsort(t_data)
+    return mt.phase_lag_s(t_data[order], x[order], ref[order]), "s"
+
+
+def cv_from_ddt_coefficient(ctx, dataset, coefficient, diameter, thickness, length_unit="m"):
+    """C_v = 2·η_D·(D/2)²/h from Armentano's ∂D/∂t coefficient [Pa·s], lengths taken in
+    ``length_unit`` as (8.2) does (see ERRATA: it works only with millimetres)."""
+    ds = ctx.datasets[dataset]
+    scale = {"m": 1.0, "mm": 1e3}[length_unit]
+    coef = ds.fact(coefficient)
+    r = ds.fact(diameter) / 2 * scale
+    h = ds.fact(thickness) * scale
+    return 2.0 * coef * r * r / h, "Pa*s"
+
+
+EXTRACTORS: dict[str, Callable[..., tuple[float, str]]] = {
+    f.__name__: f
+    for f in (
+        probe_max,
+        probe_min,
+        probe_range,
+        phase_lag,
+        exact_wall_lag,
+        loop_area,
+        normalised_loop_area,
+        loop_viscous_modulus,
+        loop_young_modulus,
+        armentano_ddt_coefficient,
+        stress_strain_loop_area,
+        calibrated,
+        field_max,
+        roughness_ratio,
+        relative_difference,
+        mean_difference,
+        series_error,
+        cv_from_ddt_coefficient,
+    )
+}

@@ -1,0 +1,373 @@
+"""One experiment through the stages load → calibrate → simulate → compare, and the check of
+its thresholds.
+
+``run_experiment`` writes ``runs/<experiment>/`` atomically: ``metrics.json`` (deterministic:
+no timings, no timestamps), ``timing.json`` and one folder per simulation with the files of
+``pipeline simulate``. A bad input raises :class:`~pipeline.errors.ConfigError` before
+anything is replaced.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import platform
+import subprocess
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .atomic import atomic_directory
+from .calibration import modulus_conventions, two_point_modulus
+from .config import SimulationConfig, config_from_dict, resolved_sections, to_toml
+from .datasets import DATASETS_DIR, Dataset, load_dataset
+from .errors import ConfigError
+from .experiments import Experiment, MetricSpec
+from .extract import EXTRACTORS, Context
+from .model import Simulation, SimulationResult
+from .model.parameters import wave_speed_m_s
+from .runs import write_result
+
+__all__ = ["ExperimentRun", "run_experiment", "build_configs", "check_metrics", "provenance", "calibrate"]
+
+METRICS_FILE = "metrics.json"
+
+
+@dataclass
+class ExperimentRun:
+    """The outcome of one experiment (what later stages record and report)."""
+
+    experiment: Experiment
+    configs: dict[str, SimulationConfig]
+    results: dict[str, SimulationResult]
+    datasets: dict[str, Dataset]
+    calibration: dict[str, Any]
+    metrics: list[dict[str, Any]]
+    provenance: dict[str, Any]
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+# -- provenance ----------------------------------------------------------------------------
+def _git(*args: str) -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", *args], capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parent
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return out.stdout.strip()
+
+
+def provenance(configs: dict[str, SimulationConfig], datasets: dict[str, Dataset]) -> dict[str, Any]:
+    """Package and library versions, git commit and cleanliness, configuration and dataset
+    checksums (all deterministic for a given tree)."""
+    import mcap
+    import pandas
+    import scipy
+
+    try:
+        import rerun
+
+        rerun_version = rerun.__version__
+    except Exception:  # pragma: no cover - optional at this stage
+        rerun_version = None
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return {
+        "package": "arterial-fsi-pipeline",
+        "version": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "pandas": pandas.__version__,
+        "rerun_sdk": rerun_version,
+        "mcap": getattr(mcap, "__version__", None),
+        "git_commit": _git("rev-parse", "HEAD"),
+        "git_clean": (status == "") if status is not None else None,
+        "configurations_sha256": {
+            k: hashlib.sha256(to_toml(resolved_sections(c)).encode()).hexdigest() for k, c in sorted(configs.items())
+        },
+        "datasets_sha256": {k: d.checksums for k, d in sorted(datasets.items())},
+    }
+
+
+# -- building the matched simulations ----------------------------------------------------------
+def _set_dotted(data: dict, key: str, value: Any, file: Path) -> None:
+    sec, _, name = key.partition(".")
+    if not name or sec not in data or not isinstance(data[sec], dict):
+        raise ConfigError(file, f"set {key!r}", value, "a dotted key section.key of the simulation configuration")
+    data[sec][name] = value
+
+
+def _reconstructed_inputs(exp: Experiment, datasets: dict[str, Dataset], data: dict, vessel_speed: float) -> None:
+    spec = exp.inputs or {}
+    if spec.get("kind") != "reconstructed-cosine":
+        raise ConfigError(exp.path, "[inputs] kind", spec.get("kind"), '"reconstructed-cosine"')
+    ds = datasets[spec["dataset"]]
+    lo, hi = ds.fact(spec["low"]), ds.fact(spec["high"])
+    f = float(spec["frequency_hz"])
+    half = 0.5 * (hi - lo)
+    data["inlet"] = {"kind": "fourier", "frequency_hz": f, "mean_pa": half, "cos_pa": [-half], "sin_pa": [0.0]}
+    if spec.get("outlet", "same") == "delayed":
+        tau = data["vessel"]["length_m"] / vessel_speed
+        w = 2 * math.pi * f
+        data["outlet"] = {
+            "kind": "fourier",
+            "frequency_hz": f,
+            "mean_pa": half,
+            "cos_pa": [-half * math.cos(w * tau)],
+            "sin_pa": [-half * math.sin(w * tau)],
+        }
+    else:
+        data["outlet"] = copy.deepcopy(data["inlet"])
+
+
+def calibrate(exp: Experiment, datasets: dict[str, Dataset]) -> dict[str, Any]:
+    """Run the experiment's calibration; returns parameter values (SI) and the details."""
+    spec = exp.calibration
+    if not spec:
+        return {}
+    if spec.get("method") != "two-point-diameter":
+        raise ConfigError(exp.path, "[calibration] method", spec.get("method"), '"two-point-diameter"')
+    ds = datasets[spec["dataset"]]
+    d_lo, d_hi = ds.fact("diameter_at_reference_pressure"), ds.fact("diameter_at_peak_systolic_pressure")
+    p_lo, p_hi = ds.fact("reference_pressure"), ds.fact("peak_systolic_pressure")
+    h, R = ds.fact("wall_thickness"), ds.fact("radius")
+    reading = float(spec.get("reading_resolution_m", 1e-4))
+    # the convention of Table 4.1: R = 0.011 m, sigma = 0.5, p_ref = 0, bending factor kept;
+    # the pressure difference is measured from the reference (84 mmHg) state
+    e, sig = two_point_modulus(d_lo, p_lo, d_hi, p_hi, h, 0.5, R, 0.0, True, reading)
+    conv = modulus_conventions(d_lo, p_lo, d_hi, p_hi, h, R, p_lo)
+    paper = ds.fact("young_modulus")
+    closest = min(conv, key=lambda c: abs(c["young_modulus_pa"] - paper))
+    # residual of the two-point least squares is zero (two points, one line through them)
+    return {
+        "vessel.young_modulus_pa": e,
+        "vessel.young_modulus_pa.unit": "Pa",
+        "vessel.young_modulus_pa.sigma": sig,
+        "residual_pa": 0.0,
+        "method": "E from two diameter readings by p - p_ref = C0(E) eta, (4.17) with C_V = 0; "
+        "R = 0.011 m (Table 4.1), sigma = 0.5, no prestress term, bending factor kept",
+        "paper_value_pa": paper,
+        "closest_convention": closest,
+        "conventions": conv,
+    }
+
+
+def build_configs(
+    exp: Experiment, datasets: dict[str, Dataset], calibration: dict[str, Any]
+) -> dict[str, SimulationConfig]:
+    """The resolved simulation configuration of every simulation of the experiment."""
+    out = {}
+    for s in exp.simulations:
+        try:
+            data = tomllib.loads(s.config.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(s.config, "syntax", str(exc), "valid TOML") from None
+        for key, value in s.overrides.items():
+            _set_dotted(data, key, value, exp.path)
+        if s.calibrated:
+            for key, value in calibration.items():
+                if key.count(".") == 1 and isinstance(value, float):
+                    _set_dotted(data, key, value, exp.path)
+        if exp.inputs:
+            # the transit time uses the wave speed of this very vessel (after overrides)
+            probe = config_from_dict({**data, "numerics": {"duration_s": 1.0}}, s.config.parent, s.config).problem
+            _reconstructed_inputs(exp, datasets, data, wave_speed_m_s(probe.vessel, probe.fluid))
+        out[s.label] = config_from_dict(data, s.config.parent, s.config)
+    return out
+
+
+# -- comparing ------------------------------------------------------------------------------------
+def _reference(exp: Experiment, m: MetricSpec, datasets: dict[str, Dataset], ctx: Context) -> dict[str, Any] | None:
+    ref = m.reference
+    if ref is None:
+        return None
+    if "dataset" in ref:
+        ds = datasets[ref["dataset"]]
+        rows = ds.facts[ds.facts["quantity"] == ref["quantity"]]
+        if rows.empty:
+            raise ConfigError(
+                exp.path, f"[[metrics]] {m.id} reference.quantity", ref["quantity"], f"a quantity of {ds.name}"
+            )
+        row = rows.iloc[0]
+        return {
+            "value": float(row["value"]),
+            "unit": row["unit"],
+            "uncertainty": None if math.isnan(row["uncertainty"]) else float(row["uncertainty"]),
+            "kind": row["kind"],
+            "source": f"{ds.name}: {row['quantity']} ({row['source']})",
+        }
+    if "computed" in ref:
+        value, unit = EXTRACTORS[ref["computed"]](ctx, **ref.get("args", {}))
+        return {"value": value, "unit": unit, "uncertainty": None, "kind": "exact", "source": ref["source"]}
+    return {
+        "value": float(ref["value"]),
+        "unit": ref["unit"],
+        "uncertainty": None,
+        "kind": ref.get("kind", "reported"),
+        "source": ref["source"],
+    }
+
+
+def _judge(
+    exp: Experiment, m: MetricSpec, value: float, unit: str, ref: dict | None
+) -> tuple[float | None, bool | None]:
+    thr, tu = m.threshold, m.threshold_unit
+    if m.compare == "none":
+        return None, None
+    if m.compare in ("relative_error", "ratio_within") and tu != "-":
+        raise ConfigError(exp.path, f"[[metrics]] {m.id} threshold_unit", tu, '"-" for a relative comparison')
+    if m.compare in ("absolute_error", "less_than", "greater_than", "within") and tu != unit:
+        raise ConfigError(exp.path, f"[[metrics]] {m.id} threshold_unit", tu, f'"{unit}", the unit of the value')
+    if m.compare in ("relative_error", "absolute_error", "ratio_within") and ref is None:
+        raise ConfigError(exp.path, f"[[metrics]] {m.id} reference", None, "a reference to compare with")
+    if ref is not None and m.compare in ("relative_error", "absolute_error", "ratio_within") and ref["unit"] != unit:
+        raise ConfigError(exp.path, f"[[metrics]] {m.id} reference", ref["unit"], f"a reference in {unit}")
+    r = float(ref["value"]) if ref is not None else math.nan
+    if m.compare == "relative_error":
+        score = abs(value - r) / abs(r)
+        return score, score <= float(thr)
+    if m.compare == "absolute_error":
+        score = abs(value - r)
+        return score, score <= float(thr)
+    if m.compare == "ratio_within":
+        score = value / r
+        return score, float(thr[0]) <= score <= float(thr[1])
+    if m.compare == "within":
+        return value, float(thr[0]) <= value <= float(thr[1])
+    if m.compare == "less_than":
+        return value, value <= float(thr)
+    return value, value >= float(thr)
+
+
+def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset]) -> list[dict[str, Any]]:
+    """Every metric of the experiment, with its reference, threshold and verdict."""
+    input_kind = None
+    if exp.inputs:
+        input_kind = "reconstructed"
+    out = []
+    for m in exp.metrics:
+        args = dict(m.args)
+        if m.simulation is not None:
+            args["sim"] = m.simulation
+        try:
+            value, unit = EXTRACTORS[m.extract](ctx, **args)
+        except TypeError as exc:
+            raise ConfigError(
+                exp.path, f"[[metrics]] {m.id} args", m.args, f"the arguments of {m.extract} ({exc})"
+            ) from None
+        ref = _reference(exp, m, datasets, ctx)
+        score, passed = _judge(exp, m, float(value), unit, ref)
+        out.append(
+            {
+                "id": m.id,
+                "description": m.description,
+                "value": float(value),
+                "unit": unit,
+                "reference": ref,
+                "compare": m.compare,
+                "score": score,
+                "threshold": m.threshold,
+                "threshold_unit": m.threshold_unit,
+                "passed": passed,
+                "depends_on_reconstructed_input": bool(m.depends_on_inputs and input_kind == "reconstructed"),
+            }
+        )
+    return out
+
+
+# -- the stage ------------------------------------------------------------------------------------
+def _datasets(exp: Experiment, root: Path) -> dict[str, Dataset]:
+    out = {}
+    for name in exp.datasets:
+        if not (root / name).exists():
+            raise ConfigError(exp.path, "[experiment] datasets", name, f"a dataset folder under {root}")
+        out[name] = load_dataset(name, root)
+    return out
+
+
+def run_experiment(
+    exp: Experiment, runs_dir: Path | str, datasets_root: Path = DATASETS_DIR, write: bool = True, progress=None
+) -> ExperimentRun:
+    """Load, calibrate, simulate and compare one experiment; write its folder if ``write``."""
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    datasets = _datasets(exp, Path(datasets_root))
+    calibration = calibrate(exp, datasets)
+    configs = build_configs(exp, datasets, calibration)
+    timings["load_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    results = {}
+    for label, cfg in configs.items():
+        results[label] = Simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)
+    timings["simulate_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ctx = Context(results, calibration, datasets)
+    metrics = compare(exp, ctx, datasets)
+    timings["compare_s"] = time.perf_counter() - t0
+    run = ExperimentRun(exp, configs, results, datasets, calibration, metrics, provenance(configs, datasets), timings)
+    if write:
+        write_experiment(run, Path(runs_dir) / exp.name)
+    return run
+
+
+def metrics_document(run: ExperimentRun) -> dict[str, Any]:
+    """The content of ``metrics.json`` (deterministic)."""
+    exp = run.experiment
+    cal = {k: v for k, v in run.calibration.items() if k != "conventions"}
+    return {
+        "experiment": exp.name,
+        "title": exp.title,
+        "question": exp.question,
+        "paper": exp.paper,
+        "inputs": exp.inputs,
+        "datasets": {
+            name: {
+                "citation": d.citation,
+                "kinds": sorted(set(d.facts["kind"])) if len(d.facts) else [],
+            }
+            for name, d in sorted(run.datasets.items())
+        },
+        "calibration": cal,
+        "metrics": run.metrics,
+        "passed": all(m["passed"] is not False for m in run.metrics),
+        "provenance": run.provenance,
+        "configurations": {k: resolved_sections(c) for k, c in sorted(run.configs.items())},
+    }
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    raise TypeError(type(x).__name__)
+
+
+def write_experiment(run: ExperimentRun, folder: Path) -> None:
+    """Write the experiment's folder (replacing an earlier one only when complete)."""
+    with atomic_directory(folder) as tmp:
+        for label, res in run.results.items():
+            write_result(res, run.configs[label], tmp / label)
+        doc = metrics_document(run)
+        (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
+        (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")
+
+
+def check_metrics(folder: Path) -> list[dict[str, Any]]:
+    """The failed metrics of a finished experiment folder (empty: all passed)."""
+    path = Path(folder) / METRICS_FILE
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(path, "file", str(path), "a finished run (pipeline run first)") from None
+    except json.JSONDecodeError as exc:
+        raise ConfigError(path, "syntax", str(exc), "valid JSON written by pipeline run") from None
+    return [m for m in doc["metrics"] if m["passed"] is False]
