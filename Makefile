@@ -14,7 +14,11 @@ $(BIN)/.installed: pyproject.toml
 run: $(BIN)/.installed           ## every shipped experiment end to end, into runs/
 	$(BIN)/pipeline run
 
-test: lint                       ## the linters and the whole test suite
+tools/mcap-js/node_modules/.installed: tools/mcap-js/package-lock.json
+	cd tools/mcap-js && npm ci --no-audit --no-fund --silent
+	touch $@
+
+test: lint tools/mcap-js/node_modules/.installed   ## the linters and the whole test suite
 	$(BIN)/python -m pytest -q
 
 lint: $(BIN)/.installed

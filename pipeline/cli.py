@@ -63,6 +63,7 @@ def _verdict(m: dict) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
+    from .recording import record_run
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
@@ -72,9 +73,31 @@ def cmd_run(args: argparse.Namespace) -> int:
             run = run_experiment(exp, Path(args.runs), progress=bar)
         finally:
             bar.close()
+        timing = record_run(Path(args.runs) / exp.name)
+        _add_timing(Path(args.runs) / exp.name, {"record_s": timing["rrd_s"] + timing["mcap_s"] + timing["load_s"]})
         if not args.quiet:
             n_fail = sum(m["passed"] is False for m in run.metrics)
             print(f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {Path(args.runs) / exp.name}")
+    return 0
+
+
+def _add_timing(folder: Path, extra: dict) -> None:
+    import json
+
+    path = folder / "timing.json"
+    data = json.loads(path.read_text())
+    data.update(extra)
+    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """Rebuild recording.rrd and recording.mcap of a finished run folder."""
+    from .recording import record_run
+
+    for folder in args.run_dirs:
+        t = record_run(Path(folder))
+        if not args.quiet:
+            print(f"{folder}: recording.rrd ({t['rrd_s']:.2f} s), recording.mcap ({t['mcap_s']:.2f} s)")
     return 0
 
 
@@ -155,6 +178,10 @@ def build_parser() -> argparse.ArgumentParser:
         r.add_argument("--runs", default="runs", help="runs folder (default: runs)")
         r.add_argument("--quiet", action="store_true")
         r.set_defaults(func=func)
+    rec = sub.add_parser("record", help="rebuild the Rerun and MCAP recordings of finished runs")
+    rec.add_argument("run_dirs", nargs="+", help="run folders (runs/<experiment>)")
+    rec.add_argument("--quiet", action="store_true")
+    rec.set_defaults(func=cmd_record)
     c = sub.add_parser("calibrate", help="fit wall parameters to an experiment's data")
     c.add_argument("experiment")
     c.add_argument("--root", default=str(PROJECT_ROOT))

@@ -60,6 +60,8 @@ class Dataset:
         Series files by file name, columns in SI (renamed to their canonical names).
     checksums : dict of str -> str
         SHA-256 of every file, as verified.
+    series_kinds : dict of str -> dict of str -> str
+        For every series file, the kind of each (canonical) column.
     """
 
     name: str
@@ -69,6 +71,7 @@ class Dataset:
     facts: pd.DataFrame
     series: dict[str, pd.DataFrame] = field(default_factory=dict)
     checksums: dict[str, str] = field(default_factory=dict)
+    series_kinds: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def fact(self, quantity: str) -> float:
         """The SI value of a reported quantity; KeyError if absent."""
@@ -146,7 +149,7 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
     for key in ("name", "citation", "description"):
         if not isinstance(head.get(key), str) or not head.get(key):
             raise ConfigError(manifest, f"[dataset] {key}", head.get(key, MISSING), "a non-empty string")
-    facts, series, sums = [], {}, {}
+    facts, series, sums, kinds = [], {}, {}, {}
     files = data.get("files", [])
     if not files:
         raise ConfigError(manifest, "[[files]]", MISSING, "at least one file")
@@ -198,8 +201,11 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
                 factor, _ = UNITS[meta["unit"]]
                 renamed[meta.get("canonical", col)] = frame[col].astype(float) * factor
             series[rel] = pd.DataFrame(renamed)
+            kinds[rel] = {meta.get("canonical", col): meta["kind"] for col, meta in cols.items()}
     all_facts = pd.concat(facts, ignore_index=True) if facts else pd.DataFrame(columns=[*FACT_COLUMNS, "note", "file"])
-    return Dataset(head["name"], head["citation"], head.get("doi", ""), head["description"], all_facts, series, sums)
+    return Dataset(
+        head["name"], head["citation"], head.get("doi", ""), head["description"], all_facts, series, sums, kinds
+    )
 
 
 def update_checksums(name: str, root: Path | str = DATASETS_DIR) -> dict[str, str]:

@@ -8,7 +8,8 @@ Files written to the output directory (atomically: all or nothing):
 ``profiles_mid.csv``
     Long form ``time_s, r_m, vz_m_s, vr_m_s`` at z = L/2, every output time, r = 0 .. R.
 ``fields.npz``
-    Full fields at the field times (see :class:`~pipeline.model.SimulationResult`).
+    Full fields at the field times (see :class:`~pipeline.model.SimulationResult`), and
+    η(z, t) at every output time (``output_time_s``, ``eta_zt_m``).
 ``config.resolved.toml``
     The configuration with every default filled in; tables are copied beside it, so
     ``pipeline simulate DIR/config.resolved.toml --out ...`` repeats the run.
@@ -124,6 +125,8 @@ def write_result(result: SimulationResult, cfg: SimulationConfig, out_dir: str |
             pressure_pa=result.pressure_field_pa,
             vz_m_s=result.vz_field_m_s,
             vr_m_s=result.vr_field_m_s,
+            output_time_s=result.time_s,
+            eta_zt_m=result.eta_zt_m,
         )
         names = {}
         for side, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)):

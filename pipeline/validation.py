@@ -17,6 +17,7 @@ import platform
 import subprocess
 import time
 import tomllib
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -269,6 +270,9 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset]) -> list
             {
                 "id": m.id,
                 "description": m.description,
+                "extract": m.extract,
+                "simulation": m.simulation,
+                "args": m.args,
                 "value": float(value),
                 "unit": unit,
                 "reference": ref,
@@ -352,10 +356,33 @@ def _json_default(x):
 
 
 def write_experiment(run: ExperimentRun, folder: Path) -> None:
-    """Write the experiment's folder (replacing an earlier one only when complete)."""
+    """Write the experiment's folder (replacing an earlier one only when complete).
+
+    Besides ``metrics.json`` and the simulations, the folder holds ``run.json`` (this run's
+    id, which names its recordings) and, under ``measured/``, the dataset series the metrics
+    compared with (SI, canonical columns, with their kind and source), so that recordings can
+    be rebuilt from the folder alone.
+    """
     with atomic_directory(folder) as tmp:
         for label, res in run.results.items():
             write_result(res, run.configs[label], tmp / label)
+        measured = {}
+        for m in run.experiment.metrics:
+            if m.extract == "series_error":
+                ds = run.datasets[m.args["dataset"]]
+                key = f"{ds.name}__{Path(m.args['file']).stem}"
+                if key not in measured:
+                    (tmp / "measured").mkdir(exist_ok=True)
+                    ds.series[m.args["file"]].to_csv(tmp / "measured" / f"{key}.csv", index=False, float_format="%.12g")
+                    measured[key] = {
+                        "dataset": ds.name,
+                        "file": m.args["file"],
+                        "citation": ds.citation,
+                        "kinds": ds.series_kinds.get(m.args["file"], {}),
+                    }
+        (tmp / "run.json").write_text(
+            json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
+        )
         doc = metrics_document(run)
         (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
         (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")

@@ -119,7 +119,7 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
     period = problem.period_s or duration_s
     out = given.get("output_interval_s")
     if out is None:
-        out = min(period / 200.0, 1.0 / (20.0 * float(np.max(f))), duration_s)
+        out = min(period / 100.0, 1.0 / (20.0 * float(np.max(f))), duration_s)
         out = duration_s / math.ceil(duration_s / out - 1e-9)
     dt = given.get("time_step_s")
     if dt is None:

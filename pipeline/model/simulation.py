@@ -184,6 +184,8 @@ class SimulationResult:
         Axial nodes and cell centres [m].
     vz_mid_m_s, vr_mid_m_s : ndarray (n_out, n_r)
         Axial and radial velocity profiles at z = L/2 [m/s].
+    eta_zt_m : ndarray (n_out, N_z+1)
+        Displacement along the tube at every output time [m] (the space–time field η(z,t)).
     field_time_s : ndarray (n_f,)
         Times of the full fields [s].
     eta_field_m, pressure_field_pa : ndarray (n_f, N_z+1)
@@ -203,6 +205,7 @@ class SimulationResult:
     zc_m: np.ndarray
     vz_mid_m_s: np.ndarray
     vr_mid_m_s: np.ndarray
+    eta_zt_m: np.ndarray
     field_time_s: np.ndarray
     eta_field_m: np.ndarray
     pressure_field_pa: np.ndarray
@@ -476,6 +479,7 @@ class Simulation:
         probes = np.empty((n_out, len(PROBE_COLUMNS)))
         vz_mid = np.empty((n_out, nr))
         vr_mid = np.empty((n_out, nr))
+        eta_zt = np.empty((n_out, nz + 1))
         nf = len(f_steps)
         f_time = np.empty(nf)
         f_eta = np.empty((nf, nz + 1))
@@ -492,6 +496,9 @@ class Simulation:
                 i = k // every
                 probes[i] = row
                 vz_mid[i], vr_mid[i] = vzm, vrm
+                eta_zt[i] = self.state0.eta
+                if self.delta:
+                    eta_zt[i] += self.state1.eta
                 if not (np.all(np.isfinite(probes[i])) and np.all(np.isfinite(vzm))):
                     raise SimulationError(
                         f"the solution became non-finite at t = {self.t:.6g} s (step {k}); "
@@ -526,6 +533,7 @@ class Simulation:
             zc_m=self.axial.zc.copy(),
             vz_mid_m_s=vz_mid,
             vr_mid_m_s=vr_mid,
+            eta_zt_m=eta_zt,
             field_time_s=f_time,
             eta_field_m=f_eta,
             pressure_field_pa=f_p,

@@ -1,0 +1,149 @@
+"""What a recording shows, read from a run folder: the neutral description both writers use.
+
+Everything is SI, as in the run files; display scalings (normalised loops, mm/s for the
+radial velocity, r/R for profiles) are applied by the writers and named in their paths.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..extract import unit_of_column
+
+__all__ = ["SimulatedRun", "Reference", "RunContent", "load_run", "PROBES_RECORDED"]
+
+#: probe columns recorded as time series: (column, quantity group)
+PROBES_RECORDED = (
+    ("pressure_inlet_pa", "pressure"),
+    ("pressure_mid_pa", "pressure"),
+    ("pressure_outlet_pa", "pressure"),
+    ("diameter_mid_m", "diameter"),
+    ("eta_mid_m", "displacement"),
+    ("flow_mid_m3_s", "flow"),
+    ("vz_axis_mid_m_s", "axial_velocity"),
+)
+
+
+@dataclass
+class SimulatedRun:
+    """One simulation of the run, as written by ``pipeline simulate``."""
+
+    label: str
+    time_s: np.ndarray
+    probes: dict[str, np.ndarray]
+    r_m: np.ndarray
+    vz_mid_m_s: np.ndarray  # (n_t, n_r)
+    vr_mid_m_s: np.ndarray
+    z_m: np.ndarray
+    eta_zt_m: np.ndarray  # (n_t, n_z + 1)
+    radius_m: float
+    thickness_m: float
+    period_s: float
+
+    def last_cycle(self) -> np.ndarray:
+        t = self.time_s
+        return t > t[-1] - self.period_s + 1e-9 * self.period_s
+
+
+@dataclass
+class Reference:
+    """A reported or measured number drawn beside a simulated series."""
+
+    name: str
+    value: float
+    unit: str
+    kind: str
+    source: str
+    simulation: str
+    column: str
+
+
+@dataclass
+class MeasuredSeries:
+    """A measured (or digitised / reconstructed) time series of a dataset."""
+
+    name: str
+    time_s: np.ndarray
+    values: np.ndarray
+    column: str
+    kind: str
+    source: str
+
+
+@dataclass
+class RunContent:
+    """Everything a recording of one experiment run holds."""
+
+    experiment: str
+    run_id: str
+    folder: Path
+    metrics: dict
+    simulations: dict[str, SimulatedRun]
+    references: list[Reference] = field(default_factory=list)
+    measured: list[MeasuredSeries] = field(default_factory=list)
+
+
+def _period(cfg: dict) -> float:
+    periods = [1.0 / cfg[s]["frequency_hz"] for s in ("inlet", "outlet") if cfg[s].get("kind") == "fourier"]
+    return max(periods) if periods else float(cfg["numerics"]["duration_s"])
+
+
+def _load_sim(folder: Path, label: str) -> SimulatedRun:
+    cfg = tomllib.loads((folder / "config.resolved.toml").read_text())
+    probes = np.genfromtxt(folder / "probes.csv", delimiter=",", names=True)
+    prof = np.loadtxt(folder / "profiles_mid.csv", delimiter=",", skiprows=1)
+    fields = np.load(folder / "fields.npz")
+    t = np.asarray(probes["time_s"], dtype=float)
+    nt = t.size
+    r = fields["r_m"]
+    return SimulatedRun(
+        label=label,
+        time_s=t,
+        probes={n: np.asarray(probes[n], dtype=float) for n in probes.dtype.names or ()},
+        r_m=r,
+        vz_mid_m_s=prof[:, 2].reshape(nt, r.size),
+        vr_mid_m_s=prof[:, 3].reshape(nt, r.size),
+        z_m=fields["z_m"],
+        eta_zt_m=fields["eta_zt_m"],
+        radius_m=float(cfg["vessel"]["radius_m"]),
+        thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
+        period_s=_period(cfg),
+    )
+
+
+def load_run(folder: str | Path) -> RunContent:
+    """Read a finished experiment folder (``runs/<experiment>``)."""
+    folder = Path(folder)
+    mpath = folder / "metrics.json"
+    try:
+        doc = json.loads(mpath.read_text())
+        run_id = json.loads((folder / "run.json").read_text())["run_id"]
+    except FileNotFoundError as exc:
+        raise ConfigError(folder, "files", exc.filename, "a finished run folder (metrics.json, run.json)") from None
+    sims = {label: _load_sim(folder / label, label) for label in sorted(doc["configurations"])}
+    refs = []
+    specs = {m["id"]: m for m in doc["metrics"]}
+    for mid, m in specs.items():
+        ref = m.get("reference")
+        col = (m.get("args") or {}).get("column")
+        # drawn beside a probe only when it is a value of that probe (same unit), not e.g. a lag
+        if ref and col and m.get("simulation") in sims and ref["unit"] == m["unit"] == unit_of_column(col):
+            refs.append(Reference(mid, ref["value"], ref["unit"], ref["kind"], ref["source"], m["simulation"], col))
+    measured = []
+    info = json.loads((folder / "run.json").read_text()).get("measured", {})
+    for key, meta in sorted(info.items()):
+        data = np.genfromtxt(folder / "measured" / f"{key}.csv", delimiter=",", names=True)
+        t = np.asarray(data["time_s"], dtype=float)
+        for col in data.dtype.names or ():
+            if col != "time_s":
+                kind = meta["kinds"].get(col, "measured")
+                measured.append(
+                    MeasuredSeries(f"{key}/{col}", t, np.asarray(data[col], float), col, kind, meta["citation"])
+                )
+    return RunContent(doc["experiment"], run_id, folder, doc, sims, refs, measured)

@@ -1,0 +1,50 @@
+"""Write both recordings of a finished run folder, atomically."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from .content import load_run
+from .mcap_writer import write_mcap
+from .rerun_writer import write_rrd
+
+__all__ = ["record_run"]
+
+
+def _atomic(final: Path, write) -> object:
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.tmp-", dir=final.parent)
+    os.close(fd)
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private
+    try:
+        out = write(tmp)
+        os.replace(tmp, final)
+        return out
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def record_run(folder: str | Path) -> dict:
+    """Write ``recording.rrd`` and ``recording.mcap`` into ``folder``; return timings and counts.
+
+    Each file is written to a temporary name and renamed when complete, so an interrupted or
+    failed recording never leaves a truncated file at the final name nor replaces a good one.
+    """
+    import rerun
+
+    folder = Path(folder)
+    t0 = time.perf_counter()
+    content = load_run(folder)
+    extra = {"rerun_sdk": rerun.__version__}
+    t1 = time.perf_counter()
+    _atomic(folder / "recording.rrd", lambda p: write_rrd(content, p, extra))
+    t2 = time.perf_counter()
+    counts = _atomic(folder / "recording.mcap", lambda p: write_mcap(content, p, extra))
+    t3 = time.perf_counter()
+    return {"load_s": t1 - t0, "rrd_s": t2 - t1, "mcap_s": t3 - t2, "mcap_counts": counts}

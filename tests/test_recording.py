@@ -1,0 +1,157 @@
+"""Recordings: read back with rerun's own reader and with two MCAP readers, values equal to
+the run's files, deterministic, and written atomically."""
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from rerun.chunk import RrdReader
+
+from pipeline import cli
+from pipeline.recording import load_run, record_run
+
+ROOT = Path(__file__).resolve().parent.parent
+RERUN = shutil.which("rerun") or str(Path(__import__("sys").executable).parent / "rerun")
+NODE_READER = ROOT / "tools" / "mcap-js" / "read.mjs"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    assert cli.main(["run", "elastic-vs-viscoelastic", "--runs", str(out), "--quiet"]) == 0
+    return out / "elastic-vs-viscoelastic"
+
+
+def _rrd_series(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """entity -> (times [s], scalars) of every temporal scalar entity."""
+    parts: dict[str, list] = {}
+    for ch in RrdReader(path).store().stream():
+        if ch.is_static:
+            continue
+        rb = ch.to_record_batch()
+        names = rb.schema.names
+        if "Scalars:scalars" not in names or "time" not in names:
+            continue
+        t = np.array([x.value for x in rb.column("time").to_pandas()], dtype=np.int64) / 1e9
+        v = np.array([row[0] for row in rb.column("Scalars:scalars").to_pylist()])
+        parts.setdefault(ch.entity_path, []).append((t, v))
+    out = {}
+    for ent, chunks in parts.items():
+        t = np.concatenate([c[0] for c in chunks])
+        v = np.concatenate([c[1] for c in chunks])
+        order = np.argsort(t, kind="stable")
+        out[ent] = (t[order], v[order])
+    return out
+
+
+def test_rrd_holds_the_runs_values(run_dir):
+    content = load_run(run_dir)
+    series = _rrd_series(run_dir / "recording.rrd")
+    for label, sim in content.simulations.items():
+        t, v = series[f"/pressure/simulated/{label}/pressure_mid_pa"]
+        assert np.allclose(t, sim.time_s, rtol=0, atol=2e-9)  # rerun stores integer nanoseconds
+        assert np.array_equal(v, sim.probes["pressure_mid_pa"])
+        _, d = series[f"/diameter/simulated/{label}/diameter_mid_m"]
+        assert np.array_equal(d, sim.probes["diameter_mid_m"])
+    entries = RrdReader(run_dir / "recording.rrd").recordings()
+    assert entries[0].application_id == "arterial-fsi-elastic-vs-viscoelastic"
+    assert entries[0].recording_id == json.loads((run_dir / "run.json").read_text())["run_id"]
+    assert RrdReader(run_dir / "recording.rrd").blueprints(), "no default blueprint embedded"
+    static = {ch.entity_path for ch in RrdReader(run_dir / "recording.rrd").store().stream() if ch.is_static}
+    assert {"/metrics", "/provenance"} <= static
+    assert any(p.startswith("/fields/viscoelastic/eta_zt") for p in static)
+    assert any(p.startswith("/loops/pressure_diameter/viscoelastic") for p in static)
+
+
+def test_rerun_cli_verifies_the_file(run_dir):
+    proc = subprocess.run([RERUN, "rrd", "verify", str(run_dir / "recording.rrd")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_mcap_counts_values_and_metadata(run_dir):
+    content = load_run(run_dir)
+    counts: dict[str, int] = {}
+    first: dict[str, dict] = {}
+    last_time = -1
+    with open(run_dir / "recording.mcap", "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        assert {s.encoding for s in summary.schemas.values()} == {"jsonschema"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"json"}
+        for _schema, channel, msg in reader.iter_messages(log_time_order=False):
+            assert msg.log_time >= last_time
+            last_time = msg.log_time
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            first.setdefault(channel.topic, json.loads(msg.data))
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    for label, sim in content.simulations.items():
+        n = sim.time_s.size
+        for col in (
+            "pressure_inlet_pa",
+            "pressure_mid_pa",
+            "pressure_outlet_pa",
+            "diameter_mid_m",
+            "flow_mid_m3_s",
+            "vz_axis_mid_m_s",
+        ):
+            assert counts[f"/simulated/{label}/{col}"] == n
+        assert counts[f"/simulated/{label}/profile_mid"] == n
+        msg = first[f"/simulated/{label}/profile_mid"]
+        assert msg["r_m"] == sim.r_m.tolist() and msg["vz_m_s"] == sim.vz_mid_m_s[0].tolist()
+        assert first[f"/simulated/{label}/pressure_mid_pa"]["value"] == sim.probes["pressure_mid_pa"][0]
+        assert first[f"/simulated/{label}/pressure_mid_pa"]["timestamp"] == {"sec": 0, "nsec": 0}
+    assert any(k.startswith("metric/") for k in meta)
+    assert "provenance" in meta and json.loads(meta["provenance"]["rerun_sdk"])
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="Node.js is not installed")
+def test_independent_reader_reads_the_same_file(run_dir):
+    if not (NODE_READER.parent / "node_modules").exists():
+        pytest.skip("npm dependencies of tools/mcap-js not installed (make test installs them)")
+    proc = subprocess.run(["node", str(NODE_READER), str(run_dir / "recording.mcap")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    js = json.loads(proc.stdout)
+    with open(run_dir / "recording.mcap", "rb") as fh:
+        py = {}
+        for _s, ch, _m in make_reader(fh).iter_messages():
+            py[ch.topic] = py.get(ch.topic, 0) + 1
+    assert js["counts"] == py
+    assert js["ordered"] is True
+    assert "provenance" in js["metadata"]
+
+
+def test_recording_twice_is_identical(run_dir, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    assert cli.main(["record", str(copy), "--quiet"]) == 0
+    proc = subprocess.run(
+        [RERUN, "rrd", "compare", str(run_dir / "recording.rrd"), str(copy / "recording.rrd")],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+    def messages(path):
+        with open(path, "rb") as fh:
+            return [(ch.topic, m.log_time, m.data) for _s, ch, m in make_reader(fh).iter_messages()]
+
+    assert messages(run_dir / "recording.mcap") == messages(copy / "recording.mcap")
+
+
+def test_failed_recording_keeps_the_good_one(run_dir, tmp_path, monkeypatch):
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    good = (copy / "recording.mcap").read_bytes()
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr("pipeline.recording.record.write_mcap", boom)
+    with pytest.raises(RuntimeError):
+        record_run(copy)
+    assert (copy / "recording.mcap").read_bytes() == good
+    assert not list(copy.glob(".recording.*.tmp-*"))
