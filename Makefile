@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench clean system-deps
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,7 +18,13 @@ tools/mcap-js/node_modules/.installed: tools/mcap-js/package-lock.json
 	cd tools/mcap-js && npm ci --no-audit --no-fund --silent
 	touch $@
 
-test: lint tools/mcap-js/node_modules/.installed   ## the linters and the whole test suite
+# Debian's chromium renders the report in a test; installed when missing and we are root
+# (on other machines that test is skipped with its reason)
+system-deps:
+	@if ! command -v chromium >/dev/null 2>&1 && [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; fi
+
+test: lint tools/mcap-js/node_modules/.installed system-deps   ## the linters and the whole test suite
 	$(BIN)/python -m pytest -q
 
 lint: $(BIN)/.installed

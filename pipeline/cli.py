@@ -78,6 +78,28 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not args.quiet:
             n_fail = sum(m["passed"] is False for m in run.metrics)
             print(f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {Path(args.runs) / exp.name}")
+    if not args.names:
+        out = _report(Path(args.runs), [e.name for e in exps])
+        if not args.quiet:
+            print(f"report -> {out / 'index.html'}")
+    return 0
+
+
+def _report(runs: Path, names: list[str]) -> Path:
+    from .report import write_report
+
+    return write_report(runs, names)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Write runs/report/ from the finished runs of every shipped experiment (or those named)."""
+    exps = _experiments(Path(args.root), args.names)
+    for e in exps:
+        if not (Path(args.runs) / e.name / "metrics.json").exists():
+            raise PipelineError(f"{Path(args.runs) / e.name}: no finished run (run `pipeline run {e.name}` first)")
+    out = _report(Path(args.runs), [e.name for e in exps])
+    if not args.quiet:
+        print(f"report -> {out / 'index.html'}")
     return 0
 
 
@@ -171,6 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name, func, text in (
         ("run", cmd_run, "run every shipped experiment (or those named) end to end"),
         ("check", cmd_check, "exit 1 if any metric of the finished runs is over its threshold"),
+        ("report", cmd_report, "write runs/report/index.html and report.md from the finished runs"),
     ):
         r = sub.add_parser(name, help=text)
         r.add_argument("names", nargs="*", help="experiment names (default: all)")

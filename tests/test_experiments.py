@@ -32,10 +32,8 @@ PAPER = {
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs")
-    assert cli.main(["run", "--runs", str(out), "--quiet"]) == 0
-    return out
+def runs(main_job):
+    return main_job
 
 
 def test_the_papers_experiments_are_shipped():

@@ -20,10 +20,8 @@ NODE_READER = ROOT / "tools" / "mcap-js" / "read.mjs"
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs")
-    assert cli.main(["run", "elastic-vs-viscoelastic", "--runs", str(out), "--quiet"]) == 0
-    return out / "elastic-vs-viscoelastic"
+def run_dir(main_job):
+    return main_job / "elastic-vs-viscoelastic"
 
 
 def _rrd_series(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:

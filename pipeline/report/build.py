@@ -1,0 +1,322 @@
+"""Build the validation report from the finished run folders.
+
+The page is a list of blocks (headings, paragraphs, tables, images) rendered twice: to
+Markdown (``report.md``, images as files beside it) and to HTML (``index.html``, images
+inline as base64, no network needed). Everything but one marked line (the generation time)
+is a function of the run folders, so two reports of the same runs are byte-identical.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as dt
+import html
+import json
+import re
+from pathlib import Path
+
+from ..atomic import atomic_directory
+from ..recording.content import load_run
+from ..recording.text import fmt, verdict
+from .plots import experiment_figure
+from .verification import verification_status
+
+__all__ = ["write_report", "render_markdown", "render_html", "TIMESTAMP_MARK"]
+
+TIMESTAMP_MARK = "<!-- varies: generation time -->"
+REPRODUCE = "make run   # = .venv/bin/pipeline run (all experiments, recordings, this report)"
+
+
+def _data_kind(m: dict) -> str:
+    kind = m["reference"]["kind"] if m["reference"] else "simulation"
+    if m.get("depends_on_reconstructed_input"):
+        kind += " (input reconstructed)"
+    return kind
+
+
+def _thr(m: dict) -> str:
+    return f"{fmt(m['threshold'])} {m['threshold_unit'] or ''}".strip() if m["compare"] != "none" else "–"
+
+
+def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict, timestamp: str) -> list[tuple]:
+    docs = {n: json.loads((runs_dir / n / "metrics.json").read_text()) for n in names}
+    first = docs[names[0]]
+    prov = first["provenance"]
+    b: list[tuple] = [
+        ("h1", f"Validation report — {prov['package']} {prov['version']}"),
+        (
+            "p",
+            "The reduced viscoelastic fluid–structure model of Čanić et al., SIAM J. Appl. Math. 67(1), 2006, "
+            "against the measurements and reported numbers it was validated with. Every metric states what it is "
+            "compared with and the kind of data that reference is (measured, reported, digitised, reconstructed, "
+            "or exact); metrics marked *input reconstructed* depend on boundary pressures built from reported "
+            "facts, since the measured traces are not public.",
+        ),
+        ("raw", f"{TIMESTAMP_MARK} Generated {timestamp}"),
+        ("p", f"Commit `{prov['git_commit']}`, tree clean: {prov['git_clean']}. Reproduce with:"),
+        ("code", REPRODUCE),
+        ("h2", "Summary"),
+    ]
+    rows = []
+    for n in names:
+        for m in docs[n]["metrics"]:
+            ref = m["reference"]
+            rows.append(
+                [
+                    n,
+                    m["id"],
+                    fmt(m["value"]),
+                    m["unit"],
+                    f"{fmt(ref['value'])} {ref['unit']}" if ref else "–",
+                    m["compare"],
+                    fmt(m["score"]),
+                    _thr(m),
+                    verdict(m).replace("**", ""),
+                    _data_kind(m),
+                ]
+            )
+    b.append(
+        (
+            "table",
+            ["experiment", "metric", "value", "unit", "reference", "compare", "score", "threshold", "result", "data"],
+            rows,
+        )
+    )
+    n_fail = sum(r[8] == "FAIL" for r in rows)
+    b.append(("p", f"{len(rows)} metrics in {len(names)} experiments; {n_fail} over threshold."))
+    # verification
+    b.append(("h2", "Verification of the solver"))
+    b.append(
+        (
+            "p",
+            "Computed when this page was built, at a small size: the latex tube of Table 4.1 driven at 1 Hz at the "
+            "default resolution, started from the exact periodic (Womersley) solution, against that solution over "
+            "one cycle (maximum error relative to the amplitude, at mid-tube); and observed orders of convergence "
+            "from three-level refinement studies (the test suite fits them over four levels).",
+        )
+    )
+    vrows = []
+    for key, title in (
+        ("exact_elastic", "elastic wall"),
+        ("exact_viscoelastic", "viscoelastic wall, hC_v/R = 1e3 Pa s"),
+    ):
+        e = verification[key]
+        vrows.append(
+            [
+                title,
+                e["grid"],
+                fmt(e["eta_mid_m"]),
+                fmt(e["pressure_mid_pa"]),
+                fmt(e["flow_mid_m3_s"]),
+                fmt(e["vz_profile"]),
+            ]
+        )
+    b.append(("table", ["case", "grid", "error η", "error p", "error Q", "error v_z(r)"], vrows))
+    orow = []
+    for scheme, orders in verification["orders"].items():
+        exp = verification["expected_orders"][scheme]
+        orow.append([scheme] + [f"{orders[d]:.2f} (expected {exp[d]})" for d in ("z", "r", "t")])
+    b.append(("table", ["scheme", "order in z", "order in r", "order in t"], orow))
+    # experiments
+    for n in names:
+        doc = docs[n]
+        content = load_run(runs_dir / n)
+        b.append(("h2", doc["title"]))
+        b.append(("p", f"**Question.** {doc['question']}"))
+        b.append(("p", f"**Reproduces.** {doc['paper']}. Experiment file `experiments/{n}.toml`."))
+        if doc.get("inputs"):
+            b.append(("p", f"**Boundary pressures (reconstructed).** {doc['inputs'].get('recipe', '')}"))
+        b.append(
+            (
+                "p",
+                "**Datasets.** "
+                + "; ".join(
+                    f"{k}: {v['citation']} (kinds: {', '.join(v['kinds'])})" for k, v in doc["datasets"].items()
+                ),
+            )
+        )
+        if doc.get("calibration"):
+            cal = doc["calibration"]
+            cc = cal.get("closest_convention", {})
+            b.append(
+                (
+                    "p",
+                    f"**Calibration.** {cal['method']}: E = {fmt(cal['vessel.young_modulus_pa'])} ± "
+                    f"{fmt(cal['vessel.young_modulus_pa.sigma'])} Pa (from the 0.1 mm reading resolution); the paper "
+                    f"reports {fmt(cal['paper_value_pa'])} Pa. The reading of section 7 closest to the paper's "
+                    "value is "
+                    f"{cc.get('radius')}, σ = {cc.get('poisson_ratio')}, {cc.get('prestress')}: "
+                    f"{fmt(cc.get('young_modulus_pa'))} Pa.",
+                )
+            )
+        prow = []
+        for label, sec in doc["configurations"].items():
+            v, f, num = sec["vessel"], sec["fluid"], sec["numerics"]
+            prow.append(
+                [
+                    label,
+                    fmt(v["radius_m"]),
+                    fmt(v["length_m"]),
+                    fmt(v["wall_thickness_m"]),
+                    fmt(v["young_modulus_pa"]),
+                    fmt(v["wall_viscosity_pa_s"]),
+                    fmt(f["density_kg_m3"]),
+                    fmt(f["viscosity_pa_s"]),
+                    f"{num['axial_elements']} x {num['radial_nodes']}, {fmt(num['time_step_s'])} s, "
+                    f"{fmt(num['duration_s'])} s",
+                ]
+            )
+        b.append(
+            (
+                "table",
+                [
+                    "simulation",
+                    "R [m]",
+                    "L [m]",
+                    "h [m]",
+                    "E [Pa]",
+                    "hC_v/R [Pa·s]",
+                    "ρ_F [kg/m³]",
+                    "μ_F [Pa·s]",
+                    "grid, Δt, duration",
+                ],
+                prow,
+            )
+        )
+        crow = []
+        for m in doc["metrics"]:
+            ref = m["reference"]
+            if ref is None:
+                continue
+            diff = m["value"] - ref["value"]
+            rel = f" ({100 * diff / ref['value']:+.1f} %)" if ref["value"] else ""
+            crow.append(
+                [
+                    m["id"],
+                    f"{fmt(ref['value'])} {ref['unit']}",
+                    ref["kind"],
+                    f"{fmt(m['value'])} {m['unit']}",
+                    f"{fmt(diff)}{rel}",
+                    verdict(m).replace("**", ""),
+                ]
+            )
+        if crow:
+            b.append(("p", "**Paper against reproduced.**"))
+            b.append(("table", ["metric", "paper / reference", "kind", "reproduced", "difference", "result"], crow))
+        png = img_dir / f"{n}.png"
+        experiment_figure(content, png)
+        b.append(("img", f"img/{n}.png", f"{doc['title']}: time series, loops, profiles and η(z,t)"))
+    # provenance
+    b.append(("h2", "Provenance"))
+    keys = ("package", "version", "git_commit", "git_clean", "python", "numpy", "scipy", "pandas", "rerun_sdk", "mcap")
+    b.append(("table", ["item", "value"], [[k, str(prov.get(k))] for k in keys]))
+    crow = []
+    for n in names:
+        p = docs[n]["provenance"]
+        for label, sha in sorted(p["configurations_sha256"].items()):
+            crow.append([n, f"configuration {label}", sha])
+        for ds, files in sorted(p["datasets_sha256"].items()):
+            for f_, sha in sorted(files.items()):
+                crow.append([n, f"dataset {ds}/{f_}", sha])
+    b.append(("table", ["experiment", "input", "SHA-256"], crow))
+    b.append(("p", "The exact command that reproduces this page:"))
+    b.append(("code", REPRODUCE))
+    return b
+
+
+def _md_cell(s: str) -> str:
+    return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(blocks: list[tuple]) -> str:
+    out = []
+    for blk in blocks:
+        kind = blk[0]
+        if kind == "h1":
+            out.append(f"# {blk[1]}\n")
+        elif kind == "h2":
+            out.append(f"## {blk[1]}\n")
+        elif kind in ("p", "raw"):
+            out.append(f"{blk[1]}\n")
+        elif kind == "code":
+            out.append(f"```\n{blk[1]}\n```\n")
+        elif kind == "table":
+            head, rows = blk[1], blk[2]
+            lines = ["| " + " | ".join(_md_cell(h) for h in head) + " |", "|" + " --- |" * len(head)]
+            lines += ["| " + " | ".join(_md_cell(c) for c in r) + " |" for r in rows]
+            out.append("\n".join(lines) + "\n")
+        elif kind == "img":
+            out.append(f"![{blk[2]}]({blk[1]})\n")
+    return "\n".join(out)
+
+
+def _inline(text: str) -> str:
+    """Escape, then the inline marks the blocks use: **bold**, `code` and *emphasis*."""
+    t = html.escape(text)
+    t = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", t)
+    t = re.sub(r"`(.+?)`", r"<code>\1</code>", t)
+    t = re.sub(r"\*(.+?)\*", r"<em>\1</em>", t)
+    return t
+
+
+def render_html(blocks: list[tuple], base: Path) -> str:
+    css = (
+        "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
+        "table{border-collapse:collapse;margin:1em 0;font-size:0.85em}td,th{border:1px solid #ccc;padding:3px 6px;"
+        "text-align:left}th{background:#f0f0f0}img{max-width:100%}code,pre{background:#f6f6f6}"
+        "td.pass{color:#1a7f37}td.FAIL{color:#cf222e;font-weight:bold}"
+    )
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        "<title>Validation report</title>",
+        f"<style>{css}</style></head><body>",
+    ]
+    for blk in blocks:
+        kind = blk[0]
+        if kind == "h1":
+            out.append(f"<h1>{html.escape(blk[1])}</h1>")
+        elif kind == "h2":
+            out.append(f"<h2>{html.escape(blk[1])}</h2>")
+        elif kind == "p":
+            out.append(f"<p>{_inline(blk[1])}</p>")
+        elif kind == "raw":
+            rest = blk[1].replace(TIMESTAMP_MARK, "").strip()
+            out.append(f"{TIMESTAMP_MARK}<p><em>{html.escape(rest)}</em></p>")
+        elif kind == "code":
+            out.append(f"<pre><code>{html.escape(blk[1])}</code></pre>")
+        elif kind == "table":
+            head, rows = blk[1], blk[2]
+            res_col = head.index("result") if "result" in head else -1
+            out.append(
+                "<table><thead><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr></thead><tbody>"
+            )
+            for r in rows:
+                cells = []
+                for i, c in enumerate(r):
+                    cls = f' class="{c}"' if i == res_col and c in ("pass", "FAIL") else ""
+                    cells.append(f"<td{cls}>{html.escape(str(c))}</td>")
+                out.append("<tr>" + "".join(cells) + "</tr>")
+            out.append("</tbody></table>")
+        elif kind == "img":
+            data = base64.b64encode((base / blk[1]).read_bytes()).decode()
+            out.append(f'<p><img alt="{html.escape(blk[2])}" src="data:image/png;base64,{data}"></p>')
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+def write_report(
+    runs_dir: str | Path, names: list[str], out_dir: str | Path | None = None, timestamp: str | None = None
+) -> Path:
+    """Write ``<runs>/report/{index.html, report.md, img/}`` for the named finished runs."""
+    runs_dir = Path(runs_dir)
+    out = Path(out_dir) if out_dir is not None else runs_dir / "report"
+    stamp = timestamp or dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+    verification = verification_status()
+    with atomic_directory(out) as tmp:
+        (tmp / "img").mkdir()
+        blocks = _blocks(runs_dir, names, tmp / "img", verification, stamp)
+        (tmp / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
+        (tmp / "index.html").write_text(render_html(blocks, tmp), encoding="utf-8")
+        (tmp / "verification.json").write_text(json.dumps(verification, indent=2, sort_keys=True) + "\n")
+    return out

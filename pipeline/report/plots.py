@@ -1,0 +1,95 @@
+"""The report's figures (matplotlib, Agg): one figure per experiment, deterministic PNG."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..recording.content import RunContent  # noqa: E402
+from ..units import MMHG_PA  # noqa: E402
+
+__all__ = ["experiment_figure"]
+
+COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e")
+MEASURED = "#d62728"
+
+
+def experiment_figure(content: RunContent, path: Path) -> None:
+    """Six panels: pressure and diameter over the last cycle, the pressure–diameter loop,
+    the stress–strain loop (8.1), v_z(r) and v_r(r) at mid-tube, and η(z, t)."""
+    sims = sorted(content.simulations.items())
+    fig, ax = plt.subplots(2, 3, figsize=(15, 8.5), dpi=80)
+    a_p, a_loop, a_ss = ax[0]
+    a_vz, a_vr, a_eta = ax[1]
+    a_d = a_p.twinx()
+    for i, (label, s) in enumerate(sims):
+        c = COLORS[i % len(COLORS)]
+        sel = s.last_cycle()
+        t = s.time_s[sel] - s.time_s[sel][0]
+        p = s.probes["pressure_mid_pa"][sel]
+        d = s.probes["diameter_mid_m"][sel]
+        a_p.plot(t, p / MMHG_PA, color=c, lw=1.8, label=f"{label}: p − p_ref at mid (simulated)")
+        a_d.plot(t, d * 1e3, color=c, lw=1.2, ls="--", label=f"{label}: diameter at mid (simulated)")
+        a_loop.plot(d * 1e3, p / MMHG_PA, color=c, lw=1.5, label=label)
+        R, h = s.radius_m, s.thickness_m
+        re_, ri = R + h / 2, R - h / 2
+        tau = 2 * p * (re_ * ri) ** 2 / ((re_**2 - ri**2) * R**2)
+        a_ss.plot((R + s.probes["eta_mid_m"][sel]) / R, tau / 1e3, color=c, lw=1.5, label=label)
+        idx = np.nonzero(sel)[0]
+        for k, frac in enumerate((0.0, 0.25, 0.5, 0.75)):
+            j = idx[min(len(idx) - 1, int(frac * len(idx)))]
+            kw = dict(color=c, alpha=0.35 + 0.65 * (k + 1) / 4, lw=1.3)
+            a_vz.plot(s.vz_mid_m_s[j], s.r_m * 1e3, label=f"{label}, t = {s.time_s[j]:.2f} s", **kw)
+            a_vr.plot(s.vr_mid_m_s[j] * 1e3, s.r_m * 1e3, **kw)
+    for ref in content.references:
+        s = content.simulations[ref.simulation]
+        t_end = s.time_s[s.last_cycle()][-1] - s.time_s[s.last_cycle()][0]
+        if ref.column == "eta_mid_m":
+            value = 2 * (s.radius_m + ref.value) * 1e3
+            a_d.plot(
+                [0, t_end],
+                [value, value],
+                color=MEASURED,
+                ls=":",
+                marker="x",
+                label=f"{ref.name}: 2(R + {ref.value:g} m) ({ref.kind})",
+            )
+    for ms in content.measured:
+        s = next(iter(content.simulations.values()))
+        t = np.mod(ms.time_s, s.period_s)
+        if ms.column == "diameter_mid_m":
+            a_d.plot(t, ms.values * 1e3, ls="none", marker="o", ms=3, color=MEASURED, label=f"{ms.name} ({ms.kind})")
+        if ms.column == "pressure_mid_pa":
+            a_p.plot(
+                t, ms.values / MMHG_PA, ls="none", marker="o", ms=3, color=MEASURED, label=f"{ms.name} ({ms.kind})"
+            )
+    a_p.set(
+        xlabel="time in the last cycle [s]",
+        ylabel="pressure p − p_ref at mid-tube [mmHg]",
+        title="pressure and diameter",
+    )
+    a_d.set_ylabel("diameter at mid-tube [mm]")
+    h1, l1 = a_p.get_legend_handles_labels()
+    h2, l2 = a_d.get_legend_handles_labels()
+    a_p.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left")
+    a_loop.set(xlabel="diameter [mm]", ylabel="pressure p − p_ref [mmHg]", title="pressure–diameter loop (last cycle)")
+    a_loop.legend(fontsize=8)
+    a_ss.set(xlabel="strain e = (R + η)/R [-]", ylabel="stress τ of (8.1) [kPa]", title="stress–strain loop (8.1)")
+    a_ss.legend(fontsize=8)
+    a_vz.set(xlabel="v_z [m/s]", ylabel="r [mm]", title="axial velocity at mid-tube")
+    a_vz.legend(fontsize=6)
+    a_vr.set(xlabel="v_r [mm/s]", ylabel="r [mm]", title="radial velocity at mid-tube")
+    label, s = sims[-1]
+    im = a_eta.pcolormesh(s.time_s, s.z_m * 1e2, (s.eta_zt_m * 1e3).T, shading="auto", cmap="viridis")
+    fig.colorbar(im, ax=a_eta, label="η [mm]")
+    a_eta.set(xlabel="time [s]", ylabel="z [cm]", title=f"η(z, t), {label}")
+    for a in (a_p, a_loop, a_ss, a_vz, a_vr):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, format="png", metadata={"Software": None})
+    plt.close(fig)

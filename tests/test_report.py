@@ -1,0 +1,95 @@
+"""The report: structure, images, reproducibility, and a headless browser rendering it."""
+
+import base64
+import io
+import json
+import re
+import shutil
+import subprocess
+from html import escape as html_escape
+
+import pytest
+
+from pipeline.experiments import EXPERIMENTS_DIR
+from pipeline.report import write_report
+from pipeline.report.build import TIMESTAMP_MARK
+
+SHIPPED = sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _png_ok(data: bytes) -> bool:
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(io.BytesIO(data), format="png")
+    return img.ndim == 3 and img.shape[0] > 100 and img.shape[1] > 100
+
+
+def test_report_lists_every_experiment_and_metric(main_job):
+    md = (main_job / "report" / "report.md").read_text()
+    html = (main_job / "report" / "index.html").read_text()
+    for name in SHIPPED:
+        doc = json.loads((main_job / name / "metrics.json").read_text())
+        assert f"## {doc['title']}" in md
+        for m in doc["metrics"]:
+            row = [line for line in md.splitlines() if line.startswith(f"| {name} | {m['id']} |")]
+            assert len(row) == 1, m["id"]
+            if m["compare"] != "none":
+                assert str(m["threshold_unit"]) in row[0]
+        assert f"img/{name}.png" in md
+    assert "Verification of the solver" in md and "order in t" in md
+    assert "Provenance" in md and "SHA-256" in md and "make run" in md
+    assert "reconstructed" in md
+    # the HTML is self-contained: every image inline, and decodable
+    imgs = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
+    assert len(imgs) == len(SHIPPED)
+    assert all(_png_ok(base64.b64decode(b)) for b in imgs)
+    assert "http://" not in html and "https://" not in html
+    # nothing hides the page: outside comments, every experiment's heading is there
+    visible = re.sub(r"<!--.*?-->", "", html, flags=re.S)
+    assert "<!--" not in visible
+    for name in SHIPPED:
+        title = json.loads((main_job / name / "metrics.json").read_text())["title"]
+        assert f"<h2>{html_escape(title)}</h2>" in visible, title
+
+
+def test_two_reports_of_the_same_runs_are_identical_but_for_the_marked_line(main_job, tmp_path):
+    again = write_report(main_job, SHIPPED, tmp_path / "report2", timestamp="1970-01-01 00:00:00 UTC")
+
+    def strip(text):
+        return [line for line in text.splitlines() if TIMESTAMP_MARK not in line]
+
+    a = (main_job / "report" / "report.md").read_text()
+    b = (again / "report.md").read_text()
+    assert sum(TIMESTAMP_MARK in line for line in a.splitlines()) == 1
+    assert strip(a) == strip(b)
+    for name in SHIPPED:
+        png = f"img/{name}.png"
+        assert (main_job / "report" / png).read_bytes() == (again / png).read_bytes()
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
+def test_headless_chromium_renders_the_page(main_job, tmp_path):
+    shot = tmp_path / "page.png"
+    proc = subprocess.run(
+        [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--window-size=1280,4000",
+            f"--screenshot={shot}",
+            (main_job / "report" / "index.html").as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert shot.exists() and _png_ok(shot.read_bytes())
