@@ -52,9 +52,18 @@ def speed_table() -> None:
         f"{'axial':>6} {'radial':>6} {'steps/cycle':>11} {'ms/cycle (0th)':>15} {'error (0th)':>12}"
         f" {'ms/cycle (+delta+eps)':>22}"
     )
-    for nz, nr, spc in [(8, 9, 50), (8, 17, 100), (16, 17, 100), (16, 33, 200), (16, 33, 400), (32, 65, 800)]:
-        t0, e0 = one(nz, nr, spc, out_every=max(1, spc // 100))
-        t1, _ = one(nz, nr, spc, ("delta", "epsilon"), out_every=max(1, spc // 100))
+    # output: 50 probe rows per cycle (every 20 ms), enough to measure the error of eta
+    for nz, nr, spc in [
+        (8, 9, 50),
+        (8, 17, 100),
+        (8, 17, 150),
+        (16, 17, 150),
+        (16, 33, 200),
+        (16, 33, 400),
+        (32, 65, 800),
+    ]:
+        t0, e0 = one(nz, nr, spc, out_every=max(1, spc // 50))
+        t1, _ = one(nz, nr, spc, ("delta", "epsilon"), out_every=max(1, spc // 50))
         print(f"{nz:6d} {nr:6d} {spc:11d} {1e3 * t0:15.2f} {e0:12.2e} {1e3 * t1:22.2f}")
 
 

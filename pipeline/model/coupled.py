@@ -175,6 +175,11 @@ class CoupledSystem:
         self._kpsi = SymTridiagonal(*radial.stiff).matvec(psi)
         self._shear_g = 0.5 * R * R - float(m @ psi)
         self._nz = nz
+        # constants of the hot loop (step_plain)
+        self._vol_gdt = vol_i / (self.gamma * dt)
+        self._inv_2pir = 1.0 / (2.0 * math.pi * R)
+        self._inv_dz = 1.0 / axial.dz
+        self._p_buf = np.empty(nz + 1)
 
     # -------------------------------------------------------------------------------
     def rest_state(self) -> CoupledState:
@@ -218,6 +223,37 @@ class CoupledSystem:
         self._step_dr(st, src)
         return None
 
+    def step_plain(self, st: CoupledState, p_new: np.ndarray, p_mid: np.ndarray) -> None:
+        """One Crank–Nicolson step of (5.1) itself (no sources), with the end pressures at
+        t^{n+1} and t^{n+1/2} [Pa]: the same arithmetic as :meth:`step`, with fewer
+        temporaries (this is the hot loop of every run)."""
+        if self.scheme != "second-order":
+            self._step_dr(st, StepSources(end_new=p_new, end_mid=p_mid))
+            return
+        eta = st.eta
+        qstar = self._qstar_row @ st.vel
+        vhat = self.heat.solve(self.heat_rhs.matvec(st.vel))
+        if self.D == 0.0:
+            e0, e1 = p_new[0] / self.C, p_new[1] / self.C
+        else:
+            g = self.gamma
+            e0 = eta[0] + (p_mid[0] - self.C * eta[0]) / g
+            e1 = eta[-1] + (p_mid[1] - self.C * eta[-1]) / g
+        base = self.C * eta[1:-1]
+        rhs = self._vol_gdt * base
+        rhs += (qstar[:-1] - qstar[1:]) * self._inv_2pir
+        rhs[0] += self.coef * p_mid[0]
+        rhs[-1] += self.coef * p_mid[1]
+        p = self._p_buf
+        p[1:-1] = self.pressure_op.solve(rhs)
+        p[0], p[-1] = p_mid
+        grad = (p[1:] - p[:-1]) * self._inv_dz
+        vhat -= np.multiply.outer(self.w, grad)
+        st.vel = vhat
+        eta[1:-1] += (p[1:-1] - base) / self.gamma
+        eta[0], eta[-1] = e0, e1
+        st.p_last = p.copy()
+
     def _boundary_eta(self, eta_old: np.ndarray, src: StepSources, q_new_ends) -> np.ndarray:
         """η at the two end nodes at t^{n+1}."""
         if src.end_kind == "displacement":
@@ -249,36 +285,33 @@ class CoupledSystem:
         return p
 
     def _step_cn(self, st: CoupledState, src: StepSources) -> StepReport:
-        ax, dt, C = self.axial, self.dt, self.C
-        two_pi_r = 2.0 * math.pi * self.R
         qstar = self._qstar_row @ st.vel
         vhat = self.heat.solve(self.heat_rhs.matvec(st.vel))
+        e_mid = src.e_mid
         if src.flux_mid is not None:
             qstar += src.flux_mid
-        if src.e_mid is not None:
-            qstar -= self.S * src.e_mid
-        q_mid = src.q_mid
-        q_new = src.q_new
-        qn_ends = np.zeros(2) if q_new is None else q_new[[0, -1]]
-        qm_ends = np.zeros(2) if q_mid is None else q_mid[[0, -1]]
-        eta_ends_new = self._boundary_eta(st.eta[[0, -1]], src, qn_ends)
-        p_ends = self._end_pressure(st.eta[[0, -1]], eta_ends_new, qm_ends, src, mid=True)
-        vol = ax.volume[1:-1]
-        base = C * st.eta[1:-1]
+        if e_mid is not None:
+            qstar -= self.S * e_mid
+        q_mid, q_new = src.q_mid, src.q_new
+        qn_ends = (q_new[0], q_new[-1]) if q_new is not None else (0.0, 0.0)
+        qm_ends = (q_mid[0], q_mid[-1]) if q_mid is not None else (0.0, 0.0)
+        eta_old_ends = np.array([st.eta[0], st.eta[-1]])
+        eta_ends_new = self._boundary_eta(eta_old_ends, src, np.asarray(qn_ends))
+        p_ends = self._end_pressure(eta_old_ends, eta_ends_new, np.asarray(qm_ends), src, mid=True)
+        base = self.C * st.eta[1:-1]
         if q_mid is not None:
-            base = base + q_mid[1:-1]
-        rhs = vol / (self.gamma * dt) * base + ax.divergence_interior(qstar) / two_pi_r
+            base += q_mid[1:-1]
+        rhs = self._vol_gdt * base
+        rhs += (qstar[:-1] - qstar[1:]) * self._inv_2pir
         if src.s_mid is not None:
-            rhs += vol * src.s_mid[1:-1]
+            rhs += self.axial.volume[1:-1] * src.s_mid[1:-1]
         p = self._solve_pressure(rhs, p_ends)
-        grad = ax.gradient(p)
-        if src.e_mid is not None:
-            grad = grad + src.e_mid
-        q_cells = qstar - self.S * (grad - (0.0 if src.e_mid is None else src.e_mid))
-        np.subtract(vhat, np.multiply.outer(self.w, grad), out=vhat)
+        grad_p = (p[1:] - p[:-1]) * self._inv_dz
+        q_cells = qstar - self.S * grad_p
+        grad = grad_p + e_mid if e_mid is not None else grad_p
+        vhat -= np.multiply.outer(self.w, grad)
         st.vel = vhat
-        inner = p[1:-1] - base
-        st.eta[1:-1] += inner / self.gamma
+        st.eta[1:-1] += (p[1:-1] - base) / self.gamma
         st.eta[0], st.eta[-1] = eta_ends_new
         st.p_last = p
         return StepReport(p_mid=p, q_mid_cells=q_cells)

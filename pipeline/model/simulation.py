@@ -307,7 +307,7 @@ class Simulation:
     def _zeroth(self, st: CoupledState, k: int) -> _Zeroth:
         sysm = self.system
         flow = sysm.flow(st.vel)
-        deta = sysm.deta_dt(st.vel)
+        deta = (flow[:-1] - flow[1:]) / (2.0 * math.pi * self.problem.vessel.radius_m * self.axial.volume[1:-1])
         p = np.empty(self.axial.n_cells + 1)
         p[1:-1] = sysm.C * st.eta[1:-1] + sysm.D * deta
         p[0], p[-1] = self._boundary_at_step(k)
@@ -338,7 +338,7 @@ class Simulation:
             t_new = (self.n + 1) * dt
             b_old, b_new = self._boundary_at_step(self.n), self._boundary_at_step(self.n + 1)
             eta0_old = self.state0.eta.copy() if self.delta else self.state0.eta
-            sysm.step(self.state0, StepSources(end_new=b_new, end_mid=0.5 * (b_old + b_new)))
+            sysm.step_plain(self.state0, b_new, 0.5 * (b_old + b_new))
             self._z0 = None
             if self.delta:
                 z0_new = self.zeroth_diagnostics(self.n + 1)
