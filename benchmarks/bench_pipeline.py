@@ -31,7 +31,8 @@ def main() -> None:
             for k in stages:
                 stages[k] += t.get(k, 0.0)
             print(
-                f"{folder.name:28s} {t['simulate_s']:12.2f} {t['record_s']:10.2f} {t['record_s'] / t['simulate_s']:15.2f}"
+                f"{folder.name:28s} {t['simulate_s']:12.2f} {t['record_s']:10.2f}"
+                f" {t['record_s'] / t['simulate_s']:15.2f}"
             )
         report = total - sum(stages.values())
         print(

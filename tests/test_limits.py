@@ -106,7 +106,7 @@ def test_discrete_energy_balance_closes(wall):
 
 @pytest.mark.parametrize("wall", [0.0, 1.0e3])
 def test_fast_step_equals_the_general_step(wall):
-    v, f = vessel(wall_viscosity_pa_s=wall), fluid()
+    v = vessel(wall_viscosity_pa_s=wall)
     ax, rad = AxialGrid(v.length_m, 8), RadialMesh(v.radius_m, 9)
     sysm = CoupledSystem(v.stiffness_pa_m, v.damping_pa_s_m, v.radius_m, 1000.0, 3.5e-3, ax, rad, 2e-3, "second-order")
     a, b = sysm.rest_state(), sysm.rest_state()
