@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from ..errors import ConfigError
 from ..extract import unit_of_column
@@ -96,16 +97,17 @@ def _period(cfg: dict) -> float:
 
 def _load_sim(folder: Path, label: str) -> SimulatedRun:
     cfg = tomllib.loads((folder / "config.resolved.toml").read_text())
-    probes = np.genfromtxt(folder / "probes.csv", delimiter=",", names=True)
-    prof = np.loadtxt(folder / "profiles_mid.csv", delimiter=",", skiprows=1)
+    # pandas reads the decimal text to the nearest doubles (as numpy does), faster
+    probes = pd.read_csv(folder / "probes.csv")
+    prof = pd.read_csv(folder / "profiles_mid.csv").to_numpy()
     fields = np.load(folder / "fields.npz")
-    t = np.asarray(probes["time_s"], dtype=float)
+    t = probes["time_s"].to_numpy(dtype=float)
     nt = t.size
     r = fields["r_m"]
     return SimulatedRun(
         label=label,
         time_s=t,
-        probes={n: np.asarray(probes[n], dtype=float) for n in probes.dtype.names or ()},
+        probes={n: probes[n].to_numpy(dtype=float) for n in probes.columns},
         r_m=r,
         vz_mid_m_s=prof[:, 2].reshape(nt, r.size),
         vr_mid_m_s=prof[:, 3].reshape(nt, r.size),

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import orjson
 from mcap.writer import CompressionType, Writer
 
 from .content import PROBES_RECORDED, RunContent
@@ -68,8 +69,8 @@ def _stamp(ns: int) -> str:
 
 
 def _floats(a) -> str:
-    # json writes floats with repr in C: exact round trip, and fast
-    return json.dumps(np.asarray(a, dtype=float).tolist())
+    # orjson writes the shortest round-trip form of each double, like repr, but in C
+    return orjson.dumps(np.ascontiguousarray(a, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
 def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) -> dict[str, int]:
@@ -115,8 +116,8 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             topic = f"/simulated/{label}/profile_mid"
             cid = channel(topic, schema("pipeline.Profile", SCHEMAS["pipeline.Profile"]), {"kind": "simulated"})
             r = _floats(sim.r_m)
-            vz = [json.dumps(row) for row in sim.vz_mid_m_s.tolist()]
-            vr = [json.dumps(row) for row in sim.vr_mid_m_s.tolist()]
+            vz = [_floats(row) for row in sim.vz_mid_m_s]
+            vr = [_floats(row) for row in sim.vr_mid_m_s]
             for n, st, a, b in zip(ns.tolist(), stamps, vz, vr, strict=True):
                 body = '{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}' % (st, r, a, b)
                 messages.append((n, order, cid, body.encode()))

@@ -61,7 +61,8 @@ def _profiles(sim: SimulatedRun, rec: rr.RecordingStream, color) -> None:
     sel = np.nonzero(sim.last_cycle())[0]
     peak = int(sel[np.argmax(sim.probes["flow_mid_m3_s"][sel])])
     for name, arr, scale in (("vz", sim.vz_mid_m_s, 1.0), ("vr_mm_s", sim.vr_mid_m_s, 1e3)):
-        strips = [_up(np.column_stack([scale * arr[i], y])) for i in range(n)]
+        # (n_times, n_r, 2): one strip of n_r points per time; y flipped so that up is up
+        strips = np.stack([scale * arr, np.broadcast_to(-y, arr.shape)], axis=-1)
         # a static reference so that the view is not empty at t = 0: the profile at the
         # peak flow of the last cycle, thin and grey
         rec.log(
