@@ -78,9 +78,10 @@ def _profiles(sim: SimulatedRun, rec: rr.RecordingStream, color) -> None:
         rec.send_columns(
             f"/profiles/{name}/{sim.label}",
             indexes=[rr.TimeColumn("time", duration=sim.time_s)],
-            columns=rr.LineStrips2D.columns(strips=strips, colors=np.tile(color, (n, 1))).partition(
-                np.ones(n, dtype=int)
-            ),
+            columns=rr.LineStrips2D.columns(
+                strips=strips,  # type: ignore[arg-type]  # an (n, n_r, 2) array is n strips
+                colors=np.tile(color, (n, 1)),
+            ).partition(np.ones(n, dtype=int)),
         )
 
 
