@@ -181,6 +181,14 @@ def cmd_dataset_checksums(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run a parameter sweep (resumable) on a local pool or on Dask."""
+    from .sweep import load_sweep, run_sweep
+
+    run_sweep(load_sweep(args.sweep), Path(args.out), args.scheduler, args.workers, args.quiet)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pipeline", description=__doc__)
     p.add_argument("--version", action="version", version=f"pipeline {__version__}")
@@ -205,6 +213,13 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("run_dirs", nargs="+", help="run folders (runs/<experiment>)")
     rec.add_argument("--quiet", action="store_true")
     rec.set_defaults(func=cmd_record)
+    sw = sub.add_parser("sweep", help="a parameter sweep on a local process pool or on Dask")
+    sw.add_argument("sweep", help="sweep file (TOML)")
+    sw.add_argument("--out", required=True, help="results folder (resumed if it holds this sweep)")
+    sw.add_argument("--scheduler", default=None, help="'local' (Dask LocalCluster), 'slurm', or tcp://HOST:PORT")
+    sw.add_argument("--workers", type=int, default=None, help="workers (default: one per core)")
+    sw.add_argument("--quiet", action="store_true")
+    sw.set_defaults(func=cmd_sweep)
     c = sub.add_parser("calibrate", help="fit wall parameters to an experiment's data")
     c.add_argument("experiment")
     c.add_argument("--root", default=str(PROJECT_ROOT))

@@ -1,0 +1,73 @@
+"""Executors behind one interface (``concurrent.futures.Executor``): a local process pool
+(spawn, one worker per core by default) and Dask ``distributed`` (an address, a
+LocalCluster, or a dask-jobqueue SLURMCluster).
+
+SLURM: ``--scheduler slurm`` starts ``dask_jobqueue.SLURMCluster`` with the settings of
+``SLURM_DEFAULTS`` (one core and 2 GB per worker, 1 h walltime), overridable through dask's
+configuration (``jobqueue.slurm.*`` in ``~/.config/dask/jobqueue.yaml`` or environment
+variables such as ``DASK_JOBQUEUE__SLURM__QUEUE``), and scales to ``--workers`` jobs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from collections.abc import Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
+
+from ..errors import PipelineError
+
+__all__ = ["executor", "SLURM_DEFAULTS", "CONNECT_TIMEOUT_S"]
+
+SLURM_DEFAULTS: dict = {"cores": 1, "processes": 1, "memory": "2GB", "walltime": "01:00:00"}
+CONNECT_TIMEOUT_S = 10
+
+
+def _dask():
+    try:
+        import distributed
+    except ImportError:
+        raise PipelineError(
+            "the Dask scheduler needs the optional extra: pip install 'arterial-fsi-pipeline[dask]'"
+        ) from None
+    return distributed
+
+
+@contextlib.contextmanager
+def executor(scheduler: str | None, workers: int | None) -> Iterator[tuple[Executor, str]]:
+    """Yield (executor, description) for a scheduler spec: None (local pool), "local"
+    (a Dask LocalCluster), "slurm", or "tcp://HOST:PORT"."""
+    n = workers or os.cpu_count() or 1
+    if scheduler is None:
+        with ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn")) as ex:
+            yield ex, f"local process pool ({n} workers)"
+        return
+    distributed = _dask()
+    if scheduler == "local":
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        with cluster, distributed.Client(cluster) as client:
+            yield client.get_executor(), f"Dask LocalCluster ({n} workers)"
+        return
+    if scheduler == "slurm":
+        try:
+            from dask_jobqueue import SLURMCluster
+        except ImportError:
+            raise PipelineError(
+                "--scheduler slurm needs dask-jobqueue: pip install 'arterial-fsi-pipeline[dask]'"
+            ) from None
+        cluster = SLURMCluster(**SLURM_DEFAULTS)
+        cluster.scale(jobs=n)
+        with cluster, distributed.Client(cluster) as client:
+            yield client.get_executor(), f"Dask SLURMCluster ({n} jobs)"
+        return
+    if not scheduler.startswith("tcp://"):
+        raise PipelineError(f"--scheduler {scheduler!r}: expected 'local', 'slurm' or tcp://HOST:PORT")
+    try:
+        client = distributed.Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except (OSError, TimeoutError) as exc:
+        raise PipelineError(
+            f"--scheduler {scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s ({type(exc).__name__})"
+        ) from None
+    with client:
+        yield client.get_executor(), f"Dask scheduler at {scheduler}"

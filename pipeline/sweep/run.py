@@ -1,0 +1,139 @@
+"""Running a sweep: resumable, one atomic file per finished point, results table at the end.
+
+``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/<key>.json`` holds each
+finished point, written atomically the moment it finishes, so an interrupted sweep resumes
+with only the missing points; ``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from
+the point files in sweep order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled
+sweep.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from concurrent.futures import as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..atomic import atomic_file
+from ..errors import ConfigError
+from ..progress import Progress
+from .executors import executor
+from .sensitivity import sobol_indices
+from .spec import SweepSpec, point_key
+from .tasks import run_point
+
+__all__ = ["run_sweep", "collect"]
+
+
+def _check_folder(spec: SweepSpec, out: Path) -> None:
+    meta = out / "sweep.json"
+    if meta.exists():
+        old = json.loads(meta.read_text())
+        if old.get("fingerprint") != spec.fingerprint:
+            raise ConfigError(
+                out,
+                "sweep.json fingerprint",
+                old.get("fingerprint"),
+                f"{spec.fingerprint} (this folder holds a different sweep)",
+            )
+    elif out.exists() and any(out.iterdir()):
+        raise ConfigError(out, "folder", str(out), "an empty folder or one holding this sweep's results")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "points").mkdir(exist_ok=True)
+    if not meta.exists():
+        with atomic_file(meta) as fh:
+            json.dump(
+                {"fingerprint": spec.fingerprint, "sweep": str(spec.path), "base": str(spec.base), "keys": spec.keys},
+                fh,
+                indent=2,
+            )
+
+
+def collect(spec: SweepSpec, out: Path) -> pd.DataFrame:
+    """The results table (one row per point, sweep order) from the stored point files."""
+    rows = []
+    for i, pt in enumerate(spec.points):
+        f = out / "points" / f"{point_key(pt)}.json"
+        missing: dict[str, Any] = {"status": "missing", "error": "", "metrics": {}, "run_time_s": np.nan}
+        rec: dict[str, Any] = json.loads(f.read_text()) if f.exists() else missing
+        metrics: dict[str, float] = rec["metrics"]
+        if spec.metrics:
+            metrics = {k: v for k, v in metrics.items() if k in spec.metrics}
+        rows.append(
+            {
+                "index": i,
+                **pt,
+                **metrics,
+                "status": rec["status"],
+                "error": rec["error"],
+                "run_time_s": rec["run_time_s"],
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def run_sweep(
+    spec: SweepSpec, out: str | Path, scheduler: str | None = None, workers: int | None = None, quiet: bool = False
+) -> pd.DataFrame:
+    """Run the missing points of ``spec`` into ``out`` and write the results."""
+    out = Path(out)
+    _check_folder(spec, out)
+    todo = [pt for pt in spec.points if not (out / "points" / f"{point_key(pt)}.json").exists()]
+    bar = Progress("sweep")
+    done = failed = 0
+    t0 = time.monotonic()
+    if todo:
+        with executor(scheduler, workers) as (ex, _desc):
+            futures = {ex.submit(run_point, str(spec.base), spec.base_kind, pt): pt for pt in todo}
+            for fut in as_completed(futures):
+                pt = futures[fut]
+                rec = fut.result()
+                rec["point"] = pt
+                with atomic_file(out / "points" / f"{point_key(pt)}.json") as fh:
+                    json.dump(rec, fh, sort_keys=True)
+                done += 1
+                failed += rec["status"] != "ok"
+                if bar.enabled:
+                    el = time.monotonic() - t0
+                    left = el / done * (len(todo) - done)
+                    bar.stream.write(
+                        f"\rsweep: {done}/{len(todo)} done, {failed} failed, {len(todo) - done} remaining,"
+                        f" ~{left:.0f} s left "
+                    )
+                    bar.stream.flush()
+                    bar.shown = True
+    bar.close()
+    table = collect(spec, out)
+    with atomic_file(out / "results.csv") as fh:
+        table.to_csv(fh, index=False)
+    tmp = out / ".results.parquet.tmp"
+    table.to_parquet(tmp, index=False)
+    tmp.replace(out / "results.parquet")
+    if spec.method != "grid":
+        ok = table[table["status"] == "ok"]
+        metric_cols = [c for c in table.columns if c not in ("index", "status", "error", "run_time_s", *spec.keys)]
+        sens = {}
+        if len(ok) > 2:
+            for c in metric_cols:
+                y = ok[c].to_numpy(float)
+                if np.all(np.isfinite(y)) and np.ptp(y) > 0:
+                    sens[c] = dict(
+                        zip(
+                            ("first", "total", "r2"),
+                            sobol_indices(
+                                ok[list(spec.keys)].to_numpy(), y, [spec.ranges[k] for k in spec.keys]
+                            ).values(),
+                            strict=True,
+                        )
+                    )
+                    sens[c]["parameters"] = list(spec.keys)
+        with atomic_file(out / "sensitivity.json") as fh:
+            json.dump(sens, fh, indent=2, sort_keys=True)
+    if not quiet:
+        n_fail = int((table["status"] != "ok").sum())
+        print(f"sweep: {len(table)} runs ({len(todo)} computed now), {n_fail} failed -> {out / 'results.parquet'}")
+    return table

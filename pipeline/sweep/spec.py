@@ -1,0 +1,217 @@
+"""The sweep file and its points.
+
+::
+
+    [sweep]
+    base = "../experiments/texas-heart-latex-tube.toml"  # an experiment or a simulation configuration
+    metrics = ["max_displacement_mid"]                    # optional: a subset to collect
+    [sweep.grid]                                          # full factorial, dotted keys
+    "vessel.young_modulus_pa" = [0.8e6, 1.0e6, 1.2e6]
+    # or
+    [sweep.sample]
+    method = "sobol"            # or "latin-hypercube"
+    n = 64
+    seed = 1
+    [sweep.sample.ranges]
+    "vessel.young_modulus_pa" = [0.8e6, 1.2e6]
+
+A dotted key names a section and a key of the base simulation configuration (for an
+experiment, of every one of its simulations). Every value is checked against the
+parameter's domain when the sweep is loaded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import qmc
+
+from ..config import config_from_dict
+from ..errors import MISSING, ConfigError
+from ..model import ParameterError
+
+__all__ = ["SweepSpec", "load_sweep", "point_key"]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A loaded sweep: its base, the varied keys and the points (list of {key: value})."""
+
+    path: Path
+    base: Path
+    base_kind: str  # "experiment" or "simulation"
+    keys: tuple[str, ...]
+    points: tuple[dict[str, float], ...]
+    method: str  # "grid", "sobol", "latin-hypercube"
+    ranges: dict[str, tuple[float, float]]
+    metrics: tuple[str, ...] | None
+    fingerprint: str
+
+
+def point_key(point: dict[str, float]) -> str:
+    """A stable name for a point (hash of its sorted values)."""
+    text = json.dumps({k: float(v) for k, v in sorted(point.items())}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _base_configs(base: Path) -> tuple[str, list[tuple[Path, dict]]]:
+    data = tomllib.loads(base.read_text(encoding="utf-8"))
+    if "experiment" in data:
+        out = []
+        for s in data.get("simulations", []):
+            cfg = (base.parent / s["config"]).resolve()
+            d = tomllib.loads(cfg.read_text(encoding="utf-8"))
+            for k, v in s.get("set", {}).items():
+                sec, _, name = k.partition(".")
+                d.setdefault(sec, {})[name] = v
+            out.append((cfg, d))
+        return "experiment", out
+    return "simulation", [(base, data)]
+
+
+def _check_point(file: Path, base_cfgs, point: dict[str, float]) -> None:
+    for cfg_path, data in base_cfgs:
+        d = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
+        for key, value in point.items():
+            sec, _, name = key.partition(".")
+            d[sec][name] = value
+        try:
+            config_from_dict(d, cfg_path.parent, cfg_path)
+        except ConfigError as exc:
+            if exc.field.startswith(("[vessel]", "[fluid]")):
+                raise ConfigError(file, f"[sweep] {key_of(exc.field)}", exc.value, exc.expected) from None
+        except ParameterError as exc:  # pragma: no cover - config_from_dict wraps these
+            raise ConfigError(file, f"[sweep] {exc.name}", exc.value, exc.expected) from None
+
+
+def key_of(field: str) -> str:
+    """'[vessel] radius_m' -> 'vessel.radius_m'."""
+    sec, _, name = field.partition("] ")
+    return f"{sec.strip('[')}.{name}"
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and check a sweep file; raise :class:`ConfigError` (exit 2) on bad input."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(p, "file", str(p), "a sweep TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
+    sw = data.get("sweep")
+    if not isinstance(sw, dict):
+        raise ConfigError(p, "[sweep]", MISSING, "a [sweep] table")
+    for k in sw:
+        if k not in ("base", "grid", "sample", "metrics"):
+            raise ConfigError(p, f"[sweep] {k}", sw[k], "one of base, grid, sample, metrics")
+    if not isinstance(sw.get("base"), str):
+        raise ConfigError(p, "[sweep] base", sw.get("base", MISSING), "an experiment or simulation file")
+    base = (p.parent / sw["base"]).resolve()
+    if not base.exists():
+        raise ConfigError(p, "[sweep] base", sw["base"], "an existing file (relative to the sweep file)")
+    kind, cfgs = _base_configs(base)
+    if ("grid" in sw) == ("sample" in sw):
+        raise ConfigError(p, "[sweep.grid] / [sweep.sample]", MISSING, "exactly one of the two")
+    ranges: dict[str, tuple[float, float]] = {}
+    if "grid" in sw:
+        grid = sw["grid"]
+        keys = tuple(grid)
+        for k, vals in grid.items():
+            if (
+                not isinstance(vals, list)
+                or not vals
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals)
+            ):
+                raise ConfigError(p, f"[sweep.grid] {k}", vals, "a non-empty list of numbers")
+        points = [
+            dict(zip(keys, (float(v) for v in combo), strict=True)) for combo in itertools.product(*grid.values())
+        ]
+        method = "grid"
+    else:
+        sm = sw["sample"]
+        method = sm.get("method", MISSING)
+        if method not in ("sobol", "latin-hypercube"):
+            raise ConfigError(p, "[sweep.sample] method", method, '"sobol" or "latin-hypercube"')
+        n, seed = sm.get("n", MISSING), sm.get("seed", MISSING)
+        if not isinstance(n, int) or n < 2:
+            raise ConfigError(p, "[sweep.sample] n", n, "an integer >= 2")
+        if not isinstance(seed, int):
+            raise ConfigError(p, "[sweep.sample] seed", seed, "an integer seed")
+        rng = sm.get("ranges", {})
+        if not rng:
+            raise ConfigError(p, "[sweep.sample.ranges]", MISSING, "the ranges of the sampled keys")
+        keys = tuple(rng)
+        for k, r in rng.items():
+            if not (
+                isinstance(r, list) and len(r) == 2 and all(isinstance(v, (int, float)) for v in r) and r[0] < r[1]
+            ):
+                raise ConfigError(p, f"[sweep.sample.ranges] {k}", r, "[low, high] with low < high")
+            ranges[k] = (float(r[0]), float(r[1]))
+        d = len(keys)
+        if method == "sobol":
+            unit = qmc.Sobol(d, scramble=True, seed=seed).random(n)
+        else:
+            unit = qmc.LatinHypercube(d, seed=seed).random(n)
+        lo = np.array([ranges[k][0] for k in keys])
+        hi = np.array([ranges[k][1] for k in keys])
+        vals = lo + unit * (hi - lo)
+        points = [dict(zip(keys, map(float, row), strict=True)) for row in vals]
+    # every key must exist in the base configuration(s), every value in its domain
+    for k in keys:
+        sec, _, name = k.partition(".")
+        if not name or any(sec not in d or not isinstance(d[sec], dict) for _, d in cfgs):
+            raise ConfigError(p, f"[sweep] {k!r}", "unknown", "a dotted key section.key of the base configuration")
+        known = {"vessel", "fluid", "numerics", "model"}
+        if sec not in known:
+            raise ConfigError(p, f"[sweep] {k!r}", "unknown", f"a key of one of the sections {sorted(known)}")
+    from dataclasses import fields
+
+    from ..model.parameters import Fluid, Vessel  # the domains of the physical keys
+
+    valid = (
+        {f"vessel.{f.name}" for f in fields(Vessel)}
+        | {f"fluid.{f.name}" for f in fields(Fluid)}
+        | {
+            "numerics.duration_s",
+            "numerics.axial_elements",
+            "numerics.radial_nodes",
+            "numerics.time_step_s",
+            "numerics.output_interval_s",
+        }
+    )
+    for k in keys:
+        if k not in valid:
+            raise ConfigError(p, f"[sweep] {k!r}", "unknown", f"one of the parameters {sorted(valid)}")
+    if ranges:
+        for k, (lo_, hi_) in ranges.items():
+            for v in (lo_, hi_):
+                _check_point(p, cfgs, {k: v})
+    else:
+        for k in keys:
+            for v in sorted({pt[k] for pt in points}):
+                _check_point(p, cfgs, {k: v})
+    metrics = sw.get("metrics")
+    if metrics is not None and not (isinstance(metrics, list) and all(isinstance(m, str) for m in metrics)):
+        raise ConfigError(p, "[sweep] metrics", metrics, "a list of metric names")
+    fp = hashlib.sha256(
+        json.dumps(
+            {
+                "base": str(base),
+                "base_sha": hashlib.sha256(base.read_bytes()).hexdigest(),
+                "points": points,
+                "metrics": metrics,
+            },
+            sort_keys=True,
+        ).encode()
+    ).hexdigest()
+    if any(not math.isfinite(v) for pt in points for v in pt.values()):
+        raise ConfigError(p, "[sweep]", "nan", "finite parameter values")
+    return SweepSpec(p, base, kind, keys, tuple(points), method, ranges, tuple(metrics) if metrics else None, fp)

@@ -1,0 +1,70 @@
+"""The work of one sweep point, run in a worker process (module-level, picklable)."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["run_point"]
+
+
+def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
+    from ..config import config_from_dict
+    from ..model import Simulation
+    from ..model.simulation import PROBE_COLUMNS
+
+    cfg = config_from_dict(data, base.parent, base)
+    res = Simulation(cfg.problem, cfg.numerics, cfg.options).run()
+    period = cfg.problem.period_s or cfg.numerics.duration_s
+    sel = res.time_s > res.time_s[-1] - period + 1e-9 * period
+    out = {}
+    for col in PROBE_COLUMNS:
+        if col == "time_s":
+            continue
+        x = res.probes[col][sel]
+        out[f"{col}.min"], out[f"{col}.max"], out[f"{col}.mean"] = float(x.min()), float(x.max()), float(np.mean(x))
+    return out
+
+
+def _experiment_metrics(base: Path, point: dict[str, float]) -> dict[str, float]:
+    from ..datasets import DATASETS_DIR
+    from ..experiments import load_experiment
+    from ..extract import EXTRACTORS
+    from ..validation import run_experiment
+
+    exp = load_experiment(base, EXTRACTORS)
+    sims = tuple(dataclasses.replace(s, overrides={**s.overrides, **point}) for s in exp.simulations)
+    exp = dataclasses.replace(exp, simulations=sims)
+    run = run_experiment(exp, Path("."), DATASETS_DIR, write=False)
+    return {m["id"]: float(m["value"]) for m in run.metrics}
+
+
+def run_point(base: str, kind: str, point: dict[str, float]) -> dict[str, Any]:
+    """Run one point; never raises: a failure is returned with its message."""
+    t0 = time.perf_counter()
+    try:
+        base_p = Path(base)
+        if kind == "experiment":
+            metrics = _experiment_metrics(base_p, point)
+        else:
+            data = copy.deepcopy(tomllib.loads(base_p.read_text(encoding="utf-8")))
+            for key, value in point.items():
+                sec, _, name = key.partition(".")
+                if name in ("axial_elements", "radial_nodes"):
+                    value = int(round(value)) if float(value).is_integer() else value
+                data.setdefault(sec, {})[name] = value
+            metrics = _simulation_metrics(data, base_p)
+        return {"status": "ok", "error": "", "metrics": metrics, "run_time_s": time.perf_counter() - t0}
+    except Exception as exc:  # a failed run is data, not a crash of the sweep
+        return {
+            "status": "failed",
+            "error": f"{type(exc).__name__}: {exc}",
+            "metrics": {},
+            "run_time_s": time.perf_counter() - t0,
+        }

@@ -1,0 +1,162 @@
+"""Sweeps: local pool and Dask agree, interrupted sweeps resume exactly, failures are data,
+Sobol indices are right on functions with known answers, bad input exits 2."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import cli
+from pipeline.sweep.sensitivity import sobol_indices
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
+
+
+def _sweep(tmp_path: Path, body: str, name: str = "s.toml") -> Path:
+    f = tmp_path / name
+    f.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
+    return f
+
+
+GRID = """[sweep.grid]
+"vessel.young_modulus_pa" = [0.9e6, 1.1e6]
+"vessel.wall_viscosity_pa_s" = [0.0, 500.0]
+"numerics.duration_s" = [2.0]
+"""
+
+
+def _table(folder: Path) -> pd.DataFrame:
+    return pd.read_parquet(folder / "results.parquet").drop(columns=["run_time_s"])
+
+
+def test_local_pool_and_dask_give_identical_results(tmp_path):
+    pytest.importorskip("distributed")
+    s = _sweep(tmp_path, GRID)
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "pool"), "--workers", "2", "--quiet"]) == 0
+    assert (
+        cli.main(
+            ["sweep", str(s), "--out", str(tmp_path / "dask"), "--scheduler", "local", "--workers", "2", "--quiet"]
+        )
+        == 0
+    )
+    a, b = _table(tmp_path / "pool"), _table(tmp_path / "dask")
+    assert len(a) == 4 and (a["status"] == "ok").all()
+    pd.testing.assert_frame_equal(a, b)
+    # the bare-simulation metrics: min, max, mean over the last cycle of every probe column
+    for col in ("eta_mid_m.max", "pressure_mid_pa.mean", "flow_mid_m3_s.min"):
+        assert col in a.columns
+    stiff = a.sort_values("vessel.young_modulus_pa")
+    assert stiff["eta_mid_m.max"].iloc[0] > stiff["eta_mid_m.max"].iloc[-1]  # softer wall, larger displacement
+    assert (tmp_path / "pool" / "results.csv").exists()
+
+
+def test_a_failing_run_is_recorded_and_the_sweep_completes(tmp_path):
+    s = _sweep(tmp_path, '[sweep.grid]\n"numerics.axial_elements" = [16, 15]\n"numerics.duration_s" = [1.0]\n')
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 0
+    t = _table(tmp_path / "o")
+    assert list(t["status"]) == ["ok", "failed"]
+    assert "axial_elements" in t["error"].iloc[1] and "even" in t["error"].iloc[1]
+
+
+def test_interrupted_sweep_resumes_without_loss_or_repetition(tmp_path):
+    body = (
+        '[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6, 1.2e6, 1.3e6, 1.4e6, 1.5e6]\n'
+        '"numerics.duration_s" = [4.0]\n'
+    )
+    s = _sweep(tmp_path, body)
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "pipeline", "sweep", str(s), "--out", str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list((out / "points").glob("*.json"))) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    stored = {p.name: p.stat().st_mtime_ns for p in (out / "points").glob("*.json")}
+    assert 2 <= len(stored) < 8, stored
+    for p in (out / "points").glob("*.json"):
+        json.loads(p.read_text())  # every stored point is complete
+    assert cli.main(["sweep", str(s), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    after = {p.name: p.stat().st_mtime_ns for p in (out / "points").glob("*.json")}
+    assert len(after) == 8
+    assert all(after[k] == v for k, v in stored.items())  # nothing computed twice
+    ref = tmp_path / "ref"
+    assert cli.main(["sweep", str(s), "--out", str(ref), "--workers", "2", "--quiet"]) == 0
+    pd.testing.assert_frame_equal(_table(out), _table(ref))
+
+
+def test_sobol_indices_of_known_functions():
+    rng = np.random.default_rng(0)
+    x = rng.uniform([0.0, 10.0], [2.0, 30.0], size=(400, 2))
+    u = 2 * (x - [0.0, 10.0]) / [2.0, 20.0] - 1
+    # additive: y = 3 u1 + P2(u2); variances 9 * 1/3 and 1 * 1/5 (Legendre, uniform)
+    y = 3 * u[:, 0] + 0.5 * (3 * u[:, 1] ** 2 - 1)
+    s = sobol_indices(x, y, [(0.0, 2.0), (10.0, 30.0)])
+    v1, v2 = 9 / 3, 1 / 5
+    assert s["first"] == pytest.approx([v1 / (v1 + v2), v2 / (v1 + v2)], abs=1e-9)
+    assert s["total"] == pytest.approx(s["first"], abs=1e-9)
+    assert s["r2"] == pytest.approx(1.0)
+    # pure interaction: y = u1 u2 has no first-order effect, total 1 for both
+    s = sobol_indices(x, u[:, 0] * u[:, 1], [(0.0, 2.0), (10.0, 30.0)])
+    assert s["first"] == pytest.approx([0.0, 0.0], abs=1e-9) and s["total"] == pytest.approx([1.0, 1.0], abs=1e-9)
+
+
+def test_sampled_sweep_writes_sensitivity(tmp_path):
+    body = (
+        '[sweep.sample]\nmethod = "latin-hypercube"\nn = 12\nseed = 3\n[sweep.sample.ranges]\n'
+        '"vessel.young_modulus_pa" = [0.8e6, 1.2e6]\n"vessel.wall_thickness_m" = [0.0008, 0.001]\n'
+    )
+    s = _sweep(tmp_path, body)
+    base_short = tmp_path / "short.toml"
+    base_short.write_text(BASE.read_text().replace("duration_s = 10.0", "duration_s = 2.0"))
+    s.write_text(s.read_text().replace(str(BASE), str(base_short)))
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--workers", "2", "--quiet"]) == 0
+    sens = json.loads((tmp_path / "o" / "sensitivity.json").read_text())
+    eta = sens["eta_mid_m.max"]
+    assert eta["parameters"] == ["vessel.young_modulus_pa", "vessel.wall_thickness_m"]
+    assert all(0 <= v <= 1 for v in eta["first"] + eta["total"]) and eta["r2"] > 0.99
+
+
+BAD = [
+    ('[sweep.grid]\n"vessel.youngs_modulus" = [1e6]\n', "vessel.youngs_modulus"),
+    ('[sweep.grid]\n"vessel.radius_m" = [0.01, -0.01]\n', "radius_m"),
+    (
+        '[sweep.sample]\nmethod = "sobol"\nn = 8\nseed = 1\n[sweep.sample.ranges]\n'
+        '"vessel.poisson_ratio" = [0.3, 0.7]\n',
+        "poisson_ratio",
+    ),
+    ('[sweep.sample]\nmethod = "random"\nn = 8\nseed = 1\n', "method"),
+]
+
+
+@pytest.mark.parametrize("body,message", BAD)
+def test_bad_sweep_exits_2(tmp_path, capsys, body, message):
+    s = _sweep(tmp_path, body)
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err, err
+
+
+def test_folder_of_another_sweep_is_refused(tmp_path, capsys):
+    a = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [1.0]\n', "a.toml")
+    b = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [2.0]\n', "b.toml")
+    assert cli.main(["sweep", str(a), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 0
+    assert cli.main(["sweep", str(b), "--out", str(tmp_path / "o")]) == 2
+    assert "different sweep" in capsys.readouterr().err
+
+
+def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    s = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [1.0]\n')
+    t0 = time.monotonic()
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert time.monotonic() - t0 < 60
+    assert "no Dask scheduler answered" in capsys.readouterr().err
