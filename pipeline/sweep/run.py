@@ -1,8 +1,8 @@
 """Running a sweep: resumable, one atomic file per finished point, results table at the end.
 
 ``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/<key>.json`` holds each
-finished point, written atomically the moment it finishes, so an interrupted sweep resumes
-with only the missing points; ``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from
+finished point, written atomically the moment it finishes (on Dask, the moment its small
+batch finishes), so an interrupted sweep resumes with only the missing points; ``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from
 the point files in sweep order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled
 sweep.
 """
@@ -10,6 +10,7 @@ sweep.
 from __future__ import annotations
 
 import json
+import os
 import time
 from concurrent.futures import as_completed
 from pathlib import Path
@@ -24,7 +25,7 @@ from ..progress import Progress
 from .executors import executor
 from .sensitivity import sobol_indices
 from .spec import SweepSpec, point_key
-from .tasks import run_point
+from .tasks import run_batch
 
 __all__ = ["run_sweep", "collect"]
 
@@ -88,15 +89,19 @@ def run_sweep(
     t0 = time.monotonic()
     if todo:
         with executor(scheduler, workers) as (ex, _desc):
-            futures = {ex.submit(run_point, str(spec.base), spec.base_kind, pt): pt for pt in todo}
+            # a Dask task costs the scheduler tens of ms: send small batches there; the local
+            # pool gets single points (each stored the moment it finishes)
+            n_workers = workers or os.cpu_count() or 1
+            size = 1 if scheduler is None else max(1, min(8, len(todo) // (4 * n_workers)))
+            batches = [todo[i : i + size] for i in range(0, len(todo), size)]
+            futures = {ex.submit(run_batch, str(spec.base), spec.base_kind, b): b for b in batches}
             for fut in as_completed(futures):
-                pt = futures[fut]
-                rec = fut.result()
-                rec["point"] = pt
-                with atomic_file(out / "points" / f"{point_key(pt)}.json") as fh:
-                    json.dump(rec, fh, sort_keys=True)
-                done += 1
-                failed += rec["status"] != "ok"
+                for pt, rec in zip(futures[fut], fut.result(), strict=True):
+                    rec["point"] = pt
+                    with atomic_file(out / "points" / f"{point_key(pt)}.json") as fh:
+                        json.dump(rec, fh, sort_keys=True)
+                    done += 1
+                    failed += rec["status"] != "ok"
                 if bar.enabled:
                     el = time.monotonic() - t0
                     left = el / done * (len(todo) - done)

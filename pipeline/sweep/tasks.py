@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run_point"]
+__all__ = ["run_point", "run_batch"]
 
 
 def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
@@ -68,3 +68,8 @@ def run_point(base: str, kind: str, point: dict[str, float]) -> dict[str, Any]:
             "metrics": {},
             "run_time_s": time.perf_counter() - t0,
         }
+
+
+def run_batch(base: str, kind: str, points: list[dict[str, float]]) -> list[dict[str, Any]]:
+    """Several points in one task (amortises a distributed scheduler's per-task cost)."""
+    return [run_point(base, kind, pt) for pt in points]
