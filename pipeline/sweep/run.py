@@ -2,8 +2,8 @@
 
 ``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/<key>.json`` holds each
 finished point, written atomically the moment it finishes (on Dask, the moment its small
-batch finishes), so an interrupted sweep resumes with only the missing points; ``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from
-the point files in sweep order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled
+batch finishes), so an interrupted sweep resumes with only the missing points;
+``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from the point files in sweep order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled
 sweep.
 """
 
