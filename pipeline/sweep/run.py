@@ -1,10 +1,10 @@
 """Running a sweep: resumable, one atomic file per finished point, results table at the end.
 
-``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/<key>.json`` holds each
-finished point, written atomically the moment it finishes (on Dask, the moment its small
+``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/<key>.json`` holds
+each finished point, written atomically the moment it finishes (on Dask, the moment its small
 batch finishes), so an interrupted sweep resumes with only the missing points;
-``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from the point files in sweep order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled
-sweep.
+``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from the point files in sweep
+order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled sweep.
 """
 
 from __future__ import annotations
