@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
-import tomllib
 from dataclasses import MISSING as NO_DEFAULT
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -21,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import MISSING, ConfigError
+from .errors import MISSING, ConfigError, read_toml
 from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterError, Problem, TablePressure, Vessel
 from .model.boundary import Waveform
 from .model.resolution import default_numerics
@@ -259,15 +258,7 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
 def load_config(path: str | Path) -> SimulationConfig:
     """Read and validate a simulation configuration file (TOML)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise ConfigError(p, "file", str(p), f"a readable TOML file ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
-    return config_from_dict(data, p.parent, p)
+    return config_from_dict(read_toml(p, "a readable TOML file"), p.parent, p)
 
 
 # -- writing back ------------------------------------------------------------------------------

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .errors import MISSING, ConfigError
+from .errors import MISSING, ConfigError, read_toml
 from .units import UNITS, to_si
 
 __all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS"]
@@ -139,12 +139,7 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
     root = Path(root)
     folder = _inside(root, root / name, root, "dataset")
     manifest = folder / "manifest.toml"
-    try:
-        data = tomllib.loads(manifest.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(manifest, "file", str(manifest), "a dataset folder with a manifest.toml") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(manifest, "syntax", str(exc), "valid TOML") from None
+    data = read_toml(manifest, "a dataset folder with a manifest.toml")
     head = data.get("dataset", {})
     for key in ("name", "citation", "description"):
         if not isinstance(head.get(key), str) or not head.get(key):

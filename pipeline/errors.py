@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["PipelineError", "ConfigError", "EXIT_USER_ERROR"]
+__all__ = ["PipelineError", "ConfigError", "EXIT_USER_ERROR", "read_toml"]
 
 EXIT_USER_ERROR = 2
 
@@ -43,3 +43,19 @@ class _Missing:
 
 _MISSING = _Missing()
 MISSING = _MISSING
+
+
+def read_toml(path: str | Path, what: str) -> dict:
+    """Parse a TOML file, or raise :class:`ConfigError` naming it (``what``: the kind of file
+    expected, e.g. "an experiment TOML file")."""
+    import tomllib
+
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(p, "file", str(p), f"{what} ({exc.strerror})") from None
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(p, "syntax", str(exc), "valid TOML") from None

@@ -43,12 +43,11 @@ An experiment file (``experiments/<name>.toml``)::
 from __future__ import annotations
 
 import copy
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import MISSING, ConfigError
+from .errors import MISSING, ConfigError, read_toml
 
 __all__ = ["Experiment", "SimulationSpec", "MetricSpec", "load_experiment", "EXPERIMENTS_DIR", "COMPARISONS"]
 
@@ -117,12 +116,7 @@ def _keys(file, where, table, allowed):
 def load_experiment(path: str | Path, known_extractors=None, known_datasets=None) -> Experiment:
     """Read and check an experiment file; raise :class:`ConfigError` naming file and field."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(p, "file", str(p), "an experiment TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
+    data = read_toml(p, "an experiment TOML file")
     _keys(p, "", data, _TOP)
     head = data.get("experiment", MISSING)
     if not isinstance(head, dict):

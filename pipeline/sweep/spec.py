@@ -34,7 +34,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from ..config import config_from_dict
-from ..errors import MISSING, ConfigError
+from ..errors import MISSING, ConfigError, read_toml
 from ..model import ParameterError
 
 __all__ = ["SweepSpec", "load_sweep", "point_key"]
@@ -100,12 +100,7 @@ def key_of(field: str) -> str:
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check a sweep file; raise :class:`ConfigError` (exit 2) on bad input."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(p, "file", str(p), "a sweep TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
+    data = read_toml(p, "a sweep TOML file")
     sw = data.get("sweep")
     if not isinstance(sw, dict):
         raise ConfigError(p, "[sweep]", MISSING, "a [sweep] table")
