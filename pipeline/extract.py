@@ -38,9 +38,7 @@ def unit_of_column(column: str) -> str:
 
 def last_cycle(res: SimulationResult) -> np.ndarray:
     """Mask of the output times of the last period, without repeating its first point."""
-    period = res.problem.period_s or res.numerics.duration_s
-    t = res.time_s
-    return t > t[-1] - period + 1e-9 * period
+    return mt.last_period(res.time_s, res.problem.period_s or res.numerics.duration_s)
 
 
 def _series(ctx: Context, sim: str, column: str) -> tuple[np.ndarray, np.ndarray]:
@@ -121,10 +119,8 @@ def stress_strain_loop_area(ctx, sim):
     v = res.problem.vessel
     _, p = _series(ctx, sim, "pressure_mid_pa")
     _, eta = _series(ctx, sim, "eta_mid_m")
-    R, h = v.radius_m, v.wall_thickness_m
-    re, ri = R + h / 2, R - h / 2
-    tau = 2 * p * (re * ri) ** 2 / ((re**2 - ri**2) * R**2)
-    return mt.loop_area((R + eta) / R, tau), "Pa"
+    tau, e = mt.stress_strain_8_1(p, eta, v.radius_m, v.wall_thickness_m)
+    return mt.loop_area(e, tau), "Pa"
 
 
 def calibrated(ctx, parameter):

@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "last_period",
+    "stress_strain_8_1",
     "relative_l2",
     "rms_error",
     "max_error",
@@ -30,6 +32,22 @@ __all__ = [
     "loop_area",
     "armentano_moduli",
 ]
+
+
+def last_period(t_s, period_s: float) -> np.ndarray:
+    """Mask of the samples of the last period of ``t_s`` [s], its first point excluded (so a
+    closed loop is not drawn twice)."""
+    t = np.asarray(t_s, dtype=float)
+    return t > t[-1] - period_s + 1e-9 * period_s
+
+
+def stress_strain_8_1(pressure_pa, eta_m, radius_m: float, thickness_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Stress τ [Pa] and strain e [-] of (8.1): τ = 2p (r_e r_i)² / ((r_e² − r_i²) R²),
+    e = (R + η)/R, with r_{e,i} = R ± h/2."""
+    R, h = radius_m, thickness_m
+    re, ri = R + h / 2, R - h / 2
+    p = np.asarray(pressure_pa, dtype=float)
+    return 2 * p * (re * ri) ** 2 / ((re**2 - ri**2) * R**2), (R + np.asarray(eta_m, dtype=float)) / R
 
 
 def _pair(x, ref):

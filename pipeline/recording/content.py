@@ -16,6 +16,7 @@ import pandas as pd
 
 from ..errors import ConfigError
 from ..extract import unit_of_column
+from ..metrics import last_period
 
 __all__ = ["SimulatedRun", "Reference", "RunContent", "load_run", "PROBES_RECORDED"]
 
@@ -48,8 +49,7 @@ class SimulatedRun:
     period_s: float
 
     def last_cycle(self) -> np.ndarray:
-        t = self.time_s
-        return t > t[-1] - self.period_s + 1e-9 * self.period_s
+        return last_period(self.time_s, self.period_s)
 
 
 @dataclass

@@ -18,6 +18,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..metrics import stress_strain_8_1
 from .content import PROBES_RECORDED, RunContent, SimulatedRun
 from .text import metrics_markdown, provenance_markdown
 
@@ -105,10 +106,8 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         _profiles(sim, rec, color)
         d, p = sim.probes["diameter_mid_m"], sim.probes["pressure_mid_pa"]
         _loop(sim, d, p, f"/loops/pressure_diameter/{label}", rec, color)
-        R, h = sim.radius_m, sim.thickness_m
-        re, ri = R + h / 2, R - h / 2
-        tau = 2 * p * (re * ri) ** 2 / ((re**2 - ri**2) * R**2)
-        _loop(sim, (R + sim.probes["eta_mid_m"]) / R, tau, f"/loops/stress_strain/{label}", rec, color)
+        tau, strain = stress_strain_8_1(p, sim.probes["eta_mid_m"], sim.radius_m, sim.thickness_m)
+        _loop(sim, strain, tau, f"/loops/stress_strain/{label}", rec, color)
         rec.log(f"/fields/{label}/eta_zt", rr.Tensor(sim.eta_zt_m, dim_names=["time", "z"]), static=True)
         rec.log(f"/fields/{label}/vz_rt", rr.Tensor(sim.vz_mid_m_s, dim_names=["time", "r"]), static=True)
     qty_of = dict(PROBES_RECORDED)

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..metrics import stress_strain_8_1  # noqa: E402
 from ..recording.content import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
 
@@ -36,10 +37,8 @@ def experiment_figure(content: RunContent, path: Path) -> None:
         a_p.plot(t, p / MMHG_PA, color=c, lw=1.8, label=f"{label}: p − p_ref at mid (simulated)")
         a_d.plot(t, d * 1e3, color=c, lw=1.2, ls="--", label=f"{label}: diameter at mid (simulated)")
         a_loop.plot(d * 1e3, p / MMHG_PA, color=c, lw=1.5, label=label)
-        R, h = s.radius_m, s.thickness_m
-        re_, ri = R + h / 2, R - h / 2
-        tau = 2 * p * (re_ * ri) ** 2 / ((re_**2 - ri**2) * R**2)
-        a_ss.plot((R + s.probes["eta_mid_m"][sel]) / R, tau / 1e3, color=c, lw=1.5, label=label)
+        tau, e = stress_strain_8_1(p, s.probes["eta_mid_m"][sel], s.radius_m, s.thickness_m)
+        a_ss.plot(e, tau / 1e3, color=c, lw=1.5, label=label)
         idx = np.nonzero(sel)[0]
         for k, frac in enumerate((0.0, 0.25, 0.5, 0.75)):
             j = idx[min(len(idx) - 1, int(frac * len(idx)))]

@@ -16,13 +16,13 @@ __all__ = ["run_point", "run_batch"]
 
 def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
     from ..config import config_from_dict
+    from ..metrics import last_period
     from ..model import Simulation
     from ..model.simulation import PROBE_COLUMNS
 
     cfg = config_from_dict(data, base.parent, base)
     res = Simulation(cfg.problem, cfg.numerics, cfg.options).run()
-    period = cfg.problem.period_s or cfg.numerics.duration_s
-    sel = res.time_s > res.time_s[-1] - period + 1e-9 * period
+    sel = last_period(res.time_s, cfg.problem.period_s or cfg.numerics.duration_s)
     out = {}
     for col in PROBE_COLUMNS:
         if col == "time_s":
