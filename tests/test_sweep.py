@@ -64,6 +64,7 @@ def test_a_failing_run_is_recorded_and_the_sweep_completes(tmp_path):
     t = _table(tmp_path / "o")
     assert list(t["status"]) == ["ok", "failed"]
     assert "axial_elements" in t["error"].iloc[1] and "even" in t["error"].iloc[1]
+    assert "Failed runs" in (tmp_path / "o" / "report.md").read_text()
 
 
 def test_interrupted_sweep_resumes_without_loss_or_repetition(tmp_path):
@@ -123,6 +124,8 @@ def test_sampled_sweep_writes_sensitivity(tmp_path):
     eta = sens["eta_mid_m.max"]
     assert eta["parameters"] == ["vessel.young_modulus_pa", "vessel.wall_thickness_m"]
     assert all(0 <= v <= 1 for v in eta["first"] + eta["total"]) and eta["r2"] > 0.99
+    report = (tmp_path / "o" / "report.md").read_text()
+    assert "Sobol indices" in report and "eta_mid_m.max" in report
 
 
 BAD = [

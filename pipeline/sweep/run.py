@@ -4,7 +4,8 @@
 each finished point, written atomically the moment it finishes (on Dask, the moment its small
 batch finishes), so an interrupted sweep resumes with only the missing points;
 ``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from the point files in sweep
-order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled sweep.
+order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled sweep, and
+``DIR/report.md`` / ``DIR/index.html`` show the runs and the indices.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from ..atomic import atomic_file
 from ..errors import ConfigError
 from ..progress import Progress
 from .executors import executor
+from .report import write_sweep_report
 from .sensitivity import sobol_indices
 from .spec import SweepSpec, point_key
 from .tasks import run_batch
@@ -118,6 +120,7 @@ def run_sweep(
     tmp = out / ".results.parquet.tmp"
     table.to_parquet(tmp, index=False)
     tmp.replace(out / "results.parquet")
+    sens: dict | None = None
     if spec.method != "grid":
         ok = table[table["status"] == "ok"]
         metric_cols = [c for c in table.columns if c not in ("index", "status", "error", "run_time_s", *spec.keys)]
@@ -138,6 +141,7 @@ def run_sweep(
                     sens[c]["parameters"] = list(spec.keys)
         with atomic_file(out / "sensitivity.json") as fh:
             json.dump(sens, fh, indent=2, sort_keys=True)
+    write_sweep_report(spec, table, sens, out)
     if not quiet:
         n_fail = int((table["status"] != "ok").sum())
         print(f"sweep: {len(table)} runs ({len(todo)} computed now), {n_fail} failed -> {out / 'results.parquet'}")
