@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -145,12 +146,12 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """Fit the wall parameters an experiment's data allow; print values, uncertainty, residual."""
+    from .datasets import DATASETS_DIR
     from .validation import _datasets, calibrate
 
     (exp,) = _experiments(Path(args.root), [args.experiment])
-    from .datasets import DATASETS_DIR
-
-    cal = calibrate(exp, _datasets(exp, DATASETS_DIR))
+    datasets = _datasets(exp, DATASETS_DIR)
+    cal = calibrate(exp, datasets)
     if not cal:
         print(f"{exp.name}: the data hold no series to fit (only reported moduli); nothing to calibrate")
         return 0
@@ -169,6 +170,29 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         f"  closest to the paper: {cc['young_modulus_pa']:.6g} Pa ({100 * dev:+.2f} %), {cc['radius']}, sigma = "
         f"{cc['poisson_ratio']}, {cc['prestress']}"
     )
+    if args.simulated:
+        from .sweep.calibrate import calibrate_by_simulation
+
+        ds = datasets[exp.calibration["dataset"]]
+        target = ds.fact("maximal_displacement_mid")
+        sigma = math.sqrt(2) * 0.5 * float(exp.calibration.get("reading_resolution_m", 1e-4))
+        fit = calibrate_by_simulation(
+            str(exp.path),
+            "experiment",
+            "vessel.young_modulus_pa",
+            "max_displacement_mid",
+            target,
+            sigma,
+            0.8 * e,
+            1.3 * e,
+            7,
+            args.scheduler,
+            args.workers,
+        )
+        print(
+            f"  by simulation (max displacement at mid-tube = {target} m, on the sweep executors): "
+            f"E = {fit.value:.6g} Pa +- {fit.sigma:.3g} Pa, fit residual {fit.residual_rms:.3g} m"
+        )
     return 0
 
 
@@ -223,6 +247,9 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="fit wall parameters to an experiment's data")
     c.add_argument("experiment")
     c.add_argument("--root", default=str(PROJECT_ROOT))
+    c.add_argument("--simulated", action="store_true", help="also fit E by simulations (on the sweep executors)")
+    c.add_argument("--scheduler", default=None, help="as for sweep: 'local', 'slurm' or tcp://HOST:PORT")
+    c.add_argument("--workers", type=int, default=None)
     c.set_defaults(func=cmd_calibrate)
     d = sub.add_parser("dataset-checksums", help="rewrite a dataset manifest's checksums after editing its files")
     d.add_argument("name", help="dataset folder name under datasets/")

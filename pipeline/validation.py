@@ -171,12 +171,14 @@ def build_configs(
             data = tomllib.loads(s.config.read_text(encoding="utf-8"))
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(s.config, "syntax", str(exc), "valid TOML") from None
-        for key, value in s.overrides.items():
-            _set_dotted(data, key, value, exp.path)
         if s.calibrated:
             for key, value in calibration.items():
                 if key.count(".") == 1 and isinstance(value, float):
                     _set_dotted(data, key, value, exp.path)
+        # explicit overrides come last: they win over the calibration (a sweep over E of a
+        # calibrated experiment varies E)
+        for key, value in s.overrides.items():
+            _set_dotted(data, key, value, exp.path)
         if exp.inputs:
             # the transit time uses the wave speed of this very vessel (after overrides)
             probe = config_from_dict({**data, "numerics": {"duration_s": 1.0}}, s.config.parent, s.config).problem

@@ -163,3 +163,19 @@ def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
     assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert time.monotonic() - t0 < 60
     assert "no Dask scheduler answered" in capsys.readouterr().err
+
+
+def test_calibration_by_simulation_recovers_a_known_modulus(tmp_path):
+    """Synthetic target made by the model at E = 1.1e6 Pa; the fit over simulations run on
+    the sweep executor must return it."""
+    from pipeline.sweep.calibrate import calibrate_by_simulation
+    from pipeline.sweep.tasks import run_point
+
+    base = tmp_path / "short.toml"
+    base.write_text(BASE.read_text().replace("duration_s = 10.0", "duration_s = 2.0"))
+    target = run_point(str(base), "simulation", {"vessel.young_modulus_pa": 1.1e6})["metrics"]["eta_mid_m.max"]
+    fit = calibrate_by_simulation(
+        str(base), "simulation", "vessel.young_modulus_pa", "eta_mid_m.max", target, 1e-6, 0.8e6, 1.4e6, 7, None, 2
+    )
+    assert fit.value == pytest.approx(1.1e6, rel=2e-3)
+    assert fit.sigma > 0 and fit.residual_rms < 1e-2 * target
