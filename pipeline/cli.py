@@ -107,10 +107,13 @@ def cmd_report(args: argparse.Namespace) -> int:
 def _add_timing(folder: Path, extra: dict) -> None:
     import json
 
+    from .atomic import atomic_file
+
     path = folder / "timing.json"
     data = json.loads(path.read_text())
     data.update(extra)
-    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    with atomic_file(path) as fh:
+        fh.write(json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def cmd_record(args: argparse.Namespace) -> int:

@@ -74,10 +74,11 @@ class Dataset:
     series_kinds: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def fact(self, quantity: str) -> float:
-        """The SI value of a reported quantity; KeyError if absent."""
-        rows = self.facts[self.facts["quantity"] == quantity]
+        """The SI value of a reported quantity; :class:`ConfigError` if absent."""
+        rows = self.facts[self.facts["quantity"] == quantity] if len(self.facts) else self.facts
         if rows.empty:
-            raise KeyError(f"{self.name}: no quantity {quantity!r}")
+            known = sorted(self.facts["quantity"]) if len(self.facts) else []
+            raise ConfigError(f"dataset {self.name}", "quantity", quantity, f"one of {known}")
         return float(rows["value"].iloc[0])
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import PipelineError
 from .executors import executor
 from .tasks import run_point
 
@@ -50,13 +51,13 @@ def calibrate_by_simulation(
         recs = [f.result() for f in futures]
     bad = [r for r in recs if r["status"] != "ok"]
     if bad:
-        raise RuntimeError(f"calibration run failed: {bad[0]['error']}")
+        raise PipelineError(f"calibration: a simulation failed: {bad[0]['error']}")
     m = np.array([r["metrics"][metric] for r in recs])
     x = (thetas - thetas.mean()) / (hi - lo)
     coef = np.polyfit(x, m - target, 2)
     roots = [z.real for z in np.roots(coef) if abs(z.imag) < 1e-12]
     if not roots:
-        raise RuntimeError(f"{metric} does not reach {target} for {parameter} in [{lo}, {hi}]")
+        raise PipelineError(f"calibration: {metric} does not reach {target} for {parameter} in [{lo}, {hi}]")
     z = min(roots, key=abs)
     slope = (2 * coef[0] * z + coef[1]) / (hi - lo)
     value = float(thetas.mean() + z * (hi - lo))
