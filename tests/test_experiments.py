@@ -252,3 +252,11 @@ def test_user_bench_series_runs_through_the_same_comparison(tmp_path):
     by_id = {m["id"]: m for m in run.metrics}
     assert by_id["diameter_error"]["passed"], by_id["diameter_error"]
     assert by_id["pressure_lag"]["passed"], by_id["pressure_lag"]
+
+
+def test_calibrate_command(capsys):
+    assert cli.main(["calibrate", "texas-heart-latex-tube"]) == 0
+    out = capsys.readouterr().out
+    assert "E = 1.07487e+06 Pa" in out and "closest to the paper: 1.05431e+06 Pa (-0.41 %)" in out
+    assert cli.main(["calibrate", "armentano-canine-aorta"]) == 0
+    assert "nothing to calibrate" in capsys.readouterr().out
