@@ -33,6 +33,8 @@ lint: $(BIN)/.installed
 
 bench: $(BIN)/.installed         ## speed and accuracy figures (not asserted)
 	$(BIN)/python benchmarks/bench_solver.py
+	$(BIN)/python benchmarks/bench_pipeline.py
+	$(BIN)/python benchmarks/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) runs
