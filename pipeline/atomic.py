@@ -11,6 +11,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
+from .errors import PipelineError
+
 __all__ = ["atomic_directory", "atomic_file"]
 
 
@@ -20,17 +22,28 @@ def _umask() -> int:
     return mask
 
 
+MARKER = ".pipeline-output"
+
+
 @contextlib.contextmanager
 def atomic_directory(final: Path) -> Iterator[Path]:
     """Yield a fresh temporary directory beside ``final``; on success it replaces ``final``.
 
-    On an exception the temporary directory is removed and ``final`` is left untouched.
+    On an exception the temporary directory is removed and ``final`` is left untouched. An
+    existing ``final`` is replaced only if it is empty or was written by this pipeline (it
+    holds the marker file ``.pipeline-output``): ``--out`` pointing at a folder of the user's
+    own is refused, never emptied.
     """
     final = Path(final)
+    if final.exists() and (not final.is_dir() or (any(final.iterdir()) and not (final / MARKER).exists())):
+        raise PipelineError(
+            f"{final}: exists and was not written by the pipeline; expected a new, empty or earlier output folder"
+        )
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
     os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; give it the usual permissions
     try:
+        (tmp / MARKER).write_text("written by the arterial-fsi pipeline; replaced by its next run\n")
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -187,3 +187,17 @@ def test_module_entry_point_runs_and_stays_quiet_off_a_terminal(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
     assert "steps" in proc.stdout
+
+
+def test_out_folder_of_the_users_own_is_refused_not_emptied(tmp_path, capsys):
+    cfg = _write(tmp_path)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    assert cli.main(["simulate", str(cfg), "--out", str(mine)]) == 2
+    assert "not written by the pipeline" in capsys.readouterr().err
+    assert (mine / "thesis.tex").read_text() == "precious"
+    # an earlier output of the pipeline is replaced
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
