@@ -14,15 +14,19 @@ $(BIN)/.installed: pyproject.toml
 run: $(BIN)/.installed           ## every shipped experiment end to end, into runs/
 	$(BIN)/pipeline run
 
+# the independent MCAP reader of a test; without Node.js/npm that test is skipped (with its reason)
 tools/mcap-js/node_modules/.installed: tools/mcap-js/package-lock.json
-	cd tools/mcap-js && npm ci --no-audit --no-fund --silent
-	touch $@
+	@if command -v npm >/dev/null 2>&1; then \
+	  (cd tools/mcap-js && npm ci --no-audit --no-fund --silent) && touch $@ \
+	  || echo "warning: npm ci failed; the @mcap/core test will be skipped"; \
+	else echo "warning: npm not found; the @mcap/core test will be skipped"; fi
 
 # Debian's chromium renders the report in a test; installed when missing and we are root
 # (on other machines that test is skipped with its reason)
 system-deps:
 	@if ! command -v chromium >/dev/null 2>&1 && [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; fi
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	  || echo "warning: could not install chromium; the report-rendering test will be skipped"; fi
 
 test: lint tools/mcap-js/node_modules/.installed system-deps   ## the linters and the whole test suite
 	$(BIN)/python -m pytest -q
