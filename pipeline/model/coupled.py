@@ -205,12 +205,16 @@ class CoupledSystem:
             return np.zeros(self._nz)
         return (-(self._kpsi @ vel) * self.mu + grad_cells * self._shear_g) / (self.mu * self.R)
 
+    def deta_dt_from_flow(self, q_cells: np.ndarray) -> np.ndarray:
+        """∂η/∂t at the interior nodes from cell flow rates by the mass equation [m/s]."""
+        return self.axial.divergence_interior(q_cells) / (2.0 * math.pi * self.R * self.axial.volume[1:-1])
+
     def deta_dt(self, vel: np.ndarray, extra_flux=None, source=None) -> np.ndarray:
         """∂η/∂t at the interior nodes from the semi-discrete mass equation [m/s]."""
         q = self.flow(vel)
         if extra_flux is not None:
             q = q + extra_flux
-        r = self.axial.divergence_interior(q) / (2.0 * math.pi * self.R * self.axial.volume[1:-1])
+        r = self.deta_dt_from_flow(q)
         if source is not None:
             r = r + source[1:-1]
         return r

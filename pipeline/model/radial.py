@@ -132,10 +132,6 @@ class RadialMesh:
         """Factor a·M + b·K on the free nodes (a > 0, b >= 0)."""
         return TridiagonalSPD(a * self.mass[0] + b * self.stiff[0], a * self.mass[1] + b * self.stiff[1])
 
-    def mass_matvec(self, x: np.ndarray) -> np.ndarray:
-        """M x on the free nodes."""
-        return SymTridiagonal(*self.mass).matvec(x)
-
     def full(self, v_free: np.ndarray, wall=0.0) -> np.ndarray:
         """Nodal values at all N nodes from the free ones (rows), with v(R) = ``wall``."""
         if not self.no_slip:

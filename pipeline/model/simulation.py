@@ -307,7 +307,7 @@ class Simulation:
     def _zeroth(self, st: CoupledState, k: int) -> _Zeroth:
         sysm = self.system
         flow = sysm.flow(st.vel)
-        deta = (flow[:-1] - flow[1:]) / (2.0 * math.pi * self.problem.vessel.radius_m * self.axial.volume[1:-1])
+        deta = sysm.deta_dt_from_flow(flow)
         p = np.empty(self.axial.n_cells + 1)
         p[1:-1] = sysm.C * st.eta[1:-1] + sysm.D * deta
         p[0], p[-1] = self._boundary_at_step(k)

@@ -51,6 +51,10 @@ class SimulatedRun:
     def last_cycle(self) -> np.ndarray:
         return last_period(self.time_s, self.period_s)
 
+    def in_last_cycle(self, t_s: np.ndarray) -> np.ndarray:
+        """Times of a measured cycle (read modulo the period) placed in the last simulated cycle [s]."""
+        return self.time_s[-1] - self.period_s + np.mod(t_s, self.period_s)
+
 
 @dataclass
 class Reference:

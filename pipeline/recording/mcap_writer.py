@@ -161,7 +161,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
                 schema(f"pipeline.Scalar.{ms.column}", _scalar_schema(ms.column, ms.column.rsplit("_", 1)[-1])),
                 {"kind": ms.kind, "source": ms.source},
             )
-            t = sim.time_s[-1] - sim.period_s + np.mod(ms.time_s, sim.period_s)
+            t = sim.in_last_cycle(ms.time_s)
             for n, v in zip(_ns(t), ms.values, strict=True):
                 messages.append(
                     (int(n), order, cid, b'{"timestamp":%s,"value":%s}' % (_stamp(n).encode(), repr(float(v)).encode()))

@@ -138,7 +138,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
             static=True,
         )
         sim = next(iter(content.simulations.values()))
-        t = sim.time_s[-1] - sim.period_s + np.mod(ms.time_s, sim.period_s)
+        t = sim.in_last_cycle(ms.time_s)
         order = np.argsort(t)
         rec.send_columns(
             ent,

@@ -27,7 +27,7 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +35,7 @@ from scipy.stats import qmc
 
 from ..config import config_from_dict
 from ..errors import MISSING, ConfigError, read_toml
-from ..model import ParameterError
+from ..model import Fluid, ParameterError, Vessel
 
 __all__ = ["SweepSpec", "load_sweep", "point_key"]
 
@@ -81,7 +81,7 @@ def _check_point(file: Path, base_cfgs, point: dict[str, float]) -> None:
         d = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
         for key, value in point.items():
             sec, _, name = key.partition(".")
-            d[sec][name] = value
+            d.setdefault(sec, {})[name] = value  # an optional section may be absent
         try:
             config_from_dict(d, cfg_path.parent, cfg_path)
         except ConfigError as exc:
@@ -159,18 +159,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         hi = np.array([ranges[k][1] for k in keys])
         vals = lo + unit * (hi - lo)
         points = [dict(zip(keys, map(float, row), strict=True)) for row in vals]
-    # every key must exist in the base configuration(s), every value in its domain
-    for k in keys:
-        sec, _, name = k.partition(".")
-        if not name or any(sec not in d or not isinstance(d[sec], dict) for _, d in cfgs):
-            raise ConfigError(p, f"[sweep] {k!r}", "unknown", "a dotted key section.key of the base configuration")
-        known = {"vessel", "fluid", "numerics", "model"}
-        if sec not in known:
-            raise ConfigError(p, f"[sweep] {k!r}", "unknown", f"a key of one of the sections {sorted(known)}")
-    from dataclasses import fields
-
-    from ..model.parameters import Fluid, Vessel  # the domains of the physical keys
-
+    # every key must be a sweepable parameter, every value in its domain
     valid = (
         {f"vessel.{f.name}" for f in fields(Vessel)}
         | {f"fluid.{f.name}" for f in fields(Fluid)}
