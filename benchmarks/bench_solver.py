@@ -50,7 +50,7 @@ def speed_table() -> None:
     print("latex tube, 1 Hz; CPU time per cardiac cycle vs relative error of eta at mid-tube")
     print(
         f"{'axial':>6} {'radial':>6} {'steps/cycle':>11} {'ms/cycle (0th)':>15} {'error (0th)':>12}"
-        f" {'ms/cycle (+delta+eps)':>22}"
+        f" {'ms/cycle (+delta+eps)':>22} {'added/zeroth':>12}"
     )
     # output: 50 probe rows per cycle (every 20 ms), enough to measure the error of eta
     for nz, nr, spc in [
@@ -62,26 +62,29 @@ def speed_table() -> None:
         (16, 33, 400),
         (32, 65, 800),
     ]:
-        t0, e0 = one(nz, nr, spc, out_every=max(1, spc // 50))
-        t1, _ = one(nz, nr, spc, ("delta", "epsilon"), out_every=max(1, spc // 50))
-        print(f"{nz:6d} {nr:6d} {spc:11d} {1e3 * t0:15.2f} {e0:12.2e} {1e3 * t1:22.2f}")
+        # best of three: the figures are CPU times of a few milliseconds
+        t0, e0 = min(one(nz, nr, spc, out_every=max(1, spc // 50)) for _ in range(3))
+        t1, _ = min(one(nz, nr, spc, ("delta", "epsilon"), out_every=max(1, spc // 50)) for _ in range(3))
+        print(f"{nz:6d} {nr:6d} {spc:11d} {1e3 * t0:15.2f} {e0:12.2e} {1e3 * t1:22.2f} {(t1 - t0) / t0:12.2f}")
 
 
 def step_cost_scaling() -> None:
     """Time per step against the number of unknowns: the cost must grow linearly."""
-    print("cost of one step (zeroth order, no output) against axial x radial unknowns")
+    print("cost of one step (no output) against axial x radial unknowns")
     pr = Problem(vessel(), fluid(), sine(4000.0), sine(2000.0))
-    for nz, nr in [(64, 33), (128, 65), (256, 129), (512, 257)]:
-        num = Numerics(0.2, nz, nr, 1e-3, 0.2, 0.2, 0.2)
-        sim = Simulation(pr, num, ModelOptions(()))
-        t0 = time.process_time()
-        for _ in sim.advance(200):
-            pass
-        us = 1e6 * (time.process_time() - t0) / 200
-        print(
-            f"  {nz:4d} x {nr:4d} = {nz * (nr - 1):7d} unknowns: {us:8.1f} us/step,"
-            f" {1e3 * us / (nz * (nr - 1)):.1f} ns/unknown"
-        )
+    for corrections in ((), ("delta", "epsilon")):
+        print(f" corrections: {list(corrections)}")
+        for nz, nr in [(64, 33), (128, 65), (256, 129), (512, 257)]:
+            num = Numerics(0.256, nz, nr, 1e-3, 0.256, 0.256, 0.256)
+            sim = Simulation(pr, num, ModelOptions(corrections))
+            t0 = time.process_time()
+            for _ in sim.advance(256):
+                pass
+            us = 1e6 * (time.process_time() - t0) / 256
+            print(
+                f"  {nz:4d} x {nr:4d} = {nz * (nr - 1):7d} unknowns: {us:8.1f} us/step,"
+                f" {1e3 * us / (nz * (nr - 1)):.1f} ns/unknown"
+            )
 
 
 def memory_120s() -> None:
@@ -106,6 +109,7 @@ def memory_120s() -> None:
 
 
 if __name__ == "__main__":
+    # memory first: a child forked from a process that has grown reports that process's peak
+    memory_120s()
     speed_table()
     step_cost_scaling()
-    memory_120s()

@@ -102,18 +102,3 @@ def test_discrete_energy_balance_closes(wall):
         e_old = e_new
     assert scale > 0
     assert worst < 1e-9 * scale, (worst, scale)
-
-
-@pytest.mark.parametrize("wall", [0.0, 1.0e3])
-def test_fast_step_equals_the_general_step(wall):
-    v = vessel(wall_viscosity_pa_s=wall)
-    ax, rad = AxialGrid(v.length_m, 8), RadialMesh(v.radius_m, 9)
-    sysm = CoupledSystem(v.stiffness_pa_m, v.damping_pa_s_m, v.radius_m, 1000.0, 3.5e-3, ax, rad, 2e-3, "second-order")
-    a, b = sysm.rest_state(), sysm.rest_state()
-    inlet = sine(4000.0, 3.0)
-    for n in range(50):
-        p0, p1 = np.array([inlet(n * 2e-3), 0.0]), np.array([inlet((n + 1) * 2e-3), 0.0])
-        sysm.step(a, StepSources(end_new=p1, end_mid=0.5 * (p0 + p1)))
-        sysm.step_plain(b, p1, 0.5 * (p0 + p1))
-    assert np.allclose(a.eta, b.eta, rtol=1e-13, atol=1e-20)
-    assert np.allclose(a.vel, b.vel, rtol=1e-13, atol=1e-20)

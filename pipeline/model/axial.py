@@ -52,23 +52,26 @@ class AxialGrid:
         self.mid = n_cells // 2
 
     def gradient(self, p_nodes: np.ndarray) -> np.ndarray:
-        """Cell gradients (p_{e+1} − p_e)/Δz [unit/m]."""
-        return np.diff(p_nodes, axis=0) / self.dz
+        """Cell gradients (p_{e+1} − p_e)/Δz [unit/m] (last axis = nodes)."""
+        return np.diff(p_nodes, axis=-1) / self.dz
 
     def divergence_interior(self, q_cells: np.ndarray) -> np.ndarray:
-        """(Q_{j−1} − Q_j) at the interior nodes j = 1..N−1: net inflow of each volume."""
-        return q_cells[:-1] - q_cells[1:]
+        """(Q_{j−1} − Q_j) at the interior nodes j = 1..N−1: net inflow of each volume (last
+        axis = cells)."""
+        return q_cells[..., :-1] - q_cells[..., 1:]
 
     def cell_derivative(self, u_cells: np.ndarray) -> np.ndarray:
-        """∂u/∂z at cell centres (axis 1 = cells): centred inside, one-sided 3-point at the ends."""
+        """∂u/∂z at cell centres (last axis = cells): centred inside, one-sided 3-point at the
+        ends."""
         d = np.empty_like(u_cells)
         h = self.dz
-        d[:, 1:-1] = (u_cells[:, 2:] - u_cells[:, :-2]) / (2 * h)
-        if u_cells.shape[1] >= 3:
-            d[:, 0] = (-3 * u_cells[:, 0] + 4 * u_cells[:, 1] - u_cells[:, 2]) / (2 * h)
-            d[:, -1] = (3 * u_cells[:, -1] - 4 * u_cells[:, -2] + u_cells[:, -3]) / (2 * h)
+        u = u_cells
+        d[..., 1:-1] = (u[..., 2:] - u[..., :-2]) / (2 * h)
+        if u.shape[-1] >= 3:
+            d[..., 0] = (-3 * u[..., 0] + 4 * u[..., 1] - u[..., 2]) / (2 * h)
+            d[..., -1] = (3 * u[..., -1] - 4 * u[..., -2] + u[..., -3]) / (2 * h)
         else:
-            d[:, 0] = d[:, -1] = (u_cells[:, -1] - u_cells[:, 0]) / h
+            d[..., 0] = d[..., -1] = (u[..., -1] - u[..., 0]) / h
         return d
 
     def cells_to_nodes(self, u_cells: np.ndarray) -> np.ndarray:

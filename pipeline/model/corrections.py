@@ -26,12 +26,15 @@ zeroth-order solution.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .axial import AxialGrid
+from .coupled import CoupledSystem
 from .radial import RadialMesh
 
-__all__ = ["radial_velocity_nodes", "radial_velocity_cells", "convective_source"]
+__all__ = ["radial_velocity_nodes", "radial_velocity_cells", "convective_source", "delta_inputs", "delta_sources"]
 
 
 def radial_velocity_nodes(
@@ -82,9 +85,80 @@ def convective_source(radial: RadialMesh, axial: AxialGrid, vz_full_cells: np.nd
 
     f = −ρ (v_r ∂v_z/∂r + v_z ∂v_z/∂z) at the radial nodes, loaded with the consistent mass
     matrix (∫ f φ_i r dr of its P1 interpolant).
+
+    Parameters
+    ----------
+    vz_full_cells : ndarray (N_r, N_z) or (N_r, L, N_z)
+        v_z⁰⁰ at all radial nodes of every cell [m/s], optionally at L time levels.
+
+    Returns
+    -------
+    ndarray (n_free, N_z) or (n_free, L, N_z), Fortran order for one level.
     """
-    dz = axial.cell_derivative(vz_full_cells)
+    shape = vz_full_cells.shape
+    dz = axial.cell_derivative(vz_full_cells).reshape(shape[0], -1)
+    vz = vz_full_cells.reshape(shape[0], -1)
     vr = radial_velocity_cells(radial, dz)
-    dr = radial.gradient_nodes(vz_full_cells)
-    f = -rho * (vr * dr + vz_full_cells * dz)
-    return np.asfortranarray(radial.full_mass_matvec(f))
+    dr = radial.gradient_nodes(vz)
+    f = -rho * (vr * dr + vz * dz)
+    load = radial.full_mass_matvec(f).reshape((radial.n_free,) + shape[1:])
+    return np.asfortranarray(load) if len(shape) == 2 else load
+
+
+def delta_inputs(
+    system: CoupledSystem, eta: np.ndarray, vel: np.ndarray, pressure: np.ndarray, grad: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The data of the δ-correction taken from the zeroth-order solution, at L levels.
+
+    g = −η⁰⁰ ∂v⁰⁰/∂r|_R, the wall value of v⁰¹ moved from R + η to R (η averaged to the
+    cells), and q = −(η⁰⁰/R) p⁰⁰, the pressure-law offset of (5.4).
+
+    Parameters
+    ----------
+    eta : ndarray (L, N_z+1)
+        η⁰⁰ [m].
+    vel : ndarray (n_free, L·N_z)
+        v_z⁰⁰ profiles, level-major columns [m/s].
+    pressure, grad : ndarray (L, N_z+1), (L, N_z)
+        p⁰⁰ [Pa] and its cell gradient [Pa/m].
+
+    Returns
+    -------
+    g : ndarray (L, N_z) [m/s]
+    q : ndarray (L, N_z+1) [Pa]
+    """
+    eta_c = 0.5 * (eta[:, :-1] + eta[:, 1:])
+    shear = system.wall_shear_rate(vel, grad.ravel()).reshape(eta_c.shape)
+    return -eta_c * shear, -eta * pressure / system.R
+
+
+def delta_sources(
+    g: np.ndarray, q: np.ndarray, eta: np.ndarray, radius_m: float, rho: float, dt_s: float, midpoint: bool
+) -> dict[str, np.ndarray]:
+    """Sources of the δ-correction (5.3) for the L−1 steps between L levels.
+
+    Parameters
+    ----------
+    g, q, eta : ndarray (L, ...)
+        Wall value [m/s], pressure offset [Pa] and η⁰⁰ [m] at the levels
+        (:func:`delta_inputs`).
+    midpoint : bool
+        Values at t^{n+1/2} (Crank–Nicolson) or at t^{n+1} (Douglas–Rachford).
+
+    Returns
+    -------
+    dict with ``q_new``, ``q_mid`` [Pa], ``s_mid`` [m/s] (−∂(η⁰⁰)²/∂t/(2R) as a difference
+    quotient), ``e_mid`` [Pa/m] (ρ ∂g/∂t, the forcing of the lifting) and ``flux_mid``
+    [m³/s] (π R² g), each with first axis = step.
+    """
+
+    def mid(a):
+        return 0.5 * (a[:-1] + a[1:]) if midpoint else a[1:]
+
+    return {
+        "q_new": q[1:],
+        "q_mid": mid(q),
+        "s_mid": -(eta[1:] ** 2 - eta[:-1] ** 2) / (2.0 * radius_m * dt_s),
+        "e_mid": rho * (g[1:] - g[:-1]) / dt_s,
+        "flux_mid": math.pi * radius_m**2 * mid(g),
+    }

@@ -175,11 +175,10 @@ class CoupledSystem:
         self._kpsi = SymTridiagonal(*radial.stiff).matvec(psi)
         self._shear_g = 0.5 * R * R - float(m @ psi)
         self._nz = nz
-        # constants of the hot loop (step_plain)
+        # constants of the hot loop (stacked.step_block)
         self._vol_gdt = vol_i / (self.gamma * dt)
         self._inv_2pir = 1.0 / (2.0 * math.pi * R)
         self._inv_dz = 1.0 / axial.dz
-        self._p_buf = np.empty(nz + 1)
 
     # -------------------------------------------------------------------------------
     def rest_state(self) -> CoupledState:
@@ -202,12 +201,40 @@ class CoupledSystem:
             Cell forcing gradient (∂p/∂z + e) [Pa/m] at the same time level.
         """
         if self.mu == 0:
-            return np.zeros(self._nz)
+            return np.zeros_like(grad_cells)
         return (-(self._kpsi @ vel) * self.mu + grad_cells * self._shear_g) / (self.mu * self.R)
 
     def deta_dt_from_flow(self, q_cells: np.ndarray) -> np.ndarray:
         """∂η/∂t at the interior nodes from cell flow rates by the mass equation [m/s]."""
         return self.axial.divergence_interior(q_cells) / (2.0 * math.pi * self.R * self.axial.volume[1:-1])
+
+    def levels_diagnostics(
+        self, eta: np.ndarray, vel: np.ndarray, ends: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Pressure, its gradient, ∂η/∂t and the flow rate of the problem without sources,
+        at L time levels at once.
+
+        Parameters
+        ----------
+        eta : ndarray (L, N_z+1)
+            Displacements [m].
+        vel : ndarray (n_free, L·N_z)
+            Velocity profiles, level-major columns [m/s].
+        ends : ndarray (L, 2)
+            Pressures at z = 0, L [Pa].
+
+        Returns
+        -------
+        pressure (L, N_z+1) [Pa], gradient (L, N_z) [Pa/m], ∂η/∂t (L, N_z−1) [m/s] at the
+        interior nodes, flow rate (L, N_z) [m³/s].
+        """
+        n_levels = eta.shape[0]
+        flow = (self.m2pi @ vel).reshape(n_levels, self._nz)
+        deta = self.deta_dt_from_flow(flow)
+        p = np.empty_like(eta)
+        p[:, 1:-1] = self.C * eta[:, 1:-1] + self.D * deta
+        p[:, 0], p[:, -1] = ends[:, 0], ends[:, 1]
+        return p, self.axial.gradient(p), deta, flow
 
     def deta_dt(self, vel: np.ndarray, extra_flux=None, source=None) -> np.ndarray:
         """∂η/∂t at the interior nodes from the semi-discrete mass equation [m/s]."""
@@ -226,37 +253,6 @@ class CoupledSystem:
             return self._step_cn(st, src)
         self._step_dr(st, src)
         return None
-
-    def step_plain(self, st: CoupledState, p_new: np.ndarray, p_mid: np.ndarray) -> None:
-        """One Crank–Nicolson step of (5.1) itself (no sources), with the end pressures at
-        t^{n+1} and t^{n+1/2} [Pa]: the same arithmetic as :meth:`step`, with fewer
-        temporaries (this is the hot loop of every run)."""
-        if self.scheme != "second-order":
-            self._step_dr(st, StepSources(end_new=p_new, end_mid=p_mid))
-            return
-        eta = st.eta
-        qstar = self._qstar_row @ st.vel
-        vhat = self.heat.solve(self.heat_rhs.matvec(st.vel))
-        if self.D == 0.0:
-            e0, e1 = p_new[0] / self.C, p_new[1] / self.C
-        else:
-            g = self.gamma
-            e0 = eta[0] + (p_mid[0] - self.C * eta[0]) / g
-            e1 = eta[-1] + (p_mid[1] - self.C * eta[-1]) / g
-        base = self.C * eta[1:-1]
-        rhs = self._vol_gdt * base
-        rhs += (qstar[:-1] - qstar[1:]) * self._inv_2pir
-        rhs[0] += self.coef * p_mid[0]
-        rhs[-1] += self.coef * p_mid[1]
-        p = self._p_buf
-        p[1:-1] = self.pressure_op.solve(rhs)
-        p[0], p[-1] = p_mid
-        grad = (p[1:] - p[:-1]) * self._inv_dz
-        vhat -= np.multiply.outer(self.w, grad)
-        st.vel = vhat
-        eta[1:-1] += (p[1:-1] - base) / self.gamma
-        eta[0], eta[-1] = e0, e1
-        st.p_last = p.copy()
 
     def _boundary_eta(self, eta_old: np.ndarray, src: StepSources, q_new_ends) -> np.ndarray:
         """η at the two end nodes at t^{n+1}."""

@@ -27,9 +27,34 @@ class SymTridiagonal:
     def __init__(self, diag: np.ndarray, off: np.ndarray) -> None:
         self.diag = np.asarray(diag, dtype=float).copy()
         self.off = np.asarray(off, dtype=float).copy()
+        self._tiled: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _tiles(self, columns: int) -> tuple[np.ndarray, np.ndarray]:
+        """Diagonal and coupling of consecutive entries of the Fortran-flattened columns
+        (zero across column boundaries), cached per number of columns."""
+        if columns not in self._tiled:
+            n = self.diag.size
+            link = np.zeros(n)
+            link[: n - 1] = self.off
+            self._tiled[columns] = (np.tile(self.diag, columns), np.tile(link, columns)[:-1])
+        return self._tiled[columns]
 
     def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """A x for a vector or the columns of a matrix (rows = unknowns)."""
+        """A x for a vector or the columns of a matrix (rows = unknowns).
+
+        Columns in Fortran order are treated as one long vector with the couplings across
+        column boundaries set to zero: three passes over contiguous memory instead of
+        strided ones (this is the inner loop of every radial step).
+        """
+        if x.ndim == 2 and x.flags.f_contiguous and not x.flags.c_contiguous and out is None:
+            d, link = self._tiles(x.shape[1])
+            flat = x.ravel(order="F")
+            y = d * flat
+            t = link * flat[:-1]
+            y[1:] += t
+            np.multiply(link, flat[1:], out=t)
+            y[:-1] += t
+            return y.reshape(x.shape, order="F")
         d = self.diag if x.ndim == 1 else self.diag[:, None]
         e = self.off if x.ndim == 1 else self.off[:, None]
         y = np.multiply(d, x, out=out)

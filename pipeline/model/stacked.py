@@ -1,0 +1,289 @@
+"""Crank–Nicolson over a block of time steps for several systems that share one operator.
+
+The zeroth-order problem (5.1), the δ-correction (5.3) and the ε-correction (5.6) all use
+the radial heat operator of :class:`~pipeline.model.coupled.CoupledSystem`, and the first two
+the whole coupled operator; they differ only in their data (boundary values and sources).
+The corrections are driven by the zeroth-order solution and never act back on it, so
+:class:`~pipeline.model.simulation.Simulation` runs them one block of K steps behind it:
+
+1. while the zeroth-order problem steps block j (keeping its state at every level,
+   ``trace``), the corrections step block j−1 *in the same solves*: the systems are stacked
+   side by side, one tridiagonal solve per operator and step for all of them;
+2. after block j, the data of both corrections for block j are computed from the kept
+   levels at once, with array arithmetic over the whole block
+   (:mod:`pipeline.model.corrections`); the last block of the corrections runs alone.
+
+Every step here is the same arithmetic as :meth:`CoupledSystem.step` (a test compares them to
+round-off); what changes is that Python's fixed cost per NumPy call is paid once per block
+for the data and once per step for all stacked systems, which is what dominates at the
+small grids the model needs (a few hundred unknowns).
+
+Array layout: ``eta`` is (N_z+1, m) in Fortran order (column c = coupled system c) and
+``vel`` is (n_free, (m+e)·N_z) in Fortran order: the m coupled systems' cells first, then the
+e heat-only systems', each a contiguous block of N_z columns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+from .coupled import CoupledSystem
+
+__all__ = ["BlockData", "coupled_data", "pressure_end_displacement", "end_recurrence", "step_block"]
+
+
+@dataclass
+class BlockData:
+    """Data of K consecutive Crank–Nicolson steps; index i is the step from level i to i+1.
+
+    The coupled systems' arrays are None when only heat-only systems are stepped.
+
+    Attributes
+    ----------
+    steps : int
+        K.
+    p_ends : ndarray (K, 2, m)
+        Pressures at z = 0, L at t^{i+1/2} [Pa].
+    eta_ends : ndarray (K, 2, m)
+        Displacements at z = 0, L at t^{i+1} [m].
+    rhs : ndarray (K, N_z−1, m)
+        Right-hand side of the interior pressure equation besides the state's own terms
+        [m²/s]: the end pressures' coupling and, for the δ-correction, its sources.
+    grad : ndarray (K, N_z, m) or None
+        Extra cell forcing e added to the pressure gradient [Pa/m].
+    eta_shift : ndarray (K, N_z−1, m) or None
+        q^{i+1/2}/γ subtracted in the displacement update [m] (pressure-law offset q).
+    heat : ndarray (K, n_free, e·N_z) or None
+        Load of the heat-only systems at t^{i+1/2} [Pa·m].
+    """
+
+    steps: int
+    p_ends: np.ndarray | None = None
+    eta_ends: np.ndarray | None = None
+    rhs: np.ndarray | None = None
+    grad: np.ndarray | None = None
+    eta_shift: np.ndarray | None = None
+    heat: np.ndarray | None = None
+
+    def part(self, start: int, stop: int) -> BlockData:
+        """The data of steps start..stop−1."""
+
+        def cut(a):
+            return None if a is None else a[start:stop]
+
+        return BlockData(
+            stop - start,
+            *(cut(a) for a in (self.p_ends, self.eta_ends, self.rhs, self.grad, self.eta_shift, self.heat)),
+        )
+
+    def stacked_with(self, other: BlockData) -> BlockData:
+        """The systems of ``self`` followed by those of ``other``, for the same steps.
+
+        Coupled systems are concatenated (``self``'s first); at most one of the two may carry
+        heat-only systems, which stay after all coupled ones.
+        """
+        if self.steps != other.steps or (self.heat is not None and other.heat is not None):
+            raise ValueError("blocks to stack need the same steps and at most one heat-only part")
+        parts = [d for d in (self, other) if d.p_ends is not None]
+        if not parts:
+            return BlockData(self.steps, heat=self.heat if self.heat is not None else other.heat)
+
+        def cat(name: str, rows_more: int = 0, optional: bool = False):
+            """Concatenate one array over the systems; an absent optional one counts as zeros
+            of N_z−1+rows_more rows."""
+            arrays = [getattr(d, name) for d in parts]
+            if optional and all(a is None for a in arrays):
+                return None
+            filled = []
+            for a, d in zip(arrays, parts, strict=True):
+                assert d.rhs is not None
+                k, rows, m = d.rhs.shape
+                filled.append(np.zeros((k, rows + rows_more, m)) if a is None else a)
+            return np.concatenate(filled, axis=-1)
+
+        return BlockData(
+            self.steps,
+            p_ends=cat("p_ends"),
+            eta_ends=cat("eta_ends"),
+            rhs=cat("rhs"),
+            grad=cat("grad", rows_more=1, optional=True),
+            eta_shift=cat("eta_shift", optional=True),
+            heat=self.heat if self.heat is not None else other.heat,
+        )
+
+
+def coupled_data(
+    sysm: CoupledSystem,
+    p_ends: np.ndarray,
+    eta_ends: np.ndarray,
+    q_mid: np.ndarray | None = None,
+    s_mid: np.ndarray | None = None,
+    e_mid: np.ndarray | None = None,
+    flux_mid: np.ndarray | None = None,
+) -> BlockData:
+    """The data of one coupled system for K steps, in the form :func:`step_block` uses.
+
+    The arguments are those of :class:`~pipeline.model.coupled.StepSources` for every step
+    (first axis = step), at t^{i+1/2}: ``p_ends`` (K, 2) [Pa], ``eta_ends`` (K, 2) [m] at
+    t^{i+1}, and optionally q (K, N_z+1) [Pa], s (K, N_z+1) [m/s], e (K, N_z) [Pa/m] and the
+    extra flow rate (K, N_z) [m³/s]. The terms are those of ``CoupledSystem._step_cn``.
+    """
+    steps = len(p_ends)
+    rhs = np.zeros((steps, sysm.axial.n_cells - 1))
+    rhs[:, 0] += sysm.coef * p_ends[:, 0]
+    rhs[:, -1] += sysm.coef * p_ends[:, 1]
+    extra_flow = None
+    if flux_mid is not None:
+        extra_flow = flux_mid.copy()
+    if e_mid is not None:
+        extra_flow = -sysm.S * e_mid if extra_flow is None else extra_flow - sysm.S * e_mid
+    if extra_flow is not None:
+        rhs += (extra_flow[:, :-1] - extra_flow[:, 1:]) * sysm._inv_2pir
+    shift = None
+    if q_mid is not None:
+        rhs += sysm._vol_gdt * q_mid[:, 1:-1]
+        shift = (q_mid[:, 1:-1] / sysm.gamma)[..., None]
+    if s_mid is not None:
+        rhs += sysm.axial.volume[1:-1] * s_mid[:, 1:-1]
+    return BlockData(
+        steps,
+        p_ends=p_ends[..., None],
+        eta_ends=eta_ends[..., None],
+        rhs=rhs[..., None],
+        grad=None if e_mid is None else e_mid[..., None],
+        eta_shift=shift,
+    )
+
+
+def pressure_end_displacement(
+    sysm: CoupledSystem, eta_old: np.ndarray, p_new: np.ndarray, p_mid: np.ndarray
+) -> np.ndarray:
+    """Displacements at the two ends where the pressure (less the offset q) is given [m].
+
+    C η + D ∂η/∂t = p: η = p/C at t^{i+1} for an elastic wall, else the Crank–Nicolson
+    recurrence of :func:`end_recurrence` from ``eta_old`` (2,), with p at t^{i+1/2}.
+    ``p_new``, ``p_mid`` are (K, 2) [Pa].
+    """
+    if sysm.D == 0.0:
+        return p_new / sysm.C
+    return end_recurrence(eta_old, p_mid, sysm.C, sysm.gamma)
+
+
+def end_recurrence(eta0: np.ndarray, p_mid: np.ndarray, stiffness: float, gamma: float) -> np.ndarray:
+    """End displacements of Crank–Nicolson for D η' + C η = p at the end nodes [m].
+
+    η^{i+1} = η^i + (p^{i+1/2} − C η^i)/γ with γ = C/2 + D/Δt, a first-order linear
+    recurrence evaluated for the whole block at once.
+
+    Parameters
+    ----------
+    eta0 : ndarray (...,)
+        Displacements at the block's first level [m].
+    p_mid : ndarray (K, ...)
+        End pressures at the half steps [Pa].
+
+    Returns
+    -------
+    ndarray (K, ...)
+        η at levels 1..K [m].
+    """
+    a = 1.0 - stiffness / gamma
+    zi = (a * np.asarray(eta0, dtype=float))[None, ...]
+    y, _ = lfilter([1.0 / gamma], [1.0, -a], p_mid, axis=0, zi=zi)
+    return y
+
+
+def step_block(
+    sysm: CoupledSystem,
+    eta: np.ndarray,
+    vel: np.ndarray,
+    data: BlockData,
+    n_coupled: int,
+    keep: np.ndarray | None = None,
+    trace: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, list[tuple[int, np.ndarray, np.ndarray]]]:
+    """Advance m coupled and e heat-only systems by K Crank–Nicolson steps.
+
+    Parameters
+    ----------
+    sysm : CoupledSystem
+        The operator (scheme "second-order").
+    eta : ndarray (N_z+1, m), Fortran order
+        Displacements of the coupled systems [m]; updated in place.
+    vel : ndarray (n_free, (m+e)·N_z), Fortran order
+        Radial velocity profiles of all systems [m/s].
+    data : BlockData
+    n_coupled : int
+        m (0 when only heat-only systems are stepped).
+    keep : ndarray of bool (K,), optional
+        Levels i+1 whose state is returned (copies).
+    trace : (ndarray (K+1, N_z+1), ndarray (n_free, K+1, N_z)), optional
+        Buffers that receive system 0's η and velocity at every level 1..K (level 0 is the
+        caller's).
+
+    Returns
+    -------
+    vel : ndarray
+        The velocities at the last level [m/s].
+    kept : list of (int, ndarray, ndarray)
+        (level, η copy, velocity copy) for every kept level.
+    """
+    nz, m = sysm.axial.n_cells, n_coupled
+    mnz = m * nz
+    heat_op, heat_rhs = sysm.heat, sysm.heat_rhs
+    kept: list[tuple[int, np.ndarray, np.ndarray]] = []
+    heat, grad_x, shift = data.heat, data.grad, data.eta_shift
+
+    def done(i: int, vel: np.ndarray) -> None:
+        if trace is not None:
+            trace[0][i + 1] = eta[:, 0]
+            trace[1][:, i + 1] = vel[:, :nz]
+        if keep is not None and keep[i]:
+            kept.append((i + 1, eta.copy(order="F"), vel.copy(order="F")))
+
+    if m == 0:  # heat-only systems: (ρ/Δt M + μ/2 K) v^{n+1} = (ρ/Δt M − μ/2 K) v^n + f^{n+1/2}
+        assert heat is not None
+        for i in range(data.steps):
+            hr = heat_rhs.matvec(vel)
+            hr += heat[i]
+            vel = heat_op.solve(hr)
+            done(i, vel)
+        return vel, kept
+    p_ends, eta_ends, rhs_x = data.p_ends, data.eta_ends, data.rhs
+    assert p_ends is not None and eta_ends is not None and rhs_x is not None
+    qrow, w, C = sysm._qstar_row, sysm.w, sysm.C
+    vol_gdt = sysm._vol_gdt[:, None]
+    inv_gamma, inv_2pir, inv_dz = 1.0 / sysm.gamma, sysm._inv_2pir, sysm._inv_dz
+    solve_p = sysm.pressure_op.solve
+    p = np.empty((nz + 1, m), order="F")
+    interior = eta[1:-1]
+    for i in range(data.steps):
+        hr = heat_rhs.matvec(vel)
+        if heat is not None:
+            hr[:, mnz:] += heat[i]
+        # Q* = π(m + B A⁻¹ m)·v^n of every cell (see CoupledSystem), (N_z, m)
+        qs = (qrow @ vel[:, :mnz]).reshape(m, nz).T
+        new = heat_op.solve(hr)
+        # the interior pressures at t^{n+1/2}: one tridiagonal solve for all m systems
+        base = C * interior
+        rhs = vol_gdt * base
+        rhs += (qs[:-1] - qs[1:]) * inv_2pir
+        rhs += rhs_x[i]
+        p[1:-1] = solve_p(rhs)
+        p[0] = p_ends[i, 0]
+        p[-1] = p_ends[i, 1]
+        grad = (p[1:] - p[:-1]) * inv_dz
+        if grad_x is not None:
+            grad += grad_x[i]
+        new[:, :mnz] -= np.multiply.outer(w, grad.ravel(order="F"))
+        interior += (p[1:-1] - base) * inv_gamma
+        if shift is not None:
+            interior -= shift[i]
+        eta[0] = eta_ends[i, 0]
+        eta[-1] = eta_ends[i, 1]
+        vel = new
+        done(i, vel)
+    return vel, kept

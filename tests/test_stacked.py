@@ -1,0 +1,80 @@
+"""The blocked, stacked Crank–Nicolson path (pipeline.model.stacked) is the same scheme as
+the general step of CoupledSystem, taken one step at a time."""
+
+import numpy as np
+import pytest
+from helpers import exact_for, fluid, quiet_start, sine, start_from_exact, vessel
+
+from pipeline.model import ModelOptions, Numerics, Problem, Simulation
+from pipeline.model.stacked import end_recurrence
+
+FIELDS = ("vz_mid_m_s", "vr_mid_m_s", "eta_zt_m", "eta_field_m", "pressure_field_pa", "vz_field_m_s", "vr_field_m_s")
+
+
+def _pair(problem, num, corrections, bc="pressure", block=None, start_exact=False):
+    out = []
+    for per_step in (False, True):
+        sim = Simulation(problem, num, ModelOptions(tuple(corrections), delta_boundary=bc))
+        sim.per_step = per_step
+        if block:
+            sim.block_steps = block
+        if start_exact:
+            start_from_exact(sim, exact_for(problem))
+        out.append((sim.run(), sim))
+    return out
+
+
+def _worst(a, b) -> float:
+    worst = 0.0
+    pairs = [(a.probes[c], b.probes[c]) for c in a.probes] + [(getattr(a, f), getattr(b, f)) for f in FIELDS]
+    for x, y in pairs:
+        scale = np.abs(y).max()
+        if scale > 0:
+            worst = max(worst, float(np.abs(x - y).max() / scale))
+    return worst
+
+
+CASES = [
+    ((), "pressure"),
+    (("delta",), "pressure"),
+    (("delta",), "displacement"),
+    (("epsilon",), "pressure"),
+    (("delta", "epsilon"), "pressure"),
+    (("delta", "epsilon"), "displacement"),
+]
+
+
+@pytest.mark.parametrize("wall", [0.0, 1.0e3])
+@pytest.mark.parametrize("corrections,bc", CASES)
+def test_blocked_path_equals_the_step_by_step_scheme(wall, corrections, bc):
+    pr = Problem(vessel(wall_viscosity_pa_s=wall), fluid(), quiet_start(3000.0, 3.0), sine(1000.0, 2.0))
+    # 151 steps: blocks of 16 leave a short last block (the fused schedule's special case)
+    num = Numerics(0.151, 16, 9, 1e-3, 2e-3, 0.05, 0.05)
+    (a, sa), (b, sb) = _pair(pr, num, corrections, bc, block=16)
+    assert np.abs(b.probes["eta_mid_m"]).max() > 0
+    assert _worst(a, b) < 1e-11
+    # after the run the blocked simulation is consistent at its last level
+    oa, ob = sa.observe(), sb.observe()
+    for key in ("eta", "pressure", "flow", "vz"):
+        assert np.allclose(oa[key], ob[key], rtol=1e-11, atol=1e-11 * np.abs(ob[key]).max()), key
+
+
+@pytest.mark.parametrize("block", [1, 7, 64, 1000])
+def test_block_length_does_not_change_the_solution(block):
+    pr = Problem(vessel(wall_viscosity_pa_s=500.0), fluid(), sine(4000.0), sine(2000.0))
+    num = Numerics(0.2, 8, 9, 2e-3, 4e-3, 0.2, 0.0)
+    (a, _), (b, _) = _pair(pr, num, ("delta", "epsilon"), block=block, start_exact=True)
+    assert _worst(a, b) < 1e-11
+
+
+def test_end_recurrence_is_the_crank_nicolson_end_update():
+    rng = np.random.default_rng(1)  # synthetic data
+    C, gamma = 3.0, 7.0
+    p_mid = rng.normal(size=(20, 2))
+    eta = np.array([0.3, -0.2])
+    expected = []
+    for p in p_mid:
+        eta = eta + (p - C * eta) / gamma
+        expected.append(eta)
+    got = end_recurrence(np.array([0.3, -0.2]), p_mid, C, gamma)
+    assert np.allclose(got, expected, rtol=1e-14, atol=1e-15)
