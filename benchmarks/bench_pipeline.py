@@ -1,5 +1,8 @@
 """Time of the main job (every shipped experiment with recordings and the report) per stage,
-and the recording overhead of each experiment against its simulation time (not a test).
+and the recording time of each experiment against its simulation time (not a test).
+
+The main job runs ``REPEATS`` times in one process; each figure is the best of the repeats
+(this machine's timings vary by tens of percent from run to run), the total is the median.
 
 Run: ``python benchmarks/bench_pipeline.py`` from a warm install.
 """
@@ -7,6 +10,7 @@ Run: ``python benchmarks/bench_pipeline.py`` from a warm install.
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 import tempfile
 import time
@@ -17,30 +21,37 @@ sys.path.insert(0, str(ROOT))
 
 from pipeline import cli  # noqa: E402
 
+REPEATS = 3
+KEYS = ("load_s", "simulate_s", "compare_s", "record_s", "record_load_s", "record_rrd_s", "record_mcap_s")
+
 
 def main() -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        runs = Path(tmp) / "runs"
-        t0 = time.perf_counter()
-        assert cli.main(["run", "--runs", str(runs), "--quiet"]) == 0
-        total = time.perf_counter() - t0
-        stages = {"load_s": 0.0, "simulate_s": 0.0, "compare_s": 0.0, "record_s": 0.0}
-        print(f"{'experiment':28s} {'simulate [s]':>12s} {'record [s]':>10s} {'record/simulate':>15s}")
-        for folder in sorted(p for p in runs.iterdir() if (p / "timing.json").exists()):
-            t = json.loads((folder / "timing.json").read_text())
-            for k in stages:
-                stages[k] += t.get(k, 0.0)
-            print(
-                f"{folder.name:28s} {t['simulate_s']:12.2f} {t['record_s']:10.2f}"
-                f" {t['record_s'] / t['simulate_s']:15.2f}"
-            )
-        report = total - sum(stages.values())
+    best: dict[str, dict[str, float]] = {}
+    totals = []
+    for _ in range(REPEATS):
+        with tempfile.TemporaryDirectory() as tmp:
+            runs = Path(tmp) / "runs"
+            t0 = time.perf_counter()
+            assert cli.main(["run", "--runs", str(runs), "--quiet"]) == 0
+            totals.append(time.perf_counter() - t0)
+            for folder in sorted(p for p in runs.iterdir() if (p / "timing.json").exists()):
+                t = json.loads((folder / "timing.json").read_text())
+                row = best.setdefault(folder.name, {})
+                for k in KEYS:
+                    row[k] = min(row.get(k, float("inf")), t.get(k, 0.0))
+    print(f"best of {REPEATS} runs of the main job")
+    print(
+        f"{'experiment':28s} {'simulate [s]':>12s} {'record [s]':>10s} {'(content':>9s} {'rrd':>6s} {'mcap)':>6s}"
+        f" {'record/simulate':>15s}"
+    )
+    for name, t in best.items():
         print(
-            "main job per stage [s]: "
-            + ", ".join(f"{k[:-2]} {v:.2f}" for k, v in stages.items())
-            + f", report {report:.2f}"
+            f"{name:28s} {t['simulate_s']:12.3f} {t['record_s']:10.3f} {t['record_load_s']:9.3f}"
+            f" {t['record_rrd_s']:6.3f} {t['record_mcap_s']:6.3f} {t['record_s'] / t['simulate_s']:15.2f}"
         )
-        print(f"main job total: {total:.1f} s")
+    stages = {k: sum(t[k] for t in best.values()) for k in ("load_s", "simulate_s", "compare_s", "record_s")}
+    print("main job per stage [s] (sum of the best): " + ", ".join(f"{k[:-2]} {v:.2f}" for k, v in stages.items()))
+    print(f"main job total: median {statistics.median(totals):.1f} s (of {', '.join(f'{x:.1f}' for x in totals)})")
 
 
 if __name__ == "__main__":

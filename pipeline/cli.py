@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 from . import __version__
@@ -64,7 +65,7 @@ def _verdict(m: dict) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
-    from .recording import record_run
+    from .recording import content_of_run, record_run
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
@@ -74,8 +75,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             run = run_experiment(exp, Path(args.runs), progress=bar)
         finally:
             bar.close()
-        timing = record_run(Path(args.runs) / exp.name)
-        _add_timing(Path(args.runs) / exp.name, {"record_s": timing["rrd_s"] + timing["mcap_s"] + timing["load_s"]})
+        folder = Path(args.runs) / exp.name
+        t0 = time.perf_counter()
+        content = content_of_run(run, folder)
+        t_content = time.perf_counter() - t0
+        timing = record_run(folder, content)
+        timing["load_s"] += t_content
+        parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s")}
+        _add_timing(folder, {"record_s": sum(parts.values()), **parts})
         if not args.quiet:
             n_fail = sum(m["passed"] is False for m in run.metrics)
             print(f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {Path(args.runs) / exp.name}")

@@ -97,7 +97,16 @@ def derived_quantities(cfg: SimulationConfig) -> dict[str, float]:
 
 
 def _write_csv(path: Path, columns: list[str], data: np.ndarray) -> None:
-    np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
+    """Columns of doubles as CSV, each in its shortest form that reads back to the same
+    double (nothing is lost: the recordings built from these files equal those built from
+    memory)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    with open(path, "wb") as fh:
+        fh.write((",".join(columns) + "\n").encode())
+        table = pa.table({c: np.ascontiguousarray(data[:, i], dtype=float) for i, c in enumerate(columns)})
+        pacsv.write_csv(table, fh, write_options=pacsv.WriteOptions(include_header=False))
 
 
 def write_result(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path) -> Path:

@@ -321,7 +321,7 @@ class Simulation:
         #: step the general per-step path even for Crank–Nicolson (the reference of a test)
         self.per_step = self.options.scheme != "second-order"
         #: steps per block: up to 64 (Python's per-call cost shared), fewer on big grids
-        self.block_steps = int(np.clip(self.BLOCK_VALUES // (self.axial.n_cells * self.radial.n_nodes), 4, 64))
+        self.block_steps = int(np.clip(self.BLOCK_VALUES // (self.axial.n_cells * self.radial.n_nodes), 1, 64))
         self._z0: _Zeroth | None = None
         # δ data (g, q) and ε load at the current level; None = not yet computed
         self._gq: tuple[np.ndarray, np.ndarray] | None = None

@@ -18,7 +18,7 @@ from ..errors import ConfigError
 from ..extract import unit_of_column
 from ..metrics import last_period
 
-__all__ = ["SimulatedRun", "Reference", "RunContent", "load_run", "PROBES_RECORDED"]
+__all__ = ["SimulatedRun", "Reference", "RunContent", "load_run", "content_of_run", "PROBES_RECORDED"]
 
 #: probe columns recorded as time series: (column, quantity group)
 PROBES_RECORDED = (
@@ -99,28 +99,70 @@ def _period(cfg: dict) -> float:
     return max(periods) if periods else float(cfg["numerics"]["duration_s"])
 
 
+def _simulated(label: str, cfg: dict, probes: dict[str, np.ndarray], vz, vr, r, z, eta_zt) -> SimulatedRun:
+    return SimulatedRun(
+        label=label,
+        time_s=probes["time_s"],
+        probes=probes,
+        r_m=r,
+        vz_mid_m_s=vz,
+        vr_mid_m_s=vr,
+        z_m=z,
+        eta_zt_m=eta_zt,
+        radius_m=float(cfg["vessel"]["radius_m"]),
+        thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
+        period_s=_period(cfg),
+    )
+
+
 def _load_sim(folder: Path, label: str) -> SimulatedRun:
     cfg = tomllib.loads((folder / "config.resolved.toml").read_text())
     # pandas reads the decimal text to the nearest doubles (as numpy does), faster
     probes = pd.read_csv(folder / "probes.csv")
     prof = pd.read_csv(folder / "profiles_mid.csv").to_numpy()
     fields = np.load(folder / "fields.npz")
-    t = probes["time_s"].to_numpy(dtype=float)
-    nt = t.size
+    nt = len(probes)
     r = fields["r_m"]
-    return SimulatedRun(
-        label=label,
-        time_s=t,
-        probes={n: probes[n].to_numpy(dtype=float) for n in probes.columns},
-        r_m=r,
-        vz_mid_m_s=prof[:, 2].reshape(nt, r.size),
-        vr_mid_m_s=prof[:, 3].reshape(nt, r.size),
-        z_m=fields["z_m"],
-        eta_zt_m=fields["eta_zt_m"],
-        radius_m=float(cfg["vessel"]["radius_m"]),
-        thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
-        period_s=_period(cfg),
+    return _simulated(
+        label,
+        cfg,
+        {n: probes[n].to_numpy(dtype=float) for n in probes.columns},
+        prof[:, 2].reshape(nt, r.size),
+        prof[:, 3].reshape(nt, r.size),
+        r,
+        fields["z_m"],
+        fields["eta_zt_m"],
     )
+
+
+def content_of_run(run, folder: str | Path) -> RunContent:
+    """The content of an experiment run just written to ``folder``, from memory.
+
+    Equal to ``load_run(folder)``: the run files hold every double exactly (a test compares
+    the recordings built both ways); only the small files of the folder are read.
+
+    Parameters
+    ----------
+    run : pipeline.validation.ExperimentRun
+    """
+    from ..model.simulation import PROBE_COLUMNS
+    from ..validation import metrics_document, to_json
+
+    doc = json.loads(to_json(metrics_document(run)))
+    sims = {}
+    for label in sorted(doc["configurations"]):
+        res = run.results[label]
+        sims[label] = _simulated(
+            label,
+            doc["configurations"][label],
+            {c: res.probes[c] for c in PROBE_COLUMNS},
+            res.vz_mid_m_s,
+            res.vr_mid_m_s,
+            res.r_m,
+            res.z_m,
+            res.eta_zt_m,
+        )
+    return _assemble(Path(folder), doc, sims)
 
 
 def load_run(folder: str | Path) -> RunContent:
@@ -129,10 +171,16 @@ def load_run(folder: str | Path) -> RunContent:
     mpath = folder / "metrics.json"
     try:
         doc = json.loads(mpath.read_text())
-        run_id = json.loads((folder / "run.json").read_text())["run_id"]
+        (folder / "run.json").stat()
     except FileNotFoundError as exc:
         raise ConfigError(folder, "files", exc.filename, "a finished run folder (metrics.json, run.json)") from None
     sims = {label: _load_sim(folder / label, label) for label in sorted(doc["configurations"])}
+    return _assemble(folder, doc, sims)
+
+
+def _assemble(folder: Path, doc: dict, sims: dict[str, SimulatedRun]) -> RunContent:
+    """Add the references, the measured series and the run id to the simulations."""
+    run_info = json.loads((folder / "run.json").read_text())
     refs = []
     specs = {m["id"]: m for m in doc["metrics"]}
     for mid, m in specs.items():
@@ -142,7 +190,7 @@ def load_run(folder: str | Path) -> RunContent:
         if ref and col and m.get("simulation") in sims and ref["unit"] == m["unit"] == unit_of_column(col):
             refs.append(Reference(mid, ref["value"], ref["unit"], ref["kind"], ref["source"], m["simulation"], col))
     measured = []
-    info = json.loads((folder / "run.json").read_text()).get("measured", {})
+    info = run_info.get("measured", {})
     for key, meta in sorted(info.items()):
         data = np.genfromtxt(folder / "measured" / f"{key}.csv", delimiter=",", names=True)
         t = np.asarray(data["time_s"], dtype=float)
@@ -152,4 +200,4 @@ def load_run(folder: str | Path) -> RunContent:
                 measured.append(
                     MeasuredSeries(f"{key}/{col}", t, np.asarray(data[col], float), col, kind, meta["citation"])
                 )
-    return RunContent(doc["experiment"], run_id, folder, doc, sims, refs, measured)
+    return RunContent(doc["experiment"], run_info["run_id"], folder, doc, sims, refs, measured)

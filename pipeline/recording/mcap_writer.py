@@ -15,9 +15,9 @@ import json
 
 import numpy as np
 import orjson
-from mcap.writer import CompressionType, Writer
 
 from .content import PROBES_RECORDED, RunContent
+from .mcap_columns import ColumnarMcapWriter
 
 __all__ = ["write_mcap", "SCHEMAS"]
 
@@ -73,128 +73,114 @@ def _floats(a) -> str:
     return orjson.dumps(np.ascontiguousarray(a, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
+def _scalar_payloads(ns: np.ndarray, values) -> list[bytes]:
+    """``{"timestamp": {...}, "value": v}`` for every (time [ns], value) pair."""
+    ns = np.asarray(ns, dtype=np.int64)
+    if ns.size == 0:
+        return []
+    sec, nsec = np.divmod(ns, 1_000_000_000)
+    vals = orjson.dumps(np.ascontiguousarray(values, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)[1:-1]
+    return [
+        b'{"timestamp":{"sec":%d,"nsec":%d},"value":%s}' % (a, b, v)
+        for a, b, v in zip(sec.tolist(), nsec.tolist(), vals.split(b","), strict=True)
+    ]
+
+
 def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) -> dict[str, int]:
     """Write ``path``; return the number of messages per topic."""
-    from .content import SimulatedRun  # noqa: F401  (documentation of the input type)
+    w = ColumnarMcapWriter(library="arterial-fsi-pipeline")
+    schema_ids: dict[str, int] = {}
 
-    messages: list[tuple[int, int, int, bytes]] = []  # (log time, order, channel, data)
-    counts: dict[str, int] = {}
-    with open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType.ZSTD)
-        w.start(profile="", library="arterial-fsi-pipeline")
-        schema_ids: dict[str, int] = {}
+    def schema(name: str, body: dict) -> int:
+        key = name + json.dumps(body, sort_keys=True)
+        if key not in schema_ids:
+            schema_ids[key] = w.register_schema(name, "jsonschema", json.dumps(body, sort_keys=True).encode())
+        return schema_ids[key]
 
-        def schema(name: str, body: dict) -> int:
-            key = name + json.dumps(body, sort_keys=True)
-            if key not in schema_ids:
-                schema_ids[key] = w.register_schema(name, "jsonschema", json.dumps(body, sort_keys=True).encode())
-            return schema_ids[key]
-
-        def channel(topic: str, sid: int, meta: dict[str, str]) -> int:
-            counts[topic] = 0
-            return w.register_channel(topic, "json", sid, meta)
-
-        order = 0
-        for label, sim in sorted(content.simulations.items()):
-            ns = _ns(sim.time_s)
-            stamps = [_stamp(n) for n in ns.tolist()]
-            for col, _ in PROBES_RECORDED:
-                unit = col.rsplit("_", 1)[-1]
-                topic = f"/simulated/{label}/{col}"
-                cid = channel(topic, schema(f"pipeline.Scalar.{col}", _scalar_schema(col, unit)), {"kind": "simulated"})
-                for n, v in zip(ns, sim.probes[col], strict=True):
-                    messages.append(
-                        (
-                            int(n),
-                            order,
-                            cid,
-                            b'{"timestamp":%s,"value":%s}' % (_stamp(n).encode(), repr(float(v)).encode()),
-                        )
-                    )
-                    order += 1
-                counts[topic] = len(ns)
-            topic = f"/simulated/{label}/profile_mid"
-            cid = channel(topic, schema("pipeline.Profile", SCHEMAS["pipeline.Profile"]), {"kind": "simulated"})
-            r = _floats(sim.r_m)
-            vz = [_floats(row) for row in sim.vz_mid_m_s]
-            vr = [_floats(row) for row in sim.vr_mid_m_s]
-            for n, st, a, b in zip(ns.tolist(), stamps, vz, vr, strict=True):
-                body = '{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}' % (st, r, a, b)
-                messages.append((n, order, cid, body.encode()))
-                order += 1
-            counts[topic] = len(ns)
-            topic = f"/simulated/{label}/loop_pressure_diameter"
-            cid = channel(
-                topic, schema("pipeline.Loop", SCHEMAS["pipeline.Loop"]), {"kind": "simulated", "cycle": "last"}
+    for label, sim in sorted(content.simulations.items()):
+        ns = _ns(sim.time_s)
+        for col, _ in PROBES_RECORDED:
+            unit = col.rsplit("_", 1)[-1]
+            cid = w.register_channel(
+                f"/simulated/{label}/{col}",
+                "json",
+                schema(f"pipeline.Scalar.{col}", _scalar_schema(col, unit)),
+                {"kind": "simulated"},
             )
-            sel = sim.last_cycle()
-            body = '{"timestamp":%s,"diameter_m":%s,"pressure_pa":%s}' % (
-                _stamp(ns[-1]),
-                _floats(sim.probes["diameter_mid_m"][sel]),
-                _floats(sim.probes["pressure_mid_pa"][sel]),
-            )
-            messages.append((int(ns[-1]), order, cid, body.encode()))
-            order += 1
-            counts[topic] = 1
-        for ref in content.references:
-            sim = content.simulations[ref.simulation]
-            topic = f"/measured/{ref.name}"
-            meta = {"kind": ref.kind, "source": ref.source, "unit": ref.unit}
-            cid = channel(topic, schema(f"pipeline.Scalar.{ref.column}", _scalar_schema(ref.column, ref.unit)), meta)
-            t = sim.time_s[sim.last_cycle()][[0, -1]]
-            for n in _ns(t):
-                messages.append(
-                    (
-                        int(n),
-                        order,
-                        cid,
-                        b'{"timestamp":%s,"value":%s}' % (_stamp(n).encode(), repr(ref.value).encode()),
-                    )
-                )
-                order += 1
-            counts[topic] = 2
-        for ms in content.measured:
-            sim = next(iter(content.simulations.values()))
-            topic = f"/measured/{ms.name}"
-            cid = channel(
-                topic,
-                schema(f"pipeline.Scalar.{ms.column}", _scalar_schema(ms.column, ms.column.rsplit("_", 1)[-1])),
-                {"kind": ms.kind, "source": ms.source},
-            )
-            t = sim.in_last_cycle(ms.time_s)
-            for n, v in zip(_ns(t), ms.values, strict=True):
-                messages.append(
-                    (int(n), order, cid, b'{"timestamp":%s,"value":%s}' % (_stamp(n).encode(), repr(float(v)).encode()))
-                )
-                order += 1
-            counts[topic] = len(t)
-        messages.sort(key=lambda m: (m[0], m[1]))
-        seq: dict[int, int] = {}
-        for log_time, _, cid, data in messages:
-            seq[cid] = seq.get(cid, 0) + 1
-            w.add_message(cid, log_time, data, log_time, seq[cid])
-        doc = content.metrics
-        for m in doc["metrics"]:
-            w.add_metadata(
-                f"metric/{m['id']}",
-                {
-                    k: json.dumps(m[k], sort_keys=True)
-                    for k in ("value", "unit", "reference", "compare", "score", "threshold", "threshold_unit", "passed")
-                },
-            )
-        prov = dict(doc["provenance"])
-        if provenance_extra:
-            prov.update(provenance_extra)
-        w.add_metadata("provenance", {k: json.dumps(v, sort_keys=True) for k, v in sorted(prov.items())})
+            w.add_messages(cid, ns, _scalar_payloads(ns, sim.probes[col]))
+        cid = w.register_channel(
+            f"/simulated/{label}/profile_mid",
+            "json",
+            schema("pipeline.Profile", SCHEMAS["pipeline.Profile"]),
+            {"kind": "simulated"},
+        )
+        r = _floats(sim.r_m)
+        vz = [_floats(row) for row in sim.vz_mid_m_s]
+        vr = [_floats(row) for row in sim.vr_mid_m_s]
+        w.add_messages(
+            cid,
+            ns,
+            [
+                ('{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}' % (_stamp(n), r, a, b)).encode()
+                for n, a, b in zip(ns.tolist(), vz, vr, strict=True)
+            ],
+        )
+        cid = w.register_channel(
+            f"/simulated/{label}/loop_pressure_diameter",
+            "json",
+            schema("pipeline.Loop", SCHEMAS["pipeline.Loop"]),
+            {"kind": "simulated", "cycle": "last"},
+        )
+        sel = sim.last_cycle()
+        body = '{"timestamp":%s,"diameter_m":%s,"pressure_pa":%s}' % (
+            _stamp(ns[-1]),
+            _floats(sim.probes["diameter_mid_m"][sel]),
+            _floats(sim.probes["pressure_mid_pa"][sel]),
+        )
+        w.add_messages(cid, ns[-1:], [body.encode()])
+    for ref in content.references:
+        sim = content.simulations[ref.simulation]
+        meta = {"kind": ref.kind, "source": ref.source, "unit": ref.unit}
+        cid = w.register_channel(
+            f"/measured/{ref.name}",
+            "json",
+            schema(f"pipeline.Scalar.{ref.column}", _scalar_schema(ref.column, ref.unit)),
+            meta,
+        )
+        t = _ns(sim.time_s[sim.last_cycle()][[0, -1]])
+        w.add_messages(cid, t, _scalar_payloads(t, [ref.value, ref.value]))
+    for ms in content.measured:
+        sim = next(iter(content.simulations.values()))
+        cid = w.register_channel(
+            f"/measured/{ms.name}",
+            "json",
+            schema(f"pipeline.Scalar.{ms.column}", _scalar_schema(ms.column, ms.column.rsplit("_", 1)[-1])),
+            {"kind": ms.kind, "source": ms.source},
+        )
+        t = _ns(sim.in_last_cycle(ms.time_s))
+        w.add_messages(cid, t, _scalar_payloads(t, ms.values))
+    doc = content.metrics
+    for m in doc["metrics"]:
         w.add_metadata(
-            "experiment",
+            f"metric/{m['id']}",
             {
-                "name": doc["experiment"],
-                "title": doc["title"],
-                "question": doc["question"],
-                "paper": doc["paper"],
-                "datasets": json.dumps(doc["datasets"], sort_keys=True),
+                k: json.dumps(m[k], sort_keys=True)
+                for k in ("value", "unit", "reference", "compare", "score", "threshold", "threshold_unit", "passed")
             },
         )
-        w.finish()
-    return counts
+    prov = dict(doc["provenance"])
+    if provenance_extra:
+        prov.update(provenance_extra)
+    w.add_metadata("provenance", {k: json.dumps(v, sort_keys=True) for k, v in sorted(prov.items())})
+    w.add_metadata(
+        "experiment",
+        {
+            "name": doc["experiment"],
+            "title": doc["title"],
+            "question": doc["question"],
+            "paper": doc["paper"],
+            "datasets": json.dumps(doc["datasets"], sort_keys=True),
+        },
+    )
+    with open(path, "wb") as fh:
+        return w.finish(fh)

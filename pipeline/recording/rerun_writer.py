@@ -172,12 +172,11 @@ def _range(content: RunContent, quantity: str) -> tuple[float, float]:
 def blueprint(content: RunContent) -> rrb.Blueprint:
     """The default layout: time series on top, profiles and loops, then fields and metrics."""
     present = {q for _, q in PROBES_RECORDED}
-    whole = rrb.VisibleTimeRange("time", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+    # time series views show the whole timeline by default (Rerun's visible-time-range docs)
     series = [
         rrb.TimeSeriesView(
             origin=f"/{q}",
             name=f"{q.replace('_', ' ')} [{UNITS[q]}]",
-            time_ranges=[whole],
             axis_y=rrb.ScalarAxis(range=_range(content, q)),
         )
         for q in QUANTITIES
