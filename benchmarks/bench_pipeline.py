@@ -1,6 +1,11 @@
 """Time of the main job (every shipped experiment with recordings and the report) per stage,
 and the recording time of each experiment against its simulation time (not a test).
 
+Two recording figures per experiment: the work of writing its two files (in the recording
+worker: reading the run folder, the .rrd, the .mcap) and the time ``pipeline run`` waited
+for them — what the recording added to the job, since the worker writes while the next
+experiment (or the report) runs.
+
 The main job runs ``REPEATS`` times in one process; each figure is the best of the repeats
 (this machine's timings vary by tens of percent from run to run), the total is the median.
 
@@ -22,7 +27,16 @@ sys.path.insert(0, str(ROOT))
 from pipeline import cli  # noqa: E402
 
 REPEATS = 3
-KEYS = ("load_s", "simulate_s", "compare_s", "record_s", "record_load_s", "record_rrd_s", "record_mcap_s")
+KEYS = (
+    "load_s",
+    "simulate_s",
+    "compare_s",
+    "record_s",
+    "record_load_s",
+    "record_rrd_s",
+    "record_mcap_s",
+    "record_wait_s",
+)
 
 
 def main() -> None:
@@ -41,13 +55,14 @@ def main() -> None:
                     row[k] = min(row.get(k, float("inf")), t.get(k, 0.0))
     print(f"best of {REPEATS} runs of the main job")
     print(
-        f"{'experiment':28s} {'simulate [s]':>12s} {'record [s]':>10s} {'(content':>9s} {'rrd':>6s} {'mcap)':>6s}"
-        f" {'record/simulate':>15s}"
+        f"{'experiment':28s} {'simulate [s]':>12s} {'record work [s]':>15s} {'(read':>6s} {'rrd':>6s} {'mcap)':>6s}"
+        f" {'work/simulate':>13s} {'added [s]':>9s} {'added/simulate':>14s}"
     )
     for name, t in best.items():
         print(
-            f"{name:28s} {t['simulate_s']:12.3f} {t['record_s']:10.3f} {t['record_load_s']:9.3f}"
-            f" {t['record_rrd_s']:6.3f} {t['record_mcap_s']:6.3f} {t['record_s'] / t['simulate_s']:15.2f}"
+            f"{name:28s} {t['simulate_s']:12.3f} {t['record_s']:15.3f} {t['record_load_s']:6.3f}"
+            f" {t['record_rrd_s']:6.3f} {t['record_mcap_s']:6.3f} {t['record_s'] / t['simulate_s']:13.2f}"
+            f" {t['record_wait_s']:9.4f} {t['record_wait_s'] / t['simulate_s']:14.4f}"
         )
     stages = {k: sum(t[k] for t in best.values()) for k in ("load_s", "simulate_s", "compare_s", "record_s")}
     print("main job per stage [s] (sum of the best): " + ", ".join(f"{k[:-2]} {v:.2f}" for k, v in stages.items()))

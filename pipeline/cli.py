@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from pathlib import Path
 
 from . import __version__
@@ -65,31 +64,31 @@ def _verdict(m: dict) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
-    from .recording import content_of_run, record_run
+    from .recording.background import BackgroundRecorder
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
-    for exp in exps:
-        bar = Progress(f"run {exp.name}")
-        try:
-            run = run_experiment(exp, Path(args.runs), progress=bar)
-        finally:
-            bar.close()
-        folder = Path(args.runs) / exp.name
-        t0 = time.perf_counter()
-        content = content_of_run(run, folder)
-        t_content = time.perf_counter() - t0
-        timing = record_run(folder, content)
-        timing["load_s"] += t_content
-        parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s")}
-        _add_timing(folder, {"record_s": sum(parts.values()), **parts})
-        if not args.quiet:
-            n_fail = sum(m["passed"] is False for m in run.metrics)
-            print(f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {Path(args.runs) / exp.name}")
-    if not args.names:
-        out = _report(Path(args.runs), [e.name for e in exps])
-        if not args.quiet:
-            print(f"report -> {out / 'index.html'}")
+    with BackgroundRecorder() as recorder:
+        for exp in exps:
+            bar = Progress(f"run {exp.name}")
+            try:
+                run = run_experiment(exp, Path(args.runs), progress=bar)
+            finally:
+                bar.close()
+            recorder.submit(Path(args.runs) / exp.name)
+            if not args.quiet:
+                n_fail = sum(m["passed"] is False for m in run.metrics)
+                print(
+                    f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {Path(args.runs) / exp.name}"
+                )
+        out = _report(Path(args.runs), [e.name for e in exps]) if not args.names else None
+        for folder, timing, waited in recorder.finish():
+            parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s")}
+            _add_timing(folder, {"record_s": sum(parts.values()), "record_wait_s": waited, **parts})
+            if not args.quiet:
+                print(f"{folder.name}: recording.rrd, recording.mcap -> {folder}")
+    if out is not None and not args.quiet:
+        print(f"report -> {out / 'index.html'}")
     return 0
 
 

@@ -35,10 +35,17 @@ class ConfigError(PipelineError):
         shown = "missing" if value is _MISSING else f"= {value!r}"
         super().__init__(f"{file}: {field} {shown}: expected {expected}")
 
+    def __reduce__(self):
+        # picklable with its arguments, so that it crosses from a worker process intact
+        return (type(self), (self.file, self.field, self.value, self.expected))
+
 
 class _Missing:
     def __repr__(self) -> str:
         return "<missing>"
+
+    def __reduce__(self) -> str:
+        return "_MISSING"  # the one instance, also after pickling
 
 
 _MISSING = _Missing()

@@ -153,3 +153,14 @@ def test_failed_recording_keeps_the_good_one(run_dir, tmp_path, monkeypatch):
         record_run(copy)
     assert (copy / "recording.mcap").read_bytes() == good
     assert not list(copy.glob(".recording.*.tmp-*"))
+
+
+def test_background_recorder_reports_a_bad_folder_with_its_name(tmp_path):
+    from pipeline.errors import ConfigError
+    from pipeline.recording.background import BackgroundRecorder
+
+    with BackgroundRecorder() as rec:
+        rec.submit(tmp_path)  # empty: not a finished run
+        with pytest.raises(ConfigError, match=str(tmp_path)):
+            rec.finish()
+    assert not list(tmp_path.iterdir())

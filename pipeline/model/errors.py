@@ -28,6 +28,9 @@ class ParameterError(ModelError):
         self.expected = expected
         super().__init__(f"{name} = {value!r}: expected {expected}")
 
+    def __reduce__(self):
+        return (type(self), (self.name, self.value, self.expected))
+
 
 class SimulationError(ModelError):
     """The solution turned non-finite or the run could not proceed."""

@@ -18,7 +18,7 @@ from ..errors import ConfigError
 from ..extract import unit_of_column
 from ..metrics import last_period
 
-__all__ = ["SimulatedRun", "Reference", "RunContent", "load_run", "content_of_run", "PROBES_RECORDED"]
+__all__ = ["SimulatedRun", "Reference", "RunContent", "load_run", "PROBES_RECORDED"]
 
 #: probe columns recorded as time series: (column, quantity group)
 PROBES_RECORDED = (
@@ -133,36 +133,6 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
         fields["z_m"],
         fields["eta_zt_m"],
     )
-
-
-def content_of_run(run, folder: str | Path) -> RunContent:
-    """The content of an experiment run just written to ``folder``, from memory.
-
-    Equal to ``load_run(folder)``: the run files hold every double exactly (a test compares
-    the recordings built both ways); only the small files of the folder are read.
-
-    Parameters
-    ----------
-    run : pipeline.validation.ExperimentRun
-    """
-    from ..model.simulation import PROBE_COLUMNS
-    from ..validation import metrics_document, to_json
-
-    doc = json.loads(to_json(metrics_document(run)))
-    sims = {}
-    for label in sorted(doc["configurations"]):
-        res = run.results[label]
-        sims[label] = _simulated(
-            label,
-            doc["configurations"][label],
-            {c: res.probes[c] for c in PROBE_COLUMNS},
-            res.vz_mid_m_s,
-            res.vr_mid_m_s,
-            res.r_m,
-            res.z_m,
-            res.eta_zt_m,
-        )
-    return _assemble(Path(folder), doc, sims)
 
 
 def load_run(folder: str | Path) -> RunContent:

@@ -7,7 +7,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .content import RunContent, load_run
+from .content import load_run
 from .mcap_writer import write_mcap
 from .rerun_writer import write_rrd
 
@@ -30,11 +30,8 @@ def _atomic(final: Path, write) -> object:
         raise
 
 
-def record_run(folder: str | Path, content: RunContent | None = None) -> dict:
+def record_run(folder: str | Path) -> dict:
     """Write ``recording.rrd`` and ``recording.mcap`` into ``folder``; return timings and counts.
-
-    ``content`` is what :func:`load_run` reads from the folder, when the caller has it in
-    memory already (:func:`content_of_run`).
 
     Each file is written to a temporary name and renamed when complete, so an interrupted or
     failed recording never leaves a truncated file at the final name nor replaces a good one.
@@ -43,8 +40,7 @@ def record_run(folder: str | Path, content: RunContent | None = None) -> dict:
 
     folder = Path(folder)
     t0 = time.perf_counter()
-    if content is None:
-        content = load_run(folder)
+    content = load_run(folder)
     extra = {"rerun_sdk": rerun.__version__}
     t1 = time.perf_counter()
     _atomic(folder / "recording.rrd", lambda p: write_rrd(content, p, extra))
