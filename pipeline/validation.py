@@ -349,11 +349,6 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
     }
 
 
-def to_json(doc: dict[str, Any]) -> str:
-    """The text of ``metrics.json`` for a document (sorted keys, numpy scalars as numbers)."""
-    return json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n"
-
-
 def _json_default(x):
     if isinstance(x, (np.floating, np.integer)):
         return x.item()
@@ -391,7 +386,7 @@ def write_experiment(run: ExperimentRun, folder: Path) -> None:
             json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
         )
         doc = metrics_document(run)
-        (tmp / METRICS_FILE).write_text(to_json(doc))
+        (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
         (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")
 
 

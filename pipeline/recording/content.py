@@ -99,39 +99,27 @@ def _period(cfg: dict) -> float:
     return max(periods) if periods else float(cfg["numerics"]["duration_s"])
 
 
-def _simulated(label: str, cfg: dict, probes: dict[str, np.ndarray], vz, vr, r, z, eta_zt) -> SimulatedRun:
-    return SimulatedRun(
-        label=label,
-        time_s=probes["time_s"],
-        probes=probes,
-        r_m=r,
-        vz_mid_m_s=vz,
-        vr_mid_m_s=vr,
-        z_m=z,
-        eta_zt_m=eta_zt,
-        radius_m=float(cfg["vessel"]["radius_m"]),
-        thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
-        period_s=_period(cfg),
-    )
-
-
 def _load_sim(folder: Path, label: str) -> SimulatedRun:
     cfg = tomllib.loads((folder / "config.resolved.toml").read_text())
     # pandas reads the decimal text to the nearest doubles (as numpy does), faster
     probes = pd.read_csv(folder / "probes.csv")
     prof = pd.read_csv(folder / "profiles_mid.csv").to_numpy()
     fields = np.load(folder / "fields.npz")
-    nt = len(probes)
+    t = probes["time_s"].to_numpy(dtype=float)
+    nt = t.size
     r = fields["r_m"]
-    return _simulated(
-        label,
-        cfg,
-        {n: probes[n].to_numpy(dtype=float) for n in probes.columns},
-        prof[:, 2].reshape(nt, r.size),
-        prof[:, 3].reshape(nt, r.size),
-        r,
-        fields["z_m"],
-        fields["eta_zt_m"],
+    return SimulatedRun(
+        label=label,
+        time_s=t,
+        probes={n: probes[n].to_numpy(dtype=float) for n in probes.columns},
+        r_m=r,
+        vz_mid_m_s=prof[:, 2].reshape(nt, r.size),
+        vr_mid_m_s=prof[:, 3].reshape(nt, r.size),
+        z_m=fields["z_m"],
+        eta_zt_m=fields["eta_zt_m"],
+        radius_m=float(cfg["vessel"]["radius_m"]),
+        thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
+        period_s=_period(cfg),
     )
 
 
@@ -141,16 +129,10 @@ def load_run(folder: str | Path) -> RunContent:
     mpath = folder / "metrics.json"
     try:
         doc = json.loads(mpath.read_text())
-        (folder / "run.json").stat()
+        run_info = json.loads((folder / "run.json").read_text())
     except FileNotFoundError as exc:
         raise ConfigError(folder, "files", exc.filename, "a finished run folder (metrics.json, run.json)") from None
     sims = {label: _load_sim(folder / label, label) for label in sorted(doc["configurations"])}
-    return _assemble(folder, doc, sims)
-
-
-def _assemble(folder: Path, doc: dict, sims: dict[str, SimulatedRun]) -> RunContent:
-    """Add the references, the measured series and the run id to the simulations."""
-    run_info = json.loads((folder / "run.json").read_text())
     refs = []
     specs = {m["id"]: m for m in doc["metrics"]}
     for mid, m in specs.items():
