@@ -67,6 +67,24 @@ def main() -> None:
     stages = {k: sum(t[k] for t in best.values()) for k in ("load_s", "simulate_s", "compare_s", "record_s")}
     print("main job per stage [s] (sum of the best): " + ", ".join(f"{k[:-2]} {v:.2f}" for k, v in stages.items()))
     print(f"main job total: median {statistics.median(totals):.1f} s (of {', '.join(f'{x:.1f}' for x in totals)})")
+    alone()
+
+
+def alone() -> None:
+    """Each experiment run by itself (``pipeline run NAME``): nothing runs after it, so the
+    wait for its recordings includes the start of the recording worker (the Rerun SDK's
+    import), which overlaps only this one simulation."""
+    print(f"each experiment alone (best of {REPEATS})")
+    print(f"{'experiment':28s} {'simulate [s]':>12s} {'added [s]':>9s} {'added/simulate':>14s}")
+    names = sorted(p.stem for p in (ROOT / "experiments").glob("*.toml"))
+    for name in names:
+        sim, wait = float("inf"), float("inf")
+        for _ in range(REPEATS):
+            with tempfile.TemporaryDirectory() as tmp:
+                assert cli.main(["run", name, "--runs", tmp, "--quiet"]) == 0
+                t = json.loads((Path(tmp) / name / "timing.json").read_text())
+                sim, wait = min(sim, t["simulate_s"]), min(wait, t["record_wait_s"])
+        print(f"{name:28s} {sim:12.3f} {wait:9.3f} {wait / sim:14.2f}")
 
 
 if __name__ == "__main__":
