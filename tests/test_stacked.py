@@ -78,3 +78,20 @@ def test_end_recurrence_is_the_crank_nicolson_end_update():
         expected.append(eta)
     got = end_recurrence(np.array([0.3, -0.2]), p_mid, C, gamma)
     assert np.allclose(got, expected, rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("per_step", [False, True])
+def test_advance_yields_the_kept_levels_in_order(per_step):
+    pr = Problem(vessel(wall_viscosity_pa_s=500.0), fluid(), sine(4000.0), sine(2000.0))
+    sim = Simulation(pr, Numerics(0.3, 8, 9, 2e-3, 2e-3, 0.3, 0.3))
+    sim.per_step, sim.block_steps = per_step, 16
+    levels = list(sim.advance(150, keep=lambda k: k % 7 == 0))
+    assert [lv.k for lv in levels] == list(range(7, 151, 7))
+    assert sim.n == 150
+    # the last kept level (147) stepped on by three steps agrees with a fresh run to 147
+    other = Simulation(pr, Numerics(0.3, 8, 9, 2e-3, 2e-3, 0.3, 0.3))
+    list(other.advance(147))
+    now = other.observe()
+    then = other.observe(levels[-1])
+    for key in ("eta", "pressure", "flow", "vz"):
+        assert np.allclose(now[key], then[key], rtol=1e-12, atol=1e-12 * np.abs(now[key]).max()), key

@@ -4,7 +4,7 @@ from .boundary import FourierPressure, TablePressure, Waveform
 from .errors import ModelError, ParameterError, SimulationError
 from .exact import PeriodicSolution
 from .parameters import Fluid, Vessel
-from .simulation import ModelOptions, Numerics, Problem, Simulation, SimulationResult
+from .simulation import Level, ModelOptions, Numerics, Problem, Simulation, SimulationResult
 
 __all__ = [
     "FourierPressure",
@@ -16,6 +16,7 @@ __all__ = [
     "PeriodicSolution",
     "Fluid",
     "Vessel",
+    "Level",
     "ModelOptions",
     "Numerics",
     "Problem",
