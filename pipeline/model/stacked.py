@@ -88,8 +88,6 @@ class BlockData:
         if self.steps != other.steps or (self.heat is not None and other.heat is not None):
             raise ValueError("blocks to stack need the same steps and at most one heat-only part")
         parts = [d for d in (self, other) if d.p_ends is not None]
-        if not parts:
-            return BlockData(self.steps, heat=self.heat if self.heat is not None else other.heat)
 
         def cat(name: str, rows_more: int = 0, optional: bool = False):
             """Concatenate one array over the systems; an absent optional one counts as zeros
