@@ -43,9 +43,10 @@ class BackgroundRecorder:
     """
 
     def __init__(self) -> None:
-        # fork: the worker starts with this process's imports (NumPy, pandas) already done;
-        # it only adds the Rerun SDK's
-        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+        # fork: the worker starts with this process's imports (NumPy, pandas) already done and
+        # only adds the Rerun SDK's; where there is no fork (Windows), a fresh interpreter
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context(method))
         self._pool.submit(_warm_up)
         self._jobs: list[tuple[Path, Future]] = []
 
