@@ -164,3 +164,20 @@ def test_background_recorder_reports_a_bad_folder_with_its_name(tmp_path):
         with pytest.raises(ConfigError, match=str(tmp_path)):
             rec.finish()
     assert not list(tmp_path.iterdir())
+
+
+def test_user_errors_survive_pickling():
+    """Errors raised in the recording worker reach the user with their message."""
+    import pickle
+
+    from pipeline.errors import MISSING, ConfigError
+    from pipeline.model.errors import ParameterError
+
+    for err in (
+        ConfigError("a.toml", "[vessel] radius_m", -1.0, "a length > 0 m"),
+        ConfigError("b.csv", "column time_s", MISSING, "present"),
+        ParameterError("radius_m", -1.0, "> 0"),
+    ):
+        back = pickle.loads(pickle.dumps(err))
+        assert type(back) is type(err) and str(back) == str(err)
+    assert "missing" in str(pickle.loads(pickle.dumps(ConfigError("b.csv", "x", MISSING, "y"))))
