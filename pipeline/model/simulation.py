@@ -326,6 +326,7 @@ class Simulation:
         # δ data (g, q) and ε load at the current level; None = not yet computed
         self._gq: tuple[np.ndarray, np.ndarray] | None = None
         self._eps_src: np.ndarray | None = None
+        self._ends_now: tuple[int, np.ndarray] = (-1, np.zeros(2))
 
     @property
     def t(self) -> float:
@@ -354,6 +355,12 @@ class Simulation:
         t = np.asarray(k) * self.dt
         return np.stack([self.problem.inlet(t), self.problem.outlet(t)], axis=1)
 
+    def _ends(self) -> np.ndarray:
+        """(P_0, P_L) at the current level [Pa] (cached)."""
+        if self._ends_now[0] != self.n:
+            self._ends_now = (self.n, self.boundary([self.n])[0])
+        return self._ends_now[1]
+
     def _zeroth(self, eta: np.ndarray, vel: np.ndarray, ends: np.ndarray) -> _Zeroth:
         p, grad, deta, flow = self.system.levels_diagnostics(eta[None, :], vel, ends[None, :])
         return _Zeroth(p[0], grad[0], deta[0], flow[0])
@@ -361,7 +368,7 @@ class Simulation:
     def zeroth_diagnostics(self) -> _Zeroth:
         """Pressure, gradient, ∂η/∂t and flow of the current zeroth-order state (cached)."""
         if self._z0 is None:
-            self._z0 = self._zeroth(self.state0.eta, self.state0.vel, self.boundary([self.n])[0])
+            self._z0 = self._zeroth(self.state0.eta, self.state0.vel, self._ends())
         return self._z0
 
     def _delta_gq(self) -> tuple[np.ndarray, np.ndarray]:
@@ -385,7 +392,7 @@ class Simulation:
         g, q = self._delta_gq() if self.delta else (None, None)
         return Level(
             self.n,
-            self.boundary([self.n])[0],
+            self._ends(),
             self.state0.eta,
             self.state0.vel,
             self.state1.eta if self.delta else None,
@@ -424,15 +431,21 @@ class Simulation:
         rho = self.problem.fluid.density_kg_m3
         cn = self.options.scheme == "second-order"
         zeros = np.zeros(2)
-        for _ in range(n_steps):
-            k = self.n
-            b_old, b_new = self.boundary([k, k + 1])
+        # boundary values and kept steps are evaluated for chunks of steps at once
+        chunk, ends, mask = 0, np.zeros((0, 2)), None
+        for step in range(n_steps):
+            if step == chunk:
+                ks = self.n + np.arange(min(4096, n_steps - step) + 1)
+                ends, mask = self.boundary(ks), None if keep is None else keep(ks[1:])
+                chunk, base = step + len(ks) - 1, step
+            b_old, b_new = ends[step - base], ends[step - base + 1]
             gq_old = self._delta_gq() if self.delta else None
             f_old = self._convective_load() if self.epsilon else None
             eta0_old = self.state0.eta.copy()
             sysm.step(self.state0, StepSources(end_new=b_new, end_mid=0.5 * (b_old + b_new)))
             self.n += 1
             self._z0, self._gq, self._eps_src = None, None, None
+            self._ends_now = (self.n, b_new)
             if self.delta:
                 assert gq_old is not None
                 g_new, q_new = self._delta_gq()
@@ -455,7 +468,7 @@ class Simulation:
                 rhs = sysm.heat_rhs.matvec(self.v10)
                 rhs += 0.5 * (f_old + f_new) if cn else f_new
                 self.v10 = sysm.heat.solve(np.asfortranarray(rhs))
-            if keep is not None and keep(np.array([self.n]))[0]:
+            if mask is not None and mask[step - base]:
                 yield self.current().copy()
 
     def _advance_blocks(self, n_steps: int, keep) -> Iterator[Level]:
