@@ -75,12 +75,11 @@ def cmd_run(args: argparse.Namespace) -> int:
                 run = run_experiment(exp, Path(args.runs), progress=bar)
             finally:
                 bar.close()
-            recorder.submit(Path(args.runs) / exp.name)
+            folder = Path(args.runs) / exp.name
+            recorder.submit(folder)
             if not args.quiet:
                 n_fail = sum(m["passed"] is False for m in run.metrics)
-                print(
-                    f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {Path(args.runs) / exp.name}"
-                )
+                print(f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {folder}")
         out = _report(Path(args.runs), [e.name for e in exps]) if not args.names else None
         for folder, timing, waited in recorder.finish():
             parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s")}

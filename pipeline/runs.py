@@ -98,8 +98,7 @@ def derived_quantities(cfg: SimulationConfig) -> dict[str, float]:
 
 def _write_csv(path: Path, columns: list[str], data: np.ndarray) -> None:
     """Columns of doubles as CSV, each in its shortest form that reads back to the same
-    double (nothing is lost: the recordings built from these files equal those built from
-    memory)."""
+    double: the files hold the results exactly (recordings and reports are built from them)."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 

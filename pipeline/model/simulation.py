@@ -271,8 +271,8 @@ class Level:
         def cp(a):
             return None if a is None else a.copy(order="K")
 
-        parts = (self.eta1, self.vel1, self.v10, self.g, self.q)
-        return Level(self.k, self.ends.copy(), self.eta0.copy(), self.vel0.copy(order="K"), *map(cp, parts))
+        parts = (self.ends, self.eta0, self.vel0, self.eta1, self.vel1, self.v10, self.g, self.q)
+        return Level(self.k, *map(cp, parts))
 
 
 class Simulation:
@@ -441,13 +441,13 @@ class Simulation:
             b_old, b_new = ends[step - base], ends[step - base + 1]
             gq_old = self._delta_gq() if self.delta else None
             f_old = self._convective_load() if self.epsilon else None
-            eta0_old = self.state0.eta.copy()
+            eta0_old = self.state0.eta.copy() if self.delta else None
             sysm.step(self.state0, StepSources(end_new=b_new, end_mid=0.5 * (b_old + b_new)))
             self.n += 1
             self._z0, self._gq, self._eps_src = None, None, None
             self._ends_now = (self.n, b_new)
             if self.delta:
-                assert gq_old is not None
+                assert gq_old is not None and eta0_old is not None
                 g_new, q_new = self._delta_gq()
                 src = delta_sources(
                     np.stack([gq_old[0], g_new]),

@@ -143,10 +143,11 @@ class ColumnarMcapWriter:
 
         # the chunks' records
         bounds, blobs = [], []
+        ends = np.cumsum(record_sizes)  # end offset of every record in one long stream
         start = 0
         while start < n:
-            total = np.cumsum(record_sizes[start:])
-            stop = start + max(1, int(np.searchsorted(total, self.chunk_bytes, side="right")))
+            before = int(ends[start - 1]) if start else 0
+            stop = max(start + 1, int(np.searchsorted(ends, before + self.chunk_bytes, side="right")))
             parts = []
             for i in range(start, stop):
                 parts.append(head_bytes[i * hs : (i + 1) * hs])

@@ -64,26 +64,23 @@ def _ns(t: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(t) * 1e9).astype(np.int64)
 
 
-def _stamp(ns: int) -> str:
-    return '{"sec":%d,"nsec":%d}' % divmod(int(ns), 1_000_000_000)
+def _stamps(ns: np.ndarray) -> list[bytes]:
+    """The JSON timestamps ``{"sec": s, "nsec": n}`` of times [ns]."""
+    sec, nsec = np.divmod(np.asarray(ns, dtype=np.int64), 1_000_000_000)
+    return [b'{"sec":%d,"nsec":%d}' % (a, b) for a, b in zip(sec.tolist(), nsec.tolist(), strict=True)]
 
 
-def _floats(a) -> str:
+def _floats(a) -> bytes:
     # orjson writes the shortest round-trip form of each double, like repr, but in C
-    return orjson.dumps(np.ascontiguousarray(a, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY).decode()
+    return orjson.dumps(np.ascontiguousarray(a, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)
 
 
-def _scalar_payloads(ns: np.ndarray, values) -> list[bytes]:
-    """``{"timestamp": {...}, "value": v}`` for every (time [ns], value) pair."""
-    ns = np.asarray(ns, dtype=np.int64)
-    if ns.size == 0:
+def _scalar_payloads(stamps: list[bytes], values) -> list[bytes]:
+    """``{"timestamp": {...}, "value": v}`` for every (timestamp, value) pair."""
+    if not stamps:
         return []
-    sec, nsec = np.divmod(ns, 1_000_000_000)
-    vals = orjson.dumps(np.ascontiguousarray(values, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)[1:-1]
-    return [
-        b'{"timestamp":{"sec":%d,"nsec":%d},"value":%s}' % (a, b, v)
-        for a, b, v in zip(sec.tolist(), nsec.tolist(), vals.split(b","), strict=True)
-    ]
+    vals = _floats(values)[1:-1].split(b",")
+    return [b'{"timestamp":%s,"value":%s}' % (st, v) for st, v in zip(stamps, vals, strict=True)]
 
 
 def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) -> dict[str, int]:
@@ -99,6 +96,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
 
     for label, sim in sorted(content.simulations.items()):
         ns = _ns(sim.time_s)
+        stamps = _stamps(ns)  # shared by every channel of this simulation
         for col, _ in PROBES_RECORDED:
             unit = col.rsplit("_", 1)[-1]
             cid = w.register_channel(
@@ -107,7 +105,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
                 schema(f"pipeline.Scalar.{col}", _scalar_schema(col, unit)),
                 {"kind": "simulated"},
             )
-            w.add_messages(cid, ns, _scalar_payloads(ns, sim.probes[col]))
+            w.add_messages(cid, ns, _scalar_payloads(stamps, sim.probes[col]))
         cid = w.register_channel(
             f"/simulated/{label}/profile_mid",
             "json",
@@ -121,8 +119,8 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             cid,
             ns,
             [
-                ('{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}' % (_stamp(n), r, a, b)).encode()
-                for n, a, b in zip(ns.tolist(), vz, vr, strict=True)
+                b'{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}' % (st, r, a, b)
+                for st, a, b in zip(stamps, vz, vr, strict=True)
             ],
         )
         cid = w.register_channel(
@@ -132,12 +130,12 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             {"kind": "simulated", "cycle": "last"},
         )
         sel = sim.last_cycle()
-        body = '{"timestamp":%s,"diameter_m":%s,"pressure_pa":%s}' % (
-            _stamp(ns[-1]),
+        body = b'{"timestamp":%s,"diameter_m":%s,"pressure_pa":%s}' % (
+            stamps[-1],
             _floats(sim.probes["diameter_mid_m"][sel]),
             _floats(sim.probes["pressure_mid_pa"][sel]),
         )
-        w.add_messages(cid, ns[-1:], [body.encode()])
+        w.add_messages(cid, ns[-1:], [body])
     for ref in content.references:
         sim = content.simulations[ref.simulation]
         meta = {"kind": ref.kind, "source": ref.source, "unit": ref.unit}
@@ -148,7 +146,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             meta,
         )
         t = _ns(sim.time_s[sim.last_cycle()][[0, -1]])
-        w.add_messages(cid, t, _scalar_payloads(t, [ref.value, ref.value]))
+        w.add_messages(cid, t, _scalar_payloads(_stamps(t), [ref.value, ref.value]))
     for ms in content.measured:
         sim = next(iter(content.simulations.values()))
         cid = w.register_channel(
@@ -158,7 +156,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             {"kind": ms.kind, "source": ms.source},
         )
         t = _ns(sim.in_last_cycle(ms.time_s))
-        w.add_messages(cid, t, _scalar_payloads(t, ms.values))
+        w.add_messages(cid, t, _scalar_payloads(_stamps(t), ms.values))
     doc = content.metrics
     for m in doc["metrics"]:
         w.add_metadata(
