@@ -14,7 +14,7 @@ import csv
 import hashlib
 import math
 from dataclasses import MISSING as NO_DEFAULT
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,11 +23,21 @@ import numpy as np
 from .errors import MISSING, ConfigError, read_toml
 from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterError, Problem, TablePressure, Vessel
 from .model.boundary import Waveform
+from .model.ends import END_CONDITIONS, EndCondition
+from .model.problem import STARTS
 from .model.resolution import default_numerics
 
-__all__ = ["SimulationConfig", "load_config", "config_from_dict", "read_pressure_table", "to_toml"]
+__all__ = [
+    "SimulationConfig",
+    "EndSpec",
+    "load_config",
+    "config_from_dict",
+    "read_table",
+    "read_pressure_table",
+    "to_toml",
+]
 
-_VESSEL_KEYS = {f.name for f in fields(Vessel)}
+_VESSEL_KEYS = {f.name for f in fields(Vessel)} - {"prestress_term"}
 _FLUID_KEYS = {f.name for f in fields(Fluid)}
 _NUMERICS_KEYS = {
     "axial_elements": "axial_cells",
@@ -37,21 +47,36 @@ _NUMERICS_KEYS = {
     "output_interval_s": "output_interval_s",
     "field_interval_s": "field_interval_s",
     "field_start_s": "field_start_s",
+    "start": "start",
+    "periodic_tolerance": "periodic_tolerance",
 }
-_MODEL_KEYS = {"corrections", "scheme", "delta_boundary"}
-_FOURIER_KEYS = {"kind", "frequency_hz", "mean_pa", "cos_pa", "sin_pa"}
-_TABLE_KEYS = {"kind", "file", "periodic"}
+_MODEL_KEYS = {"corrections", "scheme", "delta_boundary", "prestress_term"}
 SECTIONS = ("vessel", "fluid", "inlet", "outlet", "model", "numerics")
 
 
 @dataclass(frozen=True)
-class BoundarySpec:
-    """How a boundary pressure was given: the waveform plus what is needed to write it back."""
+class EndSpec:
+    """How an end condition was given: the condition plus what is needed to write it back.
 
-    waveform: Waveform
-    kind: str
-    file: Path | None = None  # absolute path of a table
+    Attributes
+    ----------
+    end : EndCondition
+    kind : str or None
+        "fourier" or "table" for a condition driven by a waveform, else None.
+    file : Path or None
+        Absolute path of a table.
+    sha256 : str or None
+        Checksum of the table.
+    """
+
+    end: EndCondition
+    kind: str | None = None
+    file: Path | None = None
     sha256: str | None = None
+
+    @property
+    def waveform(self) -> Waveform | None:
+        return getattr(self.end, "waveform", None)
 
 
 @dataclass(frozen=True)
@@ -63,7 +88,7 @@ class SimulationConfig:
     problem : Problem
     options : ModelOptions
     numerics : Numerics
-    inlet, outlet : BoundarySpec
+    inlet, outlet : EndSpec
     source : Path or None
         The file it was read from.
     """
@@ -71,8 +96,8 @@ class SimulationConfig:
     problem: Problem
     options: ModelOptions
     numerics: Numerics
-    inlet: BoundarySpec
-    outlet: BoundarySpec
+    inlet: EndSpec
+    outlet: EndSpec
     source: Path | None = None
 
 
@@ -88,8 +113,9 @@ def _check_keys(file, section: str, table: dict, allowed: set[str]) -> None:
             raise ConfigError(file, f"[{section}] {k}", table[k], f"one of the keys {sorted(allowed)}")
 
 
-def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]:
-    """Read a CSV of ``time_s, pressure_pa`` [s, Pa]; raise :class:`ConfigError` on bad rows."""
+def read_table(path: Path, label: str, column: str = "pressure_pa") -> tuple[np.ndarray, np.ndarray]:
+    """Read a CSV of ``time_s`` and one value column [s, unit of the column]; raise
+    :class:`ConfigError` on bad rows."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -98,21 +124,21 @@ def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]
         (i, ln) for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() and not ln.lstrip().startswith("#")
     ]
     if not numbered:
-        raise ConfigError(path, "header", None, "a header with the columns time_s, pressure_pa")
+        raise ConfigError(path, "header", None, f"a header with the columns time_s, {column}")
     line_no, rows = zip(
         *[(i, row) for (i, _), row in zip(numbered, csv.reader([ln for _, ln in numbered]), strict=True)], strict=True
     )
     header = [h.strip() for h in rows[0]]
-    for col in ("time_s", "pressure_pa"):
+    for col in ("time_s", column):
         if col not in header:
             raise ConfigError(path, f"column {col}", MISSING, f"a column named {col} (found {header})")
-    it, ip = header.index("time_s"), header.index("pressure_pa")
+    it, ip = header.index("time_s"), header.index(column)
     t: list[float] = []
     p: list[float] = []
     for n, row in zip(line_no[1:], rows[1:], strict=True):
         if len(row) != len(header):
             raise ConfigError(path, f"line {n}", ",".join(row), f"{len(header)} comma-separated fields")
-        for col, idx, out in (("time_s", it, t), ("pressure_pa", ip, p)):
+        for col, idx, out in (("time_s", it, t), (column, ip, p)):
             try:
                 x = float(row[idx])
             except ValueError:
@@ -123,36 +149,44 @@ def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]
         if len(t) > 1 and t[-1] <= t[-2]:
             raise ConfigError(path, f"time_s (line {n})", t[-1], f"a time after {t[-2]} s (times must increase)")
     if len(t) < 2:
-        raise ConfigError(path, "rows", len(t), "at least two rows of time_s, pressure_pa")
+        raise ConfigError(path, "rows", len(t), f"at least two rows of time_s, {column}")
     return np.array(t), np.array(p)
 
 
-def _boundary(file: Path | str, base_dir: Path, section: str, table: Any) -> BoundarySpec:
-    if not isinstance(table, dict):
-        raise ConfigError(file, f"[{section}]", table, 'a table with kind = "fourier" or "table"')
+def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]:
+    """Read a CSV of ``time_s, pressure_pa`` [s, Pa] (see :func:`read_table`)."""
+    return read_table(path, label, "pressure_pa")
+
+
+def _waveform(file, base_dir: Path, section: str, table: dict, cls) -> EndSpec:
+    """A condition driven by a waveform (``cls.value_suffix`` names its keys, e.g. ``mean_pa``
+    or ``mean_m3_s``; ``cls.table_column`` its table column)."""
+    suffix = cls.value_suffix
     kind = table.get("kind", MISSING)
     if kind == "fourier":
-        _check_keys(file, section, table, _FOURIER_KEYS)
+        keys = {"condition", "kind", "frequency_hz", f"mean_{suffix}", f"cos_{suffix}", f"sin_{suffix}"}
+        _check_keys(file, section, table, keys)
         if "frequency_hz" not in table:
             raise ConfigError(file, f"[{section}] frequency_hz", MISSING, "a frequency > 0 Hz")
         coeffs = {}
-        for key in ("cos_pa", "sin_pa"):
+        for key in (f"cos_{suffix}", f"sin_{suffix}"):
             vals = table.get(key, [])
             if not isinstance(vals, list):
-                raise ConfigError(file, f"[{section}] {key}", vals, "a list of pressures in Pa")
-            coeffs[key] = tuple(_num(file, section, key, v, "a list of finite pressures in Pa") for v in vals)
+                raise ConfigError(file, f"[{section}] {key}", vals, f"a list of values in {suffix}")
+            coeffs[key] = tuple(_num(file, section, key, v, f"a list of finite values in {suffix}") for v in vals)
         try:
             wf = FourierPressure(
                 frequency_hz=_num(file, section, "frequency_hz", table["frequency_hz"]),
-                mean_pa=_num(file, section, "mean_pa", table.get("mean_pa", 0.0)),
-                cos_pa=coeffs["cos_pa"],
-                sin_pa=coeffs["sin_pa"],
+                mean_pa=_num(file, section, f"mean_{suffix}", table.get(f"mean_{suffix}", 0.0)),
+                cos_pa=coeffs[f"cos_{suffix}"],
+                sin_pa=coeffs[f"sin_{suffix}"],
             )
         except ParameterError as exc:
-            raise ConfigError(file, f"[{section}] {exc.name}", exc.value, exc.expected) from None
-        return BoundarySpec(wf, "fourier")
+            name = exc.name.replace("_pa", f"_{suffix}")
+            raise ConfigError(file, f"[{section}] {name}", exc.value, exc.expected) from None
+        return EndSpec(cls(wf, section), "fourier")
     if kind == "table":
-        _check_keys(file, section, table, _TABLE_KEYS)
+        _check_keys(file, section, table, {"condition", "kind", "file", "periodic"})
         name = table.get("file", MISSING)
         if not isinstance(name, str):
             raise ConfigError(file, f"[{section}] file", name, "a CSV file name relative to the configuration")
@@ -160,13 +194,62 @@ def _boundary(file: Path | str, base_dir: Path, section: str, table: Any) -> Bou
         if not isinstance(periodic, bool):
             raise ConfigError(file, f"[{section}] periodic", periodic, "true or false")
         path = (base_dir / name).resolve()
-        t, p = read_pressure_table(path, f"{file}: [{section}]")
+        t, p = read_table(path, f"{file}: [{section}]", cls.table_column)
         try:
-            table_wf = TablePressure(t, p, periodic, source=str(path))
+            table_wf = TablePressure(t, p, periodic, source=str(path), column=cls.table_column)
         except ParameterError as exc:
             raise ConfigError(path, exc.name.split(": ", 1)[-1], exc.value, exc.expected) from None
-        return BoundarySpec(table_wf, "table", path, hashlib.sha256(path.read_bytes()).hexdigest())
+        return EndSpec(cls(table_wf, section), "table", path, hashlib.sha256(path.read_bytes()).hexdigest())
     raise ConfigError(file, f"[{section}] kind", kind, '"fourier" or "table"')
+
+
+def _end(file: Path | str, base_dir: Path, section: str, table: Any) -> EndSpec:
+    """The end condition of ``[inlet]`` or ``[outlet]``, by its ``condition`` (default
+    "pressure") from :data:`pipeline.model.ends.END_CONDITIONS`."""
+    if not isinstance(table, dict):
+        raise ConfigError(file, f"[{section}]", table, 'a table with condition = ... (default "pressure")')
+    cond = table.get("condition", "pressure")
+    cls = END_CONDITIONS.get(cond) if isinstance(cond, str) else None
+    allowed = [n for n, c in END_CONDITIONS.items() if section in c.sides]
+    if cls is None or section not in cls.sides:
+        raise ConfigError(file, f"[{section}] condition", cond, f"one of {allowed} at the {section}")
+    if "waveform" in {f.name for f in fields(cls)}:  # type: ignore[arg-type]
+        return _waveform(file, base_dir, section, table, cls)
+    params = [f for f in fields(cls) if f.name != "side"]  # type: ignore[arg-type]
+    _check_keys(file, section, table, {f.name for f in params} | {"condition"})
+    for f in params:
+        if f.default is NO_DEFAULT and f.name not in table:
+            raise ConfigError(file, f"[{section}] {f.name}", MISSING, f"this key of a {cond} {section}")
+    values = {k: _num(file, section, k, v) for k, v in table.items() if k != "condition"}
+    try:
+        return EndSpec(cls(**values, side=section))  # type: ignore[call-arg]
+    except ParameterError as exc:
+        raise ConfigError(file, f"[{section}] {exc.name}", exc.value, exc.expected) from None
+
+
+def end_sections(spec: EndSpec, table_name: str | None) -> dict[str, Any]:
+    """The TOML section of an end condition, every default filled in."""
+    end = spec.end
+    out: dict[str, Any] = {"condition": end.name}
+    w = spec.waveform
+    if w is None:
+        out.update({f.name: float(getattr(end, f.name)) for f in fields(end) if f.name != "side"})  # type: ignore[arg-type]
+        return out
+    suffix = type(end).value_suffix  # type: ignore[attr-defined]
+    if isinstance(w, FourierPressure):
+        out.update(
+            {
+                "kind": "fourier",
+                "frequency_hz": float(w.frequency_hz),
+                f"mean_{suffix}": float(w.mean_pa),
+                f"cos_{suffix}": [float(x) for x in w.cos_pa],
+                f"sin_{suffix}": [float(x) for x in w.sin_pa],
+            }
+        )
+    else:
+        assert isinstance(w, TablePressure)
+        out.update({"kind": "table", "file": table_name or str(spec.file), "periodic": bool(w.periodic)})
+    return out
 
 
 def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str | None = None) -> SimulationConfig:
@@ -211,9 +294,14 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
             raise ConfigError(file, f"[{sec}] {missing[0] if missing else '?'}", MISSING, "this key") from None
 
     vessel = build(Vessel, "vessel", vt)
+    prestress = mt.get("prestress_term", True)
+    if not isinstance(prestress, bool):
+        raise ConfigError(file, "[model] prestress_term", prestress, "true or false")
+    if not prestress:
+        vessel = replace(vessel, prestress_term=False)
     fluid = build(Fluid, "fluid", ft)
-    inlet = _boundary(file, base, "inlet", data["inlet"])
-    outlet = _boundary(file, base, "outlet", data["outlet"])
+    inlet = _end(file, base, "inlet", data["inlet"])
+    outlet = _end(file, base, "outlet", data["outlet"])
     corr = mt.get("corrections", ["delta", "epsilon"])
     if not isinstance(corr, list) or not all(isinstance(c, str) for c in corr):
         raise ConfigError(file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"] or []')
@@ -235,17 +323,25 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
                 if isinstance(val, bool) or not isinstance(val, int):
                     raise ConfigError(file, f"[numerics] {key}", val, "an integer")
                 given[attr] = val
+            elif key == "start":
+                if val not in STARTS:
+                    raise ConfigError(file, "[numerics] start", val, f"one of {list(STARTS)}")
+                given[attr] = val
+            elif key == "periodic_tolerance":
+                given[attr] = _num(file, "numerics", key, val, "a relative change in (0, 1)")
             else:
                 given[attr] = _num(file, "numerics", key, val, "a time in s")
     duration = _num(file, "numerics", "duration_s", nt["duration_s"], "a time in s")
-    problem = Problem(vessel, fluid, inlet.waveform, outlet.waveform)
+    try:
+        problem = Problem(vessel, fluid, inlet.end, outlet.end)
+    except ParameterError as exc:
+        side = "inlet" if exc.name.startswith("inlet") else "outlet"
+        raise ConfigError(file, f"[{side}] condition", exc.value, exc.expected) from None
     try:
         numerics = default_numerics(problem, duration, options.scheme, **given)
         numerics.validate()
         for spec in (inlet, outlet):
-            check = getattr(spec.waveform, "check_covers", None)
-            if check is not None:
-                check(duration)
+            spec.end.check_covers(duration)
     except ParameterError as exc:
         name = {v: k for k, v in _NUMERICS_KEYS.items()}.get(exc.name, exc.name)
         if ": " in name:  # a table's own field
@@ -297,27 +393,16 @@ def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None 
     """
     pr, num, opt = cfg.problem, cfg.numerics, cfg.options
     secs: dict[str, dict[str, Any]] = {
-        "vessel": {f.name: float(getattr(pr.vessel, f.name)) for f in fields(Vessel)},
+        "vessel": {f.name: float(getattr(pr.vessel, f.name)) for f in fields(Vessel) if f.name in _VESSEL_KEYS},
         "fluid": {f.name: float(getattr(pr.fluid, f.name)) for f in fields(Fluid)},
     }
     for name, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)):
-        w = spec.waveform
-        if isinstance(w, FourierPressure):
-            secs[name] = {
-                "kind": "fourier",
-                "frequency_hz": float(w.frequency_hz),
-                "mean_pa": float(w.mean_pa),
-                "cos_pa": [float(x) for x in w.cos_pa],
-                "sin_pa": [float(x) for x in w.sin_pa],
-            }
-        else:
-            assert isinstance(w, TablePressure)
-            fname = (table_names or {}).get(name, str(spec.file))
-            secs[name] = {"kind": "table", "file": fname, "periodic": bool(w.periodic)}
+        secs[name] = end_sections(spec, (table_names or {}).get(name))
     secs["model"] = {
         "corrections": list(opt.corrections),
         "scheme": opt.scheme,
         "delta_boundary": opt.delta_boundary,
+        "prestress_term": bool(pr.vessel.prestress_term),
     }
     secs["numerics"] = {
         "axial_elements": int(num.axial_cells),
@@ -327,5 +412,8 @@ def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None 
         "output_interval_s": float(num.output_interval_s),
         "field_interval_s": float(num.field_interval_s),
         "field_start_s": float(num.field_start_s),
+        "start": num.start,
     }
+    if num.periodic_tolerance is not None:
+        secs["numerics"]["periodic_tolerance"] = float(num.periodic_tolerance)
     return secs

@@ -4,7 +4,7 @@ Files written to the output directory (atomically: all or nothing):
 
 ``probes.csv``
     One row per output time, from t = 0: the columns of
-    :data:`pipeline.model.simulation.PROBE_COLUMNS` (pressures relative to p_ref).
+    :func:`pipeline.model.observe.probe_columns` (pressures relative to p_ref).
 ``profiles_mid.csv``
     Long form ``time_s, r_m, vz_m_s, vr_m_s`` at z = L/2, every output time, r = 0 .. R.
 ``fields.npz``
@@ -33,7 +33,6 @@ from .atomic import atomic_directory
 from .config import SimulationConfig, config_from_dict, load_config, resolved_sections, to_toml
 from .model import Simulation, SimulationResult
 from .model import parameters as par
-from .model.simulation import PROBE_COLUMNS
 
 __all__ = ["simulate", "write_result", "derived_quantities"]
 
@@ -112,7 +111,8 @@ def write_result(result: SimulationResult, cfg: SimulationConfig, out_dir: str |
     """Write the files of a finished run to ``out_dir`` (replacing it only when complete)."""
     out = Path(out_dir)
     with atomic_directory(out) as tmp:
-        _write_csv(tmp / "probes.csv", list(PROBE_COLUMNS), np.column_stack([result.probes[c] for c in PROBE_COLUMNS]))
+        columns = list(result.probes)
+        _write_csv(tmp / "probes.csv", columns, np.column_stack([result.probes[c] for c in columns]))
         nt, nr = result.vz_mid_m_s.shape
         long = np.column_stack(
             [

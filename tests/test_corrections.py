@@ -62,15 +62,15 @@ def test_radial_velocity_satisfies_the_kinematic_condition_and_mass_conservation
     pr = Problem(vessel(), fluid(), quiet_start(2000.0), quiet_start(1000.0))
     res, sim = run(pr, numerics(0.3, 16, 17, 1e-3, out=1e-3), ("epsilon",))
     obs = sim.observe()
-    z0 = sim.zeroth_diagnostics()
+    deta_dt = sim.system.deta_dt(sim.state0.vel)
     vr = obs["vr"]
     # v_r(R) = d eta / dt at every interior node, exactly (the discrete mass equation)
-    assert np.allclose(vr[-1], z0.deta_dt, rtol=1e-12, atol=1e-15)
+    assert np.allclose(vr[-1], deta_dt, rtol=1e-12, atol=1e-15)
     # r v_r -> 0 on the axis: R d eta/dt + int_0^R r dv_z/dz dr = 0 (mass conservation)
     rad, ax = sim.radial, sim.axial
     vz = rad.full(sim.state0.vel)
     flux = rad.cumulative_r_integral((vz[:, 1:] - vz[:, :-1]) / ax.dz)[-1]
-    assert np.abs(pr.vessel.radius_m * z0.deta_dt + flux).max() < 1e-12 * np.abs(flux).max()
+    assert np.abs(pr.vessel.radius_m * deta_dt + flux).max() < 1e-12 * np.abs(flux).max()
     # and v_r(R) agrees with the time derivative of the displacement probe
     eta = res.probes["eta00_mid_m"]
     deta = np.gradient(eta, res.time_s)

@@ -1,15 +1,24 @@
 """The physics of the reduced viscoelastic FSI model (Čanić et al. 2006); numpy/scipy only."""
 
 from .boundary import FourierPressure, TablePressure, Waveform
+from .ends import END_CONDITIONS, EndCondition, FlowEnd, PressureEnd, ResistanceEnd, WindkesselEnd
 from .errors import ModelError, ParameterError, SimulationError
 from .exact import PeriodicSolution
+from .observe import Level
 from .parameters import Fluid, Vessel
-from .simulation import Level, ModelOptions, Numerics, Problem, Simulation, SimulationResult
+from .problem import ModelOptions, Numerics, Problem
+from .simulation import Simulation, SimulationResult
 
 __all__ = [
     "FourierPressure",
     "TablePressure",
     "Waveform",
+    "END_CONDITIONS",
+    "EndCondition",
+    "FlowEnd",
+    "PressureEnd",
+    "ResistanceEnd",
+    "WindkesselEnd",
     "ModelError",
     "ParameterError",
     "SimulationError",

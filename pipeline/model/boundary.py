@@ -1,8 +1,10 @@
-"""Boundary pressure waveforms P_0(t), P_L(t) of (3.5)/(5.1).
+"""Waveforms of the end conditions: the pressures P_0(t), P_L(t) of (3.5)/(5.1), and the flow
+rates of flow ends (:mod:`pipeline.model.ends`).
 
-Values are pressures relative to the reference pressure p_ref [Pa], as the reduced model uses
-them. Two kinds: a Fourier series and a sampled table (periodic or not). Both evaluate on
-arrays and know their highest significant frequency, which the automatic resolution uses.
+The classes are named after their first use, pressures relative to the reference pressure
+p_ref [Pa]; a flow end uses them for Q(t) [m³/s] (units below read [Pa] or [m³/s]). Two
+kinds: a Fourier series and a sampled table (periodic or not). Both evaluate on arrays and
+know their highest significant frequency, which the automatic resolution uses.
 """
 
 from __future__ import annotations
@@ -82,7 +84,7 @@ class FourierPressure(Waveform):
         for name, vals in (("mean_pa", (self.mean_pa,)), ("cos_pa", self.cos_pa), ("sin_pa", self.sin_pa)):
             for v in vals:
                 if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                    raise ParameterError(name, v, "finite pressures in Pa")
+                    raise ParameterError(name, v, "finite values")
         n = max(len(self.cos_pa), len(self.sin_pa))
         a = np.zeros(n)
         b = np.zeros(n)
@@ -141,21 +143,21 @@ class TablePressure(Waveform):
         cover the simulated interval, which :meth:`check_covers` verifies.
     source : str
         Where the table came from (file name), used in error messages.
+    column : str
+        Name of the value column, used in error messages (a flow table: ``flow_m3_s``).
     """
 
-    def __init__(self, time_s, pressure_pa, periodic: bool, source: str = "table") -> None:
+    def __init__(self, time_s, pressure_pa, periodic: bool, source: str = "table", column: str = "pressure_pa") -> None:
         t = np.asarray(time_s, dtype=float)
         p = np.asarray(pressure_pa, dtype=float)
         if t.ndim != 1 or t.size < 2 or t.shape != p.shape:
-            raise ParameterError(f"{source}: time_s", t.size, "at least two rows of time_s, pressure_pa")
+            raise ParameterError(f"{source}: time_s", t.size, f"at least two rows of time_s, {column}")
         bad = np.nonzero(~np.isfinite(t))[0]
         if bad.size:
             raise ParameterError(f"{source}: time_s (row {bad[0] + 1})", float(t[bad[0]]), "a finite time in s")
         bad = np.nonzero(~np.isfinite(p))[0]
         if bad.size:
-            raise ParameterError(
-                f"{source}: pressure_pa (row {bad[0] + 1})", float(p[bad[0]]), "a finite pressure in Pa"
-            )
+            raise ParameterError(f"{source}: {column} (row {bad[0] + 1})", float(p[bad[0]]), "a finite value")
         steps = np.diff(t)
         bad = np.nonzero(steps <= 0)[0]
         if bad.size:
@@ -163,6 +165,7 @@ class TablePressure(Waveform):
                 f"{source}: time_s (row {bad[0] + 2})", float(t[bad[0] + 1]), f"times increasing past {t[bad[0]]} s"
             )
         self.source = source
+        self.column = column
         self.periodic = bool(periodic)
         self.time_s = t
         self.pressure_pa = p

@@ -29,14 +29,15 @@ Time, two schemes (``docs/model.md`` gives the derivations):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .axial import AxialGrid
+from .ends import BoundEnd
 from .radial import RadialMesh, SymTridiagonal, TridiagonalSPD
 
-__all__ = ["CoupledState", "StepSources", "CoupledSystem", "SCHEMES"]
+__all__ = ["CoupledState", "StepSources", "StepReport", "CoupledSystem", "SCHEMES", "theta_of"]
 
 SCHEMES = ("second-order", "douglas-rachford")
 
@@ -54,14 +55,20 @@ class CoupledState:
         shape (n_free, N_z), Fortran order.
     p_last : ndarray
         The last pressure computed at the nodes [Pa] (used by Douglas–Rachford).
+    ends : ndarray (2,)
+        The states of the inlet and outlet conditions (a Windkessel's capacitor pressure
+        [Pa]; 0 for a condition without state).
     """
 
     eta: np.ndarray
     vel: np.ndarray
     p_last: np.ndarray
+    ends: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     def copy(self) -> CoupledState:
-        return CoupledState(self.eta.copy(), np.asfortranarray(self.vel.copy()), self.p_last.copy())
+        return CoupledState(
+            self.eta.copy(), np.asfortranarray(self.vel.copy()), self.p_last.copy(), self.ends.copy()
+        )
 
 
 @dataclass
@@ -74,9 +81,14 @@ class StepSources:
     Attributes
     ----------
     end_new, end_mid : ndarray (2,)
-        Boundary data at z = 0 and z = L: pressures [Pa] if ``end_kind == "pressure"``,
-        displacements [m] if ``"displacement"``.
+        Boundary data of Dirichlet ends at z = 0 and z = L: pressures [Pa] if
+        ``end_kind == "pressure"``, displacements [m] if ``"displacement"`` (ignored at flux
+        ends).
     end_kind : str
+    end_b : ndarray (2,), optional
+        Data part d of the outflow offset of flux ends at the step's θ-point [m³/s].
+    state_e : ndarray (2,), optional
+        Forcing e of the state recurrence of stateful ends [Pa].
     q_new, q_mid : ndarray (N_z+1,)
         Pressure-law offset q [Pa].
     s_mid : ndarray (N_z+1,)
@@ -90,6 +102,8 @@ class StepSources:
     end_new: np.ndarray
     end_mid: np.ndarray
     end_kind: str = "pressure"
+    end_b: np.ndarray | None = None
+    state_e: np.ndarray | None = None
     q_new: np.ndarray | None = None
     q_mid: np.ndarray | None = None
     s_mid: np.ndarray | None = None
@@ -103,10 +117,18 @@ class StepReport:
 
     p_mid: np.ndarray
     q_mid_cells: np.ndarray
+    q_out: np.ndarray  # outward flow of the two ends [m³/s] (flux ends; extrapolated otherwise)
 
 
 class CoupledSystem:
-    """The discrete operator of (5.1)/(5.3) for a given grid, time step and scheme.
+    """The discrete operator of (5.1)/(5.3) for a given grid, time step, scheme and end kinds.
+
+    The pressure unknowns of a step are the *active* nodes: the interior ones and the end
+    nodes of flux ends (whose half control volume joins the mass balance with the boundary
+    flow Q_out = Y p − b); the end nodes of Dirichlet ends carry their given pressure. The
+    operator depends on the ends only through their kind and step admittance Y, so the
+    zeroth-order problem and its δ-correction (which sees the same laws without forcing)
+    share it.
 
     Parameters
     ----------
@@ -122,6 +144,9 @@ class CoupledSystem:
         Time step [s].
     scheme : str
         One of :data:`SCHEMES`.
+    ends : (BoundEnd, BoundEnd), optional
+        The inlet and outlet conditions bound to this step and scheme (default: both
+        Dirichlet, i.e. given pressures).
     """
 
     def __init__(
@@ -135,17 +160,27 @@ class CoupledSystem:
         radial: RadialMesh,
         dt_s: float,
         scheme: str,
+        ends: tuple[BoundEnd, BoundEnd] | None = None,
     ) -> None:
         if scheme not in SCHEMES:
             raise ValueError(f"unknown scheme {scheme!r}")
         self.C, self.D, self.R = stiffness_pa_m, damping_pa_s_m, radius_m
         self.rho, self.mu = density_kg_m3, viscosity_pa_s
         self.axial, self.radial, self.dt, self.scheme = axial, radial, dt_s, scheme
+        self.theta = theta_of(scheme)
         rho, mu, dt, R = self.rho, self.mu, self.dt, self.R
         m = radial.load
         self.m2pi = 2.0 * math.pi * m  # Q = m2pi · v
         nz = axial.n_cells
-        vol_i = axial.volume[1:-1]
+        # end kinds: Y of a flux end (None: Dirichlet), and the state recurrence (A, B, c)
+        self.ends = ends
+        self.flux_y: tuple[float | None, float | None] = (None, None) if ends is None else (ends[0].Y, ends[1].Y)
+        self.state_coef: tuple[tuple[float, float, float] | None, ...] = tuple(
+            (b.A, b.B, b.c) if b is not None and b.stateful else None for b in (ends or (None, None))
+        )
+        self.lo = 0 if self.flux_y[0] is not None else 1
+        self.hi = nz + 1 if self.flux_y[1] is not None else nz
+        vol_a = axial.volume[self.lo : self.hi]
         if scheme == "second-order":
             self.heat = radial.operator(rho / dt, 0.5 * mu)
             md, mo = radial.mass
@@ -166,8 +201,13 @@ class CoupledSystem:
             cond = self.cw
         coef = cond / (2.0 * math.pi * R * axial.dz)
         self.coef = coef
-        diag = vol_i / (self.gamma * dt) + 2.0 * coef
-        off = np.full(nz - 2, -coef)
+        n_act = self.hi - self.lo
+        diag = vol_a / (self.gamma * dt) + 2.0 * coef
+        if self.lo == 0:
+            diag[0] += -coef + self.flux_y[0] / (2.0 * math.pi * R)  # type: ignore[operator]
+        if self.hi == nz + 1:
+            diag[-1] += -coef + self.flux_y[1] / (2.0 * math.pi * R)  # type: ignore[operator]
+        off = np.full(n_act - 1, -coef)
         self.pressure_op = TridiagonalSPD(diag, off)
         # wall shear: μR ∂v/∂r|_R = −μ (Kψ)·v + G (R²/2 − m·ψ), ψ = M⁻¹m (the consistent
         # reaction of the Dirichlet node, exact for Poiseuille flow)
@@ -176,15 +216,27 @@ class CoupledSystem:
         self._shear_g = 0.5 * R * R - float(m @ psi)
         self._nz = nz
         # constants of the hot loop (stacked.step_block)
-        self._vol_gdt = vol_i / (self.gamma * dt)
+        self._vol_gdt = vol_a / (self.gamma * dt)
         self._inv_2pir = 1.0 / (2.0 * math.pi * R)
         self._inv_dz = 1.0 / axial.dz
 
     # -------------------------------------------------------------------------------
+    @property
+    def has_flux_ends(self) -> bool:
+        return self.lo == 0 or self.hi == self._nz + 1
+
+    def divergence_active(self, q_cells: np.ndarray) -> np.ndarray:
+        """Net inflow of the cells into every active node (last axis = cells, → active nodes):
+        Q_{j−1} − Q_j inside, −Q_0 at a flux inlet node, Q_{N−1} at a flux outlet node."""
+        pad = np.zeros(q_cells.shape[:-1] + (self._nz + 2,), dtype=q_cells.dtype)
+        pad[..., 1:-1] = q_cells
+        return pad[..., self.lo : self.hi] - pad[..., self.lo + 1 : self.hi + 1]
+
     def rest_state(self) -> CoupledState:
-        """Fluid and wall at rest (3.8)."""
+        """Fluid and wall at rest (3.8); end states at their initial values."""
         nz, nf = self._nz, self.radial.n_free
-        return CoupledState(np.zeros(nz + 1), np.zeros((nf, nz), order="F"), np.zeros(nz + 1))
+        states = np.array([b.end.initial_state() if b is not None else 0.0 for b in (self.ends or (None, None))])
+        return CoupledState(np.zeros(nz + 1), np.zeros((nf, nz), order="F"), np.zeros(nz + 1), states)
 
     def flow(self, vel: np.ndarray) -> np.ndarray:
         """Q_e = 2π∫ r v dr of every cell [m³/s] (exact for the P1 profile)."""
@@ -208,6 +260,72 @@ class CoupledSystem:
         """∂η/∂t at the interior nodes from cell flow rates by the mass equation [m/s]."""
         return self.axial.divergence_interior(q_cells) / (2.0 * math.pi * self.R * self.axial.volume[1:-1])
 
+    def end_levels(
+        self,
+        eta_ends: np.ndarray,
+        flow: np.ndarray,
+        given: np.ndarray,
+        level_y: tuple[float, ...],
+        level_b: np.ndarray,
+        q_ends: np.ndarray | None = None,
+        s_ends: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pressure and outward flow at the two end nodes at L time levels.
+
+        A Dirichlet end has its given pressure and an outward flow extrapolated from the two
+        nearest cells. A flux end satisfies Q_out = Y0 p − b0 and the mass balance of its
+        half control volume together with the pressure law,
+        p = C η + D ∂η/∂t + q, ∂η/∂t = (net inflow)/(2πR V_end) + s, solved for p.
+
+        Parameters
+        ----------
+        eta_ends : ndarray (L, 2)
+            η at the end nodes [m].
+        flow : ndarray (L, N_z)
+            Cell flow rates [m³/s].
+        given : ndarray (L, 2)
+            Pressures of Dirichlet ends [Pa] (ignored at flux ends).
+        level_y : (float, float)
+            Y0 of each end [m³/(s·Pa)].
+        level_b : ndarray (L, 2)
+            b0 of each end [m³/s].
+        q_ends, s_ends : ndarray (L, 2), optional
+            Pressure-law offset [Pa] and mass source [m/s] at the end nodes.
+
+        Returns
+        -------
+        p : ndarray (L, 2) [Pa]
+        q_out : ndarray (L, 2) [m³/s]
+        deta : ndarray (L, 2)
+            ∂η/∂t at the end nodes from the mass balance of their half volumes [m/s].
+        """
+        p = np.array(given, dtype=float, copy=True)
+        q_out = np.empty_like(p)
+        deta = np.empty_like(p)
+        two_pi_r = 2.0 * math.pi * self.R
+        vol = self.axial.volume[0]
+        for side, (cell, flux) in enumerate(((0, self.flux_y[0]), (-1, self.flux_y[1]))):
+            # net inflow from the adjacent cell: −Q_0 at the inlet node, +Q_{N−1} at the outlet
+            from_cell = -flow[:, cell] if side == 0 else flow[:, cell]
+            if flux is None:
+                q_out[:, side] = (
+                    -(1.5 * flow[:, 0] - 0.5 * flow[:, 1]) if side == 0 else 1.5 * flow[:, -1] - 0.5 * flow[:, -2]
+                )
+                deta[:, side] = (from_cell - q_out[:, side]) / (two_pi_r * vol)
+                continue
+            y0, b0 = level_y[side], level_b[:, side]
+            rhs = self.C * eta_ends[:, side] + self.D * (from_cell + b0) / (two_pi_r * vol)
+            if q_ends is not None:
+                rhs = rhs + q_ends[:, side]
+            if s_ends is not None:
+                rhs = rhs + self.D * s_ends[:, side]
+            p[:, side] = rhs / (1.0 + self.D * y0 / (two_pi_r * vol))
+            q_out[:, side] = y0 * p[:, side] - b0
+            deta[:, side] = (from_cell - q_out[:, side]) / (two_pi_r * vol)
+            if s_ends is not None:
+                deta[:, side] += s_ends[:, side]
+        return p, q_out, deta
+
     def levels_diagnostics(
         self, eta: np.ndarray, vel: np.ndarray, ends: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -221,7 +339,7 @@ class CoupledSystem:
         vel : ndarray (n_free, L·N_z)
             Velocity profiles, level-major columns [m/s].
         ends : ndarray (L, 2)
-            Pressures at z = 0, L [Pa].
+            Pressures at z = 0, L [Pa] (see :meth:`end_levels`).
 
         Returns
         -------
@@ -250,75 +368,62 @@ class CoupledSystem:
     def step(self, st: CoupledState, src: StepSources) -> StepReport | None:
         """Advance ``st`` in place by one time step."""
         if self.scheme == "second-order":
-            return self._step_cn(st, src)
+            from .stacked import step_sources
+
+            return step_sources(self, st, src)
         self._step_dr(st, src)
         return None
 
-    def _boundary_eta(self, eta_old: np.ndarray, src: StepSources, q_new_ends) -> np.ndarray:
-        """η at the two end nodes at t^{n+1}."""
+    def boundary_eta(self, eta_old: np.ndarray, src: StepSources) -> np.ndarray:
+        """η at the two end nodes at t^{n+1} (used at Dirichlet ends only)."""
         if src.end_kind == "displacement":
             return np.asarray(src.end_new, dtype=float)
-        p = np.asarray(src.end_new, dtype=float) - q_new_ends
+        q_new = np.zeros(2) if src.q_new is None else src.q_new[[0, -1]]
+        p = np.asarray(src.end_new, dtype=float) - q_new
         if self.D == 0.0:
             return p / self.C
         if self.scheme == "second-order":
             # Crank–Nicolson for D η' + C η = p at the end node
-            pm = np.asarray(src.end_mid, dtype=float) - (q_new_ends if src.q_mid is None else src.q_mid[[0, -1]])
+            pm = np.asarray(src.end_mid, dtype=float) - (q_new if src.q_mid is None else src.q_mid[[0, -1]])
             return eta_old + (pm - self.C * eta_old) / self.gamma
         return eta_old + (p - self.C * eta_old) / self.gamma
 
-    def _end_pressure(self, eta_old_ends, eta_new_ends, q_ends, src: StepSources, mid: bool) -> np.ndarray:
+    def end_pressure(self, eta_old_ends, eta_new_ends, src: StepSources) -> np.ndarray:
+        """The pressure at the two end nodes over the step (Dirichlet ends only)."""
+        mid = self.scheme == "second-order"
         if src.end_kind == "pressure":
             return np.asarray(src.end_mid if mid else src.end_new, dtype=float)
+        q = src.q_mid if mid else src.q_new
+        q_ends = np.zeros(2) if q is None else q[[0, -1]]
         if mid:
             return (
                 self.C * 0.5 * (eta_old_ends + eta_new_ends) + self.D * (eta_new_ends - eta_old_ends) / self.dt + q_ends
             )
         return self.C * eta_new_ends + self.D * (eta_new_ends - eta_old_ends) / self.dt + q_ends
 
-    def _solve_pressure(self, rhs: np.ndarray, p_ends: np.ndarray) -> np.ndarray:
-        rhs[0] += self.coef * p_ends[0]
-        rhs[-1] += self.coef * p_ends[1]
+    def _solve_pressure(self, rhs: np.ndarray, p_ends: np.ndarray, b_ends: np.ndarray) -> np.ndarray:
+        """Solve the active pressure system: Dirichlet ends couple through ``p_ends``, flux
+        ends take their outflow offset ``b_ends`` [m³/s] (data and state)."""
+        if self.lo == 1:
+            rhs[0] += self.coef * p_ends[0]
+        else:
+            rhs[0] += b_ends[0] * self._inv_2pir
+        if self.hi == self._nz:
+            rhs[-1] += self.coef * p_ends[1]
+        else:
+            rhs[-1] += b_ends[1] * self._inv_2pir
         p = np.empty(self._nz + 1)
-        p[1:-1] = self.pressure_op.solve(rhs)
-        p[0], p[-1] = p_ends
+        p[self.lo : self.hi] = self.pressure_op.solve(rhs)
+        if self.lo == 1:
+            p[0] = p_ends[0]
+        if self.hi == self._nz:
+            p[-1] = p_ends[1]
         return p
 
-    def _step_cn(self, st: CoupledState, src: StepSources) -> StepReport:
-        qstar = self._qstar_row @ st.vel
-        vhat = self.heat.solve(self.heat_rhs.matvec(st.vel))
-        e_mid = src.e_mid
-        if src.flux_mid is not None:
-            qstar += src.flux_mid
-        if e_mid is not None:
-            qstar -= self.S * e_mid
-        q_mid, q_new = src.q_mid, src.q_new
-        qn_ends = (q_new[0], q_new[-1]) if q_new is not None else (0.0, 0.0)
-        qm_ends = (q_mid[0], q_mid[-1]) if q_mid is not None else (0.0, 0.0)
-        eta_old_ends = np.array([st.eta[0], st.eta[-1]])
-        eta_ends_new = self._boundary_eta(eta_old_ends, src, np.asarray(qn_ends))
-        p_ends = self._end_pressure(eta_old_ends, eta_ends_new, np.asarray(qm_ends), src, mid=True)
-        base = self.C * st.eta[1:-1]
-        if q_mid is not None:
-            base += q_mid[1:-1]
-        rhs = self._vol_gdt * base
-        rhs += (qstar[:-1] - qstar[1:]) * self._inv_2pir
-        if src.s_mid is not None:
-            rhs += self.axial.volume[1:-1] * src.s_mid[1:-1]
-        p = self._solve_pressure(rhs, p_ends)
-        grad_p = (p[1:] - p[:-1]) * self._inv_dz
-        q_cells = qstar - self.S * grad_p
-        grad = grad_p + e_mid if e_mid is not None else grad_p
-        vhat -= np.multiply.outer(self.w, grad)
-        st.vel = vhat
-        st.eta[1:-1] += (p[1:-1] - base) / self.gamma
-        st.eta[0], st.eta[-1] = eta_ends_new
-        st.p_last = p
-        return StepReport(p_mid=p, q_mid_cells=q_cells)
-
-    def _dr_pass(self, st: CoupledState, p_used: np.ndarray, src: StepSources, eta_ends_new, p_ends):
+    def _dr_pass(self, st: CoupledState, p_used: np.ndarray, src: StepSources, eta_ends_new, p_ends, b_ends):
         """One heat solve with pressure ``p_used`` followed by one implicit wave solve."""
         ax, dt, C = self.axial, self.dt, self.C
+        lo, hi = self.lo, self.hi
         grad_used = ax.gradient(p_used)
         if src.e_mid is not None:
             grad_used = grad_used + src.e_mid
@@ -330,23 +435,48 @@ class CoupledSystem:
         qpred = self.flow(vel_new) + self.cw * ax.gradient(p_used)
         if src.flux_mid is not None:
             qpred += src.flux_mid
-        vol = ax.volume[1:-1]
-        base = C * st.eta[1:-1]
+        vol = ax.volume[lo:hi]
+        base = C * st.eta[lo:hi]
         if src.q_new is not None:
-            base = base + src.q_new[1:-1]
-        rhs = vol / (self.gamma * dt) * base + ax.divergence_interior(qpred) / (2.0 * math.pi * self.R)
+            base = base + src.q_new[lo:hi]
+        rhs = vol / (self.gamma * dt) * base + self.divergence_active(qpred) * self._inv_2pir
         if src.s_mid is not None:
-            rhs += vol * src.s_mid[1:-1]
-        p = self._solve_pressure(rhs, p_ends)
+            rhs += vol * src.s_mid[lo:hi]
+        p = self._solve_pressure(rhs, p_ends, b_ends)
         eta_new = st.eta.copy()
-        eta_new[1:-1] += (p[1:-1] - base) / self.gamma
-        eta_new[0], eta_new[-1] = eta_ends_new
+        eta_new[lo:hi] += (p[lo:hi] - base) / self.gamma
+        if lo == 1:
+            eta_new[0] = eta_ends_new[0]
+        if hi == self._nz:
+            eta_new[-1] = eta_ends_new[1]
         return p, vel_new, eta_new
 
     def _step_dr(self, st: CoupledState, src: StepSources) -> None:
-        qn_ends = np.zeros(2) if src.q_new is None else src.q_new[[0, -1]]
-        eta_ends_new = self._boundary_eta(st.eta[[0, -1]], src, qn_ends)
-        p_ends = self._end_pressure(st.eta[[0, -1]], eta_ends_new, qn_ends, src, mid=False)
-        p1, _, _ = self._dr_pass(st, st.p_last, src, eta_ends_new, p_ends)
-        p2, vel, eta = self._dr_pass(st, p1, src, eta_ends_new, p_ends)
+        eta_ends_new = self.boundary_eta(st.eta[[0, -1]], src)
+        p_ends = self.end_pressure(st.eta[[0, -1]], eta_ends_new, src)
+        b_ends = self.flux_offsets(st, src)
+        p1, _, _ = self._dr_pass(st, st.p_last, src, eta_ends_new, p_ends, b_ends)
+        p2, vel, eta = self._dr_pass(st, p1, src, eta_ends_new, p_ends, b_ends)
         st.vel, st.eta, st.p_last = vel, eta, p2
+        self.step_states(st, p2[[0, -1]], src)
+
+    def flux_offsets(self, st: CoupledState, src: StepSources) -> np.ndarray:
+        """b = c x + d of both ends for this step [m³/s] (zero at Dirichlet ends)."""
+        b = np.zeros(2) if src.end_b is None else np.array(src.end_b, dtype=float)
+        for side, coef in enumerate(self.state_coef):
+            if coef is not None:
+                b[side] += coef[2] * st.ends[side]
+        return b
+
+    def step_states(self, st: CoupledState, p_ends: np.ndarray, src: StepSources) -> None:
+        """x' = A x + B p_end + e for the stateful ends."""
+        for side, coef in enumerate(self.state_coef):
+            if coef is not None:
+                e = 0.0 if src.state_e is None else src.state_e[side]
+                st.ends[side] = coef[0] * st.ends[side] + coef[1] * p_ends[side] + e
+
+
+def theta_of(scheme: str) -> float:
+    """The θ at which a scheme evaluates the end relations: 1/2 (Crank–Nicolson), 1
+    (the backward-Euler substeps of Douglas–Rachford)."""
+    return 0.5 if scheme == "second-order" else 1.0

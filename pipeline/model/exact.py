@@ -46,42 +46,88 @@ def _bessel_ratio(order: int, k: complex, r: np.ndarray, R: float) -> np.ndarray
 @dataclass
 class _Harmonic:
     omega: float
-    p0: complex
-    pL: complex
+    A: complex  # p̂(z) = A cos κz + B sin κz
+    B: complex
     kappa: complex
     k: complex | None  # radial wavenumber, None for μ = 0
     f10: complex
 
 
+def _relation(end, side: str, n: int, omega: float, amp: complex) -> tuple[complex, complex, complex]:
+    """(a_p, a_q, c) of the end's law a_p p̂ + a_q Q̂ = c for harmonic n (Q̂ towards +z)."""
+    if end is None or end.dirichlet:
+        return 1.0, 0.0, amp
+    z = end.impedance(omega)
+    if z is not None:  # p = Z Q_out + P_v (the venous pressure in the mean only)
+        sign = 1.0 if side == "outlet" else -1.0
+        return 1.0, -sign * z, end.mean_offset_pa() if n == 0 else 0.0
+    return 0.0, 1.0, amp  # a prescribed flow
+
+
+def _amplitudes(end, n_max: int) -> np.ndarray:
+    """Complex amplitudes n = 0..n_max of an end's forcing (zeros for a passive end)."""
+    out = np.zeros(n_max + 1, dtype=complex)
+    if end is None:
+        return out
+    h = end.harmonics()
+    if h is not None:
+        a = np.asarray(h[1], dtype=complex)[: n_max + 1]
+        out[: a.size] = a
+    return out
+
+
 class PeriodicSolution:
-    """The exact periodic state for Fourier boundary pressures of a common frequency.
+    """The exact periodic state for Fourier forcings of a common frequency.
 
     Parameters
     ----------
     vessel, fluid : Vessel, Fluid
     frequency_hz : float
         Fundamental frequency [Hz].
-    inlet, outlet : array_like of complex
-        P̂_n at z = 0 and z = L for n = 0..N [Pa] (see
-        :meth:`pipeline.model.boundary.FourierPressure.harmonics`).
+    inlet, outlet : array_like of complex, or EndCondition
+        Either P̂_n at z = 0 and z = L for n = 0..N [Pa] (prescribed pressures, see
+        :meth:`pipeline.model.boundary.FourierPressure.harmonics`), or end conditions
+        (:mod:`pipeline.model.ends`) whose forcing is a Fourier series: a pressure, a flow,
+        a resistance p = R Q + P_v or a Windkessel p = Z(ω) Q + P_v with
+        Z = R1 + R2/(1 + iωR2C). Each harmonic's p̂(z) = A cos κz + B sin κz then satisfies
+        the two end laws, and Q̂ = −(πR²F₁₀/(iωρ)) p̂'.
     """
 
     def __init__(self, vessel: Vessel, fluid: Fluid, frequency_hz: float, inlet, outlet) -> None:
         self.vessel, self.fluid, self.f = vessel, fluid, float(frequency_hz)
-        a = np.asarray(inlet, dtype=complex)
-        b = np.asarray(outlet, dtype=complex)
-        n = max(a.size, b.size)
-        a = np.pad(a, (0, n - a.size))
-        b = np.pad(b, (0, n - b.size))
-        self.mean = (a[0].real, b[0].real)
-        R = vessel.radius_m
+        ends = [e if hasattr(e, "dirichlet") else None for e in (inlet, outlet)]
+        self.ends = tuple(ends)
+        given = zip((inlet, outlet), ends, strict=True)
+        arrays = [np.asarray(x, dtype=complex) if e is None else None for x, e in given]
+        n = 1 + max(
+            [a.size - 1 for a in arrays if a is not None]
+            + [len(e.harmonics()[1]) - 1 for e in ends if e is not None and e.harmonics() is not None]
+            + [0]
+        )
+        amps = [
+            np.pad(a, (0, n - a.size)) if a is not None else _amplitudes(e, n - 1)
+            for a, e in zip(arrays, ends, strict=True)
+        ]
+        R, L = vessel.radius_m, vessel.length_m
         C, D = vessel.stiffness_pa_m, vessel.damping_pa_s_m
         rho, mu = fluid.density_kg_m3, fluid.viscosity_pa_s
-        if mu == 0 and self.mean[0] != self.mean[1]:
-            raise ValueError("an inviscid fluid has no steady state under a mean pressure drop")
+        # the mean: p̄ = A + B z, Q̄ = −G₀ B (Poiseuille, G₀ = πR⁴/(8μ)); inviscid: p̄ = A, Q̄ free
+        rows, rhs = [], []
+        for side, z, e, a in (("inlet", 0.0, ends[0], amps[0][0]), ("outlet", L, ends[1], amps[1][0])):
+            ap, aq, c = _relation(e, side, 0, 0.0, a)
+            rows.append([ap, ap * z - aq * math.pi * R**4 / (8 * mu)] if mu > 0 else [ap, aq])
+            rhs.append(c)
+        mat, vec = np.array(rows, dtype=complex), np.array(rhs, dtype=complex)
+        sol = np.linalg.lstsq(mat, vec, rcond=None)[0]  # inviscid, two pressures: Q̄ free, 0
+        if np.abs(mat @ sol - vec).max() > 1e-9 * max(1.0, float(np.abs(vec).max())):
+            raise ValueError("no steady state: an inviscid fluid under a mean pressure drop")
+        if mu > 0:
+            self.mean = (float(sol[0].real), float(sol[1].real), -math.pi * R**4 * float(sol[1].real) / (8 * mu))
+        else:
+            self.mean = (float(sol[0].real), 0.0, float(sol[1].real))
         self.harmonics: list[_Harmonic] = []
         for j in range(1, n):
-            if a[j] == 0 and b[j] == 0:
+            if amps[0][j] == 0 and amps[1][j] == 0:
                 continue
             w = 2.0 * math.pi * self.f * j
             if mu > 0:
@@ -90,22 +136,27 @@ class PeriodicSolution:
                 f10 = womersley_f10(alpha)
             else:
                 k, f10 = None, 1.0 + 0j
-            kappa = np.sqrt(2.0 * rho * w * w / (R * f10 * (C + 1j * w * D)))
-            self.harmonics.append(_Harmonic(w, a[j], b[j], complex(kappa), k, complex(f10)))
+            kappa = complex(np.sqrt(2.0 * rho * w * w / (R * f10 * (C + 1j * w * D))))
+            g = math.pi * R * R * f10 / (1j * w * rho)  # Q̂ = −g p̂'
+            m, b = [], []
+            for side, z, e, a in (("inlet", 0.0, ends[0], amps[0][j]), ("outlet", L, ends[1], amps[1][j])):
+                ap, aq, c = _relation(e, side, j, w, a)
+                cz, sz = np.cos(kappa * z), np.sin(kappa * z)
+                m.append([ap * cz + aq * g * kappa * sz, ap * sz - aq * g * kappa * cz])
+                b.append(c)
+            A, B = np.linalg.solve(np.array(m, dtype=complex), np.array(b, dtype=complex))
+            self.harmonics.append(_Harmonic(w, complex(A), complex(B), kappa, k, complex(f10)))
 
     # -- complex amplitudes at a position z ----------------------------------------------
     def _p_hat(self, h: _Harmonic, z: float):
-        L = self.vessel.length_m
-        s = np.sin(h.kappa * L)
-        p = (h.p0 * np.sin(h.kappa * (L - z)) + h.pL * np.sin(h.kappa * z)) / s
-        dp = h.kappa * (-h.p0 * np.cos(h.kappa * (L - z)) + h.pL * np.cos(h.kappa * z)) / s
+        c, s = np.cos(h.kappa * z), np.sin(h.kappa * z)
+        p = h.A * c + h.B * s
+        dp = h.kappa * (-h.A * s + h.B * c)
         return p, dp, -(h.kappa**2) * p
 
     def _mean(self, z: float):
-        L = self.vessel.length_m
-        p = self.mean[0] + (self.mean[1] - self.mean[0]) * z / L
-        dp = (self.mean[1] - self.mean[0]) / L
-        return p, dp
+        a, b, _ = self.mean
+        return a + b * z, b
 
     # -- time series at a position ---------------------------------------------------------
     def at(self, z_m: float, t_s, r_m=None) -> dict[str, np.ndarray]:
@@ -125,11 +176,14 @@ class PeriodicSolution:
         out = {
             "eta_m": np.full(t.shape, pm / C),
             "pressure_pa": np.full(t.shape, pm),
-            "flow_m3_s": np.full(t.shape, -math.pi * R**4 * dpm / (8 * mu) if mu > 0 else 0.0),
+            "flow_m3_s": np.full(t.shape, self.mean[2]),
         }
         if r_m is not None:
             r = np.asarray(r_m, dtype=float)
-            vz_mean = -dpm * (R * R - r * r) / (4 * mu) if mu > 0 else np.zeros_like(r)
+            if mu > 0:
+                vz_mean = -dpm * (R * R - r * r) / (4 * mu)
+            else:
+                vz_mean = np.full(r.shape, self.mean[2] / (math.pi * R * R))
             out["vz_m_s"] = np.tile(vz_mean, (t.size, 1))
             out["vr_m_s"] = np.zeros((t.size, r.size))
         for h in self.harmonics:
@@ -158,6 +212,14 @@ class PeriodicSolution:
                 out["vz_m_s"] += (np.multiply.outer(ph, vz)).real
                 out["vr_m_s"] += (np.multiply.outer(ph, vr)).real
         return out
+
+    def windkessel_pressure_pa(self, t_s) -> np.ndarray:
+        """P_c − p_ref of a Windkessel outlet at the times ``t_s`` [Pa]: p(L) − R1 Q(L)."""
+        end = self.ends[1]
+        if end is None or not end.stateful:
+            raise ValueError("the outlet is not a Windkessel")
+        at = self.at(self.vessel.length_m, t_s)
+        return at["pressure_pa"] - end.proximal_resistance_pa_s_m3 * at["flow_m3_s"]
 
     def loop_area_pa_m(self, z_m: float) -> float:
         """∮ p dη over one period of the fundamental at ``z_m`` [Pa·m]: Σ_n π n ω_n D |η̂_n|²."""

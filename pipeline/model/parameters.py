@@ -81,6 +81,11 @@ class Vessel:
         Viscous modulus h·C_v/R [Pa·s] as Table 4.1 quotes it, >= 0.
     reference_pressure_pa : float
         Reference (prestress) pressure p_ref [Pa], >= 0.
+    prestress_term : bool
+        Whether C0 carries the prestress term p_ref/R of (2.15) and (5.2) (default, the
+        paper's law). False gives p − p_ref = (hE/(R²(1−σ²)))(1 + h²/12R²) η + D0 ∂η/∂t, a
+        tube law referenced at p_ref without prestress (e.g. at diastole, as 1D benchmarks
+        use). Set by ``[model] prestress_term`` in a configuration.
     """
 
     radius_m: float
@@ -91,6 +96,7 @@ class Vessel:
     wall_density_kg_m3: float = 1100.0
     wall_viscosity_pa_s: float = 0.0
     reference_pressure_pa: float = 0.0
+    prestress_term: bool = True
 
     def __post_init__(self) -> None:
         _require("radius_m", self.radius_m, self.radius_m > 0, "a radius > 0 m")
@@ -116,6 +122,8 @@ class Vessel:
             self.reference_pressure_pa >= 0,
             "a reference pressure >= 0 Pa",
         )
+        if not isinstance(self.prestress_term, bool):
+            raise ParameterError("prestress_term", self.prestress_term, "true or false")
 
     # -- the shell (2.13)–(2.15) -------------------------------------------------------
     @property
@@ -125,9 +133,10 @@ class Vessel:
 
     @property
     def membrane_stiffness_pa(self) -> float:
-        """hE/(R(1−σ²)) + p_ref, the stiffness that sets the scales (4.1)–(4.3) [Pa]."""
+        """hE/(R(1−σ²)) + p_ref, the stiffness that sets the scales (4.1)–(4.3) [Pa] (p_ref
+        only with the prestress term)."""
         h, R, E, s = self.wall_thickness_m, self.radius_m, self.young_modulus_pa, self.poisson_ratio
-        return h * E / (R * (1.0 - s * s)) + self.reference_pressure_pa
+        return h * E / (R * (1.0 - s * s)) + (self.reference_pressure_pa if self.prestress_term else 0.0)
 
     @property
     def cv_pa_s(self) -> float:
@@ -145,8 +154,9 @@ class Vessel:
         h, R, E, s = self.wall_thickness_m, self.radius_m, self.young_modulus_pa, self.poisson_ratio
         e_eff = E / (1.0 - s * s)
         b = h**3 / 12.0
+        prestress = self.reference_pressure_pa / R if self.prestress_term else 0.0
         return ShellCoefficients(
-            C0=h / R**2 * e_eff * self.bending_factor + self.reference_pressure_pa / R,
+            C0=h / R**2 * e_eff * self.bending_factor + prestress,
             C1=2.0 * b / R**2 * e_eff * s,
             C2=b * e_eff,
             D0=h / R**2 * self.cv_pa_s * self.bending_factor,

@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .exact import womersley_f10
-from .simulation import Numerics, Problem
+from .problem import Numerics, Problem
 
 __all__ = ["default_numerics", "TARGET"]
 
@@ -75,7 +75,7 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         The time scheme; Douglas–Rachford needs a much smaller step.
     **given
         Any of ``axial_cells``, ``radial_nodes``, ``time_step_s``, ``output_interval_s``,
-        ``field_interval_s``, ``field_start_s``.
+        ``field_interval_s``, ``field_start_s``, ``start``, ``periodic_tolerance``.
     """
     if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and duration_s > 0):
         raise ParameterError("duration_s", duration_s, "a time > 0 s")
@@ -86,6 +86,8 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         "output_interval_s",
         "field_interval_s",
         "field_start_s",
+        "start",
+        "periodic_tolerance",
     }
     if unknown:
         raise ParameterError(sorted(unknown)[0], given[sorted(unknown)[0]], "a key of [numerics]")
@@ -140,4 +142,6 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         output_interval_s=float(out),
         field_interval_s=float(f_int),
         field_start_s=float(f_start),
+        start=str(given.get("start", "rest")),
+        periodic_tolerance=None if given.get("periodic_tolerance") is None else float(given["periodic_tolerance"]),
     )

@@ -30,9 +30,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
-from .coupled import CoupledSystem
+from .coupled import CoupledSystem, StepReport
 
-__all__ = ["BlockData", "coupled_data", "pressure_end_displacement", "end_recurrence", "step_block"]
+__all__ = [
+    "BlockData",
+    "coupled_data",
+    "pressure_end_displacement",
+    "end_recurrence",
+    "step_block",
+    "step_sources",
+]
 
 
 @dataclass
@@ -58,6 +65,11 @@ class BlockData:
         q^{i+1/2}/γ subtracted in the displacement update [m] (pressure-law offset q).
     heat : ndarray (K, n_free, e·N_z) or None
         Load of the heat-only systems at t^{i+1/2} [Pa·m].
+    b_ends : ndarray (K, 2, m) or None
+        Data part d of the outflow offset of flux ends [m³/s] (already in ``rhs``; kept for
+        reports).
+    state_e : ndarray (2, m) or None
+        Forcing e of the state recurrence of stateful ends, per system [Pa] (constant).
     """
 
     steps: int
@@ -67,6 +79,10 @@ class BlockData:
     grad: np.ndarray | None = None
     eta_shift: np.ndarray | None = None
     heat: np.ndarray | None = None
+    b_ends: np.ndarray | None = None
+    state_e: np.ndarray | None = None
+
+    _PER_STEP = ("p_ends", "eta_ends", "rhs", "grad", "eta_shift", "heat", "b_ends")
 
     def part(self, start: int, stop: int) -> BlockData:
         """The data of steps start..stop−1."""
@@ -74,10 +90,7 @@ class BlockData:
         def cut(a):
             return None if a is None else a[start:stop]
 
-        return BlockData(
-            stop - start,
-            *(cut(a) for a in (self.p_ends, self.eta_ends, self.rhs, self.grad, self.eta_shift, self.heat)),
-        )
+        return BlockData(stop - start, **{a: cut(getattr(self, a)) for a in self._PER_STEP}, state_e=self.state_e)
 
     def stacked_with(self, other: BlockData) -> BlockData:
         """The systems of ``self`` followed by those of ``other``, for the same steps.
@@ -88,28 +101,38 @@ class BlockData:
         if self.steps != other.steps or (self.heat is not None and other.heat is not None):
             raise ValueError("blocks to stack need the same steps and at most one heat-only part")
         parts = [d for d in (self, other) if d.p_ends is not None]
+        # absent optional arrays are zeros shaped like the present ones
+        rows_like = {
+            name: next(getattr(d, name).shape[1] for d in parts if getattr(d, name) is not None)
+            for name in ("grad", "eta_shift", "b_ends")
+            if any(getattr(d, name) is not None for d in parts)
+        }
 
-        def cat(name: str, rows_more: int = 0, optional: bool = False):
-            """Concatenate one array over the systems; an absent optional one counts as zeros
-            of N_z−1+rows_more rows."""
+        def cat(name: str, optional: bool = False):
+            """Concatenate one array over the systems; an absent optional one counts as zeros."""
             arrays = [getattr(d, name) for d in parts]
             if optional and all(a is None for a in arrays):
                 return None
             filled = []
             for a, d in zip(arrays, parts, strict=True):
                 assert d.rhs is not None
-                k, rows, m = d.rhs.shape
-                filled.append(np.zeros((k, rows + rows_more, m)) if a is None else a)
+                k, _, m = d.rhs.shape
+                filled.append(np.zeros((k, rows_like.get(name, 0), m)) if a is None else a)
             return np.concatenate(filled, axis=-1)
 
+        states = [
+            d.state_e if d.state_e is not None else np.zeros((2, d.rhs.shape[-1])) for d in parts if d.rhs is not None
+        ]
         return BlockData(
             self.steps,
             p_ends=cat("p_ends"),
             eta_ends=cat("eta_ends"),
             rhs=cat("rhs"),
-            grad=cat("grad", rows_more=1, optional=True),
+            grad=cat("grad", optional=True),
             eta_shift=cat("eta_shift", optional=True),
             heat=self.heat if self.heat is not None else other.heat,
+            b_ends=cat("b_ends", optional=True),
+            state_e=np.concatenate(states, axis=-1),
         )
 
 
@@ -121,31 +144,41 @@ def coupled_data(
     s_mid: np.ndarray | None = None,
     e_mid: np.ndarray | None = None,
     flux_mid: np.ndarray | None = None,
+    b_ends: np.ndarray | None = None,
+    state_e: np.ndarray | None = None,
 ) -> BlockData:
     """The data of one coupled system for K steps, in the form :func:`step_block` uses.
 
     The arguments are those of :class:`~pipeline.model.coupled.StepSources` for every step
-    (first axis = step), at t^{i+1/2}: ``p_ends`` (K, 2) [Pa], ``eta_ends`` (K, 2) [m] at
-    t^{i+1}, and optionally q (K, N_z+1) [Pa], s (K, N_z+1) [m/s], e (K, N_z) [Pa/m] and the
-    extra flow rate (K, N_z) [m³/s]. The terms are those of ``CoupledSystem._step_cn``.
+    (first axis = step), at t^{i+1/2}: ``p_ends`` (K, 2) [Pa] and ``eta_ends`` (K, 2) [m] at
+    t^{i+1} for Dirichlet ends, and optionally q (K, N_z+1) [Pa], s (K, N_z+1) [m/s],
+    e (K, N_z) [Pa/m], the extra flow rate (K, N_z) [m³/s], the data part of the outflow
+    offset of flux ends (K, 2) [m³/s] and the state forcing of stateful ends (2,) [Pa].
     """
     steps = len(p_ends)
-    rhs = np.zeros((steps, sysm.axial.n_cells - 1))
-    rhs[:, 0] += sysm.coef * p_ends[:, 0]
-    rhs[:, -1] += sysm.coef * p_ends[:, 1]
+    lo, hi = sysm.lo, sysm.hi
+    rhs = np.zeros((steps, hi - lo))
+    if lo == 1:
+        rhs[:, 0] += sysm.coef * p_ends[:, 0]
+    elif b_ends is not None:
+        rhs[:, 0] += b_ends[:, 0] * sysm._inv_2pir
+    if hi == sysm.axial.n_cells:
+        rhs[:, -1] += sysm.coef * p_ends[:, 1]
+    elif b_ends is not None:
+        rhs[:, -1] += b_ends[:, 1] * sysm._inv_2pir
     extra_flow = None
     if flux_mid is not None:
         extra_flow = flux_mid.copy()
     if e_mid is not None:
         extra_flow = -sysm.S * e_mid if extra_flow is None else extra_flow - sysm.S * e_mid
     if extra_flow is not None:
-        rhs += (extra_flow[:, :-1] - extra_flow[:, 1:]) * sysm._inv_2pir
+        rhs += sysm.divergence_active(extra_flow) * sysm._inv_2pir
     shift = None
     if q_mid is not None:
-        rhs += sysm._vol_gdt * q_mid[:, 1:-1]
-        shift = (q_mid[:, 1:-1] / sysm.gamma)[..., None]
+        rhs += sysm._vol_gdt * q_mid[:, lo:hi]
+        shift = (q_mid[:, lo:hi] / sysm.gamma)[..., None]
     if s_mid is not None:
-        rhs += sysm.axial.volume[1:-1] * s_mid[:, 1:-1]
+        rhs += sysm.axial.volume[lo:hi] * s_mid[:, lo:hi]
     return BlockData(
         steps,
         p_ends=p_ends[..., None],
@@ -153,6 +186,8 @@ def coupled_data(
         rhs=rhs[..., None],
         grad=None if e_mid is None else e_mid[..., None],
         eta_shift=shift,
+        b_ends=None if b_ends is None else b_ends[..., None],
+        state_e=None if state_e is None else np.asarray(state_e, dtype=float).reshape(2, 1),
     )
 
 
@@ -201,8 +236,10 @@ def step_block(
     data: BlockData,
     n_coupled: int,
     keep: np.ndarray | None = None,
-    trace: tuple[np.ndarray, np.ndarray] | None = None,
-) -> tuple[np.ndarray, list[tuple[int, np.ndarray, np.ndarray]]]:
+    trace: tuple[np.ndarray, ...] | None = None,
+    states: np.ndarray | None = None,
+    report: list | None = None,
+) -> tuple[np.ndarray, list[tuple[int, np.ndarray, np.ndarray, np.ndarray | None]]]:
     """Advance m coupled and e heat-only systems by K Crank–Nicolson steps.
 
     Parameters
@@ -218,29 +255,36 @@ def step_block(
         m (0 when only heat-only systems are stepped).
     keep : ndarray of bool (K,), optional
         Levels i+1 whose state is returned (copies).
-    trace : (ndarray (K+1, N_z+1), ndarray (n_free, K+1, N_z)), optional
-        Buffers that receive system 0's η and velocity at every level 1..K (level 0 is the
-        caller's).
+    trace : (ndarray (K+1, N_z+1), ndarray (n_free, K+1, N_z)[, ndarray (K+1, 2)]), optional
+        Buffers that receive system 0's η, velocity (and end states) at every level 1..K
+        (level 0 is the caller's).
+    states : ndarray (2, m), optional
+        End states of the coupled systems (stateful ends only); updated in place.
+    report : list, optional
+        Receives per step (p^{n+1/2} (N_z+1, m), cell flows Q^{n+1/2} (N_z, m), outward
+        flows of the two ends (2, m)) — for energy and mass balances.
 
     Returns
     -------
     vel : ndarray
         The velocities at the last level [m/s].
-    kept : list of (int, ndarray, ndarray)
-        (level, η copy, velocity copy) for every kept level.
+    kept : list of (int, ndarray, ndarray, ndarray or None)
+        (level, η copy, velocity copy, end-state copy) for every kept level.
     """
     nz, m = sysm.axial.n_cells, n_coupled
     mnz = m * nz
     heat_op, heat_rhs = sysm.heat, sysm.heat_rhs
-    kept: list[tuple[int, np.ndarray, np.ndarray]] = []
+    kept: list[tuple[int, np.ndarray, np.ndarray, np.ndarray | None]] = []
     heat, grad_x, shift = data.heat, data.grad, data.eta_shift
 
     def done(i: int, vel: np.ndarray) -> None:
         if trace is not None:
             trace[0][i + 1] = eta[:, 0]
             trace[1][:, i + 1] = vel[:, :nz]
+            if len(trace) > 2 and states is not None:
+                trace[2][i + 1] = states[:, 0]
         if keep is not None and keep[i]:
-            kept.append((i + 1, eta.copy(order="F"), vel.copy(order="F")))
+            kept.append((i + 1, eta.copy(order="F"), vel.copy(order="F"), None if states is None else states.copy()))
 
     if m == 0:  # heat-only systems: (ρ/Δt M + μ/2 K) v^{n+1} = (ρ/Δt M − μ/2 K) v^n + f^{n+1/2}
         assert heat is not None
@@ -256,8 +300,20 @@ def step_block(
     vol_gdt = sysm._vol_gdt[:, None]
     inv_gamma, inv_2pir, inv_dz = 1.0 / sysm.gamma, sysm._inv_2pir, sysm._inv_dz
     solve_p = sysm.pressure_op.solve
+    lo, hi = sysm.lo, sysm.hi
+    dir_in, dir_out = lo == 1, hi == nz
+    # stateful ends: b += c x before the solve, x' = A x + B p_end + e after it
+    stateful = [
+        (side, row, coef)
+        for side, (row, coef) in enumerate(((0, sysm.state_coef[0]), (-1, sysm.state_coef[1])))
+        if coef is not None
+    ]
+    st_e = data.state_e if data.state_e is not None else np.zeros((2, m))
+    xs = states if states is not None else np.zeros((2, m))
+    # net cell inflow of the active nodes through a zero-padded copy of the cell flows
+    qpad = np.zeros((nz + 2, m)) if not (dir_in and dir_out) else None
     p = np.empty((nz + 1, m), order="F")
-    interior = eta[1:-1]
+    act = eta[lo:hi]
     for i in range(data.steps):
         hr = heat_rhs.matvec(vel)
         if heat is not None:
@@ -265,23 +321,87 @@ def step_block(
         # Q* = π(m + B A⁻¹ m)·v^n of every cell (see CoupledSystem), (N_z, m)
         qs = (qrow @ vel[:, :mnz]).reshape(m, nz).T
         new = heat_op.solve(hr)
-        # the interior pressures at t^{n+1/2}: one tridiagonal solve for all m systems
-        base = C * interior
+        # the active pressures at t^{n+1/2}: one tridiagonal solve for all m systems
+        base = C * act
         rhs = vol_gdt * base
-        rhs += (qs[:-1] - qs[1:]) * inv_2pir
+        if qpad is None:
+            rhs += (qs[:-1] - qs[1:]) * inv_2pir
+        else:
+            qpad[1:-1] = qs
+            rhs += (qpad[lo:hi] - qpad[lo + 1 : hi + 1]) * inv_2pir
         rhs += rhs_x[i]
-        p[1:-1] = solve_p(rhs)
-        p[0] = p_ends[i, 0]
-        p[-1] = p_ends[i, 1]
+        for side, row, coef in stateful:
+            rhs[row] += coef[2] * inv_2pir * xs[side]
+        p[lo:hi] = solve_p(rhs)
+        if dir_in:
+            p[0] = p_ends[i, 0]
+        if dir_out:
+            p[-1] = p_ends[i, 1]
         grad = (p[1:] - p[:-1]) * inv_dz
+        if report is not None:
+            report.append(_step_report(sysm, qs, grad, p, data, i, xs, stateful))
         if grad_x is not None:
             grad += grad_x[i]
         new[:, :mnz] -= np.multiply.outer(w, grad.ravel(order="F"))
-        interior += (p[1:-1] - base) * inv_gamma
+        act += (p[lo:hi] - base) * inv_gamma
         if shift is not None:
-            interior -= shift[i]
-        eta[0] = eta_ends[i, 0]
-        eta[-1] = eta_ends[i, 1]
+            act -= shift[i]
+        if dir_in:
+            eta[0] = eta_ends[i, 0]
+        if dir_out:
+            eta[-1] = eta_ends[i, 1]
+        for side, row, coef in stateful:
+            xs[side] = coef[0] * xs[side] + coef[1] * p[row] + st_e[side]
         vel = new
         done(i, vel)
     return vel, kept
+
+
+def _step_report(sysm: CoupledSystem, qs, grad_p, p, data: BlockData, i: int, states, stateful) -> tuple:
+    """(p, Q^{n+1/2} of the cells, outward end flows) of one step (before the state update)."""
+    q_cells = qs - sysm.S * grad_p
+    q_out = np.empty((2, p.shape[1]))
+    q_out[0] = -(1.5 * q_cells[0] - 0.5 * q_cells[1])
+    q_out[1] = 1.5 * q_cells[-1] - 0.5 * q_cells[-2]
+    for side, row in ((0, 0), (1, -1)):
+        y = sysm.flux_y[side]
+        if y is None:
+            continue
+        b = np.zeros(p.shape[1]) if data.b_ends is None else data.b_ends[i, side].copy()
+        for s_side, _, coef in stateful:
+            if s_side == side:
+                b += coef[2] * states[side]
+        q_out[side] = y * p[row] - b
+    return p.copy(), q_cells, q_out
+
+
+def step_sources(sysm: CoupledSystem, st, src) -> StepReport:
+    """One Crank–Nicolson step of one system given as :class:`StepSources` (the general,
+    step-by-step form of :func:`step_block`; ``st`` is updated in place)."""
+    eta_ends_new = sysm.boundary_eta(st.eta[[0, -1]], src)
+    p_ends = sysm.end_pressure(st.eta[[0, -1]], eta_ends_new, src)
+
+    def one(a):
+        return None if a is None else np.asarray(a)[None]
+
+    data = coupled_data(
+        sysm,
+        p_ends[None],
+        eta_ends_new[None],
+        q_mid=one(src.q_mid),
+        s_mid=one(src.s_mid),
+        e_mid=one(src.e_mid),
+        flux_mid=one(src.flux_mid),
+        b_ends=one(src.end_b),
+        state_e=src.state_e,
+    )
+    eta = np.asfortranarray(st.eta[:, None].copy())
+    states = st.ends[:, None].copy()
+    rep: list = []
+    vel, _ = step_block(sysm, eta, np.asfortranarray(st.vel), data, 1, states=states, report=rep)
+    st.eta[:] = eta[:, 0]
+    st.vel = vel
+    st.ends[:] = states[:, 0]
+    p, q_cells, q_out = rep[0]
+    st.p_last = p[:, 0].copy()
+    return StepReport(p_mid=p[:, 0], q_mid_cells=q_cells[:, 0], q_out=q_out[:, 0])

@@ -18,13 +18,12 @@ def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
     from ..config import config_from_dict
     from ..metrics import last_period
     from ..model import Simulation
-    from ..model.simulation import PROBE_COLUMNS
 
     cfg = config_from_dict(data, base.parent, base)
     res = Simulation(cfg.problem, cfg.numerics, cfg.options).run()
     sel = last_period(res.time_s, cfg.problem.period_s or cfg.numerics.duration_s)
     out = {}
-    for col in PROBE_COLUMNS:
+    for col in res.probes:
         if col == "time_s":
             continue
         x = res.probes[col][sel]

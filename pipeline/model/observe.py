@@ -1,0 +1,245 @@
+"""Observing the discrete solution: one time level in, the total fields or the probe row out.
+
+The total solution reported is
+
+    η = η⁰⁰ + η⁰¹,   p − p_ref = p⁰⁰ + p⁰¹,   v_z = v_z⁰⁰ + v_z⁰¹ + v_z¹⁰,   v_r = v_r¹⁰,
+
+with the terms of the corrections that are switched off left out.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .corrections import radial_velocity_nodes
+from .ends import WindkesselEnd
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .simulation import Simulation
+
+__all__ = ["Level", "PROBE_COLUMNS", "probe_columns", "observe", "observe_probes", "EndsAtLevel"]
+
+#: probe columns of every result, with their units in the name
+PROBE_COLUMNS = (
+    "time_s",
+    "eta_mid_m",
+    "diameter_mid_m",
+    "pressure_inlet_pa",
+    "pressure_mid_pa",
+    "pressure_outlet_pa",
+    "flow_inlet_m3_s",
+    "flow_mid_m3_s",
+    "flow_outlet_m3_s",
+    "vz_axis_mid_m_s",
+    "eta00_mid_m",
+    "eta01_mid_m",
+    "flow00_mid_m3_s",
+    "flow01_mid_m3_s",
+    "flow10_mid_m3_s",
+)
+#: extra columns, present when their condition stands at an end
+WINDKESSEL_COLUMN = "windkessel_pressure_pa"
+
+
+def probe_columns(sim: Simulation) -> tuple[str, ...]:
+    """The probe columns of a simulation: :data:`PROBE_COLUMNS`, and the Windkessel's
+    capacitor pressure P_c − p_ref [Pa] when the outlet has one."""
+    extra = (WINDKESSEL_COLUMN,) if isinstance(sim.problem.outlet, WindkesselEnd) else ()
+    return PROBE_COLUMNS + extra
+
+
+@dataclass
+class Level:
+    """The whole discrete solution at one time level k (the parts that are switched off are
+    None). Arrays are the solver's own at the current level, copies otherwise.
+
+    Attributes
+    ----------
+    k : int
+        Step index; t = k Δt [s].
+    ends : ndarray (2,)
+        The prescribed pressures P_0, P_L of Dirichlet ends [Pa] (0 at flux ends).
+    eta0 : ndarray (N_z+1,)
+        η⁰⁰ [m].
+    vel0 : ndarray (n_free, N_z)
+        v_z⁰⁰ at the free radial nodes of every cell [m/s].
+    eta1, vel1 : ndarray or None
+        η⁰¹ [m] and the lifted v⁰¹ − g [m/s] of the δ-correction.
+    v10 : ndarray (n_free, N_z) or None
+        v_z¹⁰ of the ε-correction [m/s].
+    g : ndarray (N_z,) or None
+        Wall value of v⁰¹ at the cells [m/s].
+    q : ndarray (N_z+1,) or None
+        Pressure-law offset of (5.4) at the nodes [Pa].
+    x0, x1 : ndarray (2,) or None
+        End states of the zeroth order and of the δ-correction (a Windkessel's capacitor
+        pressure [Pa]).
+    """
+
+    k: int
+    ends: np.ndarray
+    eta0: np.ndarray
+    vel0: np.ndarray
+    eta1: np.ndarray | None = None
+    vel1: np.ndarray | None = None
+    v10: np.ndarray | None = None
+    g: np.ndarray | None = None
+    q: np.ndarray | None = None
+    x0: np.ndarray | None = None
+    x1: np.ndarray | None = None
+
+    def copy(self) -> Level:
+        """A copy that owns its arrays."""
+
+        def cp(a):
+            return None if a is None else a.copy(order="K")
+
+        parts = (self.ends, self.eta0, self.vel0, self.eta1, self.vel1, self.v10, self.g, self.q, self.x0, self.x1)
+        return Level(self.k, *map(cp, parts))
+
+
+@dataclass
+class EndsAtLevel:
+    """Pressure [Pa], outward flow [m³/s] and ∂η/∂t [m/s] at the two end nodes (each (2,))."""
+
+    pressure: np.ndarray
+    q_out: np.ndarray
+    deta: np.ndarray
+
+
+def zeroth_ends(sim: Simulation, lv: Level, flow0: np.ndarray) -> EndsAtLevel:
+    """The zeroth order's end values at a level (flux ends solved from their law)."""
+    x = lv.x0 if lv.x0 is not None else np.zeros(2)
+    b0 = sim.level_offsets(lv.k, x, correction=False)
+    p, q, d = sim.system.end_levels(lv.eta0[[0, -1]][None], flow0[None], lv.ends[None], sim.level_y, b0[None])
+    return EndsAtLevel(p[0], q[0], d[0])
+
+
+def delta_ends(sim: Simulation, lv: Level, flow1: np.ndarray, z0: EndsAtLevel) -> EndsAtLevel:
+    """The δ-correction's end values at a level: p⁰¹ = 0 (or q with η⁰¹ = 0) at Dirichlet
+    ends; at flux ends the forcing-free law with the pressure offset q and the mass source
+    s = −η⁰⁰ ∂η⁰⁰/∂t / R of (5.3)."""
+    assert lv.eta1 is not None and lv.q is not None
+    R = sim.problem.vessel.radius_m
+    x = lv.x1 if lv.x1 is not None else np.zeros(2)
+    q_ends = lv.q[[0, -1]]
+    given = q_ends.copy() if sim.options.delta_boundary == "displacement" else np.zeros(2)
+    s_ends = -lv.eta0[[0, -1]] * z0.deta / R
+    b1 = sim.level_offsets(lv.k, x, correction=True)
+    p, q, d = sim.system.end_levels(
+        lv.eta1[[0, -1]][None], flow1[None], given[None], sim.level_y, b1[None], q_ends[None], s_ends[None]
+    )
+    return EndsAtLevel(p[0], q[0], d[0])
+
+
+def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
+    """The total solution at one level on the whole grid.
+
+    Returns a dict with ``eta`` and ``pressure`` (nodes), ``flow`` (cells), ``vz`` (all
+    radial nodes × cells), ``vr`` (all radial nodes × interior nodes) and the parts
+    ``eta00``, ``eta01``, ``flow00``, ``flow01``, ``flow10``.
+    """
+    sysm, R = sim.system, sim.problem.vessel.radius_m
+    flow0 = sysm.flow(lv.vel0)
+    e0 = zeroth_ends(sim, lv, flow0)
+    p0, _, deta0, _ = sysm.levels_diagnostics(lv.eta0[None], lv.vel0, e0.pressure[None])
+    vz = sim.radial.full(lv.vel0)
+    out = {
+        "eta00": lv.eta0,
+        "eta01": np.zeros_like(lv.eta0),
+        "pressure": p0[0].copy(),
+        "flow00": flow0,
+        "flow01": np.zeros_like(flow0),
+        "flow10": np.zeros_like(flow0),
+    }
+    out["vr"] = radial_velocity_nodes(sim.radial, sim.axial, vz, deta0[0])
+    if lv.eta1 is not None and lv.vel1 is not None and lv.g is not None and lv.q is not None:
+        lift = math.pi * R * R * lv.g
+        source = -lv.eta0 * np.concatenate([[0.0], deta0[0], [0.0]]) / R
+        deta1 = sysm.deta_dt(lv.vel1, extra_flux=lift, source=source)
+        flow1 = sysm.flow(lv.vel1) + lift
+        e1 = delta_ends(sim, lv, flow1, e0)
+        p1 = np.empty_like(lv.eta1)
+        p1[1:-1] = sysm.C * lv.eta1[1:-1] + sysm.D * deta1 + lv.q[1:-1]
+        p1[[0, -1]] = e1.pressure
+        out["eta01"] = lv.eta1
+        out["pressure"] += p1
+        out["flow01"] = flow1
+        vz = vz + sim.radial.full(lv.vel1, wall=0.0) + lv.g[None, :]
+    if lv.v10 is not None:
+        out["flow10"] = sysm.flow(lv.v10)
+        vz = vz + sim.radial.full(lv.v10)
+    out["eta"] = out["eta00"] + out["eta01"]
+    out["flow"] = out["flow00"] + out["flow01"] + out["flow10"]
+    out["vz"] = vz
+    return out
+
+
+def observe_probes(sim: Simulation, lv: Level) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    """The probe row (:func:`probe_columns`, by name) and the mid-tube profiles v_z(r),
+    v_r(r) at one level.
+
+    Only the two cells around z = L/2 are expanded to profiles, so this is cheap enough to
+    call at every output time. The flows at the ends are the boundary flows of flux ends
+    (exactly the prescribed Q at a flow end), extrapolated from the cells at Dirichlet ends;
+    the ε-correction's flow is extrapolated at both (5.6 has no end condition).
+    """
+    sysm, ax, rad = sim.system, sim.axial, sim.radial
+    j = ax.mid
+    R = sim.problem.vessel.radius_m
+    two = slice(j - 1, j + 1)
+    q00 = sysm.flow(lv.vel0)
+    e0 = zeroth_ends(sim, lv, q00)
+    vol_j = ax.volume[j]
+    deta0 = (q00[j - 1] - q00[j]) / (2 * math.pi * R * vol_j)
+    p = sysm.C * lv.eta0[j] + sysm.D * deta0
+    p_ends = e0.pressure.copy()
+    q_out = e0.q_out.copy()
+    vz = rad.full(lv.vel0[:, two])
+    vr = radial_velocity_nodes(rad, ax, vz, np.array([deta0]))[:, 0]
+    eta01 = 0.0
+    q01 = np.zeros_like(q00)
+    q10 = np.zeros_like(q00)
+    wk = 0.0 if lv.x0 is None else float(lv.x0[1])
+    if lv.eta1 is not None and lv.vel1 is not None and lv.g is not None and lv.q is not None:
+        q01 = sysm.flow(lv.vel1) + math.pi * R * R * lv.g
+        deta1 = (q01[j - 1] - q01[j]) / (2 * math.pi * R * vol_j) - lv.eta0[j] * deta0 / R
+        p += sysm.C * lv.eta1[j] + sysm.D * deta1 + lv.q[j]
+        eta01 = lv.eta1[j]
+        vz = vz + rad.full(lv.vel1[:, two]) + lv.g[None, two]
+        e1 = delta_ends(sim, lv, q01, e0)
+        p_ends += e1.pressure
+        q_out += e1.q_out
+        if lv.x1 is not None:
+            wk += float(lv.x1[1])
+    if lv.v10 is not None:
+        q10 = sysm.flow(lv.v10)
+        vz = vz + rad.full(lv.v10[:, two])
+        q_out[0] -= 1.5 * q10[0] - 0.5 * q10[1]
+        q_out[1] += 1.5 * q10[-1] - 0.5 * q10[-2]
+    flow = q00 + q01 + q10
+    eta = lv.eta0[j] + eta01
+    row = {
+        "time_s": lv.k * sim.dt,
+        "eta_mid_m": eta,
+        "diameter_mid_m": 2.0 * (R + eta),
+        "pressure_inlet_pa": p_ends[0],
+        "pressure_mid_pa": p,
+        "pressure_outlet_pa": p_ends[1],
+        "flow_inlet_m3_s": -q_out[0],
+        "flow_mid_m3_s": 0.5 * (flow[j - 1] + flow[j]),
+        "flow_outlet_m3_s": q_out[1],
+        "vz_axis_mid_m_s": 0.5 * (vz[0, 0] + vz[0, 1]),
+        "eta00_mid_m": lv.eta0[j],
+        "eta01_mid_m": eta01,
+        "flow00_mid_m3_s": 0.5 * (q00[j - 1] + q00[j]),
+        "flow01_mid_m3_s": 0.5 * (q01[j - 1] + q01[j]),
+        "flow10_mid_m3_s": 0.5 * (q10[j - 1] + q10[j]),
+    }
+    if isinstance(sim.problem.outlet, WindkesselEnd):
+        row[WINDKESSEL_COLUMN] = wk
+    return row, 0.5 * (vz[:, 0] + vz[:, 1]), vr

@@ -1,0 +1,253 @@
+"""The discrete periodic state: the fixed point of one period of the Crank–Nicolson scheme,
+solved harmonic by harmonic in the frequency domain on the same grid.
+
+For periodic forcing the step of :func:`~pipeline.model.stacked.step_block` is a linear map
+with periodic data, x^{n+1} = M x^n + d_n. Over a period of N steps the data are sums of
+harmonics d_n = Σ_k d̂_k z_k^n, z_k = exp(2πik/N), and so is the periodic orbit,
+x^n = Σ_k x̂_k z_k^n. Each harmonic solves the step's own equations with x^{n+1} → z x̂:
+
+    heat      (z H₁ − H₀) v̂ = −m (D p̂ + ĝ) + f̂                         (H₁, H₀: the radial CN matrices)
+    pressure  P p̂ = (vol/(γΔt)) C η̂ + div(Q̂*)/(2πR) + r̂ + c x̂/(2πR)  (active nodes; Q̂* = q·v̂)
+    wall      z η̂ = η̂ + (p̂ − C η̂)/γ − ŝ                                (active nodes)
+    ends      z x̂ = A x̂ + B p̂_end + ê                                    (stateful ends)
+
+with r̂, ĝ, ŝ, f̂ the transforms of the block data (:class:`~pipeline.model.stacked.BlockData`)
+of one period, as the schedule computes them. Eliminating v̂ (one complex radial solve for
+the scalar σ_z = q·(zH₁ − H₀)⁻¹m), η̂ and x̂ leaves one complex tridiagonal system in p̂ per
+harmonic. The result is the scheme's periodic solution, so one time-stepped period from it
+returns to it to round-off (``tests/test_periodic.py``).
+
+The zeroth order is solved first; its orbit over one period gives the data of the
+δ-correction (a linear system of the same form) and the load of the ε-correction (heat only),
+whose periodic states are solved the same way. Every system then starts on its orbit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .coupled import CoupledSystem
+from .stacked import BlockData
+
+__all__ = ["PeriodicSolve", "periodic_state", "periodic_heat_state", "thomas"]
+
+
+def thomas(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve tridiagonal systems, vectorised over leading axes.
+
+    Parameters
+    ----------
+    lower, diag, upper : ndarray (..., n−1), (..., n), (..., n−1)
+        Sub-, main and super-diagonal (complex allowed).
+    rhs : ndarray (..., n) or (..., n, m)
+        Right-hand sides (columns: several per system).
+    """
+    n = diag.shape[-1]
+    extra = rhs.ndim - diag.ndim
+    d = diag.astype(complex).copy()
+    b = rhs.astype(complex).copy()
+
+    def col(a):
+        return a[(...,) + (None,) * extra]
+
+    for i in range(1, n):
+        w = lower[..., i - 1] / d[..., i - 1]
+        d[..., i] -= w * upper[..., i - 1]
+        if extra:
+            b[..., i, :] -= col(w) * b[..., i - 1, :]
+        else:
+            b[..., i] -= w * b[..., i - 1]
+    x = np.empty_like(b)
+    if extra:
+        x[..., n - 1, :] = b[..., n - 1, :] / col(d[..., n - 1])
+        for i in range(n - 2, -1, -1):
+            x[..., i, :] = (b[..., i, :] - col(upper[..., i]) * x[..., i + 1, :]) / col(d[..., i])
+    else:
+        x[..., n - 1] = b[..., n - 1] / d[..., n - 1]
+        for i in range(n - 2, -1, -1):
+            x[..., i] = (b[..., i] - upper[..., i] * x[..., i + 1]) / d[..., i]
+    return x
+
+
+def _radial(sysm: CoupledSystem, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The diagonals of z H₁ − H₀ = (z−1)ρ/Δt M + (z+1)μ/2 K for every z (n_k, n_free)."""
+    rad = sysm.radial
+    md, mo = rad.mass
+    kd, ko = rad.stiff
+    a = (z[:, None] - 1.0) * sysm.rho / sysm.dt
+    b = (z[:, None] + 1.0) * 0.5 * sysm.mu
+    diag = a * md[None] + b * kd[None]
+    off = a * mo[None] + b * ko[None]
+    return off, diag, off
+
+
+def _harmonics(n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """k = 0..⌊N/2⌋ and z_k; the weights w_k with which their amplitudes sum to a real
+    level-0 value (1 for k = 0 and the Nyquist harmonic, 2·Re for the others)."""
+    k = np.arange(n_steps // 2 + 1)
+    w = np.full(k.size, 2.0)
+    w[0] = 1.0
+    if n_steps % 2 == 0:
+        w[-1] = 1.0
+    return np.exp(2j * np.pi * k / n_steps), w
+
+
+def _dft(a: np.ndarray | None, n_k: int) -> np.ndarray | None:
+    """Amplitudes of a periodic per-step series (axis 0 = step) at k = 0..n_k−1."""
+    if a is None:
+        return None
+    return np.fft.fft(a, axis=0)[:n_k] / a.shape[0]
+
+
+@dataclass
+class PeriodicSolve:
+    """The level-0 state of a periodic orbit of one coupled system.
+
+    Attributes
+    ----------
+    eta : ndarray (N_z+1,)  [m]
+    vel : ndarray (n_free, N_z)  [m/s]
+    ends : ndarray (2,)  end states [Pa]
+    """
+
+    eta: np.ndarray
+    vel: np.ndarray
+    ends: np.ndarray
+
+
+def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.ndarray]) -> PeriodicSolve:
+    """The periodic orbit's state at level 0 of one coupled system driven by one period of
+    block data (K = N steps, one system).
+
+    Parameters
+    ----------
+    sysm : CoupledSystem
+        The operator (Crank–Nicolson).
+    data : BlockData
+        The data of the N steps of one period, as :func:`~pipeline.model.stacked.coupled_data`
+        makes them (a periodic series: step N is step 0 again).
+    end_eta : ("levels", ndarray (N, 2)) or ("recurrence", ndarray (N, 2))
+        How the schedule gives η at Dirichlet end nodes: the values at levels 1..N
+        (``eta_ends`` data: an elastic wall, or η⁰¹ = 0), or the pressures that drive the
+        Crank–Nicolson recurrence η^{i+1} = η^i + (p_i − C η^i)/γ (a viscoelastic wall).
+    """
+    nz = sysm.axial.n_cells
+    N = data.steps
+    lo, hi = sysm.lo, sysm.hi
+    n_act = hi - lo
+    z, weight = _harmonics(N)
+    n_k = z.size
+    two_pi_r = 1.0 / sysm._inv_2pir
+    C, gamma = sysm.C, sysm.gamma
+    assert data.rhs is not None and data.p_ends is not None
+    r_hat = _dft(data.rhs[..., 0], n_k)
+    p_end_hat = _dft(data.p_ends[..., 0], n_k)
+    g_hat = _dft(None if data.grad is None else data.grad[..., 0], n_k)
+    s_hat = _dft(None if data.eta_shift is None else data.eta_shift[..., 0], n_k)
+    assert r_hat is not None and p_end_hat is not None
+    e_state = np.zeros(2) if data.state_e is None else data.state_e[:, 0]
+    # the radial elimination: w_z = (z H₁ − H₀)⁻¹ m and σ_z = q·w_z
+    lower, diag_r, upper = _radial(sysm, z)
+    m = sysm.radial.load
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_z = thomas(lower, diag_r, upper, np.broadcast_to(m, (n_k, m.size)))
+    sigma = w_z @ sysm._qstar_row
+    # the wall: η̂ = (p̂ − γ ŝ)/a_z on the active nodes, a_z = C + γ (z − 1)
+    a_z = C + gamma * (z - 1.0)
+    singular = np.abs(a_z) < 1e-12 * max(abs(C), abs(gamma))  # D = 0 at the Nyquist harmonic
+    a_safe = np.where(singular, 1.0, a_z)
+    # the tridiagonal in p̂ (active nodes), per harmonic
+    vol_gdt = sysm._vol_gdt
+    pm_diag = sysm.pressure_op.diag
+    coef_s = sigma / (two_pi_r * sysm.axial.dz)  # σ_z/(2πR Δz)
+    lap_diag = np.full(n_act, 2.0)
+    if lo == 0:
+        lap_diag[0] = 1.0
+    if hi == nz + 1:
+        lap_diag[-1] = 1.0
+    diag = pm_diag[None] - vol_gdt[None] * C / a_safe[:, None] + coef_s[:, None] * lap_diag[None]
+    off = np.broadcast_to(sysm.pressure_op.off[None] - coef_s[:, None], (n_k, n_act - 1))
+    rhs = r_hat.astype(complex).copy()
+    if g_hat is not None:  # −σ_z div(ĝ)/(2πR)
+        rhs -= sigma[:, None] * sysm.divergence_active(g_hat) / two_pi_r
+    if s_hat is not None:
+        rhs -= vol_gdt[None] * C * gamma * s_hat / a_safe[:, None]
+    # Dirichlet ends enter the Laplacian as neighbours
+    if lo == 1:
+        rhs[:, 0] += coef_s * p_end_hat[:, 0]
+    if hi == nz:
+        rhs[:, -1] += coef_s * p_end_hat[:, 1]
+    # stateful ends: x̂ = (B p̂_end + ê)/(z − A), ê only in the mean (e is constant)
+    e_hat = np.zeros((n_k, 2), dtype=complex)
+    e_hat[0] = e_state
+    for side, row in ((0, 0), (1, -1)):
+        coef = sysm.state_coef[side]
+        if coef is None:
+            continue
+        A, B, c = coef
+        diag[:, row] -= c * B / (two_pi_r * (z - A))
+        rhs[:, row] += c * e_hat[:, side] / (two_pi_r * (z - A))
+    p_act = thomas(off, diag, off, rhs)
+    eta_act = (p_act - (0.0 if s_hat is None else gamma * s_hat)) / a_safe[:, None]
+    for k in np.nonzero(singular)[0]:
+        # an elastic wall at the Nyquist harmonic (z = −1): the wall row gives p̂ = γ ŝ and
+        # the pressure row then gives η̂
+        p_k = np.zeros(n_act, dtype=complex) if s_hat is None else gamma * s_hat[k]
+        lhs = (pm_diag + coef_s[k] * lap_diag) * p_k
+        lhs[1:] += (sysm.pressure_op.off - coef_s[k]) * p_k[:-1]
+        lhs[:-1] += (sysm.pressure_op.off - coef_s[k]) * p_k[1:]
+        rest = rhs[k].copy()
+        if s_hat is not None:  # undo the wall's shift term, which assumed a_z ≠ 0
+            rest += vol_gdt * C * gamma * s_hat[k]
+        for side, row in ((0, 0), (1, -1)):
+            coef = sysm.state_coef[side]
+            if coef is not None:
+                A, B, c = coef
+                rest[row] += c * B * p_k[row] / (two_pi_r * (z[k] - A))
+        p_act[k] = p_k
+        eta_act[k] = (lhs - rest) / (vol_gdt * C)
+    # assemble p̂ at all nodes, η̂, x̂ and v̂, and sum the harmonics at level 0
+    p_hat = np.empty((n_k, nz + 1), dtype=complex)
+    p_hat[:, lo:hi] = p_act
+    if lo == 1:
+        p_hat[:, 0] = p_end_hat[:, 0]
+    if hi == nz:
+        p_hat[:, -1] = p_end_hat[:, 1]
+    eta_hat = np.empty_like(p_hat)
+    eta_hat[:, lo:hi] = eta_act
+    kind, values = end_eta
+    ends_hat = _dft(values, n_k)
+    assert ends_hat is not None
+    for side, node, dirichlet in ((0, 0, lo == 1), (1, -1, hi == nz)):
+        if not dirichlet:
+            continue
+        # levels: η at level i+1 is the data of step i, so η̂ = d̂/z; recurrence: η̂ = p̂/a_z
+        eta_hat[:, node] = ends_hat[:, side] / z if kind == "levels" else ends_hat[:, side] / a_z
+    x_hat = np.zeros((n_k, 2), dtype=complex)
+    for side, row in ((0, 0), (1, -1)):
+        coef = sysm.state_coef[side]
+        if coef is not None:
+            A, B, _ = coef
+            x_hat[:, side] = (B * p_hat[:, row] + e_hat[:, side]) / (z - A)
+    grad = np.diff(p_hat, axis=1) / sysm.axial.dz
+    if g_hat is not None:
+        grad = grad + g_hat
+    # v̂ = −w_z ⊗ Ĝ, summed over the harmonics with their weights (Re of the conjugate pairs)
+    vel = -np.einsum("k,kr,ke->re", weight, w_z, grad).real
+    eta = (weight[:, None] * eta_hat).sum(axis=0).real
+    ends = (weight[:, None] * x_hat).sum(axis=0).real
+    return PeriodicSolve(eta, np.asfortranarray(vel), ends)
+
+
+def periodic_heat_state(sysm: CoupledSystem, heat: np.ndarray) -> np.ndarray:
+    """The level-0 state of the periodic orbit of a heat-only system (the ε-correction (5.6))
+    driven by one period of loads ``heat`` (N, n_free, N_z) [Pa·m]: (z H₁ − H₀) v̂ = f̂."""
+    N = heat.shape[0]
+    z, weight = _harmonics(N)
+    f_hat = _dft(heat, z.size)
+    assert f_hat is not None
+    lower, diag_r, upper = _radial(sysm, z)
+    v_hat = thomas(lower, diag_r, upper, f_hat)
+    return np.asfortranarray(np.einsum("k,kre->re", weight, v_hat).real)

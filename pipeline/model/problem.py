@@ -1,0 +1,206 @@
+"""The inputs of a simulation: the physical problem, the numerics and the model options.
+
+All times are in seconds, pressures relative to the reference pressure p_ref [Pa].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .boundary import Waveform
+from .coupled import SCHEMES
+from .ends import EndCondition, PressureEnd, check_pair
+from .errors import ParameterError
+from .parameters import Fluid, Vessel
+
+__all__ = ["Problem", "Numerics", "ModelOptions", "CORRECTIONS", "DELTA_BOUNDARIES", "STARTS"]
+
+CORRECTIONS = ("delta", "epsilon")
+DELTA_BOUNDARIES = ("pressure", "displacement")
+STARTS = ("rest", "periodic")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Vessel, fluid and the two end conditions.
+
+    Parameters
+    ----------
+    vessel : Vessel
+    fluid : Fluid
+    inlet, outlet : EndCondition or Waveform
+        The conditions at z = 0 and z = L (:mod:`pipeline.model.ends`); a bare waveform is a
+        prescribed pressure p − p_ref [Pa], the paper's (3.5).
+    """
+
+    vessel: Vessel
+    fluid: Fluid
+    inlet: EndCondition | Waveform
+    outlet: EndCondition | Waveform
+
+    def __post_init__(self) -> None:
+        for side in ("inlet", "outlet"):
+            end = getattr(self, side)
+            if isinstance(end, Waveform):
+                object.__setattr__(self, side, PressureEnd(end, side))
+            elif not isinstance(end, EndCondition):
+                raise ParameterError(side, type(end).__name__, "an end condition or a pressure waveform")
+        check_pair(*self.ends)
+
+    @property
+    def ends(self) -> tuple[EndCondition, EndCondition]:
+        """(inlet, outlet) as end conditions."""
+        assert isinstance(self.inlet, EndCondition) and isinstance(self.outlet, EndCondition)
+        return self.inlet, self.outlet
+
+    @property
+    def period_s(self) -> float | None:
+        """The longest period among the periodic forcings [s], or None."""
+        periods = [e.period_s for e in self.ends if e.period_s]
+        return max(periods) if periods else None
+
+    @property
+    def periodic(self) -> bool:
+        """Whether every forcing is periodic with one common period (constants count as any)."""
+        p = self.period_s
+        if p is None:
+            return False
+        for e in self.ends:
+            q = e.period_s
+            if q is not None and abs(p / q - round(p / q)) > 1e-9:
+                return False
+        return True
+
+    @property
+    def max_frequency_hz(self) -> float:
+        """Highest significant frequency of the forcings [Hz]."""
+        out = 0.0
+        for e in self.ends:
+            f, a = e.spectrum()
+            if len(a) and max(a) > 0:
+                out = max(out, float(f[[i for i, x in enumerate(a) if x > 1e-3 * max(a)][-1]]))
+        return out or 1.0 / (self.period_s or 1.0)
+
+    @property
+    def pressure_scale_pa(self) -> float:
+        """𝒫 of (3.22): the largest end-pressure magnitude [Pa], estimated before the run.
+
+        A prescribed pressure gives it directly; a flow into a resistance or Windkessel gives
+        max|Q|·(R + R2 or R1 + R2) + |P_v| (the steady response, an estimate)."""
+        known = [s for s in (e.pressure_scale_pa() for e in self.ends) if s is not None]
+        flows = [s for s in (e.flow_scale_m3_s() for e in self.ends) if s is not None]
+        out = self.ends[1]
+        z0 = out.impedance(0.0)
+        if flows and z0 is not None:
+            known.append(max(flows) * abs(z0) + abs(out.mean_offset_pa()))
+        return max(known) if known else 0.0
+
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Resolution and output times. All times in seconds.
+
+    Attributes
+    ----------
+    duration_s : float
+        Simulated time [s] (the upper bound when ``periodic_tolerance`` is set).
+    axial_cells : int
+        Cells along z (even).
+    radial_nodes : int
+        Radial nodes including r = 0 and r = R.
+    time_step_s : float
+        Δt [s]; must divide the duration and the output interval.
+    output_interval_s : float
+        Interval of probes and mid-tube profiles [s] (a multiple of Δt).
+    field_interval_s : float
+        Interval of full (r, z) fields [s] (a multiple of Δt).
+    field_start_s : float
+        First time at which fields are kept [s] (counted back from the end of the run when
+        the run stops early on ``periodic_tolerance``: fields cover its last cycle).
+    start : str
+        "rest" (3.8) or "periodic": the discrete periodic state of the zeroth-order problem
+        and of the corrections' linear systems (:mod:`pipeline.model.periodic`).
+    periodic_tolerance : float or None
+        Stop at the end of the first whole cycle whose change from the previous one (η, p,
+        Q at mid-tube, each relative to its range over the cycle) is below this [-].
+    """
+
+    duration_s: float
+    axial_cells: int
+    radial_nodes: int
+    time_step_s: float
+    output_interval_s: float
+    field_interval_s: float
+    field_start_s: float
+    start: str = "rest"
+    periodic_tolerance: float | None = None
+
+    def steps(self, interval_s: float, name: str) -> int:
+        """Number of time steps in ``interval_s``; raise if it is not a whole number."""
+        k = interval_s / self.time_step_s
+        if k < 1 - 1e-9 or abs(k - round(k)) > 1e-6 * max(1.0, k):
+            raise ParameterError(name, interval_s, f"a whole multiple of time_step_s = {self.time_step_s} s")
+        return int(round(k))
+
+    def validate(self) -> None:
+        """Check the numbers fit together; raise :class:`ParameterError` if not."""
+        for name in ("duration_s", "time_step_s", "output_interval_s", "field_interval_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(name, v, "a time > 0 s")
+        if not (isinstance(self.field_start_s, (int, float)) and 0 <= self.field_start_s <= self.duration_s):
+            raise ParameterError("field_start_s", self.field_start_s, f"a time in [0, {self.duration_s}] s")
+        if not (isinstance(self.axial_cells, int) and self.axial_cells >= 2 and self.axial_cells % 2 == 0):
+            raise ParameterError("axial_elements", self.axial_cells, "an even integer >= 2")
+        if not (isinstance(self.radial_nodes, int) and self.radial_nodes >= 3):
+            raise ParameterError("radial_nodes", self.radial_nodes, "an integer >= 3")
+        if self.output_interval_s > self.duration_s * (1 + 1e-12):
+            raise ParameterError(
+                "output_interval_s", self.output_interval_s, f"at most duration_s = {self.duration_s} s"
+            )
+        if self.start not in STARTS:
+            raise ParameterError("start", self.start, f"one of {list(STARTS)}")
+        tol = self.periodic_tolerance
+        if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
+            raise ParameterError("periodic_tolerance", tol, "a relative change in (0, 1)")
+        self.steps(self.duration_s, "duration_s")
+        self.steps(self.output_interval_s, "output_interval_s")
+        self.steps(self.field_interval_s, "field_interval_s")
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Which parts of the model run, and how.
+
+    Attributes
+    ----------
+    corrections : tuple of str
+        Subset of ("delta", "epsilon"); () is the zeroth-order problem alone.
+    scheme : str
+        "second-order" (Crank–Nicolson, default) or "douglas-rachford" (§6, first order).
+    delta_boundary : str
+        End condition of the δ-correction at a prescribed-pressure end: "pressure"
+        (p⁰¹ = 0, default) or "displacement" (η⁰¹ = 0, as (5.3) prints it). Flux ends
+        (flow, resistance, Windkessel) give the δ-correction their own law without forcing.
+
+    The wall law's prestress term is a property of the vessel
+    (:attr:`~pipeline.model.parameters.Vessel.prestress_term`), set by ``[model]
+    prestress_term`` in a configuration.
+    """
+
+    corrections: tuple[str, ...] = CORRECTIONS
+    scheme: str = "second-order"
+    delta_boundary: str = "pressure"
+
+    def __post_init__(self) -> None:
+        for c in self.corrections:
+            if c not in CORRECTIONS:
+                raise ParameterError("corrections", c, f"a subset of {list(CORRECTIONS)}")
+        if len(set(self.corrections)) != len(self.corrections):
+            raise ParameterError("corrections", list(self.corrections), "each correction at most once")
+        if self.scheme not in SCHEMES:
+            raise ParameterError("scheme", self.scheme, f"one of {list(SCHEMES)}")
+        if self.delta_boundary not in DELTA_BOUNDARIES:
+            raise ParameterError("delta_boundary", self.delta_boundary, f"one of {list(DELTA_BOUNDARIES)}")

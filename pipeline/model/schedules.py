@@ -1,0 +1,260 @@
+"""How a simulation's steps are scheduled: one step at a time, or Crank–Nicolson in blocks.
+
+Both yield :class:`~pipeline.model.observe.Level` objects at the kept steps and leave the
+simulation's states at the last level. The schedule is a matter of speed, not of the scheme:
+``tests/test_stacked.py`` shows the two equal to round-off.
+
+* :func:`advance_per_step` — every system one step at a time through
+  :meth:`CoupledSystem.step`, the δ data computed at every level from the current
+  zeroth-order state (Douglas–Rachford, and the reference of the blocked path).
+* :func:`advance_blocks` — Crank–Nicolson in blocks of up to ``sim.block_steps`` steps, the
+  corrections one block behind the zeroth order and stacked with it in the same solves
+  (:mod:`pipeline.model.stacked`); their data are computed for a whole block at once from
+  the zeroth-order levels of that block.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .corrections import convective_source, delta_inputs, delta_sources
+from .coupled import StepSources
+from .observe import Level
+from .stacked import BlockData, coupled_data, pressure_end_displacement, step_block
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .simulation import Simulation
+
+__all__ = ["advance_per_step", "advance_blocks", "zeroth_block", "corrections_block", "step_systems"]
+
+
+def advance_per_step(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
+    """Every system one step at a time (module docstring)."""
+    sysm, dt = sim.system, sim.dt
+    R = sim.problem.vessel.radius_m
+    rho = sim.problem.fluid.density_kg_m3
+    cn = sim.options.scheme == "second-order"
+    zeros = np.zeros(2)
+    e0, e1 = sim.state_forcing(False), sim.state_forcing(True)
+    # boundary values and kept steps are evaluated for chunks of steps at once
+    chunk, ends, offs0, offs1, mask, base = 0, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), None, 0
+    for step in range(n_steps):
+        if step == chunk:
+            ks = sim.n + np.arange(min(4096, n_steps - step) + 1)
+            ends, mask = sim.boundary(ks), None if keep is None else keep(ks[1:])
+            offs0, offs1 = sim.step_offsets(ks, False), sim.step_offsets(ks, True)
+            chunk, base = step + len(ks) - 1, step
+        i = step - base
+        b_old, b_new = ends[i], ends[i + 1]
+        gq_old = sim.delta_gq() if sim.delta else None
+        f_old = sim.convective_load() if sim.epsilon else None
+        eta0_old = sim.state0.eta.copy() if sim.delta else None
+        sysm.step(
+            sim.state0,
+            StepSources(end_new=b_new, end_mid=0.5 * (b_old + b_new), end_b=offs0[i], state_e=e0),
+        )
+        sim.n += 1
+        sim.forget_current(b_new)
+        if sim.delta:
+            assert gq_old is not None and eta0_old is not None
+            g_new, q_new = sim.delta_gq()
+            src = delta_sources(
+                np.stack([gq_old[0], g_new]),
+                np.stack([gq_old[1], q_new]),
+                np.stack([eta0_old, sim.state0.eta]),
+                R,
+                rho,
+                dt,
+                midpoint=cn,
+            )
+            sources = {key: val[0] for key, val in src.items()}
+            sysm.step(
+                sim.state1,
+                StepSources(
+                    end_new=zeros,
+                    end_mid=zeros,
+                    end_kind=sim.options.delta_boundary,
+                    end_b=offs1[i],
+                    state_e=e1,
+                    **sources,
+                ),
+            )
+        if sim.epsilon:
+            f_new = sim.convective_load()
+            rhs = sysm.heat_rhs.matvec(sim.v10)
+            rhs += 0.5 * (f_old + f_new) if cn else f_new
+            sim.v10 = sysm.heat.solve(np.asfortranarray(rhs))
+        if mask is not None and mask[i]:
+            yield sim.current().copy()
+
+
+def advance_blocks(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
+    """Crank–Nicolson in blocks, the corrections one block behind (module docstring)."""
+    end = sim.n + n_steps
+    corrected = sim.delta or sim.epsilon
+    pending: _Pending | None = None
+    while sim.n < end or pending is not None:
+        if sim.n >= end:  # the last block of the corrections, alone
+            assert pending is not None
+            yield from pending.levels(sim, step_systems(sim, pending.data, False, True, pending.mask))
+            pending = None
+            continue
+        steps = min(sim.block_steps, end - sim.n)
+        ks = sim.n + np.arange(steps + 1)
+        data, b, _ = zeroth_block(sim, ks)
+        mask = None if keep is None else keep(ks[1:])
+        if not corrected:
+            kept0 = step_systems(sim, data, True, False, mask)
+            sim.n += steps
+            for i, e, v, x in kept0:
+                yield Level(int(ks[i]), b[i], e[:, 0], v, x0=None if x is None else x[:, 0])
+            continue
+        nz, nf = sim.axial.n_cells, sim.radial.n_free
+        trace = (np.empty((steps + 1, nz + 1)), np.empty((nf, steps + 1, nz)), np.empty((steps + 1, 2)))
+        trace[0][0], trace[1][:, 0], trace[2][0] = sim.state0.eta, sim.state0.vel, sim.state0.ends
+        if pending is None:
+            step_systems(sim, data, True, False, trace=trace)
+        else:
+            # only the last zeroth-order block can be shorter than the pending one
+            both = data.stacked_with(pending.data.part(0, steps))
+            pmask = pending.mask
+            kept = step_systems(sim, both, True, True, None if pmask is None else pmask[:steps], trace)
+            if steps < pending.data.steps:
+                rest = pending.data.part(steps, pending.data.steps)
+                more = step_systems(sim, rest, False, True, None if pmask is None else pmask[steps:])
+                kept += [(i + steps, e, v, x) for i, e, v, x in more]
+            yield from pending.levels(sim, kept)
+        sim.n += steps
+        pending = _corrections_data(sim, ks, b, mask, trace)
+    sim.forget_current(None)
+
+
+def step_systems(sim: Simulation, data: BlockData, zeroth: bool, corrections: bool, keep=None, trace=None) -> list:
+    """:func:`step_block` on the current states of the chosen systems (in the order
+    zeroth, δ, ε), writing the results back."""
+    nz = sim.axial.n_cells
+    coupled = ([sim.state0] if zeroth else []) + ([sim.state1] if corrections and sim.delta else [])
+    vels = [st.vel for st in coupled] + ([sim.v10] if corrections and sim.epsilon else [])
+    if coupled:
+        eta = np.asfortranarray(np.stack([st.eta for st in coupled], axis=1))
+        states = np.stack([st.ends for st in coupled], axis=1)
+    else:
+        eta = np.empty((nz + 1, 0), order="F")
+        states = np.zeros((2, 0))
+    vel = vels[0] if len(vels) == 1 else np.asfortranarray(np.hstack(vels))
+    vel, kept = step_block(sim.system, eta, vel, data, len(coupled), keep, trace, states)
+    for c, st in enumerate(coupled):
+        st.eta[:] = eta[:, c]
+        st.vel = vel[:, c * nz : (c + 1) * nz]
+        st.ends[:] = states[:, c]
+    if corrections and sim.epsilon:
+        sim.v10 = vel[:, -nz:]
+    return kept
+
+
+def corrections_block(sim: Simulation, ks, b, trace) -> tuple[BlockData, np.ndarray | None, np.ndarray | None, tuple]:
+    """The data of both corrections for the steps between the zeroth-order levels ``trace``
+    (η, velocity and end states at the levels ``ks``; Dirichlet pressures ``b``).
+
+    Returns the block data, the δ data g and q at the levels (None without the δ-correction)
+    and how the δ-correction's Dirichlet end displacements are given, for
+    :func:`pipeline.model.periodic.periodic_state`: ("levels", η at levels 1..K) or
+    ("recurrence", the pressures driving the Crank–Nicolson end recurrence).
+    """
+    sysm = sim.system
+    R, rho = sim.problem.vessel.radius_m, sim.problem.fluid.density_kg_m3
+    steps = len(ks) - 1
+    trace_eta, trace_vel, trace_x = trace
+    vel2d = trace_vel.reshape(trace_vel.shape[0], -1)
+    data = BlockData(steps)
+    g = q = None
+    end_eta: tuple = ("levels", np.zeros((steps, 2)))
+    if sim.delta:
+        ends_p = sim.level_end_pressures(ks, trace_eta, vel2d, trace_x, b)
+        p, grad, _, _ = sysm.levels_diagnostics(trace_eta, vel2d, ends_p)
+        g, q = delta_inputs(sysm, trace_eta, vel2d, p, grad)
+        src = delta_sources(g, q, trace_eta, R, rho, sim.dt, midpoint=True)
+        q_new = src.pop("q_new")
+        if sim.options.delta_boundary == "pressure":  # p⁰¹ = 0: C η + D η' = −q at the ends
+            p_ends = np.zeros((steps, 2))
+            eta_ends = pressure_end_displacement(
+                sysm, sim.state1.eta[[0, -1]], -q_new[:, [0, -1]], -src["q_mid"][:, [0, -1]]
+            )
+            # the shift q/γ of the active rows is here the drive itself: the recurrence is
+            # driven by p⁰¹ − q = −q
+            end_eta = ("levels", eta_ends) if sysm.D == 0.0 else ("recurrence", -src["q_mid"][:, [0, -1]])
+        else:  # η⁰¹ = 0, so p⁰¹ = q there
+            p_ends, eta_ends = src["q_mid"][:, [0, -1]], np.zeros((steps, 2))
+            end_eta = ("levels", eta_ends)
+        offs = sim.step_offsets(ks, True) if sysm.has_flux_ends else None
+        data = coupled_data(sysm, p_ends, eta_ends, **src, b_ends=offs, state_e=sim.state_forcing(True))
+    if sim.epsilon:
+        f = convective_source(sim.radial, sim.axial, sim.radial.full(trace_vel), rho)
+        data.heat = np.ascontiguousarray(np.moveaxis(0.5 * (f[:, :-1] + f[:, 1:]), 1, 0))
+    return data, g, q, end_eta
+
+
+def _corrections_data(sim: Simulation, ks, b, mask, trace) -> _Pending:
+    """The pending corrections of the block whose zeroth-order levels are ``trace`` (the
+    corrections are at the block's first level)."""
+    data, g, q, _ = corrections_block(sim, ks, b, trace)
+    if g is not None and q is not None:
+        sim.remember_delta(g[-1], q[-1])
+    return _Pending(ks, b, trace[0], trace[1], trace[2], g, q, data, mask)
+
+
+def zeroth_block(sim: Simulation, ks) -> tuple[BlockData, np.ndarray, tuple]:
+    """The zeroth order's data for the steps between the levels ``ks`` from its current
+    state, the Dirichlet pressures at the levels, and how its Dirichlet end displacements are
+    given (see :func:`corrections_block`)."""
+    sysm = sim.system
+    b = sim.boundary(ks)
+    b_mid = 0.5 * (b[:-1] + b[1:])
+    eta_ends = pressure_end_displacement(sysm, sim.state0.eta[[0, -1]], b[1:], b_mid)
+    data = coupled_data(
+        sysm,
+        b_mid,
+        eta_ends,
+        b_ends=sim.step_offsets(ks, False) if sysm.has_flux_ends else None,
+        state_e=sim.state_forcing(False),
+    )
+    end_eta = ("levels", eta_ends) if sysm.D == 0.0 else ("recurrence", b_mid)
+    return data, b, end_eta
+
+
+@dataclass
+class _Pending:
+    """A block whose zeroth order is done and whose corrections are still to step."""
+
+    ks: np.ndarray
+    ends: np.ndarray
+    eta0: np.ndarray
+    vel0: np.ndarray
+    x0: np.ndarray
+    g: np.ndarray | None
+    q: np.ndarray | None
+    data: BlockData
+    mask: np.ndarray | None
+
+    def levels(self, sim: Simulation, kept: list) -> Iterator[Level]:
+        """The kept levels of this block: its zeroth order joined with the corrections."""
+        nz = sim.axial.n_cells
+        for i, e, v, x in kept:
+            off = v.shape[1] - nz * (int(sim.delta) + int(sim.epsilon))
+            yield Level(
+                int(self.ks[i]),
+                self.ends[i],
+                self.eta0[i],
+                self.vel0[:, i],
+                e[:, -1] if sim.delta else None,
+                v[:, off : off + nz] if sim.delta else None,
+                v[:, -nz:] if sim.epsilon else None,
+                None if self.g is None else self.g[i],
+                None if self.q is None else self.q[i],
+                self.x0[i],
+                x[:, -1] if sim.delta and x is not None and x.shape[1] else None,
+            )
