@@ -28,6 +28,8 @@ def _simulate(config: Path, out: Path, quiet: bool) -> Path:
     finally:
         bar.close()
     write_result(result, cfg, out)
+    for w in result.warnings:
+        print(f"pipeline simulate: warning: {config}: {w}", file=sys.stderr)
     if not quiet:
         print(
             f"{config}: {result.steps} steps ({cfg.numerics.axial_cells} x {cfg.numerics.radial_nodes} grid, "
@@ -68,6 +70,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
+    undeclared: list[str] = []
     with BackgroundRecorder() as recorder:
         for exp in exps:
             bar = Progress(f"run {exp.name}")
@@ -77,9 +80,16 @@ def cmd_run(args: argparse.Namespace) -> int:
                 bar.close()
             folder = Path(args.runs) / exp.name
             recorder.submit(folder)
+            undeclared += [m["id"] for m in run.metrics if not m["as_declared"]]
             if not args.quiet:
                 n_fail = sum(m["passed"] is False for m in run.metrics)
-                print(f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold -> {folder}")
+                n_gap = sum(m["passed"] is False and bool(m["known_gap"]) for m in run.metrics)
+                print(
+                    f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold ({n_gap} known gaps) -> {folder}"
+                )
+            for res in run.results.values():
+                for w in res.warnings:
+                    print(f"pipeline run: warning: {exp.name}: {w}", file=sys.stderr)
         out = _report(Path(args.runs), [e.name for e in exps]) if not args.names else None
         for folder, timing, waited in recorder.finish():
             parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s")}
@@ -88,6 +98,13 @@ def cmd_run(args: argparse.Namespace) -> int:
                 print(f"{folder.name}: recording.rrd, recording.mcap -> {folder}")
     if out is not None and not args.quiet:
         print(f"report -> {out / 'index.html'}")
+    if undeclared:
+        print(
+            f"pipeline run: {len(undeclared)} verdict(s) differ from what the experiment files declare: "
+            + ", ".join(undeclared),
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -133,22 +150,29 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    """Exit 1 and list every metric over its threshold."""
+    """List every metric over its threshold; exit 1 when a verdict differs from what its
+    experiment file declares (a declared known gap is listed, and does not fail)."""
     from .validation import check_metrics
 
     exps = _experiments(Path(args.root), args.names)
-    failed = 0
+    failed = undeclared = 0
     for exp in exps:
         for m in check_metrics(Path(args.runs) / exp.name):
-            failed += 1
+            if m["passed"] is False:
+                failed += 1
+            gap = " (known gap: " + m["known_gap"] + ")" if m.get("known_gap") else ""
+            if not m.get("as_declared", m["passed"] is not False):
+                undeclared += 1
+                gap = " (NOT AS DECLARED)" if m["passed"] is False else " (passes, but is declared a known gap)"
+            verdict = "FAIL" if m["passed"] is False else "PASS"
             print(
-                f"FAIL {exp.name} {m['id']}: value {m['value']:.6g} {m['unit']}, {m['compare']} score "
-                f"{m['score']} against threshold {m['threshold']} {m['threshold_unit']}"
+                f"{verdict} {exp.name} {m['id']} [{m.get('role', '?')}]: value {m['value']:.6g} {m['unit']}, "
+                f"{m['compare']} score {m['score']} against threshold {m['threshold']} {m['threshold_unit']}{gap}"
             )
-    if failed:
-        print(f"{failed} metric(s) over threshold")
+    if undeclared:
+        print(f"{undeclared} verdict(s) differ from what the experiment files declare; {failed} over threshold")
         return 1
-    print(f"all metrics of {len(exps)} experiment(s) within their thresholds")
+    print(f"{failed} metric(s) over threshold, all as declared (known gaps), in {len(exps)} experiment(s)")
     return 0
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import MISSING, ConfigError, read_toml
 from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterError, Problem, TablePressure, Vessel
-from .model.boundary import Waveform
+from .model.boundary import DelayedWaveform, Waveform
 from .model.ends import END_CONDITIONS, EndCondition
 from .model.problem import STARTS
 from .model.resolution import default_numerics
@@ -50,7 +50,7 @@ _NUMERICS_KEYS = {
     "start": "start",
     "periodic_tolerance": "periodic_tolerance",
 }
-_MODEL_KEYS = {"corrections", "scheme", "delta_boundary", "prestress_term"}
+_MODEL_KEYS = {"corrections", "scheme", "delta_boundary", "prestress_term", "pressure_law"}
 SECTIONS = ("vessel", "fluid", "inlet", "outlet", "model", "numerics")
 
 
@@ -164,7 +164,7 @@ def _waveform(file, base_dir: Path, section: str, table: dict, cls) -> EndSpec:
     suffix = cls.value_suffix
     kind = table.get("kind", MISSING)
     if kind == "fourier":
-        keys = {"condition", "kind", "frequency_hz", f"mean_{suffix}", f"cos_{suffix}", f"sin_{suffix}"}
+        keys = {"condition", "kind", "frequency_hz", f"mean_{suffix}", f"cos_{suffix}", f"sin_{suffix}", "delay_s"}
         _check_keys(file, section, table, keys)
         if "frequency_hz" not in table:
             raise ConfigError(file, f"[{section}] frequency_hz", MISSING, "a frequency > 0 Hz")
@@ -184,6 +184,11 @@ def _waveform(file, base_dir: Path, section: str, table: dict, cls) -> EndSpec:
         except ParameterError as exc:
             name = exc.name.replace("_pa", f"_{suffix}")
             raise ConfigError(file, f"[{section}] {name}", exc.value, exc.expected) from None
+        if "delay_s" in table:
+            delay = _num(file, section, "delay_s", table["delay_s"], "a delay >= 0 s")
+            if delay < 0:
+                raise ConfigError(file, f"[{section}] delay_s", delay, "a delay >= 0 s")
+            return EndSpec(cls(DelayedWaveform(wf, delay), section), "fourier")
         return EndSpec(cls(wf, section), "fourier")
     if kind == "table":
         _check_keys(file, section, table, {"condition", "kind", "file", "periodic"})
@@ -236,6 +241,9 @@ def end_sections(spec: EndSpec, table_name: str | None) -> dict[str, Any]:
         out.update({f.name: float(getattr(end, f.name)) for f in fields(end) if f.name != "side"})  # type: ignore[arg-type]
         return out
     suffix = type(end).value_suffix  # type: ignore[attr-defined]
+    delay = None
+    if isinstance(w, DelayedWaveform):
+        delay, w = w.delay_s, w.base
     if isinstance(w, FourierPressure):
         out.update(
             {
@@ -246,6 +254,8 @@ def end_sections(spec: EndSpec, table_name: str | None) -> dict[str, Any]:
                 f"sin_{suffix}": [float(x) for x in w.sin_pa],
             }
         )
+        if delay is not None:
+            out["delay_s"] = float(delay)
     else:
         assert isinstance(w, TablePressure)
         out.update({"kind": "table", "file": table_name or str(spec.file), "periodic": bool(w.periodic)})
@@ -310,6 +320,7 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
             corrections=tuple(corr),
             scheme=mt.get("scheme", "second-order"),
             delta_boundary=mt.get("delta_boundary", "pressure"),
+            pressure_law=mt.get("pressure_law", "deformed"),
         )
     except ParameterError as exc:
         raise ConfigError(file, f"[model] {exc.name}", exc.value, exc.expected) from None
@@ -402,6 +413,7 @@ def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None 
         "corrections": list(opt.corrections),
         "scheme": opt.scheme,
         "delta_boundary": opt.delta_boundary,
+        "pressure_law": opt.pressure_law,
         "prestress_term": bool(pr.vessel.prestress_term),
     }
     secs["numerics"] = {

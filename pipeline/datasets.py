@@ -16,9 +16,10 @@ Manifest::
     [files.columns.<name>]       # one table per CSV column
     quantity = "..."
     unit = "Pa" | "row"          # "row": the row's own `unit` column gives it
-    kind = "measured" | "reported" | "digitised" | "reconstructed" | "row"
+    kind = "measured" | "reported" | "digitised" | "reconstructed" | "simulated" | "row"
     source = "..."               # table / figure / page (or "row": a `source` column)
-    recipe = "..."               # required when kind = "reconstructed"
+    recipe = "..."               # required when kind = "reconstructed" (how it was made)
+    model = "..."                # required when kind = "simulated": the other model, named
 
 Two layouts: *facts* files (columns ``quantity, value, unit, kind, uncertainty, source``,
 one reported number per row, ``note`` optional) and *series* files (one quantity per column,
@@ -41,7 +42,9 @@ from .units import UNITS, to_si
 __all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS"]
 
 DATASETS_DIR = Path(__file__).resolve().parent.parent / "datasets"
-KINDS = ("measured", "reported", "digitised", "reconstructed")
+#: the kinds of data: measured, printed in a paper, read off a figure, built by a recipe, or
+#: computed by another model (a benchmark's reference solution)
+KINDS = ("measured", "reported", "digitised", "reconstructed", "simulated")
 FACT_COLUMNS = ("quantity", "value", "unit", "kind", "uncertainty", "source")
 
 
@@ -62,6 +65,8 @@ class Dataset:
         SHA-256 of every file, as verified.
     series_kinds : dict of str -> dict of str -> str
         For every series file, the kind of each (canonical) column.
+    series_models : dict of str -> dict of str -> str
+        For every series file, the model that computed each simulated column.
     """
 
     name: str
@@ -72,6 +77,7 @@ class Dataset:
     series: dict[str, pd.DataFrame] = field(default_factory=dict)
     checksums: dict[str, str] = field(default_factory=dict)
     series_kinds: dict[str, dict[str, str]] = field(default_factory=dict)
+    series_models: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def fact(self, quantity: str) -> float:
         """The SI value of a reported quantity; :class:`ConfigError` if absent."""
@@ -145,7 +151,7 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
     for key in ("name", "citation", "description"):
         if not isinstance(head.get(key), str) or not head.get(key):
             raise ConfigError(manifest, f"[dataset] {key}", head.get(key, MISSING), "a non-empty string")
-    facts, series, sums, kinds = [], {}, {}, {}
+    facts, series, sums, kinds, models = [], {}, {}, {}, {}
     files = data.get("files", [])
     if not files:
         raise ConfigError(manifest, "[[files]]", MISSING, "at least one file")
@@ -183,6 +189,8 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
             _kind(manifest, f"{fld}.kind", meta["kind"])
             if meta["kind"] == "reconstructed" and not meta.get("recipe"):
                 raise ConfigError(manifest, f"{fld}.recipe", MISSING, "the recipe of a reconstructed column")
+            if meta["kind"] == "simulated" and not meta.get("model"):
+                raise ConfigError(manifest, f"{fld}.model", MISSING, "the model that computed a simulated column")
         if set(FACT_COLUMNS) <= set(frame.columns):
             f = _facts(path, frame)
             f["file"] = rel
@@ -198,9 +206,10 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
                 renamed[meta.get("canonical", col)] = frame[col].astype(float) * factor
             series[rel] = pd.DataFrame(renamed)
             kinds[rel] = {meta.get("canonical", col): meta["kind"] for col, meta in cols.items()}
+            models[rel] = {meta.get("canonical", col): meta["model"] for col, meta in cols.items() if "model" in meta}
     all_facts = pd.concat(facts, ignore_index=True) if facts else pd.DataFrame(columns=[*FACT_COLUMNS, "note", "file"])
     return Dataset(
-        head["name"], head["citation"], head.get("doi", ""), head["description"], all_facts, series, sums, kinds
+        head["name"], head["citation"], head.get("doi", ""), head["description"], all_facts, series, sums, kinds, models
     )
 
 

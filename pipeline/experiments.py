@@ -7,6 +7,8 @@ An experiment file (``experiments/<name>.toml``)::
     question = "..."                    # what the comparison answers
     paper = "Section 7, Fig. 7.3"       # what it reproduces
     datasets = ["texas-heart-mock-loop"]
+    periodic_tolerance = 1e-6           # the judged cycle is periodic to this (a metric per simulation)
+    # or: transient = "why this experiment judges a transient, not the periodic state"
 
     [inputs]                            # optional: boundary pressures built from reported facts
     kind = "reconstructed-cosine"       # p - p_ref = (P_high - P_low)/2 (1 - cos 2 pi f t)
@@ -14,7 +16,8 @@ An experiment file (``experiments/<name>.toml``)::
     low = "reference_pressure"          # dataset quantities
     high = "peak_systolic_pressure"
     frequency_hz = 1.0                  # an assumption, stated in `recipe`
-    outlet = "delayed"                  # "same", or "delayed" by the transit time L/c
+    outlet = "delayed"                  # "same"; "delayed" by the transit time L/c (a periodic
+                                        # shift); "delayed-from-rest" (zero until t = L/c)
     recipe = "..."
 
     [calibration]                       # optional
@@ -38,6 +41,24 @@ An experiment file (``experiments/<name>.toml``)::
     reference = { dataset = "...", quantity = "..." }   # or { value = 1.0, unit = "m", source = "..." }
     threshold = 0.1
     threshold_unit = "-"
+    threshold_reason = "..."            # why this threshold (an uncertainty, a method's tolerance)
+    role = "validation"                 # what the metric proves (ROLES)
+    known_gap = "..."                   # optional: the model misses this threshold, and why
+
+Roles (:data:`ROLES`):
+
+``verification``
+    the solver against an exact or manufactured answer (or a property of its solution such
+    as the periodicity of the judged cycle);
+``consistency``
+    the pipeline reproduces an input, a printed calculation, or a consequence of the model's
+    own law (a recovered parameter, a lag that follows from the wall law);
+``validation``
+    the model against an independent observable that was not fed into it: measured, or
+    computed by another model.
+
+A metric with a ``known_gap`` is expected to fail: ``pipeline check`` and the report show it
+failing, and the test suite fails only when a verdict differs from what the file declares.
 """
 
 from __future__ import annotations
@@ -49,12 +70,24 @@ from typing import Any
 
 from .errors import MISSING, ConfigError, read_toml
 
-__all__ = ["Experiment", "SimulationSpec", "MetricSpec", "load_experiment", "EXPERIMENTS_DIR", "COMPARISONS"]
+__all__ = [
+    "Experiment",
+    "SimulationSpec",
+    "MetricSpec",
+    "load_experiment",
+    "EXPERIMENTS_DIR",
+    "COMPARISONS",
+    "ROLES",
+    "INPUT_OUTLETS",
+]
 
 EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
 COMPARISONS = ("relative_error", "absolute_error", "within", "less_than", "greater_than", "ratio_within", "none")
+ROLES = ("verification", "consistency", "validation")
+INPUT_OUTLETS = ("same", "delayed", "delayed-from-rest")
 _TOP = {"experiment", "inputs", "calibration", "simulations", "metrics"}
-_EXP_KEYS = {"title", "question", "paper", "datasets", "notes"}
+_EXP_KEYS = {"title", "question", "paper", "datasets", "notes", "periodic_tolerance", "transient"}
+_INPUT_KEYS = {"kind", "dataset", "low", "high", "frequency_hz", "outlet", "recipe"}
 _SIM_KEYS = {"label", "config", "calibrated", "set"}
 _METRIC_KEYS = {
     "id",
@@ -67,6 +100,9 @@ _METRIC_KEYS = {
     "threshold_unit",
     "args",
     "depends_on_inputs",
+    "role",
+    "threshold_reason",
+    "known_gap",
 }
 
 
@@ -90,6 +126,9 @@ class MetricSpec:
     threshold_unit: str | None
     args: dict[str, Any]
     depends_on_inputs: bool
+    role: str = "consistency"
+    threshold_reason: str = ""
+    known_gap: str = ""
 
 
 @dataclass(frozen=True)
@@ -105,6 +144,8 @@ class Experiment:
     simulations: tuple[SimulationSpec, ...]
     metrics: tuple[MetricSpec, ...]
     notes: str = ""
+    periodic_tolerance: float | None = None
+    transient: str = ""
 
 
 def _keys(file, where, table, allowed):
@@ -132,6 +173,26 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
         for d in datasets:
             if d not in known_datasets:
                 raise ConfigError(p, "[experiment] datasets", d, f"one of the datasets {sorted(known_datasets)}")
+    tol = head.get("periodic_tolerance")
+    transient = head.get("transient", "")
+    if tol is not None and (isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < 1):
+        raise ConfigError(p, "[experiment] periodic_tolerance", tol, "a relative cycle-to-cycle change in (0, 1)")
+    if not isinstance(transient, str):
+        raise ConfigError(p, "[experiment] transient", transient, "a string: why a transient is judged")
+    if (tol is None) == (not transient):
+        raise ConfigError(
+            p,
+            "[experiment] periodic_tolerance",
+            tol if tol is not None else MISSING,
+            "either periodic_tolerance (the judged cycle is periodic to it) or transient = \"why not\", not both",
+        )
+    inputs = data.get("inputs")
+    if inputs is not None:
+        if not isinstance(inputs, dict):
+            raise ConfigError(p, "[inputs]", inputs, "a table")
+        _keys(p, "[inputs]", inputs, _INPUT_KEYS)
+        if inputs.get("outlet", "same") not in INPUT_OUTLETS:
+            raise ConfigError(p, "[inputs] outlet", inputs.get("outlet"), f"one of {list(INPUT_OUTLETS)}")
     sims = []
     for n, s in enumerate(data.get("simulations", [])):
         where = f"[[simulations]] #{n + 1}"
@@ -145,7 +206,10 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
     if not sims:
         raise ConfigError(p, "[[simulations]]", MISSING, "at least one simulation")
     labels = {s.label for s in sims}
-    metrics = []
+    if len(labels) != len(sims):
+        dup = next(s.label for s in sims if [x.label for x in sims].count(s.label) > 1)
+        raise ConfigError(p, "[[simulations]] label", dup, "a label used by one simulation only")
+    metrics: list[MetricSpec] = []
     for n, m in enumerate(data.get("metrics", [])):
         where = f"[[metrics]] #{n + 1}"
         _keys(p, where, m, _METRIC_KEYS)
@@ -153,12 +217,26 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
         if not isinstance(mid, str):
             raise ConfigError(p, f"{where} id", mid if mid is not None else MISSING, "a metric id")
         where = f"[[metrics]] {mid}"
+        if any(x.id == mid for x in metrics):
+            raise ConfigError(p, f"{where} id", mid, "an id used by one metric only")
         ext = m.get("extract", MISSING)
         if known_extractors is not None and ext not in known_extractors:
             raise ConfigError(p, f"{where} extract", ext, f"one of {sorted(known_extractors)}")
         comp = m.get("compare", MISSING)
         if comp not in COMPARISONS:
             raise ConfigError(p, f"{where} compare", comp, f"one of {list(COMPARISONS)}")
+        role = m.get("role", MISSING)
+        if role not in ROLES:
+            raise ConfigError(p, f"{where} role", role, f"what the metric proves: one of {list(ROLES)}")
+        for key in ("threshold_reason", "known_gap"):
+            if not isinstance(m.get(key, ""), str):
+                raise ConfigError(p, f"{where} {key}", m[key], "a string")
+        if comp != "none" and not m.get("threshold_reason"):
+            raise ConfigError(
+                p, f"{where} threshold_reason", MISSING, "why the threshold is what it is (an uncertainty, a tolerance)"
+            )
+        if comp == "none" and m.get("known_gap"):
+            raise ConfigError(p, f"{where} known_gap", m["known_gap"], "a judged metric (compare is none)")
         sim = m.get("simulation")
         if sim is not None and sim not in labels:
             raise ConfigError(p, f"{where} simulation", sim, f"one of the simulation labels {sorted(labels)}")
@@ -203,6 +281,9 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
                 m.get("threshold_unit"),
                 dict(m.get("args", {})),
                 bool(m.get("depends_on_inputs", False)),
+                role,
+                str(m.get("threshold_reason", "")),
+                str(m.get("known_gap", "")),
             )
         )
     if not metrics:
@@ -214,9 +295,11 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
         question=head["question"],
         paper=head["paper"],
         datasets=tuple(datasets),
-        inputs=data.get("inputs"),
+        inputs=inputs,
         calibration=data.get("calibration"),
         simulations=tuple(sims),
         metrics=tuple(metrics),
         notes=str(head.get("notes", "")),
+        periodic_tolerance=None if tol is None else float(tol),
+        transient=transient,
     )

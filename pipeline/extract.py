@@ -21,11 +21,15 @@ __all__ = ["Context", "EXTRACTORS", "unit_of_column", "last_cycle"]
 
 @dataclass
 class Context:
-    """What an extractor can see: the simulations by label, the calibration, the datasets."""
+    """What an extractor can see: the simulations by label, the calibration, the datasets.
+
+    ``aligned`` caches the cycles aligned by :func:`aligned_cycle` (key: candidate, dataset,
+    file), which the run folder also stores for the recordings."""
 
     results: dict[str, SimulationResult]
     calibration: dict[str, Any] = field(default_factory=dict)
     datasets: dict[str, Any] = field(default_factory=dict)
+    aligned: dict[tuple[str, str, str], AlignedCycle] = field(default_factory=dict)
 
 
 def unit_of_column(column: str) -> str:
@@ -123,6 +127,19 @@ def stress_strain_loop_area(ctx, sim):
     return mt.loop_area(e, tau), "Pa"
 
 
+def stress_strain_viscous_modulus(ctx, sim):
+    """The viscous modulus of the stress–strain loop with τ, e of (8.1) [Pa·s]: η_τ of the
+    least-squares fit τ = τ₀ + E_τ (e − ē) + η_τ de/dt over the last cycle — the quantity a
+    stress–strain measurement (Armentano et al.) reports. For the reduced model's wall it is
+    ≈ C_v = (R/h)·(hC_v/R), since τ ≈ pR/h and de/dt = (∂η/∂t)/R."""
+    res = ctx.results[sim]
+    v = res.problem.vessel
+    t, p = _series(ctx, sim, "pressure_mid_pa")
+    _, eta = _series(ctx, sim, "eta_mid_m")
+    tau, e = mt.stress_strain_8_1(p, eta, v.radius_m, v.wall_thickness_m)
+    return mt.armentano_moduli(t, e, tau)["viscous_pa_s_m"], "Pa*s"
+
+
 def calibrated(ctx, parameter):
     return float(ctx.calibration[parameter]), ctx.calibration.get(parameter + ".unit", "-")
 
@@ -187,6 +204,128 @@ def series_error(ctx, sim, column, dataset, file, series_column, metric="relativ
     return mt.phase_lag_s(t_data[order], x[order], ref[order]), "s"
 
 
+# -- against a reference cycle computed by others (a benchmark) -----------------------------------
+#: the quantities of a benchmark comparison: (reference column, normalisation)
+BENCHMARK_QUANTITIES = {
+    "pressure": ("pressure_mid_abs_pa", "pointwise"),
+    "flow": ("flow_mid_m3_s", "max"),
+    "radius_change": ("radius_change_mid_m", "max"),
+}
+
+
+@dataclass
+class AlignedCycle:
+    """One cycle of a candidate (a simulation or another dataset series) on the reference's
+    time grid, shifted so that its mid-tube flow best matches the reference's.
+
+    Attributes
+    ----------
+    time_s : ndarray
+        The reference's times within the cycle [s].
+    shift_s : float
+        τ: the candidate at t + τ is compared with the reference at t [s].
+    candidate, reference : dict of str -> ndarray
+        ``pressure_mid_abs_pa`` [Pa, absolute], ``flow_mid_m3_s`` [m³/s] and
+        ``radius_change_mid_m`` [m, from the cycle's minimum].
+    p_ref_pa : float
+        The reference pressure of the simulation (0 for a dataset candidate) [Pa].
+    """
+
+    time_s: np.ndarray
+    shift_s: float
+    candidate: dict[str, np.ndarray]
+    reference: dict[str, np.ndarray]
+    p_ref_pa: float
+
+
+def _cycle_of(ctx: Context, candidate: str, dataset: str) -> tuple[np.ndarray, dict[str, np.ndarray], float, float]:
+    """(phase times in [0, T), the three quantities, T, p_ref) of a simulation's last cycle or
+    of a dataset series ("dataset file" as ``file:<name>``)."""
+    if candidate.startswith("file:"):
+        data = ctx.datasets[dataset].series[candidate[5:]]
+        period = float(ctx.datasets[dataset].fact("period"))
+        t = np.mod(data["time_s"].to_numpy(dtype=float), period)
+        cols = {c: data[c].to_numpy(dtype=float) for c, _ in BENCHMARK_QUANTITIES.values()}
+        return t, cols, period, 0.0
+    res = ctx.results[candidate]
+    period = res.problem.period_s or res.numerics.duration_s
+    sel = last_cycle(res)
+    t = res.time_s[sel] - (res.time_s[-1] - period)
+    p_ref = res.problem.vessel.reference_pressure_pa
+    eta = res.probes["eta_mid_m"][sel]
+    cols = {
+        "pressure_mid_abs_pa": res.probes["pressure_mid_pa"][sel] + p_ref,
+        "flow_mid_m3_s": res.probes["flow_mid_m3_s"][sel],
+        "radius_change_mid_m": eta - eta.min(),
+    }
+    return t, cols, period, p_ref
+
+
+def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> AlignedCycle:
+    """The candidate's cycle aligned on the reference's mid-tube flow (cached in the context).
+
+    The reference (``dataset``'s series ``file``, one cycle) has its own time origin, so the
+    candidate is shifted by the lag that maximises the circular cross-correlation of the two
+    mid-tube flows (to 1/100 of the reference's sampling interval) and interpolated
+    periodically (linearly) onto the reference's times. Radius changes are measured from
+    each cycle's own minimum.
+    """
+    key = (candidate, dataset, file)
+    if key in ctx.aligned:
+        return ctx.aligned[key]
+    ref = ctx.datasets[dataset].series[file]
+    t_ref = ref["time_s"].to_numpy(dtype=float)
+    reference = {c: ref[c].to_numpy(dtype=float) for c, _ in BENCHMARK_QUANTITIES.values()}
+    reference["radius_change_mid_m"] = reference["radius_change_mid_m"] - reference["radius_change_mid_m"].min()
+    t, cols, period, p_ref = _cycle_of(ctx, candidate, dataset)
+    order = np.argsort(t)
+    t, cols = t[order], {c: v[order] for c, v in cols.items()}
+
+    def at(x, times):
+        return np.interp(np.mod(times, period), t, x, period=period)
+
+    # the shift maximising the circular cross-correlation of the mean-removed flows: the
+    # whole-sample lag first, then a search at 1/100 of a sample around it (the correlation
+    # of linearly interpolated samples is piecewise linear in the shift, so a parabola
+    # through its peak would be biased)
+    q_ref = reference["flow_mid_m3_s"] - reference["flow_mid_m3_s"].mean()
+    q_mean = float(np.mean(at(cols["flow_mid_m3_s"], t_ref)))
+    coarse = mt.phase_lag_s(t_ref, at(cols["flow_mid_m3_s"], t_ref), reference["flow_mid_m3_s"])
+    dt = float(np.mean(np.diff(t_ref)))
+    taus = coarse + dt * np.linspace(-1.5, 1.5, 301)
+    corr = [float(np.dot(at(cols["flow_mid_m3_s"], t_ref + tau) - q_mean, q_ref)) for tau in taus]
+    shift = float(taus[int(np.argmax(corr))])
+    cand = {c: at(v, t_ref + shift) for c, v in cols.items()}
+    cand["radius_change_mid_m"] = cand["radius_change_mid_m"] - cand["radius_change_mid_m"].min()
+    out = AlignedCycle(t_ref, float(shift), cand, reference, p_ref)
+    ctx.aligned[key] = out
+    return out
+
+
+def aligned_error(ctx, dataset, file, quantity, statistic, sim=None, candidate_file=None):
+    """Error of a simulation's last cycle (``sim``) or of another series of the dataset
+    (``candidate_file``) against a reference cycle, after aligning on the mid-tube flow [-].
+
+    ``quantity``: "pressure" (relative to the pointwise reference), "flow" or
+    "radius_change" (relative to the reference's maximum over the cycle); ``statistic``:
+    "rms" or "max" of the relative error over the cycle.
+    """
+    cand = sim if sim is not None else f"file:{candidate_file}"
+    al = aligned_cycle(ctx, cand, dataset, file)
+    column, norm = BENCHMARK_QUANTITIES[quantity]
+    ref = al.reference[column]
+    err = al.candidate[column] - ref
+    err = err / ref if norm == "pointwise" else err / np.abs(ref).max()
+    value = float(np.sqrt(np.mean(err**2))) if statistic == "rms" else float(np.abs(err).max())
+    return value, "-"
+
+
+def alignment_shift(ctx, dataset, file, sim=None, candidate_file=None):
+    """The time shift that aligns the candidate's cycle on the reference's flow [s]."""
+    cand = sim if sim is not None else f"file:{candidate_file}"
+    return aligned_cycle(ctx, cand, dataset, file).shift_s, "s"
+
+
 def cv_from_ddt_coefficient(ctx, dataset, coefficient, diameter, thickness, length_unit="m"):
     """C_v = 2·η_D·(D/2)²/h from Armentano's ∂D/∂t coefficient [Pa·s], lengths taken in
     ``length_unit`` as (8.2) does (see ERRATA: it works only with millimetres)."""
@@ -212,6 +351,7 @@ EXTRACTORS: dict[str, Callable[..., tuple[float, str]]] = {
         loop_young_modulus,
         armentano_ddt_coefficient,
         stress_strain_loop_area,
+        stress_strain_viscous_modulus,
         calibrated,
         field_max,
         roughness_ratio,
@@ -219,5 +359,7 @@ EXTRACTORS: dict[str, Callable[..., tuple[float, str]]] = {
         mean_difference,
         series_error,
         cv_from_ddt_coefficient,
+        aligned_error,
+        alignment_shift,
     )
 }

@@ -14,7 +14,8 @@ Files written to the output directory (atomically: all or nothing):
     The configuration with every default filled in; tables are copied beside it, so
     ``pipeline simulate DIR/config.resolved.toml --out ...`` repeats the run.
 ``summary.json``
-    Derived parameters, numerics, timings and versions.
+    Derived parameters, numerics, the periodicity of the last cycle (cycles run, its change
+    from the cycle before), warnings, timings and versions.
 """
 
 from __future__ import annotations
@@ -153,6 +154,8 @@ def write_result(result: SimulationResult, cfg: SimulationConfig, out_dir: str |
             "numerics": resolved_sections(cfg, names)["numerics"],
             "steps": result.steps,
             "wall_time_s": result.wall_time_s,
+            "periodicity": result.periodicity,
+            "warnings": result.warnings,
             "tables_sha256": {
                 s: spec.sha256 for s, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)) if spec.sha256
             },

@@ -24,6 +24,7 @@ UNITS: dict[str, tuple[float, str]] = {
     "mmHg": (MMHG_PA, "Pa"),
     "dyn/cm^2": (0.1, "Pa"),
     "Pa*s": (1.0, "Pa*s"),
+    "mPa*s": (1e-3, "Pa*s"),
     "dyn*s/cm^2": (0.1, "Pa*s"),
     "Pa*s/m": (1.0, "Pa*s/m"),
     "kg/m^3": (1.0, "kg/m^3"),
@@ -32,6 +33,8 @@ UNITS: dict[str, tuple[float, str]] = {
     "cm/s": (1e-2, "m/s"),
     "m^3/s": (1.0, "m^3/s"),
     "ml/s": (1e-6, "m^3/s"),
+    "Pa*s/m^3": (1.0, "Pa*s/m^3"),
+    "m^3/Pa": (1.0, "m^3/Pa"),
     "l/min": (1e-3 / 60.0, "m^3/s"),
 }
 

@@ -115,16 +115,20 @@ def _reconstructed_inputs(exp: Experiment, datasets: dict[str, Dataset], data: d
     f = float(spec["frequency_hz"])
     half = 0.5 * (hi - lo)
     data["inlet"] = {"kind": "fourier", "frequency_hz": f, "mean_pa": half, "cos_pa": [-half], "sin_pa": [0.0]}
-    if spec.get("outlet", "same") == "delayed":
+    outlet = spec.get("outlet", "same")
+    if outlet in ("delayed", "delayed-from-rest"):
         tau = data["vessel"]["length_m"] / vessel_speed
-        w = 2 * math.pi * f
-        data["outlet"] = {
-            "kind": "fourier",
-            "frequency_hz": f,
-            "mean_pa": half,
-            "cos_pa": [-half * math.cos(w * tau)],
-            "sin_pa": [-half * math.sin(w * tau)],
-        }
+        if outlet == "delayed":  # the periodic shift: P(t − τ) for all t
+            w = 2 * math.pi * f
+            data["outlet"] = {
+                "kind": "fourier",
+                "frequency_hz": f,
+                "mean_pa": half,
+                "cos_pa": [-half * math.cos(w * tau)],
+                "sin_pa": [-half * math.sin(w * tau)],
+            }
+        else:  # the wave reaches the outlet at t = τ: zero before, no jump from rest
+            data["outlet"] = {**copy.deepcopy(data["inlet"]), "delay_s": tau}
     else:
         data["outlet"] = copy.deepcopy(data["inlet"])
 
@@ -250,11 +254,50 @@ def _judge(
     return value, value >= float(thr)
 
 
-def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset]) -> list[dict[str, Any]]:
-    """Every metric of the experiment, with its reference, threshold and verdict."""
+def _config_values(configs: dict[str, SimulationConfig]) -> list[float]:
+    """Every number of the experiment's resolved configurations (its inputs)."""
+    out: list[float] = []
+
+    def walk(x):
+        if isinstance(x, bool):
+            return
+        if isinstance(x, (int, float)):
+            out.append(float(x))
+        elif isinstance(x, dict):
+            for v in x.values():
+                walk(v)
+        elif isinstance(x, (list, tuple)):
+            for v in x:
+                walk(v)
+
+    for cfg in configs.values():
+        walk(resolved_sections(cfg))
+    return out
+
+
+def _input_reference(m: MetricSpec, ref: dict | None, inputs: list[float]) -> str | None:
+    """Why a metric's reference is one of the experiment's own inputs (None if it is not):
+    a value derived from the configuration, or equal to a configuration value."""
+    if m.extract == "calibrated":
+        return "its value is the calibration's own result"
+    if ref is None:
+        return None
+    if ref["kind"] == "exact":
+        return f"its reference is computed from the configuration ({ref['source']})"
+    v = float(ref["value"])
+    if v != 0 and any(abs(x - v) <= 1e-9 * abs(v) for x in inputs):
+        return f"its reference {v:g} {ref['unit']} is a value of the simulation configuration"
+    return None
+
+
+def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs=None) -> list[dict[str, Any]]:
+    """Every metric of the experiment, with its role, reference, threshold and verdict, and
+    the periodicity of every simulation's judged cycle (a verification metric each when the
+    experiment states a periodic tolerance)."""
     input_kind = None
     if exp.inputs:
         input_kind = "reconstructed"
+    inputs = _config_values(configs) if configs else []
     out = []
     for m in exp.metrics:
         args = dict(m.args)
@@ -267,11 +310,17 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset]) -> list
                 exp.path, f"[[metrics]] {m.id} args", m.args, f"the arguments of {m.extract} ({exc})"
             ) from None
         ref = _reference(exp, m, datasets, ctx)
+        why = _input_reference(m, ref, inputs)
+        if why is not None and m.role != "consistency":
+            raise ConfigError(
+                exp.path, f"[[metrics]] {m.id} role", m.role, f'"consistency": {why}, so it cannot prove more'
+            )
         score, passed = _judge(exp, m, float(value), unit, ref)
         out.append(
             {
                 "id": m.id,
                 "description": m.description,
+                "role": m.role,
                 "extract": m.extract,
                 "simulation": m.simulation,
                 "args": m.args,
@@ -282,10 +331,42 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset]) -> list
                 "score": score,
                 "threshold": m.threshold,
                 "threshold_unit": m.threshold_unit,
+                "threshold_reason": m.threshold_reason,
                 "passed": passed,
+                "known_gap": m.known_gap or None,
+                "as_declared": passed is None or passed == (not m.known_gap),
+                "input_derived": why,
                 "depends_on_reconstructed_input": bool(m.depends_on_inputs and input_kind == "reconstructed"),
             }
         )
+    if exp.periodic_tolerance is not None:
+        for label, res in sorted(ctx.results.items()):
+            change = (res.periodicity.get("change") or {}).get("max")
+            passed = change is not None and change <= exp.periodic_tolerance
+            out.append(
+                {
+                    "id": f"periodicity_{label}",
+                    "description": f"cycle-to-cycle change of the judged (last) cycle of {label} at mid-tube "
+                    "(eta, p, Q, each relative to its range)",
+                    "role": "verification",
+                    "extract": "periodicity",
+                    "simulation": label,
+                    "args": {},
+                    "value": math.inf if change is None else float(change),
+                    "unit": "-",
+                    "reference": None,
+                    "compare": "less_than",
+                    "score": math.inf if change is None else float(change),
+                    "threshold": exp.periodic_tolerance,
+                    "threshold_unit": "-",
+                    "threshold_reason": "the experiment's stated periodic tolerance: metrics judge the periodic state",
+                    "passed": passed,
+                    "known_gap": None,
+                    "as_declared": passed,
+                    "input_derived": None,
+                    "depends_on_reconstructed_input": False,
+                }
+            )
     return out
 
 
@@ -316,7 +397,7 @@ def run_experiment(
     timings["simulate_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     ctx = Context(results, calibration, datasets)
-    metrics = compare(exp, ctx, datasets)
+    metrics = compare(exp, ctx, datasets, configs)
     timings["compare_s"] = time.perf_counter() - t0
     run = ExperimentRun(exp, configs, results, datasets, calibration, metrics, provenance(configs, datasets), timings)
     if write:
@@ -344,6 +425,10 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
         "calibration": cal,
         "metrics": run.metrics,
         "passed": all(m["passed"] is not False for m in run.metrics),
+        "as_declared": all(m["as_declared"] for m in run.metrics),
+        "periodic_tolerance": exp.periodic_tolerance,
+        "transient": exp.transient or None,
+        "periodicity": {label: res.periodicity for label, res in sorted(run.results.items())},
         "provenance": run.provenance,
         "configurations": {k: resolved_sections(c) for k, c in sorted(run.configs.items())},
     }
@@ -391,7 +476,8 @@ def write_experiment(run: ExperimentRun, folder: Path) -> None:
 
 
 def check_metrics(folder: Path) -> list[dict[str, Any]]:
-    """The failed metrics of a finished experiment folder (empty: all passed)."""
+    """The metrics of a finished experiment folder that failed or whose verdict differs from
+    what the experiment file declares (empty: all passed)."""
     path = Path(folder) / METRICS_FILE
     try:
         doc = json.loads(path.read_text())
@@ -399,4 +485,4 @@ def check_metrics(folder: Path) -> list[dict[str, Any]]:
         raise ConfigError(path, "file", str(path), "a finished run (pipeline run first)") from None
     except json.JSONDecodeError as exc:
         raise ConfigError(path, "syntax", str(exc), "valid JSON written by pipeline run") from None
-    return [m for m in doc["metrics"] if m["passed"] is False]
+    return [m for m in doc["metrics"] if m["passed"] is False or not m.get("as_declared", True)]

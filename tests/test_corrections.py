@@ -120,3 +120,35 @@ def test_corrections_converge_in_time_at_the_scheme_order(scheme, expected):
         series.append(np.concatenate([res.probes["eta01_mid_m"] / 1e-6, res.probes["flow10_mid_m3_s"] / 1e-7]))
     diffs = [np.abs(a - b).max() for a, b in zip(series[:-1], series[1:], strict=True)]
     assert fit_order(dts[:-1], diffs) == pytest.approx(expected, abs=0.25)
+
+
+@pytest.mark.parametrize("scheme", ["second-order", "douglas-rachford"])
+def test_delta_correction_with_a_flow_inlet_and_a_resistance_outlet_is_second_order_in_delta(scheme):
+    """The δ-correction sees the forcing-free law at flux ends (Q⁰¹ = 0 at a flow inlet,
+    p⁰¹ = R Q⁰¹ at a resistance). Reference: the exact steady solution of the nonlinear
+    problem for the given Q, with p_L = R Q and F(p_0) = F(p_L) + 8 μ Q L / π; the inlet
+    pressure the flow needs is the observable (at mid-tube the zeroth order's two O(δ)
+    errors, of the law and of the conductance, partly cancel)."""
+    from pipeline.model import FlowEnd, ModelOptions, Numerics, ResistanceEnd, Simulation
+
+    v, f = vessel(), fluid(viscosity_pa_s=0.5)
+    R, L, C, mu, r_out = v.radius_m, v.length_m, v.stiffness_pa_m, f.viscosity_pa_s, 2.9e7
+
+    def F(p):
+        return C**4 * R**8 / (3 * (C * R - p) ** 3)
+
+    flows = [1.7e-5, 3.4e-5, 6.8e-5]  # p_in about 1, 2 and 4 kPa (delta 0.004 to 0.017)
+    e0, e1 = [], []
+    for q in flows:
+        p_out = r_out * q
+        p_in = C * R - (C**4 * R**8 / (3 * (F(p_out) + 8 * mu * q * L / math.pi))) ** (1 / 3)
+        pr = Problem(v, f, FlowEnd(FourierPressure(1.0, q), "inlet"), ResistanceEnd(r_out))
+        start = "periodic" if scheme == "second-order" else "rest"
+        num = Numerics(2.0, 16, 65, 2e-3, 0.5, 2.0, 2.0, start=start)  # 65 radial nodes: P1 error 4e-5
+        for corr, errs in (((), e0), (("delta",), e1)):
+            res = Simulation(pr, num, ModelOptions(corr, scheme)).run()
+            errs.append(abs(res.probes["pressure_inlet_pa"][-1] - p_in) / (p_in - p_out))
+            assert res.probes["pressure_outlet_pa"][-1] == pytest.approx(p_out, rel=1e-9)
+    assert fit_order(flows, e0) == pytest.approx(1.0, abs=0.15)
+    assert fit_order(flows, e1) == pytest.approx(2.0, abs=0.15)
+    assert all(a < b / 5 for a, b in zip(e1, e0, strict=True))

@@ -29,6 +29,8 @@ PAPER = {
     "fluid-memory-fig-5-1",
     "velocity-field-fig-6-1",
 }
+#: the experiments that compare the model with an independent observable
+INDEPENDENT = {"boileau-common-carotid"}
 
 
 @pytest.fixture(scope="module")
@@ -47,16 +49,22 @@ def test_the_papers_experiments_are_shipped():
 def test_every_metric_is_documented_and_judged(runs):
     for name in SHIPPED:
         doc = json.loads((runs / name / METRICS_FILE).read_text())
-        assert doc["passed"] is True, [m for m in doc["metrics"] if m["passed"] is False]
+        # a verdict differs from the experiment file's declaration (a known gap fails, as declared)
+        assert doc["as_declared"] is True, [m for m in doc["metrics"] if not m["as_declared"]]
         prov = doc["provenance"]
         for key in ("version", "git_commit", "numpy", "configurations_sha256", "datasets_sha256"):
             assert key in prov
         assert set(prov["datasets_sha256"]) == set(doc["datasets"])
         for m in doc["metrics"]:
-            for key in ("id", "value", "unit", "reference", "threshold", "threshold_unit", "passed"):
+            for key in ("id", "role", "value", "unit", "reference", "threshold", "threshold_unit", "passed"):
                 assert key in m
+            assert m["role"] in ("verification", "consistency", "validation")
             if m["compare"] != "none":
-                assert m["threshold_unit"] and m["passed"] in (True, False)
+                assert m["threshold_unit"] and m["passed"] in (True, False) and m["threshold_reason"]
+            if m["known_gap"]:
+                assert m["passed"] is False
+            if m["role"] == "validation":
+                assert name in INDEPENDENT and m["input_derived"] is None
             if m["reference"] is not None:
                 assert m["reference"]["source"] and m["reference"]["kind"]
         for label in doc["configurations"]:
@@ -77,9 +85,17 @@ def test_check_fails_and_lists_a_metric_over_its_threshold(runs, tmp_path, capsy
     shutil.copytree(runs / "texas-heart-latex-tube", bad / "texas-heart-latex-tube")
     doc = json.loads((bad / "texas-heart-latex-tube" / METRICS_FILE).read_text())
     doc["metrics"][1]["passed"] = False
+    doc["metrics"][1]["as_declared"] = False
     (bad / "texas-heart-latex-tube" / METRICS_FILE).write_text(json.dumps(doc))
     assert cli.main(["check", "texas-heart-latex-tube", "--runs", str(bad)]) == 1
-    assert "FAIL texas-heart-latex-tube max_displacement_mid" in capsys.readouterr().out
+    assert "FAIL texas-heart-latex-tube max_displacement_mid [consistency]" in capsys.readouterr().out
+
+
+def test_check_lists_known_gaps_and_passes_when_they_fail_as_declared(runs, capsys):
+    assert cli.main(["check", "velocity-field-fig-6-1", "boileau-common-carotid", "--runs", str(runs)]) == 0
+    out = capsys.readouterr().out
+    assert "FAIL velocity-field-fig-6-1 max_axial_velocity [consistency]" in out and "known gap" in out
+    assert "FAIL boileau-common-carotid Q_rms_delta_epsilon [validation]" in out
 
 
 def test_young_modulus_from_the_two_diameters():
@@ -127,12 +143,19 @@ def _experiment_copy(tmp_path: Path, name: str, edit=None) -> Path:
 
 BAD = [
     ('datasets = ["texas-heart-mock-loop"]', 'datasets = ["no-such-data"]', "no-such-data"),
+    ('role = "consistency"\nextract = "probe_max"', 'extract = "probe_max"', "role missing"),
+    ('role = "consistency"\nextract = "probe_max"', 'role = "validaton"\nextract = "probe_max"', "role = 'validaton'"),
+    # a reported value that calibrated the model cannot validate it: E is the calibration's result
+    ('role = "consistency"\nextract = "calibrated"', 'role = "validation"\nextract = "calibrated"', "calibration's"),
+    ('threshold_reason = "the 0.1 mm', 'note = "the 0.1 mm', "note"),
+    ("periodic_tolerance = 1.0e-6", "", "periodic_tolerance missing"),
+    ('id = "max_axial_velocity_axis_mid"', 'id = "max_displacement_mid"', "an id used by one metric only"),
     ('extract = "probe_max"', 'extract = "probe_maximum"', "probe_maximum"),
     ('threshold = 0.1\nthreshold_unit = "-"', "threshold = 0.1", "threshold_unit missing"),
     ('compare = "relative_error"', 'compare = "closeish"', "closeish"),
     (
-        'threshold_unit = "-"\ndepends_on_inputs = true',
-        'threshold_unit = "m"\ndepends_on_inputs = true',
+        'threshold_unit = "-"\nthreshold_reason = "the 0.1 mm',
+        'threshold_unit = "m"\nthreshold_reason = "the 0.1 mm',
         "threshold_unit = 'm'",
     ),
 ]
@@ -150,6 +173,46 @@ def test_bad_experiment_exits_2_and_keeps_the_earlier_result(tmp_path, capsys, o
     assert code == 2 and "\n" not in err and message in err, err
     assert "texas-heart-latex-tube.toml" in err
     assert (earlier / METRICS_FILE).read_text() == "earlier result"
+
+
+def test_a_validation_metric_whose_reference_is_an_input_is_refused(tmp_path, capsys):
+    """The canine simulations are run with hC_v/R = 3.8e3 Pa s, Armentano's value: recovering
+    it cannot validate anything, and the pipeline sees that the reference is an input."""
+    old = (
+        'id = "viscous_modulus_lower"\ndescription = "hC_v/R recovered from the simulated pressure-diameter loop '
+        '(lower end) against the value fed in"\nrole = "consistency"'
+    )
+    root = _experiment_copy(tmp_path, "armentano-canine-aorta", (old, old.replace("consistency", "validation")))
+    runs = tmp_path / "runs"
+    assert cli.main(["run", "armentano-canine-aorta", "--root", str(root), "--runs", str(runs)]) == 2
+    err = capsys.readouterr().err
+    assert "viscous_modulus_lower role = 'validation'" in err and "value of the simulation configuration" in err
+    assert not (runs / "armentano-canine-aorta").exists()
+
+
+def test_fluid_memory_metric_is_converged_on_the_shipped_grid():
+    """Fig. 5.1 from rest with a jump-free outlet: the roughness ratio (a second difference,
+    sensitive to under-resolved waves in the inviscid run) on the shipped grid is within
+    1 % of the grid with twice the cells and half the step."""
+    import dataclasses
+
+    from pipeline.extract import Context
+    from pipeline.model import Simulation
+    from pipeline.validation import _datasets, build_configs
+
+    exp = load_experiment(EXPERIMENTS_DIR / "fluid-memory-fig-5-1.toml", EXTRACTORS)
+    cfgs = build_configs(exp, _datasets(exp, DATASETS_DIR), {})
+    ratios = []
+    for refine in (1, 2):
+        res = {}
+        for label, c in cfgs.items():
+            n = c.numerics
+            num = dataclasses.replace(
+                n, axial_cells=n.axial_cells * refine, time_step_s=n.time_step_s / refine, radial_nodes=17
+            )
+            res[label] = Simulation(c.problem, num, c.options).run()
+        ratios.append(EXTRACTORS["roughness_ratio"](Context(res), "viscous", "inviscid")[0])
+    assert abs(ratios[0] - ratios[1]) < 0.01 * ratios[1], ratios
 
 
 def test_unknown_experiment_name(capsys):
@@ -221,6 +284,7 @@ def test_user_bench_series_runs_through_the_same_comparison(tmp_path):
         question = "does the model match my bench series?"
         paper = "none"
         datasets = ["my-bench", "my-bench-late"]
+        periodic_tolerance = 1e-6
 
         [[simulations]]
         label = "mine"
@@ -228,15 +292,18 @@ def test_user_bench_series_runs_through_the_same_comparison(tmp_path):
 
         [[metrics]]
         id = "diameter_error"
+        role = "consistency"
         extract = "series_error"
         simulation = "mine"
         args = { column = "diameter_mid_m", dataset = "my-bench", file = "bench.csv", series_column = "diameter_mid_m" }
         compare = "less_than"
         threshold = 1e-6
         threshold_unit = "-"
+        threshold_reason = "the series is the model's own output: only the periodic state's cycle change remains"
 
         [[metrics]]
         id = "pressure_lag"
+        role = "consistency"
         extract = "series_error"
         simulation = "mine"
         args = { column = "pressure_mid_pa", dataset = "my-bench-late", file = "bench.csv", \
@@ -245,6 +312,7 @@ def test_user_bench_series_runs_through_the_same_comparison(tmp_path):
         reference = { value = -0.02, unit = "s", source = "the delay written into the test's copy" }
         threshold = 1e-3
         threshold_unit = "s"
+        threshold_reason = "a tenth of the 10 ms output interval the lag is refined within"
         """)
     (proj / "experiments" / "mine.toml").write_text(exp_text)
     exp = load_experiment(proj / "experiments" / "mine.toml", EXTRACTORS)

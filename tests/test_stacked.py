@@ -95,3 +95,20 @@ def test_advance_yields_the_kept_levels_in_order(per_step):
     then = other.observe(levels[-1])
     for key in ("eta", "pressure", "flow", "vz"):
         assert np.allclose(now[key], then[key], rtol=1e-12, atol=1e-12 * np.abs(now[key]).max()), key
+
+
+@pytest.mark.parametrize("wall", [0.0, 1.0e3])
+@pytest.mark.parametrize("corrections", [(), ("delta",), ("delta", "epsilon")])
+def test_blocked_path_equals_the_step_by_step_scheme_with_flux_ends(wall, corrections):
+    """A flow inlet and a Windkessel outlet (the end node joins the pressure system, the
+    capacitor pressure steps with it): the same scheme in both schedules."""
+    import dataclasses
+
+    from test_ends import _flow_windkessel
+
+    pr = _flow_windkessel(quiet=True)
+    pr = Problem(dataclasses.replace(pr.vessel, wall_viscosity_pa_s=wall), pr.fluid, pr.inlet, pr.outlet)
+    num = Numerics(0.151, 16, 9, 1e-3, 2e-3, 0.05, 0.05)
+    (a, _), (b, _) = _pair(pr, num, corrections, block=16)
+    assert np.abs(b.probes["windkessel_pressure_pa"]).max() > 0
+    assert _worst(a, b) < 1e-11

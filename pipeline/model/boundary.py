@@ -228,3 +228,39 @@ class TablePressure(Waveform):
 
     def amplitude_pa(self) -> float:
         return float(np.max(np.abs(self.pressure_pa)))
+
+
+class DelayedWaveform(Waveform):
+    """A waveform that starts late: P(t) = F(t − τ) for t ≥ τ and F(0) before [unit of F].
+
+    For a wave F that starts at rest (F(0) = F'(0) = 0, as (1 − cos 2πft)) this is the wave
+    reaching the far end of a tube at its transit time τ, without the jump at t = 0 that a
+    periodic shift F(t − τ) of all t would put into a run from rest. It is not periodic from
+    t = 0 (``period_s`` is None), so a run with it starts from rest.
+
+    Parameters
+    ----------
+    base : Waveform
+    delay_s : float
+        τ >= 0 [s].
+    """
+
+    def __init__(self, base: Waveform, delay_s: float) -> None:
+        if not (isinstance(delay_s, (int, float)) and math.isfinite(delay_s) and delay_s >= 0):
+            raise ParameterError("delay_s", delay_s, "a delay >= 0 s")
+        self.base, self.delay_s = base, float(delay_s)
+        self.period_s = None
+
+    def __call__(self, t_s):
+        t = np.asarray(t_s, dtype=float)
+        return self.base(np.maximum(t - self.delay_s, 0.0))
+
+    def derivative(self, t_s):
+        t = np.asarray(t_s, dtype=float)
+        return np.where(t >= self.delay_s, self.base.derivative(np.maximum(t - self.delay_s, 0.0)), 0.0)
+
+    def spectrum(self):
+        return self.base.spectrum()
+
+    def amplitude_pa(self) -> float:
+        return self.base.amplitude_pa()

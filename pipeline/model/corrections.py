@@ -106,12 +106,19 @@ def convective_source(radial: RadialMesh, axial: AxialGrid, vz_full_cells: np.nd
 
 
 def delta_inputs(
-    system: CoupledSystem, eta: np.ndarray, vel: np.ndarray, pressure: np.ndarray, grad: np.ndarray
+    system: CoupledSystem,
+    eta: np.ndarray,
+    vel: np.ndarray,
+    pressure: np.ndarray,
+    grad: np.ndarray,
+    pressure_law: str = "deformed",
 ) -> tuple[np.ndarray, np.ndarray]:
     """The data of the δ-correction taken from the zeroth-order solution, at L levels.
 
     g = −η⁰⁰ ∂v⁰⁰/∂r|_R, the wall value of v⁰¹ moved from R + η to R (η averaged to the
-    cells), and q = −(η⁰⁰/R) p⁰⁰, the pressure-law offset of (5.4).
+    cells), and q = −(η⁰⁰/R) p⁰⁰, the pressure-law offset of (5.4) that the factor (1 + η/R)
+    of the dynamic condition (3.10) brings (``pressure_law = "deformed"``); with the law
+    linear in η (``"linear"``: p = C0 η + D0 ∂η/∂t exactly, as 1D benchmarks write it) q = 0.
 
     Parameters
     ----------
@@ -129,7 +136,8 @@ def delta_inputs(
     """
     eta_c = 0.5 * (eta[:, :-1] + eta[:, 1:])
     shear = system.wall_shear_rate(vel, grad.ravel()).reshape(eta_c.shape)
-    return -eta_c * shear, -eta * pressure / system.R
+    q = -eta * pressure / system.R if pressure_law == "deformed" else np.zeros_like(eta)
+    return -eta_c * shear, q
 
 
 def delta_sources(

@@ -77,6 +77,8 @@ class EndCondition:
     dirichlet: ClassVar[bool] = False
     #: True when the condition carries a state (one scalar per system)
     stateful: ClassVar[bool] = False
+    #: True when the condition has a time-dependent forcing (a waveform)
+    forced: ClassVar[bool] = False
 
     side: str = "inlet"
 
@@ -173,6 +175,7 @@ class PressureEnd(EndCondition):
 
     name: ClassVar[str] = "pressure"
     dirichlet: ClassVar[bool] = True
+    forced: ClassVar[bool] = True
     #: unit suffix of the waveform's configuration keys and its table column
     value_suffix: ClassVar[str] = "pa"
     table_column: ClassVar[str] = "pressure_pa"
@@ -220,6 +223,7 @@ class FlowEnd(EndCondition):
     side: str = "inlet"
 
     name: ClassVar[str] = "flow"
+    forced: ClassVar[bool] = True
     value_suffix: ClassVar[str] = "m3_s"
     table_column: ClassVar[str] = "flow_m3_s"
 

@@ -14,10 +14,11 @@ from .ends import EndCondition, PressureEnd, check_pair
 from .errors import ParameterError
 from .parameters import Fluid, Vessel
 
-__all__ = ["Problem", "Numerics", "ModelOptions", "CORRECTIONS", "DELTA_BOUNDARIES", "STARTS"]
+__all__ = ["Problem", "Numerics", "ModelOptions", "CORRECTIONS", "DELTA_BOUNDARIES", "PRESSURE_LAWS", "STARTS"]
 
 CORRECTIONS = ("delta", "epsilon")
 DELTA_BOUNDARIES = ("pressure", "displacement")
+PRESSURE_LAWS = ("deformed", "linear")
 STARTS = ("rest", "periodic")
 
 
@@ -62,12 +63,14 @@ class Problem:
 
     @property
     def periodic(self) -> bool:
-        """Whether every forcing is periodic with one common period (constants count as any)."""
+        """Whether every forcing is periodic from t = 0 with one common period."""
         p = self.period_s
         if p is None:
             return False
         for e in self.ends:
             q = e.period_s
+            if e.forced and q is None:
+                return False
             if q is not None and abs(p / q - round(p / q)) > 1e-9:
                 return False
         return True
@@ -184,6 +187,12 @@ class ModelOptions:
         End condition of the δ-correction at a prescribed-pressure end: "pressure"
         (p⁰¹ = 0, default) or "displacement" (η⁰¹ = 0, as (5.3) prints it). Flux ends
         (flow, resistance, Windkessel) give the δ-correction their own law without forcing.
+    pressure_law : str
+        How the wall force depends on the displacement beyond the zeroth order: "deformed"
+        (default, the paper's dynamic condition (3.10) p (1 + η/R) = C0 η + D0 ∂η/∂t, whose
+        expansion gives the offset of (5.4)), or "linear" (p = C0 η + D0 ∂η/∂t exactly, the
+        tube law of 1D benchmarks; the δ-correction then has no pressure offset). The zeroth
+        order is the same for both.
 
     The wall law's prestress term is a property of the vessel
     (:attr:`~pipeline.model.parameters.Vessel.prestress_term`), set by ``[model]
@@ -193,6 +202,7 @@ class ModelOptions:
     corrections: tuple[str, ...] = CORRECTIONS
     scheme: str = "second-order"
     delta_boundary: str = "pressure"
+    pressure_law: str = "deformed"
 
     def __post_init__(self) -> None:
         for c in self.corrections:
@@ -204,3 +214,5 @@ class ModelOptions:
             raise ParameterError("scheme", self.scheme, f"one of {list(SCHEMES)}")
         if self.delta_boundary not in DELTA_BOUNDARIES:
             raise ParameterError("delta_boundary", self.delta_boundary, f"one of {list(DELTA_BOUNDARIES)}")
+        if self.pressure_law not in PRESSURE_LAWS:
+            raise ParameterError("pressure_law", self.pressure_law, f"one of {list(PRESSURE_LAWS)}")

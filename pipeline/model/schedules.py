@@ -176,7 +176,7 @@ def corrections_block(sim: Simulation, ks, b, trace) -> tuple[BlockData, np.ndar
     if sim.delta:
         ends_p = sim.level_end_pressures(ks, trace_eta, vel2d, trace_x, b)
         p, grad, _, _ = sysm.levels_diagnostics(trace_eta, vel2d, ends_p)
-        g, q = delta_inputs(sysm, trace_eta, vel2d, p, grad)
+        g, q = delta_inputs(sysm, trace_eta, vel2d, p, grad, sim.options.pressure_law)
         src = delta_sources(g, q, trace_eta, R, rho, sim.dt, midpoint=True)
         q_new = src.pop("q_new")
         if sim.options.delta_boundary == "pressure":  # p⁰¹ = 0: C η + D η' = −q at the ends

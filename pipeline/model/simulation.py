@@ -322,7 +322,7 @@ class Simulation:
             st0 = self.state0
             ends_p = self.level_end_pressures([self.n], st0.eta[None], st0.vel, st0.ends[None], self._ends()[None])
             p, grad, _, _ = self.system.levels_diagnostics(st0.eta[None, :], st0.vel, ends_p)
-            g, q = delta_inputs(self.system, st0.eta[None, :], st0.vel, p, grad)
+            g, q = delta_inputs(self.system, st0.eta[None, :], st0.vel, p, grad, self.options.pressure_law)
             self._gq = (g[0], q[0])
         return self._gq
 

@@ -1,0 +1,124 @@
+"""End conditions, start and periodic tolerance in configuration files: read, written back
+(the resolved configuration repeats the run), and refused with one line when wrong."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pipeline import cli
+
+FLOW_WK = """
+[vessel]
+radius_m = 0.003
+length_m = 0.126
+wall_thickness_m = 0.0003
+young_modulus_pa = 7.0e5
+reference_pressure_pa = 10933.3
+[fluid]
+density_kg_m3 = 1060.0
+viscosity_pa_s = 4.0e-3
+[inlet]
+condition = "flow"
+kind = "table"
+file = "inflow.csv"
+periodic = true
+[outlet]
+condition = "windkessel"
+proximal_resistance_pa_s_m3 = 2.4875e8
+compliance_m3_pa = 1.7529e-10
+distal_resistance_pa_s_m3 = 1.8697e9
+venous_pressure_pa = -10933.3
+initial_pressure_pa = 0.0
+[model]
+corrections = []
+prestress_term = false
+[numerics]
+duration_s = 1.1
+axial_elements = 16
+radial_nodes = 17
+time_step_s = 1.1e-3
+output_interval_s = 1.1e-2
+start = "periodic"
+"""
+# synthetic, smooth inflow over one 1.1 s period (not the benchmark's table)
+INFLOW = "time_s,flow_m3_s\n" + "\n".join(
+    f"{t:.6f},{6e-6 + 3e-6 * __import__('math').sin(2 * 3.141592653589793 * t / 1.1) ** 2:.9e}"
+    for t in [i * 1.1 / 20 for i in range(21)]
+)
+
+
+def _write(tmp_path: Path, text: str = FLOW_WK, table: str = INFLOW) -> Path:
+    (tmp_path / "inflow.csv").write_text(table)
+    cfg = tmp_path / "sim.toml"
+    cfg.write_text(text)
+    return cfg
+
+
+def test_flow_inlet_windkessel_outlet_runs_writes_its_state_and_repeats(tmp_path):
+    cfg = _write(tmp_path)
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert cli.main(["simulate", str(cfg), "--out", str(a), "--quiet"]) == 0
+    header = (a / "probes.csv").read_text().splitlines()[0].split(",")
+    assert header[-1] == "windkessel_pressure_pa"
+    resolved = (a / "config.resolved.toml").read_text()
+    assert 'condition = "windkessel"' in resolved and 'start = "periodic"' in resolved
+    assert "prestress_term = false" in resolved
+    assert cli.main(["simulate", str(a / "config.resolved.toml"), "--out", str(b), "--quiet"]) == 0
+    assert (a / "probes.csv").read_bytes() == (b / "probes.csv").read_bytes()
+    summary = json.loads((a / "summary.json").read_text())
+    assert summary["periodicity"]["cycles"] == pytest.approx(1.0)
+
+
+def test_resistance_and_fourier_flow(tmp_path):
+    text = FLOW_WK.replace(
+        'kind = "table"\nfile = "inflow.csv"\nperiodic = true',
+        'kind = "fourier"\nfrequency_hz = 1.0\nmean_m3_s = 5e-6\ncos_m3_s = [1e-6]\nsin_m3_s = [0.0]',
+    )
+    text = text.replace(
+        text[text.index('condition = "windkessel"') : text.index("[model]")],
+        'condition = "resistance"\nresistance_pa_s_m3 = 2.1e9\n\n',
+    ).replace("duration_s = 1.1", "duration_s = 1.0").replace("time_step_s = 1.1e-3", "time_step_s = 1e-3")
+    text = text.replace("output_interval_s = 1.1e-2", "output_interval_s = 1e-2")
+    cfg = _write(tmp_path, text)
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert "windkessel" not in (tmp_path / "o" / "probes.csv").read_text().splitlines()[0]
+
+
+BAD = [
+    ("proximal_resistance_pa_s_m3 = 2.4875e8", "proximal_resistance_pa_s_m3 = -1.0", "[outlet] proximal_resistance"),
+    ("compliance_m3_pa = 1.7529e-10", "compliance_m3_pa = 0.0", "[outlet] compliance_m3_pa = 0.0"),
+    ("compliance_m3_pa = 1.7529e-10\n", "", "[outlet] compliance_m3_pa missing"),
+    ('condition = "windkessel"', 'condition = "windkesel"', "[outlet] condition = 'windkesel'"),
+    ('condition = "flow"', 'condition = "windkessel"', "[inlet] condition = 'windkessel'"),
+    ("initial_pressure_pa = 0.0", "initial_pressure_pa = 0.0\nresistance_pa_s_m3 = 1.0", "resistance_pa_s_m3"),
+    ("start = \"periodic\"", 'start = "steady"', "[numerics] start = 'steady'"),
+    ("prestress_term = false", "prestress_term = 0", "[model] prestress_term = 0"),
+    (
+        'condition = "windkessel"\nproximal_resistance_pa_s_m3 = 2.4875e8\ncompliance_m3_pa = 1.7529e-10\n'
+        "distal_resistance_pa_s_m3 = 1.8697e9\nvenous_pressure_pa = -10933.3\ninitial_pressure_pa = 0.0",
+        'condition = "flow"\nkind = "fourier"\nfrequency_hz = 1.0\nmean_m3_s = 1e-6',
+        "flow at both ends",
+    ),
+]
+
+
+@pytest.mark.parametrize("old,new,message", BAD)
+def test_bad_end_conditions_give_one_line_and_exit_2(tmp_path, capsys, old, new, message):
+    text = FLOW_WK.replace(old, new, 1)
+    assert text != FLOW_WK
+    cfg = _write(tmp_path, text)
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(cfg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    assert message in err, err
+    assert str(cfg) in err
+    assert not out.exists()
+
+
+def test_a_flow_table_without_its_column_is_refused(tmp_path, capsys):
+    cfg = _write(tmp_path, table=INFLOW.replace("flow_m3_s", "pressure_pa"))
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "inflow.csv" in err and "column flow_m3_s missing" in err, err

@@ -1,0 +1,91 @@
+"""The periodic start (pipeline.model.periodic): the frequency-domain state is the fixed point
+of one time-stepped period of the scheme, for every system and every kind of end."""
+
+import numpy as np
+import pytest
+from helpers import fluid, quiet_start, sine, vessel
+from test_ends import _flow_windkessel
+
+from pipeline.model import FourierPressure, ModelOptions, Numerics, ParameterError, Problem, Simulation
+
+CORRECTIONS = [(), ("delta",), ("delta", "epsilon")]
+
+
+def _problems():
+    return {
+        "pressure-elastic": Problem(vessel(), fluid(), sine(4000.0), quiet_start(2000.0)),
+        "pressure-viscoelastic": Problem(vessel(wall_viscosity_pa_s=1e3), fluid(), sine(4000.0), quiet_start(2000.0)),
+        "flow-windkessel-elastic": _flow_windkessel(),
+        "flow-windkessel-viscoelastic": _flow_windkessel(wall=1e3),
+    }
+
+
+def _rel(a, b):
+    scale = float(np.abs(b).max())
+    return float(np.abs(a - b).max()) / (scale if scale > 0 else 1.0)
+
+
+@pytest.mark.parametrize("corrections", CORRECTIONS)
+@pytest.mark.parametrize("name", list(_problems()))
+def test_periodic_state_is_a_fixed_point_of_one_period(name, corrections):
+    pr = _problems()[name]
+    # 100 steps per period (even: the Nyquist harmonic is present), and 101 (odd)
+    for dt in (1e-2, 1.0 / 101):
+        num = Numerics(2.0 if dt == 1e-2 else 1.0, 16, 17, dt, dt, 1.0, 0.0, start="periodic")
+        sim = Simulation(pr, num, ModelOptions(corrections))
+        start = sim.state0.copy(), sim.state1.copy(), sim.v10.copy()
+        list(sim.advance(round(1.0 / dt)))
+        # the elastic wall's Nyquist mode makes the fixed-point problem ill-conditioned
+        # (cond(I - Phi) ~ 3e7 on this grid): round-off there is ~1e-10 relative
+        assert _rel(sim.state0.eta, start[0].eta) < 1e-9, name
+        assert _rel(sim.state0.vel, start[0].vel) < 1e-12
+        assert _rel(sim.state0.ends, start[0].ends) < 1e-9
+        if "delta" in corrections:
+            assert np.abs(start[1].eta).max() > 0
+            assert _rel(sim.state1.eta, start[1].eta) < 1e-9
+            assert _rel(sim.state1.vel, start[1].vel) < 1e-9
+        if "epsilon" in corrections:
+            assert np.abs(start[2]).max() > 0
+            assert _rel(sim.v10, start[2]) < 1e-12
+
+
+@pytest.mark.parametrize("name", list(_problems()))
+def test_cycle_to_cycle_change_after_one_cycle_is_below_1e_8(name):
+    pr = _problems()[name]
+    res = Simulation(pr, Numerics(2.0, 16, 17, 5e-3, 5e-3, 1.0, 1.0, start="periodic"), ModelOptions()).run()
+    assert res.periodicity["change"]["max"] < 1e-8, res.periodicity
+
+
+def test_periodic_tolerance_stops_at_the_first_periodic_cycle_and_warns_when_not_met():
+    pr = Problem(vessel(), fluid(viscosity_pa_s=3.5e-2), sine(4000.0), sine(2000.0))
+    num = Numerics(60.0, 16, 17, 1e-2, 1e-2, 0.25, 0.0, periodic_tolerance=1e-4)
+    res = Simulation(pr, num, ModelOptions(())).run()
+    per = res.periodicity
+    assert per["met"] and per["change"]["max"] < 1e-4
+    assert 2 <= per["cycles"] < 60 and res.time_s[-1] == pytest.approx(per["cycles"])
+    assert not res.warnings
+    # the fields are those of the last cycle
+    assert res.field_time_s[0] == pytest.approx(res.time_s[-1] - 1.0) and res.field_time_s[-1] == res.time_s[-1]
+    short = Simulation(pr, Numerics(3.0, 16, 17, 1e-2, 1e-2, 0.25, 0.0, periodic_tolerance=1e-8), ModelOptions(()))
+    res = short.run()
+    assert res.periodicity["met"] is False and res.time_s[-1] == pytest.approx(3.0)
+    assert "periodic_tolerance 1e-08 not met" in res.warnings[0]
+
+
+@pytest.mark.parametrize(
+    "problem,options,match",
+    [
+        (Problem(vessel(), fluid(), sine(1.0), sine(1.0)), ModelOptions((), "douglas-rachford"), "second-order"),
+        (Problem(vessel(), fluid(viscosity_pa_s=0.0), sine(1.0), sine(1.0)), ModelOptions(()), "viscous"),
+        (Problem(vessel(), fluid(), sine(1.0, 1.0), sine(1.0, 0.3)), ModelOptions(()), "periodic forcing"),
+    ],
+)
+def test_periodic_start_is_refused_where_it_is_undefined(problem, options, match):
+    with pytest.raises(ParameterError, match=match):
+        Simulation(problem, Numerics(10.0, 8, 9, 1e-2, 1e-2, 1.0, 0.0, start="periodic"), options)
+
+
+def test_a_period_that_is_not_a_whole_number_of_steps_is_refused():
+    pr = Problem(vessel(), fluid(), FourierPressure(1.3, 0.0, (1.0,)), sine(1.0, 1.3))
+    with pytest.raises(ParameterError, match="period"):
+        Simulation(pr, Numerics(10.0, 8, 9, 1e-2, 1e-2, 1.0, 0.0, start="periodic"), ModelOptions(()))
