@@ -15,6 +15,7 @@ import numpy as np
 from . import metrics as mt
 from .calibration import fit_wall
 from .model import SimulationResult
+from .units import unit_of_column
 
 __all__ = ["Context", "EXTRACTORS", "unit_of_column", "last_cycle"]
 
@@ -30,14 +31,6 @@ class Context:
     calibration: dict[str, Any] = field(default_factory=dict)
     datasets: dict[str, Any] = field(default_factory=dict)
     aligned: dict[tuple[str, str, str], AlignedCycle] = field(default_factory=dict)
-
-
-def unit_of_column(column: str) -> str:
-    """The SI unit a column name ends with (``eta_mid_m`` → ``m``)."""
-    for suffix, unit in (("_m3_s", "m^3/s"), ("_m_s", "m/s"), ("_pa", "Pa"), ("_s", "s"), ("_m", "m")):
-        if column.endswith(suffix):
-            return unit
-    return "-"
 
 
 def last_cycle(res: SimulationResult) -> np.ndarray:
@@ -213,6 +206,10 @@ BENCHMARK_QUANTITIES = {
 }
 
 
+#: the columns an aligned cycle carries (the pressure drop P(0) − P(L) for display only)
+ALIGNED_COLUMNS = ("pressure_mid_abs_pa", "flow_mid_m3_s", "radius_change_mid_m", "pressure_drop_pa")
+
+
 @dataclass
 class AlignedCycle:
     """One cycle of a candidate (a simulation or another dataset series) on the reference's
@@ -225,8 +222,9 @@ class AlignedCycle:
     shift_s : float
         τ: the candidate at t + τ is compared with the reference at t [s].
     candidate, reference : dict of str -> ndarray
-        ``pressure_mid_abs_pa`` [Pa, absolute], ``flow_mid_m3_s`` [m³/s] and
-        ``radius_change_mid_m`` [m, from the cycle's minimum].
+        ``pressure_mid_abs_pa`` [Pa, absolute], ``flow_mid_m3_s`` [m³/s],
+        ``radius_change_mid_m`` [m, from the cycle's minimum] and, where both have it,
+        ``pressure_drop_pa`` [Pa].
     p_ref_pa : float
         The reference pressure of the simulation (0 for a dataset candidate) [Pa].
     """
@@ -245,7 +243,7 @@ def _cycle_of(ctx: Context, candidate: str, dataset: str) -> tuple[np.ndarray, d
         data = ctx.datasets[dataset].series[candidate[5:]]
         period = float(ctx.datasets[dataset].fact("period"))
         t = np.mod(data["time_s"].to_numpy(dtype=float), period)
-        cols = {c: data[c].to_numpy(dtype=float) for c, _ in BENCHMARK_QUANTITIES.values()}
+        cols = {c: data[c].to_numpy(dtype=float) for c in ALIGNED_COLUMNS if c in data}
         return t, cols, period, 0.0
     res = ctx.results[candidate]
     period = res.problem.period_s or res.numerics.duration_s
@@ -257,6 +255,7 @@ def _cycle_of(ctx: Context, candidate: str, dataset: str) -> tuple[np.ndarray, d
         "pressure_mid_abs_pa": res.probes["pressure_mid_pa"][sel] + p_ref,
         "flow_mid_m3_s": res.probes["flow_mid_m3_s"][sel],
         "radius_change_mid_m": eta - eta.min(),
+        "pressure_drop_pa": res.probes["pressure_inlet_pa"][sel] - res.probes["pressure_outlet_pa"][sel],
     }
     return t, cols, period, p_ref
 
@@ -275,7 +274,7 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> Alig
         return ctx.aligned[key]
     ref = ctx.datasets[dataset].series[file]
     t_ref = ref["time_s"].to_numpy(dtype=float)
-    reference = {c: ref[c].to_numpy(dtype=float) for c, _ in BENCHMARK_QUANTITIES.values()}
+    reference = {c: ref[c].to_numpy(dtype=float) for c in ALIGNED_COLUMNS if c in ref}
     reference["radius_change_mid_m"] = reference["radius_change_mid_m"] - reference["radius_change_mid_m"].min()
     t, cols, period, p_ref = _cycle_of(ctx, candidate, dataset)
     order = np.argsort(t)
@@ -295,7 +294,7 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> Alig
     taus = coarse + dt * np.linspace(-1.5, 1.5, 301)
     corr = [float(np.dot(at(cols["flow_mid_m3_s"], t_ref + tau) - q_mean, q_ref)) for tau in taus]
     shift = float(taus[int(np.argmax(corr))])
-    cand = {c: at(v, t_ref + shift) for c, v in cols.items()}
+    cand = {c: at(v, t_ref + shift) for c, v in cols.items() if c in reference}
     cand["radius_change_mid_m"] = cand["radius_change_mid_m"] - cand["radius_change_mid_m"].min()
     out = AlignedCycle(t_ref, float(shift), cand, reference, p_ref)
     ctx.aligned[key] = out

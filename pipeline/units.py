@@ -6,7 +6,7 @@ table does not hold is never guessed.
 
 from __future__ import annotations
 
-__all__ = ["UNITS", "to_si", "MMHG_PA"]
+__all__ = ["UNITS", "to_si", "MMHG_PA", "unit_of_column"]
 
 MMHG_PA = 133.322387415  # 1 mmHg [Pa] (conventional millimetre of mercury)
 
@@ -43,3 +43,24 @@ def to_si(value: float, unit: str) -> tuple[float, str]:
     """Convert ``value`` in ``unit`` to SI; raise KeyError for an unknown unit."""
     factor, si = UNITS[unit]
     return value * factor, si
+
+
+#: the SI unit a column name ends with, longest suffix first (``flow_mid_m3_s`` is m^3/s, not s)
+COLUMN_SUFFIXES = (
+    ("_m3_s", "m^3/s"),
+    ("_m_s", "m/s"),
+    ("_pa_s", "Pa*s"),
+    ("_pa", "Pa"),
+    ("_s", "s"),
+    ("_m", "m"),
+)
+
+
+def unit_of_column(column: str) -> str:
+    """The SI unit of a column whose name carries it (``eta_mid_m`` → ``m``, ``flow_mid_m3_s``
+    → ``m^3/s``, ``pressure_mid_pa`` → ``Pa``); "-" for a dimensionless or unknown one. The
+    one unit table of the recordings, the report and the metrics."""
+    for suffix, unit in COLUMN_SUFFIXES:
+        if column.endswith(suffix):
+            return unit
+    return "-"

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from . import __version__
 from .atomic import atomic_directory
@@ -32,6 +33,7 @@ from .datasets import DATASETS_DIR, Dataset, load_dataset
 from .errors import ConfigError
 from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
+from .metrics import last_period
 from .model import Simulation, SimulationResult
 from .model.parameters import wave_speed_m_s
 from .runs import write_result
@@ -53,6 +55,7 @@ class ExperimentRun:
     metrics: list[dict[str, Any]]
     provenance: dict[str, Any]
     timings_s: dict[str, float] = field(default_factory=dict)
+    aligned: dict = field(default_factory=dict)
 
 
 # -- provenance ----------------------------------------------------------------------------
@@ -399,7 +402,9 @@ def run_experiment(
     ctx = Context(results, calibration, datasets)
     metrics = compare(exp, ctx, datasets, configs)
     timings["compare_s"] = time.perf_counter() - t0
-    run = ExperimentRun(exp, configs, results, datasets, calibration, metrics, provenance(configs, datasets), timings)
+    run = ExperimentRun(
+        exp, configs, results, datasets, calibration, metrics, provenance(configs, datasets), timings, ctx.aligned
+    )
     if write:
         write_experiment(run, Path(runs_dir) / exp.name)
     return run
@@ -467,12 +472,61 @@ def write_experiment(run: ExperimentRun, folder: Path) -> None:
                         "citation": ds.citation,
                         "kinds": ds.series_kinds.get(m.args["file"], {}),
                     }
+        measured.update(_write_aligned(run, tmp))
         (tmp / "run.json").write_text(
             json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
         )
         doc = metrics_document(run)
         (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
         (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")
+
+
+def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
+    """The reference cycles the benchmark metrics compared with, placed as judged beside
+    each simulation: on the simulation's last cycle (times are phases within it), pressures
+    relative to its p_ref, the radius change from the simulation's own cycle minimum (so it
+    draws beside η), and any other series of the dataset aligned on the same reference (the
+    benchmark's 1D scheme) placed the same way. One CSV per (dataset file, simulation)."""
+    out: dict[str, dict] = {}
+    by_ref: dict[tuple[str, str], dict[str, Any]] = {}
+    for (cand, dataset, file), al in sorted(run.aligned.items()):
+        by_ref.setdefault((dataset, file), {})[cand] = al
+    for (dataset, file), cands in by_ref.items():
+        ds = run.datasets[dataset]
+        others = {c[5:]: al for c, al in cands.items() if c.startswith("file:")}
+        for label, al in cands.items():
+            if label.startswith("file:"):
+                continue
+            res = run.results[label]
+            period = res.problem.period_s or res.numerics.duration_s
+            eta_min = float(res.probes["eta_mid_m"][last_period(res.time_s, period)].min())
+            phase = np.mod(al.time_s + al.shift_s, period)
+            for name, series, series_file in [(Path(file).stem, al.reference, file)] + [
+                (Path(f).stem, o.candidate, f) for f, o in sorted(others.items())
+            ]:
+                key = f"{dataset}__{name}__{label}"
+                cols = {
+                    "time_s": phase,
+                    "pressure_mid_pa": series["pressure_mid_abs_pa"] - al.p_ref_pa,
+                    "flow_mid_m3_s": series["flow_mid_m3_s"],
+                    "eta_mid_m": series["radius_change_mid_m"] + eta_min,
+                }
+                if "pressure_drop_pa" in series:
+                    cols["pressure_drop_pa"] = series["pressure_drop_pa"]
+                (tmp / "measured").mkdir(exist_ok=True)
+                pd.DataFrame(cols).to_csv(tmp / "measured" / f"{key}.csv", index=False, float_format="%.12g")
+                kinds = ds.series_kinds.get(series_file, {})
+                models = ds.series_models.get(series_file, {})
+                out[key] = {
+                    "dataset": ds.name,
+                    "file": series_file,
+                    "citation": ds.citation,
+                    "kinds": {c: kinds.get("flow_mid_m3_s", "simulated") for c in cols if c != "time_s"},
+                    "model": models.get("flow_mid_m3_s"),
+                    "simulation": label,
+                    "aligned_on": f"{file} (mid-vessel flow), shift {al.shift_s:.6g} s",
+                }
+    return out
 
 
 def check_metrics(folder: Path) -> list[dict[str, Any]]:

@@ -25,6 +25,7 @@ PROBES_RECORDED = (
     ("pressure_inlet_pa", "pressure"),
     ("pressure_mid_pa", "pressure"),
     ("pressure_outlet_pa", "pressure"),
+    ("pressure_drop_pa", "pressure_drop"),
     ("diameter_mid_m", "diameter"),
     ("eta_mid_m", "displacement"),
     ("flow_mid_m3_s", "flow"),
@@ -71,7 +72,8 @@ class Reference:
 
 @dataclass
 class MeasuredSeries:
-    """A measured (or digitised / reconstructed) time series of a dataset."""
+    """A time series of a dataset drawn beside the simulations: measured, digitised,
+    reconstructed, or computed by another model (kind "simulated", with its ``model``)."""
 
     name: str
     time_s: np.ndarray
@@ -79,6 +81,13 @@ class MeasuredSeries:
     column: str
     kind: str
     source: str
+    model: str | None = None
+    simulation: str | None = None  # the simulation it is placed beside (its last cycle)
+
+    @property
+    def group(self) -> str:
+        """"reference" for the results of another model, "measured" otherwise."""
+        return "reference" if self.kind == "simulated" else "measured"
 
 
 @dataclass
@@ -94,9 +103,13 @@ class RunContent:
     measured: list[MeasuredSeries] = field(default_factory=list)
 
 
-def _period(cfg: dict) -> float:
-    periods = [1.0 / cfg[s]["frequency_hz"] for s in ("inlet", "outlet") if cfg[s].get("kind") == "fourier"]
-    return max(periods) if periods else float(cfg["numerics"]["duration_s"])
+def _period(folder: Path, cfg: dict) -> float:
+    """The forcing's period, as the simulation wrote it (else the duration)."""
+    try:
+        period = json.loads((folder / "summary.json").read_text())["periodicity"]["period_s"]
+    except (FileNotFoundError, KeyError, TypeError, json.JSONDecodeError):
+        period = None
+    return float(period) if period else float(cfg["numerics"]["duration_s"])
 
 
 def _load_sim(folder: Path, label: str) -> SimulatedRun:
@@ -108,10 +121,12 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
     t = probes["time_s"].to_numpy(dtype=float)
     nt = t.size
     r = fields["r_m"]
+    cols = {n: probes[n].to_numpy(dtype=float) for n in probes.columns}
+    cols["pressure_drop_pa"] = cols["pressure_inlet_pa"] - cols["pressure_outlet_pa"]
     return SimulatedRun(
         label=label,
         time_s=t,
-        probes={n: probes[n].to_numpy(dtype=float) for n in probes.columns},
+        probes=cols,
         r_m=r,
         vz_mid_m_s=prof[:, 2].reshape(nt, r.size),
         vr_mid_m_s=prof[:, 3].reshape(nt, r.size),
@@ -119,7 +134,7 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
         eta_zt_m=fields["eta_zt_m"],
         radius_m=float(cfg["vessel"]["radius_m"]),
         thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
-        period_s=_period(cfg),
+        period_s=_period(folder, cfg),
     )
 
 
@@ -150,6 +165,15 @@ def load_run(folder: str | Path) -> RunContent:
             if col != "time_s":
                 kind = meta["kinds"].get(col, "measured")
                 measured.append(
-                    MeasuredSeries(f"{key}/{col}", t, np.asarray(data[col], float), col, kind, meta["citation"])
+                    MeasuredSeries(
+                        f"{key}/{col}",
+                        t,
+                        np.asarray(data[col], float),
+                        col,
+                        kind,
+                        meta["citation"],
+                        meta.get("model"),
+                        meta.get("simulation"),
+                    )
                 )
     return RunContent(doc["experiment"], run_info["run_id"], folder, doc, sims, refs, measured)

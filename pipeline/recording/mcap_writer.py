@@ -1,6 +1,8 @@
 """The MCAP recording (``recording.mcap``) of a run, for Foxglove and other MCAP tools.
 
-* One channel per quantity, ``/simulated/<label>/<probe>`` and ``/measured/<name>``, with JSON
+* One channel per quantity, ``/simulated/<label>/<probe>``, ``/measured/<name>`` (measured,
+  reported, digitised or reconstructed data) and ``/reference/<name>`` (results of another
+  model, e.g. a benchmark's 3D solution, placed beside the simulation it was compared with), with JSON
   messages ``{"timestamp": {"sec", "nsec"}, "value": ...}`` under registered JSON schemas, so
   Foxglove's Plot panel plots every numeric field.
 * ``/simulated/<label>/profile_mid``: per output time, the arrays ``r_m``, ``vz_m_s``,
@@ -16,6 +18,7 @@ import json
 import numpy as np
 import orjson
 
+from ..units import unit_of_column
 from .content import PROBES_RECORDED, RunContent
 from .mcap_columns import ColumnarMcapWriter
 
@@ -98,7 +101,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         ns = _ns(sim.time_s)
         stamps = _stamps(ns)  # shared by every channel of this simulation
         for col, _ in PROBES_RECORDED:
-            unit = col.rsplit("_", 1)[-1]
+            unit = unit_of_column(col)
             cid = w.register_channel(
                 f"/simulated/{label}/{col}",
                 "json",
@@ -148,12 +151,17 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         t = _ns(sim.time_s[sim.last_cycle()][[0, -1]])
         w.add_messages(cid, t, _scalar_payloads(_stamps(t), [ref.value, ref.value]))
     for ms in content.measured:
-        sim = next(iter(content.simulations.values()))
+        sim = content.simulations.get(ms.simulation or "", next(iter(content.simulations.values())))
+        meta = {"kind": ms.kind, "source": ms.source, "unit": unit_of_column(ms.column)}
+        if ms.model:
+            meta["model"] = ms.model
+        if ms.simulation:
+            meta["placed_beside"] = ms.simulation
         cid = w.register_channel(
-            f"/measured/{ms.name}",
+            f"/{ms.group}/{ms.name}",
             "json",
-            schema(f"pipeline.Scalar.{ms.column}", _scalar_schema(ms.column, ms.column.rsplit("_", 1)[-1])),
-            {"kind": ms.kind, "source": ms.source},
+            schema(f"pipeline.Scalar.{ms.column}", _scalar_schema(ms.column, unit_of_column(ms.column))),
+            meta,
         )
         t = _ns(sim.in_last_cycle(ms.time_s))
         w.add_messages(cid, t, _scalar_payloads(_stamps(t), ms.values))

@@ -4,6 +4,8 @@ Layout of entity paths (time axis ``time``, a duration in seconds):
 
 * ``/<quantity>/simulated/<label>/<probe>``  whole probe series (``send_columns``), lines;
 * ``/<quantity>/measured/<name>``            dataset series and reported values, points;
+* ``/<quantity>/reference/<name>``           results of another model (a benchmark's 3D
+  solution, a 1D scheme) placed as compared beside a simulation's last cycle, lines;
 * ``/profiles/vz/<label>``, ``/profiles/vr_mm_s/<label>``  mid-tube profiles over time
   (x = velocity, y = r/R);
 * ``/loops/pressure_diameter/<label>``      last-cycle loop, normalised to a unit box, and
@@ -19,6 +21,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ..metrics import stress_strain_8_1
+from ..units import unit_of_column
 from .content import PROBES_RECORDED, RunContent, SimulatedRun
 from .text import metrics_markdown, provenance_markdown
 
@@ -27,8 +30,10 @@ __all__ = ["write_rrd", "blueprint", "PALETTE"]
 #: colours of the simulations in their order; measured data is always red
 PALETTE = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14))
 MEASURED = (214, 39, 40)
-QUANTITIES = ("pressure", "diameter", "displacement", "flow", "axial_velocity")
-UNITS = {"pressure": "Pa", "diameter": "m", "displacement": "m", "flow": "m³/s", "axial_velocity": "m/s"}
+#: colours of the results of other models (a benchmark's references): black, then greys
+REFERENCE = ((0, 0, 0), (127, 127, 127), (90, 60, 40))
+QUANTITIES = ("pressure", "pressure_drop", "diameter", "displacement", "flow", "axial_velocity")
+UNITS = {q: unit_of_column(next(c for c, g in PROBES_RECORDED if g == q)) for q in QUANTITIES}
 
 
 def _up(points: np.ndarray) -> np.ndarray:
@@ -128,16 +133,25 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         rec.send_columns(
             ent, indexes=[rr.TimeColumn("time", duration=t)], columns=rr.Scalars.columns(scalars=[ref.value] * 2)
         )
+    models = sorted({m.model or "" for m in content.measured if m.group == "reference"})
     for ms in content.measured:
-        ent = f"/{qty_of.get(ms.column, 'other')}/measured/{ms.name}"
-        rec.log(
-            ent,
-            rr.SeriesPoints(
-                colors=[MEASURED], names=[f"{ms.name} ({ms.kind})"], markers=["circle"], marker_sizes=[3.0]
-            ),
-            static=True,
-        )
-        sim = next(iter(content.simulations.values()))
+        ent = f"/{qty_of.get(ms.column, 'other')}/{ms.group}/{ms.name}"
+        if ms.group == "reference":  # results of another model: a line, one colour per model
+            color = REFERENCE[models.index(ms.model or "") % len(REFERENCE)]
+            rec.log(
+                ent,
+                rr.SeriesLines(colors=[color], names=[f"{ms.name} (simulated by another model)"], widths=[2.0]),
+                static=True,
+            )
+        else:
+            rec.log(
+                ent,
+                rr.SeriesPoints(
+                    colors=[MEASURED], names=[f"{ms.name} ({ms.kind})"], markers=["circle"], marker_sizes=[3.0]
+                ),
+                static=True,
+            )
+        sim = content.simulations.get(ms.simulation or "", next(iter(content.simulations.values())))
         t = sim.in_last_cycle(ms.time_s)
         order = np.argsort(t)
         rec.send_columns(
@@ -171,7 +185,10 @@ def _range(content: RunContent, quantity: str) -> tuple[float, float]:
 
 def blueprint(content: RunContent) -> rrb.Blueprint:
     """The default layout: time series on top, profiles and loops, then fields and metrics."""
-    present = {q for _, q in PROBES_RECORDED}
+    # the pressure drop P(0) − P(L) has its own view where a reference gives it
+    present = {q for _, q in PROBES_RECORDED if q != "pressure_drop"}
+    if any(m.column == "pressure_drop_pa" for m in content.measured):
+        present.add("pressure_drop")
     # time series views show the whole timeline by default (Rerun's visible-time-range docs)
     series = [
         rrb.TimeSeriesView(

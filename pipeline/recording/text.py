@@ -19,6 +19,9 @@ def fmt(x) -> str:
 
 
 def verdict(m: dict) -> str:
+    """pass, **FAIL** (with "known gap" when the experiment file declares it), not judged."""
+    if m["passed"] is False and m.get("known_gap"):
+        return "**FAIL** (known gap)"
     return {True: "pass", False: "**FAIL**", None: "not judged"}[m["passed"]]
 
 

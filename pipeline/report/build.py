@@ -18,12 +18,14 @@ from pathlib import Path
 from ..atomic import atomic_directory
 from ..recording.content import load_run
 from ..recording.text import fmt, verdict
-from .plots import experiment_figure
+from .plots import benchmark_figure, experiment_figure, has_references
 from .verification import verification_status
 
 __all__ = ["write_report", "render_markdown", "render_html", "TIMESTAMP_MARK"]
 
 TIMESTAMP_MARK = "<!-- varies: generation time -->"
+#: the summary lists the roles in this order: what proves most first
+ROLE_ORDER = ("validation", "consistency", "verification")
 REPRODUCE = "make run   # = .venv/bin/pipeline run (all experiments, recordings, this report)"
 
 
@@ -47,21 +49,22 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
         (
             "p",
             "The reduced viscoelastic fluid–structure model of Čanić et al., SIAM J. Appl. Math. 67(1), 2006, "
-            "against the measurements and reported numbers it was validated with. Every metric states what it is "
-            "compared with and the kind of data that reference is (measured, reported, digitised, reconstructed, "
-            "or exact); metrics marked *input reconstructed* depend on boundary pressures built from reported "
-            "facts, since the measured traces are not public.",
+            "against the numbers the paper reports and against an independent benchmark. Every metric states what "
+            "it proves (its role), what it is compared with and the kind of data that reference is (measured, "
+            "reported, digitised, reconstructed, simulated by another model, or exact); metrics marked *input "
+            "reconstructed* depend on boundary pressures built from reported facts, since the measured traces of "
+            "the paper are not public.",
         ),
         ("raw", f"{TIMESTAMP_MARK} Generated {timestamp}"),
         ("p", f"Commit `{prov['git_commit']}`, tree clean: {prov['git_clean']}. Reproduce with:"),
         ("code", REPRODUCE),
         ("h2", "Summary"),
     ]
-    rows = []
+    by_role: dict[str, list] = {r: [] for r in ROLE_ORDER}
     for n in names:
         for m in docs[n]["metrics"]:
             ref = m["reference"]
-            rows.append(
+            by_role.setdefault(m.get("role", "consistency"), []).append(
                 [
                     n,
                     m["id"],
@@ -75,15 +78,43 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                     _data_kind(m),
                 ]
             )
+    counts = []
+    for role in ROLE_ORDER:
+        rows = by_role.get(role, [])
+        n_fail = sum(r[8].startswith("FAIL") for r in rows)
+        n_gap = sum(r[8] == "FAIL (known gap)" for r in rows)
+        n_judged = sum(r[8] != "not judged" for r in rows)
+        counts.append(
+            f"{len(rows)} {role} metric{'s' if len(rows) != 1 else ''} ({n_judged} judged: "
+            f"{n_judged - n_fail} pass, {n_fail} over threshold, {n_gap} of them declared known gaps)"
+        )
+    b.append(("p", "**" + "; ".join(counts) + f"** — in {len(names)} experiment{'s' if len(names) != 1 else ''}."))
+    val_data = sorted(
+        {
+            f"{k} ({', '.join(v['kinds'])})"
+            for n in names
+            if any(m.get("role") == "validation" for m in docs[n]["metrics"])
+            for k, v in docs[n]["datasets"].items()
+        }
+    )
     b.append(
         (
-            "table",
-            ["experiment", "metric", "value", "unit", "reference", "compare", "score", "threshold", "result", "data"],
-            rows,
+            "p",
+            "Roles: *validation* compares the model with an observable that was not fed into it (measured, or "
+            "computed by another model); *consistency* reproduces an input, a printed calculation or a consequence "
+            "of the model's own law; *verification* checks the solver or its solution against an exact property. "
+            + (
+                "The validation metrics rest on: " + "; ".join(val_data) + "."
+                if val_data
+                else "No validation metric: nothing here compares the model with an independent observable."
+            ),
         )
     )
-    n_fail = sum(r[8] == "FAIL" for r in rows)
-    b.append(("p", f"{len(rows)} metrics in {len(names)} experiments; {n_fail} over threshold."))
+    header = ["experiment", "metric", "value", "unit", "reference", "compare", "score", "threshold", "result", "data"]
+    for role in ROLE_ORDER:
+        if by_role.get(role):
+            b.append(("h3", f"{role.capitalize()} metrics"))
+            b.append(("table", header, by_role[role]))
     # verification
     b.append(("h2", "Verification of the solver"))
     b.append(
@@ -204,8 +235,12 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
             b.append(("p", "**Paper against reproduced.**"))
             b.append(("table", ["metric", "paper / reference", "kind", "reproduced", "difference", "result"], crow))
         png = img_dir / f"{n}.png"
-        experiment_figure(content, png)
-        b.append(("img", f"img/{n}.png", f"{doc['title']}: time series, loops, profiles and η(z,t)"))
+        if has_references(content):
+            benchmark_figure(content, png)
+            b.append(("img", f"img/{n}.png", f"{doc['title']}: each simulation beside the references it was judged on"))
+        else:
+            experiment_figure(content, png)
+            b.append(("img", f"img/{n}.png", f"{doc['title']}: time series, loops, profiles and η(z,t)"))
     # provenance
     b.append(("h2", "Provenance"))
     keys = ("package", "version", "git_commit", "git_clean", "python", "numpy", "scipy", "pandas", "rerun_sdk", "mcap")
@@ -236,6 +271,8 @@ def render_markdown(blocks: list[tuple]) -> str:
             out.append(f"# {blk[1]}\n")
         elif kind == "h2":
             out.append(f"## {blk[1]}\n")
+        elif kind == "h3":
+            out.append(f"### {blk[1]}\n")
         elif kind in ("p", "raw"):
             out.append(f"{blk[1]}\n")
         elif kind == "code":
@@ -278,6 +315,8 @@ def render_html(blocks: list[tuple], base: Path) -> str:
             out.append(f"<h1>{html.escape(blk[1])}</h1>")
         elif kind == "h2":
             out.append(f"<h2>{html.escape(blk[1])}</h2>")
+        elif kind == "h3":
+            out.append(f"<h3>{html.escape(blk[1])}</h3>")
         elif kind == "p":
             out.append(f"<p>{_inline(blk[1])}</p>")
         elif kind == "raw":

@@ -92,3 +92,57 @@ def experiment_figure(content: RunContent, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
+
+
+REFERENCE_STYLES = (("#000000", "-"), ("#7f7f7f", "--"), ("#8c564b", ":"))
+
+
+def has_references(content: RunContent) -> bool:
+    """Whether the run compared its simulations with another model's results."""
+    return any(ms.group == "reference" for ms in content.measured)
+
+
+def benchmark_figure(content: RunContent, path: Path) -> None:
+    """Four panels over the judged cycle at mid-vessel — pressure, flow, radius change (from
+    the cycle's minimum) and the pressure drop P(0) − P(L) — every simulation beside the
+    references it was compared with, each reference placed as aligned on that simulation's
+    flow (one panel row per simulation)."""
+    sims = sorted(content.simulations.items())
+    fig, ax = plt.subplots(len(sims), 4, figsize=(17, 3.4 * len(sims)), dpi=80, squeeze=False)
+    models = sorted({ms.model or "" for ms in content.measured if ms.group == "reference"})
+    panels = (
+        ("pressure_mid_pa", "pressure p at mid [kPa]", 1e-3, True),
+        ("flow_mid_m3_s", "flow Q at mid [ml/s]", 1e6, False),
+        ("eta_mid_m", "radius change Δr at mid [mm]", 1e3, False),
+        ("pressure_drop_pa", "P(0) − P(L) [kPa]", 1e-3, False),
+    )
+    for row, (label, s) in enumerate(sims):
+        sel = s.last_cycle()
+        t0 = s.time_s[-1] - s.period_s
+        t = s.time_s[sel] - t0
+        p_ref = 0.0
+        for ms in content.measured:
+            if ms.group == "reference" and ms.simulation == label and ms.column == "pressure_mid_pa":
+                p_ref = float(content.metrics["configurations"][label]["vessel"]["reference_pressure_pa"])
+        eta_min = float(s.probes["eta_mid_m"][sel].min())
+        for col, (column, title, scale, absolute) in enumerate(panels):
+            a = ax[row][col]
+            y = s.probes[column][sel] + (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
+            a.plot(t, y * scale, color=COLORS[row % len(COLORS)], lw=2.0, label=f"{label} (this model)")
+            for ms in content.measured:
+                if ms.group != "reference" or ms.simulation != label or ms.column != column:
+                    continue
+                color, ls = REFERENCE_STYLES[models.index(ms.model or "") % len(REFERENCE_STYLES)]
+                tt = np.mod(ms.time_s, s.period_s)
+                order = np.argsort(tt)
+                v = ms.values[order] + (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
+                name = (ms.model or ms.name).split(" (")[0]
+                a.plot(tt[order], v * scale, color=color, ls=ls, lw=1.3, label=f"{name} (simulated by others)")
+            a.set(xlabel="time in the judged cycle [s]", ylabel=title)
+            a.set_title(f"{title.split(' [')[0]} — {label}", fontsize=10)
+            a.grid(alpha=0.3)
+            if col == 1:  # the flow's diastole leaves the upper right free
+                a.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, format="png", metadata={"Software": None})
+    plt.close(fig)
