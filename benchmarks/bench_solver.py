@@ -6,6 +6,9 @@
    relative to its amplitude; zeroth order, and with both corrections.
 2. Peak memory of the shipped latex-tube simulation run for 120 s at default numerics (in a
    fresh process, so the figure is that run's own).
+3. End conditions: a flow inlet and a Windkessel outlet (the end nodes join the pressure
+   system, the capacitor pressure steps with it) against pressure ends, same grid, time per
+   cycle; the goal is at most 10 % more.
 
 Run: ``python benchmarks/bench_solver.py`` (``make bench``).
 """
@@ -87,6 +90,34 @@ def step_cost_scaling() -> None:
             )
 
 
+def end_condition_cost() -> None:
+    """Time per cycle with flow inlet + Windkessel outlet against pressure ends."""
+    from test_ends import _flow_windkessel
+
+    print("end conditions: CPU time per cycle, flow inlet + Windkessel outlet against pressure ends")
+    head = ("axial", 6), ("radial", 6), ("steps/cycle", 11), ("corrections", 14), ("pressure", 9), ("flow+WK", 9)
+    print(" ".join(f"{h:>{w}}" for h, w in head) + f" {'ratio':>6}")
+    flux = _flow_windkessel()
+    press = Problem(flux.vessel, flux.fluid, sine(4000.0), sine(2000.0))
+    for nz, nr, spc in [(8, 25, 125), (16, 33, 200), (16, 76, 200)]:
+        for corrections in ((), ("delta", "epsilon")):
+            times = []
+            for pr in (press, flux):
+                num = Numerics(float(CYCLES), nz, nr, 1.0 / spc, max(1, spc // 50) / spc, float(CYCLES), float(CYCLES))
+                best = []
+                for _ in range(5):
+                    sim = Simulation(pr, num, ModelOptions(corrections))
+                    t0 = time.process_time()
+                    sim.run()
+                    best.append((time.process_time() - t0) / CYCLES)
+                times.append(min(best))
+            label = "+delta+eps" if corrections else "zeroth"
+            print(
+                f"{nz:6d} {nr:6d} {spc:11d} {label:>14} {1e3 * times[0]:8.2f}ms {1e3 * times[1]:8.2f}ms"
+                f" {times[1] / times[0]:6.2f}"
+            )
+
+
 def memory_120s() -> None:
     code = (
         "import resource, pipeline\n"
@@ -112,4 +143,5 @@ if __name__ == "__main__":
     # memory first: a child forked from a process that has grown reports that process's peak
     memory_120s()
     speed_table()
+    end_condition_cost()
     step_cost_scaling()

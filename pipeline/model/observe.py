@@ -104,36 +104,46 @@ class Level:
 
 @dataclass
 class EndsAtLevel:
-    """Pressure [Pa], outward flow [m³/s] and ∂η/∂t [m/s] at the two end nodes (each (2,))."""
+    """Pressure [Pa], outward flow [m³/s] and ∂η/∂t [m/s] at the two end nodes at L levels
+    (each (L, 2))."""
 
     pressure: np.ndarray
     q_out: np.ndarray
     deta: np.ndarray
 
 
-def zeroth_ends(sim: Simulation, lv: Level, flow0: np.ndarray) -> EndsAtLevel:
-    """The zeroth order's end values at a level (flux ends solved from their law)."""
-    x = lv.x0 if lv.x0 is not None else np.zeros(2)
-    b0 = sim.level_offsets(lv.k, x, correction=False)
-    p, q, d = sim.system.end_levels(lv.eta0[[0, -1]][None], flow0[None], lv.ends[None], sim.level_y, b0[None])
-    return EndsAtLevel(p[0], q[0], d[0])
+def _stack(levels: list[Level], name: str) -> np.ndarray:
+    return np.stack([getattr(lv, name) for lv in levels])
 
 
-def delta_ends(sim: Simulation, lv: Level, flow1: np.ndarray, z0: EndsAtLevel) -> EndsAtLevel:
-    """The δ-correction's end values at a level: p⁰¹ = 0 (or q with η⁰¹ = 0) at Dirichlet
+def zeroth_ends(sim: Simulation, levels: list[Level], flow0: np.ndarray) -> EndsAtLevel:
+    """The zeroth order's end values at L levels (flux ends solved from their law);
+    ``flow0`` (L, N_z) [m³/s]."""
+    ks = np.array([lv.k for lv in levels])
+    given = _stack(levels, "ends")
+    eta_ends = np.stack([lv.eta0[[0, -1]] for lv in levels])
+    b0 = sim.level_offsets(ks, _states(levels, "x0"), correction=False)
+    p, q, d = sim.system.end_levels(eta_ends, flow0, given, sim.level_y, b0)
+    return EndsAtLevel(p, q, d)
+
+
+def _states(levels: list[Level], name: str) -> np.ndarray:
+    return np.stack([getattr(lv, name) if getattr(lv, name) is not None else np.zeros(2) for lv in levels])
+
+
+def delta_ends(sim: Simulation, levels: list[Level], flow1: np.ndarray, z0: EndsAtLevel) -> EndsAtLevel:
+    """The δ-correction's end values at L levels: p⁰¹ = 0 (or q with η⁰¹ = 0) at Dirichlet
     ends; at flux ends the forcing-free law with the pressure offset q and the mass source
     s = −η⁰⁰ ∂η⁰⁰/∂t / R of (5.3)."""
-    assert lv.eta1 is not None and lv.q is not None
     R = sim.problem.vessel.radius_m
-    x = lv.x1 if lv.x1 is not None else np.zeros(2)
-    q_ends = lv.q[[0, -1]]
-    given = q_ends.copy() if sim.options.delta_boundary == "displacement" else np.zeros(2)
-    s_ends = -lv.eta0[[0, -1]] * z0.deta / R
-    b1 = sim.level_offsets(lv.k, x, correction=True)
-    p, q, d = sim.system.end_levels(
-        lv.eta1[[0, -1]][None], flow1[None], given[None], sim.level_y, b1[None], q_ends[None], s_ends[None]
-    )
-    return EndsAtLevel(p[0], q[0], d[0])
+    ks = np.array([lv.k for lv in levels])
+    q_ends = np.stack([lv.q[[0, -1]] for lv in levels])  # type: ignore[index]
+    given = q_ends.copy() if sim.options.delta_boundary == "displacement" else np.zeros_like(q_ends)
+    s_ends = -np.stack([lv.eta0[[0, -1]] for lv in levels]) * z0.deta / R
+    b1 = sim.level_offsets(ks, _states(levels, "x1"), correction=True)
+    eta1 = np.stack([lv.eta1[[0, -1]] for lv in levels])  # type: ignore[index]
+    p, q, d = sim.system.end_levels(eta1, flow1, given, sim.level_y, b1, q_ends, s_ends)
+    return EndsAtLevel(p, q, d)
 
 
 def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
@@ -145,8 +155,8 @@ def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
     """
     sysm, R = sim.system, sim.problem.vessel.radius_m
     flow0 = sysm.flow(lv.vel0)
-    e0 = zeroth_ends(sim, lv, flow0)
-    p0, _, deta0, _ = sysm.levels_diagnostics(lv.eta0[None], lv.vel0, e0.pressure[None])
+    e0 = zeroth_ends(sim, [lv], flow0[None])
+    p0, _, deta0, _ = sysm.levels_diagnostics(lv.eta0[None], lv.vel0, e0.pressure)
     vz = sim.radial.full(lv.vel0)
     out = {
         "eta00": lv.eta0,
@@ -162,10 +172,10 @@ def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
         source = -lv.eta0 * np.concatenate([[0.0], deta0[0], [0.0]]) / R
         deta1 = sysm.deta_dt(lv.vel1, extra_flux=lift, source=source)
         flow1 = sysm.flow(lv.vel1) + lift
-        e1 = delta_ends(sim, lv, flow1, e0)
+        e1 = delta_ends(sim, [lv], flow1[None], e0)
         p1 = np.empty_like(lv.eta1)
         p1[1:-1] = sysm.C * lv.eta1[1:-1] + sysm.D * deta1 + lv.q[1:-1]
-        p1[[0, -1]] = e1.pressure
+        p1[[0, -1]] = e1.pressure[0]
         out["eta01"] = lv.eta1
         out["pressure"] += p1
         out["flow01"] = flow1
@@ -181,65 +191,96 @@ def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
 
 def observe_probes(sim: Simulation, lv: Level) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
     """The probe row (:func:`probe_columns`, by name) and the mid-tube profiles v_z(r),
-    v_r(r) at one level.
+    v_r(r) at one level (:func:`observe_probe_rows` for one level)."""
+    rows, vz, vr = observe_probe_rows(sim, [lv])
+    return dict(zip(probe_columns(sim), rows[0].tolist(), strict=True)), vz[0], vr[0]
 
-    Only the two cells around z = L/2 are expanded to profiles, so this is cheap enough to
-    call at every output time. The flows at the ends are the boundary flows of flux ends
-    (exactly the prescribed Q at a flow end), extrapolated from the cells at Dirichlet ends;
-    the ε-correction's flow is extrapolated at both (5.6 has no end condition).
+
+def observe_probe_rows(sim: Simulation, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The probe rows (columns :func:`probe_columns`) and the mid-tube profiles v_z(r),
+    v_r(r) at L levels at once: (L, n_columns), (L, N_r), (L, N_r).
+
+    Only the two cells around z = L/2 are expanded to profiles. The flows at the ends are the
+    boundary flows of flux ends (exactly the prescribed Q at a flow end), extrapolated from
+    the cells at Dirichlet ends; the ε-correction's flow is extrapolated at both (5.6 has no
+    end condition).
     """
     sysm, ax, rad = sim.system, sim.axial, sim.radial
     j = ax.mid
     R = sim.problem.vessel.radius_m
+    n = len(levels)
+    nz = ax.n_cells
     two = slice(j - 1, j + 1)
-    q00 = sysm.flow(lv.vel0)
-    e0 = zeroth_ends(sim, lv, q00)
+
+    def cells(name):  # (n_free, L·N_z), level-major columns
+        return np.concatenate([getattr(lv, name) for lv in levels], axis=1)
+
+    def flows(vel):
+        return (sysm.m2pi @ vel).reshape(n, nz)
+
+    def mid_profiles(vel):  # (N_r, L, 2): the two cells around z = L/2 at every level
+        v = vel.reshape(vel.shape[0], n, nz)[:, :, two]
+        return rad.full(v.reshape(v.shape[0], -1)).reshape(rad.n_nodes, n, 2)
+
+    eta0 = _stack(levels, "eta0")
+    vel0 = cells("vel0")
+    q00 = flows(vel0)
+    e0 = zeroth_ends(sim, levels, q00)
     vol_j = ax.volume[j]
-    deta0 = (q00[j - 1] - q00[j]) / (2 * math.pi * R * vol_j)
-    p = sysm.C * lv.eta0[j] + sysm.D * deta0
+    deta0 = (q00[:, j - 1] - q00[:, j]) / (2 * math.pi * R * vol_j)
+    p = sysm.C * eta0[:, j] + sysm.D * deta0
     p_ends = e0.pressure.copy()
     q_out = e0.q_out.copy()
-    vz = rad.full(lv.vel0[:, two])
-    vr = radial_velocity_nodes(rad, ax, vz, np.array([deta0]))[:, 0]
-    eta01 = 0.0
+    vz = mid_profiles(vel0)
+    # v_r of (5.5) at the mid node: the pairs of cells side by side, every other column used
+    deta_pairs = np.zeros(2 * n - 1)
+    deta_pairs[::2] = deta0
+    vr = radial_velocity_nodes(rad, ax, vz.reshape(rad.n_nodes, 2 * n), deta_pairs)[:, ::2].T
+    eta01 = np.zeros(n)
     q01 = np.zeros_like(q00)
     q10 = np.zeros_like(q00)
-    wk = 0.0 if lv.x0 is None else float(lv.x0[1])
-    if lv.eta1 is not None and lv.vel1 is not None and lv.g is not None and lv.q is not None:
-        q01 = sysm.flow(lv.vel1) + math.pi * R * R * lv.g
-        deta1 = (q01[j - 1] - q01[j]) / (2 * math.pi * R * vol_j) - lv.eta0[j] * deta0 / R
-        p += sysm.C * lv.eta1[j] + sysm.D * deta1 + lv.q[j]
-        eta01 = lv.eta1[j]
-        vz = vz + rad.full(lv.vel1[:, two]) + lv.g[None, two]
-        e1 = delta_ends(sim, lv, q01, e0)
+    wk = _states(levels, "x0")[:, 1]
+    lv0 = levels[0]
+    if lv0.eta1 is not None and lv0.vel1 is not None and lv0.g is not None and lv0.q is not None:
+        eta1 = _stack(levels, "eta1")
+        g = _stack(levels, "g")
+        q = _stack(levels, "q")
+        vel1 = cells("vel1")
+        q01 = flows(vel1) + math.pi * R * R * g
+        deta1 = (q01[:, j - 1] - q01[:, j]) / (2 * math.pi * R * vol_j) - eta0[:, j] * deta0 / R
+        p += sysm.C * eta1[:, j] + sysm.D * deta1 + q[:, j]
+        eta01 = eta1[:, j]
+        vz = vz + mid_profiles(vel1) + g[None, :, two]
+        e1 = delta_ends(sim, levels, q01, e0)
         p_ends += e1.pressure
         q_out += e1.q_out
-        if lv.x1 is not None:
-            wk += float(lv.x1[1])
-    if lv.v10 is not None:
-        q10 = sysm.flow(lv.v10)
-        vz = vz + rad.full(lv.v10[:, two])
-        q_out[0] -= 1.5 * q10[0] - 0.5 * q10[1]
-        q_out[1] += 1.5 * q10[-1] - 0.5 * q10[-2]
+        if lv0.x1 is not None:
+            wk = wk + _states(levels, "x1")[:, 1]
+    if lv0.v10 is not None:
+        v10 = cells("v10")
+        q10 = flows(v10)
+        vz = vz + mid_profiles(v10)
+        q_out[:, 0] -= 1.5 * q10[:, 0] - 0.5 * q10[:, 1]
+        q_out[:, 1] += 1.5 * q10[:, -1] - 0.5 * q10[:, -2]
     flow = q00 + q01 + q10
-    eta = lv.eta0[j] + eta01
-    row = {
-        "time_s": lv.k * sim.dt,
+    eta = eta0[:, j] + eta01
+    cols = {
+        "time_s": np.array([lv.k for lv in levels]) * sim.dt,
         "eta_mid_m": eta,
         "diameter_mid_m": 2.0 * (R + eta),
-        "pressure_inlet_pa": p_ends[0],
+        "pressure_inlet_pa": p_ends[:, 0],
         "pressure_mid_pa": p,
-        "pressure_outlet_pa": p_ends[1],
-        "flow_inlet_m3_s": -q_out[0],
-        "flow_mid_m3_s": 0.5 * (flow[j - 1] + flow[j]),
-        "flow_outlet_m3_s": q_out[1],
-        "vz_axis_mid_m_s": 0.5 * (vz[0, 0] + vz[0, 1]),
-        "eta00_mid_m": lv.eta0[j],
+        "pressure_outlet_pa": p_ends[:, 1],
+        "flow_inlet_m3_s": -q_out[:, 0],
+        "flow_mid_m3_s": 0.5 * (flow[:, j - 1] + flow[:, j]),
+        "flow_outlet_m3_s": q_out[:, 1],
+        "vz_axis_mid_m_s": 0.5 * (vz[0, :, 0] + vz[0, :, 1]),
+        "eta00_mid_m": eta0[:, j],
         "eta01_mid_m": eta01,
-        "flow00_mid_m3_s": 0.5 * (q00[j - 1] + q00[j]),
-        "flow01_mid_m3_s": 0.5 * (q01[j - 1] + q01[j]),
-        "flow10_mid_m3_s": 0.5 * (q10[j - 1] + q10[j]),
+        "flow00_mid_m3_s": 0.5 * (q00[:, j - 1] + q00[:, j]),
+        "flow01_mid_m3_s": 0.5 * (q01[:, j - 1] + q01[:, j]),
+        "flow10_mid_m3_s": 0.5 * (q10[:, j - 1] + q10[:, j]),
+        WINDKESSEL_COLUMN: wk,
     }
-    if isinstance(sim.problem.outlet, WindkesselEnd):
-        row[WINDKESSEL_COLUMN] = wk
-    return row, 0.5 * (vz[:, 0] + vz[:, 1]), vr
+    rows = np.column_stack([cols[c] for c in probe_columns(sim)])
+    return rows, 0.5 * (vz[:, :, 0] + vz[:, :, 1]).T, vr

@@ -20,7 +20,7 @@ from .corrections import convective_source, delta_inputs
 from .coupled import CoupledSystem, theta_of
 from .ends import BoundEnd
 from .errors import ParameterError, SimulationError
-from .observe import Level, observe, observe_probes, probe_columns
+from .observe import Level, observe, observe_probe_rows, observe_probes, probe_columns
 from .periodic import periodic_heat_state, periodic_state
 from .problem import CORRECTIONS, DELTA_BOUNDARIES, ModelOptions, Numerics, Problem
 from .radial import RadialMesh
@@ -276,14 +276,14 @@ class Simulation:
         """e of the state recurrences of both ends [Pa] (2,)."""
         return np.array([b.e for b in (self.ends1 if correction else self.ends0)])
 
-    def level_offsets(self, k: int, states: np.ndarray, correction: bool) -> np.ndarray:
-        """b0 of Q_out = Y0 p − b0 of both ends at level ``k`` [m³/s] (2,) (0 at Dirichlet
-        ends)."""
-        t = np.array([k * self.dt])
-        out = np.zeros(2)
+    def level_offsets(self, ks, states: np.ndarray, correction: bool) -> np.ndarray:
+        """b0 of Q_out = Y0 p − b0 of both ends at the levels ``ks`` with the end states
+        ``states`` (L, 2) [m³/s], (L, 2) (0 at Dirichlet ends)."""
+        t = np.asarray(ks, dtype=float) * self.dt
+        out = np.zeros((t.size, 2))
         for side, b in enumerate(self.ends1 if correction else self.ends0):
             if not b.dirichlet:
-                out[side] = b.end.level_offset(t, np.array([states[side]]))[0]
+                out[:, side] = b.end.level_offset(t, states[:, side])
         return out
 
     def level_end_pressures(self, ks, eta: np.ndarray, vel2d: np.ndarray, states: np.ndarray, given) -> np.ndarray:
@@ -291,12 +291,8 @@ class Simulation:
         ones at Dirichlet ends, solved from the law at flux ends."""
         if not self.system.has_flux_ends:
             return given
-        t = np.asarray(ks) * self.dt
-        flow = (self.system.m2pi @ vel2d).reshape(len(t), self.axial.n_cells)
-        b0 = np.zeros((len(t), 2))
-        for side, b in enumerate(self.ends0):
-            if not b.dirichlet:
-                b0[:, side] = b.end.level_offset(t, states[:, side])
+        flow = (self.system.m2pi @ vel2d).reshape(len(ks), self.axial.n_cells)
+        b0 = self.level_offsets(ks, states, correction=False)
         p, _, _ = self.system.end_levels(eta[:, [0, -1]], flow, given, self.level_y, b0)
         return p
 
@@ -426,21 +422,32 @@ class Simulation:
         def keep(ks: np.ndarray) -> np.ndarray:
             return (ks % every == 0) | is_field(ks) | (ks == n_steps)
 
+        batch: list[Level] = []
+
+        def flush() -> None:
+            """Observe the buffered output levels at once (probe rows and mid-tube profiles)."""
+            if not batch:
+                return
+            rows, vzm, vrm = observe_probe_rows(self, batch)
+            idx = np.array([lv.k // every for lv in batch])
+            probes[idx], vz_mid[idx], vr_mid[idx] = rows, vzm, vrm
+            for i, lv in zip(idx, batch, strict=True):
+                eta_zt[i] = lv.eta0 if lv.eta1 is None else lv.eta0 + lv.eta1
+            finite = np.all(np.isfinite(rows), axis=1) & np.all(np.isfinite(vzm), axis=1)
+            if not finite.all():
+                bad = batch[int(np.argmin(finite))].k
+                raise SimulationError(
+                    f"the solution became non-finite at t = {bad * self.dt:.6g} s (step {bad}); "
+                    "check the parameters and try a smaller time_step_s"
+                )
+            batch.clear()
+
         def record(lv: Level) -> None:
             k = lv.k
             if k % every == 0:
-                row, vzm, vrm = self.observe_probes(lv)
-                i = k // every
-                probes[i] = [row[c] for c in columns]
-                vz_mid[i], vr_mid[i] = vzm, vrm
-                eta_zt[i] = lv.eta0
-                if lv.eta1 is not None:
-                    eta_zt[i] += lv.eta1
-                if not (np.all(np.isfinite(probes[i])) and np.all(np.isfinite(vzm))):
-                    raise SimulationError(
-                        f"the solution became non-finite at t = {k * self.dt:.6g} s (step {k}); "
-                        "check the parameters and try a smaller time_step_s"
-                    )
+                batch.append(lv)  # the schedules yield copies, so levels can wait in a batch
+                if len(batch) >= 64:
+                    flush()
             if is_field(k):
                 obs = self.observe(lv)
                 fields[k] = (k * self.dt, {key: np.array(obs[key]) for key in ("eta", "pressure", "vz", "vr")})
@@ -448,7 +455,7 @@ class Simulation:
                     for old in [j for j in fields if j < k - cycle_steps]:
                         del fields[old]
 
-        record(self.current())
+        record(self.current().copy())
         next_tick, last = tick, 0
         met = False
         # overflow is caught by the finiteness check at the next output, with a clear message
@@ -461,12 +468,14 @@ class Simulation:
                     next_tick = lv.k + tick
                 if cycle_steps is not None and lv.k % cycle_steps == 0 and lv.k >= 2 * cycle_steps:
                     assert period is not None and tol is not None
+                    flush()
                     i = lv.k // every
                     sofar = {c: probes[: i + 1, j] for c, j in zip(PERIODICITY_COLUMNS, watch, strict=True)}
                     ch = cycle_change(probes[: i + 1, 0], sofar, period)
                     if ch is not None and ch["max"] < tol:
                         met = True
                         break
+            flush()
         if last != n_steps and not met:
             raise SimulationError(f"the run stopped at step {last} of {n_steps}")
         n_keep = last // every + 1

@@ -310,8 +310,14 @@ def step_block(
     ]
     st_e = data.state_e if data.state_e is not None else np.zeros((2, m))
     xs = states if states is not None else np.zeros((2, m))
-    # net cell inflow of the active nodes through a zero-padded copy of the cell flows
-    qpad = np.zeros((nz + 2, m)) if not (dir_in and dir_out) else None
+    # the cells' net inflow into the active rows: node j gains Q*_{j−1} and loses Q*_j
+    gain_rows, gain_cells = slice(max(lo, 1) - lo, hi - lo), slice(max(lo, 1) - 1, hi - 1)
+    loss_rows, loss_cells = slice(0, min(hi, nz) - lo), slice(lo, min(hi, nz))
+    # stateful ends step in Python floats, one per system (cheaper than NumPy calls on
+    # one- or two-element arrays, and this runs every step)
+    x1 = [[float(xs[side, c]) for c in range(m)] for side, _, _ in stateful]
+    cst = [(row, coef[0], coef[1], coef[2] * inv_2pir, [float(v) for v in st_e[side]]) for side, row, coef in stateful]
+    sync = trace is not None or keep is not None or report is not None
     p = np.empty((nz + 1, m), order="F")
     act = eta[lo:hi]
     for i in range(data.steps):
@@ -324,14 +330,13 @@ def step_block(
         # the active pressures at t^{n+1/2}: one tridiagonal solve for all m systems
         base = C * act
         rhs = vol_gdt * base
-        if qpad is None:
-            rhs += (qs[:-1] - qs[1:]) * inv_2pir
-        else:
-            qpad[1:-1] = qs
-            rhs += (qpad[lo:hi] - qpad[lo + 1 : hi + 1]) * inv_2pir
+        qs *= inv_2pir
+        rhs[gain_rows] += qs[gain_cells]
+        rhs[loss_rows] -= qs[loss_cells]
         rhs += rhs_x[i]
-        for side, row, coef in stateful:
-            rhs[row] += coef[2] * inv_2pir * xs[side]
+        for xc, (row, _, _, cc, _) in zip(x1, cst, strict=True):
+            for c in range(m):
+                rhs[row, c] += cc * xc[c]
         p[lo:hi] = solve_p(rhs)
         if dir_in:
             p[0] = p_ends[i, 0]
@@ -339,7 +344,7 @@ def step_block(
             p[-1] = p_ends[i, 1]
         grad = (p[1:] - p[:-1]) * inv_dz
         if report is not None:
-            report.append(_step_report(sysm, qs, grad, p, data, i, xs, stateful))
+            report.append(_step_report(sysm, qs / inv_2pir, grad, p, data, i, xs, stateful))
         if grad_x is not None:
             grad += grad_x[i]
         new[:, :mnz] -= np.multiply.outer(w, grad.ravel(order="F"))
@@ -350,10 +355,15 @@ def step_block(
             eta[0] = eta_ends[i, 0]
         if dir_out:
             eta[-1] = eta_ends[i, 1]
-        for side, row, coef in stateful:
-            xs[side] = coef[0] * xs[side] + coef[1] * p[row] + st_e[side]
+        for xc, (row, a_, b_, _, e_), (side, _, _) in zip(x1, cst, stateful, strict=True):
+            for c in range(m):
+                xc[c] = a_ * xc[c] + b_ * p[row, c] + e_[c]
+                if sync:
+                    xs[side, c] = xc[c]
         vel = new
         done(i, vel)
+    for xc, (side, _, _) in zip(x1, stateful, strict=True):
+        xs[side] = xc
     return vel, kept
 
 
