@@ -98,14 +98,16 @@ def derived_quantities(cfg: SimulationConfig) -> dict[str, float]:
 
 def _write_csv(path: Path, columns: list[str], data: np.ndarray) -> None:
     """Columns of doubles as CSV, each in its shortest form that reads back to the same
-    double: the files hold the results exactly (recordings and reports are built from them)."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
+    double (orjson's, in C): the files hold the results exactly (recordings and reports are
+    built from them)."""
+    import orjson
 
+    body = orjson.dumps(np.ascontiguousarray(data, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)
     with open(path, "wb") as fh:
         fh.write((",".join(columns) + "\n").encode())
-        table = pa.table({c: np.ascontiguousarray(data[:, i], dtype=float) for i, c in enumerate(columns)})
-        pacsv.write_csv(table, fh, write_options=pacsv.WriteOptions(include_header=False))
+        if data.shape[0]:
+            # [[a,b],[c,d]] -> a,b\nc,d\n
+            fh.write(body[2:-2].replace(b"],[", b"\n") + b"\n")
 
 
 def write_result(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path) -> Path:

@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from .errors import ParameterError
 
@@ -164,6 +163,8 @@ class TablePressure(Waveform):
             raise ParameterError(
                 f"{source}: time_s (row {bad[0] + 2})", float(t[bad[0] + 1]), f"times increasing past {t[bad[0]]} s"
             )
+        from scipy.interpolate import PchipInterpolator  # only tables need it (an import of ~0.3 s)
+
         self.source = source
         self.column = column
         self.periodic = bool(periodic)

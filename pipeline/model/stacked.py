@@ -28,7 +28,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .coupled import CoupledSystem, StepReport
 
@@ -208,8 +207,8 @@ def pressure_end_displacement(
 def end_recurrence(eta0: np.ndarray, p_mid: np.ndarray, stiffness: float, gamma: float) -> np.ndarray:
     """End displacements of Crank–Nicolson for D η' + C η = p at the end nodes [m].
 
-    η^{i+1} = η^i + (p^{i+1/2} − C η^i)/γ with γ = C/2 + D/Δt, a first-order linear
-    recurrence evaluated for the whole block at once.
+    η^{i+1} = a η^i + p^{i+1/2}/γ with a = 1 − C/γ, γ = C/2 + D/Δt: a first-order linear
+    recurrence, evaluated for the whole block (a loop over its K steps on (…,) arrays).
 
     Parameters
     ----------
@@ -224,9 +223,13 @@ def end_recurrence(eta0: np.ndarray, p_mid: np.ndarray, stiffness: float, gamma:
         η at levels 1..K [m].
     """
     a = 1.0 - stiffness / gamma
-    zi = (a * np.asarray(eta0, dtype=float))[None, ...]
-    y, _ = lfilter([1.0 / gamma], [1.0, -a], p_mid, axis=0, zi=zi)
-    return y
+    drive = np.asarray(p_mid, dtype=float) / gamma
+    out = np.empty_like(drive)
+    eta = np.asarray(eta0, dtype=float)
+    for i in range(drive.shape[0]):
+        eta = a * eta + drive[i]
+        out[i] = eta
+    return out
 
 
 def step_block(
