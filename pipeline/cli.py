@@ -66,7 +66,7 @@ def _verdict(m: dict) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
-    from .recording.background import BackgroundRecorder
+    from .background import BackgroundRecorder
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
@@ -90,9 +90,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             for res in run.results.values():
                 for w in res.warnings:
                     print(f"pipeline run: warning: {exp.name}: {w}", file=sys.stderr)
-        out = _report(Path(args.runs), [e.name for e in exps]) if not args.names else None
-        for folder, timing, waited in recorder.finish():
-            parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s")}
+        verification = None
+        if not args.names:  # the report's on-the-spot verification, beside the worker's figures
+            from .report.verification import verification_status
+
+            verification = verification_status()
+        done = recorder.finish()
+        out = _report(Path(args.runs), [e.name for e in exps], verification) if not args.names else None
+        for folder, timing, waited in done:
+            parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s", "figure_s")}
             _add_timing(folder, {"record_s": sum(parts.values()), "record_wait_s": waited, **parts})
             if not args.quiet:
                 print(f"{folder.name}: recording.rrd, recording.mcap -> {folder}")
@@ -108,10 +114,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _report(runs: Path, names: list[str]) -> Path:
+def _report(runs: Path, names: list[str], verification: dict | None = None) -> Path:
     from .report import write_report
 
-    return write_report(runs, names)
+    return write_report(runs, names, verification=verification)
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -25,6 +25,7 @@ from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterErro
 from .model.boundary import DelayedWaveform, Waveform
 from .model.ends import END_CONDITIONS, EndCondition
 from .model.problem import STARTS
+from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
 
 __all__ = [
@@ -49,6 +50,7 @@ _NUMERICS_KEYS = {
     "field_start_s": "field_start_s",
     "start": "start",
     "periodic_tolerance": "periodic_tolerance",
+    "radial_basis": "radial_basis",
 }
 _MODEL_KEYS = {"corrections", "scheme", "delta_boundary", "prestress_term", "pressure_law"}
 SECTIONS = ("vessel", "fluid", "inlet", "outlet", "model", "numerics")
@@ -338,6 +340,10 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
                 if val not in STARTS:
                     raise ConfigError(file, "[numerics] start", val, f"one of {list(STARTS)}")
                 given[attr] = val
+            elif key == "radial_basis":
+                if val not in RADIAL_BASES:
+                    raise ConfigError(file, "[numerics] radial_basis", val, f"one of {list(RADIAL_BASES)}")
+                given[attr] = val
             elif key == "periodic_tolerance":
                 given[attr] = _num(file, "numerics", key, val, "a relative change in (0, 1)")
             else:
@@ -425,6 +431,7 @@ def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None 
         "field_interval_s": float(num.field_interval_s),
         "field_start_s": float(num.field_start_s),
         "start": num.start,
+        "radial_basis": num.radial_basis,
     }
     if num.periodic_tolerance is not None:
         secs["numerics"]["periodic_tolerance"] = float(num.periodic_tolerance)

@@ -35,7 +35,7 @@ from .config import SimulationConfig, config_from_dict, load_config, resolved_se
 from .model import Simulation, SimulationResult
 from .model import parameters as par
 
-__all__ = ["simulate", "write_result", "derived_quantities"]
+__all__ = ["simulate", "write_result", "read_csv", "derived_quantities"]
 
 
 def _as_config(config) -> SimulationConfig:
@@ -108,6 +108,22 @@ def _write_csv(path: Path, columns: list[str], data: np.ndarray) -> None:
         if data.shape[0]:
             # [[a,b],[c,d]] -> a,b\nc,d\n
             fh.write(body[2:-2].replace(b"],[", b"\n") + b"\n")
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """The columns of a numeric CSV as this module writes it (a header line, then rows of
+    doubles): parsed in C by orjson, exactly. Raises ValueError on anything else."""
+    import orjson
+
+    with open(path, "rb") as fh:
+        header = fh.readline().decode().strip().split(",")
+        body = fh.read().strip()
+    if not body:
+        return {c: np.zeros(0) for c in header}
+    data = np.array(orjson.loads(b"[[" + body.replace(b"\n", b"],[") + b"]]"), dtype=float)
+    if data.ndim != 2 or data.shape[1] != len(header):
+        raise ValueError(f"{path}: expected {len(header)} numeric columns in every row")
+    return {c: data[:, i] for i, c in enumerate(header)}
 
 
 def write_result(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path) -> Path:

@@ -157,7 +157,7 @@ def test_failed_recording_keeps_the_good_one(run_dir, tmp_path, monkeypatch):
 
 def test_background_recorder_reports_a_bad_folder_with_its_name(tmp_path):
     from pipeline.errors import ConfigError
-    from pipeline.recording.background import BackgroundRecorder
+    from pipeline.background import BackgroundRecorder
 
     with BackgroundRecorder() as rec:
         rec.submit(tmp_path)  # empty: not a finished run

@@ -35,7 +35,7 @@ import numpy as np
 
 from .axial import AxialGrid
 from .ends import BoundEnd
-from .radial import RadialMesh, SymTridiagonal, TridiagonalSPD
+from .radial import RadialMesh, SpectralRadial, TridiagonalSPD
 
 __all__ = ["CoupledState", "StepSources", "StepReport", "CoupledSystem", "SCHEMES", "theta_of"]
 
@@ -139,7 +139,7 @@ class CoupledSystem:
     density_kg_m3, viscosity_pa_s : float
         ρ_F, μ_F.
     axial : AxialGrid
-    radial : RadialMesh
+    radial : RadialMesh or SpectralRadial
     dt_s : float
         Time step [s].
     scheme : str
@@ -157,7 +157,7 @@ class CoupledSystem:
         density_kg_m3: float,
         viscosity_pa_s: float,
         axial: AxialGrid,
-        radial: RadialMesh,
+        radial: RadialMesh | SpectralRadial,
         dt_s: float,
         scheme: str,
         ends: tuple[BoundEnd, BoundEnd] | None = None,
@@ -183,9 +183,7 @@ class CoupledSystem:
         vol_a = axial.volume[self.lo : self.hi]
         if scheme == "second-order":
             self.heat = radial.operator(rho / dt, 0.5 * mu)
-            md, mo = radial.mass
-            kd, ko = radial.stiff
-            self.heat_rhs = SymTridiagonal(rho / dt * md - 0.5 * mu * kd, rho / dt * mo - 0.5 * mu * ko)
+            self.heat_rhs = radial.combination(rho / dt, -0.5 * mu)
             self.w = self.heat.solve(m.copy())
             self.S = math.pi * float(m @ self.w)  # Q^{n+1/2} = Q* − S·G
             # Q* = π m·(v^n + A⁻¹B v^n) = π (m + B A⁻¹ m)·v^n  (A, B symmetric)
@@ -194,8 +192,7 @@ class CoupledSystem:
             cond = self.S
         else:
             self.heat = radial.operator(rho / dt, mu)
-            md, mo = radial.mass
-            self.heat_rhs = SymTridiagonal(rho / dt * md, rho / dt * mo)
+            self.heat_rhs = radial.combination(rho / dt, 0.0)
             self.gamma = self.C + self.D / dt
             self.cw = math.pi * R * R * dt / rho  # inviscid conductance of the wave step
             cond = self.cw
@@ -211,8 +208,8 @@ class CoupledSystem:
         self.pressure_op = TridiagonalSPD(diag, off)
         # wall shear: μR ∂v/∂r|_R = −μ (Kψ)·v + G (R²/2 − m·ψ), ψ = M⁻¹m (the consistent
         # reaction of the Dirichlet node, exact for Poiseuille flow)
-        psi = TridiagonalSPD(*radial.mass).solve(m.copy())
-        self._kpsi = SymTridiagonal(*radial.stiff).matvec(psi)
+        psi = radial.operator(1.0, 0.0).solve(m.copy())
+        self._kpsi = radial.combination(0.0, 1.0).matvec(psi)
         self._shear_g = 0.5 * R * R - float(m @ psi)
         self._nz = nz
         # constants of the hot loop (stacked.step_block)

@@ -71,16 +71,9 @@ def thomas(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarr
     return x
 
 
-def _radial(sysm: CoupledSystem, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The diagonals of z H₁ − H₀ = (z−1)ρ/Δt M + (z+1)μ/2 K for every z (n_k, n_free)."""
-    rad = sysm.radial
-    md, mo = rad.mass
-    kd, ko = rad.stiff
-    a = (z[:, None] - 1.0) * sysm.rho / sysm.dt
-    b = (z[:, None] + 1.0) * 0.5 * sysm.mu
-    diag = a * md[None] + b * kd[None]
-    off = a * mo[None] + b * ko[None]
-    return off, diag, off
+def _radial_solve(sysm: CoupledSystem, z: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve (z H₁ − H₀) x = rhs for every z, with z H₁ − H₀ = (z−1)ρ/Δt M + (z+1)μ/2 K."""
+    return sysm.radial.complex_solve((z - 1.0) * sysm.rho / sysm.dt, (z + 1.0) * 0.5 * sysm.mu, rhs)
 
 
 def _harmonics(n_steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -149,10 +142,8 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
     assert r_hat is not None and p_end_hat is not None
     e_state = np.zeros(2) if data.state_e is None else data.state_e[:, 0]
     # the radial elimination: w_z = (z H₁ − H₀)⁻¹ m and σ_z = q·w_z
-    lower, diag_r, upper = _radial(sysm, z)
     m = sysm.radial.load
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w_z = thomas(lower, diag_r, upper, np.broadcast_to(m, (n_k, m.size)))
+    w_z = _radial_solve(sysm, z, np.broadcast_to(m, (n_k, m.size)).astype(complex))
     sigma = w_z @ sysm._qstar_row
     # the wall: η̂ = (p̂ − γ ŝ)/a_z on the active nodes, a_z = C + γ (z − 1)
     a_z = C + gamma * (z - 1.0)
@@ -248,6 +239,5 @@ def periodic_heat_state(sysm: CoupledSystem, heat: np.ndarray) -> np.ndarray:
     z, weight = _harmonics(N)
     f_hat = _dft(heat, z.size)
     assert f_hat is not None
-    lower, diag_r, upper = _radial(sysm, z)
-    v_hat = thomas(lower, diag_r, upper, f_hat)
+    v_hat = _radial_solve(sysm, z, f_hat)
     return np.asfortranarray(np.einsum("k,kre->re", weight, v_hat).real)

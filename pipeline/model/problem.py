@@ -13,6 +13,7 @@ from .coupled import SCHEMES
 from .ends import EndCondition, PressureEnd, check_pair
 from .errors import ParameterError
 from .parameters import Fluid, Vessel
+from .radial import RADIAL_BASES
 
 __all__ = ["Problem", "Numerics", "ModelOptions", "CORRECTIONS", "DELTA_BOUNDARIES", "PRESSURE_LAWS", "STARTS"]
 
@@ -125,6 +126,9 @@ class Numerics:
     start : str
         "rest" (3.8) or "periodic": the discrete periodic state of the zeroth-order problem
         and of the corrections' linear systems (:mod:`pipeline.model.periodic`).
+    radial_basis : str
+        "p1" (linear elements on a sine-graded mesh) or "spectral" (Lagrange polynomials in
+        (r/R)² at Gauss–Lobatto points; :mod:`pipeline.model.radial`).
     periodic_tolerance : float or None
         Stop at the end of the first whole cycle whose change from the previous one (η, p,
         Q at mid-tube, each relative to its range over the cycle) is below this [-].
@@ -139,6 +143,7 @@ class Numerics:
     field_start_s: float
     start: str = "rest"
     periodic_tolerance: float | None = None
+    radial_basis: str = "p1"
 
     def steps(self, interval_s: float, name: str) -> int:
         """Number of time steps in ``interval_s``; raise if it is not a whole number."""
@@ -165,6 +170,8 @@ class Numerics:
             )
         if self.start not in STARTS:
             raise ParameterError("start", self.start, f"one of {list(STARTS)}")
+        if self.radial_basis not in RADIAL_BASES:
+            raise ParameterError("radial_basis", self.radial_basis, f"one of {list(RADIAL_BASES)}")
         tol = self.periodic_tolerance
         if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
             raise ParameterError("periodic_tolerance", tol, "a relative change in (0, 1)")

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-__all__ = ["RadialMesh", "SymTridiagonal", "TridiagonalSPD"]
+__all__ = ["RadialMesh", "SpectralRadial", "SymTridiagonal", "TridiagonalSPD", "radial_basis", "RADIAL_BASES"]
 
 
 class SymTridiagonal:
@@ -153,9 +153,26 @@ class RadialMesh:
         self._int_b = (h * (ra + 2 * rb) / 6.0)[:, None]
 
     # ---------------------------------------------------------------------------------
+    kind = "p1"
+
     def operator(self, a: float, b: float) -> TridiagonalSPD:
         """Factor a·M + b·K on the free nodes (a > 0, b >= 0)."""
         return TridiagonalSPD(a * self.mass[0] + b * self.stiff[0], a * self.mass[1] + b * self.stiff[1])
+
+    def combination(self, a: float, b: float) -> SymTridiagonal:
+        """a·M + b·K on the free nodes, for products."""
+        return SymTridiagonal(a * self.mass[0] + b * self.stiff[0], a * self.mass[1] + b * self.stiff[1])
+
+    def complex_solve(self, a: np.ndarray, b: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """Solve (a_k M + b_k K) x_k = rhs_k for complex a_k, b_k (k = first axis of a, b and
+        rhs; rhs (n_k, n_free) or (n_k, n_free, cols))."""
+        from .periodic import thomas
+
+        md, mo = self.mass
+        kd, ko = self.stiff
+        diag = a[:, None] * md[None] + b[:, None] * kd[None]
+        off = a[:, None] * mo[None] + b[:, None] * ko[None]
+        return thomas(off, diag, off, rhs)
 
     def full(self, v_free: np.ndarray, wall=0.0) -> np.ndarray:
         """Nodal values at all N nodes from the free ones (rows), with v(R) = ``wall``."""
@@ -192,3 +209,176 @@ class RadialMesh:
         out = np.zeros_like(w_full)
         np.cumsum(self._int_a * w_full[:-1] + self._int_b * w_full[1:], axis=0, out=out[1:])
         return out
+
+
+class DenseSymmetric:
+    """A small dense symmetric matrix with the product interface of :class:`SymTridiagonal`."""
+
+    def __init__(self, matrix: np.ndarray) -> None:
+        self.matrix = np.asarray(matrix, dtype=float)
+
+    def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """A x for a vector or the columns of a matrix (rows = unknowns)."""
+        return np.matmul(self.matrix, x, out=out)
+
+
+class DenseSPD(DenseSymmetric):
+    """A small dense SPD matrix, inverted once (n is a few tens: a solve is one product)."""
+
+    def __init__(self, matrix: np.ndarray) -> None:
+        super().__init__(matrix)
+        np.linalg.cholesky(self.matrix)  # raises LinAlgError if not positive definite
+        self._inv = np.linalg.inv(self.matrix)
+        self._inv = 0.5 * (self._inv + self._inv.T)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """Solve A x = b for one or many right-hand sides (columns of b)."""
+        return self._inv @ b
+
+
+class SpectralRadial:
+    """A nodal spectral basis on [0, R] in x = (r/R)²: Lagrange polynomials of degree N−1 in x
+    (even polynomials in r, so regularity on the axis is built in) at the Gauss–Lobatto–Legendre
+    points of [0, 1] in x, with the Galerkin matrices of the weight r dr computed exactly by
+    Gauss quadrature.
+
+    In x, r dr = (R²/2) dx and ∂/∂r = (2r/R²) ∂/∂x, so
+
+        M_ij = (R²/2) ∫₀¹ φ_i φ_j dx,   K_ij = 2 ∫₀¹ x φ_i' φ_j' dx,   m_i = (R²/2) ∫₀¹ φ_i dx.
+
+    The nodes cluster towards the wall (dr ≈ R dx/2 there) where the boundary layer of
+    thickness R/α lies, and the Womersley profile, analytic in x, converges spectrally: about
+    a quarter of the P1 nodes reach the same profile and wall-shear errors
+    (``tests/test_radial.py``). Same interface as :class:`RadialMesh`; the matrices are dense
+    (N is a few tens), so solves and products are small matrix products.
+
+    Parameters
+    ----------
+    radius_m : float
+        R [m].
+    n_nodes : int
+        Number of nodes N including r = 0 and r = R (>= 3).
+    no_slip : bool
+        Whether v(R) = 0 is imposed (True whenever μ > 0).
+    """
+
+    kind = "spectral"
+
+    def __init__(self, radius_m: float, n_nodes: int, no_slip: bool = True) -> None:
+        if n_nodes < 3:
+            raise ValueError("radial basis needs at least 3 nodes")
+        self.R = float(radius_m)
+        self.n_nodes = n = int(n_nodes)
+        self.no_slip = bool(no_slip)
+        x = _gll_points(n)
+        self.x = x
+        self.r = radius_m * np.sqrt(x)
+        self.r[0], self.r[-1] = 0.0, radius_m
+        self._bw = _barycentric_weights(x)
+        xq, wq = np.polynomial.legendre.leggauss(n + 2)
+        xq, wq = 0.5 * (xq + 1.0), 0.5 * wq
+        phi, dphi = self._basis(xq)  # (n_q, n)
+        R2 = radius_m**2
+        self.mass_full_matrix = 0.5 * R2 * (phi.T * wq) @ phi
+        self.stiff_full_matrix = 2.0 * (dphi.T * (wq * xq)) @ dphi
+        self.load_full = 0.5 * R2 * phi.T @ wq
+        _, d_nodes = self._basis(x)
+        self._grad = (2.0 * self.r / R2)[:, None] * d_nodes  # ∂/∂r at the nodes
+        # ∫_0^{x_i} φ_j dx for every node i: Gauss quadrature on [0, x_i]
+        sub = x[:, None] * xq[None, :]  # (n, n_q)
+        phi_sub, _ = self._basis(sub.ravel())
+        self._cumulative = 0.5 * R2 * np.einsum("iq,iqj->ij", x[:, None] * wq[None, :], phi_sub.reshape(n, -1, n))
+        self.n_free = n - 1 if no_slip else n
+        nf = self.n_free
+        self._mass_free = self.mass_full_matrix[:nf, :nf]
+        self._stiff_free = self.stiff_full_matrix[:nf, :nf]
+        self.load = self.load_full[:nf].copy()
+
+    def _basis(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Values and x-derivatives of the Lagrange basis at the points ``xs``, (len(xs), N)."""
+        x, w = self.x, self._bw
+        xs = np.asarray(xs, dtype=float)
+        diff = xs[:, None] - x[None, :]
+        exact = np.isclose(diff, 0.0, atol=1e-15)
+        diff = np.where(exact, 1.0, diff)
+        t = w[None, :] / diff
+        phi = t / t.sum(axis=1, keepdims=True)
+        # at a node the basis is the unit vector
+        rows = exact.any(axis=1)
+        phi[rows] = exact[rows].astype(float)
+        # derivative: φ_j'(x) = φ_j(x) (Σ_k w_k/(x−x_k)²)/(Σ_k w_k/(x−x_k)) − w_j/(x−x_j)² / Σ_k ...
+        s1 = t.sum(axis=1, keepdims=True)
+        s2 = (t / diff).sum(axis=1, keepdims=True)
+        dphi = phi * s2 / s1 - (t / diff) / s1
+        if rows.any():  # at nodes: the differentiation matrix D_ij = (w_j/w_i)/(x_i − x_j), D_ii = −Σ
+            for i in np.nonzero(rows)[0]:
+                k = int(np.nonzero(exact[i])[0][0])
+                d = np.zeros_like(x)
+                other = np.arange(x.size) != k
+                d[other] = (w[other] / w[k]) / (x[k] - x[other])
+                d[k] = -d[other].sum()
+                dphi[i] = d
+        return phi, dphi
+
+    # -- the interface of RadialMesh -------------------------------------------------------
+    def operator(self, a: float, b: float) -> DenseSPD:
+        """Factor a·M + b·K on the free nodes (a > 0, b >= 0)."""
+        return DenseSPD(a * self._mass_free + b * self._stiff_free)
+
+    def combination(self, a: float, b: float) -> DenseSymmetric:
+        """a·M + b·K on the free nodes, for products."""
+        return DenseSymmetric(a * self._mass_free + b * self._stiff_free)
+
+    def complex_solve(self, a: np.ndarray, b: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """Solve (a_k M + b_k K) x_k = rhs_k for complex a_k, b_k (see :class:`RadialMesh`)."""
+        mats = a[:, None, None] * self._mass_free[None] + b[:, None, None] * self._stiff_free[None]
+        if rhs.ndim == 2:
+            return np.linalg.solve(mats, rhs[..., None])[..., 0]
+        return np.linalg.solve(mats, rhs)
+
+    def full(self, v_free: np.ndarray, wall=0.0) -> np.ndarray:
+        """Nodal values at all N nodes from the free ones (rows), with v(R) = ``wall``."""
+        if not self.no_slip:
+            return v_free
+        out = np.empty((self.n_nodes,) + v_free.shape[1:])
+        out[:-1] = v_free
+        out[-1] = wall
+        return out
+
+    def full_mass_matvec(self, f_full: np.ndarray) -> np.ndarray:
+        """Rows of the free nodes of M_full f: the load of a source given at all N nodes."""
+        return (self.mass_full_matrix @ f_full)[: self.n_free]
+
+    def gradient_nodes(self, v_full: np.ndarray) -> np.ndarray:
+        """∂v/∂r at the nodes (rows; columns = cells) of the interpolating polynomial; zero on
+        the axis (an even function of r)."""
+        return self._grad @ v_full
+
+    def cumulative_r_integral(self, w_full: np.ndarray) -> np.ndarray:
+        """I(r_i) = ∫_0^{r_i} ξ w(ξ) dξ of the interpolant of w given at all nodes, exactly."""
+        return self._cumulative @ w_full
+
+
+def _gll_points(n: int) -> np.ndarray:
+    """The n Gauss–Lobatto–Legendre points of [0, 1] (ends and the roots of P'_{n−1})."""
+    inner = np.polynomial.legendre.Legendre.basis(n - 1).deriv().roots()
+    return 0.5 * (np.concatenate([[-1.0], np.sort(inner.real), [1.0]]) + 1.0)
+
+
+def _barycentric_weights(x: np.ndarray) -> np.ndarray:
+    """Weights w_j = 1/Π_{k≠j}(x_j − x_k) of barycentric Lagrange interpolation, scaled."""
+    diff = x[:, None] - x[None, :]
+    np.fill_diagonal(diff, 1.0)
+    # product in logs for stability; the common scale cancels in the barycentric formula
+    sign = np.prod(np.sign(diff), axis=1)
+    logs = -np.sum(np.log(np.abs(diff)), axis=1)
+    return sign * np.exp(logs - logs.max())
+
+
+#: the radial discretisations by their configuration name
+RADIAL_BASES = {"p1": RadialMesh, "spectral": SpectralRadial}
+
+
+def radial_basis(kind: str, radius_m: float, n_nodes: int, no_slip: bool = True):
+    """The radial discretisation ``kind`` ("p1" or "spectral")."""
+    return RADIAL_BASES[kind](radius_m, n_nodes, no_slip)

@@ -4,8 +4,13 @@ Each significant harmonic n of the boundary pressures (frequency f_n, amplitude 
 to the largest one) contributes an error; each of the three discretisation errors is kept
 below ``TARGET`` per harmonic, weighted by a_n:
 
-* radial (P1 on the sine-graded mesh; the boundary layer of thickness R/α_n):
-  relative profile error ≈ 0.15 max(α_n, 13) / (N_r − 1)², kept below ``RADIAL_TARGET``;
+* radial, the spectral basis (default): the profile error of harmonic n falls
+  exponentially with the nodes once N_r exceeds about 2.4 √α_n + 2, by roughly a decade per
+  node or two (measured against the Womersley profile, ``tests/test_radial.py``); harmonic n
+  asks for ``SPECTRAL_SLOPE`` √α_n + ``SPECTRAL_OFFSET`` + 0.7 log10 a_n nodes, at least
+  ``SPECTRAL_MIN``, for a profile error below ``RADIAL_TARGET``;
+* radial, P1 on the sine-graded mesh (the boundary layer of thickness R/α_n): relative
+  profile error ≈ 0.15 max(α_n, 13) / (N_r − 1)², kept below ``RADIAL_TARGET``;
 * axial (second-order staggered grid): relative error ≈ G_n (|κ_n| Δz)² max(1, |κ_n| L) / 24,
   with κ_n the complex wavenumber of the exact dispersion relation (``exact``), so short
   waves, viscoelastic walls and low Womersley numbers are all covered, and G_n >= 1 the
@@ -33,6 +38,9 @@ TARGET = 2.0e-4
 RADIAL_CONSTANT = 0.15
 RADIAL_TARGET = 4.0e-4
 RADIAL_ALPHA_FLOOR = 13.0
+SPECTRAL_SLOPE = 2.4
+SPECTRAL_OFFSET = 2.0
+SPECTRAL_MIN = 9
 DR_FACTOR = 0.05
 FIELDS_PER_CYCLE = 8
 
@@ -75,7 +83,8 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         The time scheme; Douglas–Rachford needs a much smaller step.
     **given
         Any of ``axial_cells``, ``radial_nodes``, ``time_step_s``, ``output_interval_s``,
-        ``field_interval_s``, ``field_start_s``, ``start``, ``periodic_tolerance``.
+        ``field_interval_s``, ``field_start_s``, ``start``, ``periodic_tolerance``,
+        ``radial_basis`` (default "spectral").
     """
     if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and duration_s > 0):
         raise ParameterError("duration_s", duration_s, "a time > 0 s")
@@ -88,6 +97,7 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         "field_start_s",
         "start",
         "periodic_tolerance",
+        "radial_basis",
     }
     if unknown:
         raise ParameterError(sorted(unknown)[0], given[sorted(unknown)[0]], "a key of [numerics]")
@@ -98,8 +108,13 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
     f, a = _harmonics(problem)
     w = 2.0 * math.pi * f
     # radial
+    basis = str(given.get("radial_basis", "spectral"))
     if mu == 0:
-        nr = 9
+        nr = 3  # an inviscid fluid moves as a plug: the profile is exact on any basis
+    elif basis == "spectral":
+        alpha = R * np.sqrt(w * rho / mu)
+        need = SPECTRAL_SLOPE * np.sqrt(alpha) + SPECTRAL_OFFSET + 0.7 * np.log10(np.maximum(a, 1e-3))
+        nr = int(min(max(SPECTRAL_MIN, math.ceil(float(np.max(need)))), 65))
     else:
         alpha = R * np.sqrt(w * rho / mu)
         alpha_eff = np.maximum(alpha, RADIAL_ALPHA_FLOOR)  # below it the profile error stops shrinking with α
@@ -144,4 +159,5 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         field_start_s=float(f_start),
         start=str(given.get("start", "rest")),
         periodic_tolerance=None if given.get("periodic_tolerance") is None else float(given["periodic_tolerance"]),
+        radial_basis=basis,
     )

@@ -23,7 +23,7 @@ from .errors import ParameterError, SimulationError
 from .observe import Level, observe, observe_probe_rows, observe_probes, probe_columns
 from .periodic import periodic_heat_state, periodic_state
 from .problem import CORRECTIONS, DELTA_BOUNDARIES, ModelOptions, Numerics, Problem
-from .radial import RadialMesh
+from .radial import radial_basis
 from .schedules import advance_blocks, advance_per_step, corrections_block, step_systems, zeroth_block
 
 __all__ = [
@@ -143,7 +143,7 @@ class Simulation:
         for e in problem.ends:
             e.check_covers(numerics.duration_s)
         self.axial = AxialGrid(v.length_m, numerics.axial_cells)
-        self.radial = RadialMesh(v.radius_m, numerics.radial_nodes, no_slip=f.viscosity_pa_s > 0)
+        self.radial = radial_basis(numerics.radial_basis, v.radius_m, numerics.radial_nodes, f.viscosity_pa_s > 0)
         self.dt = numerics.time_step_s
         theta = theta_of(self.options.scheme)
         #: the end conditions bound to the step: of the zeroth order, and as the δ-correction

@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from ..errors import ConfigError
-from ..extract import unit_of_column
 from ..metrics import last_period
+from ..runs import read_csv
+from ..units import unit_of_column
 
 __all__ = ["SimulatedRun", "Reference", "RunContent", "load_run", "PROBES_RECORDED"]
 
@@ -114,22 +114,20 @@ def _period(folder: Path, cfg: dict) -> float:
 
 def _load_sim(folder: Path, label: str) -> SimulatedRun:
     cfg = tomllib.loads((folder / "config.resolved.toml").read_text())
-    # pandas reads the decimal text to the nearest doubles (as numpy does), faster
-    probes = pd.read_csv(folder / "probes.csv")
-    prof = pd.read_csv(folder / "profiles_mid.csv").to_numpy()
+    cols = read_csv(folder / "probes.csv")
+    prof = read_csv(folder / "profiles_mid.csv")
     fields = np.load(folder / "fields.npz")
-    t = probes["time_s"].to_numpy(dtype=float)
+    t = cols["time_s"]
     nt = t.size
     r = fields["r_m"]
-    cols = {n: probes[n].to_numpy(dtype=float) for n in probes.columns}
     cols["pressure_drop_pa"] = cols["pressure_inlet_pa"] - cols["pressure_outlet_pa"]
     return SimulatedRun(
         label=label,
         time_s=t,
         probes=cols,
         r_m=r,
-        vz_mid_m_s=prof[:, 2].reshape(nt, r.size),
-        vr_mid_m_s=prof[:, 3].reshape(nt, r.size),
+        vz_mid_m_s=prof["vz_m_s"].reshape(nt, r.size),
+        vr_mid_m_s=prof["vr_m_s"].reshape(nt, r.size),
         z_m=fields["z_m"],
         eta_zt_m=fields["eta_zt_m"],
         radius_m=float(cfg["vessel"]["radius_m"]),

@@ -13,12 +13,13 @@ import datetime as dt
 import html
 import json
 import re
+import shutil
 from pathlib import Path
 
 from ..atomic import atomic_directory
 from ..recording.content import load_run
 from ..recording.text import fmt, verdict
-from .plots import benchmark_figure, experiment_figure, has_references
+from .plots import FIGURE_FILE, figure_for_run, has_references
 from .verification import verification_status
 
 __all__ = ["write_report", "render_markdown", "render_html", "TIMESTAMP_MARK"]
@@ -235,11 +236,15 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
             b.append(("p", "**Paper against reproduced.**"))
             b.append(("table", ["metric", "paper / reference", "kind", "reproduced", "difference", "result"], crow))
         png = img_dir / f"{n}.png"
+        drawn = runs_dir / n / FIGURE_FILE
+        # the worker of `pipeline run` drew it after the run; draw it here when it is missing
+        # or older than the run's metrics
+        if not (drawn.exists() and drawn.stat().st_mtime >= (runs_dir / n / "metrics.json").stat().st_mtime):
+            figure_for_run(runs_dir / n, content)
+        shutil.copyfile(drawn, png)
         if has_references(content):
-            benchmark_figure(content, png)
             b.append(("img", f"img/{n}.png", f"{doc['title']}: each simulation beside the references it was judged on"))
         else:
-            experiment_figure(content, png)
             b.append(("img", f"img/{n}.png", f"{doc['title']}: time series, loops, profiles and η(z,t)"))
     # provenance
     b.append(("h2", "Provenance"))
@@ -345,13 +350,18 @@ def render_html(blocks: list[tuple], base: Path) -> str:
 
 
 def write_report(
-    runs_dir: str | Path, names: list[str], out_dir: str | Path | None = None, timestamp: str | None = None
+    runs_dir: str | Path,
+    names: list[str],
+    out_dir: str | Path | None = None,
+    timestamp: str | None = None,
+    verification: dict | None = None,
 ) -> Path:
-    """Write ``<runs>/report/{index.html, report.md, img/}`` for the named finished runs."""
+    """Write ``<runs>/report/{index.html, report.md, img/}`` for the named finished runs
+    (``verification``: :func:`verification_status`, computed here when not given)."""
     runs_dir = Path(runs_dir)
     out = Path(out_dir) if out_dir is not None else runs_dir / "report"
     stamp = timestamp or dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
-    verification = verification_status()
+    verification = verification if verification is not None else verification_status()
     with atomic_directory(out) as tmp:
         (tmp / "img").mkdir()
         blocks = _blocks(runs_dir, names, tmp / "img", verification, stamp)

@@ -14,7 +14,10 @@ from ..metrics import stress_strain_8_1  # noqa: E402
 from ..recording.content import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
 
-__all__ = ["experiment_figure"]
+__all__ = ["experiment_figure", "benchmark_figure", "has_references", "figure_for_run", "FIGURE_FILE"]
+
+#: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
+FIGURE_FILE = "figure.png"
 
 COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e")
 MEASURED = "#d62728"
@@ -84,12 +87,21 @@ def experiment_figure(content: RunContent, path: Path) -> None:
     a_vz.legend(fontsize=6)
     a_vr.set(xlabel="v_r [mm/s]", ylabel="r [mm]", title="radial velocity at mid-tube")
     label, s = sims[-1]
-    im = a_eta.pcolormesh(s.time_s, s.z_m * 1e2, (s.eta_zt_m * 1e3).T, shading="auto", cmap="viridis")
+    # an image (one pixel per output time and node): much cheaper to draw than a mesh
+    im = a_eta.imshow(
+        (s.eta_zt_m * 1e3).T,
+        origin="lower",
+        aspect="auto",
+        cmap="viridis",
+        extent=(s.time_s[0], s.time_s[-1], s.z_m[0] * 1e2, s.z_m[-1] * 1e2),
+        interpolation="nearest",
+    )
     fig.colorbar(im, ax=a_eta, label="η [mm]")
     a_eta.set(xlabel="time [s]", ylabel="z [cm]", title=f"η(z, t), {label}")
     for a in (a_p, a_loop, a_ss, a_vz, a_vr):
         a.grid(alpha=0.3)
-    fig.tight_layout()
+    # fixed margins: tight_layout would draw the figure once more only to measure it
+    fig.subplots_adjust(left=0.05, right=0.96, bottom=0.07, top=0.95, wspace=0.32, hspace=0.32)
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
 
@@ -105,44 +117,77 @@ def has_references(content: RunContent) -> bool:
 def benchmark_figure(content: RunContent, path: Path) -> None:
     """Four panels over the judged cycle at mid-vessel — pressure, flow, radius change (from
     the cycle's minimum) and the pressure drop P(0) − P(L) — every simulation beside the
-    references it was compared with, each reference placed as aligned on that simulation's
-    flow (one panel row per simulation)."""
+    references it was compared with. The references are drawn as aligned on the first
+    simulation's flow (each simulation was judged with its own alignment, whose shift is a
+    metric)."""
     sims = sorted(content.simulations.items())
-    fig, ax = plt.subplots(len(sims), 4, figsize=(17, 3.4 * len(sims)), dpi=80, squeeze=False)
+    fig, ax = plt.subplots(1, 4, figsize=(17, 4.2), dpi=80)
     models = sorted({ms.model or "" for ms in content.measured if ms.group == "reference"})
+    placed = next(label for label, _ in sims if any(ms.simulation == label for ms in content.measured))
     panels = (
-        ("pressure_mid_pa", "pressure p at mid [kPa]", 1e-3, True),
-        ("flow_mid_m3_s", "flow Q at mid [ml/s]", 1e6, False),
-        ("eta_mid_m", "radius change Δr at mid [mm]", 1e3, False),
+        ("pressure_mid_pa", "pressure at mid [kPa]", 1e-3, True),
+        ("flow_mid_m3_s", "flow at mid [ml/s]", 1e6, False),
+        ("eta_mid_m", "radius change at mid [mm]", 1e3, False),
         ("pressure_drop_pa", "P(0) − P(L) [kPa]", 1e-3, False),
     )
     for row, (label, s) in enumerate(sims):
         sel = s.last_cycle()
-        t0 = s.time_s[-1] - s.period_s
-        t = s.time_s[sel] - t0
-        p_ref = 0.0
-        for ms in content.measured:
-            if ms.group == "reference" and ms.simulation == label and ms.column == "pressure_mid_pa":
-                p_ref = float(content.metrics["configurations"][label]["vessel"]["reference_pressure_pa"])
+        t = s.time_s[sel] - (s.time_s[-1] - s.period_s)
+        p_ref = float(content.metrics["configurations"][label]["vessel"]["reference_pressure_pa"])
         eta_min = float(s.probes["eta_mid_m"][sel].min())
-        for col, (column, title, scale, absolute) in enumerate(panels):
-            a = ax[row][col]
-            y = s.probes[column][sel] + (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
-            a.plot(t, y * scale, color=COLORS[row % len(COLORS)], lw=2.0, label=f"{label} (this model)")
+        for col, (column, _, scale, absolute) in enumerate(panels):
+            shift = (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
+            ax[col].plot(
+                t,
+                (s.probes[column][sel] + shift) * scale,
+                color=COLORS[row % len(COLORS)],
+                lw=1.8,
+                label=f"{label} (this model)",
+            )
+            if label != placed:
+                continue
             for ms in content.measured:
                 if ms.group != "reference" or ms.simulation != label or ms.column != column:
                     continue
                 color, ls = REFERENCE_STYLES[models.index(ms.model or "") % len(REFERENCE_STYLES)]
                 tt = np.mod(ms.time_s, s.period_s)
                 order = np.argsort(tt)
-                v = ms.values[order] + (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
                 name = (ms.model or ms.name).split(" (")[0]
-                a.plot(tt[order], v * scale, color=color, ls=ls, lw=1.3, label=f"{name} (simulated by others)")
-            a.set(xlabel="time in the judged cycle [s]", ylabel=title)
-            a.set_title(f"{title.split(' [')[0]} — {label}", fontsize=10)
-            a.grid(alpha=0.3)
-            if col == 1:  # the flow's diastole leaves the upper right free
-                a.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
+                ax[col].plot(
+                    tt[order],
+                    (ms.values[order] + shift) * scale,
+                    color=color,
+                    ls=ls,
+                    lw=1.3,
+                    label=f"{name} (by others)",
+                )
+    for a, (_, title, _, _) in zip(ax, panels, strict=True):
+        a.set(xlabel="time in the judged cycle [s]", ylabel=title)
+        a.grid(alpha=0.3)
+    ax[1].legend(fontsize=8, loc="upper right")  # the flow's diastole leaves the upper right free
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.13, top=0.95, wspace=0.28)
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
+
+
+def figure_for_run(folder, content: RunContent | None = None) -> Path:
+    """Draw the report figure of a finished run folder into ``folder/figure.png`` (written
+    to a temporary name and renamed, so a half-written figure never stands there)."""
+    import os
+    import tempfile
+
+    from ..recording.content import load_run
+
+    folder = Path(folder)
+    content = content if content is not None else load_run(folder)
+    fd, tmp = tempfile.mkstemp(prefix=f".{FIGURE_FILE}.tmp-", dir=folder)
+    os.close(fd)
+    try:
+        (benchmark_figure if has_references(content) else experiment_figure)(content, Path(tmp))
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, folder / FIGURE_FILE)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return folder / FIGURE_FILE

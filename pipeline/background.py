@@ -1,0 +1,107 @@
+"""Recordings and report figures drawn beside the simulations, in one worker process
+(``pipeline run``).
+
+A recording and an experiment's report figure need only the finished run folder, and the
+machine has more than one core: so ``pipeline run`` hands each folder to a worker and goes on
+with the next experiment (and, at the end, with the report's on-the-spot verification) while
+the worker writes ``recording.rrd``, ``recording.mcap`` and ``figure.png``. The worker starts,
+and imports the Rerun SDK and matplotlib, as soon as the run starts, so that this too overlaps
+the first simulation. What the worker still adds to the job is the time the caller waits for
+it in :meth:`BackgroundRecorder.finish`, measured per folder.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+from .errors import PipelineError
+
+__all__ = ["BackgroundRecorder"]
+
+
+def _record(folder: str) -> dict:
+    from .recording.record import record_run
+
+    timing = record_run(folder)
+    timing.pop("mcap_counts", None)
+    return timing
+
+
+def _figure(folder: str) -> dict:
+    from .report.plots import figure_for_run
+
+    t0 = time.perf_counter()
+    figure_for_run(folder)
+    return {"figure_s": time.perf_counter() - t0}
+
+
+def _warm_up_recordings() -> None:
+    from .recording import record  # noqa: F401  (the Rerun SDK's import, once)
+
+
+def _warm_up_figures() -> None:
+    from .report import plots  # noqa: F401  (matplotlib's import, once)
+
+
+class BackgroundRecorder:
+    """Record run folders and draw their report figures in two worker processes (one for
+    the recordings, which imports the Rerun SDK, one for the figures, which imports
+    matplotlib: each import is paid once), in the order the folders are submitted. With the
+    main process's simulations this keeps two cores busy (measured: both workers doing both
+    kinds of work costs a second more CPU in imports and is slower).
+
+    Use as a context manager; leaving it waits for the workers (an error or an interrupt
+    cancels the work not yet started; each file is written atomically, so nothing
+    half-written is left behind).
+    """
+
+    def __init__(self) -> None:
+        # fork: the workers start with this process's imports (NumPy, SciPy) already done and
+        # only add their own; where there is no fork (Windows), a fresh interpreter
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        ctx = multiprocessing.get_context(method)
+        self._pools = {
+            "record": ProcessPoolExecutor(max_workers=1, mp_context=ctx),
+            "figure": ProcessPoolExecutor(max_workers=1, mp_context=ctx),
+        }
+        self._pools["record"].submit(_warm_up_recordings)
+        self._pools["figure"].submit(_warm_up_figures)
+        self._jobs: list[tuple[Path, Future, Future]] = []
+
+    def submit(self, folder: str | Path) -> None:
+        """Queue the recordings and the figure of a finished run folder."""
+        f = str(folder)
+        jobs = self._pools["record"].submit(_record, f), self._pools["figure"].submit(_figure, f)
+        self._jobs.append((Path(folder), *jobs))
+
+    def finish(self) -> list[tuple[Path, dict, float]]:
+        """Wait for every queued folder.
+
+        Returns
+        -------
+        list of (folder, timings of :func:`record_run` and of the figure [s], time waited [s])
+        """
+        out = []
+        for folder, rec, fig in self._jobs:
+            t0 = time.perf_counter()
+            try:
+                timing = {**rec.result(), **fig.result()}
+            except BrokenProcessPool:
+                raise PipelineError(
+                    f"{folder}: a recording process stopped unexpectedly; "
+                    f"run `pipeline record {folder}` to write the recordings"
+                ) from None
+            out.append((folder, timing, time.perf_counter() - t0))
+        self._jobs = []
+        return out
+
+    def __enter__(self) -> BackgroundRecorder:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        for pool in self._pools.values():
+            pool.shutdown(wait=True, cancel_futures=exc_type is not None)
