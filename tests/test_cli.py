@@ -142,7 +142,8 @@ def test_failed_run_keeps_the_earlier_result(tmp_path, capsys):
     cfg2.mkdir()
     bad = _write(cfg2, table=huge)
     assert cli.main(["simulate", str(bad), "--out", str(out)]) == 2
-    assert "non-finite" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "not finite" in err or "non-finite" in err, err
     assert (out / "probes.csv").read_bytes() == before
 
 

@@ -83,8 +83,9 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         The time scheme; Douglas–Rachford needs a much smaller step.
     **given
         Any of ``axial_cells``, ``radial_nodes``, ``time_step_s``, ``output_interval_s``,
-        ``field_interval_s``, ``field_start_s``, ``start``, ``periodic_tolerance``,
-        ``radial_basis`` (default "spectral").
+        ``field_interval_s``, ``field_start_s``, ``start`` (default "periodic" where the
+        periodic state is defined, else "rest"), ``periodic_tolerance``, ``radial_basis``
+        (default "spectral").
     """
     if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and duration_s > 0):
         raise ParameterError("duration_s", duration_s, "a time > 0 s")
@@ -149,6 +150,13 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
     f_start = given.get("field_start_s")
     if f_start is None:
         f_start = min(dt * math.ceil(max(0.0, duration_s - period) / dt - 1e-9), duration_s)
+    start = given.get("start")
+    if start is None:
+        # the periodic state directly wherever it is defined: periodic forcing whose period is
+        # a whole number of steps, a viscous fluid, Crank–Nicolson (docs/model.md)
+        k = problem.period_s / dt if problem.period_s else 0.5
+        whole = abs(k - round(k)) < 1e-6 * max(1.0, k) and round(k) >= 1
+        start = "periodic" if problem.periodic and whole and mu > 0 and scheme == "second-order" else "rest"
     return Numerics(
         duration_s=float(duration_s),
         axial_cells=int(given.get("axial_cells", nz)),
@@ -157,7 +165,7 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         output_interval_s=float(out),
         field_interval_s=float(f_int),
         field_start_s=float(f_start),
-        start=str(given.get("start", "rest")),
+        start=str(start),
         periodic_tolerance=None if given.get("periodic_tolerance") is None else float(given["periodic_tolerance"]),
         radial_basis=basis,
     )

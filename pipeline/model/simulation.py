@@ -228,6 +228,19 @@ class Simulation:
         if self.n != 0:
             raise SimulationError("the periodic start is the state at t = 0")
         n_period = self.numerics.steps(period, "the period of the forcing (for start = periodic)")
+        with np.errstate(all="ignore"):  # overflow is reported below, with a clear message
+            self._solve_periodic(n_period)
+        states = (self.state0.eta, self.state0.vel, self.state1.eta, self.state1.vel, self.v10)
+        if not all(np.all(np.isfinite(a)) for a in states):
+            raise SimulationError(
+                "the periodic state is not finite (the forcing is too large for the model); "
+                "check the end conditions' values"
+            )
+        self.forget_current(None)
+        self.state0.p_last = self.observe()["pressure"].copy()
+
+    def _solve_periodic(self, n_period: int) -> None:
+        """The periodic states of every system (:meth:`start_periodic`)."""
         ks = np.arange(n_period + 1)
         data, b, end_eta = zeroth_block(self, ks)
         sol = periodic_state(self.system, data, end_eta)
@@ -248,8 +261,6 @@ class Simulation:
             if self.epsilon:
                 assert cdata.heat is not None
                 self.v10 = periodic_heat_state(self.system, cdata.heat)
-        self.forget_current(None)
-        self.state0.p_last = self.observe()["pressure"].copy()
 
     # -- end data ----------------------------------------------------------------------------
     def boundary(self, k) -> np.ndarray:
