@@ -156,8 +156,8 @@ def test_failed_recording_keeps_the_good_one(run_dir, tmp_path, monkeypatch):
 
 
 def test_background_recorder_reports_a_bad_folder_with_its_name(tmp_path):
-    from pipeline.errors import ConfigError
     from pipeline.background import BackgroundRecorder
+    from pipeline.errors import ConfigError
 
     with BackgroundRecorder() as rec:
         rec.submit(tmp_path)  # empty: not a finished run
