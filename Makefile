@@ -39,6 +39,7 @@ bench: $(BIN)/.installed         ## speed and accuracy figures (not asserted)
 	$(BIN)/python benchmarks/bench_solver.py
 	$(BIN)/python benchmarks/bench_pipeline.py
 	$(BIN)/python benchmarks/bench_sweep.py
+	$(BIN)/python benchmarks/bench_periodic.py
 
 clean:
 	rm -rf $(VENV) runs
