@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -13,7 +14,7 @@ from typing import IO
 
 from .errors import PipelineError
 
-__all__ = ["atomic_directory", "atomic_file"]
+__all__ = ["atomic_directory", "atomic_file", "remove_stale", "folder_lock"]
 
 
 def _umask() -> int:
@@ -23,6 +24,62 @@ def _umask() -> int:
 
 
 MARKER = ".pipeline-output"
+_STALE = re.compile(r"^\.(?P<name>.+)\.(tmp|old)-(?P<pid>\d+)-")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(folder: Path) -> list[Path]:
+    """Remove the temporary files and folders a killed run left in ``folder`` (their names
+    carry the pid that made them, and that process is gone); return what was removed."""
+    removed: list[Path] = []
+    if not folder.is_dir():
+        return removed
+    for entry in folder.iterdir():
+        m = _STALE.match(entry.name)
+        if m and int(m.group("pid")) != os.getpid() and not _alive(int(m.group("pid"))):
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    entry.unlink()
+            removed.append(entry)
+    return removed
+
+
+@contextlib.contextmanager
+def folder_lock(folder: Path, what: str) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` (a ``.pipeline.lock`` file in it) for the duration;
+    a second pipeline process on the same folder is refused with one line, not interleaved."""
+    import fcntl
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / ".pipeline.lock"
+    fh = open(path, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        fh.close()
+        raise PipelineError(f"{folder}: {holder} is writing here; wait for it to finish ({what} refused)") from None
+    try:
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pipeline process {os.getpid()}")
+        fh.flush()
+        yield
+    finally:
+        fh.close()
 
 
 @contextlib.contextmanager
@@ -40,7 +97,8 @@ def atomic_directory(final: Path) -> Iterator[Path]:
             f"{final}: exists and was not written by the pipeline; expected a new, empty or earlier output folder"
         )
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
+    remove_stale(final.parent)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent))
     os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; give it the usual permissions
     try:
         (tmp / MARKER).write_text("written by the arterial-fsi pipeline; replaced by its next run\n")
@@ -48,12 +106,24 @@ def atomic_directory(final: Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    # the swap: the earlier result is moved aside, the new one into place, the earlier one
+    # removed; if any step fails, the earlier result is put back and the new one dropped
     old = None
-    if final.exists():
-        old = final.parent / f".{final.name}.old-{os.getpid()}"
-        shutil.rmtree(old, ignore_errors=True)
-        final.rename(old)
-    tmp.rename(final)
+    try:
+        if final.exists():
+            old = final.parent / f".{final.name}.old-{os.getpid()}-"
+            shutil.rmtree(old, ignore_errors=True)
+            final.rename(old)
+        try:
+            tmp.rename(final)
+        except BaseException:
+            if old is not None and not final.exists():
+                old.rename(final)
+                old = None
+            raise
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 
@@ -63,7 +133,7 @@ def atomic_file(final: Path, mode: str = "w") -> Iterator:
     """Open a temporary file beside ``final`` for writing; rename it over ``final`` on success."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{final.name}.tmp-", dir=final.parent)
+    fd, name = tempfile.mkstemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent)
     try:
         os.chmod(name, 0o666 & ~_umask())
         fh: IO = os.fdopen(fd, mode, encoding="utf-8", newline="") if "b" not in mode else os.fdopen(fd, mode)

@@ -12,12 +12,15 @@ it in :meth:`BackgroundRecorder.finish`, measured per folder.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import os
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from .children import worker_init
 from .errors import PipelineError
 
 __all__ = ["BackgroundRecorder"]
@@ -64,9 +67,10 @@ class BackgroundRecorder:
         # only add their own; where there is no fork (Windows), a fresh interpreter
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         ctx = multiprocessing.get_context(method)
+        me = (os.getpid(),)
         self._pools = {
-            "record": ProcessPoolExecutor(max_workers=1, mp_context=ctx),
-            "figure": ProcessPoolExecutor(max_workers=1, mp_context=ctx),
+            "record": ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=worker_init, initargs=me),
+            "figure": ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=worker_init, initargs=me),
         }
         self._pools["record"].submit(_warm_up_recordings)
         self._pools["figure"].submit(_warm_up_figures)
@@ -104,4 +108,8 @@ class BackgroundRecorder:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         for pool in self._pools.values():
+            if exc_type is not None:  # interrupted or failed: stop the workers, do not wait for them
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    with contextlib.suppress(OSError):
+                        proc.terminate()
             pool.shutdown(wait=True, cancel_futures=exc_type is not None)

@@ -66,12 +66,13 @@ def _verdict(m: dict) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
+    from .atomic import folder_lock
     from .background import BackgroundRecorder
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
     undeclared: list[str] = []
-    with BackgroundRecorder() as recorder:
+    with folder_lock(Path(args.runs), "pipeline run"), BackgroundRecorder() as recorder:
         for exp in exps:
             bar = Progress(f"run {exp.name}")
             try:
@@ -297,17 +298,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit status (2 for a user error, with one line on stderr)."""
+    """Entry point; returns the exit status: 2 for a user error, 1 for a failure of the
+    system (a full disk, a read-only folder), 130 or 143 for Ctrl-C or SIGTERM — each with
+    one line on stderr, earlier results left untouched."""
+    from .children import Interrupted, terminate_as_interrupt
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    terminate_as_interrupt()
     try:
         return int(args.func(args))
     except (PipelineError, ModelError) as exc:
         print(f"pipeline {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
-    except KeyboardInterrupt:
-        print(f"pipeline {args.command}: interrupted; earlier results left untouched", file=sys.stderr)
-        return 130
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"pipeline {args.command}: error: {where}{exc.strerror or exc}; nothing was replaced", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else 2
+        name = "SIGTERM" if signum == 15 else "interrupted"
+        print(f"pipeline {args.command}: {name}; earlier results left untouched", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":  # pragma: no cover

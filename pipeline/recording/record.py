@@ -15,7 +15,7 @@ __all__ = ["record_run"]
 
 
 def _atomic(final: Path, write) -> object:
-    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.tmp-", dir=final.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent)
     os.close(fd)
     mask = os.umask(0)
     os.umask(mask)
@@ -38,7 +38,10 @@ def record_run(folder: str | Path) -> dict:
     """
     import rerun
 
+    from ..atomic import remove_stale
+
     folder = Path(folder)
+    remove_stale(folder)
     t0 = time.perf_counter()
     content = load_run(folder)
     extra = {"rerun_sdk": rerun.__version__}

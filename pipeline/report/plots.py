@@ -180,7 +180,7 @@ def figure_for_run(folder, content: RunContent | None = None) -> Path:
 
     folder = Path(folder)
     content = content if content is not None else load_run(folder)
-    fd, tmp = tempfile.mkstemp(prefix=f".{FIGURE_FILE}.tmp-", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=f".{FIGURE_FILE}.tmp-{os.getpid()}-", dir=folder)
     os.close(fd)
     try:
         (benchmark_figure if has_references(content) else experiment_figure)(content, Path(tmp))

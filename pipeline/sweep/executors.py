@@ -16,6 +16,7 @@ import os
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 
+from ..children import worker_init
 from ..errors import PipelineError
 
 __all__ = ["executor", "SLURM_DEFAULTS", "CONNECT_TIMEOUT_S"]
@@ -40,8 +41,23 @@ def executor(scheduler: str | None, workers: int | None) -> Iterator[tuple[Execu
     (a Dask LocalCluster), "slurm", or "tcp://HOST:PORT"."""
     n = workers or os.cpu_count() or 1
     if scheduler is None:
-        with ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn")) as ex:
+        ex = ProcessPoolExecutor(
+            max_workers=n,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=worker_init,
+            initargs=(os.getpid(),),
+        )
+        try:
             yield ex, f"local process pool ({n} workers)"
+        except BaseException:
+            # interrupted or failed: the running points are not waited for (each is stored
+            # atomically when it finishes, so a resumed sweep repeats only those)
+            for proc in list(getattr(ex, "_processes", {}).values()):
+                with contextlib.suppress(OSError):
+                    proc.terminate()
+            ex.shutdown(wait=True, cancel_futures=True)
+            raise
+        ex.shutdown(wait=True)
         return
     distributed = _dask()
     if scheduler == "local":

@@ -1,0 +1,174 @@
+"""Faults and interruptions: no child outlives its parent, whatever signal ends it; SIGTERM
+ends with one line; a killed run's temporary files are cleaned by the next; two runs on one
+folder are refused; a failed write (a full disk, a read-only folder) is one line and leaves
+every earlier result intact."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pipeline import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()
+    return [int(x) for x in out]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _start(cmd: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+
+
+def _wait_for_children(proc: subprocess.Popen, n: int, timeout: float = 60.0) -> list[int]:
+    deadline = time.monotonic() + timeout
+    kids: list[int] = []
+    while time.monotonic() < deadline:
+        kids = _children(proc.pid)
+        if len(kids) >= n:
+            return kids
+        time.sleep(0.05)
+    return kids
+
+
+@pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path, sig):
+    runs = tmp_path / "runs"
+    proc = _start([sys.executable, "-m", "pipeline", "run", "--runs", str(runs), "--quiet"])
+    kids = _wait_for_children(proc, 2)
+    assert len(kids) >= 2, "the run should have started its two workers"
+    time.sleep(0.3)
+    proc.send_signal(sig)
+    t0 = time.monotonic()
+    _, err = proc.communicate(timeout=20)  # the pipes close: no orphan holds them
+    assert time.monotonic() - t0 < 10
+    deadline = time.monotonic() + 5
+    while any(_alive(k) for k in kids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(k) for k in kids), kids
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 143
+        lines = err.decode().strip().splitlines()
+        assert lines == ["pipeline run: SIGTERM; earlier results left untouched"], lines
+    # a killed run's temporary files are removed by the next run (here: one experiment)
+    assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs), "--quiet"]) == 0
+    left = [p for p in runs.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
+    assert not [p for p in left if p.parent == runs or p.parent.name == "armentano-human-femoral"], left
+
+
+@pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
+def test_a_killed_sweep_leaves_no_process(tmp_path):
+    body = '[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n"numerics.duration_s" = [20.0]\n'
+    s = tmp_path / "s.toml"
+    s.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        out = tmp_path / f"o{sig}"
+        cmd = [sys.executable, "-m", "pipeline", "sweep", str(s), "--out", str(out), "--workers", "2", "--quiet"]
+        proc = _start(cmd)
+        kids = _wait_for_children(proc, 2)
+        time.sleep(1.0)
+        proc.send_signal(sig)
+        proc.communicate(timeout=30)
+        grandkids = [g for k in kids for g in _children(k)]
+        deadline = time.monotonic() + 5
+        while any(_alive(k) for k in kids + grandkids) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(_alive(k) for k in kids + grandkids), (sig, kids, grandkids)
+        if sig == signal.SIGTERM:
+            assert proc.returncode == 143
+
+
+def test_two_runs_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
+    from pipeline.atomic import folder_lock
+
+    runs = tmp_path / "runs"
+    with folder_lock(runs, "a test"):
+        assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs)]) == 2
+        err = capsys.readouterr().err
+        assert "is writing here" in err and str(os.getpid()) in err
+    assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs), "--quiet"]) == 0
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_output_folder_is_one_line(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        assert cli.main(["simulate", str(BASE), "--out", str(ro / "out")]) == 1
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "Permission denied" in err and str(ro) in err
+    finally:
+        ro.chmod(0o700)
+
+
+@pytest.fixture
+def tiny_disk(tmp_path):
+    """A 400 kB filesystem (tmpfs; needs root), unmounted after the test."""
+    mnt = tmp_path / "tiny"
+    mnt.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("mounting a tiny filesystem needs root")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=400k", "tmpfs", str(mnt)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def _small_config(tmp_path: Path, duration: float) -> Path:
+    cfg = tmp_path / f"c{duration}.toml"
+    cfg.write_text(BASE.read_text().replace("duration_s = 2.0", f"duration_s = {duration}"))
+    return cfg
+
+
+def test_a_full_disk_is_one_line_and_keeps_the_earlier_result(tmp_path, tiny_disk, capsys):
+    out = tiny_disk / "out"
+    assert cli.main(["simulate", str(_small_config(tmp_path, 1.0)), "--out", str(out), "--quiet"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    # a longer run does not fit beside the earlier one
+    code = cli.main(["simulate", str(_small_config(tmp_path, 40.0)), "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "\n" not in err and "No space left on device" in err, err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tiny_disk.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+
+
+def test_a_rename_that_fails_keeps_the_earlier_result(tmp_path, capsys, monkeypatch):
+    """The final rename fails (injected): the earlier result stays byte for byte, no
+    temporary folder remains, and the command exits 1 with one line."""
+    import errno
+
+    out = tmp_path / "out"
+    cfg = _small_config(tmp_path, 1.0)
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def broken(self, target):
+        raise OSError(errno.EIO, "Input/output error", str(target))
+
+    monkeypatch.setattr(Path, "rename", broken)
+    code = cli.main(["simulate", str(cfg), "--out", str(out)])
+    monkeypatch.undo()
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "\n" not in err and "Input/output error" in err, err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
