@@ -68,6 +68,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
     from .atomic import folder_lock
     from .background import BackgroundRecorder
+    from .runfolder import add_timing
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
@@ -100,7 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         out = _report(Path(args.runs), [e.name for e in exps], verification) if not args.names else None
         for folder, timing, waited in done:
             parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s", "figure_s")}
-            _add_timing(folder, {"record_s": sum(parts.values()), "record_wait_s": waited, **parts})
+            add_timing(folder, {"record_s": sum(parts.values()), "record_wait_s": waited, **parts})
             if not args.quiet:
                 print(f"{folder.name}: recording.rrd, recording.mcap -> {folder}")
     if out is not None and not args.quiet:
@@ -131,18 +132,6 @@ def cmd_report(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"report -> {out / 'index.html'}")
     return 0
-
-
-def _add_timing(folder: Path, extra: dict) -> None:
-    import json
-
-    from .atomic import atomic_file
-
-    path = folder / "timing.json"
-    data = json.loads(path.read_text())
-    data.update(extra)
-    with atomic_file(path) as fh:
-        fh.write(json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def cmd_record(args: argparse.Namespace) -> int:

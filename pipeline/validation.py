@@ -11,36 +11,40 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import json
 import math
 import platform
 import subprocess
 import time
 import tomllib
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from . import __version__
-from .atomic import atomic_directory
 from .calibration import modulus_conventions, two_point_modulus
 from .config import SimulationConfig, config_from_dict, resolved_sections, to_toml
 from .datasets import DATASETS_DIR, Dataset, load_dataset
 from .errors import ConfigError
 from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
-from .metrics import last_period
 from .model import Simulation, SimulationResult
 from .model.parameters import wave_speed_m_s
-from .runs import write_result
+from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
 
-__all__ = ["ExperimentRun", "run_experiment", "build_configs", "check_metrics", "provenance", "calibrate"]
+__all__ = [
+    "ExperimentRun",
+    "run_experiment",
+    "build_configs",
+    "check_metrics",
+    "metrics_document",
+    "write_experiment",
+    "METRICS_FILE",
+    "provenance",
+    "calibrate",
+]
 
-METRICS_FILE = "metrics.json"
 
 
 @dataclass
@@ -408,135 +412,3 @@ def run_experiment(
     if write:
         write_experiment(run, Path(runs_dir) / exp.name)
     return run
-
-
-def metrics_document(run: ExperimentRun) -> dict[str, Any]:
-    """The content of ``metrics.json`` (deterministic)."""
-    exp = run.experiment
-    cal = {k: v for k, v in run.calibration.items() if k != "conventions"}
-    return {
-        "experiment": exp.name,
-        "title": exp.title,
-        "question": exp.question,
-        "paper": exp.paper,
-        "inputs": exp.inputs,
-        "datasets": {
-            name: {
-                "citation": d.citation,
-                "kinds": sorted(set(d.facts["kind"])) if len(d.facts) else [],
-            }
-            for name, d in sorted(run.datasets.items())
-        },
-        "calibration": cal,
-        "metrics": run.metrics,
-        "passed": all(m["passed"] is not False for m in run.metrics),
-        "as_declared": all(m["as_declared"] for m in run.metrics),
-        "periodic_tolerance": exp.periodic_tolerance,
-        "transient": exp.transient or None,
-        "periodicity": {label: res.periodicity for label, res in sorted(run.results.items())},
-        "provenance": run.provenance,
-        "configurations": {k: resolved_sections(c) for k, c in sorted(run.configs.items())},
-    }
-
-
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, Path):
-        return str(x)
-    raise TypeError(type(x).__name__)
-
-
-def write_experiment(run: ExperimentRun, folder: Path) -> None:
-    """Write the experiment's folder (replacing an earlier one only when complete).
-
-    Besides ``metrics.json`` and the simulations, the folder holds ``run.json`` (this run's
-    id, which names its recordings) and, under ``measured/``, the dataset series the metrics
-    compared with (SI, canonical columns, with their kind and source), so that recordings can
-    be rebuilt from the folder alone.
-    """
-    with atomic_directory(folder) as tmp:
-        for label, res in run.results.items():
-            write_result(res, run.configs[label], tmp / label)
-        measured = {}
-        for m in run.experiment.metrics:
-            if m.extract == "series_error":
-                ds = run.datasets[m.args["dataset"]]
-                key = f"{ds.name}__{Path(m.args['file']).stem}"
-                if key not in measured:
-                    (tmp / "measured").mkdir(exist_ok=True)
-                    ds.series[m.args["file"]].to_csv(tmp / "measured" / f"{key}.csv", index=False, float_format="%.12g")
-                    measured[key] = {
-                        "dataset": ds.name,
-                        "file": m.args["file"],
-                        "citation": ds.citation,
-                        "kinds": ds.series_kinds.get(m.args["file"], {}),
-                    }
-        measured.update(_write_aligned(run, tmp))
-        (tmp / "run.json").write_text(
-            json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
-        )
-        doc = metrics_document(run)
-        (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
-        (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")
-
-
-def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
-    """The reference cycles the benchmark metrics compared with, placed as judged beside
-    each simulation: on the simulation's last cycle (times are phases within it), pressures
-    relative to its p_ref, the radius change from the simulation's own cycle minimum (so it
-    draws beside η), and any other series of the dataset aligned on the same reference (the
-    benchmark's 1D scheme) placed the same way. One CSV per (dataset file, simulation)."""
-    out: dict[str, dict] = {}
-    by_ref: dict[tuple[str, str], dict[str, Any]] = {}
-    for (cand, dataset, file), al in sorted(run.aligned.items()):
-        by_ref.setdefault((dataset, file), {})[cand] = al
-    for (dataset, file), cands in by_ref.items():
-        ds = run.datasets[dataset]
-        others = {c[5:]: al for c, al in cands.items() if c.startswith("file:")}
-        for label, al in cands.items():
-            if label.startswith("file:"):
-                continue
-            res = run.results[label]
-            period = res.problem.period_s or res.numerics.duration_s
-            eta_min = float(res.probes["eta_mid_m"][last_period(res.time_s, period)].min())
-            phase = np.mod(al.time_s + al.shift_s, period)
-            for name, series, series_file in [(Path(file).stem, al.reference, file)] + [
-                (Path(f).stem, o.candidate, f) for f, o in sorted(others.items())
-            ]:
-                key = f"{dataset}__{name}__{label}"
-                cols = {
-                    "time_s": phase,
-                    "pressure_mid_pa": series["pressure_mid_abs_pa"] - al.p_ref_pa,
-                    "flow_mid_m3_s": series["flow_mid_m3_s"],
-                    "eta_mid_m": series["radius_change_mid_m"] + eta_min,
-                }
-                if "pressure_drop_pa" in series:
-                    cols["pressure_drop_pa"] = series["pressure_drop_pa"]
-                (tmp / "measured").mkdir(exist_ok=True)
-                pd.DataFrame(cols).to_csv(tmp / "measured" / f"{key}.csv", index=False, float_format="%.12g")
-                kinds = ds.series_kinds.get(series_file, {})
-                models = ds.series_models.get(series_file, {})
-                out[key] = {
-                    "dataset": ds.name,
-                    "file": series_file,
-                    "citation": ds.citation,
-                    "kinds": {c: kinds.get("flow_mid_m3_s", "simulated") for c in cols if c != "time_s"},
-                    "model": models.get("flow_mid_m3_s"),
-                    "simulation": label,
-                    "aligned_on": f"{file} (mid-vessel flow), shift {al.shift_s:.6g} s",
-                }
-    return out
-
-
-def check_metrics(folder: Path) -> list[dict[str, Any]]:
-    """The metrics of a finished experiment folder that failed or whose verdict differs from
-    what the experiment file declares (empty: all passed)."""
-    path = Path(folder) / METRICS_FILE
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(path, "file", str(path), "a finished run (pipeline run first)") from None
-    except json.JSONDecodeError as exc:
-        raise ConfigError(path, "syntax", str(exc), "valid JSON written by pipeline run") from None
-    return [m for m in doc["metrics"] if m["passed"] is False or not m.get("as_declared", True)]

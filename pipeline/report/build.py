@@ -17,8 +17,8 @@ import shutil
 from pathlib import Path
 
 from ..atomic import atomic_directory
-from ..recording.content import load_run
-from ..recording.text import fmt, verdict
+from ..display import fmt, verdict
+from ..runfolder import load_run, read_metrics
 from .plots import FIGURE_FILE, figure_for_run, has_references
 from .verification import verification_status
 
@@ -42,7 +42,7 @@ def _thr(m: dict) -> str:
 
 
 def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict, timestamp: str) -> list[tuple]:
-    docs = {n: json.loads((runs_dir / n / "metrics.json").read_text()) for n in names}
+    docs = {n: read_metrics(runs_dir / n) for n in names}
     first = docs[names[0]]
     prov = first["provenance"]
     b: list[tuple] = [

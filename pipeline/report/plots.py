@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..metrics import stress_strain_8_1  # noqa: E402
-from ..recording.content import RunContent  # noqa: E402
+from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
 
 __all__ = ["experiment_figure", "benchmark_figure", "has_references", "figure_for_run", "FIGURE_FILE"]
@@ -176,7 +176,7 @@ def figure_for_run(folder, content: RunContent | None = None) -> Path:
     import os
     import tempfile
 
-    from ..recording.content import load_run
+    from ..runfolder import load_run
 
     folder = Path(folder)
     content = content if content is not None else load_run(folder)

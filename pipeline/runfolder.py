@@ -1,0 +1,509 @@
+"""The run folder: the one module that writes and reads the files of finished runs.
+
+A *simulation folder* (``pipeline simulate --out DIR``, and one per simulation inside an
+experiment folder), written atomically — all or nothing:
+
+``probes.csv``
+    One row per output time, from t = 0: the columns of
+    :func:`pipeline.model.observe.probe_columns` (pressures relative to p_ref).
+``profiles_mid.csv``
+    Long form ``time_s, r_m, vz_m_s, vr_m_s`` at z = L/2, every output time, r = 0 .. R.
+``fields.npz``
+    Full fields at the field times (see :class:`~pipeline.model.SimulationResult`), and
+    η(z, t) at every output time (``output_time_s``, ``eta_zt_m``).
+``config.resolved.toml``
+    The configuration with every default filled in; tables are copied beside it, so
+    ``pipeline simulate DIR/config.resolved.toml --out ...`` repeats the run.
+``summary.json``
+    Derived parameters, numerics, the periodicity of the last cycle (cycles run, its change
+    from the cycle before), warnings, timings and versions.
+
+An *experiment folder* (``runs/<experiment>/``): ``metrics.json`` (deterministic),
+``run.json`` (the run id naming its recordings, and the series under ``measured/`` that the
+metrics compared with), ``timing.json``, one simulation folder per simulation, and what the
+later stages add: ``recording.rrd``, ``recording.mcap``, ``figure.png``.
+
+Recordings, the report and ``pipeline check`` read a run folder only through
+:func:`load_run` and :func:`read_metrics`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import shutil
+import sys
+import tomllib
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from . import __version__
+from .atomic import atomic_directory, atomic_file
+from .config import SimulationConfig, resolved_sections, to_toml
+from .errors import MISSING, ConfigError
+from .metrics import last_period
+from .model import SimulationResult
+from .model import parameters as par
+from .units import unit_of_column
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .validation import ExperimentRun
+
+__all__ = [
+    "METRICS_FILE",
+    "TIMING_FILE",
+    "write_simulation",
+    "read_csv",
+    "derived_quantities",
+    "metrics_document",
+    "write_experiment",
+    "add_timing",
+    "read_metrics",
+    "check_metrics",
+    "SimulatedRun",
+    "Reference",
+    "MeasuredSeries",
+    "RunContent",
+    "load_run",
+]
+
+METRICS_FILE = "metrics.json"
+RUN_FILE = "run.json"
+TIMING_FILE = "timing.json"
+
+
+# -- simulation folders ------------------------------------------------------------------------
+def derived_quantities(cfg: SimulationConfig) -> dict[str, float]:
+    """The derived parameters of §2–§4 for a configuration, keys carrying units."""
+    v, f = cfg.problem.vessel, cfg.problem.fluid
+    shell = v.shell
+    scale = cfg.problem.pressure_scale_pa or 1.0
+    f0 = min(
+        (w.spectrum()[0][0] for w in (cfg.problem.inlet, cfg.problem.outlet) if len(w.spectrum()[0])),
+        default=1.0,
+    )
+    return {
+        "C0_pa_m": shell.C0,
+        "C1_pa_m": shell.C1,
+        "C2_pa_m3": shell.C2,
+        "D0_pa_s_m": shell.D0,
+        "D1_pa_s_m": shell.D1,
+        "D2_pa_s_m3": shell.D2,
+        "cv_pa_s": v.cv_pa_s,
+        "wave_speed_m_s": par.wave_speed_m_s(v, f),
+        "omega_3_21_1_s": par.omega_energy_1_s(v, f),
+        "omega_4_3_1_s": par.omega_scaling_1_s(v, f),
+        "epsilon": v.aspect_ratio,
+        "pressure_scale_pa": scale,
+        "delta": par.displacement_ratio(v, scale),
+        "velocity_scale_m_s": par.velocity_scale_m_s(v, f, scale),
+        "reynolds_0": par.reynolds_0(v, f, scale),
+        "strouhal_0": par.strouhal_0(v, f, scale),
+        "womersley_fundamental": par.womersley_number(v, f, float(f0)),
+        "max_frequency_hz": cfg.problem.max_frequency_hz,
+    }
+
+
+def _write_csv(path: Path, columns: list[str], data: np.ndarray) -> None:
+    """Columns of doubles as CSV, each in its shortest form that reads back to the same
+    double (orjson's, in C): the files hold the results exactly (recordings and reports are
+    built from them)."""
+    import orjson
+
+    body = orjson.dumps(np.ascontiguousarray(data, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)
+    with open(path, "wb") as fh:
+        fh.write((",".join(columns) + "\n").encode())
+        if data.shape[0]:
+            # [[a,b],[c,d]] -> a,b\nc,d\n
+            fh.write(body[2:-2].replace(b"],[", b"\n") + b"\n")
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """The columns of a numeric CSV as this module writes it (a header line, then rows of
+    doubles): parsed in C by orjson, exactly. Raises ValueError on anything else."""
+    import orjson
+
+    with open(path, "rb") as fh:
+        header = fh.readline().decode().strip().split(",")
+        body = fh.read().strip()
+    if not body:
+        return {c: np.zeros(0) for c in header}
+    data = np.array(orjson.loads(b"[[" + body.replace(b"\n", b"],[") + b"]]"), dtype=float)
+    if data.ndim != 2 or data.shape[1] != len(header):
+        raise ValueError(f"{path}: expected {len(header)} numeric columns in every row")
+    return {c: data[:, i] for i, c in enumerate(header)}
+
+
+def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path) -> Path:
+    """Write the files of a finished run to ``out_dir`` (replacing it only when complete)."""
+    out = Path(out_dir)
+    with atomic_directory(out) as tmp:
+        columns = list(result.probes)
+        _write_csv(tmp / "probes.csv", columns, np.column_stack([result.probes[c] for c in columns]))
+        nt, nr = result.vz_mid_m_s.shape
+        long = np.column_stack(
+            [
+                np.repeat(result.time_s, nr),
+                np.tile(result.r_m, nt),
+                result.vz_mid_m_s.ravel(),
+                result.vr_mid_m_s.ravel(),
+            ]
+        )
+        _write_csv(tmp / "profiles_mid.csv", ["time_s", "r_m", "vz_m_s", "vr_m_s"], long)
+        np.savez_compressed(
+            tmp / "fields.npz",
+            time_s=result.field_time_s,
+            z_m=result.z_m,
+            zc_m=result.zc_m,
+            r_m=result.r_m,
+            eta_m=result.eta_field_m,
+            pressure_pa=result.pressure_field_pa,
+            vz_m_s=result.vz_field_m_s,
+            vr_m_s=result.vr_field_m_s,
+            output_time_s=result.time_s,
+            eta_zt_m=result.eta_zt_m,
+        )
+        names = {}
+        for side, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)):
+            if spec.file is not None:
+                names[side] = f"{side}.csv"
+                shutil.copyfile(spec.file, tmp / names[side])
+        header = f"Resolved configuration written by pipeline {__version__}"
+        if cfg.source is not None:
+            header += f" from {cfg.source}"
+        (tmp / "config.resolved.toml").write_text(to_toml(resolved_sections(cfg, names), header), encoding="utf-8")
+        summary = {
+            "pipeline_version": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "derived": {k: (v if math.isfinite(v) else None) for k, v in derived_quantities(cfg).items()},
+            "numerics": resolved_sections(cfg, names)["numerics"],
+            "steps": result.steps,
+            "wall_time_s": result.wall_time_s,
+            "periodicity": result.periodicity,
+            "warnings": result.warnings,
+            "tables_sha256": {
+                s: spec.sha256 for s, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)) if spec.sha256
+            },
+            "command": " ".join(["pipeline"] + sys.argv[1:]) if sys.argv and "pipeline" in sys.argv[0] else None,
+        }
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    return out
+
+
+# -- experiment folders ------------------------------------------------------------------------
+def metrics_document(run: ExperimentRun) -> dict[str, Any]:
+    """The content of ``metrics.json`` (deterministic)."""
+    exp = run.experiment
+    cal = {k: v for k, v in run.calibration.items() if k != "conventions"}
+    return {
+        "experiment": exp.name,
+        "title": exp.title,
+        "question": exp.question,
+        "paper": exp.paper,
+        "inputs": exp.inputs,
+        "datasets": {
+            name: {
+                "citation": d.citation,
+                "kinds": sorted(set(d.facts["kind"])) if len(d.facts) else [],
+            }
+            for name, d in sorted(run.datasets.items())
+        },
+        "calibration": cal,
+        "metrics": run.metrics,
+        "passed": all(m["passed"] is not False for m in run.metrics),
+        "as_declared": all(m["as_declared"] for m in run.metrics),
+        "periodic_tolerance": exp.periodic_tolerance,
+        "transient": exp.transient or None,
+        "periodicity": {label: res.periodicity for label, res in sorted(run.results.items())},
+        "provenance": run.provenance,
+        "configurations": {k: resolved_sections(c) for k, c in sorted(run.configs.items())},
+    }
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    raise TypeError(type(x).__name__)
+
+
+def write_experiment(run: ExperimentRun, folder: Path) -> None:
+    """Write the experiment's folder (replacing an earlier one only when complete).
+
+    Besides ``metrics.json`` and the simulations, the folder holds ``run.json`` (this run's
+    id, which names its recordings) and, under ``measured/``, the dataset series the metrics
+    compared with (SI, canonical columns, with their kind and source), so that recordings can
+    be rebuilt from the folder alone.
+    """
+    with atomic_directory(folder) as tmp:
+        for label, res in run.results.items():
+            write_simulation(res, run.configs[label], tmp / label)
+        measured = {}
+        for m in run.experiment.metrics:
+            if m.extract == "series_error":
+                ds = run.datasets[m.args["dataset"]]
+                key = f"{ds.name}__{Path(m.args['file']).stem}"
+                if key not in measured:
+                    (tmp / "measured").mkdir(exist_ok=True)
+                    frame = ds.series[m.args["file"]]
+                    _write_csv(tmp / "measured" / f"{key}.csv", list(frame.columns), frame.to_numpy(dtype=float))
+                    measured[key] = {
+                        "dataset": ds.name,
+                        "file": m.args["file"],
+                        "citation": ds.citation,
+                        "kinds": ds.series_kinds.get(m.args["file"], {}),
+                    }
+        measured.update(_write_aligned(run, tmp))
+        (tmp / "run.json").write_text(
+            json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
+        )
+        doc = metrics_document(run)
+        (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
+        (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")
+
+
+def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
+    """The reference cycles the benchmark metrics compared with, placed as judged beside
+    each simulation: on the simulation's last cycle (times are phases within it), pressures
+    relative to its p_ref, the radius change from the simulation's own cycle minimum (so it
+    draws beside η), and any other series of the dataset aligned on the same reference (the
+    benchmark's 1D scheme) placed the same way. One CSV per (dataset file, simulation)."""
+    out: dict[str, dict] = {}
+    by_ref: dict[tuple[str, str], dict[str, Any]] = {}
+    for (cand, dataset, file), al in sorted(run.aligned.items()):
+        by_ref.setdefault((dataset, file), {})[cand] = al
+    for (dataset, file), cands in by_ref.items():
+        ds = run.datasets[dataset]
+        others = {c[5:]: al for c, al in cands.items() if c.startswith("file:")}
+        for label, al in cands.items():
+            if label.startswith("file:"):
+                continue
+            res = run.results[label]
+            period = res.problem.period_s or res.numerics.duration_s
+            eta_min = float(res.probes["eta_mid_m"][last_period(res.time_s, period)].min())
+            phase = np.mod(al.time_s + al.shift_s, period)
+            for name, series, series_file in [(Path(file).stem, al.reference, file)] + [
+                (Path(f).stem, o.candidate, f) for f, o in sorted(others.items())
+            ]:
+                key = f"{dataset}__{name}__{label}"
+                cols = {
+                    "time_s": phase,
+                    "pressure_mid_pa": series["pressure_mid_abs_pa"] - al.p_ref_pa,
+                    "flow_mid_m3_s": series["flow_mid_m3_s"],
+                    "eta_mid_m": series["radius_change_mid_m"] + eta_min,
+                }
+                if "pressure_drop_pa" in series:
+                    cols["pressure_drop_pa"] = series["pressure_drop_pa"]
+                (tmp / "measured").mkdir(exist_ok=True)
+                _write_csv(tmp / "measured" / f"{key}.csv", list(cols), np.column_stack(list(cols.values())))
+                kinds = ds.series_kinds.get(series_file, {})
+                models = ds.series_models.get(series_file, {})
+                out[key] = {
+                    "dataset": ds.name,
+                    "file": series_file,
+                    "citation": ds.citation,
+                    "kinds": {c: kinds.get("flow_mid_m3_s", "simulated") for c in cols if c != "time_s"},
+                    "model": models.get("flow_mid_m3_s"),
+                    "simulation": label,
+                    "aligned_on": f"{file} (mid-vessel flow), shift {al.shift_s:.6g} s",
+                }
+    return out
+
+
+def add_timing(folder: Path, extra: dict) -> None:
+    """Add entries to a run folder's ``timing.json`` (rewritten atomically)."""
+    path = Path(folder) / TIMING_FILE
+    data = json.loads(path.read_text())
+    data.update(extra)
+    with atomic_file(path) as fh:
+        fh.write(json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+
+def read_metrics(folder: str | Path) -> dict[str, Any]:
+    """The ``metrics.json`` of a finished experiment folder, checked: one line naming the file
+    and what is wrong for a missing, truncated, binary or malformed file."""
+    path = Path(folder) / METRICS_FILE
+    try:
+        doc = json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(path, "file", str(path), "a finished run (pipeline run first)") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(path, "syntax", str(exc)[:80], "the valid JSON pipeline run writes") from None
+    except OSError as exc:
+        raise ConfigError(path, "file", str(path), f"a readable file ({exc.strerror})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("metrics"), list):
+        raise ConfigError(path, "metrics", type(doc).__name__, "an object with a list of metrics")
+    for n, m in enumerate(doc["metrics"]):
+        if not isinstance(m, dict) or not isinstance(m.get("id"), str):
+            raise ConfigError(path, f"metrics #{n + 1}", m, "a metric with an id")
+        value = m.get("value")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(path, f"metrics {m['id']} value", value, "a finite number")
+        if m.get("passed") not in (True, False, None):
+            raise ConfigError(path, f"metrics {m['id']} passed", m.get("passed"), "true, false or null")
+    for key in ("experiment", "configurations"):
+        if key not in doc:
+            raise ConfigError(path, key, MISSING, f"the {key} of the run")
+    return doc
+
+
+def check_metrics(folder: Path) -> list[dict[str, Any]]:
+    """The metrics of a finished experiment folder that failed or whose verdict differs from
+    what the experiment file declares (empty: all passed)."""
+    return [m for m in read_metrics(folder)["metrics"] if m["passed"] is False or not m.get("as_declared", True)]
+
+
+# -- reading a finished run (recordings, report) -------------------------------------------------
+@dataclass
+class SimulatedRun:
+    """One simulation of the run, as written by ``pipeline simulate``."""
+
+    label: str
+    time_s: np.ndarray
+    probes: dict[str, np.ndarray]
+    r_m: np.ndarray
+    vz_mid_m_s: np.ndarray  # (n_t, n_r)
+    vr_mid_m_s: np.ndarray
+    z_m: np.ndarray
+    eta_zt_m: np.ndarray  # (n_t, n_z + 1)
+    radius_m: float
+    thickness_m: float
+    period_s: float
+
+    def last_cycle(self) -> np.ndarray:
+        return last_period(self.time_s, self.period_s)
+
+    def in_last_cycle(self, t_s: np.ndarray) -> np.ndarray:
+        """Times of a measured cycle (read modulo the period) placed in the last simulated cycle [s]."""
+        return self.time_s[-1] - self.period_s + np.mod(t_s, self.period_s)
+
+
+@dataclass
+class Reference:
+    """A reported or measured number drawn beside a simulated series."""
+
+    name: str
+    value: float
+    unit: str
+    kind: str
+    source: str
+    simulation: str
+    column: str
+
+
+@dataclass
+class MeasuredSeries:
+    """A time series of a dataset drawn beside the simulations: measured, digitised,
+    reconstructed, or computed by another model (kind "simulated", with its ``model``)."""
+
+    name: str
+    time_s: np.ndarray
+    values: np.ndarray
+    column: str
+    kind: str
+    source: str
+    model: str | None = None
+    simulation: str | None = None  # the simulation it is placed beside (its last cycle)
+
+    @property
+    def group(self) -> str:
+        """"reference" for the results of another model, "measured" otherwise."""
+        return "reference" if self.kind == "simulated" else "measured"
+
+
+@dataclass
+class RunContent:
+    """Everything a recording of one experiment run holds."""
+
+    experiment: str
+    run_id: str
+    folder: Path
+    metrics: dict
+    simulations: dict[str, SimulatedRun]
+    references: list[Reference] = field(default_factory=list)
+    measured: list[MeasuredSeries] = field(default_factory=list)
+
+
+def _period(folder: Path, cfg: dict) -> float:
+    """The forcing's period, as the simulation wrote it (else the duration)."""
+    try:
+        period = json.loads((folder / "summary.json").read_text())["periodicity"]["period_s"]
+    except (FileNotFoundError, KeyError, TypeError, json.JSONDecodeError):
+        period = None
+    return float(period) if period else float(cfg["numerics"]["duration_s"])
+
+
+def _load_sim(folder: Path, label: str) -> SimulatedRun:
+    cfg = tomllib.loads((folder / "config.resolved.toml").read_text())
+    cols = read_csv(folder / "probes.csv")
+    prof = read_csv(folder / "profiles_mid.csv")
+    fields = np.load(folder / "fields.npz")
+    t = cols["time_s"]
+    nt = t.size
+    r = fields["r_m"]
+    cols["pressure_drop_pa"] = cols["pressure_inlet_pa"] - cols["pressure_outlet_pa"]
+    return SimulatedRun(
+        label=label,
+        time_s=t,
+        probes=cols,
+        r_m=r,
+        vz_mid_m_s=prof["vz_m_s"].reshape(nt, r.size),
+        vr_mid_m_s=prof["vr_m_s"].reshape(nt, r.size),
+        z_m=fields["z_m"],
+        eta_zt_m=fields["eta_zt_m"],
+        radius_m=float(cfg["vessel"]["radius_m"]),
+        thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
+        period_s=_period(folder, cfg),
+    )
+
+
+def load_run(folder: str | Path) -> RunContent:
+    """Read a finished experiment folder (``runs/<experiment>``)."""
+    folder = Path(folder)
+    doc = read_metrics(folder)
+    try:
+        run_info = json.loads((folder / RUN_FILE).read_text())
+    except FileNotFoundError:
+        raise ConfigError(folder / RUN_FILE, "file", MISSING, "a finished run folder (run.json)") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(folder / RUN_FILE, "syntax", str(exc)[:80], "the valid JSON pipeline run writes") from None
+    if not isinstance(run_info, dict) or not isinstance(run_info.get("run_id"), str):
+        raise ConfigError(folder / RUN_FILE, "run_id", MISSING, "the run id pipeline run writes")
+    sims = {label: _load_sim(folder / label, label) for label in sorted(doc["configurations"])}
+    refs = []
+    specs = {m["id"]: m for m in doc["metrics"]}
+    for mid, m in specs.items():
+        ref = m.get("reference")
+        col = (m.get("args") or {}).get("column")
+        # drawn beside a probe only when it is a value of that probe (same unit), not e.g. a lag
+        if ref and col and m.get("simulation") in sims and ref["unit"] == m["unit"] == unit_of_column(col):
+            refs.append(Reference(mid, ref["value"], ref["unit"], ref["kind"], ref["source"], m["simulation"], col))
+    measured = []
+    info = run_info.get("measured", {})
+    for key, meta in sorted(info.items()):
+        data = read_csv(folder / "measured" / f"{key}.csv")
+        t = data["time_s"]
+        for col in data:
+            if col != "time_s":
+                kind = meta["kinds"].get(col, "measured")
+                measured.append(
+                    MeasuredSeries(
+                        f"{key}/{col}",
+                        t,
+                        np.asarray(data[col], float),
+                        col,
+                        kind,
+                        meta["citation"],
+                        meta.get("model"),
+                        meta.get("simulation"),
+                    )
+                )
+    return RunContent(doc["experiment"], run_info["run_id"], folder, doc, sims, refs, measured)
