@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -27,7 +29,7 @@ def _simulate(config: Path, out: Path, quiet: bool) -> Path:
         result = simulate(cfg, progress=bar)
     finally:
         bar.close()
-    write_result(result, cfg, out)
+    write_result(result.arrays, cfg, out)
     for w in result.warnings:
         print(f"pipeline simulate: warning: {config}: {w}", file=sys.stderr)
     if not quiet:
@@ -241,45 +243,132 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+DESCRIPTION = (
+    "The validation pipeline of the reduced viscoelastic FSI model of Canic et al. (2006): "
+    "load -> simulate -> compare -> record -> report. Exit status: 0 done, 1 a verdict differs from "
+    "what an experiment file declares (run, check) or the system failed (disk, permissions), "
+    "2 bad input, 130/143 interrupted (Ctrl-C / SIGTERM)."
+)
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """The shipped experiments with their question, and the datasets with their kinds."""
+    from .datasets import DATASETS_DIR, load_dataset
+
+    for exp in _experiments(Path(args.root), []):
+        roles = sorted({m.role for m in exp.metrics})
+        print(f"{exp.name}: {exp.title}")
+        print(f"    question: {exp.question}")
+        print(f"    datasets: {', '.join(exp.datasets)}; metric roles: {', '.join(roles)}")
+    print()
+    for folder in sorted(p for p in DATASETS_DIR.iterdir() if (p / "manifest.toml").exists()):
+        ds = load_dataset(folder.name)
+        kinds = sorted(set(ds.facts["kind"]) if len(ds.facts) else set())
+        kinds = sorted(set(kinds) | {k for cols in ds.series_kinds.values() for k in cols.values()})
+        print(f"dataset {ds.name}: {len(ds.facts)} facts, {len(ds.series)} series; kinds: {', '.join(kinds)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pipeline", description=__doc__)
+    p = argparse.ArgumentParser(prog="pipeline", description=DESCRIPTION)
     p.add_argument("--version", action="version", version=f"pipeline {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("simulate", help="run one simulation configuration")
-    s.add_argument("config", help="simulation configuration (TOML)")
-    s.add_argument("--out", required=True, help="output directory (replaced only when the run completes)")
-    s.add_argument("--quiet", action="store_true")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    quiet = "print nothing but errors and warnings"
+    root = "project root holding experiments/ (default: this checkout)"
+    runs = "runs folder (default: runs)"
+    s = sub.add_parser(
+        "simulate",
+        help="run one simulation configuration",
+        description=(
+            "Run one simulation configuration and write its files (probes.csv, profiles_mid.csv, "
+            "fields.npz, config.resolved.toml, summary.json)."
+        ),
+    )
+    s.add_argument("config", help="simulation configuration (TOML; see the README)")
+    s.add_argument(
+        "--out",
+        required=True,
+        help="output folder (written when the run completes; an earlier one is replaced only if the pipeline wrote it)",
+    )
+    s.add_argument("--quiet", action="store_true", help=quiet)
     s.set_defaults(func=cmd_simulate)
     for name, func, text in (
-        ("run", cmd_run, "run every shipped experiment (or those named) end to end"),
-        ("check", cmd_check, "exit 1 if any metric of the finished runs is over its threshold"),
+        (
+            "run",
+            cmd_run,
+            "run the shipped experiments (or those named) end to end: simulations, metrics, recordings, report",
+        ),
+        (
+            "check",
+            cmd_check,
+            "list the metrics over their thresholds; exit 1 when a verdict differs from its experiment file",
+        ),
         ("report", cmd_report, "write runs/report/index.html and report.md from the finished runs"),
     ):
-        r = sub.add_parser(name, help=text)
-        r.add_argument("names", nargs="*", help="experiment names (default: all)")
-        r.add_argument("--root", default=str(PROJECT_ROOT), help="project root holding experiments/")
-        r.add_argument("--runs", default="runs", help="runs folder (default: runs)")
-        r.add_argument("--quiet", action="store_true")
+        r = sub.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
+        r.add_argument("names", nargs="*", help="experiment names (default: all; see pipeline list)")
+        r.add_argument("--root", default=str(PROJECT_ROOT), help=root)
+        r.add_argument("--runs", default="runs", help=runs)
+        r.add_argument("--quiet", action="store_true", help=quiet)
         r.set_defaults(func=func)
-    rec = sub.add_parser("record", help="rebuild the Rerun and MCAP recordings of finished runs")
+    li = sub.add_parser(
+        "list",
+        help="the shipped experiments and datasets",
+        description=(
+            "List the shipped experiments (title, question, datasets, metric roles) and the datasets (kinds of data)."
+        ),
+    )
+    li.add_argument("--root", default=str(PROJECT_ROOT), help=root)
+    li.set_defaults(func=cmd_list)
+    rec = sub.add_parser(
+        "record",
+        help="rebuild the Rerun and MCAP recordings of finished runs",
+        description=(
+            "Rebuild recording.rrd and recording.mcap of finished run folders (the same code path as pipeline run)."
+        ),
+    )
     rec.add_argument("run_dirs", nargs="+", help="run folders (runs/<experiment>)")
-    rec.add_argument("--quiet", action="store_true")
+    rec.add_argument("--quiet", action="store_true", help=quiet)
     rec.set_defaults(func=cmd_record)
-    sw = sub.add_parser("sweep", help="a parameter sweep on a local process pool or on Dask")
-    sw.add_argument("sweep", help="sweep file (TOML)")
-    sw.add_argument("--out", required=True, help="results folder (resumed if it holds this sweep)")
-    sw.add_argument("--scheduler", default=None, help="'local' (Dask LocalCluster), 'slurm', or tcp://HOST:PORT")
-    sw.add_argument("--workers", type=int, default=None, help="workers (default: one per core)")
-    sw.add_argument("--quiet", action="store_true")
+    sw = sub.add_parser(
+        "sweep",
+        help="a parameter sweep on a local process pool or on Dask",
+        description=(
+            "Run a parameter sweep (grid, Latin hypercube, Sobol), resumable, on a local process pool or on Dask."
+        ),
+    )
+    sw.add_argument("sweep", help="sweep file (TOML; see the README)")
+    sw.add_argument("--out", required=True, help="results folder (a folder of the same sweep is resumed)")
+    sw.add_argument(
+        "--scheduler",
+        default=None,
+        help=(
+            "'local' (a Dask LocalCluster), 'slurm' (dask-jobqueue), or tcp://HOST:PORT (default: a local process pool)"
+        ),
+    )
+    sw.add_argument("--workers", type=int, default=None, help="number of workers (default: one per core)")
+    sw.add_argument("--quiet", action="store_true", help=quiet)
     sw.set_defaults(func=cmd_sweep)
-    c = sub.add_parser("calibrate", help="fit wall parameters to an experiment's data")
-    c.add_argument("experiment")
-    c.add_argument("--root", default=str(PROJECT_ROOT))
+    c = sub.add_parser(
+        "calibrate",
+        help="fit wall parameters to an experiment's data",
+        description="Fit the wall parameters an experiment's data allow (E from the two diameters of section 7).",
+    )
+    c.add_argument("experiment", help="experiment name (see pipeline list)")
+    c.add_argument("--root", default=str(PROJECT_ROOT), help=root)
     c.add_argument("--simulated", action="store_true", help="also fit E by simulations (on the sweep executors)")
-    c.add_argument("--scheduler", default=None, help="as for sweep: 'local', 'slurm' or tcp://HOST:PORT")
-    c.add_argument("--workers", type=int, default=None)
+    c.add_argument(
+        "--scheduler", default=None, help="with --simulated: as for sweep, 'local', 'slurm' or tcp://HOST:PORT"
+    )
+    c.add_argument(
+        "--workers", type=int, default=None, help="with --simulated: number of workers (default: one per core)"
+    )
     c.set_defaults(func=cmd_calibrate)
-    d = sub.add_parser("dataset-checksums", help="rewrite a dataset manifest's checksums after editing its files")
+    d = sub.add_parser(
+        "dataset-checksums",
+        help="rewrite a dataset manifest's checksums after editing its files",
+        description="Rewrite the SHA-256 checksums of a dataset's manifest after a deliberate edit of its files.",
+    )
     d.add_argument("name", help="dataset folder name under datasets/")
     d.add_argument("--root", default=None, help="datasets folder (default: the project's datasets/)")
     d.set_defaults(func=cmd_dataset_checksums)
@@ -300,6 +389,10 @@ def main(argv: list[str] | None = None) -> int:
     except (PipelineError, ModelError) as exc:
         print(f"pipeline {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
+    except BrokenPipeError:  # the reader went away (`pipeline list | head`): not an error
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"pipeline {args.command}: error: {where}{exc.strerror or exc}; nothing was replaced", file=sys.stderr)

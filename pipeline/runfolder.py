@@ -140,7 +140,9 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path) -> Path:
-    """Write the files of a finished run to ``out_dir`` (replacing it only when complete)."""
+    """Write the files of a finished run to ``out_dir`` (replacing it only when complete);
+    ``result`` may also be the :class:`pipeline.runs.Result` of :func:`pipeline.simulate`."""
+    result = getattr(result, "arrays", result)
     out = Path(out_dir)
     with atomic_directory(out) as tmp:
         columns = list(result.probes)

@@ -21,12 +21,69 @@ Files written to the output directory (atomically: all or nothing):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
 from .config import SimulationConfig, config_from_dict, load_config
 from .model import Simulation, SimulationResult
 from .runfolder import derived_quantities, read_csv
 from .runfolder import write_simulation as write_result
 
-__all__ = ["simulate", "write_result", "read_csv", "derived_quantities"]
+__all__ = ["simulate", "Result", "write_result", "read_csv", "derived_quantities"]
+
+
+@dataclass
+class Result:
+    """What :func:`simulate` returns: the probes and the mid-tube profiles as pandas
+    DataFrames, every array of the model's result beside them (``arrays``, and as
+    attributes: ``res.r_m``, ``res.vz_mid_m_s``, ``res.field_time_s`` …). Units are in the
+    column names, SI throughout; pressures relative to p_ref.
+
+    Attributes
+    ----------
+    arrays : SimulationResult
+        The model's arrays (:class:`pipeline.model.SimulationResult`).
+    config : SimulationConfig
+        The resolved configuration that ran.
+    """
+
+    arrays: SimulationResult
+    config: SimulationConfig
+
+    @property
+    def probes(self):
+        """The probes (``eta_mid_m``, ``pressure_mid_pa``, ``flow_mid_m3_s``, …) as a DataFrame
+        indexed by ``time_s`` [s]."""
+        import pandas as pd
+
+        cols = {c: v for c, v in self.arrays.probes.items() if c != "time_s"}
+        return pd.DataFrame(cols, index=pd.Index(self.arrays.time_s, name="time_s"))
+
+    @property
+    def profiles(self):
+        """The mid-tube profiles in long form: ``time_s, r_m, vz_m_s, vr_m_s`` [s, m, m/s]."""
+        import pandas as pd
+
+        a = self.arrays
+        nt, nr = a.vz_mid_m_s.shape
+        return pd.DataFrame(
+            {
+                "time_s": np.repeat(a.time_s, nr),
+                "r_m": np.tile(a.r_m, nt),
+                "vz_m_s": a.vz_mid_m_s.ravel(),
+                "vr_m_s": a.vr_mid_m_s.ravel(),
+            }
+        )
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """The output times [s]."""
+        return self.arrays.time_s
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.arrays, name)
 
 
 def _as_config(config) -> SimulationConfig:
@@ -37,7 +94,7 @@ def _as_config(config) -> SimulationConfig:
     return load_config(config)
 
 
-def simulate(config, progress=None) -> SimulationResult:
+def simulate(config, progress=None) -> Result:
     """Run the simulation a configuration describes.
 
     Parameters
@@ -49,8 +106,8 @@ def simulate(config, progress=None) -> SimulationResult:
 
     Returns
     -------
-    SimulationResult
-        Arrays in SI units (see its docstring).
+    Result
+        The probes and profiles as DataFrames, the model's arrays beside (SI units).
     """
     cfg = _as_config(config)
-    return Simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)
+    return Result(Simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress), cfg)

@@ -202,3 +202,41 @@ def test_out_folder_of_the_users_own_is_refused_not_emptied(tmp_path, capsys):
     out = tmp_path / "out"
     assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
     assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+
+
+def test_python_api_returns_labelled_frames(tmp_path):
+    """pipeline.simulate: probes as a DataFrame indexed by time_s, the profiles in long form,
+    observe() with units in its keys, observe_probes() labelled."""
+    import pipeline
+    from pipeline.model import Simulation
+
+    res = pipeline.simulate(_write(tmp_path))
+    probes = res.probes
+    assert probes.index.name == "time_s" and "eta_mid_m" in probes.columns and "time_s" not in probes.columns
+    assert probes["eta_mid_m"].iloc[-1] == res.arrays.probes["eta_mid_m"][-1]
+    prof = res.profiles
+    assert list(prof.columns) == ["time_s", "r_m", "vz_m_s", "vr_m_s"]
+    assert len(prof) == res.vz_mid_m_s.size  # the arrays stay attributes
+    cfg = res.config
+    sim = Simulation(cfg.problem, cfg.numerics, cfg.options)
+    obs = sim.observe()
+    assert {"eta_m", "pressure_pa", "flow_m3_s", "vz_m_s", "vr_m_s", "eta00_m", "flow10_m3_s"} <= set(obs)
+    row = sim.observe_probes()
+    assert set(row.values) == set(sim.probe_columns) and row.vz_mid_m_s.shape == row.r_m.shape
+
+
+def test_list_names_the_experiments_and_datasets(capsys):
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "boileau-common-carotid" in out and "question:" in out and "kinds: reported, simulated" in out
+
+
+def test_every_option_has_help_and_no_markup():
+    parser = cli.build_parser()
+    subs = next(a for a in parser._actions if a.dest == "command").choices
+    for name, sp in subs.items():
+        for action in sp._actions:
+            if action.dest != "help":
+                assert action.help, (name, action.dest)
+        assert "``" not in sp.format_help(), name
+    assert "``" not in parser.format_help()

@@ -63,7 +63,7 @@ def test_radial_velocity_satisfies_the_kinematic_condition_and_mass_conservation
     res, sim = run(pr, numerics(0.3, 16, 17, 1e-3, out=1e-3), ("epsilon",))
     obs = sim.observe()
     deta_dt = sim.system.deta_dt(sim.state0.vel)
-    vr = obs["vr"]
+    vr = obs["vr_m_s"]
     # v_r(R) = d eta / dt at every interior node, exactly (the discrete mass equation)
     assert np.allclose(vr[-1], deta_dt, rtol=1e-12, atol=1e-15)
     # r v_r -> 0 on the axis: R d eta/dt + int_0^R r dv_z/dz dr = 0 (mass conservation)

@@ -25,8 +25,8 @@ def test_steady_poiseuille_flow_with_linear_pressure(scheme):
     assert res.probes["flow_mid_m3_s"][-1] == pytest.approx(q_exact, rel=1e-3)
     assert res.probes["pressure_mid_pa"][-1] == pytest.approx(0.5 * (p0 + pl), rel=1e-9)
     obs = sim.observe()
-    assert np.allclose(obs["pressure"], p0 + (pl - p0) * sim.axial.z / L, rtol=1e-8)
-    assert np.allclose(obs["eta"], obs["pressure"] / v.stiffness_pa_m, rtol=1e-8)
+    assert np.allclose(obs["pressure_pa"], p0 + (pl - p0) * sim.axial.z / L, rtol=1e-8)
+    assert np.allclose(obs["eta_m"], obs["pressure_pa"] / v.stiffness_pa_m, rtol=1e-8)
     # the profile is the parabola up to the P1 error of this 17-node mesh (O(h^2), ~0.5 %)
     vz = res.vz_mid_m_s[-1]
     parabola = (p0 - pl) / (4 * mu * L) * (R**2 - res.r_m**2)

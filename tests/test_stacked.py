@@ -55,7 +55,7 @@ def test_blocked_path_equals_the_step_by_step_scheme(wall, corrections, bc):
     assert _worst(a, b) < 1e-11
     # after the run the blocked simulation is consistent at its last level
     oa, ob = sa.observe(), sb.observe()
-    for key in ("eta", "pressure", "flow", "vz"):
+    for key in ("eta_m", "pressure_pa", "flow_m3_s", "vz_m_s"):
         assert np.allclose(oa[key], ob[key], rtol=1e-11, atol=1e-11 * np.abs(ob[key]).max()), key
 
 
@@ -93,7 +93,7 @@ def test_advance_yields_the_kept_levels_in_order(per_step):
     list(other.advance(147))
     now = other.observe()
     then = other.observe(levels[-1])
-    for key in ("eta", "pressure", "flow", "vz"):
+    for key in ("eta_m", "pressure_pa", "flow_m3_s", "vz_m_s"):
         assert np.allclose(now[key], then[key], rtol=1e-12, atol=1e-12 * np.abs(now[key]).max()), key
 
 

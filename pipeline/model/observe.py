@@ -21,7 +21,16 @@ from .ends import WindkesselEnd
 if TYPE_CHECKING:  # pragma: no cover
     from .simulation import Simulation
 
-__all__ = ["Level", "PROBE_COLUMNS", "probe_columns", "observe", "observe_probes", "EndsAtLevel"]
+__all__ = [
+    "Level",
+    "ProbeRow",
+    "PROBE_COLUMNS",
+    "probe_columns",
+    "observe",
+    "observe_probes",
+    "observe_probe_rows",
+    "EndsAtLevel",
+]
 
 #: probe columns of every result, with their units in the name
 PROBE_COLUMNS = (
@@ -149,9 +158,10 @@ def delta_ends(sim: Simulation, levels: list[Level], flow1: np.ndarray, z0: Ends
 def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
     """The total solution at one level on the whole grid.
 
-    Returns a dict with ``eta`` and ``pressure`` (nodes), ``flow`` (cells), ``vz`` (all
-    radial nodes × cells), ``vr`` (all radial nodes × interior nodes) and the parts
-    ``eta00``, ``eta01``, ``flow00``, ``flow01``, ``flow10``.
+    Returns a dict, units in the keys: ``eta_m`` and ``pressure_pa`` (p − p_ref, nodes),
+    ``flow_m3_s`` (cells), ``vz_m_s`` (all radial nodes × cells), ``vr_m_s`` (all radial nodes ×
+    interior nodes) and the parts ``eta00_m``, ``eta01_m``, ``flow00_m3_s``, ``flow01_m3_s``,
+    ``flow10_m3_s``.
     """
     sysm, R = sim.system, sim.problem.vessel.radius_m
     flow0 = sysm.flow(lv.vel0)
@@ -159,14 +169,14 @@ def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
     p0, _, deta0, _ = sysm.levels_diagnostics(lv.eta0[None], lv.vel0, e0.pressure)
     vz = sim.radial.full(lv.vel0)
     out = {
-        "eta00": lv.eta0,
-        "eta01": np.zeros_like(lv.eta0),
-        "pressure": p0[0].copy(),
-        "flow00": flow0,
-        "flow01": np.zeros_like(flow0),
-        "flow10": np.zeros_like(flow0),
+        "eta00_m": lv.eta0,
+        "eta01_m": np.zeros_like(lv.eta0),
+        "pressure_pa": p0[0].copy(),
+        "flow00_m3_s": flow0,
+        "flow01_m3_s": np.zeros_like(flow0),
+        "flow10_m3_s": np.zeros_like(flow0),
     }
-    out["vr"] = radial_velocity_nodes(sim.radial, sim.axial, vz, deta0[0])
+    out["vr_m_s"] = radial_velocity_nodes(sim.radial, sim.axial, vz, deta0[0])
     if lv.eta1 is not None and lv.vel1 is not None and lv.g is not None and lv.q is not None:
         lift = math.pi * R * R * lv.g
         source = -lv.eta0 * np.concatenate([[0.0], deta0[0], [0.0]]) / R
@@ -176,24 +186,44 @@ def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
         p1 = np.empty_like(lv.eta1)
         p1[1:-1] = sysm.C * lv.eta1[1:-1] + sysm.D * deta1 + lv.q[1:-1]
         p1[[0, -1]] = e1.pressure[0]
-        out["eta01"] = lv.eta1
-        out["pressure"] += p1
-        out["flow01"] = flow1
+        out["eta01_m"] = lv.eta1
+        out["pressure_pa"] += p1
+        out["flow01_m3_s"] = flow1
         vz = vz + sim.radial.full(lv.vel1, wall=0.0) + lv.g[None, :]
     if lv.v10 is not None:
-        out["flow10"] = sysm.flow(lv.v10)
+        out["flow10_m3_s"] = sysm.flow(lv.v10)
         vz = vz + sim.radial.full(lv.v10)
-    out["eta"] = out["eta00"] + out["eta01"]
-    out["flow"] = out["flow00"] + out["flow01"] + out["flow10"]
-    out["vz"] = vz
+    out["eta_m"] = out["eta00_m"] + out["eta01_m"]
+    out["flow_m3_s"] = out["flow00_m3_s"] + out["flow01_m3_s"] + out["flow10_m3_s"]
+    out["vz_m_s"] = vz
     return out
 
 
-def observe_probes(sim: Simulation, lv: Level) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
-    """The probe row (:func:`probe_columns`, by name) and the mid-tube profiles v_z(r),
-    v_r(r) at one level (:func:`observe_probe_rows` for one level)."""
+@dataclass
+class ProbeRow:
+    """The probes at one level, labelled.
+
+    Attributes
+    ----------
+    values : dict of str -> float
+        The :func:`probe_columns` by name (units in the names).
+    r_m : ndarray (N_r,)
+        The radial nodes [m].
+    vz_mid_m_s, vr_mid_m_s : ndarray (N_r,)
+        The mid-tube profiles v_z(r), v_r(r) [m/s].
+    """
+
+    values: dict[str, float]
+    r_m: np.ndarray
+    vz_mid_m_s: np.ndarray
+    vr_mid_m_s: np.ndarray
+
+
+def observe_probes(sim: Simulation, lv: Level) -> ProbeRow:
+    """The probe row and the mid-tube profiles at one level (:func:`observe_probe_rows` for
+    one level)."""
     rows, vz, vr = observe_probe_rows(sim, [lv])
-    return dict(zip(probe_columns(sim), rows[0].tolist(), strict=True)), vz[0], vr[0]
+    return ProbeRow(dict(zip(probe_columns(sim), rows[0].tolist(), strict=True)), sim.radial.r.copy(), vz[0], vr[0])
 
 
 def observe_probe_rows(sim: Simulation, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -20,7 +20,7 @@ from .corrections import convective_source, delta_inputs
 from .coupled import CoupledSystem, theta_of
 from .ends import BoundEnd
 from .errors import ParameterError, SimulationError
-from .observe import Level, observe, observe_probe_rows, observe_probes, probe_columns
+from .observe import Level, ProbeRow, observe, observe_probe_rows, observe_probes, probe_columns
 from .periodic import periodic_heat_state, periodic_state
 from .problem import CORRECTIONS, DELTA_BOUNDARIES, ModelOptions, Numerics, Problem
 from .radial import radial_basis
@@ -210,7 +210,7 @@ class Simulation:
             self.state0.ends[:] = end_states
         self.forget_current(None)
         lv = self.current()
-        self.state0.p_last = observe(self, Level(lv.k, lv.ends, lv.eta0, lv.vel0, x0=lv.x0))["pressure"].copy()
+        self.state0.p_last = observe(self, Level(lv.k, lv.ends, lv.eta0, lv.vel0, x0=lv.x0))["pressure_pa"].copy()
 
     def start_periodic(self) -> None:
         """Put every system on its discrete periodic orbit at t = 0
@@ -237,7 +237,7 @@ class Simulation:
                 "check the end conditions' values"
             )
         self.forget_current(None)
-        self.state0.p_last = self.observe()["pressure"].copy()
+        self.state0.p_last = self.observe()["pressure_pa"].copy()
 
     def _solve_periodic(self, n_period: int) -> None:
         """The periodic states of every system (:meth:`start_periodic`)."""
@@ -386,7 +386,7 @@ class Simulation:
         (:func:`pipeline.model.observe.observe`)."""
         return observe(self, self.current() if level is None else level)
 
-    def observe_probes(self, level: Level | None = None) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    def observe_probes(self, level: Level | None = None) -> ProbeRow:
         """The probe row by column name and the mid-tube profiles v_z(r), v_r(r) at one level
         (default: the current one) (:func:`pipeline.model.observe.observe_probes`)."""
         return observe_probes(self, self.current() if level is None else level)
@@ -461,7 +461,8 @@ class Simulation:
                     flush()
             if is_field(k):
                 obs = self.observe(lv)
-                fields[k] = (k * self.dt, {key: np.array(obs[key]) for key in ("eta", "pressure", "vz", "vr")})
+                kept = ("eta_m", "pressure_pa", "vz_m_s", "vr_m_s")
+                fields[k] = (k * self.dt, {key: np.array(obs[key]) for key in kept})
                 if cycle_steps is not None:  # only the last cycle's fields are kept
                     for old in [j for j in fields if j < k - cycle_steps]:
                         del fields[old]
@@ -504,10 +505,10 @@ class Simulation:
             vr_mid_m_s=vr_mid[:n_keep],
             eta_zt_m=eta_zt[:n_keep],
             field_time_s=np.array([fields[k][0] for k in f_levels]),
-            eta_field_m=_stack(fields, f_levels, "eta", (nz + 1,)),
-            pressure_field_pa=_stack(fields, f_levels, "pressure", (nz + 1,)),
-            vz_field_m_s=_stack(fields, f_levels, "vz", (nr, nz)),
-            vr_field_m_s=np.stack([_vr_nodes(fields[k][1]["vr"]) for k in f_levels])
+            eta_field_m=_stack(fields, f_levels, "eta_m", (nz + 1,)),
+            pressure_field_pa=_stack(fields, f_levels, "pressure_pa", (nz + 1,)),
+            vz_field_m_s=_stack(fields, f_levels, "vz_m_s", (nr, nz)),
+            vr_field_m_s=np.stack([_vr_nodes(fields[k][1]["vr_m_s"]) for k in f_levels])
             if f_levels
             else np.empty((0, nr, nz + 1)),
             problem=self.problem,
