@@ -52,7 +52,7 @@ _NUMERICS_KEYS = {
     "periodic_tolerance": "periodic_tolerance",
     "radial_basis": "radial_basis",
 }
-_MODEL_KEYS = {"corrections", "scheme", "delta_boundary", "prestress_term", "pressure_law"}
+_MODEL_KEYS = {"corrections", "scheme", "delta_boundary", "prestress_term", "pressure_law", "formulation"}
 SECTIONS = ("vessel", "fluid", "inlet", "outlet", "model", "numerics")
 
 
@@ -314,7 +314,10 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
     fluid = build(Fluid, "fluid", ft)
     inlet = _end(file, base, "inlet", data["inlet"])
     outlet = _end(file, base, "outlet", data["outlet"])
-    corr = mt.get("corrections", ["delta", "epsilon"])
+    formulation = mt.get("formulation", "expansion")
+    # the δ-expansion has no place in the free-boundary formulation (its nonlinearity is
+    # solved): there the default is the ε-correction alone
+    corr = mt.get("corrections", ["epsilon"] if formulation == "free-boundary" else ["delta", "epsilon"])
     if not isinstance(corr, list) or not all(isinstance(c, str) for c in corr):
         raise ConfigError(file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"] or []')
     try:
@@ -323,6 +326,7 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
             scheme=mt.get("scheme", "second-order"),
             delta_boundary=mt.get("delta_boundary", "pressure"),
             pressure_law=mt.get("pressure_law", "deformed"),
+            formulation=formulation,
         )
     except ParameterError as exc:
         raise ConfigError(file, f"[model] {exc.name}", exc.value, exc.expected) from None
@@ -421,6 +425,7 @@ def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None 
         "delta_boundary": opt.delta_boundary,
         "pressure_law": opt.pressure_law,
         "prestress_term": bool(pr.vessel.prestress_term),
+        "formulation": opt.formulation,
     }
     secs["numerics"] = {
         "axial_elements": int(num.axial_cells),

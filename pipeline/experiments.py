@@ -184,7 +184,7 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
             p,
             "[experiment] periodic_tolerance",
             tol if tol is not None else MISSING,
-            "either periodic_tolerance (the judged cycle is periodic to it) or transient = \"why not\", not both",
+            'either periodic_tolerance (the judged cycle is periodic to it) or transient = "why not", not both',
         )
     inputs = data.get("inputs")
     if inputs is not None:

@@ -151,7 +151,7 @@ def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: s
         long = np.column_stack(
             [
                 np.repeat(result.time_s, nr),
-                np.tile(result.r_m, nt),
+                (np.tile(result.r_m, nt) if result.r_mid_m is None else result.r_mid_m.ravel()),
                 result.vz_mid_m_s.ravel(),
                 result.vr_mid_m_s.ravel(),
             ]
@@ -328,7 +328,6 @@ def add_timing(folder: Path, extra: dict) -> None:
         fh.write(json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
-
 def read_metrics(folder: str | Path) -> dict[str, Any]:
     """The ``metrics.json`` of a finished experiment folder, checked: one line naming the file
     and what is wrong for a missing, truncated, binary or malformed file."""
@@ -373,6 +372,7 @@ class SimulatedRun:
     probes: dict[str, np.ndarray]
     r_m: np.ndarray
     vz_mid_m_s: np.ndarray  # (n_t, n_r)
+    r_mid_m: np.ndarray  # (n_t, n_r): the physical radius of the profile nodes
     vr_mid_m_s: np.ndarray
     z_m: np.ndarray
     eta_zt_m: np.ndarray  # (n_t, n_z + 1)
@@ -417,7 +417,7 @@ class MeasuredSeries:
 
     @property
     def group(self) -> str:
-        """"reference" for the results of another model, "measured" otherwise."""
+        """ "reference" for the results of another model, "measured" otherwise."""
         return "reference" if self.kind == "simulated" else "measured"
 
 
@@ -458,6 +458,7 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
         probes=cols,
         r_m=r,
         vz_mid_m_s=prof["vz_m_s"].reshape(nt, r.size),
+        r_mid_m=prof["r_m"].reshape(nt, r.size),
         vr_mid_m_s=prof["vr_m_s"].reshape(nt, r.size),
         z_m=fields["z_m"],
         eta_zt_m=fields["eta_zt_m"],

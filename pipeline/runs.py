@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .config import SimulationConfig, config_from_dict, load_config
-from .model import Simulation, SimulationResult
+from .model import SimulationResult, make_simulation
 from .runfolder import derived_quantities, read_csv
 from .runfolder import write_simulation as write_result
 
@@ -71,7 +71,7 @@ class Result:
         return pd.DataFrame(
             {
                 "time_s": np.repeat(a.time_s, nr),
-                "r_m": np.tile(a.r_m, nt),
+                "r_m": np.tile(a.r_m, nt) if a.r_mid_m is None else a.r_mid_m.ravel(),
                 "vz_m_s": a.vz_mid_m_s.ravel(),
                 "vr_m_s": a.vr_mid_m_s.ravel(),
             }
@@ -110,4 +110,4 @@ def simulate(config, progress=None) -> Result:
         The probes and profiles as DataFrames, the model's arrays beside (SI units).
     """
     cfg = _as_config(config)
-    return Result(Simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress), cfg)
+    return Result(make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress), cfg)

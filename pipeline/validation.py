@@ -29,7 +29,7 @@ from .datasets import DATASETS_DIR, Dataset, load_dataset
 from .errors import ConfigError
 from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
-from .model import Simulation, SimulationResult
+from .model import SimulationResult, make_simulation
 from .model.parameters import wave_speed_m_s
 from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
 
@@ -44,7 +44,6 @@ __all__ = [
     "provenance",
     "calibrate",
 ]
-
 
 
 @dataclass
@@ -400,7 +399,7 @@ def run_experiment(
     t0 = time.perf_counter()
     results = {}
     for label, cfg in configs.items():
-        results[label] = Simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)
+        results[label] = make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)
     timings["simulate_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     ctx = Context(results, calibration, datasets)

@@ -153,7 +153,7 @@ def test_interrupted_run_leaves_nothing(tmp_path, monkeypatch, capsys):
     def interrupt(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("pipeline.runs.Simulation.run", interrupt)
+    monkeypatch.setattr("pipeline.model.Simulation.run", interrupt)
     assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 130
     assert not (tmp_path / "out").exists()
     with pytest.raises(RuntimeError):

@@ -4,6 +4,7 @@ from .boundary import FourierPressure, TablePressure, Waveform
 from .ends import END_CONDITIONS, EndCondition, FlowEnd, PressureEnd, ResistanceEnd, WindkesselEnd
 from .errors import ModelError, ParameterError, SimulationError
 from .exact import PeriodicSolution
+from .free_boundary import FreeBoundary, make_simulation  # noqa: E402  (after Simulation)
 from .observe import Level
 from .parameters import Fluid, Vessel
 from .problem import ModelOptions, Numerics, Problem
@@ -31,4 +32,6 @@ __all__ = [
     "Problem",
     "Simulation",
     "SimulationResult",
+    "FreeBoundary",
+    "make_simulation",
 ]

@@ -66,9 +66,7 @@ class CoupledState:
     ends: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     def copy(self) -> CoupledState:
-        return CoupledState(
-            self.eta.copy(), np.asfortranarray(self.vel.copy()), self.p_last.copy(), self.ends.copy()
-        )
+        return CoupledState(self.eta.copy(), np.asfortranarray(self.vel.copy()), self.p_last.copy(), self.ends.copy())
 
 
 @dataclass

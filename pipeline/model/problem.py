@@ -15,12 +15,22 @@ from .errors import ParameterError
 from .parameters import Fluid, Vessel
 from .radial import RADIAL_BASES
 
-__all__ = ["Problem", "Numerics", "ModelOptions", "CORRECTIONS", "DELTA_BOUNDARIES", "PRESSURE_LAWS", "STARTS"]
+__all__ = [
+    "Problem",
+    "Numerics",
+    "ModelOptions",
+    "CORRECTIONS",
+    "DELTA_BOUNDARIES",
+    "PRESSURE_LAWS",
+    "STARTS",
+    "FORMULATIONS",
+]
 
 CORRECTIONS = ("delta", "epsilon")
 DELTA_BOUNDARIES = ("pressure", "displacement")
 PRESSURE_LAWS = ("deformed", "linear")
 STARTS = ("rest", "periodic")
+FORMULATIONS = ("expansion", "free-boundary")
 
 
 @dataclass(frozen=True)
@@ -99,7 +109,6 @@ class Problem:
         if flows and z0 is not None:
             known.append(max(flows) * abs(z0) + abs(out.mean_offset_pa()))
         return max(known) if known else 0.0
-
 
 
 @dataclass(frozen=True)
@@ -200,6 +209,11 @@ class ModelOptions:
         expansion gives the offset of (5.4)), or "linear" (p = C0 η + D0 ∂η/∂t exactly, the
         tube law of 1D benchmarks; the δ-correction then has no pressure offset). The zeroth
         order is the same for both.
+    formulation : str
+        "expansion" (default: the fixed-domain problems (5.1)–(5.6) about the radius R) or
+        "free-boundary" (the nonlinear problem (4.17) on the moving domain, with the
+        ε-correction (4.26) when ``corrections`` holds "epsilon";
+        :mod:`pipeline.model.free_boundary`).
 
     The wall law's prestress term is a property of the vessel
     (:attr:`~pipeline.model.parameters.Vessel.prestress_term`), set by ``[model]
@@ -210,6 +224,7 @@ class ModelOptions:
     scheme: str = "second-order"
     delta_boundary: str = "pressure"
     pressure_law: str = "deformed"
+    formulation: str = "expansion"
 
     def __post_init__(self) -> None:
         for c in self.corrections:
@@ -223,3 +238,12 @@ class ModelOptions:
             raise ParameterError("delta_boundary", self.delta_boundary, f"one of {list(DELTA_BOUNDARIES)}")
         if self.pressure_law not in PRESSURE_LAWS:
             raise ParameterError("pressure_law", self.pressure_law, f"one of {list(PRESSURE_LAWS)}")
+        if self.formulation not in FORMULATIONS:
+            raise ParameterError("formulation", self.formulation, f"one of {list(FORMULATIONS)}")
+        if self.formulation == "free-boundary" and "delta" in self.corrections:
+            raise ParameterError(
+                "corrections",
+                list(self.corrections),
+                'no "delta" with formulation = "free-boundary" (its nonlinearity is solved, not expanded in delta): '
+                '[] or ["epsilon"]',
+            )

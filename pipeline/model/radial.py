@@ -320,6 +320,23 @@ class SpectralRadial:
                 dphi[i] = d
         return phi, dphi
 
+    def interpolate(self, v_full: np.ndarray, r_m: np.ndarray) -> np.ndarray:
+        """The interpolant of nodal values ``v_full`` (rows = all N nodes) at the radii
+        ``r_m`` [m] (0 ≤ r ≤ R; beyond R it is the polynomial's continuation)."""
+        phi, _ = self._basis((np.asarray(r_m, dtype=float) / self.R) ** 2)
+        return phi @ v_full
+
+    def transport_full_matrix(self) -> np.ndarray:
+        """N_ij = ∫₀¹ x φ_j'(x) φ_i(x) dx over all nodes [-]: the Galerkin matrix of the term
+        ξ ∂u/∂ξ (weight ξ dξ, ξ = r/R) that a radial coordinate scaled by a moving radius
+        brings (:mod:`pipeline.model.free_boundary`). Exact (Gauss quadrature of n + 2
+        points); N + Nᵀ = e_w e_wᵀ − 2 M/R², e_w the wall node."""
+        n = self.n_nodes
+        xq, wq = np.polynomial.legendre.leggauss(n + 2)
+        xq, wq = 0.5 * (xq + 1.0), 0.5 * wq
+        phi, dphi = self._basis(xq)
+        return (phi.T * (wq * xq)) @ dphi
+
     # -- the interface of RadialMesh -------------------------------------------------------
     def operator(self, a: float, b: float) -> DenseSPD:
         """Factor a·M + b·K on the free nodes (a > 0, b >= 0)."""

@@ -54,7 +54,11 @@ class SimulationResult:
         The probe columns (:func:`~pipeline.model.observe.probe_columns`: pressures relative
         to p_ref [Pa], displacement and diameter [m], flow rates [m³/s], velocity [m/s]).
     r_m : ndarray (n_r,)
-        Radial nodes [m], 0 .. R.
+        Radial nodes [m], 0 .. R (of the free-boundary formulation: ξ_i R, the node i of a
+        column at r = ξ_i (R + η) there).
+    r_mid_m : ndarray (n_out, n_r)
+        The physical radius of the mid-tube profile nodes at every output time [m] (``r_m``
+        for the expansion, ξ_i (R + η_mid) for the free-boundary formulation).
     z_m, zc_m : ndarray
         Axial nodes and cell centres [m].
     vz_mid_m_s, vr_mid_m_s : ndarray (n_out, n_r)
@@ -96,8 +100,10 @@ class SimulationResult:
     problem: Problem
     numerics: Numerics
     options: ModelOptions
+    r_mid_m: np.ndarray | None = None
     wall_time_s: float = 0.0
     steps: int = 0
+    regime: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
     periodicity: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
@@ -391,6 +397,16 @@ class Simulation:
         (default: the current one) (:func:`pipeline.model.observe.observe_probes`)."""
         return observe_probes(self, self.current() if level is None else level)
 
+    def probe_rows(self, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The probe rows and mid-tube profiles at L levels
+        (:func:`pipeline.model.observe.observe_probe_rows`)."""
+        return observe_probe_rows(self, levels)
+
+    def profile_radius(self, eta_mid_m: np.ndarray) -> np.ndarray:
+        """The physical radius of the mid-tube profile nodes at L levels [m] (L, N_r): the
+        fixed nodes of the expansion."""
+        return np.broadcast_to(self.radial.r, (len(eta_mid_m), self.radial.n_nodes)).copy()
+
     def run(self, progress: Callable[[float], None] | None = None) -> SimulationResult:
         """Run the whole duration (or up to the periodic tolerance) and collect the outputs.
 
@@ -439,7 +455,7 @@ class Simulation:
             """Observe the buffered output levels at once (probe rows and mid-tube profiles)."""
             if not batch:
                 return
-            rows, vzm, vrm = observe_probe_rows(self, batch)
+            rows, vzm, vrm = self.probe_rows(batch)
             idx = np.array([lv.k // every for lv in batch])
             probes[idx], vz_mid[idx], vr_mid[idx] = rows, vzm, vrm
             for i, lv in zip(idx, batch, strict=True):
@@ -499,6 +515,7 @@ class Simulation:
             time_s=time_s,
             probes={c: probes[:n_keep, i].copy() for i, c in enumerate(columns)},
             r_m=self.radial.r.copy(),
+            r_mid_m=self.profile_radius(probes[:n_keep, columns.index("eta_mid_m")]),
             z_m=self.axial.z.copy(),
             zc_m=self.axial.zc.copy(),
             vz_mid_m_s=vz_mid[:n_keep],
@@ -518,9 +535,7 @@ class Simulation:
             steps=last,
         )
         cycles = last * self.dt / period if period else None
-        change = (
-            cycle_change(time_s, {c: result.probes[c] for c in PERIODICITY_COLUMNS}, period) if period else None
-        )
+        change = cycle_change(time_s, {c: result.probes[c] for c in PERIODICITY_COLUMNS}, period) if period else None
         result.periodicity = {
             "period_s": period,
             "cycles": None if cycles is None else round(cycles, 9),

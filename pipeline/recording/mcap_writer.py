@@ -115,7 +115,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             schema("pipeline.Profile", SCHEMAS["pipeline.Profile"]),
             {"kind": "simulated"},
         )
-        r = _floats(sim.r_m)
+        rs = [_floats(row) for row in sim.r_mid_m]  # the physical radius (it moves in the free-boundary formulation)
         vz = [_floats(row) for row in sim.vz_mid_m_s]
         vr = [_floats(row) for row in sim.vr_mid_m_s]
         w.add_messages(
@@ -123,7 +123,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             ns,
             [
                 b'{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}' % (st, r, a, b)
-                for st, a, b in zip(stamps, vz, vr, strict=True)
+                for st, r, a, b in zip(stamps, rs, vz, vr, strict=True)
             ],
         )
         cid = w.register_channel(

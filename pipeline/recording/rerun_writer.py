@@ -62,13 +62,13 @@ def _loop(sim: SimulatedRun, x: np.ndarray, y: np.ndarray, path: str, rec: rr.Re
 
 
 def _profiles(sim: SimulatedRun, rec: rr.RecordingStream, color) -> None:
-    y = sim.r_m / sim.radius_m
+    y = sim.r_mid_m / sim.radius_m  # (n_times, n_r): the physical radius over R
     n = sim.time_s.size
     sel = np.nonzero(sim.last_cycle())[0]
     peak = int(sel[np.argmax(sim.probes["flow_mid_m3_s"][sel])])
     for name, arr, scale in (("vz", sim.vz_mid_m_s, 1.0), ("vr_mm_s", sim.vr_mid_m_s, 1e3)):
         # (n_times, n_r, 2): one strip of n_r points per time; y flipped so that up is up
-        strips = np.stack([scale * arr, np.broadcast_to(-y, arr.shape)], axis=-1)
+        strips = np.stack([scale * arr, -y], axis=-1)
         # a static reference so that the view is not empty at t = 0: the profile at the
         # peak flow of the last cycle, thin and grey
         rec.log(

@@ -46,8 +46,8 @@ def experiment_figure(content: RunContent, path: Path) -> None:
         for k, frac in enumerate((0.0, 0.25, 0.5, 0.75)):
             j = idx[min(len(idx) - 1, int(frac * len(idx)))]
             kw = dict(color=c, alpha=0.35 + 0.65 * (k + 1) / 4, lw=1.3)
-            a_vz.plot(s.vz_mid_m_s[j], s.r_m * 1e3, label=f"{label}, t = {s.time_s[j]:.2f} s", **kw)
-            a_vr.plot(s.vr_mid_m_s[j] * 1e3, s.r_m * 1e3, **kw)
+            a_vz.plot(s.vz_mid_m_s[j], s.r_mid_m[j] * 1e3, label=f"{label}, t = {s.time_s[j]:.2f} s", **kw)
+            a_vr.plot(s.vr_mid_m_s[j] * 1e3, s.r_mid_m[j] * 1e3, **kw)
     for ref in content.references:
         s = content.simulations[ref.simulation]
         t_end = s.time_s[s.last_cycle()][-1] - s.time_s[s.last_cycle()][0]

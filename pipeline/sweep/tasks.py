@@ -17,10 +17,10 @@ __all__ = ["run_point", "run_batch"]
 def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
     from ..config import config_from_dict
     from ..metrics import last_period
-    from ..model import Simulation
+    from ..model import make_simulation
 
     cfg = config_from_dict(data, base.parent, base)
-    res = Simulation(cfg.problem, cfg.numerics, cfg.options).run()
+    res = make_simulation(cfg.problem, cfg.numerics, cfg.options).run()
     sel = last_period(res.time_s, cfg.problem.period_s or cfg.numerics.duration_s)
     out = {}
     for col in res.probes:

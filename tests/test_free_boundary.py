@@ -1,0 +1,199 @@
+"""The free-boundary formulation (4.17) against exact answers, its own balances and orders,
+and the expansion of section 5 against it. The vessel is Table 4.1's latex tube; the
+forcings are synthetic."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import fit_order, fluid, numerics, quiet_start, vessel
+
+from pipeline.model import (
+    FlowEnd,
+    FourierPressure,
+    FreeBoundary,
+    ModelOptions,
+    ParameterError,
+    Problem,
+    ResistanceEnd,
+    Simulation,
+    SimulationError,
+    WindkesselEnd,
+)
+from pipeline.model.exact import steady_nonlinear
+
+FB = ModelOptions((), formulation="free-boundary")
+
+
+def spectral(duration_s, nz, nr, dt, out=None) -> object:
+    return replace(numerics(duration_s, nz, nr, dt, out=out), radial_basis="spectral")
+
+
+def test_steady_solution_of_the_nonlinear_problem_is_reached_at_second_order_in_z():
+    # exact: every section a Poiseuille flow of radius a = C R^2/(C R - p) (exact.steady_nonlinear);
+    # a viscous fluid (0.5 Pa s, synthetic) makes the steady state quick to reach; delta = 0.07
+    v, f = vessel(), fluid(viscosity_pa_s=0.5)
+    amp = 16000.0
+    pr = Problem(v, f, FourierPressure(1.0, amp), FourierPressure(1.0, amp / 2))
+    errs, flows = [], []
+    for nz in (8, 16, 32):
+        sim = FreeBoundary(pr, spectral(4.0, nz, 7, 4e-3, out=0.5), FB)
+        res = sim.run()
+        ex = steady_nonlinear(v, f, amp, amp / 2, sim.axial.z)
+        errs.append(np.abs(res.eta_field_m[-1] - ex["eta_m"]).max() / ex["eta_m"].max())
+        flows.append(abs(res.probes["flow_mid_m3_s"][-1] - ex["flow_m3_s"]) / ex["flow_m3_s"])
+    assert errs[-1] < 1e-7 and flows[-1] < 2e-6
+    assert fit_order([8, 16, 32], errs) == pytest.approx(-2.0, abs=0.1)
+    assert fit_order([8, 16, 32], flows) == pytest.approx(-2.0, abs=0.1)
+
+
+def _balances(pr: Problem, steps: int = 120) -> tuple[float, float]:
+    sim = FreeBoundary(pr, spectral(0.24, 16, 10, 2e-3), FB)
+    worst_e = worst_v = 0.0
+    scale_e = 0.0
+    for _ in range(steps):
+        e0, v0 = sim.energy(), sim.volume()
+        for _ in sim.advance(1):
+            pass
+        bal, q = sim.step_balance(), sim.last_step["flow_ends_m3_s"]
+        scale_e = max(scale_e, abs(bal["work"]) * sim.dt)
+        worst_e = max(worst_e, abs(sim.energy() - e0 - sim.dt * (bal["work"] - bal["viscous"] - bal["wall"])))
+        worst_v = max(worst_v, abs(sim.volume() - v0 - sim.dt * (q[0] - q[1])) / sim.volume())
+    return worst_e / scale_e, worst_v
+
+
+@pytest.mark.parametrize("wall_viscosity", [0.0, 3000.0])
+def test_discrete_energy_and_volume_balance_close_on_the_moving_domain(wall_viscosity):
+    """Kinetic energy on the moving domain + wall energy change by the work at the ends minus
+    the viscous and wall dissipation; the volume by the end flows: to round-off and the
+    iteration's tolerance (module docstring of pipeline.model.free_boundary)."""
+    pr = Problem(vessel(wall_viscosity_pa_s=wall_viscosity), fluid(), quiet_start(8000.0), quiet_start(4000.0))
+    err_e, err_v = _balances(pr)
+    assert err_e < 1e-11 and err_v < 1e-13
+
+
+@pytest.mark.parametrize("outlet", [ResistanceEnd(3e7, 0.0, "outlet"), WindkesselEnd(2e7, 1e-9, 1.5e8, side="outlet")])
+def test_balances_close_with_a_flow_inlet_and_a_flux_outlet(outlet):
+    qin = FourierPressure(1.0, 2e-4, (-2e-4,), ())
+    pr = Problem(vessel(wall_viscosity_pa_s=3000.0), fluid(), FlowEnd(qin, "inlet"), outlet)
+    err_e, err_v = _balances(pr)
+    assert err_e < 1e-11 and err_v < 1e-13
+
+
+def _run(pr, nz, nr, dt, duration=0.4, out=0.04, corrections=()):
+    return FreeBoundary(pr, spectral(duration, nz, nr, dt, out=out), replace(FB, corrections=corrections)).run()
+
+
+def _differences(results, column):
+    return [np.abs(a.probes[column] - b.probes[column]).max() for a, b in zip(results, results[1:], strict=False)]
+
+
+def test_observed_order_two_in_time_and_space_and_spectral_in_r():
+    pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
+    in_t = [_run(pr, 16, 10, dt) for dt in (4e-3, 2e-3, 1e-3)]
+    in_z = [_run(pr, nz, 10, 2e-3) for nz in (8, 16, 32)]
+    for column in ("eta_mid_m", "flow_mid_m3_s", "pressure_mid_pa"):
+        d = _differences(in_t, column)
+        assert np.log2(d[0] / d[1]) == pytest.approx(2.0, abs=0.15), column
+        d = _differences(in_z, column)
+        assert np.log2(d[0] / d[1]) == pytest.approx(2.0, abs=0.15), column
+    ref = _run(pr, 16, 16, 2e-3)
+    errs = [
+        np.abs(_run(pr, 16, nr, 2e-3).probes["flow_mid_m3_s"] - ref.probes["flow_mid_m3_s"]).max() for nr in (5, 7, 9)
+    ]
+    assert errs[0] > 10 * errs[1] > 100 * errs[2]  # faster than any power of the node count
+
+
+def test_expansion_of_section_5_is_consistent_with_the_free_boundary_solution():
+    """Two independent discretisations meet asymptotically: the zeroth order differs from the
+    free-boundary solution by O(delta), the delta-corrected expansion by O(delta^2)."""
+    v, f = vessel(), fluid()
+    amps = [250.0, 500.0, 1000.0]  # delta = 0.007 .. 0.027
+    e0, e1, deltas = [], [], []
+    for a in amps:
+        pr = Problem(v, f, quiet_start(a), quiet_start(a / 2))
+        num = spectral(0.5, 32, 12, 2.5e-3, out=2.5e-3)
+        fb = FreeBoundary(pr, num, FB).run()
+        ex = Simulation(pr, num, ModelOptions(("delta",))).run()
+        ref = fb.probes["eta_mid_m"]
+        deltas.append(np.abs(ref).max() / v.radius_m)
+        e0.append(np.abs(ex.probes["eta00_mid_m"] - ref).max())
+        e1.append(np.abs(ex.probes["eta_mid_m"] - ref).max())
+    rel0 = np.array(e0) / (np.array(deltas) * v.radius_m)
+    assert fit_order(deltas, rel0) == pytest.approx(1.0, abs=0.08)
+    assert fit_order(deltas, np.array(e1) / (np.array(deltas) * v.radius_m)) == pytest.approx(2.0, abs=0.1)
+
+
+def test_epsilon_correction_on_the_moving_domain_meets_the_expansions_at_small_amplitude():
+    v, f = vessel(), fluid()
+    diffs = []
+    for a in (250.0, 500.0):
+        pr = Problem(v, f, quiet_start(a), quiet_start(a / 2))
+        num = spectral(0.4, 16, 10, 2e-3, out=2e-3)
+        fb = FreeBoundary(pr, num, replace(FB, corrections=("epsilon",))).run()
+        ex = Simulation(pr, num, ModelOptions(("epsilon",))).run()
+        q = ex.probes["flow10_mid_m3_s"]
+        diffs.append(np.abs(fb.probes["flow10_mid_m3_s"] - q).max() / np.abs(q).max())
+    # (4.26) on the moving domain differs from (5.5)-(5.6) on the fixed one by O(delta)
+    assert diffs[1] == pytest.approx(2 * diffs[0], rel=0.15) and diffs[1] < 0.05
+
+
+def test_kinematic_condition_holds_on_the_moving_wall():
+    pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
+    sim = FreeBoundary(pr, spectral(0.2, 16, 10, 1e-3), replace(FB, corrections=("epsilon",)))
+    for _ in sim.advance(150):
+        pass
+    obs = sim.observe()
+    q = obs["flow00_m3_s"]
+    a = sim.R + sim.state0.eta[1:-1]
+    eta_t = (q[:-1] - q[1:]) / (2 * np.pi * a * sim.axial.volume[1:-1])
+    assert np.allclose(obs["vr_m_s"][-1], eta_t, rtol=1e-12, atol=1e-15)
+    # the profile reported on the physical radius: its last node on the wall R + eta
+    row = sim.observe_probes()
+    assert row.r_m[-1] == pytest.approx(sim.R + row.values["eta_mid_m"], rel=1e-14)
+
+
+def test_periodic_start_from_the_expansion_reaches_the_periodic_tolerance():
+    # stepping from the expansion's orbit: the transient left is the nonlinear difference
+    v, f = vessel(wall_viscosity_pa_s=3000.0), fluid(viscosity_pa_s=0.02)
+    pr = Problem(v, f, FourierPressure(1.0, 2000.0, (-2000.0,), ()), FourierPressure(1.0, 1000.0, (-1000.0,), ()))
+    num = replace(spectral(20.0, 16, 8, 1e-2, out=1e-2), start="periodic", periodic_tolerance=1e-5)
+    res = FreeBoundary(pr, num, FB).run()
+    assert res.periodicity["met"] and res.periodicity["change"]["max"] < 1e-5
+    assert res.periodicity["cycles"] < 10
+
+
+def test_bad_options_and_failures_are_one_clear_error():
+    pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
+    with pytest.raises(ParameterError, match='no "delta"'):
+        ModelOptions(("delta",), formulation="free-boundary")
+    with pytest.raises(ParameterError, match="formulation"):
+        ModelOptions((), formulation="moving")
+    with pytest.raises(ParameterError, match="spectral"):
+        FreeBoundary(pr, numerics(0.1, 8, 9, 1e-3), FB)
+    with pytest.raises(ParameterError, match="viscous"):
+        FreeBoundary(
+            Problem(vessel(), fluid(viscosity_pa_s=0.0), quiet_start(1.0), quiet_start(1.0)),
+            spectral(0.1, 8, 9, 1e-3),
+            FB,
+        )
+    with pytest.raises(ParameterError, match="second-order"):
+        FreeBoundary(pr, spectral(0.1, 8, 9, 1e-3), replace(FB, scheme="douglas-rachford"))
+    with pytest.raises(ParameterError, match="periodic_tolerance"):
+        FreeBoundary(pr, replace(spectral(1.0, 8, 9, 1e-3), start="periodic"), FB)
+    # a suction that empties the tube under the linear law (the deformed one keeps R + eta > 0
+    # at any pressure): the wall collapses, named with its time
+    collapse = Problem(vessel(), fluid(), quiet_start(-1.0e5), quiet_start(-1.0e5))
+    with pytest.raises(SimulationError, match=r"collapsed \(R \+ eta <= 0\) at z = .* t = "):
+        FreeBoundary(collapse, spectral(0.5, 8, 7, 1e-3), replace(FB, pressure_law="linear")).run()
+    # a pressure that reaches C0 R, where the deformed law's displacement diverges
+    burst = Problem(vessel(), fluid(), quiet_start(1.0e5), quiet_start(1.0e5))
+    with pytest.raises(SimulationError, match="no displacement|deformed law's displacement diverges"):
+        FreeBoundary(burst, spectral(0.5, 8, 7, 1e-3), FB).run()
+    # an iteration that cannot converge in its passes is an error, never a silent result
+    sim = FreeBoundary(pr, spectral(0.1, 8, 7, 1e-3), FB)
+    sim.max_iterations = 1
+    with pytest.raises(SimulationError, match=r"did not converge in 1 passes at t = "):
+        sim.run()
