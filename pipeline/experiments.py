@@ -9,6 +9,7 @@ An experiment file (``experiments/<name>.toml``)::
     datasets = ["texas-heart-mock-loop"]
     periodic_tolerance = 1e-6           # the judged cycle is periodic to this (a metric per simulation)
     # or: transient = "why this experiment judges a transient, not the periodic state"
+    figure = "amplitude-sweep"          # optional: a report figure other than the default
 
     [inputs]                            # optional: boundary pressures built from reported facts
     kind = "reconstructed-cosine"       # p - p_ref = (P_high - P_low)/2 (1 - cos 2 pi f t)
@@ -30,6 +31,9 @@ An experiment file (``experiments/<name>.toml``)::
     calibrated = true                   # take E from the calibration
     [simulations.set]                   # dotted overrides of the configuration
     "vessel.wall_viscosity_pa_s" = 0.0
+    [simulations.sweep]                 # optional: one simulation per position of these lists
+    "inlet.mean_pa" = [100.0, 200.0]    # (labels "latex-0", "latex-1", ...; an extractor's
+                                        # ``sweep`` argument names the family by its label)
 
     [[metrics]]
     id = "..."
@@ -86,9 +90,11 @@ COMPARISONS = ("relative_error", "absolute_error", "within", "less_than", "great
 ROLES = ("verification", "consistency", "validation")
 INPUT_OUTLETS = ("same", "delayed", "delayed-from-rest")
 _TOP = {"experiment", "inputs", "calibration", "simulations", "metrics"}
-_EXP_KEYS = {"title", "question", "paper", "datasets", "notes", "periodic_tolerance", "transient"}
+_EXP_KEYS = {"title", "question", "paper", "datasets", "notes", "periodic_tolerance", "transient", "figure"}
+#: the report figures an experiment may ask for (default: chosen from its content)
+FIGURES = ("amplitude-sweep",)
 _INPUT_KEYS = {"kind", "dataset", "low", "high", "frequency_hz", "outlet", "recipe"}
-_SIM_KEYS = {"label", "config", "calibrated", "set"}
+_SIM_KEYS = {"label", "config", "calibrated", "set", "sweep"}
 _METRIC_KEYS = {
     "id",
     "description",
@@ -146,6 +152,7 @@ class Experiment:
     notes: str = ""
     periodic_tolerance: float | None = None
     transient: str = ""
+    figure: str = ""
 
 
 def _keys(file, where, table, allowed):
@@ -186,6 +193,11 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
             tol if tol is not None else MISSING,
             'either periodic_tolerance (the judged cycle is periodic to it) or transient = "why not", not both',
         )
+    figure = head.get("figure", "")
+    if figure and figure not in FIGURES:
+        raise ConfigError(
+            p, "[experiment] figure", figure, f"one of {list(FIGURES)} (or no key: chosen from the content)"
+        )
     inputs = data.get("inputs")
     if inputs is not None:
         if not isinstance(inputs, dict):
@@ -202,7 +214,24 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
         cfg = (p.parent / s["config"]).resolve()
         if not cfg.exists():
             raise ConfigError(p, f"{where} config", s["config"], "an existing simulation configuration")
-        sims.append(SimulationSpec(s["label"], cfg, bool(s.get("calibrated", False)), dict(s.get("set", {}))))
+        base = dict(s.get("set", {}))
+        sweep = s.get("sweep")
+        if sweep is None:
+            sims.append(SimulationSpec(s["label"], cfg, bool(s.get("calibrated", False)), base))
+            continue
+        lengths = {len(v) for v in sweep.values() if isinstance(v, list)} if isinstance(sweep, dict) else set()
+        if (
+            not isinstance(sweep, dict)
+            or not sweep
+            or len(lengths) != 1
+            or any(not isinstance(v, list) for v in sweep.values())
+        ):
+            raise ConfigError(
+                p, f"{where} sweep", sweep, "a table of dotted keys, each a list of values of one common length"
+            )
+        for i in range(lengths.pop()):
+            values = {key: vals[i] for key, vals in sweep.items()}
+            sims.append(SimulationSpec(f"{s['label']}-{i}", cfg, bool(s.get("calibrated", False)), {**base, **values}))
     if not sims:
         raise ConfigError(p, "[[simulations]]", MISSING, "at least one simulation")
     labels = {s.label for s in sims}
@@ -302,4 +331,5 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
         notes=str(head.get("notes", "")),
         periodic_tolerance=None if tol is None else float(tol),
         transient=transient,
+        figure=figure,
     )

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics as mt
+from . import regime
 from .calibration import fit_wall
 from .model import SimulationResult
 from .units import unit_of_column
@@ -31,6 +32,8 @@ class Context:
     calibration: dict[str, Any] = field(default_factory=dict)
     datasets: dict[str, Any] = field(default_factory=dict)
     aligned: dict[tuple[str, str, str], AlignedCycle] = field(default_factory=dict)
+    #: errors of swept families already computed (key: reference, candidate, quantity, column)
+    sweeps: dict[tuple, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
 def last_cycle(res: SimulationResult) -> np.ndarray:
@@ -336,6 +339,63 @@ def cv_from_ddt_coefficient(ctx, dataset, coefficient, diameter, thickness, leng
     return 2.0 * coef * r * r / h, "Pa*s"
 
 
+def _family(ctx: Context, sweep: str) -> list[str]:
+    """The labels of a swept simulation family ``sweep-0``, ``sweep-1``, … in order."""
+    out: list[str] = []
+    while f"{sweep}-{len(out)}" in ctx.results:
+        out.append(f"{sweep}-{len(out)}")
+    if not out:
+        raise ValueError(f"no simulations {sweep}-0, {sweep}-1, ... in this experiment")
+    return out
+
+
+def sweep_errors(ctx: Context, reference: str, candidate: str, quantity: str, column: str | None = None):
+    """(δ of each reference run, the candidate's errors against it) over two swept families
+    of equal length (:mod:`pipeline.regime`)."""
+    key = (reference, candidate, quantity, column)
+    if key in ctx.sweeps:
+        return ctx.sweeps[key]
+    refs, cands = _family(ctx, reference), _family(ctx, candidate)
+    if len(refs) != len(cands):
+        raise ValueError(f"sweeps {reference} and {candidate} differ in length")
+    deltas = [regime.amplitude(ctx.results[r]) for r in refs]
+    errs = [
+        regime.expansion_error(ctx.results[r], ctx.results[c], quantity, column)
+        for r, c in zip(refs, cands, strict=True)
+    ]
+    ctx.sweeps[key] = (np.array(deltas), np.array(errs))
+    return ctx.sweeps[key]
+
+
+def amplitude_order(ctx, reference, candidate, quantity, points, column=None):
+    """The slope in δ of the candidate's error against the reference, fitted over the sweep
+    positions ``points`` (:func:`pipeline.regime.slope`) [-]."""
+    d, e = sweep_errors(ctx, reference, candidate, quantity, column)
+    idx = list(points)
+    return regime.slope(d[idx], e[idx]), "-"
+
+
+def sweep_error(ctx, reference, candidate, quantity, point, column=None):
+    """The candidate's error at one sweep position (:func:`pipeline.regime.expansion_error`) [-]."""
+    _, e = sweep_errors(ctx, reference, candidate, quantity, column)
+    return float(e[point]), "-"
+
+
+def correction_crossover(ctx, reference, zeroth, corrected, quantity):
+    """η α/R at which the corrected family's error first exceeds the zeroth order's
+    (:func:`pipeline.regime.crossover`); the largest η α/R swept when it never does [-]."""
+    d, e0 = sweep_errors(ctx, reference, zeroth, quantity)
+    _, e1 = sweep_errors(ctx, reference, corrected, quantity)
+    res = ctx.results[_family(ctx, reference)[0]]
+    f = 1.0 / (res.problem.period_s or 1.0)
+    alpha = regime.womersley(
+        res.problem.vessel.radius_m, f, res.problem.fluid.density_kg_m3, res.problem.fluid.viscosity_pa_s
+    )
+    x = d * alpha
+    cross = regime.crossover(x, e0, e1)
+    return (float(x[-1]) if cross is None else cross), "-"
+
+
 EXTRACTORS: dict[str, Callable[..., tuple[float, str]]] = {
     f.__name__: f
     for f in (
@@ -360,5 +420,8 @@ EXTRACTORS: dict[str, Callable[..., tuple[float, str]]] = {
         cv_from_ddt_coefficient,
         aligned_error,
         alignment_shift,
+        amplitude_order,
+        sweep_error,
+        correction_crossover,
     )
 }

@@ -188,6 +188,8 @@ def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: s
             "steps": result.steps,
             "wall_time_s": result.wall_time_s,
             "periodicity": result.periodicity,
+            "regime": result.regime,
+            "formulation": cfg.options.formulation,
             "warnings": result.warnings,
             "tables_sha256": {
                 s: spec.sha256 for s, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)) if spec.sha256
@@ -222,6 +224,9 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
         "as_declared": all(m["as_declared"] for m in run.metrics),
         "periodic_tolerance": exp.periodic_tolerance,
         "transient": exp.transient or None,
+        "figure": exp.figure or None,
+        "regime": {label: res.regime for label, res in sorted(run.results.items())},
+        "warnings": {label: res.warnings for label, res in sorted(run.results.items()) if res.warnings},
         "periodicity": {label: res.periodicity for label, res in sorted(run.results.items())},
         "provenance": run.provenance,
         "configurations": {k: resolved_sections(c) for k, c in sorted(run.configs.items())},

@@ -270,7 +270,7 @@ class SpectralRadial:
         self.R = float(radius_m)
         self.n_nodes = n = int(n_nodes)
         self.no_slip = bool(no_slip)
-        x = _gll_points(n)
+        x = gll_points(n)
         self.x = x
         self.r = radius_m * np.sqrt(x)
         self.r[0], self.r[-1] = 0.0, radius_m
@@ -376,7 +376,7 @@ class SpectralRadial:
         return self._cumulative @ w_full
 
 
-def _gll_points(n: int) -> np.ndarray:
+def gll_points(n: int) -> np.ndarray:
     """The n Gauss–Lobatto–Legendre points of [0, 1] (ends and the roots of P'_{n−1})."""
     inner = np.polynomial.legendre.Legendre.basis(n - 1).deriv().roots()
     return 0.5 * (np.concatenate([[-1.0], np.sort(inner.real), [1.0]]) + 1.0)

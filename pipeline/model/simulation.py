@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import validity
 from .axial import AxialGrid
 from .corrections import convective_source, delta_inputs
 from .coupled import CoupledSystem, theta_of
@@ -81,7 +82,11 @@ class SimulationResult:
         over the cycle [-]; None with fewer than two cycles), ``tolerance`` and whether it
         was ``met``.
     warnings : list of str
-        What the run could not meet (e.g. a periodic tolerance within the duration).
+        What the run could not meet (a periodic tolerance within the duration) or where it
+        ran outside the expansion's measured regime (:mod:`pipeline.model.validity`).
+    regime : dict
+        δ, ε, α and η α/R measured on the judged part of the run, and the lines ``outside``
+        the measured regime (:func:`pipeline.model.validity.measure`).
     """
 
     time_s: np.ndarray
@@ -543,6 +548,20 @@ class Simulation:
             "tolerance": tol,
             "met": None if tol is None else met,
         }
+        # the regime of the expansion, measured on the judged part (the last cycle if there is one)
+        judged = time_s >= time_s[-1] - period * (1 + 1e-9) if period and time_s[-1] >= period else slice(None)
+        v, fl = self.problem.vessel, self.problem.fluid
+        result.regime = validity.measure(
+            result.eta_zt_m[judged],
+            v.radius_m,
+            v.length_m,
+            1.0 / period if period else self.problem.max_frequency_hz,
+            fl.density_kg_m3,
+            fl.viscosity_pa_s,
+        )
+        outside = validity.warnings_for(result.regime, self.options.formulation, self.options.corrections)
+        result.regime["outside"] = outside
+        result.warnings.extend(outside)
         if tol is not None and not met:
             worst = "n/a" if change is None else f"{change['max']:.3g}"
             result.warnings.append(

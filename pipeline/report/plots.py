@@ -170,6 +170,89 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
     plt.close(fig)
 
 
+def sweep_figure(content: RunContent, path: Path) -> None:
+    """The expansion judged against the free-boundary problem over an amplitude sweep: one
+    panel per compared quantity, the error of every candidate family against its reference
+    family over δ = max|η|/R (log–log), with the slopes δ and δ² for the eye; the pairs are
+    those of the experiment's ``amplitude_order`` metrics, the errors recomputed from the
+    runs by :func:`pipeline.regime.expansion_error`."""
+    from .. import regime
+
+    pairs: dict[str, list[tuple[str, str]]] = {}
+    for m in content.metrics["metrics"]:
+        if m.get("extract") == "amplitude_order":
+            a = m["args"]
+            pairs.setdefault(a["quantity"], [])
+            if (a["reference"], a["candidate"]) not in pairs[a["quantity"]]:
+                pairs[a["quantity"]].append((a["reference"], a["candidate"]))
+    quantities = [q for q in regime.QUANTITIES if q in pairs]
+    fig, ax = plt.subplots(1, len(quantities), figsize=(4.4 * len(quantities), 4.4), dpi=80, squeeze=False)
+    titles = {
+        "eta": "η at mid-tube",
+        "pressure": "p at mid-tube",
+        "flow": "Q at mid-tube",
+        "axis_velocity": "v_z on the axis",
+        "profile": "v_z(r) at mid-tube (common radii)",
+    }
+    refs = sorted({r for q in quantities for r, _ in pairs[q]})
+    for col, q in enumerate(quantities):
+        a = ax[0, col]
+        guides: list[tuple[float, float, int]] = []
+        for ref, cand in pairs[q]:
+            fam_r = sorted(
+                (k for k in content.simulations if k.rsplit("-", 1)[0] == ref), key=lambda k: int(k.rsplit("-", 1)[1])
+            )
+            fam_c = [f"{cand}-{k.rsplit('-', 1)[1]}" for k in fam_r]
+            d = np.array([regime.amplitude(content.simulations[k]) for k in fam_r])
+            e = np.array(
+                [
+                    regime.expansion_error(content.simulations[r], content.simulations[c], q)
+                    for r, c in zip(fam_r, fam_c, strict=True)
+                ]
+            )
+            cfg = content.metrics["configurations"][fam_c[0]]
+            zeroth = "delta" not in cfg["model"]["corrections"]
+            fl, ves = cfg["fluid"], cfg["vessel"]
+            alpha = regime.womersley(
+                ves["radius_m"], 1.0 / content.simulations[fam_r[0]].period_s, fl["density_kg_m3"], fl["viscosity_pa_s"]
+            )
+            a.loglog(
+                d,
+                e,
+                color=COLORS[refs.index(ref) % len(COLORS)],
+                ls="--" if zeroth else "-",
+                marker="o" if zeroth else "s",
+                ms=4,
+                label=f"{'zeroth order' if zeroth else 'with the δ-correction'}, α = {alpha:.1f}",
+            )
+            guides.append((d[0], e[0], 1 if zeroth else 2))
+        # the slopes δ and δ², through the first point of the first family of each kind
+        xl, yl = a.get_xlim(), a.get_ylim()
+        for x0, y0, power in guides[:2]:
+            xs = np.array([x0, xl[1]])
+            a.loglog(xs, 0.5 * y0 * (xs / x0) ** power, color="#999999", lw=0.9, ls=":")
+            a.annotate(
+                f"∝ δ{'²' if power == 2 else ''}",
+                (xs[1], 0.5 * y0 * (xs[1] / x0) ** power),
+                fontsize=8,
+                color="#777777",
+                ha="right",
+                va="top",
+            )
+        a.set_xlim(xl)
+        a.set_ylim(yl)
+        a.set(xlabel="δ = max|η|/R (free-boundary run) [-]", ylabel="relative error [-]", title=titles.get(q, q))
+        a.grid(alpha=0.3, which="both")
+    ax[0, 0].legend(fontsize=7, loc="lower right")
+    fig.subplots_adjust(left=0.05, right=0.98, bottom=0.13, top=0.91, wspace=0.3)
+    fig.savefig(path, format="png", metadata={"Software": None})
+    plt.close(fig)
+
+
+#: figures an experiment can ask for by ``[experiment] figure``
+FIGURES = {"amplitude-sweep": sweep_figure}
+
+
 def figure_for_run(folder, content: RunContent | None = None) -> Path:
     """Draw the report figure of a finished run folder into ``folder/figure.png`` (written
     to a temporary name and renamed, so a half-written figure never stands there)."""
@@ -183,7 +266,10 @@ def figure_for_run(folder, content: RunContent | None = None) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{FIGURE_FILE}.tmp-{os.getpid()}-", dir=folder)
     os.close(fd)
     try:
-        (benchmark_figure if has_references(content) else experiment_figure)(content, Path(tmp))
+        chosen = FIGURES.get(content.metrics.get("figure") or "")
+        if chosen is None:
+            chosen = benchmark_figure if has_references(content) else experiment_figure
+        chosen(content, Path(tmp))
         os.chmod(tmp, 0o644)
         os.replace(tmp, folder / FIGURE_FILE)
     except BaseException:
