@@ -328,3 +328,35 @@ def test_calibrate_command(capsys):
     assert "E = 1.07487e+06 Pa" in out and "closest to the paper: 1.05431e+06 Pa (-0.41 %)" in out
     assert cli.main(["calibrate", "armentano-canine-aorta"]) == 0
     assert "nothing to calibrate" in capsys.readouterr().out
+
+
+def test_expansion_regime_study_measures_the_orders_and_the_crossover(runs):
+    """The expansion against (4.17): orders 1 and 2 in delta in every quantity at both
+    Womersley numbers; the delta-corrected profile stops paying at eta alpha/R near 3 for
+    water, and the regime guard's limit is no larger than what was measured."""
+    from pipeline.model import validity
+
+    doc = json.loads((runs / "expansion-regime" / METRICS_FILE).read_text())
+    by_id = {m["id"]: m for m in doc["metrics"]}
+    for tag in ("a15", "a4"):
+        for q in ("eta", "pressure", "flow", "profile"):
+            assert by_id[f"order_zeroth_{q}_{tag}"]["passed"] and by_id[f"order_delta_{q}_{tag}"]["passed"]
+    cross = by_id["profile_crossover_a15"]["value"]
+    assert 2.5 <= cross <= 3.5
+    assert validity.PROFILE_CROSSOVER <= cross
+    # at the latex tube's amplitude the delta-correction is within 1 % of (4.17) in eta
+    assert by_id["eta_error_delta_latex_amplitude_a15"]["value"] < 0.01
+    # the largest swept run of the delta family is outside the regime, and says so
+    outside = doc["regime"]["delta-a15-6"]["outside"]
+    assert len(outside) == 1 and outside[0].startswith("eta alpha/R = ")
+    assert doc["warnings"]["delta-a15-6"] == outside
+    assert not doc["regime"]["fb-a15-6"]["outside"]  # the free-boundary formulation is not expanded
+    summary = json.loads((runs / "expansion-regime" / "delta-a15-6" / "summary.json").read_text())
+    assert summary["regime"]["outside"] == outside and summary["formulation"] == "expansion"
+    # the recordings carry the warning: MCAP metadata and the rrd's metrics document
+    from mcap.reader import make_reader
+
+    with open(runs / "expansion-regime" / "recording.mcap", "rb") as fh:
+        meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
+    assert meta["warnings/delta-a15-6"] == {"0": outside[0]}
+    assert meta["regime/delta-a15-6"]["outside"] == outside[0]

@@ -174,6 +174,17 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
                 for k in ("value", "unit", "reference", "compare", "score", "threshold", "threshold_unit", "passed")
             },
         )
+    for label, reg in sorted((doc.get("regime") or {}).items()):
+        # the expansion's regime of each simulation and the warnings of the run, as plain text
+        w.add_metadata(
+            f"regime/{label}",
+            {
+                k: ("" if v is None else (f"{v:.6g}" if isinstance(v, float) else "; ".join(v)))
+                for k, v in sorted(reg.items())
+            },
+        )
+    for label, ws in sorted((doc.get("warnings") or {}).items()):
+        w.add_metadata(f"warnings/{label}", {str(i): text for i, text in enumerate(ws)})
     prov = dict(doc["provenance"])
     if provenance_extra:
         prov.update(provenance_extra)

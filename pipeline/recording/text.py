@@ -37,6 +37,10 @@ def metrics_markdown(doc: dict) -> str:
     lines += ["", "Datasets (kinds of data): " + "; ".join(f"{k} ({v})" for k, v in kinds.items())]
     if doc.get("inputs"):
         lines += ["", f"Boundary pressures: **reconstructed** — {doc['inputs'].get('recipe', '')}"]
+    warned = doc.get("warnings") or {}
+    if warned:
+        lines += ["", "**Warnings**"]
+        lines += [f"- {label}: {w}" for label, ws in sorted(warned.items()) for w in ws]
     return "\n".join(lines) + "\n"
 
 

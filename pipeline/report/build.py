@@ -182,11 +182,20 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                 )
             )
         prow = []
+        families = _families(list(doc["configurations"]))
         for label, sec in doc["configurations"].items():
+            if label in families and not label.endswith("-0"):
+                continue  # one row per swept family
             v, f, num = sec["vessel"], sec["fluid"], sec["numerics"]
             prow.append(
                 [
-                    label,
+                    families.get(label, label),
+                    sec["model"].get("formulation", "expansion")
+                    + (
+                        ": " + ", ".join(sec["model"]["corrections"])
+                        if sec["model"]["corrections"]
+                        else ": zeroth order"
+                    ),
                     fmt(v["radius_m"]),
                     fmt(v["length_m"]),
                     fmt(v["wall_thickness_m"]),
@@ -203,6 +212,7 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                 "table",
                 [
                     "simulation",
+                    "model",
                     "R [m]",
                     "L [m]",
                     "h [m]",
@@ -215,6 +225,37 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                 prow,
             )
         )
+        regime = doc.get("regime") or {}
+        if regime:
+            rrow = []
+            for label, reg in regime.items():
+                if label in families and not label.endswith("-0") and not reg.get("outside"):
+                    continue
+                rrow.append(
+                    [
+                        label,
+                        fmt(reg["delta"]),
+                        fmt(reg["epsilon"]),
+                        fmt(reg["womersley"]) if reg["womersley"] is not None else "– (inviscid)",
+                        fmt(reg["eta_alpha_over_r"]) if reg["eta_alpha_over_r"] is not None else "–",
+                        "; ".join(reg.get("outside") or [])
+                        or (
+                            "not expanded (free-boundary)"
+                            if doc["configurations"][label]["model"].get("formulation") == "free-boundary"
+                            else "inside the measured regime"
+                        ),
+                    ]
+                )
+            b.append(
+                (
+                    "p",
+                    "**Regime of the expansion**, measured on the judged part of each run (δ = max|η|/R, ε = R/L, "
+                    "α the Womersley number; limits measured against the free-boundary problem, experiment "
+                    "`expansion-regime`)"
+                    + (" — swept families show their first run and every run outside the regime." if families else "."),
+                )
+            )
+            b.append(("table", ["simulation", "δ", "ε", "α", "η α/R", "regime"], rrow))
         crow = []
         for m in doc["metrics"]:
             ref = m["reference"]
@@ -242,7 +283,16 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
         if not (drawn.exists() and drawn.stat().st_mtime >= (runs_dir / n / "metrics.json").stat().st_mtime):
             figure_for_run(runs_dir / n, content)
         shutil.copyfile(drawn, png)
-        if has_references(content):
+        if doc.get("figure") == "amplitude-sweep":
+            b.append(
+                (
+                    "img",
+                    f"img/{n}.png",
+                    f"{doc['title']}: error of each expansion family against the free-boundary solution over the "
+                    "amplitude δ (dashed: zeroth order; solid: with the δ-correction; dotted: slopes δ and δ²)",
+                )
+            )
+        elif has_references(content):
             b.append(("img", f"img/{n}.png", f"{doc['title']}: each simulation beside the references it was judged on"))
         else:
             b.append(("img", f"img/{n}.png", f"{doc['title']}: time series, loops, profiles and η(z,t)"))
@@ -262,6 +312,24 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
     b.append(("p", "The exact command that reproduces this page:"))
     b.append(("code", REPRODUCE))
     return b
+
+
+def _families(labels: list[str]) -> dict[str, str]:
+    """Swept simulation families: every label ``name-i`` of a family of three or more, mapped
+    to the family's row label ``name-0 … name-N``."""
+    import re
+
+    groups: dict[str, list[int]] = {}
+    for lab in labels:
+        m = re.fullmatch(r"(.+)-(\d+)", lab)
+        if m:
+            groups.setdefault(m.group(1), []).append(int(m.group(2)))
+    out = {}
+    for name, idx in groups.items():
+        if len(idx) >= 3 and sorted(idx) == list(range(len(idx))):
+            for i in idx:
+                out[f"{name}-{i}"] = f"{name}-0 … {name}-{len(idx) - 1} ({len(idx)} runs)"
+    return out
 
 
 def _md_cell(s: str) -> str:
