@@ -33,10 +33,14 @@ def two_point_modulus(
     prestress_pa: float = 0.0,
     bending: bool = True,
     reading_m: float = 0.0,
+    law: str = "linear",
 ) -> tuple[float, float]:
-    """E [Pa] from two (diameter, pressure) readings by the elastic law of (4.17).
+    """E [Pa] from two (diameter, pressure) readings by the elastic wall law.
 
-    C0 = (hE/(R²(1−σ²)))·(1 + h²/12R²)·[bending] + p_ref/R and C0 = Δp/Δη, Δη = (d_hi − d_lo)/2.
+    C0 = (hE/(R²(1−σ²)))·(1 + h²/12R²)·[bending] + p_ref/R, with Δη = (d_hi − d_lo)/2 and
+    ``law`` "linear" (p − p_ref = C0 η, (4.17) with C_V = 0: C0 = Δp/Δη) or "deformed" (the
+    dynamic condition (3.10), p (1 + η/R) = C0 η: C0 = Δp (1 + Δη/R)/Δη) — calibrate with the
+    law the simulation runs.
 
     Parameters
     ----------
@@ -58,12 +62,16 @@ def two_point_modulus(
     if deta <= 0:
         raise ValueError("the diameter must grow with the pressure")
     bf = 1.0 + h * h / (12.0 * R * R) if bending else 1.0
-    c0 = (p_hi_pa - p_lo_pa) / deta
+    if law not in ("linear", "deformed"):
+        raise ValueError(f"law {law!r}: expected 'linear' or 'deformed'")
+    c0 = (p_hi_pa - p_lo_pa) / deta * ((1.0 + deta / R) if law == "deformed" else 1.0)
     e = (c0 - prestress_pa / R) * R * R * (1.0 - poisson**2) / (h * bf)
     # Δη has the uncertainty of two readings of d/2: sqrt(2)·reading/2; E ∝ 1/Δη (the
     # prestress part is independent of the readings)
     sig_deta = math.sqrt(2.0) * 0.5 * reading_m
-    sig_e = c0 * sig_deta / deta * R * R * (1.0 - poisson**2) / (h * bf)
+    # d c0/dΔη: −c0/Δη for the linear law; −(Δp/Δη²) for the deformed one (its 1/R part is constant)
+    dc0 = (p_hi_pa - p_lo_pa) / deta**2
+    sig_e = dc0 * sig_deta * R * R * (1.0 - poisson**2) / (h * bf)
     return e, sig_e
 
 

@@ -188,6 +188,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     e, s = cal["vessel.young_modulus_pa"], cal["vessel.young_modulus_pa.sigma"]
     print(f"{exp.name}: E = {e:.6g} Pa +- {s:.3g} Pa (reading resolution), residual {cal['residual_pa']} Pa")
     print(f"  method: {cal['method']}")
+    if cal.get("wall_law") == "deformed":
+        print(
+            f"  by the paper's linear law of (4.17) instead: E = {cal['linear_law_young_modulus_pa']:.6g} Pa +- "
+            f"{cal['linear_law_young_modulus_sigma_pa']:.3g} Pa"
+        )
     print(f"  paper: E = {cal['paper_value_pa']:.6g} Pa; readings of section 7 tried:")
     for c in cal["conventions"]:
         print(

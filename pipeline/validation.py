@@ -152,8 +152,12 @@ def calibrate(exp: Experiment, datasets: dict[str, Dataset]) -> dict[str, Any]:
     h, R = ds.fact("wall_thickness"), ds.fact("radius")
     reading = float(spec.get("reading_resolution_m", 1e-4))
     # the convention of Table 4.1: R = 0.011 m, sigma = 0.5, p_ref = 0, bending factor kept;
-    # the pressure difference is measured from the reference (84 mmHg) state
-    e, sig = two_point_modulus(d_lo, p_lo, d_hi, p_hi, h, 0.5, R, 0.0, True, reading)
+    # the pressure difference is measured from the reference (84 mmHg) state. E is fitted
+    # with the law the calibrated simulations run; the paper's calculation (the linear law of
+    # (4.17)) is kept beside it for the comparison with its printed E
+    law = _calibrated_wall_law(exp)
+    e, sig = two_point_modulus(d_lo, p_lo, d_hi, p_hi, h, 0.5, R, 0.0, True, reading, law)
+    e_lin, sig_lin = two_point_modulus(d_lo, p_lo, d_hi, p_hi, h, 0.5, R, 0.0, True, reading, "linear")
     conv = modulus_conventions(d_lo, p_lo, d_hi, p_hi, h, R, p_lo)
     paper = ds.fact("young_modulus")
     closest = min(conv, key=lambda c: abs(c["young_modulus_pa"] - paper))
@@ -163,12 +167,50 @@ def calibrate(exp: Experiment, datasets: dict[str, Dataset]) -> dict[str, Any]:
         "vessel.young_modulus_pa.unit": "Pa",
         "vessel.young_modulus_pa.sigma": sig,
         "residual_pa": 0.0,
-        "method": "E from two diameter readings by p - p_ref = C0(E) eta, (4.17) with C_V = 0; "
-        "R = 0.011 m (Table 4.1), sigma = 0.5, no prestress term, bending factor kept",
+        "linear_law_young_modulus_pa": e_lin,
+        "linear_law_young_modulus_pa.unit": "Pa",
+        "linear_law_young_modulus_sigma_pa": sig_lin,
+        "wall_law": law,
+        "method": (
+            "E from two diameter readings by the wall law the simulations run, "
+            + (
+                "p (1 + eta/R) = C0(E) eta (the dynamic condition (3.10), expanded by the delta-correction)"
+                if law == "deformed"
+                else "p - p_ref = C0(E) eta ((4.17) with C_V = 0)"
+            )
+            + "; R = 0.011 m (Table 4.1), sigma = 0.5, no prestress term, bending factor kept"
+        ),
         "paper_value_pa": paper,
         "closest_convention": closest,
         "conventions": conv,
     }
+
+
+def _calibrated_wall_law(exp: Experiment) -> str:
+    """The static wall law the calibrated simulations run: "deformed" when they solve the
+    dynamic condition (3.10) beyond the zeroth order (the free-boundary formulation, or the
+    δ-correction, with ``pressure_law = "deformed"``), "linear" otherwise (the zeroth order
+    alone is linear). All calibrated simulations must run the same law."""
+    laws = set()
+    for s in exp.simulations:
+        if not s.calibrated:
+            continue
+        try:
+            model = dict(tomllib.loads(s.config.read_text(encoding="utf-8")).get("model", {}))
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(s.config, "syntax", str(exc), "valid TOML") from None
+        for key, value in s.overrides.items():
+            if key.startswith("model."):
+                model[key[len("model.") :]] = value
+        formulation = model.get("formulation", "expansion")
+        corr = model.get("corrections", ["epsilon"] if formulation == "free-boundary" else ["delta", "epsilon"])
+        beyond_zeroth = formulation == "free-boundary" or "delta" in corr
+        laws.add("deformed" if beyond_zeroth and model.get("pressure_law", "deformed") == "deformed" else "linear")
+    if len(laws) > 1:
+        raise ConfigError(
+            exp.path, "[[simulations]] calibrated", sorted(laws), "calibrated simulations that run one wall law"
+        )
+    return laws.pop() if laws else "linear"
 
 
 def build_configs(

@@ -84,8 +84,9 @@ def test_check_fails_and_lists_a_metric_over_its_threshold(runs, tmp_path, capsy
     bad = tmp_path / "r"
     shutil.copytree(runs / "texas-heart-latex-tube", bad / "texas-heart-latex-tube")
     doc = json.loads((bad / "texas-heart-latex-tube" / METRICS_FILE).read_text())
-    doc["metrics"][1]["passed"] = False
-    doc["metrics"][1]["as_declared"] = False
+    bad_metric = next(m for m in doc["metrics"] if m["id"] == "max_displacement_mid")
+    bad_metric["passed"] = False
+    bad_metric["as_declared"] = False
     (bad / "texas-heart-latex-tube" / METRICS_FILE).write_text(json.dumps(doc))
     assert cli.main(["check", "texas-heart-latex-tube", "--runs", str(bad)]) == 1
     assert "FAIL texas-heart-latex-tube max_displacement_mid [consistency]" in capsys.readouterr().out
@@ -325,7 +326,8 @@ def test_user_bench_series_runs_through_the_same_comparison(tmp_path):
 def test_calibrate_command(capsys):
     assert cli.main(["calibrate", "texas-heart-latex-tube"]) == 0
     out = capsys.readouterr().out
-    assert "E = 1.07487e+06 Pa" in out and "closest to the paper: 1.05431e+06 Pa (-0.41 %)" in out
+    assert "E = 1.15304e+06 Pa" in out and "linear law of (4.17) instead: E = 1.07487e+06 Pa" in out
+    assert "closest to the paper: 1.05431e+06 Pa (-0.41 %)" in out
     assert cli.main(["calibrate", "armentano-canine-aorta"]) == 0
     assert "nothing to calibrate" in capsys.readouterr().out
 
@@ -360,3 +362,23 @@ def test_expansion_regime_study_measures_the_orders_and_the_crossover(runs):
         meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
     assert meta["warnings/delta-a15-6"] == {"0": outside[0]}
     assert meta["regime/delta-a15-6"]["outside"] == outside[0]
+
+
+def test_calibration_uses_the_wall_law_the_simulation_runs(runs):
+    """E from the two diameters by p (1 + eta/R) = C0 eta reproduces the diameter change by that
+    law exactly; simulated with it, the corrected latex tube returns the 0.8 mm it was
+    calibrated on (the linear-law E overshoots it by eta/R = 7 %)."""
+    from pipeline.model import Vessel
+
+    d1, d2, p1, p2, h, R = 0.0222, 0.0238, 84 * MMHG_PA, 148 * MMHG_PA, 0.0009, 0.011
+    e_def, _ = two_point_modulus(d1, p1, d2, p2, h, 0.5, R, 0.0, True, 1e-4, "deformed")
+    e_lin, _ = two_point_modulus(d1, p1, d2, p2, h, 0.5, R, 0.0, True, 1e-4, "linear")
+    c0 = Vessel(R, 0.34, h, e_def, prestress_term=False).stiffness_pa_m
+    deta = (d2 - d1) / 2
+    assert c0 * deta / (1 + deta / R) == pytest.approx(p2 - p1, rel=1e-12)
+    assert e_def / e_lin == pytest.approx(1 + deta / R, rel=1e-12)
+    doc = json.loads((runs / "texas-heart-latex-tube" / METRICS_FILE).read_text())
+    assert doc["calibration"]["wall_law"] == "deformed"
+    by_id = {m["id"]: m for m in doc["metrics"]}
+    assert by_id["young_modulus_simulated_law"]["value"] == pytest.approx(e_def, rel=1e-12)
+    assert by_id["max_displacement_mid"]["value"] == pytest.approx(0.0008, rel=0.01)

@@ -174,9 +174,14 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                 (
                     "p",
                     f"**Calibration.** {cal['method']}: E = {fmt(cal['vessel.young_modulus_pa'])} ± "
-                    f"{fmt(cal['vessel.young_modulus_pa.sigma'])} Pa (from the 0.1 mm reading resolution); the paper "
-                    f"reports {fmt(cal['paper_value_pa'])} Pa. The reading of section 7 closest to the paper's "
-                    "value is "
+                    f"{fmt(cal['vessel.young_modulus_pa.sigma'])} Pa (from the 0.1 mm reading resolution)"
+                    + (
+                        f"; by the paper's linear law of (4.17) E = {fmt(cal['linear_law_young_modulus_pa'])} Pa"
+                        if cal.get("wall_law") == "deformed"
+                        else ""
+                    )
+                    + f"; the paper reports {fmt(cal['paper_value_pa'])} Pa. The reading of section 7 closest to the "
+                    "paper's value (linear law) is "
                     f"{cc.get('radius')}, σ = {cc.get('poisson_ratio')}, {cc.get('prestress')}: "
                     f"{fmt(cc.get('young_modulus_pa'))} Pa.",
                 )
