@@ -40,6 +40,7 @@ bench: $(BIN)/.installed         ## speed and accuracy figures (not asserted)
 	$(BIN)/python benchmarks/bench_pipeline.py
 	$(BIN)/python benchmarks/bench_sweep.py
 	$(BIN)/python benchmarks/bench_periodic.py
+	$(BIN)/python benchmarks/bench_free_boundary.py
 
 clean:
 	rm -rf $(VENV) runs

@@ -72,17 +72,18 @@ def _lagrange_rows(x_nodes: np.ndarray, xq: np.ndarray) -> np.ndarray:
 def _profile_error(ref, cand, n_points: int = 41) -> float:
     if ref.time_s.size != cand.time_s.size or not np.allclose(ref.time_s, cand.time_s):
         raise ValueError("the two runs must share their output times")
-    n = ref.r_mid_m.shape[1]
-    x_nodes = gll_points(n)
+    nodes = []
     for run in (ref, cand):
-        if run.r_mid_m.shape[1] != n or not np.allclose((run.r_mid_m / run.r_mid_m[:, -1:]) ** 2, x_nodes, atol=1e-10):
+        x = gll_points(run.r_mid_m.shape[1])
+        if not np.allclose((run.r_mid_m / run.r_mid_m[:, -1:]) ** 2, x, atol=1e-10):
             raise ValueError('profile comparison needs the spectral radial basis (radial_basis = "spectral") for both')
+        nodes.append(x)
     s = np.linspace(0.0, 1.0, n_points)
     a_ref, a_c = ref.r_mid_m[:, -1], cand.r_mid_m[:, -1]
     top = np.minimum(a_ref, a_c)[:, None] * s[None, :]  # the common radii at every time (nt, nq)
     # interpolants in x = (r/a)² of each profile (polynomials in x at the Gauss-Lobatto points)
-    vr = np.einsum("tqn,tn->tq", _lagrange_rows(x_nodes, (top / a_ref[:, None]) ** 2), ref.vz_mid_m_s)
-    vc = np.einsum("tqn,tn->tq", _lagrange_rows(x_nodes, (top / a_c[:, None]) ** 2), cand.vz_mid_m_s)
+    vr = np.einsum("tqn,tn->tq", _lagrange_rows(nodes[0], (top / a_ref[:, None]) ** 2), ref.vz_mid_m_s)
+    vc = np.einsum("tqn,tn->tq", _lagrange_rows(nodes[1], (top / a_c[:, None]) ** 2), cand.vz_mid_m_s)
     scale = float(np.max(np.abs(ref.probes["vz_axis_mid_m_s"])))
     return float(np.max(np.abs(vr - vc))) / scale if scale > 0 else 0.0
 

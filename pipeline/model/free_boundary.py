@@ -297,7 +297,7 @@ class FreeBoundary(Simulation):
         # w̄ extrapolated from the last step's change
         wbar = w_n if self._w_prev is None else 1.5 * w_n - 0.5 * self._w_prev
         tol, lo, hi = self.tolerance, self.lo, self.hi
-        change_p = scale_p = last_p = math.inf
+        change_p = scale_p = last_p = last_w = math.inf
         for it in range(1, self.max_iterations + 1):  # noqa: B007 (the count is kept after the loop)
             ev = self._evaluate(p, wbar, known, b, jacobian=True)
             dl, dd, du = ev["jacobian"]
@@ -318,6 +318,18 @@ class FreeBoundary(Simulation):
                 raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + dt:.6g} s")
             if change_p <= tol * scale_p and change_w <= tol * scale_w:
                 break
+            # Newton converges quadratically: when the next update, predicted from the ratio of
+            # the last two, is below the tolerance, this iterate is as good as the next one
+            if it >= 2 and last_p < math.inf:
+                rate_p, rate_w = change_p / max(last_p, 1e-300), change_w / max(last_w, 1e-300)
+                if (
+                    rate_p < 0.1
+                    and rate_w < 0.1
+                    and change_p * rate_p <= tol * scale_p
+                    and change_w * rate_w <= tol * scale_w
+                ):
+                    break
+            last_w = change_w
             # near a singular law the updates stall at the rounding of the terms: converged
             if it >= 3 and change_p <= 100 * tol * scale_p and change_p >= 0.5 * last_p:
                 break
