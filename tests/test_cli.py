@@ -1,6 +1,7 @@
 """The command line contract: files written, runs repeatable, bad input refused cleanly."""
 
 import csv
+import json
 import io
 import subprocess
 import sys
@@ -240,3 +241,69 @@ def test_every_option_has_help_and_no_markup():
                 assert action.help, (name, action.dest)
         assert "``" not in sp.format_help(), name
     assert "``" not in parser.format_help()
+
+
+FREE_BOUNDARY = """
+[vessel]
+radius_m = 0.011
+length_m = 0.34
+wall_thickness_m = 0.0009
+young_modulus_pa = 1.0587e6
+[inlet]
+kind = "fourier"
+frequency_hz = 1.0
+mean_pa = {mean}
+cos_pa = [{c1}, {c2}]
+sin_pa = [0.0, 0.0]
+[outlet]
+kind = "fourier"
+frequency_hz = 1.0
+mean_pa = {mean}
+cos_pa = [{c1}, {c2}]
+sin_pa = [0.0, 0.0]
+[model]
+formulation = "{formulation}"
+pressure_law = "linear"
+[numerics]
+start = "rest"
+duration_s = 0.3
+axial_elements = 8
+radial_nodes = 8
+time_step_s = 1e-3
+"""
+
+
+def _fb(tmp_path, amp=2000.0, formulation="free-boundary"):
+    cfg = tmp_path / "fb.toml"
+    cfg.write_text(FREE_BOUNDARY.format(mean=1.5 * amp, c1=-2 * amp, c2=0.5 * amp, formulation=formulation))
+    return cfg
+
+
+def test_free_boundary_runs_from_the_command_line_and_reports_its_regime(tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(_fb(tmp_path)), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["formulation"] == "free-boundary" and summary["regime"]["outside"] == []
+    assert summary["regime"]["delta"] > 0 and summary["regime"]["womersley"] == pytest.approx(14.74, rel=1e-3)
+    resolved = (out / "config.resolved.toml").read_text()
+    assert 'formulation = "free-boundary"' in resolved and 'corrections = ["epsilon"]' in resolved
+    prof = np.loadtxt(out / "profiles_mid.csv", delimiter=",", skiprows=1)
+    eta = np.loadtxt(out / "probes.csv", delimiter=",", skiprows=1, usecols=1)
+    # the profile's last node is on the moving wall R + eta
+    walls = prof[7::8, 1]
+    assert np.allclose(walls, 0.011 + eta, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "amp, formulation, message",
+    [
+        (2000.0, "moving", '[model] formulation = \'moving\': expected one of ["expansion", "free-boundary"]'),
+        (-1.0e5, "free-boundary", "the wall collapsed (R + eta <= 0) at z = "),
+    ],
+)
+def test_free_boundary_failures_are_one_line_exit_2_and_leave_nothing(tmp_path, capsys, amp, formulation, message):
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(_fb(tmp_path, amp, formulation)), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert message.replace('"', "'") in err.replace('"', "'") and err.count("\n") == 1
+    assert not out.exists() and not list(tmp_path.glob(".out*"))
