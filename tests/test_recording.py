@@ -103,7 +103,9 @@ def test_mcap_counts_values_and_metadata(run_dir):
         assert first[f"/simulated/{label}/pressure_mid_pa"]["value"] == sim.probes["pressure_mid_pa"][0]
         assert first[f"/simulated/{label}/pressure_mid_pa"]["timestamp"] == {"sec": 0, "nsec": 0}
     assert any(k.startswith("metric/") for k in meta)
-    assert "provenance" in meta and json.loads(meta["provenance"]["rerun_sdk"])
+    assert "provenance" in meta and meta["provenance"]["rerun_sdk"].count(".") == 2  # plain text, not JSON
+    m0 = meta[next(k for k in meta if k.startswith("metric/"))]
+    assert not m0["value"].startswith('"') and m0["result"] in ("pass", "FAIL", "not judged", "FAIL (known gap)")
 
 
 @pytest.mark.skipif(shutil.which("node") is None, reason="Node.js is not installed")
@@ -181,3 +183,37 @@ def test_user_errors_survive_pickling():
         back = pickle.loads(pickle.dumps(err))
         assert type(back) is type(err) and str(back) == str(err)
     assert "missing" in str(pickle.loads(pickle.dumps(ConfigError("b.csv", "x", MISSING, "y"))))
+
+
+def test_every_judged_reference_is_drawn_in_both_recordings(main_job):
+    """Side by side: every number an experiment is judged against stands in the .rrd (beside
+    its probe, or over its reference in /judged) and as a /measured or /reference channel in
+    the .mcap; fields carry their value range; the blueprint opens on the judged cycle."""
+    import pipeline.recording.foxglove_layout  # noqa: F401  (the layout is written beside the MCAP)
+
+    for folder in sorted(p for p in main_job.iterdir() if (p / "recording.rrd").exists()):
+        doc = json.loads((folder / "metrics.json").read_text())
+        refs = [m for m in doc["metrics"] if m["reference"] and m["reference"].get("value")]
+        store = list(RrdReader(folder / "recording.rrd").store().stream())
+        paths = {ch.entity_path for ch in store}
+        with open(folder / "recording.mcap", "rb") as fh:
+            topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
+        for m in refs:
+            assert any(p.endswith(f"/measured/{m['id']}") or p.startswith(f"/judged/{m['id']}/") for p in paths), (
+                folder.name,
+                m["id"],
+            )
+            assert any(t.endswith(f"/{m['id']}") and t.split("/")[1] in ("measured", "reference") for t in topics), (
+                folder.name,
+                m["id"],
+            )
+        for ch in store:
+            if "/fields/" in ch.entity_path:
+                rb = ch.to_record_batch()
+                lo, hi = rb.column("Tensor:value_range").to_pylist()[0][0]
+                assert hi > lo
+        timelines = {n for ch in store if not ch.is_static for n in ch.to_record_batch().schema.names}
+        assert {"time", "cycle"} <= timelines
+        layout = json.loads((folder / "foxglove-layout.json").read_text())
+        plotted = {p["value"].rsplit(".", 1)[0] for c in layout["configById"].values() for p in c["paths"]}
+        assert plotted <= topics and any(t.startswith("/simulated/") for t in plotted)

@@ -7,8 +7,13 @@
   Foxglove's Plot panel plots every numeric field.
 * ``/simulated/<label>/profile_mid``: per output time, the arrays ``r_m``, ``vz_m_s``,
   ``vr_m_s``; ``/simulated/<label>/loop_pressure_diameter``: the last cycle's loop as arrays.
-* Metrics and provenance as metadata records; zstd chunks; messages in log-time order
-  (log time = simulated time, so t = 0 is the epoch).
+* ``/measured/judged/<metric>`` or ``/reference/judged/<metric>`` and
+  ``/simulated/judged/<metric>``: every judged number with a reference that no probe channel
+  shows (a modulus, a lag, a calibrated E), each in its own unit, over the judged cycle.
+* Metrics (plain text: value, unit, reference, threshold, result), provenance, the regime and
+  the warnings of each simulation as metadata records; zstd chunks; messages in log-time order.
+* Timestamps are the *simulated* time from t = 0 (log time = publish time = simulated time), so
+  a tool that reads them as wall-clock time shows 1970-01-01T00:00:00 at the start of a run.
 """
 
 from __future__ import annotations
@@ -21,8 +26,23 @@ import orjson
 from ..units import unit_of_column
 from .content import PROBES_RECORDED, RunContent
 from .mcap_columns import ColumnarMcapWriter
+from .rerun_writer import judged_rows
 
 __all__ = ["write_mcap", "SCHEMAS"]
+
+
+def _text(v) -> str:
+    """A metadata value as plain text: numbers in full precision, lists and tables as JSON."""
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (int, str)):
+        return str(v)
+    return json.dumps(v, sort_keys=True)
+
 
 _TIME = {
     "type": "object",
@@ -150,6 +170,22 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         )
         t = _ns(sim.time_s[sim.last_cycle()][[0, -1]])
         w.add_messages(cid, t, _scalar_payloads(_stamps(t), [ref.value, ref.value]))
+    first = content.simulations[sorted(content.simulations)[0]]
+    t_judged = _ns(first.time_s[first.last_cycle()][[0, -1]])
+    for row in judged_rows(content):
+        # a judged number and its reference (a modulus, a lag, a calibrated E), in its own unit
+        group = "reference" if row["kind"] in ("exact", "simulated") else "measured"
+        for topic, value, kind in (
+            (f"/{group}/judged/{row['id']}", row["reference"], row["kind"]),
+            (f"/simulated/judged/{row['id']}", row["value"], "simulated"),
+        ):
+            cid = w.register_channel(
+                topic,
+                "json",
+                schema(f"pipeline.Judged.{row['id']}", _scalar_schema(row["id"], row["unit"])),
+                {"kind": kind, "source": row["source"] if kind != "simulated" else "this model", "unit": row["unit"]},
+            )
+            w.add_messages(cid, t_judged, _scalar_payloads(_stamps(t_judged), [value, value]))
     for ms in content.measured:
         sim = content.simulations.get(ms.simulation or "", next(iter(content.simulations.values())))
         meta = {"kind": ms.kind, "source": ms.source, "unit": unit_of_column(ms.column)}
@@ -167,11 +203,21 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         w.add_messages(cid, t, _scalar_payloads(_stamps(t), ms.values))
     doc = content.metrics
     for m in doc["metrics"]:
+        ref = m["reference"]
         w.add_metadata(
             f"metric/{m['id']}",
             {
-                k: json.dumps(m[k], sort_keys=True)
-                for k in ("value", "unit", "reference", "compare", "score", "threshold", "threshold_unit", "passed")
+                "role": m["role"],
+                "value": _text(m["value"]),
+                "unit": m["unit"],
+                "reference": "" if not ref else f"{_text(ref['value'])} {ref['unit']} ({ref['kind']}: {ref['source']})",
+                "compare": m["compare"],
+                "score": _text(m["score"]),
+                "threshold": ""
+                if m["threshold"] is None
+                else f"{_text(m['threshold'])} {m['threshold_unit'] or ''}".strip(),
+                "result": {True: "pass", False: "FAIL", None: "not judged"}[m["passed"]]
+                + (" (known gap)" if m["passed"] is False and m.get("known_gap") else ""),
             },
         )
     for label, reg in sorted((doc.get("regime") or {}).items()):
@@ -188,7 +234,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
     prov = dict(doc["provenance"])
     if provenance_extra:
         prov.update(provenance_extra)
-    w.add_metadata("provenance", {k: json.dumps(v, sort_keys=True) for k, v in sorted(prov.items())})
+    w.add_metadata("provenance", {k: _text(v) for k, v in sorted(prov.items())})
     w.add_metadata(
         "experiment",
         {

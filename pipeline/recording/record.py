@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from .content import load_run
+from .foxglove_layout import write_layout
 from .mcap_writer import write_mcap
 from .rerun_writer import write_rrd
 
@@ -31,7 +32,8 @@ def _atomic(final: Path, write) -> object:
 
 
 def record_run(folder: str | Path) -> dict:
-    """Write ``recording.rrd`` and ``recording.mcap`` into ``folder``; return timings and counts.
+    """Write ``recording.rrd``, ``recording.mcap`` and its Foxglove layout
+    ``foxglove-layout.json`` into ``folder``; return timings and counts.
 
     Each file is written to a temporary name and renamed when complete, so an interrupted or
     failed recording never leaves a truncated file at the final name nor replaces a good one.
@@ -49,5 +51,6 @@ def record_run(folder: str | Path) -> dict:
     _atomic(folder / "recording.rrd", lambda p: write_rrd(content, p, extra))
     t2 = time.perf_counter()
     counts = _atomic(folder / "recording.mcap", lambda p: write_mcap(content, p, extra))
+    _atomic(folder / "foxglove-layout.json", lambda p: write_layout(content, p))
     t3 = time.perf_counter()
     return {"load_s": t1 - t0, "rrd_s": t2 - t1, "mcap_s": t3 - t2, "mcap_counts": counts}

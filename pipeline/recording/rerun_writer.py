@@ -1,20 +1,32 @@
 """The Rerun recording (``recording.rrd``) of a run, with its default blueprint.
 
-Layout of entity paths (time axis ``time``, a duration in seconds):
+Two timelines: ``time`` (the whole run, a duration in seconds) and ``cycle`` (the judged
+part only — the last cycle, or the whole run of a transient experiment — from 0), which the
+blueprint opens on, so that a reviewer starts where the comparison is made. Layout of entity
+paths:
 
-* ``/<quantity>/simulated/<label>/<probe>``  whole probe series (``send_columns``), lines;
+* ``/<quantity>/simulated/<label>/<probe>``  whole probe series (``send_columns``), lines; the
+  probes of one simulation in shades of its colour, named "<label>: inlet" etc.;
 * ``/<quantity>/measured/<name>``            dataset series and reported values, points;
 * ``/<quantity>/reference/<name>``           results of another model (a benchmark's 3D
   solution, a 1D scheme) placed as compared beside a simulation's last cycle, lines;
-* ``/profiles/vz/<label>``, ``/profiles/vr_mm_s/<label>``  mid-tube profiles over time
-  (x = velocity, y = r/R);
-* ``/loops/pressure_diameter/<label>``      last-cycle loop, normalised to a unit box, and
-  its moving point; ``/loops/stress_strain/<label>`` with τ, e of (8.1);
-* ``/fields/<label>/eta_zt``, ``/fields/<label>/vz_rt``  space–time fields as tensors;
-* ``/metrics``, ``/provenance``              markdown documents.
+* ``/judged/<metric>/{simulated,reference}`` every other judged number with a reference, over
+  its reference (a reported modulus, a lag, a calibrated E): the reference at 1, a threshold
+  band where the comparison is relative;
+* ``/profiles/vz/<label>``, ``/profiles/vr_mm_s/<label>``  mid-tube profiles over time on
+  labelled axes (velocity across, r up), and reported maxima as lines;
+* ``/loops/pressure_diameter/<label>``      last-cycle loop and its moving point on axes in
+  mm and kPa, one scale for all simulations so their sizes compare;
+  ``/loops/stress_strain/<label>`` with τ, e of (8.1);
+* ``/fields/<label>/eta_zt``, ``/fields/<label>/vz_rt``  space–time fields as tensors, with
+  their value range;
+* ``/metrics``, ``/provenance``              markdown documents (the metrics with the run's
+  warnings).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import rerun as rr
@@ -25,7 +37,7 @@ from ..units import unit_of_column
 from .content import PROBES_RECORDED, RunContent, SimulatedRun
 from .text import metrics_markdown, provenance_markdown
 
-__all__ = ["write_rrd", "blueprint", "PALETTE"]
+__all__ = ["write_rrd", "blueprint", "PALETTE", "judged_rows"]
 
 #: colours of the simulations in their order; measured data is always red
 PALETTE = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14))
@@ -34,61 +46,301 @@ MEASURED = (214, 39, 40)
 REFERENCE = ((0, 0, 0), (127, 127, 127), (90, 60, 40))
 QUANTITIES = ("pressure", "pressure_drop", "diameter", "displacement", "flow", "axial_velocity")
 UNITS = {q: unit_of_column(next(c for c, g in PROBES_RECORDED if g == q)) for q in QUANTITIES}
+#: how a probe is named in a legend, and its shade of the simulation's colour (0 dark .. 1 light)
+PROBE_NAMES = {
+    "pressure_inlet_pa": ("inlet", 0.0),
+    "pressure_mid_pa": ("mid-tube", 0.5),
+    "pressure_outlet_pa": ("outlet", 1.0),
+    "pressure_drop_pa": ("P(0) − P(L)", 0.5),
+    "diameter_mid_m": ("mid-tube", 0.5),
+    "eta_mid_m": ("mid-tube", 0.5),
+    "flow_mid_m3_s": ("mid-tube", 0.5),
+    "vz_axis_mid_m_s": ("axis, mid-tube", 0.5),
+}
+AXES = (200, 200, 200)
 
 
-def _up(points: np.ndarray) -> np.ndarray:
-    """2D views draw y downwards (image convention); flip so that up is up."""
-    return points * np.array([1.0, -1.0])
+def _shade(color, t: float) -> tuple[int, int, int]:
+    """A shade of ``color``: t = 0 darker, 0.5 itself, 1 lighter."""
+    c = np.array(color, dtype=float)
+    out = c * (0.55 + 0.9 * t) if t < 0.5 else c + (255 - c) * (t - 0.5) * 1.1
+    return tuple(int(v) for v in np.clip(out, 0, 255))  # type: ignore[return-value]
 
 
-def _normalise(a: np.ndarray) -> np.ndarray:
-    span = float(np.ptp(a))
-    return (a - a.mean()) / (span if span > 0 else 1.0)
+def _nice_ticks(lo: float, hi: float, n: int = 4) -> np.ndarray:
+    """Round tick values inside [lo, hi] (about n of them)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+        return np.array([lo])
+    raw = (hi - lo) / n
+    mag = 10 ** math.floor(math.log10(raw))
+    step = min((m * mag for m in (1, 2, 2.5, 5, 10) if m * mag >= raw), default=10 * mag)
+    first = math.ceil(lo / step) * step
+    return np.arange(first, hi + 1e-9 * step, step)
 
 
-def _loop(sim: SimulatedRun, x: np.ndarray, y: np.ndarray, path: str, rec: rr.RecordingStream, color) -> None:
-    sel = sim.last_cycle()
-    xs, ys = _normalise(x[sel]), _normalise(y[sel])
-    pts = _up(np.column_stack([xs, ys]))
-    rec.log(
-        path + "/curve", rr.LineStrips2D([np.vstack([pts, pts[:1]])], colors=[color], labels=[sim.label]), static=True
-    )
-    times = sim.time_s[sel]
-    rec.send_columns(
-        path + "/point",
-        indexes=[rr.TimeColumn("time", duration=times)],
-        columns=rr.Points2D.columns(positions=pts, colors=np.tile(color, (len(pts), 1)), radii=np.full(len(pts), 0.02)),
-    )
+class _Frame:
+    """A 2D view's mapping from physical values (display units) to a box of about unit size,
+    with the axes drawn as labelled ticks — spatial views have no axes of their own."""
 
+    def __init__(self, x_lo, x_hi, y_lo, y_hi, x_title: str, y_title: str, x_zero: bool = False) -> None:
+        pad_x = 0.04 * (x_hi - x_lo or 1.0)
+        pad_y = 0.04 * (y_hi - y_lo or 1.0)
+        self.x0, self.x1 = x_lo - pad_x, x_hi + pad_x
+        self.y0, self.y1 = y_lo - pad_y, y_hi + pad_y
+        self.x_title, self.y_title, self.x_zero = x_title, y_title, x_zero
 
-def _profiles(sim: SimulatedRun, rec: rr.RecordingStream, color) -> None:
-    y = sim.r_mid_m / sim.radius_m  # (n_times, n_r): the physical radius over R
-    n = sim.time_s.size
-    sel = np.nonzero(sim.last_cycle())[0]
-    peak = int(sel[np.argmax(sim.probes["flow_mid_m3_s"][sel])])
-    for name, arr, scale in (("vz", sim.vz_mid_m_s, 1.0), ("vr_mm_s", sim.vr_mid_m_s, 1e3)):
-        # (n_times, n_r, 2): one strip of n_r points per time; y flipped so that up is up
-        strips = np.stack([scale * arr, -y], axis=-1)
-        # a static reference so that the view is not empty at t = 0: the profile at the
-        # peak flow of the last cycle, thin and grey
+    def map(self, x, y) -> np.ndarray:
+        """Points in the view (y up: 2D views draw y downwards)."""
+        u = (np.asarray(x, float) - self.x0) / (self.x1 - self.x0)
+        v = (np.asarray(y, float) - self.y0) / (self.y1 - self.y0)
+        return np.stack([u, -v], axis=-1)
+
+    def bounds(self) -> rrb.VisualBounds2D:
+        return rrb.VisualBounds2D(x_range=[-0.18, 1.05], y_range=[-1.08, 0.2])
+
+    def log(self, rec: rr.RecordingStream, path: str) -> None:
+        corner = self.map([self.x0, self.x0, self.x1], [self.y1, self.y0, self.y0])
+        strips = [corner]
+        xt, yt = _nice_ticks(self.x0, self.x1), _nice_ticks(self.y0, self.y1)
+        tick = 0.015
+        for x in xt:
+            p = self.map([x, x], [self.y0, self.y0])[:, :]
+            p[1, 1] += tick
+            strips.append(p)
+        for y in yt:
+            p = self.map([self.x0, self.x0], [y, y])
+            p[1, 0] -= tick
+            strips.append(p)
+        if self.x_zero and self.x0 < 0 < self.x1:
+            strips.append(self.map([0.0, 0.0], [self.y0, self.y1]))
+        rec.log(path + "/lines", rr.LineStrips2D(strips, colors=[AXES], radii=[0.0015]), static=True)
+        pts = [self.map(x, self.y0) + [0.0, 0.05] for x in xt] + [self.map(self.x0, y) - [0.09, 0.0] for y in yt]
+        labels = [f"{x:g}" for x in xt] + [f"{y:g}" for y in yt]
+        pts += [self.map(0.5 * (self.x0 + self.x1), self.y0) + [0.0, 0.12], self.map(self.x0, self.y1) + [0.0, -0.08]]
+        labels += [self.x_title, self.y_title]
         rec.log(
-            f"/profiles/{name}/{sim.label}_at_peak_flow",
-            rr.LineStrips2D(
-                [strips[peak]],
-                colors=[(150, 150, 150)],
-                radii=[0.002],
-                labels=[f"{sim.label} at t = {sim.time_s[peak]:.3f} s"],
+            path + "/labels",
+            rr.Points2D(np.array(pts), labels=labels, colors=[AXES], radii=[0.001], show_labels=True),
+            static=True,
+        )
+
+
+def _judged_mask(content: RunContent, sim: SimulatedRun) -> np.ndarray:
+    if content.metrics.get("transient"):
+        return np.ones(sim.time_s.size, dtype=bool)
+    return sim.last_cycle()
+
+
+def _cycle_index(content: RunContent, sim: SimulatedRun, t: np.ndarray) -> list:
+    """The ``cycle`` timeline of times ``t`` of the judged part (from 0)."""
+    start = sim.time_s[_judged_mask(content, sim)][0]
+    return [rr.TimeColumn("cycle", duration=np.asarray(t) - start)]
+
+
+def _series(rec: rr.RecordingStream, content: RunContent, sim: SimulatedRun, ent: str, t, values) -> None:
+    """A temporal series on both timelines (the ``cycle`` one holds the judged part)."""
+    t = np.asarray(t, float)
+    rec.send_columns(ent, indexes=[rr.TimeColumn("time", duration=t)], columns=rr.Scalars.columns(scalars=values))
+    sel = _judged_mask(content, sim)
+    lo, hi = sim.time_s[sel][0], sim.time_s[sel][-1]
+    keep = (t >= lo - 1e-12) & (t <= hi + 1e-12)
+    if keep.any():
+        rec.send_columns(
+            ent,
+            indexes=_cycle_index(content, sim, t[keep]),
+            columns=rr.Scalars.columns(scalars=np.asarray(values, float)[keep]),
+        )
+
+
+def _loops(content: RunContent, rec: rr.RecordingStream) -> None:
+    """The pressure–diameter and stress–strain loops of the judged part on shared axes."""
+    sims = sorted(content.simulations.items())
+    data = {}
+    for label, sim in sims:
+        sel = _judged_mask(content, sim)
+        d, p = sim.probes["diameter_mid_m"], sim.probes["pressure_mid_pa"]
+        tau, strain = stress_strain_8_1(p, sim.probes["eta_mid_m"], sim.radius_m, sim.thickness_m)
+        data[label] = {
+            "pressure_diameter": (1e3 * d[sel], 1e-3 * p[sel]),
+            "stress_strain": (1e2 * strain[sel], 1e-3 * tau[sel]),
+        }
+    titles = {
+        "pressure_diameter": ("diameter [mm]", "pressure − p_ref [kPa]"),
+        "stress_strain": ("strain e (8.1) [%]", "stress τ (8.1) [kPa]"),
+    }
+    for view, (xt, yt) in titles.items():
+        xs = np.concatenate([data[k][view][0] for k in data])
+        ys = np.concatenate([data[k][view][1] for k in data])
+        frame = _Frame(float(xs.min()), float(xs.max()), float(ys.min()), float(ys.max()), xt, yt)
+        frame.log(rec, f"/loops/{view}/axes")
+        for i, (label, sim) in enumerate(sims):
+            color = PALETTE[i % len(PALETTE)]
+            x, y = data[label][view]
+            pts = frame.map(x, y)
+            rec.log(
+                f"/loops/{view}/{label}/curve",
+                rr.LineStrips2D([np.vstack([pts, pts[:1]])], colors=[color], labels=[label], show_labels=False),
+                static=True,
+            )
+            times = sim.time_s[_judged_mask(content, sim)]
+            for idx in ([rr.TimeColumn("time", duration=times)], _cycle_index(content, sim, times)):
+                rec.send_columns(
+                    f"/loops/{view}/{label}/point",
+                    indexes=idx,
+                    columns=rr.Points2D.columns(
+                        positions=pts, colors=np.tile(color, (len(pts), 1)), radii=np.full(len(pts), 0.012)
+                    ),
+                )
+
+
+def _profiles(content: RunContent, rec: rr.RecordingStream) -> None:
+    """v_z(r) and v_r(r) at mid-tube over time on labelled axes, with reported maxima."""
+    sims = sorted(content.simulations.items())
+    reported = {
+        "vz": [
+            m
+            for m in content.metrics["metrics"]
+            if m.get("extract") == "field_max" and m["args"].get("quantity") == "vz"
+        ],
+        "vr": [
+            m
+            for m in content.metrics["metrics"]
+            if m.get("extract") == "field_max" and m["args"].get("quantity") == "vr"
+        ],
+    }
+    for name, attr, scale, unit in (("vz", "vz_mid_m_s", 1.0, "m/s"), ("vr_mm_s", "vr_mid_m_s", 1e3, "mm/s")):
+        key = "vz" if name == "vz" else "vr"
+        refs = [m["reference"]["value"] * scale for m in reported[key] if m.get("reference")]
+        vals = np.concatenate(
+            [getattr(sim, attr)[_judged_mask(content, sim)].ravel() * scale for _, sim in sims] + [np.array(refs)]
+        )
+        r_max = max(float(sim.r_mid_m.max()) for _, sim in sims) * 1e3
+        frame = _Frame(
+            float(min(vals.min(), 0.0)),
+            float(max(vals.max(), 0.0)),
+            0.0,
+            r_max,
+            f"{key.replace('v', 'v_')} [{unit}]",
+            "r [mm]",
+            x_zero=True,
+        )
+        frame.log(rec, f"/profiles/{name}/axes")
+        for m, v in zip(reported[key], refs, strict=True):
+            ref = m["reference"]
+            for sign in (1.0, -1.0) if key == "vr" else (1.0,):
+                rec.log(
+                    f"/profiles/{name}/reported/{m['id']}{'_neg' if sign < 0 else ''}",
+                    rr.LineStrips2D(
+                        [frame.map([sign * v, sign * v], [0.0, r_max])],
+                        colors=[MEASURED],
+                        radii=[0.003],
+                        labels=[f"{m['id']}: {ref['kind']} max |{key}| = {ref['value'] * scale:g} {unit}"],
+                        show_labels=sign > 0,
+                    ),
+                    static=True,
+                )
+        for i, (label, sim) in enumerate(sims):
+            color = PALETTE[i % len(PALETTE)]
+            arr = getattr(sim, attr) * scale
+            strips = frame.map(arr, sim.r_mid_m * 1e3)
+            n = sim.time_s.size
+            sel = np.nonzero(_judged_mask(content, sim))[0]
+            peak = int(sel[np.argmax(np.abs(sim.probes["flow_mid_m3_s"][sel]))])
+            rec.log(
+                f"/profiles/{name}/{label}_at_peak_flow",
+                rr.LineStrips2D(
+                    [strips[peak]],
+                    colors=[_shade(color, 0.9)],
+                    radii=[0.002],
+                    labels=[f"{label} at peak flow, t = {sim.time_s[peak]:.3f} s"],
+                    show_labels=False,
+                ),
+                static=True,
+            )
+            for idx, rows in (
+                ([rr.TimeColumn("time", duration=sim.time_s)], np.arange(n)),
+                (_cycle_index(content, sim, sim.time_s[sel]), sel),
+            ):
+                rec.send_columns(
+                    f"/profiles/{name}/{label}",
+                    indexes=idx,
+                    columns=rr.LineStrips2D.columns(
+                        strips=strips[rows],  # type: ignore[arg-type]  # an (n, n_r, 2) array is n strips
+                        colors=np.tile(color, (len(rows), 1)),
+                    ).partition(np.ones(len(rows), dtype=int)),
+                )
+
+
+def judged_rows(content: RunContent) -> list[dict]:
+    """The judged numbers with a reference that no probe plot shows (a modulus, a lag, a
+    calibrated E): id, value, reference, kind, source, unit, threshold band over the reference
+    (for relative comparisons) — drawn over their reference in both recordings."""
+    drawn = {r.name for r in content.references}
+    out = []
+    for m in content.metrics["metrics"]:
+        ref = m.get("reference")
+        if not ref or m["id"] in drawn or not ref.get("value"):
+            continue
+        band = None
+        thr = m.get("threshold")
+        if m["compare"] == "relative_error" and isinstance(thr, (int, float)):
+            band = (1.0 - thr, 1.0 + thr)
+        elif m["compare"] == "ratio_within" and isinstance(thr, list):
+            band = (float(thr[0]), float(thr[1]))
+        out.append(
+            {
+                "id": m["id"],
+                "value": float(m["value"]),
+                "reference": float(ref["value"]),
+                "unit": m["unit"],
+                "kind": ref["kind"],
+                "source": ref["source"],
+                "band": band,
+                "passed": m["passed"],
+            }
+        )
+    return out
+
+
+def _judged_numbers(content: RunContent, rec: rr.RecordingStream) -> None:
+    rows = judged_rows(content)
+    if not rows:
+        return
+    sim = next(iter(sorted(content.simulations.items())))[1]
+    t = sim.time_s[_judged_mask(content, sim)][[0, -1]]
+    for i, row in enumerate(rows):
+        color = PALETTE[i % len(PALETTE)]
+        base = f"/judged/{row['id']}"
+        ratio = row["value"] / row["reference"]
+        rec.log(
+            base + "/simulated",
+            rr.SeriesLines(
+                colors=[color],
+                widths=[2.5],
+                names=[f"{row['id']}: simulated {row['value']:.4g} {row['unit']} (×{ratio:.3g})"],
             ),
             static=True,
         )
-        rec.send_columns(
-            f"/profiles/{name}/{sim.label}",
-            indexes=[rr.TimeColumn("time", duration=sim.time_s)],
-            columns=rr.LineStrips2D.columns(
-                strips=strips,  # type: ignore[arg-type]  # an (n, n_r, 2) array is n strips
-                colors=np.tile(color, (n, 1)),
-            ).partition(np.ones(n, dtype=int)),
+        _series(rec, content, sim, base + "/simulated", t, [ratio, ratio])
+        rec.log(
+            base + "/reference",
+            rr.SeriesPoints(
+                colors=[MEASURED],
+                markers=["cross"],
+                marker_sizes=[7.0],
+                names=[f"{row['id']}: {row['kind']} {row['reference']:.4g} {row['unit']} ({row['source']})"],
+            ),
+            static=True,
         )
+        _series(rec, content, sim, base + "/reference", t, [1.0, 1.0])
+        if row["band"]:
+            for edge, v in zip(("band_low", "band_high"), row["band"], strict=True):
+                rec.log(
+                    base + "/" + edge,
+                    rr.SeriesLines(colors=[(240, 160, 160)], widths=[0.8], names=[f"{row['id']}: threshold"]),
+                    static=True,
+                )
+                _series(rec, content, sim, base + "/" + edge, t, [v, v])
 
 
 def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -> None:
@@ -101,64 +353,65 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
     rec.save(str(path), default_blueprint=blueprint(content))
     for i, (label, sim) in enumerate(sorted(content.simulations.items())):
         color = PALETTE[i % len(PALETTE)]
-        idx = [rr.TimeColumn("time", duration=sim.time_s)]
         for col, qty in PROBES_RECORDED:
             ent = f"/{qty}/simulated/{label}/{col}"
+            where, shade = PROBE_NAMES[col]
             rec.log(
-                ent, rr.SeriesLines(colors=[color], names=[f"{label} {col} (simulated)"], widths=[1.5]), static=True
+                ent,
+                rr.SeriesLines(colors=[_shade(color, shade)], names=[f"{label}: {where}"], widths=[1.5]),
+                static=True,
             )
-            rec.send_columns(ent, indexes=idx, columns=rr.Scalars.columns(scalars=sim.probes[col]))
-        _profiles(sim, rec, color)
-        d, p = sim.probes["diameter_mid_m"], sim.probes["pressure_mid_pa"]
-        _loop(sim, d, p, f"/loops/pressure_diameter/{label}", rec, color)
-        tau, strain = stress_strain_8_1(p, sim.probes["eta_mid_m"], sim.radius_m, sim.thickness_m)
-        _loop(sim, strain, tau, f"/loops/stress_strain/{label}", rec, color)
-        rec.log(f"/fields/{label}/eta_zt", rr.Tensor(sim.eta_zt_m, dim_names=["time", "z"]), static=True)
-        rec.log(f"/fields/{label}/vz_rt", rr.Tensor(sim.vz_mid_m_s, dim_names=["time", "r"]), static=True)
+            _series(rec, content, sim, ent, sim.time_s, sim.probes[col])
+        for ent, arr, dims in (
+            ("eta_zt", sim.eta_zt_m, ["time", "z"]),
+            ("vz_rt", sim.vz_mid_m_s, ["time", "r"]),
+        ):
+            lo, hi = float(np.min(arr)), float(np.max(arr))
+            if hi <= lo:
+                hi = lo + max(abs(lo), 1e-12)
+            # the viewer assumes [0, 1] for float tensors without a range
+            rec.log(f"/fields/{label}/{ent}", rr.Tensor(arr, dim_names=dims, value_range=(lo, hi)), static=True)
+    _profiles(content, rec)
+    _loops(content, rec)
     qty_of = dict(PROBES_RECORDED)
     for ref in content.references:
         sim = content.simulations[ref.simulation]
         ent = f"/{qty_of.get(ref.column, 'other')}/measured/{ref.name}"
-        t = sim.time_s[sim.last_cycle()][[0, -1]]
+        t = sim.time_s[_judged_mask(content, sim)][[0, -1]]
         rec.log(
             ent,
             rr.SeriesPoints(
                 colors=[MEASURED],
-                names=[f"{ref.name} ({ref.kind}: {ref.source})"],
+                names=[f"{ref.name}: {ref.kind} {ref.value:.4g} {ref.unit}"],
                 markers=["cross"],
-                marker_sizes=[6.0],
+                marker_sizes=[7.0],
             ),
             static=True,
         )
-        rec.send_columns(
-            ent, indexes=[rr.TimeColumn("time", duration=t)], columns=rr.Scalars.columns(scalars=[ref.value] * 2)
-        )
+        _series(rec, content, sim, ent, t, [ref.value] * 2)
+    _judged_numbers(content, rec)
     models = sorted({m.model or "" for m in content.measured if m.group == "reference"})
     for ms in content.measured:
         ent = f"/{qty_of.get(ms.column, 'other')}/{ms.group}/{ms.name}"
+        name = ms.name.split("/")[-1]
         if ms.group == "reference":  # results of another model: a line, one colour per model
             color = REFERENCE[models.index(ms.model or "") % len(REFERENCE)]
+            who = (ms.model or "another model").split(" (")[0]
             rec.log(
-                ent,
-                rr.SeriesLines(colors=[color], names=[f"{ms.name} (simulated by another model)"], widths=[2.0]),
-                static=True,
+                ent, rr.SeriesLines(colors=[color], names=[f"{who} (by others): {name}"], widths=[2.0]), static=True
             )
         else:
             rec.log(
                 ent,
                 rr.SeriesPoints(
-                    colors=[MEASURED], names=[f"{ms.name} ({ms.kind})"], markers=["circle"], marker_sizes=[3.0]
+                    colors=[MEASURED], names=[f"{name} ({ms.kind})"], markers=["circle"], marker_sizes=[3.0]
                 ),
                 static=True,
             )
         sim = content.simulations.get(ms.simulation or "", next(iter(content.simulations.values())))
         t = sim.in_last_cycle(ms.time_s)
         order = np.argsort(t)
-        rec.send_columns(
-            ent,
-            indexes=[rr.TimeColumn("time", duration=t[order])],
-            columns=rr.Scalars.columns(scalars=ms.values[order]),
-        )
+        _series(rec, content, sim, ent, t[order], ms.values[order])
     rec.log(
         "/metrics", rr.TextDocument(metrics_markdown(content.metrics), media_type=rr.MediaType.MARKDOWN), static=True
     )
@@ -199,9 +452,11 @@ def blueprint(content: RunContent) -> rrb.Blueprint:
         for q in QUANTITIES
         if q in present
     ]
+    if judged_rows(content):
+        series.append(rrb.TimeSeriesView(origin="/judged", name="judged numbers over their references [-]"))
     labels = sorted(content.simulations)
     fields = []
-    for label in labels:
+    for label in labels[:2]:  # the first two simulations' fields (the views are large)
         for ent, name in (
             ("eta_zt", f"η(z,t) [m] {label}: z down, t across"),
             ("vz_rt", f"v_z(r,t) mid [m/s] {label}: r down, t across"),
@@ -215,14 +470,17 @@ def blueprint(content: RunContent) -> rrb.Blueprint:
                     view_fit="fill",
                 )
             )
+    bounds = rrb.VisualBounds2D(x_range=[-0.2, 1.05], y_range=[-1.12, 0.22])
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Grid(*series),
             rrb.Horizontal(
-                rrb.Spatial2DView(origin="/profiles/vz", name="v_z(r) at mid-tube [m/s] vs r/R"),
-                rrb.Spatial2DView(origin="/profiles/vr_mm_s", name="v_r(r) at mid-tube [mm/s] vs r/R"),
-                rrb.Spatial2DView(origin="/loops/pressure_diameter", name="pressure–diameter loop (normalised)"),
-                rrb.Spatial2DView(origin="/loops/stress_strain", name="stress–strain loop (8.1) (normalised)"),
+                rrb.Spatial2DView(origin="/profiles/vz", name="v_z(r) at mid-tube", visual_bounds=bounds),
+                rrb.Spatial2DView(origin="/profiles/vr_mm_s", name="v_r(r) at mid-tube", visual_bounds=bounds),
+                rrb.Spatial2DView(
+                    origin="/loops/pressure_diameter", name="pressure–diameter loop", visual_bounds=bounds
+                ),
+                rrb.Spatial2DView(origin="/loops/stress_strain", name="stress–strain loop (8.1)", visual_bounds=bounds),
             ),
             rrb.Horizontal(
                 *fields,
@@ -231,6 +489,7 @@ def blueprint(content: RunContent) -> rrb.Blueprint:
             ),
             row_shares=[3, 3, 2],
         ),
-        rrb.TimePanel(state="collapsed", timeline="time", play_state="paused"),
+        # opens on the judged part (timeline "cycle"), where the comparison is made
+        rrb.TimePanel(state="collapsed", timeline="cycle", play_state="paused"),
         collapse_panels=True,
     )
