@@ -1,8 +1,8 @@
 """The command line contract: files written, runs repeatable, bad input refused cleanly."""
 
 import csv
-import json
 import io
+import json
 import subprocess
 import sys
 from pathlib import Path

@@ -75,10 +75,14 @@ def test_resistance_and_fourier_flow(tmp_path):
         'kind = "table"\nfile = "inflow.csv"\nperiodic = true',
         'kind = "fourier"\nfrequency_hz = 1.0\nmean_m3_s = 5e-6\ncos_m3_s = [1e-6]\nsin_m3_s = [0.0]',
     )
-    text = text.replace(
-        text[text.index('condition = "windkessel"') : text.index("[model]")],
-        'condition = "resistance"\nresistance_pa_s_m3 = 2.1e9\n\n',
-    ).replace("duration_s = 1.1", "duration_s = 1.0").replace("time_step_s = 1.1e-3", "time_step_s = 1e-3")
+    text = (
+        text.replace(
+            text[text.index('condition = "windkessel"') : text.index("[model]")],
+            'condition = "resistance"\nresistance_pa_s_m3 = 2.1e9\n\n',
+        )
+        .replace("duration_s = 1.1", "duration_s = 1.0")
+        .replace("time_step_s = 1.1e-3", "time_step_s = 1e-3")
+    )
     text = text.replace("output_interval_s = 1.1e-2", "output_interval_s = 1e-2")
     cfg = _write(tmp_path, text)
     assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 0
@@ -92,7 +96,7 @@ BAD = [
     ('condition = "windkessel"', 'condition = "windkesel"', "[outlet] condition = 'windkesel'"),
     ('condition = "flow"', 'condition = "windkessel"', "[inlet] condition = 'windkessel'"),
     ("initial_pressure_pa = 0.0", "initial_pressure_pa = 0.0\nresistance_pa_s_m3 = 1.0", "resistance_pa_s_m3"),
-    ("start = \"periodic\"", 'start = "steady"', "[numerics] start = 'steady'"),
+    ('start = "periodic"', 'start = "steady"', "[numerics] start = 'steady'"),
     ("prestress_term = false", "prestress_term = 0", "[model] prestress_term = 0"),
     (
         'condition = "windkessel"\nproximal_resistance_pa_s_m3 = 2.4875e8\ncompliance_m3_pa = 1.7529e-10\n'
