@@ -265,7 +265,7 @@ def _profiles(content: RunContent, rec: rr.RecordingStream) -> None:
                     f"/profiles/{name}/{label}",
                     indexes=idx,
                     columns=rr.LineStrips2D.columns(
-                        strips=strips[rows],  # type: ignore[arg-type]  # an (n, n_r, 2) array is n strips
+                        strips=strips[rows],
                         colors=np.tile(color, (len(rows), 1)),
                     ).partition(np.ones(len(rows), dtype=int)),
                 )
