@@ -94,13 +94,19 @@ def cmd_run(args: argparse.Namespace) -> int:
             for res in run.results.values():
                 for w in res.warnings:
                     print(f"pipeline run: warning: {exp.name}: {w}", file=sys.stderr)
-        verification = None
-        if not args.names:  # the report's on-the-spot verification, beside the worker's figures
-            from .report.verification import verification_status
+        # the report's on-the-spot verification, beside the worker's figures
+        from .report.verification import verification_status
 
-            verification = verification_status()
+        verification = verification_status()
         done = recorder.finish()
-        out = _report(Path(args.runs), [e.name for e in exps], verification) if not args.names else None
+        # the report covers every finished run in the folder (a named run refreshes its part)
+        ran = {e.name for e in exps}
+        finished = [
+            f.stem
+            for f in sorted((Path(args.root) / "experiments").glob("*.toml"))
+            if f.stem in ran or (Path(args.runs) / f.stem / "metrics.json").exists()
+        ]
+        out = _report(Path(args.runs), finished, verification)
         for folder, timing, waited in done:
             parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s", "figure_s")}
             add_timing(folder, {"record_s": sum(parts.values()), "record_wait_s": waited, **parts})
@@ -133,6 +139,17 @@ def cmd_report(args: argparse.Namespace) -> int:
     out = _report(Path(args.runs), [e.name for e in exps])
     if not args.quiet:
         print(f"report -> {out / 'index.html'}")
+    return 0
+
+
+def cmd_screenshot(args: argparse.Namespace) -> int:
+    """Save the viewer's picture of a run's recording (retried until it shows the data)."""
+    from .screenshot import screenshot
+
+    folder = Path(args.run_dir)
+    out = screenshot(folder / "recording.rrd", Path(args.out) if args.out else folder / "screenshot.png", args.size)
+    if not args.quiet:
+        print(f"screenshot -> {out}")
     return 0
 
 
@@ -335,6 +352,19 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("run_dirs", nargs="+", help="run folders (runs/<experiment>)")
     rec.add_argument("--quiet", action="store_true", help=quiet)
     rec.set_defaults(func=cmd_record)
+    shot = sub.add_parser(
+        "screenshot",
+        help="save what the Rerun viewer shows of a run's recording",
+        description=(
+            "Run the headless Rerun viewer on RUN_DIR/recording.rrd and save its picture to RUN_DIR/screenshot.png, "
+            "trying again while the picture shows no data (needs a Vulkan driver, e.g. Debian's mesa-vulkan-drivers)."
+        ),
+    )
+    shot.add_argument("run_dir", help="a run folder (runs/<experiment>) with its recording.rrd")
+    shot.add_argument("--out", default=None, help="the PNG to write (default RUN_DIR/screenshot.png)")
+    shot.add_argument("--size", default="1600x1000", help="window size WxH in pixels (default 1600x1000)")
+    shot.add_argument("--quiet", action="store_true", help=quiet)
+    shot.set_defaults(func=cmd_screenshot)
     sw = sub.add_parser(
         "sweep",
         help="a parameter sweep on a local process pool or on Dask",

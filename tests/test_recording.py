@@ -217,3 +217,29 @@ def test_every_judged_reference_is_drawn_in_both_recordings(main_job):
         layout = json.loads((folder / "foxglove-layout.json").read_text())
         plotted = {p["value"].rsplit(".", 1)[0] for c in layout["configById"].values() for p in c["paths"]}
         assert plotted <= topics and any(t.startswith("/simulated/") for t in plotted)
+
+
+def _viewer_runs() -> str | None:
+    """Why the headless viewer cannot run here (None when it can)."""
+    from pipeline.screenshot import viewer
+
+    exe = viewer()
+    if exe is None:
+        return "the rerun viewer is not installed"
+    import glob
+
+    if not glob.glob("/usr/share/vulkan/icd.d/*.json"):
+        return "no Vulkan driver (Debian: mesa-vulkan-drivers) for the headless viewer"
+    return None
+
+
+@pytest.mark.skipif(_viewer_runs() is not None, reason=str(_viewer_runs()))
+def test_screenshot_shows_the_data(main_job, tmp_path, capsys):
+    from pipeline.screenshot import MIN_COLOURED, coloured_fraction
+
+    out = tmp_path / "shot.png"
+    assert cli.main(["screenshot", str(main_job / "texas-heart-latex-tube"), "--out", str(out), "--quiet"]) == 0
+    assert out.exists() and coloured_fraction(out) > MIN_COLOURED
+    assert not list(tmp_path.glob(".shot.png.tmp-*"))
+    assert cli.main(["screenshot", str(tmp_path), "--quiet"]) == 2  # no recording there: one line, exit 2
+    assert "no recording" in capsys.readouterr().err

@@ -162,11 +162,11 @@ def _loops(content: RunContent, rec: rr.RecordingStream) -> None:
         tau, strain = stress_strain_8_1(p, sim.probes["eta_mid_m"], sim.radius_m, sim.thickness_m)
         data[label] = {
             "pressure_diameter": (1e3 * d[sel], 1e-3 * p[sel]),
-            "stress_strain": (1e2 * strain[sel], 1e-3 * tau[sel]),
+            "stress_strain": (strain[sel], 1e-3 * tau[sel]),
         }
     titles = {
         "pressure_diameter": ("diameter [mm]", "pressure − p_ref [kPa]"),
-        "stress_strain": ("strain e (8.1) [%]", "stress τ (8.1) [kPa]"),
+        "stress_strain": ("strain e = (R + η)/R (8.1) [-]", "stress τ (8.1) [kPa]"),
     }
     for view, (xt, yt) in titles.items():
         xs = np.concatenate([data[k][view][0] for k in data])

@@ -27,7 +27,6 @@ __all__ = ["write_report", "render_markdown", "render_html", "TIMESTAMP_MARK"]
 TIMESTAMP_MARK = "<!-- varies: generation time -->"
 #: the summary lists the roles in this order: what proves most first
 ROLE_ORDER = ("validation", "consistency", "verification")
-REPRODUCE = "make run   # = .venv/bin/pipeline run (all experiments, recordings, this report)"
 
 
 def _data_kind(m: dict) -> str:
@@ -37,12 +36,45 @@ def _data_kind(m: dict) -> str:
     return kind
 
 
+#: how each comparison reads in a table
+COMPARE_WORDS = {
+    "relative_error": "relative error",
+    "absolute_error": "absolute error",
+    "within": "inside the interval",
+    "less_than": "at most",
+    "greater_than": "at least",
+    "ratio_within": "ratio inside",
+    "none": "shown",
+}
+
+
 def _thr(m: dict) -> str:
-    return f"{fmt(m['threshold'])} {m['threshold_unit'] or ''}".strip() if m["compare"] != "none" else "–"
+    """The threshold as a reader says it: a relative error in per cent, an interval, a unit."""
+    if m["compare"] == "none":
+        return "–"
+    thr, unit = m["threshold"], (m["threshold_unit"] or "").strip()
+    if m["compare"] == "relative_error" and unit in ("-", "") and isinstance(thr, (int, float)):
+        return f"≤ {100 * thr:g} %"
+    if m["compare"] in ("within", "ratio_within") and isinstance(thr, list):
+        return f"[{fmt(thr[0])}, {fmt(thr[1])}]" + ("" if unit in ("-", "") else f" {unit}")
+    sign = {"less_than": "≤ ", "greater_than": "≥ ", "absolute_error": "≤ "}.get(m["compare"], "")
+    return f"{sign}{fmt(thr)}" + ("" if unit in ("-", "") else f" {unit}")
 
 
-def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict, timestamp: str) -> list[tuple]:
+def _reproduce(names: list[str], shipped: list[str]) -> str:
+    """The exact command that rebuilds this page."""
+    if sorted(names) == sorted(shipped):
+        return "make run   # = .venv/bin/pipeline run (all experiments, recordings, this report)"
+    return f".venv/bin/pipeline run {' '.join(names)}   # these experiments, their recordings and this report"
+
+
+def _blocks(
+    runs_dir: Path, names: list[str], img_dir: Path, verification: dict, timestamp: str, shipped: list[str]
+) -> list[tuple]:
     docs = {n: read_metrics(runs_dir / n) for n in names}
+    reproduce = _reproduce(names, shipped)
+    figure_no = 0
+    citations: dict[str, str] = {}
     first = docs[names[0]]
     prov = first["provenance"]
     b: list[tuple] = [
@@ -58,7 +90,7 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
         ),
         ("raw", f"{TIMESTAMP_MARK} Generated {timestamp}"),
         ("p", f"Commit `{prov['git_commit']}`, tree clean: {prov['git_clean']}. Reproduce with:"),
-        ("code", REPRODUCE),
+        ("code", reproduce),
         ("h2", "Summary"),
     ]
     by_role: dict[str, list] = {r: [] for r in ROLE_ORDER}
@@ -72,7 +104,7 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                     fmt(m["value"]),
                     m["unit"],
                     f"{fmt(ref['value'])} {ref['unit']}" if ref else "–",
-                    m["compare"],
+                    COMPARE_WORDS.get(m["compare"], m["compare"]),
                     fmt(m["score"]),
                     _thr(m),
                     verdict(m).replace("**", ""),
@@ -162,8 +194,12 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
             (
                 "p",
                 "**Datasets.** "
-                + "; ".join(
-                    f"{k}: {v['citation']} (kinds: {', '.join(v['kinds'])})" for k, v in doc["datasets"].items()
+                + (
+                    "; ".join(
+                        f"`{k}` [{_cite(citations, k, v['citation'])}] (kinds: {', '.join(v['kinds'])})"
+                        for k, v in doc["datasets"].items()
+                    )
+                    or "none (a synthetic problem)"
                 ),
             )
         )
@@ -268,6 +304,7 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                 continue
             diff = m["value"] - ref["value"]
             rel = f" ({100 * diff / ref['value']:+.1f} %)" if ref["value"] else ""
+            rel = ("" if m["unit"] in ("-", "") else f" {m['unit']}") + rel
             crow.append(
                 [
                     m["id"],
@@ -288,19 +325,24 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
         if not (drawn.exists() and drawn.stat().st_mtime >= (runs_dir / n / "metrics.json").stat().st_mtime):
             figure_for_run(runs_dir / n, content)
         shutil.copyfile(drawn, png)
+        figure_no += 1
         if doc.get("figure") == "amplitude-sweep":
-            b.append(
-                (
-                    "img",
-                    f"img/{n}.png",
-                    f"{doc['title']}: error of each expansion family against the free-boundary solution over the "
-                    "amplitude δ (dashed: zeroth order; solid: with the δ-correction; dotted: slopes δ and δ²)",
-                )
+            caption = (
+                "error of each expansion family against the free-boundary solution over the amplitude δ "
+                "(dashed: zeroth order; solid: with the δ-correction; dotted: slopes δ and δ²)"
             )
         elif has_references(content):
-            b.append(("img", f"img/{n}.png", f"{doc['title']}: each simulation beside the references it was judged on"))
+            caption = "each simulation (coloured) beside the results of other models it was judged on (black, grey)"
         else:
-            b.append(("img", f"img/{n}.png", f"{doc['title']}: time series, loops, profiles and η(z,t)"))
+            caption = (
+                "pressures and diameter over the judged cycle, the pressure–diameter and stress–strain loops, the "
+                "mid-tube profiles and η(z, t); red: the reported values the experiment is judged against"
+            )
+        b.append(("img", f"img/{n}.png", f"Figure {figure_no}. {doc['title']}: {caption}."))
+        b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
+    if citations:
+        b.append(("h2", "References"))
+        b.append(("table", ["", "dataset", "citation"], [[f"[{i}]", k, c] for k, (i, c) in _numbered(citations)]))
     # provenance
     b.append(("h2", "Provenance"))
     keys = ("package", "version", "git_commit", "git_clean", "python", "numpy", "scipy", "pandas", "rerun_sdk", "mcap")
@@ -315,8 +357,18 @@ def _blocks(runs_dir: Path, names: list[str], img_dir: Path, verification: dict,
                 crow.append([n, f"dataset {ds}/{f_}", sha])
     b.append(("table", ["experiment", "input", "SHA-256"], crow))
     b.append(("p", "The exact command that reproduces this page:"))
-    b.append(("code", REPRODUCE))
+    b.append(("code", reproduce))
     return b
+
+
+def _cite(citations: dict[str, str], name: str, citation: str) -> str:
+    """The reference number of a dataset's citation (each citation listed once, at the end)."""
+    citations.setdefault(name, citation)
+    return str(list(citations).index(name) + 1)
+
+
+def _numbered(citations: dict[str, str]) -> list[tuple[str, tuple[int, str]]]:
+    return [(k, (i + 1, c)) for i, (k, c) in enumerate(citations.items())]
 
 
 def _families(labels: list[str]) -> dict[str, str]:
@@ -437,7 +489,10 @@ def write_report(
     verification = verification if verification is not None else verification_status()
     with atomic_directory(out) as tmp:
         (tmp / "img").mkdir()
-        blocks = _blocks(runs_dir, names, tmp / "img", verification, stamp)
+        from ..experiments import EXPERIMENTS_DIR
+
+        shipped = sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
+        blocks = _blocks(runs_dir, names, tmp / "img", verification, stamp, shipped)
         (tmp / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
         (tmp / "index.html").write_text(render_html(blocks, tmp), encoding="utf-8")
         (tmp / "verification.json").write_text(json.dumps(verification, indent=2, sort_keys=True) + "\n")

@@ -61,6 +61,43 @@ def experiment_figure(content: RunContent, path: Path) -> None:
                 marker="x",
                 label=f"{ref.name}: 2(R + {ref.value:g} m) ({ref.kind})",
             )
+    # reported maxima of the velocity field, where the profiles are drawn
+    for m in content.metrics["metrics"]:
+        ref = m.get("reference")
+        if m.get("extract") != "field_max" or not ref:
+            continue
+        axis, scale, unit = (a_vz, 1.0, "m/s") if m["args"].get("quantity") == "vz" else (a_vr, 1e3, "mm/s")
+        for sign in (1.0, -1.0) if axis is a_vr else (1.0,):
+            axis.axvline(
+                sign * ref["value"] * scale,
+                color=MEASURED,
+                ls=":",
+                lw=1.5,
+                label=f"{ref['kind']} max |v| = {ref['value'] * scale:g} {unit}" if sign > 0 else None,
+            )
+    # the other judged numbers with a reference, written where the loops are
+    from ..recording.rerun_writer import judged_rows
+
+    rows = [
+        r
+        for r in judged_rows(content)
+        if r["id"] not in {m["id"] for m in content.metrics["metrics"] if m.get("extract") == "field_max"}
+    ]
+    if rows:
+        text = "\n".join(
+            f"{r['id']}: {r['value']:.4g} {r['unit']} (this model); {r['reference']:.4g} ({r['kind']})"
+            for r in rows[:6]
+        )
+        a_loop.text(
+            0.02,
+            0.98,
+            text,
+            transform=a_loop.transAxes,
+            fontsize=8,
+            va="top",
+            color=MEASURED,
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none"},
+        )
     for ms in content.measured:
         s = next(iter(content.simulations.values()))
         t = np.mod(ms.time_s, s.period_s)
@@ -78,13 +115,15 @@ def experiment_figure(content: RunContent, path: Path) -> None:
     a_d.set_ylabel("diameter at mid-tube [mm]")
     h1, l1 = a_p.get_legend_handles_labels()
     h2, l2 = a_d.get_legend_handles_labels()
-    a_p.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left")
+    a_p.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower center", framealpha=0.85)
     a_loop.set(xlabel="diameter [mm]", ylabel="pressure p − p_ref [mmHg]", title="pressure–diameter loop (last cycle)")
-    a_loop.legend(fontsize=8)
+    a_loop.legend(fontsize=9, loc="lower right")
     a_ss.set(xlabel="strain e = (R + η)/R [-]", ylabel="stress τ of (8.1) [kPa]", title="stress–strain loop (8.1)")
-    a_ss.legend(fontsize=8)
+    a_ss.legend(fontsize=9, loc="lower right")
     a_vz.set(xlabel="v_z [m/s]", ylabel="r [mm]", title="axial velocity at mid-tube")
-    a_vz.legend(fontsize=6)
+    a_vz.legend(fontsize=8, loc="best", framealpha=0.85)
+    if a_vr.get_legend_handles_labels()[0]:
+        a_vr.legend(fontsize=8, loc="best", framealpha=0.85)
     a_vr.set(xlabel="v_r [mm/s]", ylabel="r [mm]", title="radial velocity at mid-tube")
     label, s = sims[-1]
     # an image (one pixel per output time and node): much cheaper to draw than a mesh
@@ -164,7 +203,7 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
     for a, (_, title, _, _) in zip(ax, panels, strict=True):
         a.set(xlabel="time in the judged cycle [s]", ylabel=title)
         a.grid(alpha=0.3)
-    ax[1].legend(fontsize=8, loc="upper right")  # the flow's diastole leaves the upper right free
+    ax[1].legend(fontsize=9, loc="upper right")  # the flow's diastole leaves the upper right free
     fig.subplots_adjust(left=0.04, right=0.99, bottom=0.13, top=0.95, wspace=0.28)
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
@@ -243,7 +282,7 @@ def sweep_figure(content: RunContent, path: Path) -> None:
         a.set_ylim(yl)
         a.set(xlabel="δ = max|η|/R (free-boundary run) [-]", ylabel="relative error [-]", title=titles.get(q, q))
         a.grid(alpha=0.3, which="both")
-    ax[0, 0].legend(fontsize=7, loc="lower right")
+    ax[0, 0].legend(fontsize=9, loc="lower right")
     fig.subplots_adjust(left=0.05, right=0.98, bottom=0.13, top=0.91, wspace=0.3)
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
