@@ -93,3 +93,35 @@ def test_headless_chromium_renders_the_page(main_job, tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert shot.exists() and _png_ok(shot.read_bytes())
+
+
+def test_report_reads_as_prose(main_job):
+    """Thresholds as a reader says them, comparisons in words, numbered captions, each
+    citation once, differences with their units."""
+    md = (main_job / "report" / "report.md").read_text()
+    row = next(line for line in md.splitlines() if line.startswith("| texas-heart-latex-tube | max_displacement_mid |"))
+    assert "≤ 10 %" in row and "relative error" in row and "relative_error" not in row
+    assert "ratio_within" not in md and "less_than" not in md
+    assert md.count("Figure 1.") >= 1 and f"*Figure {len(SHIPPED)}.*" in md
+    assert "## References" in md
+    citation = json.loads((main_job / "texas-heart-latex-tube" / "metrics.json").read_text())["datasets"]
+    cite = citation["texas-heart-mock-loop"]["citation"]
+    assert md.count(f"| {cite} |") == 1  # listed once, referred to by number
+    diff = next(line for line in md.splitlines() if line.startswith("| max_displacement_mid | 0.0008 m |"))
+    assert " m (" in diff.split("|")[5]  # the difference carries its unit
+
+
+def test_named_run_rebuilds_the_report_from_every_finished_run(main_job, tmp_path):
+    from pipeline import cli
+
+    runs = tmp_path / "runs"
+    shutil.copytree(main_job, runs, ignore=shutil.ignore_patterns("*.rrd", "*.mcap"))
+    assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs), "--quiet"]) == 0
+    md = (runs / "report" / "report.md").read_text()
+    for name in SHIPPED:  # every finished run, not only the one just made
+        assert f"img/{name}.png" in md
+    assert "make run" in md
+    sub = tmp_path / "sub"
+    assert cli.main(["run", "armentano-human-femoral", "--runs", str(sub), "--quiet"]) == 0
+    md = (sub / "report" / "report.md").read_text()
+    assert "pipeline run armentano-human-femoral" in md and "make run" not in md
