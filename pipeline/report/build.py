@@ -61,6 +61,11 @@ def _thr(m: dict) -> str:
     return f"{sign}{fmt(thr)}" + ("" if unit in ("-", "") else f" {unit}")
 
 
+def _with_unit(value, unit: str) -> str:
+    """A number with its unit; a dimensionless one alone."""
+    return fmt(value) if unit in ("-", "", None) else f"{fmt(value)} {unit}"
+
+
 def _reproduce(names: list[str], shipped: list[str]) -> str:
     """The exact command that rebuilds this page."""
     if sorted(names) == sorted(shipped):
@@ -103,7 +108,7 @@ def _blocks(
                     m["id"],
                     fmt(m["value"]),
                     m["unit"],
-                    f"{fmt(ref['value'])} {ref['unit']}" if ref else "–",
+                    _with_unit(ref["value"], ref["unit"]) if ref else "–",
                     COMPARE_WORDS.get(m["compare"], m["compare"]),
                     fmt(m["score"]),
                     _thr(m),
@@ -308,9 +313,9 @@ def _blocks(
             crow.append(
                 [
                     m["id"],
-                    f"{fmt(ref['value'])} {ref['unit']}",
+                    _with_unit(ref["value"], ref["unit"]),
                     ref["kind"],
-                    f"{fmt(m['value'])} {m['unit']}",
+                    _with_unit(m["value"], m["unit"]),
                     f"{fmt(diff)}{rel}",
                     verdict(m).replace("**", ""),
                 ]
