@@ -147,7 +147,7 @@ def cmd_screenshot(args: argparse.Namespace) -> int:
     from .screenshot import screenshot
 
     folder = Path(args.run_dir)
-    out = screenshot(folder / "recording.rrd", Path(args.out) if args.out else folder / "screenshot.png", args.size)
+    out = screenshot(folder / "recording.rrd", Path(args.out) if args.out else folder / "screenshot.png")
     if not args.quiet:
         print(f"screenshot -> {out}")
     return 0
@@ -356,13 +356,12 @@ def build_parser() -> argparse.ArgumentParser:
         "screenshot",
         help="save what the Rerun viewer shows of a run's recording",
         description=(
-            "Run the headless Rerun viewer on RUN_DIR/recording.rrd and save its picture to RUN_DIR/screenshot.png, "
-            "trying again while the picture shows no data (needs a Vulkan driver, e.g. Debian's mesa-vulkan-drivers)."
+            "Open RUN_DIR/recording.rrd in a headless Rerun viewer and save its picture (1920 x 1080) to "
+            "RUN_DIR/screenshot.png once it shows the data (needs a Vulkan driver, e.g. Debian's mesa-vulkan-drivers)."
         ),
     )
     shot.add_argument("run_dir", help="a run folder (runs/<experiment>) with its recording.rrd")
     shot.add_argument("--out", default=None, help="the PNG to write (default RUN_DIR/screenshot.png)")
-    shot.add_argument("--size", default="1600x1000", help="window size WxH in pixels (default 1600x1000)")
     shot.add_argument("--quiet", action="store_true", help=quiet)
     shot.set_defaults(func=cmd_screenshot)
     sw = sub.add_parser(

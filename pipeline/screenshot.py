@@ -1,18 +1,18 @@
 """A screenshot of a recording as a reviewer sees it, from the headless Rerun viewer.
 
-The headless viewer sometimes saves its picture before the recording is loaded (empty panels)
-or fails to start on a first try. :func:`screenshot` runs it, checks the picture — the
-simulations are drawn in colour, the viewer's own chrome in greys, so a picture without
-enough coloured pixels shows no data — and tries again, up to ``attempts`` times. The PNG is
-written to a temporary name and renamed, so a failed attempt never leaves a picture that looks
-complete.
+``rerun --headless --screenshot-to`` saves its picture after a fixed number of frames, before
+a larger recording has loaded (empty panels). :func:`screenshot` drives a headless viewer
+through Rerun's viewer client instead and takes pictures until one shows the data — the
+simulations are drawn in colour, the viewer's own chrome in greys, so a picture without enough
+coloured pixels shows none. The PNG is written to a temporary name and renamed, so a failed
+attempt never leaves a picture that looks complete.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -44,43 +44,68 @@ def coloured_fraction(png: Path) -> float:
     return float(np.mean((sat > 0.35) & (hi > 0.25)))
 
 
-def screenshot(
-    recording: Path, out: Path, size: str = "1600x1000", attempts: int = 3, timeout_s: float = 120.0
-) -> Path:
-    """Save what the viewer shows of ``recording`` to ``out`` (PNG); raise
-    :class:`PipelineError` when no attempt shows the data."""
+@contextlib.contextmanager
+def _quiet_fds():
+    """stdout and stderr of this process (and of what it spawns meanwhile) on /dev/null."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+def screenshot(recording: Path, out: Path, timeout_s: float = 90.0) -> Path:
+    """Save what the viewer shows of ``recording`` to ``out`` (PNG, 1920 × 1080); raise
+    :class:`PipelineError` when no picture shows the data within ``timeout_s``.
+
+    A headless viewer is spawned and driven through Rerun's viewer client: it opens the file,
+    and pictures are taken until one shows the data (the viewer paints while it loads)."""
+    import socket
+    import time
+
     exe = viewer()
     if exe is None:
         raise PipelineError("the Rerun viewer (rerun) is not installed; install the project (`make install`)")
     recording, out = Path(recording), Path(out)
     if not recording.exists():
         raise PipelineError(f"{recording}: no recording (run `pipeline record` on its run folder first)")
+    from rerun.experimental import ViewerClient
+
+    with socket.socket() as sock:  # a free port for the viewer's gRPC server
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}.png")
-    env = {**os.environ, "XDG_RUNTIME_DIR": os.environ.get("XDG_RUNTIME_DIR", "/tmp")}
-    last = "no attempt"
+    client = None
+    last = "the viewer did not start"
     try:
-        for _ in range(attempts):
-            tmp.unlink(missing_ok=True)
-            try:
-                proc = subprocess.run(
-                    [exe, "--headless", "--window-size", size, "--screenshot-to", str(tmp), str(recording)],
-                    capture_output=True,
-                    text=True,
-                    timeout=timeout_s,
-                    env=env,
-                )
-            except subprocess.TimeoutExpired:
-                last = f"the viewer did not finish in {timeout_s:g} s"
-                continue
-            if proc.returncode != 0 or not tmp.exists():
-                last = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1][:200]
-                continue
+        with _quiet_fds():  # the viewer inherits them: its log lines would bury the result
+            client = ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True, executable_path=exe)
+        client.open(str(recording.resolve()))
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            tmp.write_bytes(client.take_screenshot())
             frac = coloured_fraction(tmp)
-            if frac < MIN_COLOURED:
-                last = f"the picture shows no data yet ({100 * frac:.2f} % coloured pixels)"
-                continue
-            os.replace(tmp, out)
-            return out
-        raise PipelineError(f"{recording}: no screenshot after {attempts} attempts: {last}")
+            if frac >= MIN_COLOURED:
+                os.replace(tmp, out)
+                return out
+            last = f"the picture shows no data yet ({100 * frac:.2f} % coloured pixels)"
+            time.sleep(1.0)
+        raise PipelineError(f"{recording}: no screenshot showing the data within {timeout_s:g} s: {last}")
+    except PipelineError:
+        raise
+    except Exception as exc:  # the viewer could not start or answer (no graphics adapter, …)
+        raise PipelineError(f"{recording}: the headless viewer failed: {str(exc).splitlines()[0][:200]}") from None
     finally:
         tmp.unlink(missing_ok=True)
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.quit()

@@ -42,8 +42,9 @@ __all__ = ["write_rrd", "blueprint", "PALETTE", "judged_rows"]
 #: colours of the simulations in their order; measured data is always red
 PALETTE = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14))
 MEASURED = (214, 39, 40)
-#: colours of the results of other models (a benchmark's references): black, then greys
-REFERENCE = ((0, 0, 0), (127, 127, 127), (90, 60, 40))
+#: colours of the results of other models (a benchmark's references) on the viewer's dark
+#: background: white, then greys
+REFERENCE = ((240, 240, 240), (150, 150, 150), (200, 170, 120))
 QUANTITIES = ("pressure", "pressure_drop", "diameter", "displacement", "flow", "axial_velocity")
 UNITS = {q: unit_of_column(next(c for c, g in PROBES_RECORDED if g == q)) for q in QUANTITIES}
 #: how a probe is named in a legend, and its shade of the simulation's colour (0 dark .. 1 light)
@@ -154,7 +155,7 @@ def _series(rec: rr.RecordingStream, content: RunContent, sim: SimulatedRun, ent
 
 def _loops(content: RunContent, rec: rr.RecordingStream) -> None:
     """The pressure–diameter and stress–strain loops of the judged part on shared axes."""
-    sims = sorted(content.simulations.items())
+    sims = [(k, content.simulations[k]) for k in _in_full(content)]
     data = {}
     for label, sim in sims:
         sel = _judged_mask(content, sim)
@@ -195,7 +196,7 @@ def _loops(content: RunContent, rec: rr.RecordingStream) -> None:
 
 def _profiles(content: RunContent, rec: rr.RecordingStream) -> None:
     """v_z(r) and v_r(r) at mid-tube over time on labelled axes, with reported maxima."""
-    sims = sorted(content.simulations.items())
+    sims = [(k, content.simulations[k]) for k in _in_full(content)]
     reported = {
         "vz": [
             m
@@ -269,6 +270,21 @@ def _profiles(content: RunContent, rec: rr.RecordingStream) -> None:
                         colors=np.tile(color, (len(rows), 1)),
                     ).partition(np.ones(len(rows), dtype=int)),
                 )
+
+
+def _in_full(content: RunContent) -> list[str]:
+    """The simulations drawn with profiles, loops and fields: all, but of a swept family
+    (``name-0``, ``name-1``, … of three or more) only its first — a sweep's comparison is in its
+    series and the report's figure, and forty profile strips would bury the view."""
+    import re
+
+    out = []
+    for label in sorted(content.simulations):
+        m = re.fullmatch(r"(.+)-(\d+)", label)
+        family = m is not None and sum(k.startswith(m.group(1) + "-") for k in content.simulations) >= 3
+        if not family or m.group(2) == "0":  # type: ignore[union-attr]
+            out.append(label)
+    return out
 
 
 def judged_rows(content: RunContent) -> list[dict]:
@@ -351,6 +367,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         send_properties=False,  # a start time would make two recordings of one run differ
     )
     rec.save(str(path), default_blueprint=blueprint(content))
+    full = set(_in_full(content))
     for i, (label, sim) in enumerate(sorted(content.simulations.items())):
         color = PALETTE[i % len(PALETTE)]
         for col, qty in PROBES_RECORDED:
@@ -362,6 +379,8 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
                 static=True,
             )
             _series(rec, content, sim, ent, sim.time_s, sim.probes[col])
+        if label not in full:
+            continue
         for ent, arr, dims in (
             ("eta_zt", sim.eta_zt_m, ["time", "z"]),
             ("vz_rt", sim.vz_mid_m_s, ["time", "r"]),
@@ -448,13 +467,15 @@ def blueprint(content: RunContent) -> rrb.Blueprint:
             origin=f"/{q}",
             name=f"{q.replace('_', ' ')} [{UNITS[q]}]",
             axis_y=rrb.ScalarAxis(range=_range(content, q)),
+            # a legend for a few series; a sweep's dozens would cover the plot
+            plot_legend=rrb.PlotLegend(corner="RightBottom", visible=len(content.simulations) <= 4),
         )
         for q in QUANTITIES
         if q in present
     ]
     if judged_rows(content):
         series.append(rrb.TimeSeriesView(origin="/judged", name="judged numbers over their references [-]"))
-    labels = sorted(content.simulations)
+    labels = _in_full(content)
     fields = []
     for label in labels[:2]:  # the first two simulations' fields (the views are large)
         for ent, name in (
