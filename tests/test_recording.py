@@ -243,3 +243,32 @@ def test_screenshot_shows_the_data(main_job, tmp_path, capsys):
     assert not list(tmp_path.glob(".shot.png.tmp-*"))
     assert cli.main(["screenshot", str(tmp_path), "--quiet"]) == 2  # no recording there: one line, exit 2
     assert "no recording" in capsys.readouterr().err
+
+
+def test_units_are_right_in_both_recordings(main_job):
+    """The unit of every probe channel's schema and of every time-series view is the column's
+    own (one unit table, pipeline.units): m^3/s for a flow, m/s for a velocity, Pa for a pressure."""
+    from pipeline.units import unit_of_column
+
+    folder = main_job / "texas-heart-latex-tube"
+    with open(folder / "recording.mcap", "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    schemas = {s.id: json.loads(s.data) for s in summary.schemas.values()}
+    seen = {}
+    for ch in summary.channels.values():
+        col = ch.topic.rsplit("/", 1)[-1]
+        props = schemas[ch.schema_id]["properties"]
+        if ch.topic.startswith("/simulated/latex/") and "value" in props:
+            seen[col] = props["value"]["description"]
+            assert props["value"]["description"] == f"[{unit_of_column(col)}]", ch.topic
+    assert seen["flow_mid_m3_s"] == "[m^3/s]" and seen["vz_axis_mid_m_s"] == "[m/s]"
+    assert seen["pressure_mid_pa"] == "[Pa]" and seen["diameter_mid_m"] == "[m]"
+    reader = RrdReader(folder / "recording.rrd")
+    names = set()
+    for ch in reader.store(store=reader.blueprints()[0]).stream():
+        rb = ch.to_record_batch()
+        for n in rb.schema.names:
+            if "name" in n.lower():
+                names.update(v[0] if isinstance(v, list) else str(v) for v in rb.column(n).to_pylist() if v)
+    for title in ("pressure [Pa]", "flow [m^3/s]", "axial velocity [m/s]", "diameter [m]", "displacement [m]"):
+        assert title in names, (title, sorted(names))
