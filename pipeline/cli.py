@@ -260,7 +260,9 @@ def cmd_dataset_checksums(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run a parameter sweep (resumable) on a local pool or on Dask."""
     from .sweep import load_sweep, run_sweep
+    from .sweep.executors import check_options
 
+    check_options(args.scheduler, args.workers)  # before the sweep is loaded or a folder made
     run_sweep(load_sweep(args.sweep), Path(args.out), args.scheduler, args.workers, args.quiet)
     return 0
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import MISSING, ConfigError, read_toml
+from .errors import MISSING, ConfigError, read_toml, read_user_text
 from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterError, Problem, TablePressure, Vessel
 from .model.boundary import DelayedWaveform, Waveform
 from .model.ends import END_CONDITIONS, EndCondition
@@ -118,10 +118,7 @@ def _check_keys(file, section: str, table: dict, allowed: set[str]) -> None:
 def read_table(path: Path, label: str, column: str = "pressure_pa") -> tuple[np.ndarray, np.ndarray]:
     """Read a CSV of ``time_s`` and one value column [s, unit of the column]; raise
     :class:`ConfigError` on bad rows."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(label, "file", str(path), f"a readable CSV file ({exc.strerror})") from None
+    text = read_user_text(path, "a CSV file", label)
     numbered = [
         (i, ln) for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() and not ln.lstrip().startswith("#")
     ]

@@ -30,13 +30,13 @@ from __future__ import annotations
 
 import hashlib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-from .errors import MISSING, ConfigError, read_toml
+from .errors import MISSING, ConfigError, read_toml, read_user_text
 from .units import UNITS, to_si
 
 __all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS"]
@@ -106,7 +106,7 @@ def _kind(file, fld, kind) -> None:
 
 
 def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
-    out = []
+    out: list[dict] = []
     for i, row in frame.iterrows():
         line = int(i) + 2  # header is line 1
         unit = str(row["unit"]).strip()
@@ -122,7 +122,17 @@ def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
         if not math.isfinite(value):
             raise ConfigError(csv_path, f"value (line {line})", row["value"], "a finite number")
         unc = row["uncertainty"]
-        unc_v = float(unc) if pd.notna(unc) and str(unc).strip() != "" else math.nan
+        try:
+            unc_v = float(unc) if pd.notna(unc) and str(unc).strip() != "" else math.nan
+        except (TypeError, ValueError):
+            raise ConfigError(
+                csv_path, f"uncertainty (line {line})", unc, "a number, or blank (none reported)"
+            ) from None
+        if not (math.isnan(unc_v) or (math.isfinite(unc_v) and unc_v >= 0)):
+            raise ConfigError(csv_path, f"uncertainty (line {line})", unc, "a finite uncertainty >= 0, or blank")
+        quantity = str(row["quantity"]).strip()
+        if any(o["quantity"] == quantity for o in out):
+            raise ConfigError(csv_path, f"quantity (line {line})", quantity, "a quantity named once in the file")
         if not str(row["source"]).strip() or pd.isna(row["source"]):
             raise ConfigError(csv_path, f"source (line {line})", row["source"], "the table/figure/page it comes from")
         v_si, u_si = to_si(value, unit)
@@ -141,18 +151,59 @@ def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+_DATASET_KEYS = {"name", "title", "citation", "doi", "description", "licence", "license", "source", "url", "notes"}
+_FILE_KEYS = {"path", "sha256", "description", "columns", "licence", "source"}
+
+
+def _keys(file, where: str, table, allowed: set[str]) -> None:
+    if not isinstance(table, dict):
+        raise ConfigError(file, where, table, "a table")
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(file, f"{where} {k}", table[k], f"one of the keys {sorted(allowed)}")
+
+
+def _numeric_column(path: Path, frame: pd.DataFrame, col: str) -> pd.Series:
+    """A series column as finite floats, or the row that is not one."""
+    values = pd.to_numeric(frame[col], errors="coerce")
+    bad = ~np.isfinite(values.to_numpy(dtype=float))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ConfigError(path, f"{col} (line {i + 2})", frame[col].iloc[i], "a finite number in every row")
+    return values.astype(float)
+
+
+def _check_series(path: Path, manifest: Path, where: str, columns: dict, cols: dict) -> None:
+    """A series has its time column, strictly increasing, and at least two rows."""
+    if "time_s" not in columns:
+        raise ConfigError(manifest, f"{where} columns", sorted(cols), 'a column whose canonical name is "time_s"')
+    t = columns["time_s"].to_numpy()
+    if t.size < 2:
+        raise ConfigError(path, "rows", int(t.size), "at least two rows of a series")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        i = int(np.argmax(steps <= 0)) + 1
+        raise ConfigError(
+            path, f"time_s (line {i + 2})", float(t[i]), f"a time after {float(t[i - 1])} s (times increase)"
+        )
+
+
 def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
     """Load ``root/name`` (manifest, checksums, units, kinds), or raise :class:`ConfigError`."""
     root = Path(root)
     folder = _inside(root, root / name, root, "dataset")
     manifest = folder / "manifest.toml"
     data = read_toml(manifest, "a dataset folder with a manifest.toml")
+    _keys(manifest, "", data, {"dataset", "files"})
     head = data.get("dataset", {})
+    _keys(manifest, "[dataset]", head, _DATASET_KEYS)
     for key in ("name", "citation", "description"):
         if not isinstance(head.get(key), str) or not head.get(key):
             raise ConfigError(manifest, f"[dataset] {key}", head.get(key, MISSING), "a non-empty string")
     facts, series, sums, kinds, models = [], {}, {}, {}, {}
     files = data.get("files", [])
+    if not isinstance(files, list):
+        raise ConfigError(manifest, "[[files]]", files, "an array of tables [[files]]")
     if not files:
         raise ConfigError(manifest, "[[files]]", MISSING, "at least one file")
     for n, spec in enumerate(files):
@@ -169,8 +220,19 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
                 manifest, f"{where} sha256", spec.get("sha256", MISSING), f"{digest} (the file's checksum)"
             )
         sums[rel] = digest
+        _keys(manifest, where, spec, _FILE_KEYS)
         cols = spec.get("columns", {})
-        frame = pd.read_csv(path, comment="#", skipinitialspace=True)
+        if not isinstance(cols, dict):
+            raise ConfigError(manifest, f"{where} columns", cols, "a table of column descriptions")
+        read_user_text(path, "a CSV file of the dataset")  # a regular UTF-8 text file, or one clear line
+        try:
+            frame = pd.read_csv(path, comment="#", skipinitialspace=True)
+        except pd.errors.EmptyDataError:
+            raise ConfigError(path, "header", MISSING, "a CSV file with a header line and rows") from None
+        except (pd.errors.ParserError, ValueError) as exc:
+            raise ConfigError(
+                path, "rows", str(exc).splitlines()[0][:120], "comma-separated rows of the header's columns"
+            ) from None
         for col in frame.columns:
             if col not in cols:
                 raise ConfigError(
@@ -203,7 +265,8 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
                         manifest, f"{where} columns.{col}.unit", "row", "a unit (series files have no unit column)"
                     )
                 factor, _ = UNITS[meta["unit"]]
-                renamed[meta.get("canonical", col)] = frame[col].astype(float) * factor
+                renamed[meta.get("canonical", col)] = _numeric_column(path, frame, col) * factor
+            _check_series(path, manifest, where, renamed, cols)
             series[rel] = pd.DataFrame(renamed)
             kinds[rel] = {meta.get("canonical", col): meta["kind"] for col, meta in cols.items()}
             models[rel] = {meta.get("canonical", col): meta["model"] for col, meta in cols.items() if "model" in meta}
@@ -224,16 +287,29 @@ def update_checksums(name: str, root: Path | str = DATASETS_DIR) -> dict[str, st
     root = Path(root)
     folder = _inside(root, root / name, root, "dataset")
     manifest = folder / "manifest.toml"
-    text = manifest.read_text(encoding="utf-8")
-    data = tomllib.loads(text)
+    data = read_toml(manifest, "a dataset folder with a manifest.toml")
+    text = read_user_text(manifest, "a dataset manifest")
+    _keys(manifest, "", data, {"dataset", "files"})
+    _keys(manifest, "[dataset]", data.get("dataset", {}), _DATASET_KEYS)
     sums = {}
-    for spec in data.get("files", []):
-        rel = spec["path"]
-        digest = hashlib.sha256(_inside(folder, folder / rel, manifest, "path").read_bytes()).hexdigest()
+    files = data.get("files", [])
+    if not isinstance(files, list) or not files:
+        raise ConfigError(manifest, "[[files]]", MISSING, "at least one [[files]] table")
+    for n, spec in enumerate(files):
+        rel = spec.get("path") if isinstance(spec, dict) else None
+        if not isinstance(rel, str):
+            raise ConfigError(manifest, f"[[files]] #{n + 1} path", MISSING if rel is None else rel, "a file name")
+        path = _inside(folder, folder / rel, manifest, "path")
+        if not path.is_file():
+            raise ConfigError(manifest, f"[[files]] #{n + 1} path", rel, "an existing file in the dataset folder")
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
         pattern = re.compile(r'(path = "' + re.escape(rel) + r'"\s*\nsha256 = ")[0-9a-f]*(")')
         text, n = pattern.subn(r"\g<1>" + digest + r"\g<2>", text)
         if n != 1:
             raise ConfigError(manifest, f"[[files]] {rel}", MISSING, 'a "sha256 = ..." line right after its path')
         sums[rel] = digest
-    manifest.write_text(text, encoding="utf-8")
+    from .atomic import atomic_file
+
+    with atomic_file(manifest) as fh:  # a failed write leaves the old manifest whole
+        fh.write(text)
     return sums

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["PipelineError", "ConfigError", "EXIT_USER_ERROR", "read_toml"]
+__all__ = ["PipelineError", "ConfigError", "EXIT_USER_ERROR", "read_toml", "read_user_text"]
 
 EXIT_USER_ERROR = 2
 
@@ -58,11 +58,37 @@ def read_toml(path: str | Path, what: str) -> dict:
     import tomllib
 
     p = Path(path)
+    text = read_user_text(p, what)
     try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise ConfigError(p, "file", str(p), f"{what} ({exc.strerror})") from None
-    try:
-        return tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
+
+
+#: the largest text file the pipeline reads (a configuration, a table, a manifest) [bytes]
+MAX_TEXT_BYTES = 64 * 2**20
+
+
+def read_user_text(path: str | Path, what: str, label: str | Path | None = None) -> str:
+    """The UTF-8 text of a regular file of at most :data:`MAX_TEXT_BYTES`, or a
+    :class:`ConfigError` naming it: missing, not a regular file (a folder, ``/dev/zero``),
+    too large, unreadable, or not UTF-8 (``label``: who names the file, for a missing one)."""
+    import stat
+
+    p = Path(path)
+    try:
+        st = p.stat()
+    except OSError as exc:
+        raise ConfigError(label or p, "file", str(p), f"{what} that exists ({exc.strerror})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigError(p, "file", "not a regular file", what)
+    if st.st_size > MAX_TEXT_BYTES:
+        raise ConfigError(p, "file", f"{st.st_size} bytes", f"{what} of at most {MAX_TEXT_BYTES // 2**20} MiB")
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(p, "file", str(p), f"a readable {what} ({exc.strerror})") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(p, f"byte {exc.start}", f"0x{data[exc.start]:02x}", f"UTF-8 text ({what})") from None

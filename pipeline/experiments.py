@@ -68,6 +68,7 @@ failing, and the test suite fails only when a verdict differs from what the file
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -153,6 +154,28 @@ class Experiment:
     periodic_tolerance: float | None = None
     transient: str = ""
     figure: str = ""
+
+
+def _check_threshold(file, where: str, comp: str, thr) -> None:
+    """A comparison's threshold: a finite number (≥ 0 for an error), or an increasing pair of
+    finite numbers for an interval."""
+
+    def finite(x) -> bool:
+        return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+
+    if comp in ("within", "ratio_within"):
+        if not (isinstance(thr, list) and len(thr) == 2 and all(finite(x) for x in thr) and thr[0] < thr[1]):
+            raise ConfigError(
+                file,
+                f"{where} threshold",
+                thr,
+                f"an interval [low, high] of finite numbers, low < high, for compare = {comp!r}",
+            )
+        return
+    if not finite(thr):
+        raise ConfigError(file, f"{where} threshold", thr, f"a finite number for compare = {comp!r}")
+    if comp in ("relative_error", "absolute_error") and thr < 0:
+        raise ConfigError(file, f"{where} threshold", thr, "an error bound >= 0")
 
 
 def _keys(file, where, table, allowed):
@@ -272,11 +295,27 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
         if comp != "none":
             if "threshold" not in m:
                 raise ConfigError(p, f"{where} threshold", MISSING, "a threshold")
+            _check_threshold(p, where, comp, m["threshold"])
             if not isinstance(m.get("threshold_unit"), str):
                 raise ConfigError(
                     p, f"{where} threshold_unit", m.get("threshold_unit", MISSING), "the threshold's unit"
                 )
         ref = m.get("reference")
+        if ref is not None and not isinstance(ref, dict):
+            raise ConfigError(
+                p,
+                f"{where} reference",
+                ref,
+                "a table: {dataset, quantity}, {computed, source} or {value, unit, source}",
+            )
+        if isinstance(ref, dict) and "value" in ref:
+            v = ref["value"]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(p, f"{where} reference.value", v, "a finite number")
+            if comp in ("relative_error", "ratio_within") and v == 0:
+                raise ConfigError(p, f"{where} reference.value", v, f"a non-zero reference for compare = {comp!r}")
+        if not isinstance(m.get("args", {}), dict):
+            raise ConfigError(p, f"{where} args", m["args"], "a table of the extractor's arguments")
         if ref is not None:
             if "dataset" in ref:
                 if ref["dataset"] not in datasets:

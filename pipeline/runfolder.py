@@ -34,8 +34,8 @@ import math
 import platform
 import shutil
 import sys
-import tomllib
 import uuid
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -45,7 +45,7 @@ import numpy as np
 from . import __version__
 from .atomic import atomic_directory, atomic_file
 from .config import SimulationConfig, resolved_sections, to_toml
-from .errors import MISSING, ConfigError
+from .errors import MISSING, ConfigError, read_toml
 from .metrics import last_period
 from .model import SimulationResult
 from .model import parameters as par
@@ -449,13 +449,45 @@ def _period(folder: Path, cfg: dict) -> float:
 
 
 def _load_sim(folder: Path, label: str) -> SimulatedRun:
-    cfg = tomllib.loads((folder / "config.resolved.toml").read_text())
-    cols = read_csv(folder / "probes.csv")
-    prof = read_csv(folder / "profiles_mid.csv")
-    fields = np.load(folder / "fields.npz")
+    """One simulation's files, or a :class:`ConfigError` naming the file that is missing,
+    damaged or holds non-finite values (a finished run writes none)."""
+    for name in ("config.resolved.toml", "probes.csv", "profiles_mid.csv", "fields.npz"):
+        if not (folder / name).is_file():
+            raise ConfigError(folder / name, "file", MISSING, f"the {name} a finished simulation of the run writes")
+    cfg = read_toml(folder / "config.resolved.toml", "the resolved configuration of a finished run")
+    cols: dict[str, np.ndarray] = {}
+    prof: dict[str, np.ndarray] = {}
+    for name, target in (("probes.csv", cols), ("profiles_mid.csv", prof)):
+        try:
+            target.update(read_csv(folder / name))
+        except ValueError as exc:  # orjson's JSONDecodeError is a ValueError
+            raise ConfigError(folder / name, "rows", str(exc)[:80], "the numeric CSV a finished run writes") from None
+        for col, values in target.items():
+            bad = ~np.isfinite(values)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise ConfigError(
+                    folder / name,
+                    f"{col} (row {i + 1})",
+                    float(values[i]),
+                    "finite values (a finished run writes no NaN)",
+                )
+    try:
+        with np.load(folder / "fields.npz") as npz:
+            fields = {k: npz[k] for k in ("r_m", "z_m", "eta_zt_m")}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise ConfigError(
+            folder / "fields.npz", "file", type(exc).__name__, "the fields a finished run writes"
+        ) from None
+    if "time_s" not in cols or "time_s" not in prof or "vz_m_s" not in prof:
+        raise ConfigError(folder / "probes.csv", "columns", sorted(cols), "the columns a finished run writes")
     t = cols["time_s"]
     nt = t.size
     r = fields["r_m"]
+    if prof["vz_m_s"].size != nt * r.size:
+        raise ConfigError(
+            folder / "profiles_mid.csv", "rows", prof["vz_m_s"].size, f"{nt} x {r.size} rows (times x radii)"
+        )
     cols["pressure_drop_pa"] = cols["pressure_inlet_pa"] - cols["pressure_outlet_pa"]
     return SimulatedRun(
         label=label,

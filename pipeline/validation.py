@@ -357,6 +357,18 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
             raise ConfigError(
                 exp.path, f"[[metrics]] {m.id} args", m.args, f"the arguments of {m.extract} ({exc})"
             ) from None
+        except KeyError as exc:
+            raise ConfigError(
+                exp.path, f"[[metrics]] {m.id} args", m.args, f"names that exist ({exc.args[0]!r} is not one)"
+            ) from None
+        except ValueError as exc:
+            raise ConfigError(
+                exp.path, f"[[metrics]] {m.id} args", m.args, f"arguments {m.extract} can use ({exc})"
+            ) from None
+        if value is None or not math.isfinite(float(value)):
+            raise ConfigError(
+                exp.path, f"[[metrics]] {m.id}", value, f"a finite value from {m.extract} (the simulation gave none)"
+            )
         ref = _reference(exp, m, datasets, ctx)
         why = _input_reference(m, ref, inputs)
         if why is not None and m.role != "consistency":

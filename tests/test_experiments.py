@@ -275,10 +275,12 @@ def test_user_bench_series_runs_through_the_same_comparison(tmp_path):
     res = simulate(load_config(cfg_path))
     sel = res.time_s > res.time_s[-1] - 1.0 + 1e-9
     t = res.time_s[sel] - (res.time_s[-1] - 1.0)
-    d, p = res.probes["diameter_mid_m"][sel], res.probes["pressure_mid_pa"][sel]
+    d, p = res.probes["diameter_mid_m"].to_numpy()[sel], res.probes["pressure_mid_pa"].to_numpy()[sel]
     data = tmp_path / "data"
     _write_series_dataset(data / "my-bench", t, d * 1e3, p / MMHG_PA)
-    _write_series_dataset(data / "my-bench-late", np.mod(t + 0.02, 1.0), d * 1e3, p / MMHG_PA)
+    late = np.mod(t + 0.02, 1.0)
+    order = np.argsort(late)  # a series is written in time order (the loader refuses otherwise)
+    _write_series_dataset(data / "my-bench-late", late[order], d[order] * 1e3, p[order] / MMHG_PA)
     exp_text = textwrap.dedent("""
         [experiment]
         title = "my bench"

@@ -58,13 +58,14 @@ def test_local_pool_and_dask_give_identical_results(tmp_path):
     assert (tmp_path / "pool" / "results.csv").exists()
 
 
-def test_a_failing_run_is_recorded_and_the_sweep_completes(tmp_path):
+def test_a_point_outside_the_rules_is_refused_before_anything_runs(tmp_path, capsys):
+    """Every point is checked against the rules of `pipeline simulate` when the sweep is
+    loaded: an odd axial_elements stops the sweep with one line, before the folder exists."""
     s = _sweep(tmp_path, '[sweep.grid]\n"numerics.axial_elements" = [16, 15]\n"numerics.duration_s" = [1.0]\n')
-    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 0
-    t = _table(tmp_path / "o")
-    assert list(t["status"]) == ["ok", "failed"]
-    assert "axial_elements" in t["error"].iloc[1] and "even" in t["error"].iloc[1]
-    assert "Failed runs" in (tmp_path / "o" / "report.md").read_text()
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "axial_elements" in err and "even" in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
 
 
 def test_interrupted_sweep_resumes_without_loss_or_repetition(tmp_path):

@@ -55,6 +55,13 @@ class Waveform:
         return None
 
 
+#: the range of a forcing's fundamental [Hz] and of its number of harmonics, and the largest
+#: magnitude of a coefficient (a pressure [Pa] or a flow [m³/s]): far beyond any heart or pump
+MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ = 1e-3, 1e3
+MAX_HARMONICS = 1000
+MAX_VALUE = 1e8
+
+
 @dataclass(frozen=True)
 class FourierPressure(Waveform):
     """P(t) = mean + Σ_n cos_n cos(2πnft) + sin_n sin(2πnft) [Pa].
@@ -78,12 +85,16 @@ class FourierPressure(Waveform):
 
     def __post_init__(self) -> None:
         f = self.frequency_hz
-        if not (isinstance(f, (int, float)) and math.isfinite(f) and f > 0):
-            raise ParameterError("frequency_hz", f, "a frequency > 0 Hz")
+        if not (isinstance(f, (int, float)) and math.isfinite(f) and MIN_FREQUENCY_HZ <= f <= MAX_FREQUENCY_HZ):
+            raise ParameterError("frequency_hz", f, f"a frequency in [{MIN_FREQUENCY_HZ:g}, {MAX_FREQUENCY_HZ:g}] Hz")
+        if len(self.cos_pa) > MAX_HARMONICS or len(self.sin_pa) > MAX_HARMONICS:
+            raise ParameterError(
+                "cos_pa", f"{max(len(self.cos_pa), len(self.sin_pa))} harmonics", f"at most {MAX_HARMONICS}"
+            )
         for name, vals in (("mean_pa", (self.mean_pa,)), ("cos_pa", self.cos_pa), ("sin_pa", self.sin_pa)):
             for v in vals:
-                if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                    raise ParameterError(name, v, "finite values")
+                if not (isinstance(v, (int, float)) and math.isfinite(v) and abs(v) <= MAX_VALUE):
+                    raise ParameterError(name, v, f"finite values of magnitude at most {MAX_VALUE:g}")
         n = max(len(self.cos_pa), len(self.sin_pa))
         a = np.zeros(n)
         b = np.zeros(n)
@@ -171,6 +182,14 @@ class TablePressure(Waveform):
         self.time_s = t
         self.pressure_pa = p
         if self.periodic:
+            scale = max(float(np.max(np.abs(p))), 1e-300)
+            if abs(p[-1] - p[0]) > 1e-9 * scale:
+                raise ParameterError(
+                    f"{source}: {column} (row {t.size})",
+                    float(p[-1]),
+                    f"the first row's value {p[0]:g} again: a periodic table spans one period, its last row is its "
+                    "first (or periodic = false)",
+                )
             span = t[-1] - t[0]
             self.period_s = float(span)
             # Interpolate one period padded by a period on each side, so that the periodic

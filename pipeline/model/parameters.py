@@ -26,6 +26,18 @@ from .errors import ParameterError
 __all__ = ["Vessel", "Fluid", "ShellCoefficients"]
 
 
+# The range of every parameter the model accepts: far wider than arteries and bench tubes
+# (mm to cm, kPa to MPa, water to glycerol), narrow enough that the model's scales stay
+# representable in double precision (a radius of 1e300 m overflows C0 R⁴ ...).
+MAX_RADIUS_M = 1.0
+MAX_LENGTH_M = 1000.0
+MIN_MODULUS_PA, MAX_MODULUS_PA = 1.0, 1e12
+MAX_DENSITY_KG_M3 = 1e5
+MAX_VISCOSITY_PA_S = 1e4
+MAX_WALL_VISCOSITY_PA_S = 1e9
+MAX_PRESSURE_PA = 1e8
+
+
 def _require(name: str, value: float, ok: bool, expected: str) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
         raise ParameterError(name, value, expected)
@@ -99,28 +111,44 @@ class Vessel:
     prestress_term: bool = True
 
     def __post_init__(self) -> None:
-        _require("radius_m", self.radius_m, self.radius_m > 0, "a radius > 0 m")
-        _require("length_m", self.length_m, self.length_m > 0, "a length > 0 m")
+        _require("radius_m", self.radius_m, 0 < self.radius_m <= MAX_RADIUS_M, f"a radius in (0, {MAX_RADIUS_M:g}] m")
+        _require(
+            "length_m",
+            self.length_m,
+            self.radius_m <= self.length_m <= MAX_LENGTH_M,
+            f"a length of at least the radius ({self.radius_m:g} m: the model is for slender tubes) and at most "
+            f"{MAX_LENGTH_M:g} m",
+        )
         _require(
             "wall_thickness_m",
             self.wall_thickness_m,
             0 < self.wall_thickness_m < 2 * self.radius_m,
             "a thickness > 0 m and below the diameter",
         )
-        _require("young_modulus_pa", self.young_modulus_pa, self.young_modulus_pa > 0, "a modulus > 0 Pa")
+        _require(
+            "young_modulus_pa",
+            self.young_modulus_pa,
+            MIN_MODULUS_PA <= self.young_modulus_pa <= MAX_MODULUS_PA,
+            f"a modulus in [{MIN_MODULUS_PA:g}, {MAX_MODULUS_PA:g}] Pa",
+        )
         _require("poisson_ratio", self.poisson_ratio, -1.0 < self.poisson_ratio <= 0.5, "a Poisson ratio in (-1, 0.5]")
-        _require("wall_density_kg_m3", self.wall_density_kg_m3, self.wall_density_kg_m3 > 0, "a density > 0 kg/m^3")
+        _require(
+            "wall_density_kg_m3",
+            self.wall_density_kg_m3,
+            0 < self.wall_density_kg_m3 <= MAX_DENSITY_KG_M3,
+            f"a density in (0, {MAX_DENSITY_KG_M3:g}] kg/m^3",
+        )
         _require(
             "wall_viscosity_pa_s",
             self.wall_viscosity_pa_s,
-            self.wall_viscosity_pa_s >= 0,
-            "a viscous modulus >= 0 Pa*s",
+            0 <= self.wall_viscosity_pa_s <= MAX_WALL_VISCOSITY_PA_S,
+            f"a viscous modulus in [0, {MAX_WALL_VISCOSITY_PA_S:g}] Pa*s",
         )
         _require(
             "reference_pressure_pa",
             self.reference_pressure_pa,
-            self.reference_pressure_pa >= 0,
-            "a reference pressure >= 0 Pa",
+            0 <= self.reference_pressure_pa <= MAX_PRESSURE_PA,
+            f"a reference pressure in [0, {MAX_PRESSURE_PA:g}] Pa",
         )
         if not isinstance(self.prestress_term, bool):
             raise ParameterError("prestress_term", self.prestress_term, "true or false")
@@ -208,8 +236,18 @@ class Fluid:
     viscosity_pa_s: float = 3.5e-3
 
     def __post_init__(self) -> None:
-        _require("density_kg_m3", self.density_kg_m3, self.density_kg_m3 > 0, "a density > 0 kg/m^3")
-        _require("viscosity_pa_s", self.viscosity_pa_s, self.viscosity_pa_s >= 0, "a viscosity >= 0 Pa*s")
+        _require(
+            "density_kg_m3",
+            self.density_kg_m3,
+            0 < self.density_kg_m3 <= MAX_DENSITY_KG_M3,
+            f"a density in (0, {MAX_DENSITY_KG_M3:g}] kg/m^3",
+        )
+        _require(
+            "viscosity_pa_s",
+            self.viscosity_pa_s,
+            0 <= self.viscosity_pa_s <= MAX_VISCOSITY_PA_S,
+            f"a viscosity in [0, {MAX_VISCOSITY_PA_S:g}] Pa*s",
+        )
 
     @property
     def kinematic_viscosity_m2_s(self) -> float:

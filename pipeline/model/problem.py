@@ -30,6 +30,12 @@ CORRECTIONS = ("delta", "epsilon")
 DELTA_BOUNDARIES = ("pressure", "displacement")
 PRESSURE_LAWS = ("deformed", "linear")
 STARTS = ("rest", "periodic")
+#: bounds on a run, checked before anything is allocated (Numerics.validate)
+MAX_DURATION_S = 1e6
+MAX_AXIAL_CELLS = 2**20
+MAX_RADIAL_NODES = {"spectral": 256, "p1": 4096}  # the spectral matrices are dense
+MAX_WORK = 5e10  # unknown-steps: ~12 min for the zeroth order at 15 ns each, ~1.5 h with both corrections
+MAX_OUTPUT_BYTES = 4e9
 FORMULATIONS = ("expansion", "free-boundary")
 
 
@@ -184,9 +190,46 @@ class Numerics:
         tol = self.periodic_tolerance
         if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
             raise ParameterError("periodic_tolerance", tol, "a relative change in (0, 1)")
-        self.steps(self.duration_s, "duration_s")
-        self.steps(self.output_interval_s, "output_interval_s")
+        if self.duration_s > MAX_DURATION_S:
+            raise ParameterError("duration_s", self.duration_s, f"a time of at most {MAX_DURATION_S:g} s")
+        if self.axial_cells > MAX_AXIAL_CELLS:
+            raise ParameterError("axial_elements", self.axial_cells, f"at most {MAX_AXIAL_CELLS}")
+        limit = MAX_RADIAL_NODES[self.radial_basis]
+        if self.radial_nodes > limit:
+            raise ParameterError(
+                "radial_nodes", self.radial_nodes, f"at most {limit} with the {self.radial_basis} basis"
+            )
+        n_steps = self.steps(self.duration_s, "duration_s")
+        every = self.steps(self.output_interval_s, "output_interval_s")
         self.steps(self.field_interval_s, "field_interval_s")
+        self.check_budget(n_steps, every)
+
+    def work(self) -> float:
+        """The run's size: time steps × axial nodes × radial nodes [unknown·steps]."""
+        return self.duration_s / self.time_step_s * (self.axial_cells + 1) * self.radial_nodes
+
+    def check_budget(self, n_steps: int, every: int) -> None:
+        """Refuse, before anything is allocated, a run whose work or kept output exceeds the
+        bounds (:data:`MAX_WORK`, :data:`MAX_OUTPUT_BYTES`), with the estimate."""
+        work = float(n_steps) * (self.axial_cells + 1) * self.radial_nodes
+        if work > MAX_WORK:
+            minutes = work * 15e-9 / 60.0
+            raise ParameterError(
+                "time_step_s",
+                self.time_step_s,
+                f"a run of at most {MAX_WORK:.0e} unknown-steps: {n_steps} steps x {self.axial_cells + 1} x "
+                f"{self.radial_nodes} nodes = {work:.2e} (about {minutes:.0f} min for the zeroth order alone at "
+                "15 ns each); lengthen time_step_s, coarsen the grid or shorten duration_s",
+            )
+        n_out = n_steps // every + 1
+        per_output = 8 * (2 * self.radial_nodes + self.axial_cells + 1 + 20)
+        if n_out * per_output > MAX_OUTPUT_BYTES:
+            raise ParameterError(
+                "output_interval_s",
+                self.output_interval_s,
+                f"at most {MAX_OUTPUT_BYTES / 1e9:g} GB of kept output: {n_out} output times x {per_output} bytes "
+                f"= {n_out * per_output / 1e9:.3g} GB; lengthen output_interval_s",
+            )
 
 
 @dataclass(frozen=True)

@@ -102,6 +102,16 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
     }
     if unknown:
         raise ParameterError(sorted(unknown)[0], given[sorted(unknown)[0]], "a key of [numerics]")
+    # the given times are checked before any default is derived from them
+    for key in ("time_step_s", "output_interval_s", "field_interval_s"):
+        if key in given:
+            v = given[key]
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= duration_s):
+                raise ParameterError(key, v, f"a time in (0, duration_s = {duration_s:g}] s")
+    if "field_start_s" in given:
+        v = given["field_start_s"]
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= duration_s):
+            raise ParameterError("field_start_s", v, f"a time in [0, duration_s = {duration_s:g}] s")
     v, fl = problem.vessel, problem.fluid
     R, L = v.radius_m, v.length_m
     C, D = v.stiffness_pa_m, v.damping_pa_s_m

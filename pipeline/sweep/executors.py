@@ -19,7 +19,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from ..children import worker_init
 from ..errors import PipelineError
 
-__all__ = ["executor", "SLURM_DEFAULTS", "CONNECT_TIMEOUT_S"]
+__all__ = ["executor", "check_options", "SLURM_DEFAULTS", "CONNECT_TIMEOUT_S"]
 
 SLURM_DEFAULTS: dict = {"cores": 1, "processes": 1, "memory": "2GB", "walltime": "01:00:00"}
 CONNECT_TIMEOUT_S = 10
@@ -35,10 +35,28 @@ def _dask():
     return distributed
 
 
+def check_options(scheduler: str | None, workers: int | None) -> None:
+    """Refuse a bad ``--workers`` or ``--scheduler`` before anything is created."""
+    if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 4096):
+        raise PipelineError(f"--workers {workers}: expected a number of workers in [1, 4096]")
+    if scheduler is None or scheduler in ("local", "slurm"):
+        return
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(scheduler)
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if parts.scheme != "tcp" or not parts.hostname or port is None:
+        raise PipelineError(f"--scheduler {scheduler!r}: expected 'local', 'slurm' or tcp://HOST:PORT")
+
+
 @contextlib.contextmanager
 def executor(scheduler: str | None, workers: int | None) -> Iterator[tuple[Executor, str]]:
     """Yield (executor, description) for a scheduler spec: None (local pool), "local"
     (a Dask LocalCluster), "slurm", or "tcp://HOST:PORT"."""
+    check_options(scheduler, workers)
     n = workers or os.cpu_count() or 1
     if scheduler is None:
         ex = ProcessPoolExecutor(

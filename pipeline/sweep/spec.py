@@ -26,7 +26,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -37,7 +36,12 @@ from ..config import config_from_dict
 from ..errors import MISSING, ConfigError, read_toml
 from ..model import Fluid, ParameterError, Vessel
 
-__all__ = ["SweepSpec", "load_sweep", "point_key"]
+__all__ = ["SweepSpec", "load_sweep", "point_key", "MAX_POINTS"]
+
+#: swept keys that are counts (a point holds floats)
+INTEGER_KEYS = ("numerics.axial_elements", "numerics.radial_nodes")
+#: the most points a sweep may hold (each is a simulation)
+MAX_POINTS = 100_000
 
 
 @dataclass(frozen=True)
@@ -62,18 +66,27 @@ def point_key(point: dict[str, float]) -> str:
 
 
 def _base_configs(base: Path) -> tuple[str, list[tuple[Path, dict]]]:
-    data = tomllib.loads(base.read_text(encoding="utf-8"))
+    data = read_toml(base, "an experiment or simulation TOML file")
     if "experiment" in data:
         out = []
-        for s in data.get("simulations", []):
+        for n, s in enumerate(data.get("simulations", [])):
+            if not isinstance(s, dict) or not isinstance(s.get("config"), str):
+                raise ConfigError(base, f"[[simulations]] #{n + 1} config", MISSING, "a simulation configuration file")
             cfg = (base.parent / s["config"]).resolve()
-            d = tomllib.loads(cfg.read_text(encoding="utf-8"))
+            d = read_toml(cfg, "a simulation configuration (TOML)")
             for k, v in s.get("set", {}).items():
                 sec, _, name = k.partition(".")
                 d.setdefault(sec, {})[name] = v
             out.append((cfg, d))
+        if not out:
+            raise ConfigError(base, "[[simulations]]", MISSING, "at least one simulation")
         return "experiment", out
     return "simulation", [(base, data)]
+
+
+def _experiment_metric_ids(base: Path) -> set[str]:
+    data = read_toml(base, "an experiment TOML file")
+    return {m["id"] for m in data.get("metrics", []) if isinstance(m, dict) and isinstance(m.get("id"), str)}
 
 
 def _check_point(file: Path, base_cfgs, point: dict[str, float]) -> None:
@@ -81,12 +94,19 @@ def _check_point(file: Path, base_cfgs, point: dict[str, float]) -> None:
         d = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
         for key, value in point.items():
             sec, _, name = key.partition(".")
+            if key in INTEGER_KEYS and float(value).is_integer():
+                value = int(value)  # points hold floats; these keys are counts
             d.setdefault(sec, {})[name] = value  # an optional section may be absent
         try:
             config_from_dict(d, cfg_path.parent, cfg_path)
         except ConfigError as exc:
-            if exc.field.startswith(("[vessel]", "[fluid]")):
+            # a point is checked against the same rules as `pipeline simulate`: every error
+            # stops the sweep before anything runs (named by the swept key when it is one)
+            if exc.field.startswith("[") and key_of(exc.field) in point:
                 raise ConfigError(file, f"[sweep] {key_of(exc.field)}", exc.value, exc.expected) from None
+            raise ConfigError(
+                file, f"[sweep] point {point}", f"{exc.field} = {exc.value!r}", f"{exc.expected} ({exc.file})"
+            ) from None
         except ParameterError as exc:  # pragma: no cover - config_from_dict wraps these
             raise ConfigError(file, f"[sweep] {exc.name}", exc.value, exc.expected) from None
 
@@ -110,7 +130,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if not isinstance(sw.get("base"), str):
         raise ConfigError(p, "[sweep] base", sw.get("base", MISSING), "an experiment or simulation file")
     base = (p.parent / sw["base"]).resolve()
-    if not base.exists():
+    if not base.is_file():
         raise ConfigError(p, "[sweep] base", sw["base"], "an existing file (relative to the sweep file)")
     kind, cfgs = _base_configs(base)
     if ("grid" in sw) == ("sample" in sw):
@@ -126,6 +146,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals)
             ):
                 raise ConfigError(p, f"[sweep.grid] {k}", vals, "a non-empty list of numbers")
+        size = math.prod(len(v) for v in grid.values())
+        if size > MAX_POINTS:
+            raise ConfigError(p, "[sweep.grid]", f"{size} points", f"at most {MAX_POINTS} points")
         points = [
             dict(zip(keys, (float(v) for v in combo), strict=True)) for combo in itertools.product(*grid.values())
         ]
@@ -136,10 +159,10 @@ def load_sweep(path: str | Path) -> SweepSpec:
         if method not in ("sobol", "latin-hypercube"):
             raise ConfigError(p, "[sweep.sample] method", method, '"sobol" or "latin-hypercube"')
         n, seed = sm.get("n", MISSING), sm.get("seed", MISSING)
-        if not isinstance(n, int) or n < 2:
-            raise ConfigError(p, "[sweep.sample] n", n, "an integer >= 2")
-        if not isinstance(seed, int):
-            raise ConfigError(p, "[sweep.sample] seed", seed, "an integer seed")
+        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= MAX_POINTS:
+            raise ConfigError(p, "[sweep.sample] n", n, f"an integer in [2, {MAX_POINTS}]")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(p, "[sweep.sample] seed", seed, "an integer seed >= 0")
         rng = sm.get("ranges", {})
         if not rng:
             raise ConfigError(p, "[sweep.sample.ranges]", MISSING, "the ranges of the sampled keys")
@@ -185,6 +208,11 @@ def load_sweep(path: str | Path) -> SweepSpec:
     metrics = sw.get("metrics")
     if metrics is not None and not (isinstance(metrics, list) and all(isinstance(m, str) for m in metrics)):
         raise ConfigError(p, "[sweep] metrics", metrics, "a list of metric names")
+    if metrics is not None and kind == "experiment":
+        known = _experiment_metric_ids(base)
+        for m in metrics:
+            if m not in known:
+                raise ConfigError(p, "[sweep] metrics", m, f"a metric of the base experiment {sorted(known)}")
     fp = hashlib.sha256(
         json.dumps(
             {
