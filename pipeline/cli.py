@@ -424,7 +424,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except (PipelineError, ModelError) as exc:
         print(f"pipeline {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USER_ERROR
+        return int(getattr(exc, "exit_code", EXIT_USER_ERROR))
     except BrokenPipeError:  # the reader went away (`pipeline list | head`): not an error
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

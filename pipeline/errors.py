@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["PipelineError", "ConfigError", "EXIT_USER_ERROR", "read_toml", "read_user_text"]
+__all__ = ["PipelineError", "SystemFailure", "ConfigError", "EXIT_USER_ERROR", "read_toml", "read_user_text"]
 
 EXIT_USER_ERROR = 2
 
@@ -13,6 +13,12 @@ class PipelineError(Exception):
     """An error caused by the user's input; the CLI prints it on one line and exits 2."""
 
     exit_code = EXIT_USER_ERROR
+
+
+class SystemFailure(PipelineError):
+    """The system failed under a run (a worker process killed, …): one line, exit status 1."""
+
+    exit_code = 1
 
 
 class ConfigError(PipelineError):

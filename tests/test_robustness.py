@@ -172,3 +172,22 @@ def test_a_rename_that_fails_keeps_the_earlier_result(tmp_path, capsys, monkeypa
     assert code == 1 and "\n" not in err and "Input/output error" in err, err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+
+
+@pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
+def test_a_killed_sweep_worker_is_one_line_and_the_finished_points_stay(tmp_path):
+    body = '[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n"numerics.duration_s" = [20.0]\n'
+    s = tmp_path / "s.toml"
+    s.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
+    out = tmp_path / "o"
+    proc = _start([sys.executable, "-m", "pipeline", "sweep", str(s), "--out", str(out), "--workers", "2", "--quiet"])
+    kids = _wait_for_children(proc, 2)
+    time.sleep(1.5)
+    workers = [k for k in kids if "spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")]
+    assert workers, kids
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)
+    lines = err.decode().strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "worker process of the sweep died" in lines[0], lines
+    assert "Traceback" not in err.decode()
+    assert (out / "sweep.json").exists()  # resumable: the folder stands, with the points finished so far

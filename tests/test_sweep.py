@@ -1,6 +1,7 @@
 """Sweeps: local pool and Dask agree, interrupted sweeps resume exactly, failures are data,
 Sobol indices are right on functions with known answers, bad input exits 2."""
 
+import contextlib
 import json
 import os
 import signal
@@ -180,3 +181,59 @@ def test_calibration_by_simulation_recovers_a_known_modulus(tmp_path):
     )
     assert fit.value == pytest.approx(1.1e6, rel=2e-3)
     assert fit.sigma > 0 and fit.residual_rms < 1e-2 * target
+
+
+def _loopback_server(reply: bytes | None):
+    """A loopback TCP server that accepts and never answers (``reply`` None) or answers with
+    bytes that are not Dask's; returns (address, stop)."""
+    import socket
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    srv.settimeout(0.2)
+    stop = threading.Event()
+    held = []
+
+    def serve():
+        while not stop.is_set():
+            try:
+                conn, _ = srv.accept()
+            except OSError:
+                continue
+            held.append(conn)
+            if reply is not None:
+                with contextlib.suppress(OSError):
+                    conn.sendall(reply)
+
+    threading.Thread(target=serve, daemon=True).start()
+
+    def close():
+        stop.set()
+        for c in held:
+            c.close()
+        srv.close()
+
+    return f"tcp://127.0.0.1:{srv.getsockname()[1]}", close
+
+
+@pytest.mark.parametrize(
+    "reply", [None, b"HTTP/1.1 200 OK\r\nContent-Length: 2\r\n\r\nok" + b"\xff" * 64], ids=["silent", "not-dask"]
+)
+def test_a_peer_that_is_not_a_dask_scheduler_is_refused_in_bounded_time(tmp_path, capsys, reply):
+    pytest.importorskip("distributed")
+    from pipeline.sweep.executors import PROBE_TIMEOUT_S
+
+    s = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [1.0]\n')
+    address, close = _loopback_server(reply)
+    try:
+        t0 = time.monotonic()
+        rc = cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--scheduler", address, "--quiet"])
+        took = time.monotonic() - t0
+    finally:
+        close()
+    err = capsys.readouterr().err
+    assert rc == 2 and "no Dask scheduler answered" in err and err.count("\n") == 1
+    assert took < PROBE_TIMEOUT_S + 10
+    assert not (tmp_path / "o").exists()  # nothing created before the scheduler answered

@@ -19,7 +19,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from ..children import worker_init
 from ..errors import PipelineError
 
-__all__ = ["executor", "check_options", "SLURM_DEFAULTS", "CONNECT_TIMEOUT_S"]
+__all__ = ["executor", "check_options", "probe_scheduler", "SLURM_DEFAULTS", "CONNECT_TIMEOUT_S"]
 
 SLURM_DEFAULTS: dict = {"cores": 1, "processes": 1, "memory": "2GB", "walltime": "01:00:00"}
 CONNECT_TIMEOUT_S = 10
@@ -50,6 +50,51 @@ def check_options(scheduler: str | None, workers: int | None) -> None:
         port = None
     if parts.scheme != "tcp" or not parts.hostname or port is None:
         raise PipelineError(f"--scheduler {scheduler!r}: expected 'local', 'slurm' or tcp://HOST:PORT")
+
+
+#: the longest a scheduler probe may take, and the memory it may use [s], [bytes]
+PROBE_TIMEOUT_S = 20
+PROBE_MEMORY_BYTES = 1 << 30
+
+_PROBE = """
+import sys, distributed
+c = distributed.Client(sys.argv[1], timeout="{t}s")
+print(c.scheduler_info().get("type", "?"))
+c.close()
+"""
+
+
+def probe_scheduler(address: str) -> None:
+    """Check that a Dask scheduler answers at ``address`` before anything is created: the
+    connection is tried in a child process bounded in time and memory, so a peer that accepts
+    and never answers, or a service that is not Dask (whose bytes a Dask client may read as a
+    frame of exabytes), costs at most :data:`PROBE_TIMEOUT_S` and one clear line."""
+    import subprocess
+    import sys
+
+    _dask()
+
+    def limit() -> None:  # pragma: no cover - runs in the child
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (PROBE_MEMORY_BYTES, PROBE_MEMORY_BYTES))
+
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-c", _PROBE.format(t=CONNECT_TIMEOUT_S), address],
+            capture_output=True,
+            text=True,
+            timeout=PROBE_TIMEOUT_S,
+            preexec_fn=limit if os.name == "posix" else None,
+        )
+    except subprocess.TimeoutExpired:
+        raise PipelineError(
+            f"--scheduler {address}: no Dask scheduler answered within {PROBE_TIMEOUT_S} s (the peer accepts but "
+            "does not speak Dask, or is too slow)"
+        ) from None
+    if proc.returncode != 0 or proc.stdout.strip() != "Scheduler":
+        last = (proc.stderr.strip().splitlines() or ["no answer"])[-1][:160]
+        raise PipelineError(f"--scheduler {address}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s ({last})")
 
 
 @contextlib.contextmanager

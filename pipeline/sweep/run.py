@@ -14,6 +14,7 @@ import json
 import os
 import time
 from concurrent.futures import as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
@@ -21,9 +22,9 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import atomic_file
-from ..errors import ConfigError
+from ..errors import ConfigError, SystemFailure
 from ..progress import Progress
-from .executors import executor
+from .executors import executor, probe_scheduler
 from .report import write_sweep_report
 from .sensitivity import sobol_indices
 from .spec import SweepSpec, point_key
@@ -84,6 +85,8 @@ def run_sweep(
 ) -> pd.DataFrame:
     """Run the missing points of ``spec`` into ``out`` and write the results."""
     out = Path(out)
+    if scheduler is not None and scheduler.startswith("tcp://"):
+        probe_scheduler(scheduler)  # before the output folder exists
     _check_folder(spec, out)
     todo = [pt for pt in spec.points if not (out / "points" / f"{point_key(pt)}.json").exists()]
     bar = Progress("sweep")
@@ -98,7 +101,14 @@ def run_sweep(
             batches = [todo[i : i + size] for i in range(0, len(todo), size)]
             futures = {ex.submit(run_batch, str(spec.base), spec.base_kind, b): b for b in batches}
             for fut in as_completed(futures):
-                for pt, rec in zip(futures[fut], fut.result(), strict=True):
+                try:
+                    records = fut.result()
+                except BrokenProcessPool:
+                    raise SystemFailure(
+                        f"{out}: a worker process of the sweep died (killed, or out of memory); the {done} points "
+                        "finished are stored and a new run resumes from them"
+                    ) from None
+                for pt, rec in zip(futures[fut], records, strict=True):
                     rec["point"] = pt
                     with atomic_file(out / "points" / f"{point_key(pt)}.json") as fh:
                         json.dump(rec, fh, sort_keys=True)
@@ -117,9 +127,8 @@ def run_sweep(
     table = collect(spec, out)
     with atomic_file(out / "results.csv") as fh:
         table.to_csv(fh, index=False)
-    tmp = out / ".results.parquet.tmp"
-    table.to_parquet(tmp, index=False)
-    tmp.replace(out / "results.parquet")
+    with atomic_file(out / "results.parquet", "wb") as fh:  # a pid-tagged temporary: two sweeps never collide
+        table.to_parquet(fh, index=False)
     sens: dict | None = None
     if spec.method != "grid":
         ok = table[table["status"] == "ok"]
