@@ -191,3 +191,64 @@ def test_a_killed_sweep_worker_is_one_line_and_the_finished_points_stay(tmp_path
     assert proc.returncode == 1 and len(lines) == 1 and "worker process of the sweep died" in lines[0], lines
     assert "Traceback" not in err.decode()
     assert (out / "sweep.json").exists()  # resumable: the folder stands, with the points finished so far
+
+
+def _fill(mount: Path) -> None:
+    """Fill a filesystem to the last byte (a filler file written until ENOSPC, unbuffered)."""
+    fd = os.open(mount / "filler", os.O_WRONLY | os.O_CREAT)
+    try:
+        for size in (1 << 20, 1 << 12, 1):
+            while True:
+                try:
+                    if os.write(fd, b"\0" * size) < size:
+                        break
+                except OSError:
+                    break
+    finally:
+        os.close(fd)
+
+
+@pytest.mark.parametrize("writer", ["record", "report", "dataset-checksums"])
+def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, capsys, writer):
+    """Each writer on a disk that fills (a tmpfs filled to the last byte after the earlier
+    files were put there): one line, exit 1, every file at a final name the earlier one."""
+    import shutil
+
+    if os.geteuid() != 0:
+        pytest.skip("mounting a filesystem needs root")
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16m", "tmpfs", str(mnt)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
+    try:
+        if writer == "dataset-checksums":
+            shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", mnt / "data" / "texas-heart-mock-loop")
+            manifest = mnt / "data" / "texas-heart-mock-loop" / "manifest.toml"
+            manifest.write_text(manifest.read_text().replace('sha256 = "1', 'sha256 = "0', 1))  # an edit to record
+            folder = mnt / "data"
+            argv = ["dataset-checksums", "texas-heart-mock-loop", "--root", str(folder)]
+        else:
+            runs = mnt / "runs"
+            shutil.copytree(
+                main_job / "armentano-human-femoral",
+                runs / "armentano-human-femoral",
+                ignore=shutil.ignore_patterns("*.rrd", "*.mcap", "screenshot.png"),
+            )
+            folder = runs
+            if writer == "record":
+                argv = ["record", str(runs / "armentano-human-femoral"), "--quiet"]
+            else:
+                argv = ["report", "armentano-human-femoral", "--runs", str(runs), "--quiet"]
+        before = {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+        _fill(mnt)
+        capsys.readouterr()
+        code = cli.main(argv)
+        err = capsys.readouterr().err.strip()
+        (mnt / "filler").unlink()
+        assert code == 1 and "\n" not in err and "No space left on device" in err, (code, err)
+        after = {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+        assert after == before
+        assert not [p for p in mnt.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -22,7 +23,14 @@ def _atomic(final: Path, write) -> object:
     os.umask(mask)
     os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private
     try:
-        out = write(tmp)
+        try:
+            out = write(tmp)
+        except RuntimeError as exc:  # the Rerun SDK reports an OS failure of its writer this way
+            m = re.search(r"os error (\d+)", str(exc))
+            if m is None:
+                raise
+            code = int(m.group(1))
+            raise OSError(code, os.strerror(code), str(final)) from None
         os.replace(tmp, final)
         return out
     except BaseException:
