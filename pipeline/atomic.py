@@ -56,14 +56,14 @@ def remove_stale(folder: Path) -> list[Path]:
 
 
 @contextlib.contextmanager
-def folder_lock(folder: Path, what: str) -> Iterator[None]:
-    """Hold an exclusive lock on ``folder`` (a ``.pipeline.lock`` file in it) for the duration;
-    a second pipeline process on the same folder is refused with one line, not interleaved."""
+def folder_lock(folder: Path, what: str, name: str = ".pipeline.lock") -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` (a ``name`` file in it) for the duration; a second
+    pipeline process on the same folder is refused with one line, not interleaved."""
     import fcntl
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / ".pipeline.lock"
+    path = folder / name
     fh = open(path, "a+")
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -252,3 +252,20 @@ def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, cap
         assert not [p for p in mnt.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
     finally:
         subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_two_sweeps_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
+    body = '[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n"numerics.duration_s" = [20.0]\n'
+    s = tmp_path / "s.toml"
+    s.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
+    out = tmp_path / "o"
+    proc = _start([sys.executable, "-m", "pipeline", "sweep", str(s), "--out", str(out), "--workers", "1", "--quiet"])
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / "sweep.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert cli.main(["sweep", str(s), "--out", str(out), "--workers", "1", "--quiet"]) == 2
+        assert "is writing here" in capsys.readouterr().err
+    finally:
+        proc.kill()
+        proc.communicate()

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..atomic import atomic_file
+from ..atomic import atomic_file, folder_lock
 from ..errors import ConfigError, SystemFailure
 from ..progress import Progress
 from .executors import executor, probe_scheduler
@@ -34,18 +34,28 @@ __all__ = ["run_sweep", "collect"]
 
 
 def _check_folder(spec: SweepSpec, out: Path) -> None:
+    """Refuse a folder that holds something else (nothing is created here)."""
     meta = out / "sweep.json"
+    if out.exists() and not out.is_dir():
+        raise ConfigError(out, "folder", str(out), "a folder (this is a file)")
     if meta.exists():
-        old = json.loads(meta.read_text())
-        if old.get("fingerprint") != spec.fingerprint:
+        try:
+            old = json.loads(meta.read_text())
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise ConfigError(meta, "syntax", "not JSON", "the sweep.json a sweep writes") from None
+        if not isinstance(old, dict) or old.get("fingerprint") != spec.fingerprint:
             raise ConfigError(
                 out,
                 "sweep.json fingerprint",
-                old.get("fingerprint"),
+                old.get("fingerprint") if isinstance(old, dict) else old,
                 f"{spec.fingerprint} (this folder holds a different sweep)",
             )
     elif out.exists() and any(out.iterdir()):
         raise ConfigError(out, "folder", str(out), "an empty folder or one holding this sweep's results")
+
+
+def _make_folder(spec: SweepSpec, out: Path) -> None:
+    meta = out / "sweep.json"
     out.mkdir(parents=True, exist_ok=True)
     (out / "points").mkdir(exist_ok=True)
     if not meta.exists():
@@ -88,12 +98,22 @@ def run_sweep(
     if scheduler is not None and scheduler.startswith("tcp://"):
         probe_scheduler(scheduler)  # before the output folder exists
     _check_folder(spec, out)
+    # two sweeps on one folder: the second is refused (the lock stands beside the folder, which
+    # must stay empty or hold this sweep only)
+    with folder_lock(out.parent, "pipeline sweep", f".{out.name}.lock"):
+        return _run(spec, out, scheduler, workers, quiet)
+
+
+def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None, quiet: bool) -> pd.DataFrame:
     todo = [pt for pt in spec.points if not (out / "points" / f"{point_key(pt)}.json").exists()]
     bar = Progress("sweep")
     done = failed = 0
     t0 = time.monotonic()
+    if not todo:
+        _make_folder(spec, out)
     if todo:
         with executor(scheduler, workers) as (ex, _desc):
+            _make_folder(spec, out)  # only once the executor stands: a scheduler failure leaves nothing
             # a Dask task costs the scheduler tens of ms: send small batches there; the local
             # pool gets single points (each stored the moment it finishes)
             n_workers = workers or os.cpu_count() or 1
