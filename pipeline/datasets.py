@@ -208,6 +208,8 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
         raise ConfigError(manifest, "[[files]]", MISSING, "at least one file")
     for n, spec in enumerate(files):
         where = f"[[files]] #{n + 1}"
+        if not isinstance(spec, dict):
+            raise ConfigError(manifest, where, spec, "a table with path, sha256 and columns")
         rel = spec.get("path")
         if not isinstance(rel, str):
             raise ConfigError(manifest, f"{where} path", rel if rel is not None else MISSING, "a file name")

@@ -472,6 +472,8 @@ MANIFESTS = {
     "syntax": ("[dataset\n", "valid TOML"),
     "unknown key": (None, "colour"),
     "missing file": (None, "missing.csv"),
+    "dataset not a table": ('dataset = "bench"\n[[files]]\npath = "bench.csv"\nsha256 = ""\n', "[dataset]"),
+    "files not tables": ('files = ["bench.csv"]\n[dataset]\nname = "bench"\n', "[[files]]"),
 }
 
 
@@ -480,7 +482,7 @@ def test_dataset_manifests(tmp_path, capsys, name):
     text, fragment = MANIFESTS[name]
     ds = _series_dataset(tmp_path / "data", "time_s,d_mm\n0.0,22.0\n1.0,22.0\n")
     manifest = ds / "manifest.toml"
-    if name == "syntax":
+    if name in ("syntax", "dataset not a table", "files not tables"):
         manifest.write_text(text)
     elif name == "unknown key":
         manifest.write_text(manifest.read_text().replace('citation = "', 'colour = "red"\ncitation = "'))
@@ -522,6 +524,8 @@ SWEEP_EDITS = {
         "n",
     ),
     "base a folder": ('base = "{base}"', 'base = "."', "base"),
+    "base not TOML": ('base = "{base}"', 'base = "broken.toml"', "TOML"),
+    "base binary": ('base = "{base}"', 'base = "binary.toml"', "UTF-8"),
     "syntax": ("[sweep]", "[sweep", "TOML"),
 }
 
@@ -532,6 +536,8 @@ def test_sweep_files(tmp_path, capsys, name):
     proj = _project(tmp_path, EXPERIMENT)
     spec = tmp_path / "sweep.toml"
     spec.write_text(SWEEP.replace(old, new, 1).format(base=proj / "experiments" / "mine.toml"))
+    (tmp_path / "broken.toml").write_text("[vessel\n")
+    (tmp_path / "binary.toml").write_bytes(bytes(range(256)))
     out = tmp_path / "out"
     rc, err = _cli(["sweep", spec, "--out", out, "--quiet"], capsys)
     line = _one_line(err)
@@ -557,6 +563,23 @@ def test_sweep_options(tmp_path, capsys, extra, fragment):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("state", ["a file", "a corrupt sweep.json", "another sweep's folder"])
+def test_sweep_output_folders(tmp_path, capsys, state):
+    proj = _project(tmp_path, EXPERIMENT)
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(SWEEP.format(base=proj / "experiments" / "mine.toml"))
+    out = tmp_path / "out"
+    if state == "a file":
+        out.write_text("x")
+    else:
+        out.mkdir()
+        (out / "sweep.json").write_text("{not json" if state == "a corrupt sweep.json" else '{"fingerprint": "0"}')
+    before = out.read_bytes() if out.is_file() else (out / "sweep.json").read_bytes()
+    rc, err = _cli(["sweep", spec, "--out", out, "--quiet"], capsys)
+    assert rc == 2 and "out" in _one_line(err)
+    assert (out.read_bytes() if out.is_file() else (out / "sweep.json").read_bytes()) == before
+
+
 def test_corpus_size():
     """The corpus holds at least a hundred cases over every command."""
     n = (
@@ -570,6 +593,7 @@ def test_corpus_size():
         + len(DATASETS)
         + len(MANIFESTS)
         + len(SWEEP_EDITS)
+        + 3
         + 3
     )
     assert n >= 100, n
