@@ -208,7 +208,7 @@ def _fill(mount: Path) -> None:
         os.close(fd)
 
 
-@pytest.mark.parametrize("writer", ["record", "report", "dataset-checksums"])
+@pytest.mark.parametrize("writer", ["record", "report", "dataset-checksums", "sweep"])
 def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, capsys, writer):
     """Each writer on a disk that fills (a tmpfs filled to the last byte after the earlier
     files were put there): one line, exit 1, every file at a final name the earlier one."""
@@ -222,7 +222,16 @@ def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, cap
     if r.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
     try:
-        if writer == "dataset-checksums":
+        if writer == "sweep":
+            spec = tmp_path / "s.toml"
+            spec.write_text(
+                f'[sweep]\nbase = "{BASE}"\n[sweep.grid]\n"vessel.young_modulus_pa" = [0.9e6, 1.1e6]\n'
+                '"numerics.duration_s" = [1.0]\n'
+            )
+            folder = mnt / "sweep"
+            argv = ["sweep", str(spec), "--out", str(folder), "--workers", "1", "--quiet"]
+            assert cli.main(argv) == 0  # the earlier, finished sweep; its rerun rewrites the tables
+        elif writer == "dataset-checksums":
             shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", mnt / "data" / "texas-heart-mock-loop")
             manifest = mnt / "data" / "texas-heart-mock-loop" / "manifest.toml"
             manifest.write_text(manifest.read_text().replace('sha256 = "1', 'sha256 = "0', 1))  # an edit to record
