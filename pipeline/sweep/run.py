@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..atomic import atomic_file, folder_lock
+from ..atomic import atomic_file, folder_lock, remove_stale
 from ..errors import ConfigError, SystemFailure
 from ..progress import Progress
 from .executors import executor, probe_scheduler
@@ -57,6 +57,8 @@ def _check_folder(spec: SweepSpec, out: Path) -> None:
 def _make_folder(spec: SweepSpec, out: Path) -> None:
     meta = out / "sweep.json"
     out.mkdir(parents=True, exist_ok=True)
+    for folder in (out, out / "points"):  # the temporaries a killed sweep left
+        remove_stale(folder)
     (out / "points").mkdir(exist_ok=True)
     if not meta.exists():
         with atomic_file(meta) as fh:
