@@ -580,6 +580,14 @@ def test_sweep_output_folders(tmp_path, capsys, state):
     assert (out.read_bytes() if out.is_file() else (out / "sweep.json").read_bytes()) == before
 
 
+@pytest.mark.parametrize(
+    "extra, fragment", [(["--workers", "0"], "workers"), (["--scheduler", "tcp://localhost"], "scheduler")]
+)
+def test_calibration_by_simulation_options(capsys, extra, fragment):
+    rc, err = _cli(["calibrate", "texas-heart-latex-tube", "--simulated", *extra], capsys)
+    assert rc == 2 and fragment in _one_line(err)
+
+
 def test_corpus_size():
     """The corpus holds at least a hundred cases over every command."""
     n = (
@@ -595,6 +603,7 @@ def test_corpus_size():
         + len(SWEEP_EDITS)
         + 3
         + 3
+        + 2
     )
     assert n >= 100, n
     assert os.environ.get("PYTEST_XDIST_WORKER") is None or n

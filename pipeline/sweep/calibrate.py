@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import PipelineError
-from .executors import executor
+from .executors import check_options, executor, probe_scheduler
 from .tasks import run_point
 
 __all__ = ["SimulatedFit", "calibrate_by_simulation"]
@@ -46,6 +46,9 @@ def calibrate_by_simulation(
 ) -> SimulatedFit:
     """Fit ``parameter`` in [lo, hi] so that ``metric`` equals ``target``."""
     thetas = np.linspace(lo, hi, n)
+    check_options(scheduler, workers)
+    if scheduler is not None and scheduler.startswith("tcp://"):
+        probe_scheduler(scheduler)
     with executor(scheduler, workers) as (ex, _):
         futures = [ex.submit(run_point, base, kind, {parameter: float(t)}) for t in thetas]
         recs = [f.result() for f in futures]
