@@ -121,9 +121,9 @@ def experiment_figure(content: RunContent, path: Path) -> None:
     a_ss.set(xlabel="strain e = (R + η)/R [-]", ylabel="stress τ of (8.1) [kPa]", title="stress–strain loop (8.1)")
     a_ss.legend(fontsize=9, loc="lower right")
     a_vz.set(xlabel="v_z [m/s]", ylabel="r [mm]", title="axial velocity at mid-tube")
-    a_vz.legend(fontsize=8, loc="best", framealpha=0.85)
+    a_vz.legend(fontsize=8, loc="lower left", framealpha=0.85)
     if a_vr.get_legend_handles_labels()[0]:
-        a_vr.legend(fontsize=8, loc="best", framealpha=0.85)
+        a_vr.legend(fontsize=8, loc="lower right", framealpha=0.85)
     a_vr.set(xlabel="v_r [mm/s]", ylabel="r [mm]", title="radial velocity at mid-tube")
     label, s = sims[-1]
     # an image (one pixel per output time and node): much cheaper to draw than a mesh
