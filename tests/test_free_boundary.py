@@ -192,8 +192,9 @@ def test_bad_options_and_failures_are_one_clear_error():
     burst = Problem(vessel(), fluid(), quiet_start(1.0e5), quiet_start(1.0e5))
     with pytest.raises(SimulationError, match="no displacement|deformed law's displacement diverges"):
         FreeBoundary(burst, spectral(0.5, 8, 7, 1e-3), FB).run()
-    # an iteration that cannot converge in its passes is an error, never a silent result
+    # an iteration that cannot converge in its passes is an error, never a silent result (one
+    # pass usually meets the tolerance, by the bound on its quadratic remainder: not 1e-30's)
     sim = FreeBoundary(pr, spectral(0.1, 8, 7, 1e-3), FB)
-    sim.max_iterations = 1
+    sim.max_iterations, sim.tolerance = 1, 1e-30
     with pytest.raises(SimulationError, match=r"did not converge in 1 passes at t = "):
         sim.run()

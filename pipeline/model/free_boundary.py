@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import lapack
@@ -67,7 +68,26 @@ from .problem import FORMULATIONS, ModelOptions, Numerics, Problem
 from .radial import SpectralRadial
 from .simulation import Simulation
 
+#: the relative tolerance of a predictor pass's cell solve [-] (``FreeBoundary.step``)
+PREDICTOR_TOLERANCE = 1e-8
+
 __all__ = ["FreeBoundary", "FORMULATIONS", "make_simulation"]
+
+
+class _Cells(NamedTuple):
+    """The cells over one step at one geometry (:meth:`FreeBoundary._cells`)."""
+
+    abar: np.ndarray  # ā [m]
+    kap: np.ndarray  # ρ c / 2 [kg/(m³ s)]
+    lb: np.ndarray  # λ μ / (2 ā²) per mode and cell [kg/(m³ s)]
+    dinv: np.ndarray  # 1 / (ρ/Δt + λ μ / (2 ā²)) [m³ s/kg]
+    x0: np.ndarray  # ŵ^{n+1} at a zero pressure gradient [m²/s]
+    x1: np.ndarray  # −∂ŵ^{n+1}/∂(∂p̄/∂z) [m³ s/kg]
+    q0: np.ndarray  # Q̄ at a zero pressure gradient [m³/s]
+    cond: np.ndarray  # −∂Q̄_e/∂p̄_{e+1} [m³/(s Pa)]
+    adj: np.ndarray  # z of Aᵀ z = μ̂, A the cells' operator [m³ s/kg]
+    s: np.ndarray  # μ̂ᵀ A⁻¹ μ̂ [m³ s/kg]
+    eps: np.ndarray | None  # ŵ¹ at n+1 of the ε-correction [m²/s]
 
 
 class FreeBoundary(Simulation):
@@ -86,13 +106,12 @@ class FreeBoundary(Simulation):
         ``formulation = "free-boundary"``; ``corrections`` () or ("epsilon",).
     """
 
-    #: relative change of p̄ (and w̄) at which a step's iteration stops [-]; an iteration whose
-    #: updates stall below 100× this (the rounding of the terms near a singular law) stops too
+    #: relative change of p̄ at which a step's Newton iteration stops, and the bound on the
+    #: relative tail of the cells' Neumann series [-]; an iteration whose updates stall below
+    #: 100× this (the rounding of the terms near a singular law) stops too
     tolerance = 1e-12
-    #: passes of the iteration before a step is declared failed
+    #: passes of the Newton iteration before a step is declared failed
     max_iterations = 40
-    #: sweeps of the mapping term per pass (see ``_evaluate``)
-    mapping_sweeps = 2
 
     def __init__(self, problem: Problem, numerics: Numerics, options: ModelOptions | None = None) -> None:
         options = options or ModelOptions(corrections=("epsilon",), formulation="free-boundary")
@@ -124,6 +143,7 @@ class FreeBoundary(Simulation):
         self.rho, self.mu = f.density_kg_m3, f.viscosity_pa_s
         self.deformed = options.pressure_law == "deformed"
         self.gam = 0.5 * self.C0 + self.D0 / self.dt
+        self.rho_dt = self.rho / self.dt
         self.unit = unit = SpectralRadial(1.0, numerics.radial_nodes, True)
         nf = unit.n_free
         self.Mh = unit.mass_full_matrix[:nf, :nf]
@@ -138,16 +158,35 @@ class FreeBoundary(Simulation):
         self.VT = np.ascontiguousarray(self.V.T)
         self.lam = lam
         self.mu_hat = self.VT @ self.mh
+        self.VTM = self.VT @ self.Mh  # ŵ = Vᵀ M w: the coordinates in which the cells are diagonal
+        self.Shat = self.VT @ self.Sh @ self.V  # the mapping term there (skew)
+        self.shat_norm = float(np.linalg.norm(self.Shat, 2))
+        self.VTMf = self.VT @ unit.mass_full_matrix[:nf, :]  # Vᵀ of a load given at all nodes
+        self.lam_col, self.mu_col = self.lam[:, None], self.mu_hat[:, None]
         self.xi = unit.r.copy()  # ξ_i, 0 .. 1
+        self.xi_col = self.xi[:, None]
+        self.inv_xi_col = 1.0 / self.xi[1:, None]
         self.delta = False
         self.per_step = True
         self.flux = self.system.flux_y
         self.lo, self.hi = self.system.lo, self.system.hi
+        #: the Dirichlet ends as (side, node)
+        self._dirichlet = [(side, node) for side, node in ((0, 0), (1, -1)) if self.flux[side] is None]
+        self._k_area = self.axial.volume * (math.pi / self.dt)
+        #: ∂/∂z at the cells as a matrix (u @ D), on grids small enough that one product beats
+        #: the stencil's slices
+        nc = self.axial.n_cells
+        self._dz_cells = self.axial.cell_derivative(np.eye(nc)) if nc <= 128 else None
         self._p_steps: list[np.ndarray] = []  # p̄ of the last two steps [Pa]
-        self._w_prev: np.ndarray | None = None  # w at the level before [m²/s]
-        #: the largest |p̄| [Pa] and |w̄| [m²/s] met: the scales of the iteration's tolerance
-        self._scales = [1e-9 * self.C0 * self.R, 1e-30]
-        self._eps_load: np.ndarray | None = None  # a·(source load) of the ε-correction at the current level
+        self._a_before: np.ndarray | None = None  # the cells' radius at the level before the current [m]
+        #: ŵ, u, a and η of the current level as the last step left them
+        self._what: tuple = (None, None, None, None)
+        self._prev_cells: _Cells | None = None  # the last step's cells (the predictor's operator)
+        #: the largest |p̄| met [Pa]: the scale of the iteration's tolerance
+        self._scale_p = 1e-9 * self.C0 * self.R
+        #: Vᵀ (a · source load) of the ε-correction at the last two levels, and ŵ¹ (with the v10 it is of)
+        self._eps_loads: list[np.ndarray] = []
+        self._eps_what: tuple[np.ndarray | None, object] = (None, None)
         #: the last step's midpoint values (energy and volume balances)
         self.last_step: dict[str, np.ndarray] = {}
         #: the iteration counts of the steps taken
@@ -165,33 +204,6 @@ class FreeBoundary(Simulation):
         """Q = 2π a² mᵀu of every cell [m³/s] at one level (u: free values (n_free, N_z))."""
         a = self.cell_radius(eta)
         return 2.0 * math.pi * a * a * (self.mh @ u)
-
-    def _law_step(self, p: np.ndarray, eta_n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Δη over the step from p̄ by the midpoint law, and dΔη/dp̄ [m], [m/Pa] (nodewise)."""
-        if not self.deformed:
-            return (p - self.C0 * eta_n) / self.gam, np.full_like(p, 1.0 / self.gam)
-        f0 = 1.0 + eta_n / self.R
-        den = self.gam - p / (2.0 * self.R)
-        if np.any(den <= 0):
-            j = int(np.argmin(den))
-            raise SimulationError(
-                f"the wall law has no displacement for p - p_ref = {p[j]:.6g} Pa at z = {self.axial.z[j]:.4g} m, "
-                f"t = {self.t:.6g} s (the deformed law p (1 + eta/R) = C0 eta + D0 deta/dt needs "
-                f"p < {2 * self.R * self.gam:.6g} Pa over a step): the wall ruptures; lower the pressures"
-            )
-        return (p * f0 - self.C0 * eta_n) / den, (f0 * self.gam - self.C0 * eta_n / (2 * self.R)) / den**2
-
-    def _steady_end_eta(self, p: np.ndarray) -> np.ndarray:
-        """η at an elastic Dirichlet end from the law at t^{n+1}: p (1 + η/R) = C0 η [m]."""
-        if not self.deformed:
-            return p / self.C0
-        den = self.C0 * self.R - p
-        if np.any(den <= 0):
-            raise SimulationError(
-                f"the end pressure {float(np.max(p)):.6g} Pa reaches C0 R = {self.C0 * self.R:.6g} Pa at "
-                f"t = {self.t:.6g} s: the deformed wall law has no displacement there"
-            )
-        return p * self.R / den
 
     def level_pressure(self, eta: np.ndarray, eta_t: np.ndarray) -> np.ndarray:
         """p − p_ref from the law at a level [Pa]."""
@@ -232,7 +244,11 @@ class FreeBoundary(Simulation):
             self.state0.ends[:] = end_states
         self.forget_current(None)
         self._p_steps = [self._level_pressures([self.current()])[0]]
-        self._w_prev = None
+        self._a_before = None
+        self._what = (None, None, None, None)
+        self._eps_loads = []
+        self._prev_cells = None
+        self._eps_what = (None, None)
 
     # -- time stepping -----------------------------------------------------------------------
     def current(self) -> Level:
@@ -262,7 +278,9 @@ class FreeBoundary(Simulation):
             done += len(ks) - 1
 
     def step(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
-        """One step n → n+1 (module docstring): Newton's method on p̄ at the active nodes.
+        """One step n → n+1 (module docstring): a predictor of η^{n+1} with the last step's
+        cells, then the cells' linear solve at the predicted geometry and Newton's method on
+        p̄ at the active nodes.
 
         Parameters
         ----------
@@ -271,67 +289,259 @@ class FreeBoundary(Simulation):
         d : ndarray (2,)
             Data part of the outflow offsets of flux ends over the step [m³/s].
         """
-        dt = self.dt
         st = self.state0
-        eta_n = st.eta.copy()
-        a_n = self.cell_radius(eta_n)
-        w_n = st.vel * a_n[None, :]
-        known = _StepData(eta_n, a_n, w_n, self.Mh @ w_n, self.Kh @ w_n, self.mh @ w_n)
+        eta_n = st.eta
+        a_n, what_n = self._level_geometry()
+        law = self._law_constants(eta_n)
+        two_a = 2.0 * self.R + 2.0 * eta_n
         # the outflow offsets b = c x + d of flux ends
-        b = np.array(d, dtype=float)
+        b = [float(d[0]), float(d[1])]
         for side, coef in enumerate(self.system.state_coef):
             if coef is not None:
-                b[side] += coef[2] * st.ends[side]
-        p_mid_ends = 0.5 * (np.asarray(p_old, dtype=float) + np.asarray(p_new, dtype=float))
+                b[side] += coef[2] * float(st.ends[side])
         # first iterate: p̄ extrapolated from the last two steps
         ps = self._p_steps
         p = 2.0 * ps[-1] - ps[-2] if len(ps) == 2 else (ps[-1].copy() if ps else np.zeros(self.axial.n_cells + 1))
-        known.end_de = np.zeros(2)
-        for side, node in ((0, 0), (1, -1)):
-            if self.flux[side] is None:
-                p[node] = p_mid_ends[side]
-                if self.D0 == 0.0:  # η from the law at t^{n+1}: no undamped ±1 mode at the end
-                    known.end_de[side] = self._steady_end_eta(np.array([p_new[side]]))[0] - eta_n[node]
-                else:
-                    known.end_de[side] = self._law_step(np.array([p_mid_ends[side]]), eta_n[[node]])[0][0]
-        # w̄ extrapolated from the last step's change
-        wbar = w_n if self._w_prev is None else 1.5 * w_n - 0.5 * self._w_prev
-        tol, lo, hi = self.tolerance, self.lo, self.hi
-        change_p = scale_p = last_p = last_w = math.inf
-        for it in range(1, self.max_iterations + 1):  # noqa: B007 (the count is kept after the loop)
-            ev = self._evaluate(p, wbar, known, b, jacobian=True)
-            dl, dd, du = ev["jacobian"]
-            _, _, _, dp, info = lapack.dgtsv(dl[lo : hi - 1], dd[lo:hi], du[lo : hi - 1], -ev["residual"][lo:hi])
+        # at a Dirichlet end p̄ is given and the law gives η^{n+1}
+        end_eta = []
+        for side, node in self._dirichlet:
+            p[node] = pm = 0.5 * (float(p_old[side]) + float(p_new[side]))
+            end_eta.append((node, self._end_eta(pm, float(p_new[side]), float(eta_n[node]))))
+        # the relative tolerance is on the largest pressure met so far: near p = 0 a relative
+        # change of p itself is below the rounding of the terms that make it
+        self._scale_p = max(self._scale_p, float(np.abs(p).max()))
+        # the predictor: one Newton pass with the last step's cells at ā extrapolated
+        # (at a start, the cells at the geometry of the level, c = 0)
+        prev = self._prev_cells
+        if prev is None:
+            prev = self._cells(a_n, a_n, what_n, PREDICTOR_TOLERANCE)
+        abar = a_n if self._a_before is None else 1.5 * a_n - 0.5 * self._a_before
+        sw = self.Shat @ what_n
+        q0 = (math.pi * abar) * (
+            self.mu_hat @ what_n + (prev.adj * ((self.rho_dt - prev.lb) * what_n + prev.kap * sw)).sum(axis=0)
+        )
+        p, de, its = self._newton(p, two_a, law, q0, (math.pi / self.axial.dz) * abar * abar * prev.s, b, 1)
+        eta_x = eta_n + de
+        for node, value in end_eta:
+            eta_x[node] = value
+        # the step at the predicted geometry (and the ε-correction's cells with it)
+        eps = None
+        if self.epsilon:
+            w1_n, v10 = self._eps_what
+            if w1_n is None or v10 is not self.v10:
+                w1_n = self.VTM @ (self.v10 * a_n)
+            loads = self._eps_loads
+            if not loads:
+                loads = [self._convective_load(eta_n, a_n, st.vel)]
+            # the source at the midpoint by Adams–Bashforth (it is explicit: it needs η^{n+1})
+            eps = (w1_n, 1.5 * loads[-1] - 0.5 * loads[-2] if len(loads) == 2 else loads[-1])
+        cells = self._cells(a_n, self.cell_radius(eta_x), what_n, self.tolerance, eps, sw)
+        p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b)
+        self.iterations.append(its + passes)
+        self._prev_cells = cells
+        # the level n+1
+        if self.deformed and float((self.gam - p / (2.0 * self.R)).min()) <= 0.0:
+            self._law_step(p, law)  # names the node where the law has no displacement
+        eta_new = eta_n + de
+        for node, value in end_eta:
+            eta_new[node] = value
+        a_new = self.cell_radius(eta_new)
+        if a_new.min() <= 0:
+            j = int(np.argmin(a_new))
+            raise SimulationError(
+                f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m, t = {self.t + self.dt:.6g} s"
+            )
+        dp = p[1:] - p[:-1]
+        what_new = cells.x0 - (dp / self.axial.dz) * cells.x1
+        qbar = cells.q0 - cells.cond * dp
+        y0, y1 = self.flux
+        q_ends = np.array(
+            [
+                qbar[0] if y0 is None else b[0] - y0 * p[0],
+                qbar[-1] if y1 is None else y1 * p[-1] - b[1],
+            ]
+        )
+        self.last_step = {
+            "p_mid_pa": p,
+            "flow_mid_m3_s": qbar,
+            "flow_ends_m3_s": q_ends,  # +z flow into the first and out of the last active volume
+            "abar_m": cells.abar,
+            "what_old": what_n,
+            "what_new": what_new,
+            "eta_old_m": eta_n,
+            "eta_new_m": eta_new,
+        }
+        u_new = (self.V @ what_new) / a_new
+        if cells.eps is not None:
+            self.v10 = (self.V @ cells.eps) / a_new
+            self._eps_what = (cells.eps, self.v10)
+            self._eps_loads = [*self._eps_loads[-1:], self._convective_load(eta_new, a_new, u_new)]
+        # end states step with the end pressures at the midpoint
+        for side, coef in enumerate(self.system.state_coef):
+            if coef is not None:
+                st.ends[side] = coef[0] * st.ends[side] + coef[1] * p[0 if side == 0 else -1] + self.ends0[side].e
+        st.eta = eta_new
+        st.vel = u_new
+        self._what = (what_new, u_new, a_new, eta_new)
+        self._a_before = a_n
+        self._p_steps = [*self._p_steps[-1:], p]
+        self.n += 1
+        self.forget_current(p_new)
+
+    def _level_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """The cells' radius a [m] and ŵ = Vᵀ M (a u) [m²/s] of the current level (kept from
+        the step that made it, unless the state was set since)."""
+        what, vel, a, eta = self._what
+        st = self.state0
+        if what is not None and vel is st.vel and eta is st.eta:
+            return a, what
+        a = self.cell_radius(st.eta)
+        return a, self.VTM @ (st.vel * a)
+
+    def _end_eta(self, p_mid: float, p_new: float, eta_n: float) -> float:
+        """η^{n+1} at a Dirichlet end [m]: from the law at t^{n+1} on an elastic wall (no
+        undamped ±1 mode at the end), else the midpoint law at the end pressures [Pa]."""
+        R, c0 = self.R, self.C0
+        if self.D0 == 0.0:
+            if not self.deformed:
+                return p_new / c0
+            den = c0 * R - p_new
+            if den <= 0:
+                raise SimulationError(
+                    f"the end pressure {p_new:.6g} Pa reaches C0 R = {c0 * R:.6g} Pa at "
+                    f"t = {self.t:.6g} s: the deformed wall law has no displacement there"
+                )
+            return p_new * R / den
+        if not self.deformed:
+            return eta_n + (p_mid - c0 * eta_n) / self.gam
+        den = self.gam - p_mid / (2.0 * R)
+        if den <= 0:
+            raise SimulationError(
+                f"the wall law has no displacement for the end pressure p - p_ref = {p_mid:.6g} Pa at "
+                f"t = {self.t:.6g} s (the deformed law needs p < {2 * R * self.gam:.6g} Pa over a step): the wall "
+                "ruptures; lower the pressures"
+            )
+        return eta_n + (p_mid * (1.0 + eta_n / R) - c0 * eta_n) / den
+
+    def _law_constants(self, eta_n: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the midpoint law needs of the level n (``_law_step``): 1 + η^n/R (deformed) or 1,
+        C0 η^n [Pa], and the numerator of dΔη/dp̄."""
+        c0e = self.C0 * eta_n
+        if not self.deformed:
+            return np.ones_like(eta_n), c0e, np.full_like(eta_n, 1.0 / self.gam)
+        f0 = 1.0 + eta_n / self.R
+        return f0, c0e, f0 * self.gam - c0e / (2.0 * self.R)
+
+    def _law_step(self, p: np.ndarray, law, second: bool = False, check: bool = True):
+        """Δη over the step from p̄ by the midpoint law and dΔη/dp̄ [m], [m/Pa] (nodewise), and
+        with ``second`` d²Δη/dp̄² [m/Pa²]; ``law`` from :meth:`_law_constants`; ``check``: a
+        p̄ beyond which the deformed law has no displacement is an error."""
+        f0, c0e, num = law
+        if not self.deformed:
+            de = (p - c0e) / self.gam
+            return (de, num, np.zeros_like(p)) if second else (de, num)
+        den = self.gam - p / (2.0 * self.R)
+        if check and den.min() <= 0:
+            j = int(np.argmin(den))
+            raise SimulationError(
+                f"the wall law has no displacement for p - p_ref = {p[j]:.6g} Pa at z = {self.axial.z[j]:.4g} m, "
+                f"t = {self.t:.6g} s (the deformed law p (1 + eta/R) = C0 eta + D0 deta/dt needs "
+                f"p < {2 * self.R * self.gam:.6g} Pa over a step): the wall ruptures; lower the pressures"
+            )
+        de = (p * f0 - c0e) / den
+        dde = num / (den * den)
+        return (de, dde, dde / (self.R * den)) if second else (de, dde)
+
+    def _cells(self, a_n: np.ndarray, a_x: np.ndarray, what_n: np.ndarray, tol: float, eps=None, sw=None) -> _Cells:
+        """The cells over the step at the geometry of a^n and a^{n+1} = ``a_x`` [m]: ā,
+        c = (a^{n+1} − a^n)/(Δt ā), and ŵ^{n+1} = X0 − (∂p̄/∂z) X1, so that
+        Q̄_e = q0_e − cond_e (p̄_{e+1} − p̄_e) (module docstring); with the same solve the
+        adjoint Aᵀ z = μ̂ (the next step's predictor) and, given ``eps`` = (ŵ¹ⁿ, the
+        source's load at the midpoint), ŵ¹ at n+1 of the ε-correction; ``sw`` = Ŝ ŵⁿ if known."""
+        rho_dt = self.rho_dt
+        abar = 0.5 * (a_n + a_x)
+        if abar.min() <= 0.0:
+            j = int(np.argmin(abar))
+            raise SimulationError(
+                f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m, t = {self.t + self.dt:.6g} s"
+            )
+        kap = (0.5 * rho_dt) * (a_x - a_n) / abar  # ρ c / 2
+        lb = self.lam_col * ((0.5 * self.mu) / (abar * abar))
+        dinv = 1.0 / (rho_dt + lb)
+        nc = abar.size
+        blocks = 3 if eps is None else 4
+        rhs = np.empty((what_n.shape[0], blocks, nc))
+        rhs[:, 0] = (rho_dt - lb) * what_n + kap * (self.Shat @ what_n if sw is None else sw)
+        np.multiply(self.mu_col, abar, out=rhs[:, 1])
+        rhs[:, 2] = self.mu_col
+        kaps = np.empty((blocks, nc))
+        kaps[:] = kap
+        kaps[2] *= -1.0  # Aᵀ = D⁻¹ + κ Ŝ: Ŝ is skew
+        if eps is not None:
+            w1_n, load = eps
+            rhs[:, 3] = (rho_dt - lb) * w1_n + kap * (self.Shat @ w1_n) + load
+        x = self._cell_solve(rhs, kaps, dinv, tol)
+        x0, x1 = x[:, 0], x[:, 1]
+        s = (self.mu_hat @ x1) / abar
+        q0 = math.pi * abar * (self.mu_hat @ (what_n + x0))
+        cond = (math.pi / self.axial.dz) * abar * abar * s
+        return _Cells(abar, kap, lb, dinv, x0, x1, q0, cond, x[:, 2], s, None if eps is None else x[:, 3])
+
+    def _newton(self, p: np.ndarray, two_a: np.ndarray, law, q0: np.ndarray, cond: np.ndarray, b: list, passes=None):
+        """p̄ at the active nodes from the nodal relations at the cells' geometry (the law
+        solved for Δη(p̄), the area change, the cell flows Q̄ = q0 − cond Δp̄): Newton's method on
+        a tridiagonal SPD Jacobian, from the iterate ``p`` [Pa], to the tolerance or (``passes``) that
+        many passes. Returns p̄ [Pa], Δη [m] (Dirichlet end nodes not set) and the passes.
+
+        Δη is the last evaluation's continued linearly by the last update: its error is that
+        update squared (below the rounding once converged; a predictor's feeds c at O(Δt²))."""
+        y0, y1 = self.flux
+        k_area = self._k_area
+        flows = np.zeros(p.size)
+        flows[:-1] = cond
+        flows[1:] += cond
+        if y0 is not None:
+            flows[0] += y0
+        if y1 is not None:
+            flows[-1] += y1
+        lo, hi = self.lo, self.hi
+        off = -cond[lo : hi - 1]
+        tol = self.tolerance * self._scale_p
+        change_p = last_p = math.inf
+        for it in range(1, self.max_iterations + 1):
+            # (the step checks its final p̄: an iterate beyond the law's range only misleads it)
+            de, dde, d2de = self._law_step(p, law, second=True, check=False)
+            qbar = q0 - cond * (p[1:] - p[:-1])
+            area = k_area * (two_a + de)
+            res = area * de
+            res[:-1] += qbar
+            res[1:] -= qbar
+            if y0 is not None:
+                res[0] += y0 * p[0] - b[0]
+            if y1 is not None:
+                res[-1] += y1 * p[-1] - b[1]
+            darea = (area + k_area * de) * dde
+            _, _, _, dp, info = lapack.dgtsv(off, (darea + flows)[lo:hi], off, -res[lo:hi])
             if info != 0:
                 raise SimulationError(
-                    f"the free-boundary step's Newton matrix is singular at t = {self.t + dt:.6g} s (info {info})"
+                    f"the free-boundary step's Newton matrix is singular at t = {self.t + self.dt:.6g} s (info {info})"
                 )
             p[lo:hi] += dp
-            change_p = float(np.max(np.abs(dp))) if dp.size else 0.0
-            change_w = float(np.max(np.abs(ev["wbar"] - wbar)))
-            wbar = ev["wbar"]
-            # relative to the largest values met so far: near p = 0 a relative change of p
-            # itself is below the rounding of the terms that make it
-            self._scales[0] = scale_p = max(self._scales[0], float(np.max(np.abs(p))))
-            self._scales[1] = scale_w = max(self._scales[1], float(np.max(np.abs(wbar))))
+            de[lo:hi] += dde[lo:hi] * dp
+            change_p = float(np.abs(dp).max()) if dp.size else 0.0
             if not math.isfinite(change_p):
-                raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + dt:.6g} s")
-            if change_p <= tol * scale_p and change_w <= tol * scale_w:
+                raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + self.dt:.6g} s")
+            if change_p <= tol or it == passes:
                 break
-            # Newton converges quadratically: when the next update, predicted from the ratio of
-            # the last two, is below the tolerance, this iterate is as good as the next one
-            if it >= 2 and last_p < math.inf:
-                rate_p, rate_w = change_p / max(last_p, 1e-300), change_w / max(last_w, 1e-300)
-                if (
-                    rate_p < 0.1
-                    and rate_w < 0.1
-                    and change_p * rate_p <= tol * scale_p
-                    and change_w * rate_w <= tol * scale_w
-                ):
-                    break
-            last_w = change_w
+            # the nonlinearity is nodal: the residual left by this update is at most
+            # ½ max|r''| |Δp|² (r'' = k (2 Δη'² + (2a + 2Δη) Δη'') the nodes' second derivative, taken
+            # twice for its change over the update), and the Jacobian, an M-matrix dominant by the
+            # area term, maps it to a pressure error of at most that over min(area term)
+            curv = float(np.abs(k_area * (2.0 * dde * dde + (two_a + 2.0 * de) * d2de))[lo:hi].max())
+            if curv * change_p * change_p <= tol * float(darea[lo:hi].min()):
+                break
             # near a singular law the updates stall at the rounding of the terms: converged
-            if it >= 3 and change_p <= 100 * tol * scale_p and change_p >= 0.5 * last_p:
+            if it >= 3 and change_p <= 100 * tol and change_p >= 0.5 * last_p:
                 break
             last_p = change_p
         else:
@@ -343,146 +553,51 @@ class FreeBoundary(Simulation):
                 )
             raise SimulationError(
                 f"the free-boundary iteration did not converge in {self.max_iterations} passes at "
-                f"t = {self.t + dt:.6g} s (last relative change of the pressure {change_p / scale_p:.3g}); {hint}"
+                f"t = {self.t + self.dt:.6g} s (last relative change of the pressure "
+                f"{change_p / self._scale_p:.3g}); {hint}"
             )
-        self.iterations.append(it)
-        ev = self._evaluate(p, wbar, known, b, jacobian=False)
-        eta_new, a_new, w_new = ev["eta"], ev["a"], ev["w"]
-        self.last_step = {
-            "p_mid_pa": p.copy(),
-            "flow_mid_m3_s": ev["qbar"],
-            "flow_ends_m3_s": ev["q_ends"],  # +z flow into the first and out of the last active volume
-            "abar_m": ev["abar"],
-            "wbar": ev["wbar"],
-            "eta_old_m": eta_n,
-            "eta_new_m": eta_new,
-        }
-        if self.epsilon:
-            self._step_epsilon(eta_n, a_n, eta_new, a_new, w_new / a_new[None, :], ev)
-        # end states step with the end pressures at the midpoint
-        for side, coef in enumerate(self.system.state_coef):
-            if coef is not None:
-                st.ends[side] = coef[0] * st.ends[side] + coef[1] * p[0 if side == 0 else -1] + self.ends0[side].e
-        st.eta = eta_new
-        st.vel = np.asfortranarray(w_new / a_new[None, :])
-        self._w_prev = w_n
-        self._p_steps = [*self._p_steps[-1:], p]
-        self.n += 1
-        self.forget_current(np.asarray(p_new, dtype=float))
+        return p, de, it
 
-    def _evaluate(self, p: np.ndarray, wbar: np.ndarray, known: _StepData, b: np.ndarray, jacobian: bool) -> dict:
-        """Everything of the step at the iterate p̄ (the mapping term at ``wbar``): η^{n+1},
-        the cell geometry, w^{n+1}, the flows, the nodal mass residual and (``jacobian``) its
-        tridiagonal Jacobian in p̄ (sub-, main, super-diagonal over all nodes)."""
-        R, dt, rho, dz, vol = self.R, self.dt, self.rho, self.axial.dz, self.axial.volume
-        eta_n, a_n = known.eta_n, known.a_n
-        de, dde = self._law_step(p, eta_n)
-        for side, node in ((0, 0), (1, -1)):
-            if self.flux[side] is None:
-                de[node], dde[node] = known.end_de[side], 0.0
-        eta = eta_n + de
-        a = self.cell_radius(eta)
-        if a.min() <= 0:
-            j = int(np.argmin(a))
-            raise SimulationError(
-                f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m, t = {self.t + dt:.6g} s"
-            )
-        abar = 0.5 * (a_n + a)
-        c = (a - a_n) / (dt * abar)
-        beta = self.mu / (2.0 * abar * abar)
-        dinv = 1.0 / (rho / dt + self.lam[:, None] * beta[None, :])
-        grad = np.diff(p) / dz
-        base = (rho / dt) * known.mw - beta[None, :] * known.kw
-        forcing = (abar * grad)[None, :] * (self.mu_hat[:, None] * dinv)
-        # the mapping term ρ c S w̄ is linear in w̄ and small (|c Δt| ~ Δa/a) but S carries a
-        # derivative: a few sweeps at this p̄ leave it out of the Newton iteration's way
-        for _ in range(self.mapping_sweeps):
-            sw = self.Sh @ wbar
-            y = self.VT @ (base + (rho * c)[None, :] * sw)
-            yd = y * dinv
-            w = self.V @ (yd - forcing)
-            wbar = 0.5 * (known.w_n + w)
-        t1 = known.qw + self.mu_hat @ yd
-        mu2 = self.mu_hat**2
-        s2 = mu2 @ dinv
-        qbar = math.pi * abar * t1 - math.pi * abar * abar * grad * s2
-        # the flows into each node's volume: Q_in at a flux inlet, the cells, Q_out at a flux outlet
-        y0, y1 = self.flux
-        q_ends = np.array([qbar[0], qbar[-1]])
-        if y0 is not None:
-            q_ends[0] = -(y0 * p[0] - b[0])
-        if y1 is not None:
-            q_ends[1] = y1 * p[-1] - b[1]
-        area = vol * math.pi * (2.0 * R + 2.0 * eta_n + de) * de / dt
-        res = area.copy()
-        res[:-1] += qbar
-        res[1:] -= qbar
-        res[0] -= q_ends[0] if y0 is not None else 0.0
-        res[-1] += q_ends[1] if y1 is not None else 0.0
-        out = {"eta": eta, "a": a, "abar": abar, "w": w, "wbar": wbar, "qbar": qbar}
-        out.update(q_ends=q_ends, residual=res, c=c, beta=beta, dinv=dinv)
-        if not jacobian:
-            return out
-        # ∂Q̄_e/∂ā at a fixed gradient: ā enters through β, c (a = 2ā − a_n) and the flow's factor
-        ddinv = dinv * dinv * self.lam[:, None] * (self.mu / abar**3)[None, :]
-        dy = self.VT @ ((self.mu / abar**3)[None, :] * known.kw + (rho * 2.0 * a_n / (dt * abar * abar))[None, :] * sw)
-        dt1 = self.mu_hat @ (ddinv * y + dinv * dy)
-        ds2 = mu2 @ ddinv
-        dq_da = math.pi * t1 + math.pi * abar * dt1 - math.pi * grad * (2.0 * abar * s2 + abar * abar * ds2)
-        cond = math.pi * abar * abar * s2 / dz  # −∂Q̄_e/∂p_{e+1} = ∂Q̄_e/∂p_e at fixed geometry
-        darea = vol * math.pi * (2.0 * R + 2.0 * eta_n + 2.0 * de) * dde / dt
-        qa = 0.25 * dq_da  # ∂Q̄_e/∂p_j = qa_e dΔη_j/dp_j through ā_e, for j = e, e+1
-        dQe_dpe = cond + qa * dde[:-1]
-        dQe_dpe1 = -cond + qa * dde[1:]
-        main = darea.copy()
-        main[:-1] += dQe_dpe
-        main[1:] -= dQe_dpe1
-        if y0 is not None:
-            main[0] += y0
-        if y1 is not None:
-            main[-1] += y1
-        out["jacobian"] = (-dQe_dpe, main, dQe_dpe1)
-        return out
+    def _cell_solve(self, rhs: np.ndarray, kap: np.ndarray, dinv: np.ndarray, tol: float) -> np.ndarray:
+        """X of (D⁻¹ − κ Ŝ) X = rhs for every block and cell: ``rhs`` (n_free, B, N_z), κ =
+        ``kap`` (B, N_z), D = ``dinv`` (n_free, N_z). The Neumann series X = Σ (D κ Ŝ)ᵏ D rhs,
+        summed until its tail is below ``tol`` (relative) by the bound q = max|κ| Δt/ρ ‖Ŝ‖₂
+        on the 2-norm of D κ Ŝ (D ≤ Δt/ρ); when q ≥ 1/2 the cells are solved directly."""
+        q = max(float(kap.max()), -float(kap.min())) * (self.dt / self.rho) * self.shat_norm
+        d3 = dinv[:, None, :]
+        dr = d3 * rhs
+        if q == 0.0:
+            return dr
+        nf, nb, nc = rhs.shape
+        if q < 0.5:
+            # the tail after k terms is at most q^(k+1)/(1 − q) of |D rhs|
+            sweeps = max(math.ceil(math.log(tol * (1.0 - q)) / math.log(q)) - 1, 1)
+            dk = d3 * kap
+            x = dr
+            for _ in range(sweeps):
+                x = dr + dk * (self.Shat @ x.reshape(nf, nb * nc)).reshape(nf, nb, nc)
+            return x
+        diag = np.broadcast_to(1.0 / d3, (nf, nb, nc)).reshape(nf, -1).T  # (B N_z, n_free)
+        mats = diag[:, :, None] * np.eye(nf)[None] - kap.reshape(-1)[:, None, None] * self.Shat[None]
+        sol = np.linalg.solve(mats, rhs.reshape(nf, -1).T[:, :, None])[:, :, 0]
+        return sol.T.reshape(nf, nb, nc)
 
-    def _step_epsilon(self, eta_n, a_n, eta_new, a_new, u_new, ev: dict) -> None:
-        """v_z¹ of (4.26) over the step: the mapped heat equation with the convective source
-        at both levels (midpoint), the mapping term iterated."""
-        rho, dt = self.rho, self.dt
-        c, beta, dinv = ev["c"], ev["beta"], ev["dinv"]
-        load_n = (
-            self._eps_load
-            if self._eps_load is not None
-            else a_n[None, :] * self._convective_load(eta_n, self.state0.vel)
-        )
-        load_new = a_new[None, :] * self._convective_load(eta_new, u_new)
-        w1_n = self.v10 * a_n[None, :]
-        base = (rho / dt) * (self.Mh @ w1_n) - beta[None, :] * (self.Kh @ w1_n) + 0.5 * (load_n + load_new)
-        wbar = w1_n
-        for _ in range(self.max_iterations):
-            rhs = base + (rho * c)[None, :] * (self.Sh @ wbar)
-            w1 = self.V @ ((self.VT @ rhs) * dinv)
-            new = 0.5 * (w1_n + w1)
-            change = float(np.max(np.abs(new - wbar)))
-            wbar = new
-            if change <= self.tolerance * (float(np.max(np.abs(w1))) + 1e-30):
-                break
-        self.v10 = np.asfortranarray(w1 / a_new[None, :])
-        self._eps_load = load_new
-
-    def _convective_load(self, eta: np.ndarray, u_free: np.ndarray) -> np.ndarray:
-        """∫ ξ f φ_i dξ of f = −ρ (v_r ∂_r v + v ∂_z v) at every cell [Pa] (free rows), v_r from
-        the axis, −(1/r)∫₀ʳ s ∂_z v ds, in the mapped coordinate."""
+    def _convective_load(self, eta: np.ndarray, a: np.ndarray, u_free: np.ndarray) -> np.ndarray:
+        """Vᵀ of a ∫ ξ f φ_i dξ, f = −ρ (v_r ∂_r v + v ∂_z v), at every cell [Pa m] (free
+        rows), v_r from the axis, −(1/r)∫₀ʳ s ∂_z v ds, in the mapped coordinate; ``a`` the
+        cells' radius [m]."""
         unit, ax = self.unit, self.axial
         u = unit.full(u_free)
-        a = self.cell_radius(eta)
-        a_z = np.diff(eta) / ax.dz
+        a_z = (eta[1:] - eta[:-1]) / ax.dz
         u_xi = unit.gradient_nodes(u)
-        dvz = ax.cell_derivative(u) - self.xi[:, None] * (a_z / a)[None, :] * u_xi
+        u_z = u @ self._dz_cells if self._dz_cells is not None else ax.cell_derivative(u)
+        dvz = u_z - self.xi_col * (a_z / a) * u_xi
         inner = unit.cumulative_r_integral(dvz)
-        vr = np.zeros_like(inner)
-        vr[1:] = -(a[None, :] * inner[1:]) / self.xi[1:, None]
-        f = -self.rho * (vr * u_xi / a[None, :] + u * dvz)
-        return unit.full_mass_matvec(f)
+        # v_r / a = −(1/ξ) ∫₀^ξ s ∂_z v ds (zero on the axis)
+        inner[0] = 0.0
+        inner[1:] *= self.inv_xi_col
+        f = (self.rho * inner) * u_xi - self.rho * (u * dvz)
+        return a * (self.VTMf @ f)
 
     # -- observation ---------------------------------------------------------------------------
     def _ends_at(self, levels: list[Level], q: np.ndarray, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -523,21 +638,22 @@ class FreeBoundary(Simulation):
 
     def _radial_velocity(self, eta: np.ndarray, u_full: np.ndarray, q: np.ndarray, nodes: np.ndarray) -> np.ndarray:
         """v_r of (4.26) on the moving domain at the axial nodes ``nodes`` (interior) [m/s],
-        (N_r, len(nodes)): r v_r = a ∂η/∂t + a² ∫_ξ^1 s ∂_z v ds, with ∂_z v at fixed r and
-        ∂η/∂t from the mass balance of the node's volume; v_r(a) = ∂η/∂t exactly."""
+        (..., N_r, len(nodes)) for η (..., N_z+1), v_z (..., N_r, N_z), Q (..., N_z) [m, m/s,
+        m³/s]: r v_r = a ∂η/∂t + a² ∫_ξ^1 s ∂_z v ds, with ∂_z v at fixed r and ∂η/∂t from the
+        mass balance of the node's volume; v_r(a) = ∂η/∂t exactly."""
         unit, ax = self.unit, self.axial
         left, right = nodes - 1, nodes
         a_c = self.cell_radius(eta)
-        a = self.R + eta[nodes]
-        a_z = (a_c[right] - a_c[left]) / ax.dz
-        u_z = (u_full[:, right] - u_full[:, left]) / ax.dz
-        u_xi = 0.5 * (unit.gradient_nodes(u_full[:, right]) + unit.gradient_nodes(u_full[:, left]))
-        dvz = u_z - self.xi[:, None] * (a_z / a)[None, :] * u_xi
+        a = self.R + eta[..., nodes]
+        a_z = (a_c[..., right] - a_c[..., left]) / ax.dz
+        u_z = (u_full[..., right] - u_full[..., left]) / ax.dz
+        u_xi = 0.5 * (unit.gradient_nodes(u_full[..., right]) + unit.gradient_nodes(u_full[..., left]))
+        dvz = u_z - self.xi_col * (a_z / a)[..., None, :] * u_xi
         inner = unit.cumulative_r_integral(dvz)
-        eta_t = (q[left] - q[right]) / (2.0 * math.pi * a * ax.volume[nodes])
-        num = a * eta_t + a * a * (inner[-1] - inner)
+        eta_t = (q[..., left] - q[..., right]) / (2.0 * math.pi * a * ax.volume[nodes])
+        num = (a * eta_t)[..., None, :] + (a * a)[..., None, :] * (inner[..., -1:, :] - inner)
         vr = np.zeros_like(num)
-        vr[1:] = num[1:] / (a[None, :] * self.xi[1:, None])
+        vr[..., 1:, :] = num[..., 1:, :] / (a[..., None, :] * self.xi_col[1:])
         return vr
 
     def observe(self, level: Level | None = None) -> dict[str, np.ndarray]:
@@ -586,16 +702,16 @@ class FreeBoundary(Simulation):
         eta_t = (q0[:, j - 1] - q0[:, j]) / (2.0 * math.pi * a * ax.volume[j])
         p_mid = self.level_pressure(eta[:, j], eta_t)
         unit = self.unit
-        vz = np.empty((len(levels), unit.n_nodes))
-        vr = np.empty_like(vz)
+        nf = unit.n_free
+        u = np.zeros((len(levels), unit.n_nodes, self.axial.n_cells))
+        u[:, :nf] = np.stack([lv.vel0 for lv in levels])
+        vr = self._radial_velocity(eta, u, q0, np.array([j]))[:, :, 0]
         q1 = np.zeros_like(q0)
-        for i, lv in enumerate(levels):
-            u = unit.full(lv.vel0[:, j - 1 : j + 1])
-            vr[i] = self._radial_velocity(lv.eta0, unit.full(lv.vel0), q0[i], np.array([j]))[:, 0]
-            if lv.v10 is not None:
-                u = u + unit.full(lv.v10[:, j - 1 : j + 1])
-                q1[i] = self.flow(lv.eta0, lv.v10)
-            vz[i] = 0.5 * (u[:, 0] + u[:, 1])
+        if levels[0].v10 is not None:
+            v1 = np.stack([lv.v10 for lv in levels if lv.v10 is not None])
+            q1 = 2.0 * math.pi * self.cell_radius(eta) ** 2 * (self.mh @ v1)
+            u[:, :nf] += v1
+        vz = 0.5 * (u[:, :, j - 1] + u[:, :, j])
         if levels[0].v10 is not None:
             q_out[:, 0] -= 1.5 * q1[:, 0] - 0.5 * q1[:, 1]
             q_out[:, 1] += 1.5 * q1[:, -1] - 0.5 * q1[:, -2]
@@ -645,22 +761,12 @@ class FreeBoundary(Simulation):
         Σ V_j 2πR D0 (Δη/Δt)² over the active nodes."""
         s = self.last_step
         p, q = s["p_mid_pa"], s["flow_ends_m3_s"]
-        wbar, abar = s["wbar"], s["abar_m"]
-        visc = (
-            2.0 * math.pi * self.mu * self.axial.dz * float(np.sum(np.sum(wbar * (self.Kh @ wbar), axis=0) / abar**2))
-        )
+        wbar, abar = 0.5 * (s["what_old"] + s["what_new"]), s["abar_m"]  # ŵ̄: Vᵀ K V = Λ
+        visc = 2.0 * math.pi * self.mu * self.axial.dz * float(np.sum((self.lam @ (wbar * wbar)) / abar**2))
         sl = slice(self.lo, self.hi)
         rate = (s["eta_new_m"] - s["eta_old_m"])[sl] / self.dt
         wall = 2.0 * math.pi * self.R * self.D0 * float(np.sum(self.axial.volume[sl] * rate**2))
         return {"work": float(p[0] * q[0] - p[-1] * q[1]), "viscous": visc, "wall": wall}
-
-
-class _StepData:
-    """What a step knows before it iterates: the level n and its products."""
-
-    def __init__(self, eta_n, a_n, w_n, mw, kw, qw) -> None:
-        self.eta_n, self.a_n, self.w_n, self.mw, self.kw, self.qw = eta_n, a_n, w_n, mw, kw, qw
-        self.end_de = np.zeros(2)
 
 
 def make_simulation(problem: Problem, numerics: Numerics, options: ModelOptions | None = None) -> Simulation:
