@@ -57,7 +57,7 @@ def _balances(pr: Problem, steps: int = 120) -> tuple[float, float]:
         e0, v0 = sim.energy(), sim.volume()
         for _ in sim.advance(1):
             pass
-        bal, q = sim.step_balance(), sim.last_step["flow_ends_m3_s"]
+        bal, q = sim.step_balance(), sim.step_end_flows()
         scale_e = max(scale_e, abs(bal["work"]) * sim.dt)
         worst_e = max(worst_e, abs(sim.energy() - e0 - sim.dt * (bal["work"] - bal["viscous"] - bal["wall"])))
         worst_v = max(worst_v, abs(sim.volume() - v0 - sim.dt * (q[0] - q[1])) / sim.volume())

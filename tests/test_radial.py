@@ -143,3 +143,14 @@ def test_observed_orders_in_z_and_t_on_the_spectral_basis(direction):
     diffs = [float(np.abs(a - b).max()) for a, b in zip(out[:-1], out[1:], strict=True)]
     h = [1 / lv for lv in levels[:-1]] if direction == "z" else levels[:-1]
     assert fit_order(h, diffs) == pytest.approx(2.0, abs=0.25), diffs
+
+
+@pytest.mark.parametrize("n", [5, 12])
+def test_a_rescaled_spectral_basis_is_the_basis_built_on_that_radius(n):
+    built, rescaled = SpectralRadial(1.0, n), SpectralRadial(0.011, n).rescaled(1.0)
+    for name in ("r", "mass_full_matrix", "stiff_full_matrix", "load_full", "load", "_mass_free", "_stiff_free"):
+        np.testing.assert_allclose(getattr(rescaled, name), getattr(built, name), rtol=1e-12, atol=1e-15, err_msg=name)
+    v = np.cos(np.arange(n)[:, None] * np.arange(3)[None, :])
+    np.testing.assert_allclose(rescaled.gradient_nodes(v), built.gradient_nodes(v), rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(rescaled.cumulative_r_integral(v), built.cumulative_r_integral(v), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(rescaled.transport_full_matrix(), built.transport_full_matrix(), rtol=1e-12, atol=1e-14)

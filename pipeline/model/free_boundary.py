@@ -71,6 +71,10 @@ from .simulation import Simulation
 #: the relative tolerance of a predictor pass's cell solve [-] (``FreeBoundary.step``)
 PREDICTOR_TOLERANCE = 1e-8
 
+# the ufuncs' reductions themselves: ndarray.min/max add a Python layer that costs as much as
+# the reduction on the short vectors of a step
+_min, _max = np.minimum.reduce, np.maximum.reduce
+
 __all__ = ["FreeBoundary", "FORMULATIONS", "make_simulation"]
 
 
@@ -85,9 +89,10 @@ class _Cells(NamedTuple):
     x1: np.ndarray  # −∂ŵ^{n+1}/∂(∂p̄/∂z) [m³ s/kg]
     q0: np.ndarray  # Q̄ at a zero pressure gradient [m³/s]
     cond: np.ndarray  # −∂Q̄_e/∂p̄_{e+1} [m³/(s Pa)]
-    adj: np.ndarray  # z of Aᵀ z = μ̂, A the cells' operator [m³ s/kg]
-    s: np.ndarray  # μ̂ᵀ A⁻¹ μ̂ [m³ s/kg]
+    pred: np.ndarray  # μ̂ + (ρ/Δt − lb) z − κ Ŝ z, z of Aᵀ z = μ̂ (A the cells' operator): the predictor's [-]
+    s: np.ndarray  # cond / ā² = π μ̂ᵀ A⁻¹ μ̂ / Δz [1/(s Pa m)]
     eps: np.ndarray | None  # ŵ¹ at n+1 of the ε-correction [m²/s]
+    jac: tuple[np.ndarray, np.ndarray]  # the conductances' part of the Newton matrix
 
 
 class FreeBoundary(Simulation):
@@ -144,7 +149,8 @@ class FreeBoundary(Simulation):
         self.deformed = options.pressure_law == "deformed"
         self.gam = 0.5 * self.C0 + self.D0 / self.dt
         self.rho_dt = self.rho / self.dt
-        self.unit = unit = SpectralRadial(1.0, numerics.radial_nodes, True)
+        assert isinstance(self.radial, SpectralRadial) and self.radial.no_slip
+        self.unit = unit = self.radial.rescaled(1.0)
         nf = unit.n_free
         self.Mh = unit.mass_full_matrix[:nf, :nf]
         self.Kh = unit.stiff_full_matrix[:nf, :nf]
@@ -165,7 +171,16 @@ class FreeBoundary(Simulation):
         self.lam_col, self.mu_col = self.lam[:, None], self.mu_hat[:, None]
         self.xi = unit.r.copy()  # ξ_i, 0 .. 1
         self.xi_col = self.xi[:, None]
-        self.inv_xi_col = 1.0 / self.xi[1:, None]
+        # the convective source's operators (``_convective_load``): ∂_ξ from the free values,
+        # (1/ξ)∫₀^ξ (zero on the axis), ρ Vᵀ M
+        eye = np.eye(unit.n_nodes)
+        self._grad_free = np.ascontiguousarray(unit.gradient_nodes(eye)[:, :nf])
+        self._minus_xi_col = -self.xi_col
+        cum = unit.cumulative_r_integral(eye)
+        cum[1:] /= self.xi[1:, None]
+        cum[0] = 0.0
+        self._cumulative_over_xi = cum
+        self._rho_vtmf = self.rho * self.VTMf
         self.delta = False
         self.per_step = True
         self.flux = self.system.flux_y
@@ -173,22 +188,28 @@ class FreeBoundary(Simulation):
         #: the Dirichlet ends as (side, node)
         self._dirichlet = [(side, node) for side, node in ((0, 0), (1, -1)) if self.flux[side] is None]
         self._k_area = self.axial.volume * (math.pi / self.dt)
+        n_nodes = self.axial.n_cells + 1
+        #: work arrays of the Newton passes (``_newton``)
+        self._nodal = {k: np.empty(n_nodes) for k in ("den", "inv", "de", "dde", "area", "tmp", "diag")}
+        self._nodal["dq"] = np.empty(n_nodes - 1)
         #: ∂/∂z at the cells as a matrix (u @ D), on grids small enough that one product beats
         #: the stencil's slices
         nc = self.axial.n_cells
         self._dz_cells = self.axial.cell_derivative(np.eye(nc)) if nc <= 128 else None
         self._p_steps: list[np.ndarray] = []  # p̄ of the last two steps [Pa]
         self._a_before: np.ndarray | None = None  # the cells' radius at the level before the current [m]
-        #: ŵ, u, a and η of the current level as the last step left them
-        self._what: tuple = (None, None, None, None)
+        #: the coordinates of u (and v_z¹), u, a, η and v_z¹ of the current level as the last step left them
+        self._what: tuple = (None, None, None, None, None)
+        #: the signs of κ per block of the cells' solve, by the number of state blocks
+        self._block_signs = {m: np.array([1.0] * (m + 1) + [-1.0]) for m in (1, 2)}
         self._prev_cells: _Cells | None = None  # the last step's cells (the predictor's operator)
         #: the largest |p̄| met [Pa]: the scale of the iteration's tolerance
         self._scale_p = 1e-9 * self.C0 * self.R
+        self._den_min = math.inf  # the law's denominator after the last Newton pass [Pa/m]
         #: Vᵀ (a · source load) of the ε-correction at the last two levels, and ŵ¹ (with the v10 it is of)
         self._eps_loads: list[np.ndarray] = []
-        self._eps_what: tuple[np.ndarray | None, object] = (None, None)
         #: the last step's midpoint values (energy and volume balances)
-        self.last_step: dict[str, np.ndarray] = {}
+        self.last_step: dict = {}
         #: the iteration counts of the steps taken
         self.iterations: list[int] = []
         self._ready = True
@@ -201,7 +222,8 @@ class FreeBoundary(Simulation):
         return self.R + 0.5 * (eta[..., :-1] + eta[..., 1:])
 
     def flow(self, eta: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Q = 2π a² mᵀu of every cell [m³/s] at one level (u: free values (n_free, N_z))."""
+        """Q = 2π a² mᵀu of every cell [m³/s] at one level or L (u: free values (n_free, N_z)
+        or (L, n_free, N_z), η (N_z+1,) or (L, N_z+1))."""
         a = self.cell_radius(eta)
         return 2.0 * math.pi * a * a * (self.mh @ u)
 
@@ -237,7 +259,7 @@ class FreeBoundary(Simulation):
     def set_state(self, eta_m: np.ndarray, vz_cells_m_s: np.ndarray, end_states=None) -> None:
         """Start from a given state: η at the nodes [m], v_z at all mapped radial nodes
         ξ_i (R + η) of every cell [m/s] (the wall row is ignored), end states."""
-        self.state0.eta[:] = eta_m
+        self.state0.eta = np.array(eta_m, dtype=float)  # a new array: yielded levels share the old
         nf = self.unit.n_free
         self.state0.vel = np.asfortranarray(np.asarray(vz_cells_m_s, dtype=float)[:nf].copy())
         if end_states is not None:
@@ -245,10 +267,9 @@ class FreeBoundary(Simulation):
         self.forget_current(None)
         self._p_steps = [self._level_pressures([self.current()])[0]]
         self._a_before = None
-        self._what = (None, None, None, None)
+        self._what = (None, None, None, None, None)
         self._eps_loads = []
         self._prev_cells = None
-        self._eps_what = (None, None)
 
     # -- time stepping -----------------------------------------------------------------------
     def current(self) -> Level:
@@ -263,8 +284,8 @@ class FreeBoundary(Simulation):
         )
 
     def advance(self, n_steps: int, keep=None):
-        """Advance by ``n_steps`` steps, yielding copies of the kept levels (one step at a
-        time: the step is nonlinear)."""
+        """Advance by ``n_steps`` steps, yielding the kept levels (one step at a time: the step
+        is nonlinear); their arrays are no longer the solver's once it steps on."""
         done = 0
         while done < n_steps:
             ks = self.n + np.arange(min(4096, n_steps - done) + 1)
@@ -274,7 +295,10 @@ class FreeBoundary(Simulation):
             for i in range(len(ks) - 1):
                 self.step(ends[i], ends[i + 1], offs[i])
                 if mask is not None and mask[i]:
-                    yield self.current().copy()
+                    # a step replaces η, v_z and v_z¹ by new arrays, never writes into them:
+                    # only the end arrays, which it updates in place, are copied
+                    lv = self.current()
+                    yield Level(lv.k, lv.ends.copy(), lv.eta0, lv.vel0, v10=lv.v10, x0=self.state0.ends.copy())
             done += len(ks) - 1
 
     def step(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
@@ -291,7 +315,8 @@ class FreeBoundary(Simulation):
         """
         st = self.state0
         eta_n = st.eta
-        a_n, what_n = self._level_geometry()
+        a_n, hat = self._level_geometry()
+        what_n = hat[:, 0]
         law = self._law_constants(eta_n)
         two_a = 2.0 * self.R + 2.0 * eta_n
         # the outflow offsets b = c x + d of flux ends
@@ -309,72 +334,67 @@ class FreeBoundary(Simulation):
             end_eta.append((node, self._end_eta(pm, float(p_new[side]), float(eta_n[node]))))
         # the relative tolerance is on the largest pressure met so far: near p = 0 a relative
         # change of p itself is below the rounding of the terms that make it
-        self._scale_p = max(self._scale_p, float(np.abs(p).max()))
+        self._scale_p = max(self._scale_p, float(_max(np.abs(p))))
         # the predictor: one Newton pass with the last step's cells at ā extrapolated
         # (at a start, the cells at the geometry of the level, c = 0)
         prev = self._prev_cells
         if prev is None:
-            prev = self._cells(a_n, a_n, what_n, PREDICTOR_TOLERANCE)
+            prev = self._cells(a_n, a_n, hat[:, :1], PREDICTOR_TOLERANCE)
         abar = a_n if self._a_before is None else 1.5 * a_n - 0.5 * self._a_before
-        sw = self.Shat @ what_n
-        q0 = (math.pi * abar) * (
-            self.mu_hat @ what_n + (prev.adj * ((self.rho_dt - prev.lb) * what_n + prev.kap * sw)).sum(axis=0)
-        )
-        p, de, its = self._newton(p, two_a, law, q0, (math.pi / self.axial.dz) * abar * abar * prev.s, b, 1)
+        # μ̂ᵀŵ^{n+1} at a zero gradient through the last step's adjoint: zᵀ((ρ/Δt − lb) ŵⁿ + κ Ŝ ŵⁿ)
+        # = yᵀŵⁿ with y = (ρ/Δt − lb) z − κ Ŝ z (Ŝ skew), μ̂ added
+        q0 = (math.pi * abar) * np.add.reduce(prev.pred * what_n, 0)
+        p, de, its = self._newton(p, two_a, law, q0, abar * abar * prev.s, b, prev.jac, 1)
         eta_x = eta_n + de
         for node, value in end_eta:
             eta_x[node] = value
         # the step at the predicted geometry (and the ε-correction's cells with it)
-        eps = None
+        load = None
         if self.epsilon:
-            w1_n, v10 = self._eps_what
-            if w1_n is None or v10 is not self.v10:
-                w1_n = self.VTM @ (self.v10 * a_n)
             loads = self._eps_loads
             if not loads:
                 loads = [self._convective_load(eta_n, a_n, st.vel)]
             # the source at the midpoint by Adams–Bashforth (it is explicit: it needs η^{n+1})
-            eps = (w1_n, 1.5 * loads[-1] - 0.5 * loads[-2] if len(loads) == 2 else loads[-1])
-        cells = self._cells(a_n, self.cell_radius(eta_x), what_n, self.tolerance, eps, sw)
-        p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b)
+            load = 1.5 * loads[-1] - 0.5 * loads[-2] if len(loads) == 2 else loads[-1]
+        cells = self._cells(a_n, self.cell_radius(eta_x), hat, self.tolerance, load)
+        p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b, cells.jac)
         self.iterations.append(its + passes)
         self._prev_cells = cells
         # the level n+1
-        if self.deformed and float((self.gam - p / (2.0 * self.R)).min()) <= 0.0:
+        if self.deformed and self._den_min <= 0.0:
             self._law_step(p, law)  # names the node where the law has no displacement
         eta_new = eta_n + de
         for node, value in end_eta:
             eta_new[node] = value
         a_new = self.cell_radius(eta_new)
-        if a_new.min() <= 0:
+        if _min(a_new) <= 0:
             j = int(np.argmin(a_new))
             raise SimulationError(
                 f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m, t = {self.t + self.dt:.6g} s"
             )
         dp = p[1:] - p[:-1]
-        what_new = cells.x0 - (dp / self.axial.dz) * cells.x1
-        qbar = cells.q0 - cells.cond * dp
-        y0, y1 = self.flux
-        q_ends = np.array(
-            [
-                qbar[0] if y0 is None else b[0] - y0 * p[0],
-                qbar[-1] if y1 is None else y1 * p[-1] - b[1],
-            ]
-        )
+        hat_new = np.empty_like(hat)
+        np.multiply(cells.x1, dp / (-self.axial.dz), out=hat_new[:, 0])
+        hat_new[:, 0] += cells.x0
+        if cells.eps is not None:
+            hat_new[:, 1] = cells.eps
         self.last_step = {
             "p_mid_pa": p,
-            "flow_mid_m3_s": qbar,
-            "flow_ends_m3_s": q_ends,  # +z flow into the first and out of the last active volume
+            "cells": cells,
+            "dp": dp,
+            "offsets_m3_s": b,
             "abar_m": cells.abar,
             "what_old": what_n,
-            "what_new": what_new,
+            "what_new": hat_new[:, 0],
             "eta_old_m": eta_n,
             "eta_new_m": eta_new,
         }
-        u_new = (self.V @ what_new) / a_new
-        if cells.eps is not None:
-            self.v10 = (self.V @ cells.eps) / a_new
-            self._eps_what = (cells.eps, self.v10)
+        nf, m, nc = hat.shape
+        phys = (self.V @ hat_new.reshape(nf, m * nc)).reshape(nf, m, nc)
+        phys /= a_new
+        u_new = phys[:, 0]
+        if self.epsilon:
+            self.v10 = phys[:, 1]
             self._eps_loads = [*self._eps_loads[-1:], self._convective_load(eta_new, a_new, u_new)]
         # end states step with the end pressures at the midpoint
         for side, coef in enumerate(self.system.state_coef):
@@ -382,21 +402,26 @@ class FreeBoundary(Simulation):
                 st.ends[side] = coef[0] * st.ends[side] + coef[1] * p[0 if side == 0 else -1] + self.ends0[side].e
         st.eta = eta_new
         st.vel = u_new
-        self._what = (what_new, u_new, a_new, eta_new)
+        self._what = (hat_new, u_new, a_new, eta_new, self.v10)
         self._a_before = a_n
         self._p_steps = [*self._p_steps[-1:], p]
         self.n += 1
         self.forget_current(p_new)
 
     def _level_geometry(self) -> tuple[np.ndarray, np.ndarray]:
-        """The cells' radius a [m] and ŵ = Vᵀ M (a u) [m²/s] of the current level (kept from
-        the step that made it, unless the state was set since)."""
-        what, vel, a, eta = self._what
+        """The cells' radius a [m] and the coordinates Vᵀ M (a u) of u = v_z (and of v_z¹ with
+        the ε-correction) of the current level, (n_free, 1 or 2, N_z) [m²/s] (kept from the
+        step that made it, unless the state was set since)."""
+        hat, vel, a, eta, v10 = self._what
         st = self.state0
-        if what is not None and vel is st.vel and eta is st.eta:
-            return a, what
+        if hat is not None and vel is st.vel and eta is st.eta and v10 is self.v10:
+            return a, hat
         a = self.cell_radius(st.eta)
-        return a, self.VTM @ (st.vel * a)
+        hat = np.empty((self.unit.n_free, 2 if self.epsilon else 1, self.axial.n_cells))
+        hat[:, 0] = self.VTM @ (st.vel * a)
+        if self.epsilon:
+            hat[:, 1] = self.VTM @ (self.v10 * a)
+        return a, hat
 
     def _end_eta(self, p_mid: float, p_new: float, eta_n: float) -> float:
         """η^{n+1} at a Dirichlet end [m]: from the law at t^{n+1} on an elastic wall (no
@@ -423,24 +448,35 @@ class FreeBoundary(Simulation):
             )
         return eta_n + (p_mid * (1.0 + eta_n / R) - c0 * eta_n) / den
 
-    def _law_constants(self, eta_n: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _conductances(self, cond: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The flows' part of the Newton matrix: its diagonal over all nodes (with the flux
+        ends' y) and its off-diagonal over the active ones [m³/(s Pa)]."""
+        y0, y1 = self.flux
+        flows = np.zeros(cond.size + 1)
+        flows[:-1] = cond
+        flows[1:] += cond
+        if y0 is not None:
+            flows[0] += y0
+        if y1 is not None:
+            flows[-1] += y1
+        return flows, -cond[self.lo : self.hi - 1]
+
+    def _law_constants(self, eta_n: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """What the midpoint law needs of the level n (``_law_step``): 1 + η^n/R (deformed) or 1,
-        C0 η^n [Pa], and the numerator of dΔη/dp̄."""
+        C0 η^n [Pa], the numerator of dΔη/dp̄ [Pa/m] and the s2 of den = γ − s2 p̄ [1/m]: Δη =
+        (p̄ f0 − C0 ηⁿ)/den, dΔη/dp̄ = num/den²."""
         c0e = self.C0 * eta_n
         if not self.deformed:
-            return np.ones_like(eta_n), c0e, np.full_like(eta_n, 1.0 / self.gam)
+            return np.ones_like(eta_n), c0e, np.full_like(eta_n, self.gam), 0.0
         f0 = 1.0 + eta_n / self.R
-        return f0, c0e, f0 * self.gam - c0e / (2.0 * self.R)
+        return f0, c0e, f0 * self.gam - c0e / (2.0 * self.R), 0.5 / self.R
 
-    def _law_step(self, p: np.ndarray, law, second: bool = False, check: bool = True):
-        """Δη over the step from p̄ by the midpoint law and dΔη/dp̄ [m], [m/Pa] (nodewise), and
-        with ``second`` d²Δη/dp̄² [m/Pa²]; ``law`` from :meth:`_law_constants`; ``check``: a
-        p̄ beyond which the deformed law has no displacement is an error."""
-        f0, c0e, num = law
-        if not self.deformed:
-            de = (p - c0e) / self.gam
-            return (de, num, np.zeros_like(p)) if second else (de, num)
-        den = self.gam - p / (2.0 * self.R)
+    def _law_step(self, p: np.ndarray, law, check: bool = True):
+        """Δη over the step from p̄ by the midpoint law and dΔη/dp̄ [m], [m/Pa] (nodewise);
+        ``law`` from :meth:`_law_constants`; ``check``: a p̄ beyond which the deformed law has
+        no displacement is an error."""
+        f0, c0e, num, s2 = law
+        den = self.gam - s2 * p
         if check and den.min() <= 0:
             j = int(np.argmin(den))
             raise SimulationError(
@@ -448,19 +484,17 @@ class FreeBoundary(Simulation):
                 f"t = {self.t:.6g} s (the deformed law p (1 + eta/R) = C0 eta + D0 deta/dt needs "
                 f"p < {2 * self.R * self.gam:.6g} Pa over a step): the wall ruptures; lower the pressures"
             )
-        de = (p * f0 - c0e) / den
-        dde = num / (den * den)
-        return (de, dde, dde / (self.R * den)) if second else (de, dde)
+        return (p * f0 - c0e) / den, num / (den * den)
 
-    def _cells(self, a_n: np.ndarray, a_x: np.ndarray, what_n: np.ndarray, tol: float, eps=None, sw=None) -> _Cells:
+    def _cells(self, a_n: np.ndarray, a_x: np.ndarray, hat: np.ndarray, tol: float, load=None) -> _Cells:
         """The cells over the step at the geometry of a^n and a^{n+1} = ``a_x`` [m]: ā,
         c = (a^{n+1} − a^n)/(Δt ā), and ŵ^{n+1} = X0 − (∂p̄/∂z) X1, so that
-        Q̄_e = q0_e − cond_e (p̄_{e+1} − p̄_e) (module docstring); with the same solve the
-        adjoint Aᵀ z = μ̂ (the next step's predictor) and, given ``eps`` = (ŵ¹ⁿ, the
-        source's load at the midpoint), ŵ¹ at n+1 of the ε-correction; ``sw`` = Ŝ ŵⁿ if known."""
+        Q̄_e = q0_e − cond_e (p̄_{e+1} − p̄_e) (module docstring). One solve serves the blocks
+        [ŵⁿ, (ŵ¹ⁿ of the ε-correction with the source's ``load`` at the midpoint), ā μ̂, μ̂]:
+        the last with Aᵀ = D⁻¹ + κ Ŝ (Ŝ is skew), the adjoint of the next step's predictor."""
         rho_dt = self.rho_dt
         abar = 0.5 * (a_n + a_x)
-        if abar.min() <= 0.0:
+        if _min(abar) <= 0.0:
             j = int(np.argmin(abar))
             raise SimulationError(
                 f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m, t = {self.t + self.dt:.6g} s"
@@ -468,77 +502,123 @@ class FreeBoundary(Simulation):
         kap = (0.5 * rho_dt) * (a_x - a_n) / abar  # ρ c / 2
         lb = self.lam_col * ((0.5 * self.mu) / (abar * abar))
         dinv = 1.0 / (rho_dt + lb)
-        nc = abar.size
-        blocks = 3 if eps is None else 4
-        rhs = np.empty((what_n.shape[0], blocks, nc))
-        rhs[:, 0] = (rho_dt - lb) * what_n + kap * (self.Shat @ what_n if sw is None else sw)
-        np.multiply(self.mu_col, abar, out=rhs[:, 1])
-        rhs[:, 2] = self.mu_col
-        kaps = np.empty((blocks, nc))
-        kaps[:] = kap
-        kaps[2] *= -1.0  # Aᵀ = D⁻¹ + κ Ŝ: Ŝ is skew
-        if eps is not None:
-            w1_n, load = eps
-            rhs[:, 3] = (rho_dt - lb) * w1_n + kap * (self.Shat @ w1_n) + load
-        x = self._cell_solve(rhs, kaps, dinv, tol)
-        x0, x1 = x[:, 0], x[:, 1]
-        s = (self.mu_hat @ x1) / abar
-        q0 = math.pi * abar * (self.mu_hat @ (what_n + x0))
-        cond = (math.pi / self.axial.dz) * abar * abar * s
-        return _Cells(abar, kap, lb, dinv, x0, x1, q0, cond, x[:, 2], s, None if eps is None else x[:, 3])
+        nf, m, nc = hat.shape
+        rhs = np.empty((nf, m + 2, nc))
+        em = rho_dt - lb
+        sw = (self.Shat @ hat.reshape(nf, m * nc)).reshape(nf, m, nc)
+        sw *= kap
+        np.multiply(em[:, None, :], hat, out=rhs[:, :m])
+        rhs[:, :m] += sw
+        if load is not None:
+            rhs[:, 1] += load
+        np.multiply(self.mu_col, abar, out=rhs[:, m])
+        rhs[:, m + 1] = self.mu_col
+        x = self._cell_solve(rhs, np.outer(self._block_signs[m], kap), dinv, tol)
+        x0, x1, z = x[:, 0], x[:, m], x[:, m + 1]
+        pi_abar = math.pi * abar
+        q0 = pi_abar * (self.mu_hat @ (hat[:, 0] + x0))
+        cond = pi_abar * (self.mu_hat @ x1) / self.axial.dz
+        pred = em * z - kap * (self.Shat @ z) + self.mu_col
+        return _Cells(
+            abar,
+            kap,
+            lb,
+            dinv,
+            x0,
+            x1,
+            q0,
+            cond,
+            pred,
+            cond / (abar * abar),
+            x[:, 1] if m == 2 else None,
+            self._conductances(cond),
+        )
 
-    def _newton(self, p: np.ndarray, two_a: np.ndarray, law, q0: np.ndarray, cond: np.ndarray, b: list, passes=None):
+    def _newton(
+        self, p: np.ndarray, two_a: np.ndarray, law, q0: np.ndarray, cond: np.ndarray, b: list, jac, passes=None
+    ):
         """p̄ at the active nodes from the nodal relations at the cells' geometry (the law
         solved for Δη(p̄), the area change, the cell flows Q̄ = q0 − cond Δp̄): Newton's method on
-        a tridiagonal SPD Jacobian, from the iterate ``p`` [Pa], to the tolerance or (``passes``) that
-        many passes. Returns p̄ [Pa], Δη [m] (Dirichlet end nodes not set) and the passes.
+        a tridiagonal SPD Jacobian, from the iterate ``p`` [Pa] (updated in place), to the
+        tolerance or (``passes``) that many passes; ``two_a`` = 2 (R + ηⁿ) [m]. Returns p̄ [Pa],
+        Δη [m] (a work array: Dirichlet end nodes not set, valid until the next call) and the
+        passes.
 
         Δη is the last evaluation's continued linearly by the last update: its error is that
-        update squared (below the rounding once converged; a predictor's feeds c at O(Δt²))."""
+        update squared (below the rounding once converged; a predictor's feeds c at O(Δt²)).
+        The arithmetic writes into the work arrays of ``_nodal`` (a pass is a few dozen
+        operations on short vectors: their allocation would be a third of its time)."""
         y0, y1 = self.flux
         k_area = self._k_area
-        flows = np.zeros(p.size)
-        flows[:-1] = cond
-        flows[1:] += cond
-        if y0 is not None:
-            flows[0] += y0
-        if y1 is not None:
-            flows[-1] += y1
+        f0, c0e, num, s2 = law
+        w = self._nodal
+        den, inv, de, dde, area, tmp, diag, dq = (
+            w["den"],
+            w["inv"],
+            w["de"],
+            w["dde"],
+            w["area"],
+            w["tmp"],
+            w["diag"],
+            w["dq"],
+        )
+        flows, off = jac
         lo, hi = self.lo, self.hi
-        off = -cond[lo : hi - 1]
         tol = self.tolerance * self._scale_p
+        gam = self.gam
         change_p = last_p = math.inf
         for it in range(1, self.max_iterations + 1):
-            # (the step checks its final p̄: an iterate beyond the law's range only misleads it)
-            de, dde, d2de = self._law_step(p, law, second=True, check=False)
-            qbar = q0 - cond * (p[1:] - p[:-1])
-            area = k_area * (two_a + de)
+            # the law, Δη = (p̄ f0 − C0 ηⁿ)/den, den = γ − s2 p̄ (s2 = 1/(2R) deformed, 0 linear)
+            np.multiply(p, -s2, out=den)
+            den += gam
+            np.divide(1.0, den, out=inv)
+            np.multiply(p, f0, out=de)
+            de -= c0e
+            de *= inv
+            np.multiply(num, inv, out=dde)
+            dde *= inv
+            # the residual: area change plus the flows out of each node's volume
+            np.subtract(p[1:], p[:-1], out=dq)
+            dq *= cond
+            np.subtract(q0, dq, out=dq)
+            np.add(two_a, de, out=area)
+            area *= k_area
             res = area * de
-            res[:-1] += qbar
-            res[1:] -= qbar
+            res[:-1] += dq
+            res[1:] -= dq
             if y0 is not None:
                 res[0] += y0 * p[0] - b[0]
             if y1 is not None:
                 res[-1] += y1 * p[-1] - b[1]
-            darea = (area + k_area * de) * dde
-            _, _, _, dp, info = lapack.dgtsv(off, (darea + flows)[lo:hi], off, -res[lo:hi])
+            # the Jacobian's diagonal: the area change's derivative plus the conductances
+            np.multiply(k_area, de, out=tmp)
+            tmp += area
+            tmp *= dde  # dA/dp̄ = k (2a + 2Δη) Δη'
+            np.add(tmp, flows, out=diag)
+            np.negative(res, out=res)
+            _, _, _, dp, info = lapack.dgtsv(off, diag[lo:hi], off, res[lo:hi])
             if info != 0:
                 raise SimulationError(
                     f"the free-boundary step's Newton matrix is singular at t = {self.t + self.dt:.6g} s (info {info})"
                 )
             p[lo:hi] += dp
             de[lo:hi] += dde[lo:hi] * dp
-            change_p = float(np.abs(dp).max()) if dp.size else 0.0
+            if it == passes:  # a predictor's pass: the corrector checks what it leads to
+                break
+            change_p = float(_max(np.abs(dp))) if dp.size else 0.0
+            # den at the updated p̄ is at least this (|Δp̄| ≤ change_p): the step's check of the law
+            self._den_min = float(_min(den[lo:hi])) - s2 * change_p if hi > lo else gam
             if not math.isfinite(change_p):
                 raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + self.dt:.6g} s")
-            if change_p <= tol or it == passes:
+            if change_p <= tol:
                 break
             # the nonlinearity is nodal: the residual left by this update is at most
-            # ½ max|r''| |Δp|² (r'' = k (2 Δη'² + (2a + 2Δη) Δη'') the nodes' second derivative, taken
-            # twice for its change over the update), and the Jacobian, an M-matrix dominant by the
-            # area term, maps it to a pressure error of at most that over min(area term)
-            curv = float(np.abs(k_area * (2.0 * dde * dde + (two_a + 2.0 * de) * d2de))[lo:hi].max())
-            if curv * change_p * change_p <= tol * float(darea[lo:hi].min()):
+            # ½ max|r''| |Δp|² (r'' = 2 k Δη'² + (dA/dp̄) Δη''/Δη', Δη''/Δη' = 2 s2/den, the nodes'
+            # second derivative, taken twice for its change over the update), and the Jacobian,
+            # an M-matrix dominant by the area term, maps it to a pressure error of at most that
+            # over min(dA/dp̄)
+            curv = 2.0 * k_area * dde * dde + tmp * inv * (2.0 * s2)
+            if float(_max(curv[lo:hi])) * change_p * change_p <= tol * float(_min(tmp[lo:hi])):
                 break
             # near a singular law the updates stall at the rounding of the terms: converged
             if it >= 3 and change_p <= 100 * tol and change_p >= 0.5 * last_p:
@@ -563,7 +643,7 @@ class FreeBoundary(Simulation):
         ``kap`` (B, N_z), D = ``dinv`` (n_free, N_z). The Neumann series X = Σ (D κ Ŝ)ᵏ D rhs,
         summed until its tail is below ``tol`` (relative) by the bound q = max|κ| Δt/ρ ‖Ŝ‖₂
         on the 2-norm of D κ Ŝ (D ≤ Δt/ρ); when q ≥ 1/2 the cells are solved directly."""
-        q = max(float(kap.max()), -float(kap.min())) * (self.dt / self.rho) * self.shat_norm
+        q = float(_max(np.abs(kap.ravel()))) * (self.dt / self.rho) * self.shat_norm
         d3 = dinv[:, None, :]
         dr = d3 * rhs
         if q == 0.0:
@@ -572,11 +652,13 @@ class FreeBoundary(Simulation):
         if q < 0.5:
             # the tail after k terms is at most q^(k+1)/(1 − q) of |D rhs|
             sweeps = max(math.ceil(math.log(tol * (1.0 - q)) / math.log(q)) - 1, 1)
-            dk = d3 * kap
-            x = dr
+            dk = (d3 * kap).reshape(nf, nb * nc)
+            dr2 = dr.reshape(nf, nb * nc)
+            x = dr2
+            shat = self.Shat
             for _ in range(sweeps):
-                x = dr + dk * (self.Shat @ x.reshape(nf, nb * nc)).reshape(nf, nb, nc)
-            return x
+                x = dr2 + dk * (shat @ x)
+            return x.reshape(nf, nb, nc)
         diag = np.broadcast_to(1.0 / d3, (nf, nb, nc)).reshape(nf, -1).T  # (B N_z, n_free)
         mats = diag[:, :, None] * np.eye(nf)[None] - kap.reshape(-1)[:, None, None] * self.Shat[None]
         sol = np.linalg.solve(mats, rhs.reshape(nf, -1).T[:, :, None])[:, :, 0]
@@ -585,19 +667,19 @@ class FreeBoundary(Simulation):
     def _convective_load(self, eta: np.ndarray, a: np.ndarray, u_free: np.ndarray) -> np.ndarray:
         """Vᵀ of a ∫ ξ f φ_i dξ, f = −ρ (v_r ∂_r v + v ∂_z v), at every cell [Pa m] (free
         rows), v_r from the axis, −(1/r)∫₀ʳ s ∂_z v ds, in the mapped coordinate; ``a`` the
-        cells' radius [m]."""
-        unit, ax = self.unit, self.axial
-        u = unit.full(u_free)
-        a_z = (eta[1:] - eta[:-1]) / ax.dz
-        u_xi = unit.gradient_nodes(u)
-        u_z = u @ self._dz_cells if self._dz_cells is not None else ax.cell_derivative(u)
-        dvz = u_z - self.xi_col * (a_z / a) * u_xi
-        inner = unit.cumulative_r_integral(dvz)
-        # v_r / a = −(1/ξ) ∫₀^ξ s ∂_z v ds (zero on the axis)
-        inner[0] = 0.0
-        inner[1:] *= self.inv_xi_col
-        f = (self.rho * inner) * u_xi - self.rho * (u * dvz)
-        return a * (self.VTMf @ f)
+        cells' radius [m]. v vanishes at the wall node, so only the free rows enter products
+        with it; ∂_z v at fixed r = ∂_z u − ξ (a_z/a) ∂_ξ u."""
+        nf = u_free.shape[0]
+        ratio = eta[1:] - eta[:-1]
+        ratio /= a * self.axial.dz  # a_z / a
+        u_xi = self._grad_free @ u_free
+        dvz = self._minus_xi_col * ratio
+        dvz *= u_xi
+        dvz[:nf] += u_free @ self._dz_cells if self._dz_cells is not None else self.axial.cell_derivative(u_free)
+        # v_r / a = −(1/ξ) ∫₀^ξ s ∂_z v ds (zero on the axis): the cumulative integral over ξ
+        f = (self._cumulative_over_xi @ dvz) * u_xi
+        f[:nf] -= u_free * dvz[:nf]
+        return a * (self._rho_vtmf @ f)
 
     # -- observation ---------------------------------------------------------------------------
     def _ends_at(self, levels: list[Level], q: np.ndarray, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -627,7 +709,7 @@ class FreeBoundary(Simulation):
     def _level_pressures(self, levels: list[Level]) -> np.ndarray:
         """p − p_ref at every node at L levels [Pa] (L, N_z+1)."""
         eta = np.stack([lv.eta0 for lv in levels])
-        q = np.stack([self.flow(lv.eta0, lv.vel0) for lv in levels])
+        q = self.flow(eta, np.stack([lv.vel0 for lv in levels]))
         p_ends, _ = self._ends_at(levels, q, eta)
         a = self.R + eta[:, 1:-1]
         eta_t = (q[:, :-1] - q[:, 1:]) / (2.0 * math.pi * a * self.axial.volume[1:-1])
@@ -696,7 +778,7 @@ class FreeBoundary(Simulation):
         :func:`~pipeline.model.observe.observe_probe_rows`)."""
         ax, j = self.axial, self.axial.mid
         eta = np.stack([lv.eta0 for lv in levels])
-        q0 = np.stack([self.flow(lv.eta0, lv.vel0) for lv in levels])
+        q0 = self.flow(eta, np.stack([lv.vel0 for lv in levels]))
         p_ends, q_out = self._ends_at(levels, q0, eta)
         a = self.R + eta[:, j]
         eta_t = (q0[:, j - 1] - q0[:, j]) / (2.0 * math.pi * a * ax.volume[j])
@@ -755,12 +837,30 @@ class FreeBoundary(Simulation):
         sl = slice(self.lo, self.hi)
         return float(np.sum(self.axial.volume[sl] * math.pi * (self.R + self.state0.eta[sl]) ** 2))
 
+    def step_mid_flows(self) -> np.ndarray:
+        """The cells' flows Q̄ at the midpoint of the last step [m³/s] (N_z,)."""
+        s = self.last_step
+        return s["cells"].q0 - s["cells"].cond * s["dp"]
+
+    def step_end_flows(self) -> np.ndarray:
+        """The +z flows into the first and out of the last active volume over the last step
+        [m³/s] (2,)."""
+        s = self.last_step
+        p, qbar, b = s["p_mid_pa"], self.step_mid_flows(), s["offsets_m3_s"]
+        y0, y1 = self.flux
+        return np.array(
+            [
+                qbar[0] if y0 is None else b[0] - y0 * p[0],
+                qbar[-1] if y1 is None else y1 * p[-1] - b[1],
+            ]
+        )
+
     def step_balance(self) -> dict[str, float]:
         """Work at the ends and dissipations over the last step, as rates [W]: ``work`` =
         p̄ Q at the two ends (into the tube), ``viscous`` = Σ Δz 2πμ w̄ᵀKw̄/ā², ``wall`` =
         Σ V_j 2πR D0 (Δη/Δt)² over the active nodes."""
         s = self.last_step
-        p, q = s["p_mid_pa"], s["flow_ends_m3_s"]
+        p, q = s["p_mid_pa"], self.step_end_flows()
         wbar, abar = 0.5 * (s["what_old"] + s["what_new"]), s["abar_m"]  # ŵ̄: Vᵀ K V = Λ
         visc = 2.0 * math.pi * self.mu * self.axial.dz * float(np.sum((self.lam @ (wbar * wbar)) / abar**2))
         sl = slice(self.lo, self.hi)

@@ -15,6 +15,8 @@ wall node is a free unknown: the flow is then exactly plug flow.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -293,6 +295,25 @@ class SpectralRadial:
         self._mass_free = self.mass_full_matrix[:nf, :nf]
         self._stiff_free = self.stiff_full_matrix[:nf, :nf]
         self.load = self.load_full[:nf].copy()
+
+    def rescaled(self, radius_m: float) -> SpectralRadial:
+        """The same basis on another radius [m], without its quadratures again: the mass
+        matrix, the loads and the cumulative integral scale with R², ∂/∂r with 1/R, the
+        stiffness matrix not at all (x = r²/R² is the basis' variable)."""
+        new = copy.copy(self)
+        f = float(radius_m) / self.R
+        new.R = float(radius_m)
+        new.r = self.r * f
+        new.mass_full_matrix = self.mass_full_matrix * f**2
+        new.stiff_full_matrix = self.stiff_full_matrix.copy()
+        new.load_full = self.load_full * f**2
+        new._grad = self._grad / f
+        new._cumulative = self._cumulative * f**2
+        nf = self.n_free
+        new._mass_free = new.mass_full_matrix[:nf, :nf]
+        new._stiff_free = new.stiff_full_matrix[:nf, :nf]
+        new.load = new.load_full[:nf].copy()
+        return new
 
     def _basis(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Values and x-derivatives of the Lagrange basis at the points ``xs``, (len(xs), N)."""
