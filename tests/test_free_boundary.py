@@ -165,6 +165,28 @@ def test_periodic_start_from_the_expansion_reaches_the_periodic_tolerance():
     assert res.periodicity["cycles"] < 10
 
 
+@pytest.mark.parametrize("scale", [0.05, 5.0])
+def test_the_cells_solve_meets_the_direct_solution_by_its_series_and_past_it(scale):
+    """The cells' operator D⁻¹ − κ Ŝ (Ŝ skew in the eigenbasis of (K, M)) solved by the bounded
+    Neumann series (q ≤ 0.05) and directly (q up to 5), against the residual of every system."""
+    pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
+    sim = FreeBoundary(pr, spectral(0.1, 6, 11, 1e-3), FB)
+    shat = sim.Shat
+    assert np.abs(shat + shat.T).max() < 1e-12 * np.abs(shat).max()
+    rng = np.random.default_rng(7)
+    nf, nb, nc = sim.unit.n_free, 3, sim.axial.n_cells
+    rhs = rng.standard_normal((nf, nb, nc))
+    dinv = 1.0 / (sim.rho_dt + sim.lam_col * rng.uniform(0.5, 2.0, nc) * (sim.mu / sim.R**2))
+    kap = rng.uniform(-1.0, 1.0, (nb, nc)) * scale * sim.rho / (sim.dt * sim.shat_norm)
+    x = sim._cell_solve(rhs, kap, dinv, 1e-12)
+    worst = 0.0
+    for b in range(nb):
+        for e in range(nc):
+            a = np.diag(1.0 / dinv[:, e]) - kap[b, e] * shat
+            worst = max(worst, np.abs(a @ x[:, b, e] - rhs[:, b, e]).max() / np.abs(rhs[:, b, e]).max())
+    assert worst < 1e-11
+
+
 def test_bad_options_and_failures_are_one_clear_error():
     pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
     with pytest.raises(ParameterError, match='no "delta"'):

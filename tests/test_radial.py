@@ -152,5 +152,6 @@ def test_a_rescaled_spectral_basis_is_the_basis_built_on_that_radius(n):
         np.testing.assert_allclose(getattr(rescaled, name), getattr(built, name), rtol=1e-12, atol=1e-15, err_msg=name)
     v = np.cos(np.arange(n)[:, None] * np.arange(3)[None, :])
     np.testing.assert_allclose(rescaled.gradient_nodes(v), built.gradient_nodes(v), rtol=1e-11, atol=1e-12)
-    np.testing.assert_allclose(rescaled.cumulative_r_integral(v), built.cumulative_r_integral(v), rtol=1e-12, atol=1e-15)
+    cum = rescaled.cumulative_r_integral(v)
+    np.testing.assert_allclose(cum, built.cumulative_r_integral(v), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(rescaled.transport_full_matrix(), built.transport_full_matrix(), rtol=1e-12, atol=1e-14)

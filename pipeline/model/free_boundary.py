@@ -23,30 +23,55 @@ dissipation 2πμ uᵀKu and the pressure's work −Q ∂p/∂z, with Q = 2π a 
 staggered grid of the expansion: η, p and A at nodes, w and Q at cells, a cell's radius the
 mean of its nodes'.
 
-Time. The midpoint rule on everything (p̄ at t^{n+1/2}, η̄ = (η^n + η^{n+1})/2):
+Time. The midpoint rule (p̄ at t^{n+1/2}, η̄ = (η^n + η^{n+1})/2), with the cells' geometry
+(ā, c) taken from a predicted η^{n+1}:
 
-    ρ M (w^{n+1} − w^n)/Δt = ρ c S w̄ − (μ/ā²) K w̄ − ā G(p̄) m,   c = (a^{n+1} − a^n)/(Δt ā)
-    V_j (A_j^{n+1} − A_j^n)/Δt + (Q̄_j − Q̄_{j−1}) = 0,             Q̄ = 2π ā mᵀ w̄
-    p̄_j (1 + η̄_j/R) = C0 η̄_j + D0 (η_j^{n+1} − η_j^n)/Δt.
+    ρ M (w^{n+1} − w^n)/Δt = ρ c S w̄ − (μ/ā²) K w̄ − ā G(p̄) m,   c = (a_*^{n+1} − a^n)/(Δt ā)
+    V_j (A_j^{n+1} − A_j^n)/Δt + (Q̄_j − Q̄_{j−1}) = 0,             Q̄ = 2π ā mᵀ w̄,  ā = (a^n + a_*^{n+1})/2
+    p̄_j (1 + η̄_j/R) = C0 η̄_j + D0 (η_j^{n+1} − η_j^n)/Δt,
 
-With the deformed law p̄ (A^{n+1} − A^n) = 2πR (C0 η̄ Δη + D0 Δη²/Δt) exactly, so the discrete
-energy Σ_e Δz π ρ w_eᵀ M w_e + Σ_j V_j π R C0 η_j² balances the work at the ends against the
-viscous and wall dissipation, and the volume Σ V_j A_j changes by the end flows, both to the
-iteration's tolerance (``tests/test_free_boundary.py``).
+a_*^{n+1} the radius of the predictor below. The discrete energy balance does not depend on
+where ā and c come from: S is skew for any c, the viscous term dissipates for any ā > 0, and
+the pressure's work in the cells, −ā G mᵀ w̄, is exactly the −G Q̄ of the mass balance. With
+the deformed law p̄ (A^{n+1} − A^n) = 2πR (C0 η̄ Δη + D0 Δη²/Δt) exactly, so the discrete energy
+Σ_e Δz π ρ w_eᵀ M w_e + Σ_j V_j π R C0 η_j² balances the work at the ends against the viscous and
+wall dissipation, and the volume Σ V_j A_j changes by the end flows, both to the solves'
+tolerances (``tests/test_free_boundary.py``): the scheme is stable in that energy for any Δt.
+It is second order in time when a_*^{n+1} is third-order accurate (c is then second-order);
+η^{n+1} extrapolated from earlier levels would be, but it damps a step's transient far more
+slowly than the implicit geometry (the elastic wall's steady test does not settle), so a
+predictor solves for it.
 
-The step is nonlinear. It is solved by an iteration whose every pass takes the cell geometry
-(ā, c) from the latest iterate of η^{n+1} and the mapping term from the latest w̄ (both change
-little within a step), eliminates w^{n+1} cell by cell in the eigenbasis of (K, M) (the cells
-differ only by ā, so one eigendecomposition serves them all), and takes one Newton step in p̄
-at the active nodes on the nodal relations: the law solved for Δη(p̄) in closed form, the area
-change, and the cell flows, a tridiagonal SPD system. It stops when η^{n+1} and p̄ change by
-less than :attr:`FreeBoundary.tolerance` relative; a step that does not converge in
-:attr:`FreeBoundary.max_iterations` passes is an error, as is a wall that collapses
-(R + η ≤ 0) or a pressure beyond which the deformed law has no displacement.
+A step, all in the coordinates ŵ = Vᵀ M w of the eigenbasis of (K, M), Vᵀ M V = I, Vᵀ K V = Λ
+(the cells then differ only by their diagonal ρ/Δt + λ μ/(2ā²) and the scalar c; Ŝ = Vᵀ S V):
+
+1. Predictor: one Newton pass on the nodal relations (below) with the last step's cells — its
+   operator applied through its adjoint, since only μ̂ᵀ ŵ^{n+1} (μ̂ = Vᵀ m) enters the flows —
+   and ā extrapolated linearly. The flows are then O(Δt²) accurate, η^{n+1} O(Δt³).
+2. Cells at the predicted geometry: (D⁻¹ − κ Ŝ) X = rhs, D = (ρ/Δt + λ μ/(2ā²))⁻¹, κ = ρ c/2,
+   for the blocks [ŵ^n (and ŵ¹ⁿ of the ε-correction), ā μ̂, μ̂ (the adjoint, with −κ)] at once,
+   by the Neumann series X = Σ (D κ Ŝ)ᵏ D rhs summed until its tail is below the tolerance by
+   the bound q = max|κ| Δt/ρ ‖Ŝ‖₂ (q ≈ |c| Δt ‖Ŝ‖/2, a few hundredths: 6–8 terms for 10⁻¹²);
+   when q ≥ 1/2 the cells are solved directly. Then ŵ^{n+1} = X0 − G X1 and
+   Q̄_e = q0_e − cond_e (p̄_{e+1} − p̄_e), linear in p̄.
+3. Corrector: Newton's method on p̄ at the active nodes, on the law solved for Δη(p̄) in closed
+   form, the area change and those flows: a tridiagonal SPD system. The nonlinearity is nodal,
+   so the residual after a pass is bounded by its second derivative times the update squared;
+   the iteration stops when that bound (or the update) is below :attr:`FreeBoundary.tolerance`
+   relative — usually after one pass. A step that does not converge in
+   :attr:`FreeBoundary.max_iterations` passes is an error, as is a wall that collapses
+   (R + η ≤ 0) or a pressure beyond which the deformed law has no displacement.
+
+Every step therefore costs two tridiagonal Newton passes and one stacked cell solve, a few
+hundred operations on short vectors: NumPy's per-call overhead, not arithmetic, sets its time
+(``benchmarks/bench_free_boundary.py``).
 
 The ε-correction (4.26) on the moving domain: v_r from incompressibility with v_r(a) = ∂η/∂t,
 r v_r = a a_t + ∫_r^a s ∂_z v ds, and v_z¹ from the same mapped heat equation with the source
 −ρ (v_r ∂_r v + v ∂_z v) and v_z¹(a) = 0; it does not act back (p¹ = 0, as in (4.22)–(4.25)).
+It is stepped with the zeroth order's cells (its block in the same solve), the source at the
+midpoint by Adams–Bashforth, 3/2 Sⁿ − 1/2 Sⁿ⁻¹ (explicit: the source at n+1 needs η^{n+1};
+second order, and the ε-correction's operator does not depend on it).
 
 Outputs are those of the expansion: η, p, Q and v_z = v⁰ + v¹ of the free-boundary solution
 (in the columns of the zeroth order, "00"; the δ parts "01" are zero), the profiles on the
@@ -81,6 +106,7 @@ __all__ = ["FreeBoundary", "FORMULATIONS", "make_simulation"]
 class _Cells(NamedTuple):
     """The cells over one step at one geometry (:meth:`FreeBoundary._cells`)."""
 
+    x: np.ndarray  # the solve's blocks (n_free, B, N_z) [m²/s, m³ s/kg, -]
     abar: np.ndarray  # ā [m]
     kap: np.ndarray  # ρ c / 2 [kg/(m³ s)]
     lb: np.ndarray  # λ μ / (2 ā²) per mode and cell [kg/(m³ s)]
@@ -149,6 +175,7 @@ class FreeBoundary(Simulation):
         self.deformed = options.pressure_law == "deformed"
         self.gam = 0.5 * self.C0 + self.D0 / self.dt
         self.rho_dt = self.rho / self.dt
+        self._num_slope = (self.gam - 0.5 * self.C0) / self.R  # of the law's dΔη/dp̄ numerator [Pa/m²]
         assert isinstance(self.radial, SpectralRadial) and self.radial.no_slip
         self.unit = unit = self.radial.rescaled(1.0)
         nf = unit.n_free
@@ -190,7 +217,7 @@ class FreeBoundary(Simulation):
         self._k_area = self.axial.volume * (math.pi / self.dt)
         n_nodes = self.axial.n_cells + 1
         #: work arrays of the Newton passes (``_newton``)
-        self._nodal = {k: np.empty(n_nodes) for k in ("den", "inv", "de", "dde", "area", "tmp", "diag")}
+        self._nodal = {k: np.empty(n_nodes) for k in ("den", "de", "dde", "area", "tmp", "diag")}
         self._nodal["dq"] = np.empty(n_nodes - 1)
         #: ∂/∂z at the cells as a matrix (u @ D), on grids small enough that one product beats
         #: the stencil's slices
@@ -201,7 +228,7 @@ class FreeBoundary(Simulation):
         #: the coordinates of u (and v_z¹), u, a, η and v_z¹ of the current level as the last step left them
         self._what: tuple = (None, None, None, None, None)
         #: the signs of κ per block of the cells' solve, by the number of state blocks
-        self._block_signs = {m: np.array([1.0] * (m + 1) + [-1.0]) for m in (1, 2)}
+        self._block_signs = {m: np.array([1.0] * (m + 1) + [-1.0])[:, None] for m in (1, 2)}
         self._prev_cells: _Cells | None = None  # the last step's cells (the predictor's operator)
         #: the largest |p̄| met [Pa]: the scale of the iteration's tolerance
         self._scale_p = 1e-9 * self.C0 * self.R
@@ -373,11 +400,8 @@ class FreeBoundary(Simulation):
                 f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m, t = {self.t + self.dt:.6g} s"
             )
         dp = p[1:] - p[:-1]
-        hat_new = np.empty_like(hat)
-        np.multiply(cells.x1, dp / (-self.axial.dz), out=hat_new[:, 0])
-        hat_new[:, 0] += cells.x0
-        if cells.eps is not None:
-            hat_new[:, 1] = cells.eps
+        hat_new = cells.x[:, : hat.shape[1]].copy()  # X0 and the ε-correction's ŵ¹
+        hat_new[:, 0] -= (dp / self.axial.dz) * cells.x1
         self.last_step = {
             "p_mid_pa": p,
             "cells": cells,
@@ -468,8 +492,8 @@ class FreeBoundary(Simulation):
         c0e = self.C0 * eta_n
         if not self.deformed:
             return np.ones_like(eta_n), c0e, np.full_like(eta_n, self.gam), 0.0
-        f0 = 1.0 + eta_n / self.R
-        return f0, c0e, f0 * self.gam - c0e / (2.0 * self.R), 0.5 / self.R
+        # num = γ f0 − C0 ηⁿ/(2R) = γ + ηⁿ (γ − C0/2)/R
+        return 1.0 + eta_n / self.R, c0e, self.gam + eta_n * self._num_slope, 0.5 / self.R
 
     def _law_step(self, p: np.ndarray, law, check: bool = True):
         """Δη over the step from p̄ by the midpoint law and dΔη/dp̄ [m], [m/Pa] (nodewise);
@@ -513,13 +537,14 @@ class FreeBoundary(Simulation):
             rhs[:, 1] += load
         np.multiply(self.mu_col, abar, out=rhs[:, m])
         rhs[:, m + 1] = self.mu_col
-        x = self._cell_solve(rhs, np.outer(self._block_signs[m], kap), dinv, tol)
+        x = self._cell_solve(rhs, self._block_signs[m] * kap, dinv, tol)
         x0, x1, z = x[:, 0], x[:, m], x[:, m + 1]
         pi_abar = math.pi * abar
         q0 = pi_abar * (self.mu_hat @ (hat[:, 0] + x0))
         cond = pi_abar * (self.mu_hat @ x1) / self.axial.dz
         pred = em * z - kap * (self.Shat @ z) + self.mu_col
         return _Cells(
+            x,
             abar,
             kap,
             lb,
@@ -552,16 +577,7 @@ class FreeBoundary(Simulation):
         k_area = self._k_area
         f0, c0e, num, s2 = law
         w = self._nodal
-        den, inv, de, dde, area, tmp, diag, dq = (
-            w["den"],
-            w["inv"],
-            w["de"],
-            w["dde"],
-            w["area"],
-            w["tmp"],
-            w["diag"],
-            w["dq"],
-        )
+        den, de, dde, area, tmp, diag, dq = (w[k] for k in ("den", "de", "dde", "area", "tmp", "diag", "dq"))
         flows, off = jac
         lo, hi = self.lo, self.hi
         tol = self.tolerance * self._scale_p
@@ -571,12 +587,11 @@ class FreeBoundary(Simulation):
             # the law, Δη = (p̄ f0 − C0 ηⁿ)/den, den = γ − s2 p̄ (s2 = 1/(2R) deformed, 0 linear)
             np.multiply(p, -s2, out=den)
             den += gam
-            np.divide(1.0, den, out=inv)
             np.multiply(p, f0, out=de)
             de -= c0e
-            de *= inv
-            np.multiply(num, inv, out=dde)
-            dde *= inv
+            de /= den
+            np.divide(num, den, out=dde)
+            dde /= den
             # the residual: area change plus the flows out of each node's volume
             np.subtract(p[1:], p[:-1], out=dq)
             dq *= cond
@@ -617,7 +632,7 @@ class FreeBoundary(Simulation):
             # second derivative, taken twice for its change over the update), and the Jacobian,
             # an M-matrix dominant by the area term, maps it to a pressure error of at most that
             # over min(dA/dp̄)
-            curv = 2.0 * k_area * dde * dde + tmp * inv * (2.0 * s2)
+            curv = 2.0 * k_area * dde * dde + tmp * (2.0 * s2) / den
             if float(_max(curv[lo:hi])) * change_p * change_p <= tol * float(_min(tmp[lo:hi])):
                 break
             # near a singular law the updates stall at the rounding of the terms: converged
@@ -687,8 +702,8 @@ class FreeBoundary(Simulation):
         Dirichlet ends (flow extrapolated), from the law and the half volume's balance at flux
         ends."""
         ks = np.array([lv.k for lv in levels])
-        given = np.stack([lv.ends for lv in levels])
-        states = np.stack([lv.x0 if lv.x0 is not None else np.zeros(2) for lv in levels])
+        given = np.array([lv.ends for lv in levels])
+        states = np.array([lv.x0 if lv.x0 is not None else np.zeros(2) for lv in levels])
         b0 = self.level_offsets(ks, states, correction=False)
         p = given.copy()
         q_out = np.empty_like(p)
@@ -708,8 +723,8 @@ class FreeBoundary(Simulation):
 
     def _level_pressures(self, levels: list[Level]) -> np.ndarray:
         """p − p_ref at every node at L levels [Pa] (L, N_z+1)."""
-        eta = np.stack([lv.eta0 for lv in levels])
-        q = self.flow(eta, np.stack([lv.vel0 for lv in levels]))
+        eta = np.array([lv.eta0 for lv in levels])
+        q = self.flow(eta, np.array([lv.vel0 for lv in levels]))
         p_ends, _ = self._ends_at(levels, q, eta)
         a = self.R + eta[:, 1:-1]
         eta_t = (q[:, :-1] - q[:, 1:]) / (2.0 * math.pi * a * self.axial.volume[1:-1])
@@ -777,8 +792,9 @@ class FreeBoundary(Simulation):
         """The probe rows and mid-tube profiles v_z(ξ), v_r(ξ) at L levels (see
         :func:`~pipeline.model.observe.observe_probe_rows`)."""
         ax, j = self.axial, self.axial.mid
-        eta = np.stack([lv.eta0 for lv in levels])
-        q0 = self.flow(eta, np.stack([lv.vel0 for lv in levels]))
+        eta = np.array([lv.eta0 for lv in levels])
+        vel = np.array([lv.vel0 for lv in levels])
+        q0 = self.flow(eta, vel)
         p_ends, q_out = self._ends_at(levels, q0, eta)
         a = self.R + eta[:, j]
         eta_t = (q0[:, j - 1] - q0[:, j]) / (2.0 * math.pi * a * ax.volume[j])
@@ -786,11 +802,11 @@ class FreeBoundary(Simulation):
         unit = self.unit
         nf = unit.n_free
         u = np.zeros((len(levels), unit.n_nodes, self.axial.n_cells))
-        u[:, :nf] = np.stack([lv.vel0 for lv in levels])
+        u[:, :nf] = vel
         vr = self._radial_velocity(eta, u, q0, np.array([j]))[:, :, 0]
         q1 = np.zeros_like(q0)
         if levels[0].v10 is not None:
-            v1 = np.stack([lv.v10 for lv in levels if lv.v10 is not None])
+            v1 = np.array([lv.v10 for lv in levels if lv.v10 is not None])
             q1 = 2.0 * math.pi * self.cell_radius(eta) ** 2 * (self.mh @ v1)
             u[:, :nf] += v1
         vz = 0.5 * (u[:, :, j - 1] + u[:, :, j])
