@@ -187,6 +187,17 @@ def test_the_cells_solve_meets_the_direct_solution_by_its_series_and_past_it(sca
     assert worst < 1e-11
 
 
+def test_a_step_is_one_predictor_pass_and_one_corrector_pass():
+    """The design the free-boundary formulation's cost rests on (module docstring): with the
+    predictor, the corrector's Newton iteration meets its tolerance, by the bound on its
+    quadratic remainder, in one pass; the latex tube at delta ~ 0.08 with 5 ms steps."""
+    amp = 8532.6 / 4
+    pr = Problem(vessel(), fluid(), quiet_start(amp), quiet_start(amp / 2))
+    sim = FreeBoundary(pr, spectral(0.6, 16, 12, 5e-3), ModelOptions(("epsilon",), formulation="free-boundary"))
+    sim.run()
+    assert set(sim.iterations) == {2}
+
+
 def test_bad_options_and_failures_are_one_clear_error():
     pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
     with pytest.raises(ParameterError, match='no "delta"'):
