@@ -50,9 +50,11 @@ def test_steady_solution_of_the_nonlinear_problem_is_reached_at_second_order_in_
 
 
 def _balances(pr: Problem, steps: int = 120) -> tuple[float, float]:
-    sim = FreeBoundary(pr, spectral(0.24, 16, 10, 2e-3), FB)
-    worst_e = worst_v = 0.0
-    scale_e = 0.0
+    return _balances_on(FreeBoundary(pr, spectral(0.24, 16, 10, 2e-3), FB), steps)
+
+
+def _balances_on(sim, steps: int) -> tuple[float, float]:
+    worst_e = worst_v = scale_e = 0.0
     for _ in range(steps):
         e0, v0 = sim.energy(), sim.volume()
         for _ in sim.advance(1):
@@ -62,6 +64,14 @@ def _balances(pr: Problem, steps: int = 120) -> tuple[float, float]:
         worst_e = max(worst_e, abs(sim.energy() - e0 - sim.dt * (bal["work"] - bal["viscous"] - bal["wall"])))
         worst_v = max(worst_v, abs(sim.volume() - v0 - sim.dt * (q[0] - q[1])) / sim.volume())
     return worst_e / scale_e, worst_v
+
+
+def test_two_cells_between_pressure_ends_leave_one_unknown_and_still_balance():
+    pr = Problem(vessel(wall_viscosity_pa_s=3000.0), fluid(), quiet_start(8000.0), quiet_start(4000.0))
+    err_e, err_v = _balances_on(FreeBoundary(pr, spectral(0.1, 2, 8, 2e-3), FB), 50)
+    assert err_e < 1e-11 and err_v < 1e-13
+    # and the expansion on the same grid
+    assert np.isfinite(Simulation(pr, spectral(0.1, 2, 8, 2e-3), ModelOptions()).run().probes["flow_mid_m3_s"]).all()
 
 
 @pytest.mark.parametrize("wall_viscosity", [0.0, 3000.0])

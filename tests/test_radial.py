@@ -12,7 +12,7 @@ from helpers import exact_for, fluid, last_cycle_errors, quiet_start, sine, vess
 
 from pipeline.model import ModelOptions, Numerics, Problem, Simulation
 from pipeline.model.exact import _I32, _bessel_ratio
-from pipeline.model.radial import RadialMesh, SpectralRadial
+from pipeline.model.radial import RadialMesh, SpectralRadial, TridiagonalSPD
 
 
 @pytest.mark.parametrize("n", [3, 5, 9, 17])
@@ -155,3 +155,13 @@ def test_a_rescaled_spectral_basis_is_the_basis_built_on_that_radius(n):
     cum = rescaled.cumulative_r_integral(v)
     np.testing.assert_allclose(cum, built.cumulative_r_integral(v), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(rescaled.transport_full_matrix(), built.transport_full_matrix(), rtol=1e-12, atol=1e-14)
+
+
+def test_a_one_by_one_tridiagonal_system_solves():
+    # two axial cells between Dirichlet ends leave one pressure unknown (LAPACK's wrappers refuse
+    # the empty off-diagonal)
+    a = TridiagonalSPD(np.array([4.0]), np.array([]))
+    np.testing.assert_allclose(a.solve(np.array([2.0])), [0.5])
+    np.testing.assert_allclose(a.solve(np.array([[2.0, 8.0]])), [[0.5, 2.0]])
+    with pytest.raises(np.linalg.LinAlgError):
+        TridiagonalSPD(np.array([0.0]), np.array([]))

@@ -611,7 +611,10 @@ class FreeBoundary(Simulation):
             tmp *= dde  # dA/dp̄ = k (2a + 2Δη) Δη'
             np.add(tmp, flows, out=diag)
             np.negative(res, out=res)
-            _, _, _, dp, info = lapack.dgtsv(off, diag[lo:hi], off, res[lo:hi])
+            if hi - lo > 1:
+                _, _, _, dp, info = lapack.dgtsv(off, diag[lo:hi], off, res[lo:hi])
+            else:  # one active node (two cells between Dirichlet ends): LAPACK refuses n = 1 here
+                dp, info = res[lo:hi] / diag[lo:hi], 0
             if info != 0:
                 raise SimulationError(
                     f"the free-boundary step's Newton matrix is singular at t = {self.t + self.dt:.6g} s (info {info})"

@@ -70,6 +70,11 @@ class TridiagonalSPD(SymTridiagonal):
 
     def __init__(self, diag: np.ndarray, off: np.ndarray) -> None:
         super().__init__(diag, off)
+        if self.diag.size == 1:  # LAPACK's wrappers refuse an empty off-diagonal
+            if not self.diag[0] > 0:
+                raise np.linalg.LinAlgError("tridiagonal matrix not positive definite (its one entry)")
+            self._d, self._e = self.diag, self.off
+            return
         d, e, info = lapack.dpttrf(self.diag, self.off)
         if info != 0:
             raise np.linalg.LinAlgError(f"tridiagonal matrix not positive definite (pttrf info {info})")
@@ -77,6 +82,8 @@ class TridiagonalSPD(SymTridiagonal):
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """Solve A x = b for one or many right-hand sides (columns of b)."""
+        if self._d.size == 1:
+            return np.asarray(b, dtype=float) / self._d[0]
         x, info = lapack.dpttrs(self._d, self._e, b)
         if info != 0:  # pragma: no cover - only on malformed input
             raise np.linalg.LinAlgError(f"pttrs info {info}")
