@@ -4,6 +4,7 @@ forcings are synthetic."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -208,6 +209,20 @@ def test_a_step_is_one_predictor_pass_and_one_corrector_pass():
     assert set(sim.iterations) == {2}
 
 
+def test_the_geometry_check_keeps_a_large_fast_wall_motion_stable():
+    """δ ≈ 0.65 on an elastic wall (latex tube, A = 14 kPa, synthetic): the predicted geometry
+    alone lets a grid-scale oscillation grow until the wall collapses at t ≈ 0.73 s; repeating
+    the corrector from the geometry it produced keeps the step on the implicit scheme."""
+    pr = Problem(vessel(), fluid(), quiet_start(14000.0), quiet_start(7000.0))
+    sim = FreeBoundary(pr, spectral(0.9, 16, 12, 5e-3), FB)
+    res = sim.run()
+    assert np.isfinite(res.probes["flow_mid_m3_s"]).all() and max(sim.corrections) > 1
+    unchecked = FreeBoundary(pr, spectral(0.9, 16, 12, 5e-3), FB)
+    unchecked.geometry_tolerance = math.inf
+    with pytest.raises(SimulationError, match="collapsed"):
+        unchecked.run()
+
+
 def test_bad_options_and_failures_are_one_clear_error():
     pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
     with pytest.raises(ParameterError, match='no "delta"'):
@@ -240,4 +255,9 @@ def test_bad_options_and_failures_are_one_clear_error():
     sim = FreeBoundary(pr, spectral(0.1, 8, 7, 1e-3), FB)
     sim.max_iterations, sim.tolerance = 1, 1e-30
     with pytest.raises(SimulationError, match=r"did not converge in 1 passes at t = "):
+        sim.run()
+    # and a geometry that does not settle in its corrector passes
+    sim = FreeBoundary(pr, spectral(0.1, 8, 7, 1e-3), FB)
+    sim.geometry_tolerance, sim.max_geometry_passes = 0.0, 1
+    with pytest.raises(SimulationError, match=r"geometry did not settle in 1 corrector passes at t = "):
         sim.run()

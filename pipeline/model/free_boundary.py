@@ -61,10 +61,18 @@ A step, all in the coordinates ŵ = Vᵀ M w of the eigenbasis of (K, M), Vᵀ M
    relative — usually after one pass. A step that does not converge in
    :attr:`FreeBoundary.max_iterations` passes is an error, as is a wall that collapses
    (R + η ≤ 0) or a pressure beyond which the deformed law has no displacement.
+4. When the η^{n+1} the corrector produced differs from the predicted one its cells used by
+   more than :attr:`FreeBoundary.geometry_tolerance` of the largest step change of η met, steps
+   2–3 are repeated from it (a fixed-point iteration towards the implicit midpoint's geometry).
+   The predictor misses only large, fast changes of the radius: never in the benchmark; at
+   δ ≈ 0.4–0.7 on an elastic wall, where the predicted geometry alone lets a grid-scale
+   oscillation grow until the wall "collapses", one to seven repetitions keep the step on the
+   implicit scheme's solution. A geometry that does not settle in
+   :attr:`FreeBoundary.max_geometry_passes` is an error naming the time.
 
-Every step therefore costs two tridiagonal Newton passes and one stacked cell solve, a few
-hundred operations on short vectors: NumPy's per-call overhead, not arithmetic, sets its time
-(``benchmarks/bench_free_boundary.py``).
+Every step therefore costs, as a rule, two tridiagonal Newton passes and one stacked cell
+solve, a few hundred operations on short vectors: NumPy's per-call overhead, not arithmetic,
+sets its time (``benchmarks/bench_free_boundary.py``).
 
 The ε-correction (4.26) on the moving domain: v_r from incompressibility with v_r(a) = ∂η/∂t,
 r v_r = a a_t + ∫_r^a s ∂_z v ds, and v_z¹ from the same mapped heat equation with the source
@@ -143,6 +151,11 @@ class FreeBoundary(Simulation):
     tolerance = 1e-12
     #: passes of the Newton iteration before a step is declared failed
     max_iterations = 40
+    #: the corrector is repeated from the geometry it produced while that differs from the one
+    #: its cells used by more than this fraction of the largest change of η over a step met [-]
+    geometry_tolerance = 1e-2
+    #: corrector passes before a step whose geometry does not settle is declared failed
+    max_geometry_passes = 12
 
     def __init__(self, problem: Problem, numerics: Numerics, options: ModelOptions | None = None) -> None:
         options = options or ModelOptions(corrections=("epsilon",), formulation="free-boundary")
@@ -233,12 +246,15 @@ class FreeBoundary(Simulation):
         #: the largest |p̄| met [Pa]: the scale of the iteration's tolerance
         self._scale_p = 1e-9 * self.C0 * self.R
         self._den_min = math.inf  # the law's denominator after the last Newton pass [Pa/m]
+        self._scale_deta = 1e-12 * self.R  # the largest change of η over a step met [m]
         #: Vᵀ (a · source load) of the ε-correction at the last two levels, and ŵ¹ (with the v10 it is of)
         self._eps_loads: list[np.ndarray] = []
         #: the last step's midpoint values (energy and volume balances)
         self.last_step: dict = {}
-        #: the iteration counts of the steps taken
+        #: the Newton passes of the steps taken (predictor and corrector together)
         self.iterations: list[int] = []
+        #: the corrector passes of the steps taken (1 unless the predictor missed the geometry)
+        self.corrections: list[int] = []
         self._ready = True
         if numerics.start == "periodic":
             self.start_periodic()
@@ -383,16 +399,36 @@ class FreeBoundary(Simulation):
                 loads = [self._convective_load(eta_n, a_n, st.vel)]
             # the source at the midpoint by Adams–Bashforth (it is explicit: it needs η^{n+1})
             load = 1.5 * loads[-1] - 0.5 * loads[-2] if len(loads) == 2 else loads[-1]
-        cells = self._cells(a_n, self.cell_radius(eta_x), hat, self.tolerance, load)
-        p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b, cells.jac)
-        self.iterations.append(its + passes)
+        # the corrector, again from the geometry it produced while that is off the one it used by
+        # more than geometry_tolerance of the step's change (only in steps whose geometry the
+        # predictor misses: large, fast changes of the radius; it then tends to the implicit
+        # midpoint's geometry)
+        for corrections in range(1, self.max_geometry_passes + 1):  # noqa: B007
+            a_x = self.cell_radius(eta_x)
+            cells = self._cells(a_n, a_x, hat, self.tolerance, load)
+            p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b, cells.jac)
+            its += passes
+            eta_new = eta_n + de
+            for node, value in end_eta:
+                eta_new[node] = value
+            gap = float(_max(np.abs(eta_new - eta_x)))
+            if corrections == 1:  # the scale: the largest change of η over a step so far
+                self._scale_deta = max(self._scale_deta, float(_max(np.abs(de))))
+            if gap <= self.geometry_tolerance * self._scale_deta:
+                break
+            eta_x = eta_new
+        else:
+            raise SimulationError(
+                f"the free-boundary step's geometry did not settle in {self.max_geometry_passes} corrector passes at "
+                f"t = {self.t + self.dt:.6g} s (the radius it produced differs by {gap:.3g} m from the one its cells "
+                "used); try a smaller time_step_s"
+            )
+        self.iterations.append(its)
+        self.corrections.append(corrections)
         self._prev_cells = cells
         # the level n+1
         if self.deformed and self._den_min <= 0.0:
             self._law_step(p, law)  # names the node where the law has no displacement
-        eta_new = eta_n + de
-        for node, value in end_eta:
-            eta_new[node] = value
         a_new = self.cell_radius(eta_new)
         if _min(a_new) <= 0:
             j = int(np.argmin(a_new))
