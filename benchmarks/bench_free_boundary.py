@@ -12,7 +12,8 @@ free-boundary reference with the ε-correction (64 cells × 16 nodes, Δt = 1.25
 (``pipeline.regime.expansion_error``, every 5 ms). The goal of the issue: the free-boundary
 formulation within 3× of the expansion per cycle.
 
-The last rows: the free-boundary formulation on the coarse grid with steps of 10 and 20 ms
+The last rows: the free-boundary formulation on the coarse grid with steps of 10 and 20 ms,
+each run paired with one of the expansion on 16 × 12 with 5 ms
 (errors against the reference every 20 ms): the cost at which it still reaches errors far
 below the expansion's, which cannot do better than its O(δ²) in any grid.
 
@@ -91,7 +92,6 @@ def main() -> None:
         f"{'grid':>16} {'formulation':>14} {'ms/cycle':>9} {'ratio':>6} {'passes':>6} "
         f"{'err eta':>9} {'err Q':>9} {'err v_z(r)':>10}"
     )
-    coarse_base = None
     for nz, nr, dt in ((16, 12, 5e-3), (32, 12, 2.5e-3), (64, 14, 1.25e-3)):
         times: dict[str, list[float]] = {"expansion": [], "free-boundary": []}
         last = {}
@@ -101,21 +101,21 @@ def main() -> None:
                 spent.append(cpu)
                 last[kind] = (res, its)
         ratio = float(np.median(np.array(times["free-boundary"]) / np.array(times["expansion"])))
-        base = float(np.median(times["expansion"]))
-        coarse_base = coarse_base or base
         label = f"{nz} x {nr}, {dt * 1e3:g} ms"
         for kind, spent in times.items():
             res, its = last[kind]
             cpu = float(np.median(spent))
             print(row(label, kind, cpu, ratio if kind == "free-boundary" else 1.0, its, errors(ref, res)))
     for dt in (1e-2, 2e-2):
-        spent = []
+        spent, ratios = [], []
         for _ in range(REPEATS):
+            base = run("expansion", 16, 12, 5e-3)[1]
             res, c, its = run("free-boundary", 16, 12, dt, out=2e-2)
             spent.append(c)
+            ratios.append(c / base)
         cpu = float(np.median(spent))
-        print(row(f"16 x 12, {dt * 1e3:g} ms", "free-boundary", cpu, cpu / coarse_base, its, errors(ref, res)))
-    print("(ratio: against the expansion on the same grid; the last rows: to its median on 16 x 12, 5 ms)")
+        print(row(f"16 x 12, {dt * 1e3:g} ms", "free-boundary", cpu, float(np.median(ratios)), its, errors(ref, res)))
+    print("(ratio: against the expansion on the same grid; the last rows: against it on 16 x 12, 5 ms)")
 
 
 if __name__ == "__main__":
