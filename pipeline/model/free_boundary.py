@@ -347,7 +347,8 @@ class FreeBoundary(Simulation):
     def step(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
         """One step n → n+1 (module docstring): a predictor of η^{n+1} with the last step's
         cells, then the cells' linear solve at the predicted geometry and Newton's method on
-        p̄ at the active nodes.
+        p̄ at the active nodes, repeated from the geometry that produced while the predicted
+        one was off it.
 
         Parameters
         ----------
@@ -400,9 +401,9 @@ class FreeBoundary(Simulation):
             # the source at the midpoint by Adams–Bashforth (it is explicit: it needs η^{n+1})
             load = 1.5 * loads[-1] - 0.5 * loads[-2] if len(loads) == 2 else loads[-1]
         # the corrector, again from the geometry it produced while that is off the one it used by
-        # more than geometry_tolerance of the step's change (only in steps whose geometry the
-        # predictor misses: large, fast changes of the radius; it then tends to the implicit
-        # midpoint's geometry)
+        # more than geometry_tolerance of the largest step change of η met (only in steps whose
+        # geometry the predictor misses: large, fast changes of the radius; it then tends to the
+        # implicit midpoint's geometry)
         for corrections in range(1, self.max_geometry_passes + 1):  # noqa: B007
             a_x = self.cell_radius(eta_x)
             cells = self._cells(a_n, a_x, hat, self.tolerance, load)
