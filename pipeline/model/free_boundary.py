@@ -114,18 +114,13 @@ __all__ = ["FreeBoundary", "FORMULATIONS", "make_simulation"]
 class _Cells(NamedTuple):
     """The cells over one step at one geometry (:meth:`FreeBoundary._cells`)."""
 
-    x: np.ndarray  # the solve's blocks (n_free, B, N_z) [m²/s, m³ s/kg, -]
+    x: np.ndarray  # the solve's blocks (n_free, B, N_z): ŵ^{n+1} at a zero gradient, (ŵ¹), X1, z
     abar: np.ndarray  # ā [m]
-    kap: np.ndarray  # ρ c / 2 [kg/(m³ s)]
-    lb: np.ndarray  # λ μ / (2 ā²) per mode and cell [kg/(m³ s)]
-    dinv: np.ndarray  # 1 / (ρ/Δt + λ μ / (2 ā²)) [m³ s/kg]
-    x0: np.ndarray  # ŵ^{n+1} at a zero pressure gradient [m²/s]
     x1: np.ndarray  # −∂ŵ^{n+1}/∂(∂p̄/∂z) [m³ s/kg]
     q0: np.ndarray  # Q̄ at a zero pressure gradient [m³/s]
     cond: np.ndarray  # −∂Q̄_e/∂p̄_{e+1} [m³/(s Pa)]
     pred: np.ndarray  # μ̂ + (ρ/Δt − lb) z − κ Ŝ z, z of Aᵀ z = μ̂ (A the cells' operator): the predictor's [-]
     s: np.ndarray  # cond / ā² = π μ̂ᵀ A⁻¹ μ̂ / Δz [1/(s Pa m)]
-    eps: np.ndarray | None  # ŵ¹ at n+1 of the ε-correction [m²/s]
     jac: tuple[np.ndarray, np.ndarray]  # the conductances' part of the Newton matrix
 
 
@@ -207,7 +202,6 @@ class FreeBoundary(Simulation):
         self.VTM = self.VT @ self.Mh  # ŵ = Vᵀ M w: the coordinates in which the cells are diagonal
         self.Shat = self.VT @ self.Sh @ self.V  # the mapping term there (skew)
         self.shat_norm = float(np.linalg.norm(self.Shat, 2))
-        self.VTMf = self.VT @ unit.mass_full_matrix[:nf, :]  # Vᵀ of a load given at all nodes
         self.lam_col, self.mu_col = self.lam[:, None], self.mu_hat[:, None]
         self.xi = unit.r.copy()  # ξ_i, 0 .. 1
         self.xi_col = self.xi[:, None]
@@ -220,7 +214,7 @@ class FreeBoundary(Simulation):
         cum[1:] /= self.xi[1:, None]
         cum[0] = 0.0
         self._cumulative_over_xi = cum
-        self._rho_vtmf = self.rho * self.VTMf
+        self._rho_vtmf = self.rho * (self.VT @ unit.mass_full_matrix[:nf, :])  # of a load at all nodes
         self.delta = False
         self.per_step = True
         self.flux = self.system.flux_y
@@ -429,7 +423,8 @@ class FreeBoundary(Simulation):
         self._prev_cells = cells
         # the level n+1
         if self.deformed and self._den_min <= 0.0:
-            self._law_step(p, law)  # names the node where the law has no displacement
+            j = int(np.argmin(self.gam - p / (2.0 * self.R)))
+            raise self._no_displacement(float(p[j]), f"at z = {self.axial.z[j]:.4g} m")
         a_new = self.cell_radius(eta_new)
         if _min(a_new) <= 0:
             j = int(np.argmin(a_new))
@@ -444,7 +439,6 @@ class FreeBoundary(Simulation):
             "cells": cells,
             "dp": dp,
             "offsets_m3_s": b,
-            "abar_m": cells.abar,
             "what_old": what_n,
             "what_new": hat_new[:, 0],
             "eta_old_m": eta_n,
@@ -502,11 +496,7 @@ class FreeBoundary(Simulation):
             return eta_n + (p_mid - c0 * eta_n) / self.gam
         den = self.gam - p_mid / (2.0 * R)
         if den <= 0:
-            raise SimulationError(
-                f"the wall law has no displacement for the end pressure p - p_ref = {p_mid:.6g} Pa at "
-                f"t = {self.t:.6g} s (the deformed law needs p < {2 * R * self.gam:.6g} Pa over a step): the wall "
-                "ruptures; lower the pressures"
-            )
+            raise self._no_displacement(p_mid, "at an end")
         return eta_n + (p_mid * (1.0 + eta_n / R) - c0 * eta_n) / den
 
     def _conductances(self, cond: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -523,7 +513,7 @@ class FreeBoundary(Simulation):
         return flows, -cond[self.lo : self.hi - 1]
 
     def _law_constants(self, eta_n: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """What the midpoint law needs of the level n (``_law_step``): 1 + η^n/R (deformed) or 1,
+        """What the midpoint law needs of the level n (``_newton``): 1 + η^n/R (deformed) or 1,
         C0 η^n [Pa], the numerator of dΔη/dp̄ [Pa/m] and the s2 of den = γ − s2 p̄ [1/m]: Δη =
         (p̄ f0 − C0 ηⁿ)/den, dΔη/dp̄ = num/den²."""
         c0e = self.C0 * eta_n
@@ -532,20 +522,13 @@ class FreeBoundary(Simulation):
         # num = γ f0 − C0 ηⁿ/(2R) = γ + ηⁿ (γ − C0/2)/R
         return 1.0 + eta_n / self.R, c0e, self.gam + eta_n * self._num_slope, 0.5 / self.R
 
-    def _law_step(self, p: np.ndarray, law, check: bool = True):
-        """Δη over the step from p̄ by the midpoint law and dΔη/dp̄ [m], [m/Pa] (nodewise);
-        ``law`` from :meth:`_law_constants`; ``check``: a p̄ beyond which the deformed law has
-        no displacement is an error."""
-        f0, c0e, num, s2 = law
-        den = self.gam - s2 * p
-        if check and den.min() <= 0:
-            j = int(np.argmin(den))
-            raise SimulationError(
-                f"the wall law has no displacement for p - p_ref = {p[j]:.6g} Pa at z = {self.axial.z[j]:.4g} m, "
-                f"t = {self.t:.6g} s (the deformed law p (1 + eta/R) = C0 eta + D0 deta/dt needs "
-                f"p < {2 * self.R * self.gam:.6g} Pa over a step): the wall ruptures; lower the pressures"
-            )
-        return (p * f0 - c0e) / den, num / (den * den)
+    def _no_displacement(self, p_pa: float, where: str) -> SimulationError:
+        """The error of a midpoint pressure beyond the deformed law's range over a step."""
+        return SimulationError(
+            f"the wall law has no displacement for p - p_ref = {p_pa:.6g} Pa {where}, t = {self.t:.6g} s (the "
+            f"deformed law p (1 + eta/R) = C0 eta + D0 deta/dt needs p < {2 * self.R * self.gam:.6g} Pa over a "
+            "step): the wall ruptures; lower the pressures"
+        )
 
     def _cells(self, a_n: np.ndarray, a_x: np.ndarray, hat: np.ndarray, tol: float, load=None) -> _Cells:
         """The cells over the step at the geometry of a^n and a^{n+1} = ``a_x`` [m]: ā,
@@ -580,21 +563,7 @@ class FreeBoundary(Simulation):
         q0 = pi_abar * (self.mu_hat @ (hat[:, 0] + x0))
         cond = pi_abar * (self.mu_hat @ x1) / self.axial.dz
         pred = em * z - kap * (self.Shat @ z) + self.mu_col
-        return _Cells(
-            x,
-            abar,
-            kap,
-            lb,
-            dinv,
-            x0,
-            x1,
-            q0,
-            cond,
-            pred,
-            cond / (abar * abar),
-            x[:, 1] if m == 2 else None,
-            self._conductances(cond),
-        )
+        return _Cells(x, abar, x1, q0, cond, pred, cond / (abar * abar), self._conductances(cond))
 
     def _newton(
         self, p: np.ndarray, two_a: np.ndarray, law, q0: np.ndarray, cond: np.ndarray, b: list, jac, passes=None
@@ -917,7 +886,7 @@ class FreeBoundary(Simulation):
         Σ V_j 2πR D0 (Δη/Δt)² over the active nodes."""
         s = self.last_step
         p, q = s["p_mid_pa"], self.step_end_flows()
-        wbar, abar = 0.5 * (s["what_old"] + s["what_new"]), s["abar_m"]  # ŵ̄: Vᵀ K V = Λ
+        wbar, abar = 0.5 * (s["what_old"] + s["what_new"]), s["cells"].abar  # ŵ̄: Vᵀ K V = Λ
         visc = 2.0 * math.pi * self.mu * self.axial.dz * float(np.sum((self.lam @ (wbar * wbar)) / abar**2))
         sl = slice(self.lo, self.hi)
         rate = (s["eta_new_m"] - s["eta_old_m"])[sl] / self.dt
