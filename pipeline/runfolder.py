@@ -38,7 +38,7 @@ import uuid
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -49,10 +49,8 @@ from .errors import MISSING, ConfigError, read_toml
 from .metrics import last_period
 from .model import SimulationResult
 from .model import parameters as par
+from .outcome import ExperimentRun
 from .units import unit_of_column
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .validation import ExperimentRun
 
 __all__ = [
     "METRICS_FILE",

@@ -16,7 +16,6 @@ import platform
 import subprocess
 import time
 import tomllib
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +28,9 @@ from .datasets import DATASETS_DIR, Dataset, load_dataset
 from .errors import ConfigError
 from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
-from .model import SimulationResult, make_simulation
+from .model import make_simulation
 from .model.parameters import wave_speed_m_s
+from .outcome import ExperimentRun
 from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
 
 __all__ = [
@@ -44,21 +44,6 @@ __all__ = [
     "provenance",
     "calibrate",
 ]
-
-
-@dataclass
-class ExperimentRun:
-    """The outcome of one experiment (what later stages record and report)."""
-
-    experiment: Experiment
-    configs: dict[str, SimulationConfig]
-    results: dict[str, SimulationResult]
-    datasets: dict[str, Dataset]
-    calibration: dict[str, Any]
-    metrics: list[dict[str, Any]]
-    provenance: dict[str, Any]
-    timings_s: dict[str, float] = field(default_factory=dict)
-    aligned: dict = field(default_factory=dict)
 
 
 # -- provenance ----------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from pipeline.model.coupled import CoupledSystem, StepSources
 from pipeline.model.ends import BoundEnd
 from pipeline.model.radial import RadialMesh, SymTridiagonal
 from pipeline.model.resolution import default_numerics
+from pipeline.model.stepping import step
 
 # svOneDSolver tests/cases/tube_r.in and tube_rcr.in (SimVascular, see shared/benchmarks):
 # Q = 100 cm^3/s through L = 10 cm of unit cross-section, mu = 0.04 P, rho = 1.06 g/cm^3,
@@ -169,7 +170,7 @@ def test_mass_and_energy_balances_close_with_a_windkessel(wall):
     for n in range(300):
         d = ends[0].offsets(np.array([n, n + 1]) * dt)[0]
         vel_old, eta_old, pc_old = st.vel.copy(), st.eta.copy(), st.ends[1]
-        rep = sysm.step(st, StepSources(end_new=np.zeros(2), end_mid=np.zeros(2), end_b=np.array([d, 0.0])))
+        rep = step(sysm, st, StepSources(end_new=np.zeros(2), end_mid=np.zeros(2), end_b=np.array([d, 0.0])))
         assert rep is not None
         q_in, q_out = -rep.q_out[0], rep.q_out[1]
         dvol = 2 * math.pi * R * float(np.sum(vol * (st.eta - eta_old))) / dt

@@ -11,6 +11,7 @@ from pipeline.model import FourierPressure, ModelOptions, Problem, Simulation
 from pipeline.model.axial import AxialGrid
 from pipeline.model.coupled import CoupledSystem, StepSources
 from pipeline.model.radial import RadialMesh, SymTridiagonal
+from pipeline.model.stepping import step
 
 
 @pytest.mark.parametrize("scheme", ["second-order", "douglas-rachford"])
@@ -90,7 +91,7 @@ def test_discrete_energy_balance_closes(wall):
         b0 = np.array([inlet(n * dt), outlet(n * dt)])
         b1 = np.array([inlet((n + 1) * dt), outlet((n + 1) * dt)])
         vel_old, eta_old = st.vel.copy(), st.eta.copy()
-        rep = sysm.step(st, StepSources(end_new=b1, end_mid=0.5 * (b0 + b1)))
+        rep = step(sysm, st, StepSources(end_new=b1, end_mid=0.5 * (b0 + b1)))
         vh = 0.5 * (vel_old + st.vel)
         diss = 2 * math.pi * mu * ax.dz * float(np.sum(vh * stiff.matvec(vh)))
         diss += 2 * math.pi * R * D * float(np.sum(vol * ((st.eta[1:-1] - eta_old[1:-1]) / dt) ** 2))

@@ -88,6 +88,7 @@ def test_energy_balance_and_blocked_schedule_hold_on_the_spectral_basis():
     the scheme's own step reports; and the blocked schedule equals the step-by-step one."""
     from pipeline.model.axial import AxialGrid
     from pipeline.model.coupled import CoupledSystem, StepSources
+    from pipeline.model.stepping import step
 
     v, f = vessel(wall_viscosity_pa_s=1e3, young_modulus_pa=3e5), fluid()
     ax, rad, dt = AxialGrid(v.length_m, 16), SpectralRadial(v.radius_m, 11), 2e-3
@@ -107,7 +108,7 @@ def test_energy_balance_and_blocked_schedule_hold_on_the_spectral_basis():
         b0 = np.array([inlet(n * dt), outlet(n * dt)])
         b1 = np.array([inlet((n + 1) * dt), outlet((n + 1) * dt)])
         vel_old, eta_old = st.vel.copy(), st.eta.copy()
-        rep = sysm.step(st, StepSources(end_new=b1, end_mid=0.5 * (b0 + b1)))
+        rep = step(sysm, st, StepSources(end_new=b1, end_mid=0.5 * (b0 + b1)))
         vh = 0.5 * (vel_old + st.vel)
         diss = 2 * math.pi * mu * ax.dz * float(np.sum(vh * K.matvec(vh)))
         diss += 2 * math.pi * R * D * float(np.sum(vol * ((st.eta[1:-1] - eta_old[1:-1]) / dt) ** 2))

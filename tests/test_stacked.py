@@ -1,4 +1,4 @@
-"""The blocked, stacked Crank–Nicolson path (pipeline.model.stacked) is the same scheme as
+"""The blocked, stacked Crank–Nicolson path (pipeline.model.stepping) is the same scheme as
 the general step of CoupledSystem, taken one step at a time."""
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from helpers import exact_for, fluid, quiet_start, sine, start_from_exact, vessel
 
 from pipeline.model import ModelOptions, Numerics, Problem, Simulation
-from pipeline.model.stacked import end_recurrence
+from pipeline.model.stepping import end_recurrence
 
 FIELDS = ("vz_mid_m_s", "vr_mid_m_s", "eta_zt_m", "eta_field_m", "pressure_field_pa", "vz_field_m_s", "vr_field_m_s")
 

@@ -1,5 +1,7 @@
 """The coupled wave–heat system shared by the zeroth-order problem (5.1)–(5.2) and the
-δ-correction (5.3)–(5.4), and its two time integrators.
+δ-correction (5.3)–(5.4): the discrete operator of one vessel for a grid, a time step, a
+scheme and its end conditions. Its two time integrators are in
+:mod:`~pipeline.model.stepping`.
 
 Both problems have the form, on the fixed domain (0, R) × (0, L),
 
@@ -12,7 +14,7 @@ sources of (5.3)–(5.4) and a uniform lifting of its wall value (see ``correcti
 
 Space: :class:`~pipeline.model.radial.RadialMesh` × :class:`~pipeline.model.axial.AxialGrid`.
 
-Time, two schemes (``docs/model.md`` gives the derivations):
+Time, two schemes (in :mod:`~pipeline.model.stepping`; ``docs/model.md`` gives the derivations):
 
 ``"second-order"``
     Crank–Nicolson on the whole coupled system. The radial unknowns are eliminated cell by
@@ -210,7 +212,7 @@ class CoupledSystem:
         self._kpsi = radial.combination(0.0, 1.0).matvec(psi)
         self._shear_g = 0.5 * R * R - float(m @ psi)
         self._nz = nz
-        # constants of the hot loop (stacked.step_block)
+        # constants of the hot loop (stepping.step_block)
         self._vol_gdt = vol_a / (self.gamma * dt)
         self._inv_2pir = 1.0 / (2.0 * math.pi * R)
         self._inv_dz = 1.0 / axial.dz
@@ -359,16 +361,6 @@ class CoupledSystem:
             r = r + source[1:-1]
         return r
 
-    # -------------------------------------------------------------------------------
-    def step(self, st: CoupledState, src: StepSources) -> StepReport | None:
-        """Advance ``st`` in place by one time step."""
-        if self.scheme == "second-order":
-            from .stacked import step_sources
-
-            return step_sources(self, st, src)
-        self._step_dr(st, src)
-        return None
-
     def boundary_eta(self, eta_old: np.ndarray, src: StepSources) -> np.ndarray:
         """η at the two end nodes at t^{n+1} (used at Dirichlet ends only)."""
         if src.end_kind == "displacement":
@@ -395,65 +387,6 @@ class CoupledSystem:
                 self.C * 0.5 * (eta_old_ends + eta_new_ends) + self.D * (eta_new_ends - eta_old_ends) / self.dt + q_ends
             )
         return self.C * eta_new_ends + self.D * (eta_new_ends - eta_old_ends) / self.dt + q_ends
-
-    def _solve_pressure(self, rhs: np.ndarray, p_ends: np.ndarray, b_ends: np.ndarray) -> np.ndarray:
-        """Solve the active pressure system: Dirichlet ends couple through ``p_ends``, flux
-        ends take their outflow offset ``b_ends`` [m³/s] (data and state)."""
-        if self.lo == 1:
-            rhs[0] += self.coef * p_ends[0]
-        else:
-            rhs[0] += b_ends[0] * self._inv_2pir
-        if self.hi == self._nz:
-            rhs[-1] += self.coef * p_ends[1]
-        else:
-            rhs[-1] += b_ends[1] * self._inv_2pir
-        p = np.empty(self._nz + 1)
-        p[self.lo : self.hi] = self.pressure_op.solve(rhs)
-        if self.lo == 1:
-            p[0] = p_ends[0]
-        if self.hi == self._nz:
-            p[-1] = p_ends[1]
-        return p
-
-    def _dr_pass(self, st: CoupledState, p_used: np.ndarray, src: StepSources, eta_ends_new, p_ends, b_ends):
-        """One heat solve with pressure ``p_used`` followed by one implicit wave solve."""
-        ax, dt, C = self.axial, self.dt, self.C
-        lo, hi = self.lo, self.hi
-        grad_used = ax.gradient(p_used)
-        if src.e_mid is not None:
-            grad_used = grad_used + src.e_mid
-        rhs_r = self.heat_rhs.matvec(st.vel) - np.multiply.outer(self.radial.load, grad_used)
-        vel_new = self.heat.solve(np.asfortranarray(rhs_r))
-        # The wave step (6.1) in flux form: ρ(Q_w^{n+1} − Q_u^n)/Δt = −πR² G p^{n+1} + F with
-        # the wall friction F of the velocity just computed; by the consistent reaction of the
-        # heat step this is Q_w^{n+1} = Q_u^{n+1} − c_w (G p^{n+1} − G p_used).
-        qpred = self.flow(vel_new) + self.cw * ax.gradient(p_used)
-        if src.flux_mid is not None:
-            qpred += src.flux_mid
-        vol = ax.volume[lo:hi]
-        base = C * st.eta[lo:hi]
-        if src.q_new is not None:
-            base = base + src.q_new[lo:hi]
-        rhs = vol / (self.gamma * dt) * base + self.divergence_active(qpred) * self._inv_2pir
-        if src.s_mid is not None:
-            rhs += vol * src.s_mid[lo:hi]
-        p = self._solve_pressure(rhs, p_ends, b_ends)
-        eta_new = st.eta.copy()
-        eta_new[lo:hi] += (p[lo:hi] - base) / self.gamma
-        if lo == 1:
-            eta_new[0] = eta_ends_new[0]
-        if hi == self._nz:
-            eta_new[-1] = eta_ends_new[1]
-        return p, vel_new, eta_new
-
-    def _step_dr(self, st: CoupledState, src: StepSources) -> None:
-        eta_ends_new = self.boundary_eta(st.eta[[0, -1]], src)
-        p_ends = self.end_pressure(st.eta[[0, -1]], eta_ends_new, src)
-        b_ends = self.flux_offsets(st, src)
-        p1, _, _ = self._dr_pass(st, st.p_last, src, eta_ends_new, p_ends, b_ends)
-        p2, vel, eta = self._dr_pass(st, p1, src, eta_ends_new, p_ends, b_ends)
-        st.vel, st.eta, st.p_last = vel, eta, p2
-        self.step_states(st, p2[[0, -1]], src)
 
     def flux_offsets(self, st: CoupledState, src: StepSources) -> np.ndarray:
         """b = c x + d of both ends for this step [m³/s] (zero at Dirichlet ends)."""

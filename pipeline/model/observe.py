@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
+from .axial import AxialGrid
 from .corrections import radial_velocity_nodes
+from .coupled import CoupledSystem
 from .ends import WindkesselEnd
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .simulation import Simulation
+from .problem import ModelOptions, Problem
+from .radial import RadialMesh
 
 __all__ = [
     "Level",
@@ -30,7 +31,27 @@ __all__ = [
     "observe_probes",
     "observe_probe_rows",
     "EndsAtLevel",
+    "Observed",
 ]
+
+
+class Observed(Protocol):
+    """What observing a level needs of a simulation: its problem, discretisation and end
+    data (:class:`~pipeline.model.simulation.Simulation` has them; the observer does not
+    depend on how the levels were stepped)."""
+
+    problem: Problem
+    options: ModelOptions
+    system: CoupledSystem
+    axial: AxialGrid
+    radial: RadialMesh
+    dt: float
+    level_y: tuple[float, ...]
+
+    def level_offsets(self, ks, states: np.ndarray, correction: bool) -> np.ndarray:
+        """b0 of Q_out = Y0 p − b0 of both ends at the levels ``ks`` [m³/s] (L, 2)."""
+        ...
+
 
 #: probe columns of every result, with their units in the name
 PROBE_COLUMNS = (
@@ -54,7 +75,7 @@ PROBE_COLUMNS = (
 WINDKESSEL_COLUMN = "windkessel_pressure_pa"
 
 
-def probe_columns(sim: Simulation) -> tuple[str, ...]:
+def probe_columns(sim: Observed) -> tuple[str, ...]:
     """The probe columns of a simulation: :data:`PROBE_COLUMNS`, and the Windkessel's
     capacitor pressure P_c − p_ref [Pa] when the outlet has one."""
     extra = (WINDKESSEL_COLUMN,) if isinstance(sim.problem.outlet, WindkesselEnd) else ()
@@ -125,7 +146,7 @@ def _stack(levels: list[Level], name: str) -> np.ndarray:
     return np.stack([getattr(lv, name) for lv in levels])
 
 
-def zeroth_ends(sim: Simulation, levels: list[Level], flow0: np.ndarray) -> EndsAtLevel:
+def zeroth_ends(sim: Observed, levels: list[Level], flow0: np.ndarray) -> EndsAtLevel:
     """The zeroth order's end values at L levels (flux ends solved from their law);
     ``flow0`` (L, N_z) [m³/s]."""
     ks = np.array([lv.k for lv in levels])
@@ -140,7 +161,7 @@ def _states(levels: list[Level], name: str) -> np.ndarray:
     return np.stack([getattr(lv, name) if getattr(lv, name) is not None else np.zeros(2) for lv in levels])
 
 
-def delta_ends(sim: Simulation, levels: list[Level], flow1: np.ndarray, z0: EndsAtLevel) -> EndsAtLevel:
+def delta_ends(sim: Observed, levels: list[Level], flow1: np.ndarray, z0: EndsAtLevel) -> EndsAtLevel:
     """The δ-correction's end values at L levels: p⁰¹ = 0 (or q with η⁰¹ = 0) at Dirichlet
     ends; at flux ends the forcing-free law with the pressure offset q and the mass source
     s = −η⁰⁰ ∂η⁰⁰/∂t / R of (5.3)."""
@@ -155,7 +176,7 @@ def delta_ends(sim: Simulation, levels: list[Level], flow1: np.ndarray, z0: Ends
     return EndsAtLevel(p, q, d)
 
 
-def observe(sim: Simulation, lv: Level) -> dict[str, np.ndarray]:
+def observe(sim: Observed, lv: Level) -> dict[str, np.ndarray]:
     """The total solution at one level on the whole grid.
 
     Returns a dict, units in the keys: ``eta_m`` and ``pressure_pa`` (p − p_ref, nodes),
@@ -219,14 +240,14 @@ class ProbeRow:
     vr_mid_m_s: np.ndarray
 
 
-def observe_probes(sim: Simulation, lv: Level) -> ProbeRow:
+def observe_probes(sim: Observed, lv: Level) -> ProbeRow:
     """The probe row and the mid-tube profiles at one level (:func:`observe_probe_rows` for
     one level)."""
     rows, vz, vr = observe_probe_rows(sim, [lv])
     return ProbeRow(dict(zip(probe_columns(sim), rows[0].tolist(), strict=True)), sim.radial.r.copy(), vz[0], vr[0])
 
 
-def observe_probe_rows(sim: Simulation, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The probe rows (columns :func:`probe_columns`) and the mid-tube profiles v_z(r),
     v_r(r) at L levels at once: (L, n_columns), (L, N_r), (L, N_r).
 

@@ -1,7 +1,7 @@
 """The discrete periodic state: the fixed point of one period of the Crank–Nicolson scheme,
 solved harmonic by harmonic in the frequency domain on the same grid.
 
-For periodic forcing the step of :func:`~pipeline.model.stacked.step_block` is a linear map
+For periodic forcing the step of :func:`~pipeline.model.stepping.step_block` is a linear map
 with periodic data, x^{n+1} = M x^n + d_n. Over a period of N steps the data are sums of
 harmonics d_n = Σ_k d̂_k z_k^n, z_k = exp(2πik/N), and so is the periodic orbit,
 x^n = Σ_k x̂_k z_k^n. Each harmonic solves the step's own equations with x^{n+1} → z x̂:
@@ -11,7 +11,7 @@ x^n = Σ_k x̂_k z_k^n. Each harmonic solves the step's own equations with x^{n+
     wall      z η̂ = η̂ + (p̂ − C η̂)/γ − ŝ                                (active nodes)
     ends      z x̂ = A x̂ + B p̂_end + ê                                    (stateful ends)
 
-with r̂, ĝ, ŝ, f̂ the transforms of the block data (:class:`~pipeline.model.stacked.BlockData`)
+with r̂, ĝ, ŝ, f̂ the transforms of the block data (:class:`~pipeline.model.stepping.BlockData`)
 of one period, as the schedule computes them. Eliminating v̂ (one complex radial solve for
 the scalar σ_z = q·(zH₁ − H₀)⁻¹m), η̂ and x̂ leaves one complex tridiagonal system in p̂ per
 harmonic. The result is the scheme's periodic solution, so one time-stepped period from it
@@ -29,46 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .coupled import CoupledSystem
-from .stacked import BlockData
+from .linalg import thomas
+from .stepping import BlockData
 
-__all__ = ["PeriodicSolve", "periodic_state", "periodic_heat_state", "thomas"]
-
-
-def thomas(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solve tridiagonal systems, vectorised over leading axes.
-
-    Parameters
-    ----------
-    lower, diag, upper : ndarray (..., n−1), (..., n), (..., n−1)
-        Sub-, main and super-diagonal (complex allowed).
-    rhs : ndarray (..., n) or (..., n, m)
-        Right-hand sides (columns: several per system).
-    """
-    n = diag.shape[-1]
-    extra = rhs.ndim - diag.ndim
-    d = diag.astype(complex).copy()
-    b = rhs.astype(complex).copy()
-
-    def col(a):
-        return a[(...,) + (None,) * extra]
-
-    for i in range(1, n):
-        w = lower[..., i - 1] / d[..., i - 1]
-        d[..., i] -= w * upper[..., i - 1]
-        if extra:
-            b[..., i, :] -= col(w) * b[..., i - 1, :]
-        else:
-            b[..., i] -= w * b[..., i - 1]
-    x = np.empty_like(b)
-    if extra:
-        x[..., n - 1, :] = b[..., n - 1, :] / col(d[..., n - 1])
-        for i in range(n - 2, -1, -1):
-            x[..., i, :] = (b[..., i, :] - col(upper[..., i]) * x[..., i + 1, :]) / col(d[..., i])
-    else:
-        x[..., n - 1] = b[..., n - 1] / d[..., n - 1]
-        for i in range(n - 2, -1, -1):
-            x[..., i] = (b[..., i] - upper[..., i] * x[..., i + 1]) / d[..., i]
-    return x
+__all__ = ["PeriodicSolve", "periodic_state", "periodic_heat_state"]
 
 
 def _radial_solve(sysm: CoupledSystem, z: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -119,7 +83,7 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
     sysm : CoupledSystem
         The operator (Crank–Nicolson).
     data : BlockData
-        The data of the N steps of one period, as :func:`~pipeline.model.stacked.coupled_data`
+        The data of the N steps of one period, as :func:`~pipeline.model.stepping.coupled_data`
         makes them (a periodic series: step N is step 0 again).
     end_eta : ("levels", ndarray (N, 2)) or ("recurrence", ndarray (N, 2))
         How the schedule gives η at Dirichlet end nodes: the values at levels 1..N

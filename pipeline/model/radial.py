@@ -18,76 +18,10 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from scipy.linalg import lapack
+
+from .linalg import DenseSPD, DenseSymmetric, SymTridiagonal, TridiagonalSPD, thomas
 
 __all__ = ["RadialMesh", "SpectralRadial", "SymTridiagonal", "TridiagonalSPD", "radial_basis", "RADIAL_BASES"]
-
-
-class SymTridiagonal:
-    """A symmetric tridiagonal matrix given by its diagonal (n) and off-diagonal (n−1)."""
-
-    def __init__(self, diag: np.ndarray, off: np.ndarray) -> None:
-        self.diag = np.asarray(diag, dtype=float).copy()
-        self.off = np.asarray(off, dtype=float).copy()
-        self._tiled: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-    def _tiles(self, columns: int) -> tuple[np.ndarray, np.ndarray]:
-        """Diagonal and coupling of consecutive entries of the Fortran-flattened columns
-        (zero across column boundaries), cached per number of columns."""
-        if columns not in self._tiled:
-            n = self.diag.size
-            link = np.zeros(n)
-            link[: n - 1] = self.off
-            self._tiled[columns] = (np.tile(self.diag, columns), np.tile(link, columns)[:-1])
-        return self._tiled[columns]
-
-    def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """A x for a vector or the columns of a matrix (rows = unknowns).
-
-        Columns in Fortran order are treated as one long vector with the couplings across
-        column boundaries set to zero: three passes over contiguous memory instead of
-        strided ones (this is the inner loop of every radial step).
-        """
-        if x.ndim == 2 and x.flags.f_contiguous and not x.flags.c_contiguous and out is None:
-            d, link = self._tiles(x.shape[1])
-            flat = x.ravel(order="F")
-            y = d * flat
-            t = link * flat[:-1]
-            y[1:] += t
-            np.multiply(link, flat[1:], out=t)
-            y[:-1] += t
-            return y.reshape(x.shape, order="F")
-        d = self.diag if x.ndim == 1 else self.diag[:, None]
-        e = self.off if x.ndim == 1 else self.off[:, None]
-        y = np.multiply(d, x, out=out)
-        y[1:] += e * x[:-1]
-        y[:-1] += e * x[1:]
-        return y
-
-
-class TridiagonalSPD(SymTridiagonal):
-    """A symmetric positive definite tridiagonal matrix, factored once (LAPACK ``pttrf``)."""
-
-    def __init__(self, diag: np.ndarray, off: np.ndarray) -> None:
-        super().__init__(diag, off)
-        if self.diag.size == 1:  # LAPACK's wrappers refuse an empty off-diagonal
-            if not self.diag[0] > 0:
-                raise np.linalg.LinAlgError("tridiagonal matrix not positive definite (its one entry)")
-            self._d, self._e = self.diag, self.off
-            return
-        d, e, info = lapack.dpttrf(self.diag, self.off)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"tridiagonal matrix not positive definite (pttrf info {info})")
-        self._d, self._e = d, e
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """Solve A x = b for one or many right-hand sides (columns of b)."""
-        if self._d.size == 1:
-            return np.asarray(b, dtype=float) / self._d[0]
-        x, info = lapack.dpttrs(self._d, self._e, b)
-        if info != 0:  # pragma: no cover - only on malformed input
-            raise np.linalg.LinAlgError(f"pttrs info {info}")
-        return x
 
 
 class RadialMesh:
@@ -175,8 +109,6 @@ class RadialMesh:
     def complex_solve(self, a: np.ndarray, b: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """Solve (a_k M + b_k K) x_k = rhs_k for complex a_k, b_k (k = first axis of a, b and
         rhs; rhs (n_k, n_free) or (n_k, n_free, cols))."""
-        from .periodic import thomas
-
         md, mo = self.mass
         kd, ko = self.stiff
         diag = a[:, None] * md[None] + b[:, None] * kd[None]
@@ -218,31 +150,6 @@ class RadialMesh:
         out = np.zeros_like(w_full)
         np.cumsum(self._int_a * w_full[:-1] + self._int_b * w_full[1:], axis=0, out=out[1:])
         return out
-
-
-class DenseSymmetric:
-    """A small dense symmetric matrix with the product interface of :class:`SymTridiagonal`."""
-
-    def __init__(self, matrix: np.ndarray) -> None:
-        self.matrix = np.asarray(matrix, dtype=float)
-
-    def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """A x for a vector or the columns of a matrix (rows = unknowns)."""
-        return np.matmul(self.matrix, x, out=out)
-
-
-class DenseSPD(DenseSymmetric):
-    """A small dense SPD matrix, inverted once (n is a few tens: a solve is one product)."""
-
-    def __init__(self, matrix: np.ndarray) -> None:
-        super().__init__(matrix)
-        np.linalg.cholesky(self.matrix)  # raises LinAlgError if not positive definite
-        self._inv = np.linalg.inv(self.matrix)
-        self._inv = 0.5 * (self._inv + self._inv.T)
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """Solve A x = b for one or many right-hand sides (columns of b)."""
-        return self._inv @ b
 
 
 class SpectralRadial:

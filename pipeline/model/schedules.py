@@ -5,11 +5,11 @@ simulation's states at the last level. The schedule is a matter of speed, not of
 ``tests/test_stacked.py`` shows the two equal to round-off.
 
 * :func:`advance_per_step` — every system one step at a time through
-  :meth:`CoupledSystem.step`, the δ data computed at every level from the current
+  :func:`~pipeline.model.stepping.step`, the δ data computed at every level from the current
   zeroth-order state (Douglas–Rachford, and the reference of the blocked path).
 * :func:`advance_blocks` — Crank–Nicolson in blocks of up to ``sim.block_steps`` steps, the
   corrections one block behind the zeroth order and stacked with it in the same solves
-  (:mod:`pipeline.model.stacked`); their data are computed for a whole block at once from
+  (:mod:`pipeline.model.stepping`); their data are computed for a whole block at once from
   the zeroth-order levels of that block.
 """
 
@@ -17,22 +17,69 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from .corrections import convective_source, delta_inputs, delta_sources
-from .coupled import StepSources
-from .observe import Level
-from .stacked import BlockData, coupled_data, pressure_end_displacement, step_block
+from .coupled import CoupledState, StepSources
+from .observe import Level, Observed
+from .stepping import BlockData, coupled_data, pressure_end_displacement, step_block
+from .stepping import step as step_once
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .simulation import Simulation
-
-__all__ = ["advance_per_step", "advance_blocks", "zeroth_block", "corrections_block", "step_systems"]
+__all__ = ["advance_per_step", "advance_blocks", "zeroth_block", "corrections_block", "step_systems", "Scheduled"]
 
 
-def advance_per_step(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
+class Scheduled(Observed, Protocol):
+    """What a schedule needs of a simulation: its states, its end data by step and the
+    corrections' data at the current level (:class:`~pipeline.model.simulation.Simulation`)."""
+
+    n: int
+    delta: bool
+    epsilon: bool
+    block_steps: int
+    state0: CoupledState
+    state1: CoupledState
+    v10: np.ndarray
+
+    def boundary(self, k) -> np.ndarray:
+        """Pressures of Dirichlet ends at the step indices ``k`` [Pa] (len(k), 2)."""
+        ...
+
+    def step_offsets(self, k, correction: bool) -> np.ndarray:
+        """Data part d of the flux ends' outflow offsets between the levels ``k`` [m³/s]."""
+        ...
+
+    def state_forcing(self, correction: bool) -> np.ndarray:
+        """e of the state recurrences of both ends [Pa] (2,)."""
+        ...
+
+    def level_end_pressures(self, ks, eta: np.ndarray, vel2d: np.ndarray, states: np.ndarray, given) -> np.ndarray:
+        """Zeroth-order pressures at the end nodes at the levels ``ks`` [Pa] (L, 2)."""
+        ...
+
+    def delta_gq(self) -> tuple[np.ndarray, np.ndarray]:
+        """(g, q) of the δ-correction at the current level."""
+        ...
+
+    def convective_load(self) -> np.ndarray:
+        """The load of (5.6) at the current level."""
+        ...
+
+    def current(self) -> Level:
+        """The solution at the current level."""
+        ...
+
+    def forget_current(self, ends_now: np.ndarray | None) -> None:
+        """Drop what was cached about the current level."""
+        ...
+
+    def remember_delta(self, g: np.ndarray, q: np.ndarray) -> None:
+        """Cache the δ data of the current level."""
+        ...
+
+
+def advance_per_step(sim: Scheduled, n_steps: int, keep) -> Iterator[Level]:
     """Every system one step at a time (module docstring)."""
     sysm, dt = sim.system, sim.dt
     R = sim.problem.vessel.radius_m
@@ -53,7 +100,8 @@ def advance_per_step(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
         gq_old = sim.delta_gq() if sim.delta else None
         f_old = sim.convective_load() if sim.epsilon else None
         eta0_old = sim.state0.eta.copy() if sim.delta else None
-        sysm.step(
+        step_once(
+            sysm,
             sim.state0,
             StepSources(end_new=b_new, end_mid=0.5 * (b_old + b_new), end_b=offs0[i], state_e=e0),
         )
@@ -72,7 +120,8 @@ def advance_per_step(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
                 midpoint=cn,
             )
             sources = {key: val[0] for key, val in src.items()}
-            sysm.step(
+            step_once(
+                sysm,
                 sim.state1,
                 StepSources(
                     end_new=zeros,
@@ -92,7 +141,7 @@ def advance_per_step(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
             yield sim.current().copy()
 
 
-def advance_blocks(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
+def advance_blocks(sim: Scheduled, n_steps: int, keep) -> Iterator[Level]:
     """Crank–Nicolson in blocks, the corrections one block behind (module docstring)."""
     end = sim.n + n_steps
     corrected = sim.delta or sim.epsilon
@@ -133,7 +182,7 @@ def advance_blocks(sim: Simulation, n_steps: int, keep) -> Iterator[Level]:
     sim.forget_current(None)
 
 
-def step_systems(sim: Simulation, data: BlockData, zeroth: bool, corrections: bool, keep=None, trace=None) -> list:
+def step_systems(sim: Scheduled, data: BlockData, zeroth: bool, corrections: bool, keep=None, trace=None) -> list:
     """:func:`step_block` on the current states of the chosen systems (in the order
     zeroth, δ, ε), writing the results back."""
     nz = sim.axial.n_cells
@@ -156,7 +205,7 @@ def step_systems(sim: Simulation, data: BlockData, zeroth: bool, corrections: bo
     return kept
 
 
-def corrections_block(sim: Simulation, ks, b, trace) -> tuple[BlockData, np.ndarray | None, np.ndarray | None, tuple]:
+def corrections_block(sim: Scheduled, ks, b, trace) -> tuple[BlockData, np.ndarray | None, np.ndarray | None, tuple]:
     """The data of both corrections for the steps between the zeroth-order levels ``trace``
     (η, velocity and end states at the levels ``ks``; Dirichlet pressures ``b``).
 
@@ -198,7 +247,7 @@ def corrections_block(sim: Simulation, ks, b, trace) -> tuple[BlockData, np.ndar
     return data, g, q, end_eta
 
 
-def _corrections_data(sim: Simulation, ks, b, mask, trace) -> _Pending:
+def _corrections_data(sim: Scheduled, ks, b, mask, trace) -> _Pending:
     """The pending corrections of the block whose zeroth-order levels are ``trace`` (the
     corrections are at the block's first level)."""
     data, g, q, _ = corrections_block(sim, ks, b, trace)
@@ -207,7 +256,7 @@ def _corrections_data(sim: Simulation, ks, b, mask, trace) -> _Pending:
     return _Pending(ks, b, trace[0], trace[1], trace[2], g, q, data, mask)
 
 
-def zeroth_block(sim: Simulation, ks) -> tuple[BlockData, np.ndarray, tuple]:
+def zeroth_block(sim: Scheduled, ks) -> tuple[BlockData, np.ndarray, tuple]:
     """The zeroth order's data for the steps between the levels ``ks`` from its current
     state, the Dirichlet pressures at the levels, and how its Dirichlet end displacements are
     given (see :func:`corrections_block`)."""
@@ -240,7 +289,7 @@ class _Pending:
     data: BlockData
     mask: np.ndarray | None
 
-    def levels(self, sim: Simulation, kept: list) -> Iterator[Level]:
+    def levels(self, sim: Scheduled, kept: list) -> Iterator[Level]:
         """The kept levels of this block: its zeroth order joined with the corrections."""
         nz = sim.axial.n_cells
         for i, e, v, x in kept:

@@ -143,7 +143,7 @@ class Simulation:
     """
 
     #: values (levels × unknowns) a block of the Crank–Nicolson path keeps at most: small
-    #: enough that a block's arrays stay in cache (see :mod:`pipeline.model.stacked`)
+    #: enough that a block's arrays stay in cache (see :mod:`pipeline.model.stepping`)
     BLOCK_VALUES = 2**16
 
     def __init__(self, problem: Problem, numerics: Numerics, options: ModelOptions | None = None) -> None:

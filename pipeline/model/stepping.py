@@ -1,4 +1,8 @@
-"""Crank–Nicolson over a block of time steps for several systems that share one operator.
+"""The time schemes over the coupled operator (:class:`~pipeline.model.coupled.CoupledSystem`):
+Crank–Nicolson over a block of time steps for several systems that share one operator, its
+one-step form, and the Douglas–Rachford splitting of §6 (:func:`step`).
+
+Crank–Nicolson blocks.
 
 The zeroth-order problem (5.1), the δ-correction (5.3) and the ε-correction (5.6) all use
 the radial heat operator of :class:`~pipeline.model.coupled.CoupledSystem`, and the first two
@@ -13,7 +17,7 @@ The corrections are driven by the zeroth-order solution and never act back on it
    levels at once, with array arithmetic over the whole block
    (:mod:`pipeline.model.corrections`); the last block of the corrections runs alone.
 
-Every step here is the same arithmetic as :meth:`CoupledSystem.step` (a test compares them to
+Every step here is the same arithmetic as the one-step :func:`step_sources` (a test compares them to
 round-off); what changes is that Python's fixed cost per NumPy call is paid once per block
 for the data and once per step for all stacked systems, which is what dominates at the
 small grids the model needs (a few hundred unknowns).
@@ -29,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .coupled import CoupledSystem, StepReport
+from .coupled import CoupledState, CoupledSystem, StepReport, StepSources
 
 __all__ = [
     "BlockData",
@@ -38,6 +42,8 @@ __all__ = [
     "end_recurrence",
     "step_block",
     "step_sources",
+    "step_douglas_rachford",
+    "step",
 ]
 
 
@@ -388,7 +394,7 @@ def _step_report(sysm: CoupledSystem, qs, grad_p, p, data: BlockData, i: int, st
     return p.copy(), q_cells, q_out
 
 
-def step_sources(sysm: CoupledSystem, st, src) -> StepReport:
+def step_sources(sysm: CoupledSystem, st: CoupledState, src: StepSources) -> StepReport:
     """One Crank–Nicolson step of one system given as :class:`StepSources` (the general,
     step-by-step form of :func:`step_block`; ``st`` is updated in place)."""
     eta_ends_new = sysm.boundary_eta(st.eta[[0, -1]], src)
@@ -418,3 +424,76 @@ def step_sources(sysm: CoupledSystem, st, src) -> StepReport:
     p, q_cells, q_out = rep[0]
     st.p_last = p[:, 0].copy()
     return StepReport(p_mid=p[:, 0], q_mid_cells=q_cells[:, 0], q_out=q_out[:, 0])
+
+
+def _solve_pressure(sysm: CoupledSystem, rhs: np.ndarray, p_ends: np.ndarray, b_ends: np.ndarray) -> np.ndarray:
+    """Solve the active pressure system: Dirichlet ends couple through ``p_ends``, flux
+    ends take their outflow offset ``b_ends`` [m³/s] (data and state)."""
+    if sysm.lo == 1:
+        rhs[0] += sysm.coef * p_ends[0]
+    else:
+        rhs[0] += b_ends[0] * sysm._inv_2pir
+    if sysm.hi == sysm._nz:
+        rhs[-1] += sysm.coef * p_ends[1]
+    else:
+        rhs[-1] += b_ends[1] * sysm._inv_2pir
+    p = np.empty(sysm._nz + 1)
+    p[sysm.lo : sysm.hi] = sysm.pressure_op.solve(rhs)
+    if sysm.lo == 1:
+        p[0] = p_ends[0]
+    if sysm.hi == sysm._nz:
+        p[-1] = p_ends[1]
+    return p
+
+
+def _dr_pass(sysm: CoupledSystem, st: CoupledState, p_used: np.ndarray, src: StepSources, eta_ends_new, p_ends, b_ends):
+    """One heat solve with pressure ``p_used`` followed by one implicit wave solve."""
+    ax, dt, C = sysm.axial, sysm.dt, sysm.C
+    lo, hi = sysm.lo, sysm.hi
+    grad_used = ax.gradient(p_used)
+    if src.e_mid is not None:
+        grad_used = grad_used + src.e_mid
+    rhs_r = sysm.heat_rhs.matvec(st.vel) - np.multiply.outer(sysm.radial.load, grad_used)
+    vel_new = sysm.heat.solve(np.asfortranarray(rhs_r))
+    # The wave step (6.1) in flux form: ρ(Q_w^{n+1} − Q_u^n)/Δt = −πR² G p^{n+1} + F with
+    # the wall friction F of the velocity just computed; by the consistent reaction of the
+    # heat step this is Q_w^{n+1} = Q_u^{n+1} − c_w (G p^{n+1} − G p_used).
+    qpred = sysm.flow(vel_new) + sysm.cw * ax.gradient(p_used)
+    if src.flux_mid is not None:
+        qpred += src.flux_mid
+    vol = ax.volume[lo:hi]
+    base = C * st.eta[lo:hi]
+    if src.q_new is not None:
+        base = base + src.q_new[lo:hi]
+    rhs = vol / (sysm.gamma * dt) * base + sysm.divergence_active(qpred) * sysm._inv_2pir
+    if src.s_mid is not None:
+        rhs += vol * src.s_mid[lo:hi]
+    p = _solve_pressure(sysm, rhs, p_ends, b_ends)
+    eta_new = st.eta.copy()
+    eta_new[lo:hi] += (p[lo:hi] - base) / sysm.gamma
+    if lo == 1:
+        eta_new[0] = eta_ends_new[0]
+    if hi == sysm._nz:
+        eta_new[-1] = eta_ends_new[1]
+    return p, vel_new, eta_new
+
+
+def step_douglas_rachford(sysm: CoupledSystem, st: CoupledState, src: StepSources) -> None:
+    """One step of the §6 splitting (two passes of heat solve and implicit wave solve),
+    ``st`` updated in place."""
+    eta_ends_new = sysm.boundary_eta(st.eta[[0, -1]], src)
+    p_ends = sysm.end_pressure(st.eta[[0, -1]], eta_ends_new, src)
+    b_ends = sysm.flux_offsets(st, src)
+    p1, _, _ = _dr_pass(sysm, st, st.p_last, src, eta_ends_new, p_ends, b_ends)
+    p2, vel, eta = _dr_pass(sysm, st, p1, src, eta_ends_new, p_ends, b_ends)
+    st.vel, st.eta, st.p_last = vel, eta, p2
+    sysm.step_states(st, p2[[0, -1]], src)
+
+
+def step(sysm: CoupledSystem, st: CoupledState, src: StepSources) -> StepReport | None:
+    """Advance ``st`` in place by one time step of the operator's scheme (Crank–Nicolson
+    returns what it computed at t^{n+1/2})."""
+    if sysm.scheme == "second-order":
+        return step_sources(sysm, st, src)
+    step_douglas_rachford(sysm, st, src)
+    return None

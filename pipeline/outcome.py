@@ -1,0 +1,30 @@
+"""The outcome of one experiment: what the validation stage produces and the later stages
+(run folder, recordings, report) read. Its own module so that those stages depend on it and
+not on each other."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from .config import SimulationConfig
+from .datasets import Dataset
+from .experiments import Experiment
+from .model import SimulationResult
+
+__all__ = ["ExperimentRun"]
+
+
+@dataclass
+class ExperimentRun:
+    """The outcome of one experiment (what later stages record and report)."""
+
+    experiment: Experiment
+    configs: dict[str, SimulationConfig]
+    results: dict[str, SimulationResult]
+    datasets: dict[str, Dataset]
+    calibration: dict[str, Any]
+    metrics: list[dict[str, Any]]
+    provenance: dict[str, Any]
+    timings_s: dict[str, float] = field(default_factory=dict)
+    aligned: dict = field(default_factory=dict)
