@@ -257,6 +257,20 @@ def cmd_dataset_checksums(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_import_openbf(args: argparse.Namespace) -> int:
+    """Write an openBF model (YAML) as a network configuration and its inflow table."""
+    from .openbf import import_openbf, write_imported
+
+    model = Path(args.model)
+    imported = import_openbf(model, args.inflow)
+    written = write_imported(imported, Path(args.out), model.name)
+    for note in imported.notes:
+        print(f"pipeline import-openbf: note: {model}: {note}", file=sys.stderr)
+    if not args.quiet:
+        print(f"{model}: {len(imported.vessels)} vessels, period {imported.period_s:g} s -> {written}")
+    return 0
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run a parameter sweep (resumable) on a local pool or on Dask."""
     from .sweep import load_sweep, run_sweep
@@ -408,6 +422,19 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("name", help="dataset folder name under datasets/")
     d.add_argument("--root", default=None, help="datasets folder (default: the project's datasets/)")
     d.set_defaults(func=cmd_dataset_checksums)
+    o = sub.add_parser(
+        "import-openbf",
+        help="write an openBF model (YAML) as a network configuration",
+        description=(
+            "Write an openBF network model (YAML) as a network configuration OUT/<project_name>.toml and its "
+            "inflow table OUT/inflow.csv (docs/openbf.md: what is carried over, what is not)."
+        ),
+    )
+    o.add_argument("model", help="the openBF model (YAML)")
+    o.add_argument("--out", required=True, help="output folder (new, empty or written by the pipeline)")
+    o.add_argument("--inflow", default=None, help="openBF's inlet file, if not the model's inlet_file beside it")
+    o.add_argument("--quiet", action="store_true", help=quiet)
+    o.set_defaults(func=cmd_import_openbf)
     return p
 
 
