@@ -20,9 +20,22 @@ Manifest::
     source = "..."               # table / figure / page (or "row": a `source` column)
     recipe = "..."               # required when kind = "reconstructed" (how it was made)
     model = "..."                # required when kind = "simulated": the other model, named
+    canonical = "..."            # optional: the column's name inside the pipeline (SI unit
+                                 # in the name, e.g. "pressure_mid_abs_pa" for "pressure_kpa")
+    datum = "gauge" | "reference" | "difference"
+                                 # required for a pressure column of a series (see below)
+
+A pressure says what it is measured from (``datum``, :data:`pipeline.units.DATUMS`):
+``"gauge"`` against atmosphere (a catheter, a cuff, a benchmark's "absolute" pressure),
+``"reference"`` relative to the simulation's ``reference_pressure_pa`` (as the simulation
+writes it), ``"difference"`` a difference of two pressures. A comparison with a simulated
+pressure converts a gauge pressure with the simulation's ``reference_pressure_pa``; what it
+cannot convert (a difference against a level, no datum) is refused. A facts file may carry
+a ``datum`` column (blank where a row is no pressure); a fact compared with a simulated
+pressure level needs one.
 
 Two layouts: *facts* files (columns ``quantity, value, unit, kind, uncertainty, source``,
-one reported number per row, ``note`` optional) and *series* files (one quantity per column,
+one reported number per row, ``note`` and ``datum`` optional) and *series* files (one quantity per column,
 e.g. ``time_s, pressure_inlet_pa``). Loaders convert units at the edge (``pipeline.units``).
 """
 
@@ -37,7 +50,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import MISSING, ConfigError, read_toml, read_user_text
-from .units import UNITS, to_si
+from .units import DATUMS, UNITS, is_pressure, to_si
 
 __all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS"]
 
@@ -67,6 +80,10 @@ class Dataset:
         For every series file, the kind of each (canonical) column.
     series_models : dict of str -> dict of str -> str
         For every series file, the model that computed each simulated column.
+    series_units : dict of str -> dict of str -> str
+        For every series file, the SI unit of each (canonical) column.
+    series_datums : dict of str -> dict of str -> str
+        For every series file, the datum of each pressure column (:data:`~pipeline.units.DATUMS`).
     """
 
     name: str
@@ -78,6 +95,8 @@ class Dataset:
     checksums: dict[str, str] = field(default_factory=dict)
     series_kinds: dict[str, dict[str, str]] = field(default_factory=dict)
     series_models: dict[str, dict[str, str]] = field(default_factory=dict)
+    series_units: dict[str, dict[str, str]] = field(default_factory=dict)
+    series_datums: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def fact(self, quantity: str) -> float:
         """The SI value of a reported quantity; :class:`ConfigError` if absent."""
@@ -86,6 +105,13 @@ class Dataset:
             known = sorted(self.facts["quantity"]) if len(self.facts) else []
             raise ConfigError(f"dataset {self.name}", "quantity", quantity, f"one of {known}")
         return float(rows["value"].iloc[0])
+
+    def fact_datum(self, quantity: str) -> str:
+        """The datum of a reported pressure ("" when the facts file gives none)."""
+        rows = self.facts[self.facts["quantity"] == quantity] if len(self.facts) else self.facts
+        if rows.empty or "datum" not in rows:
+            return ""
+        return str(rows["datum"].iloc[0])
 
 
 def _inside(root: Path, path: Path, file: Path, fld: str) -> Path:
@@ -103,6 +129,23 @@ def _unit(file, fld, unit) -> None:
 def _kind(file, fld, kind) -> None:
     if kind not in KINDS and kind != "row":
         raise ConfigError(file, fld, kind, f'one of {list(KINDS)} or "row"')
+
+
+_DATUM_EXPECTED = (
+    'how the pressure is measured: "gauge" (against atmosphere, as a catheter reads it), '
+    '"reference" (relative to the simulation\'s reference_pressure_pa) or "difference" (of two pressures)'
+)
+
+
+def _datum(file, fld, datum) -> str:
+    if datum == "absolute":
+        raise ConfigError(
+            file, fld, datum, '"gauge" for a pressure against atmosphere (an absolute pressure against vacuum: '
+            "subtract the atmospheric pressure first)"
+        )
+    if datum not in DATUMS:
+        raise ConfigError(file, fld, datum, _DATUM_EXPECTED)
+    return str(datum)
 
 
 def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
@@ -135,6 +178,11 @@ def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
             raise ConfigError(csv_path, f"quantity (line {line})", quantity, "a quantity named once in the file")
         if not str(row["source"]).strip() or pd.isna(row["source"]):
             raise ConfigError(csv_path, f"source (line {line})", row["source"], "the table/figure/page it comes from")
+        datum = "" if "datum" not in row or pd.isna(row.get("datum")) else str(row["datum"]).strip()
+        if datum:
+            if not is_pressure(unit):
+                raise ConfigError(csv_path, f"datum (line {line})", datum, f"blank for a value in {unit} (no pressure)")
+            _datum(csv_path, f"datum (line {line})", datum)
         v_si, u_si = to_si(value, unit)
         out.append(
             {
@@ -145,6 +193,7 @@ def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
                 "uncertainty": to_si(unc_v, unit)[0],
                 "source": str(row["source"]).strip(),
                 "note": "" if "note" not in row or pd.isna(row.get("note")) else str(row["note"]),
+                "datum": datum,
                 "as_reported": f"{row['value']} {unit}",
             }
         )
@@ -153,6 +202,7 @@ def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
 
 _DATASET_KEYS = {"name", "title", "citation", "doi", "description", "licence", "license", "source", "url", "notes"}
 _FILE_KEYS = {"path", "sha256", "description", "columns", "licence", "source"}
+_COLUMN_KEYS = {"quantity", "unit", "kind", "source", "recipe", "model", "canonical", "datum"}
 
 
 def _keys(file, where: str, table, allowed: set[str]) -> None:
@@ -200,7 +250,7 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
     for key in ("name", "citation", "description"):
         if not isinstance(head.get(key), str) or not head.get(key):
             raise ConfigError(manifest, f"[dataset] {key}", head.get(key, MISSING), "a non-empty string")
-    facts, series, sums, kinds, models = [], {}, {}, {}, {}
+    facts, series, sums, kinds, models, units, datums = [], {}, {}, {}, {}, {}, {}
     files = data.get("files", [])
     if not isinstance(files, list):
         raise ConfigError(manifest, "[[files]]", files, "an array of tables [[files]]")
@@ -246,6 +296,7 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
                 raise ConfigError(
                     path, f"column {col}", MISSING, f"the column the manifest describes (found {list(frame.columns)})"
                 )
+            _keys(manifest, fld, meta, _COLUMN_KEYS)
             for key in ("quantity", "unit", "kind", "source"):
                 if key not in meta:
                     raise ConfigError(manifest, f"{fld}.{key}", MISSING, f"the column's {key}")
@@ -260,21 +311,41 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
             f["file"] = rel
             facts.append(f)
         else:
-            renamed = {}
+            renamed, units[rel], datums[rel] = {}, {}, {}
             for col, meta in cols.items():
                 if meta["unit"] == "row":
                     raise ConfigError(
                         manifest, f"{where} columns.{col}.unit", "row", "a unit (series files have no unit column)"
                     )
-                factor, _ = UNITS[meta["unit"]]
-                renamed[meta.get("canonical", col)] = _numeric_column(path, frame, col) * factor
+                factor, si = UNITS[meta["unit"]]
+                canon = meta.get("canonical", col)
+                renamed[canon] = _numeric_column(path, frame, col) * factor
+                units[rel][canon] = si
+                if is_pressure(meta["unit"]):
+                    datums[rel][canon] = _datum(manifest, f"{where} columns.{col}.datum", meta.get("datum", MISSING))
+                elif "datum" in meta:
+                    raise ConfigError(
+                        manifest, f"{where} columns.{col}.datum", meta["datum"], f"no datum for a column in {meta['unit']}"
+                    )
             _check_series(path, manifest, where, renamed, cols)
             series[rel] = pd.DataFrame(renamed)
             kinds[rel] = {meta.get("canonical", col): meta["kind"] for col, meta in cols.items()}
             models[rel] = {meta.get("canonical", col): meta["model"] for col, meta in cols.items() if "model" in meta}
-    all_facts = pd.concat(facts, ignore_index=True) if facts else pd.DataFrame(columns=[*FACT_COLUMNS, "note", "file"])
+    all_facts = (
+        pd.concat(facts, ignore_index=True) if facts else pd.DataFrame(columns=[*FACT_COLUMNS, "note", "datum", "file"])
+    )
     return Dataset(
-        head["name"], head["citation"], head.get("doi", ""), head["description"], all_facts, series, sums, kinds, models
+        head["name"],
+        head["citation"],
+        head.get("doi", ""),
+        head["description"],
+        all_facts,
+        series,
+        sums,
+        kinds,
+        models,
+        units,
+        datums,
     )
 
 

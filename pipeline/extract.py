@@ -34,6 +34,9 @@ class Context:
     aligned: dict[tuple[str, str, str], AlignedCycle] = field(default_factory=dict)
     #: errors of swept families already computed (key: reference, candidate, quantity, column)
     sweeps: dict[tuple, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: what the extractor of the metric being computed converted (a pressure's datum):
+    #: cleared before each metric, stored with it
+    notes: list[str] = field(default_factory=list)
 
 
 def last_cycle(res: SimulationResult) -> np.ndarray:
@@ -174,21 +177,55 @@ def relative_difference(ctx, sim, other, column="eta_mid_m"):
     return mt.relative_l2(ctx.results[sim].probes[column], ctx.results[other].probes[column]), "-"
 
 
+def simulated_on_datum(ctx: Context, sim: str, column: str, datum: str, data_column: str) -> float:
+    """The offset [Pa] that puts the simulated probe ``column`` on the datum of a data
+    pressure ``data_column`` (0 for a column that is no pressure): the simulation writes
+    pressures relative to its ``reference_pressure_pa``, so a gauge pressure is compared
+    with p + p_ref. Raises ValueError (one line) for what cannot be converted."""
+    if unit_of_column(column) != "Pa":
+        return 0.0
+    if datum == "reference":
+        return 0.0
+    p_ref = ctx.results[sim].problem.vessel.reference_pressure_pa
+    if datum == "gauge":
+        ctx.notes.append(
+            f"{data_column} is a gauge pressure (against atmosphere): compared with the simulated {column} "
+            f"+ reference_pressure_pa = {p_ref:.6g} Pa"
+        )
+        return p_ref
+    raise ValueError(
+        f"{data_column} is a pressure {datum or 'without a datum'}, {column} a pressure relative to "
+        f"reference_pressure_pa = {p_ref:.6g} Pa: they cannot be compared (declare the column's datum "
+        '"gauge" or "reference")'
+    )
+
+
 def series_error(ctx, sim, column, dataset, file, series_column, metric="relative_l2"):
     """Error of a simulated probe against a measured series of a dataset (e.g. a user's own
     bench data), over one cycle: the series' times are read modulo the period and matched to
     the last simulated cycle, the simulation interpolated onto them [-, or the column's unit].
 
+    The two columns must carry the same unit; a pressure is compared on the series' datum
+    (a gauge series with the simulated pressure plus ``reference_pressure_pa``,
+    :func:`simulated_on_datum`).
+
     ``metric``: "relative_l2", "rms", "max" or "phase_lag" (s).
     """
     res = ctx.results[sim]
     period = res.problem.period_s or res.numerics.duration_s
-    data = ctx.datasets[dataset].series[file]
+    ds = ctx.datasets[dataset]
+    data = ds.series[file]
+    if series_column not in data:
+        raise KeyError(series_column)
+    unit, data_unit = unit_of_column(column), ds.series_units.get(file, {}).get(series_column, "-")
+    if unit != data_unit:
+        raise ValueError(f"{series_column} of {file} is in {data_unit}, the simulated {column} in {unit}")
+    offset = simulated_on_datum(ctx, sim, column, ds.series_datums.get(file, {}).get(series_column, ""), series_column)
     t_data = np.mod(data["time_s"].to_numpy(), period)
     ref = data[series_column].to_numpy()
     t0 = res.time_s[-1] - period
     t_sim = res.time_s[res.time_s >= t0 - 1e-12] - t0
-    x_sim = res.probes[column][res.time_s >= t0 - 1e-12]
+    x_sim = res.probes[column][res.time_s >= t0 - 1e-12] + offset
     x = np.interp(t_data, t_sim, x_sim)
     if metric == "relative_l2":
         return mt.relative_l2(x, ref), "-"
@@ -276,6 +313,10 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> Alig
     if key in ctx.aligned:
         return ctx.aligned[key]
     ref = ctx.datasets[dataset].series[file]
+    for f in [file] + ([candidate[5:]] if candidate.startswith("file:") else []):
+        datum = ctx.datasets[dataset].series_datums.get(f, {}).get("pressure_mid_abs_pa")
+        if datum != "gauge":
+            raise ValueError(f"pressure_mid_abs_pa of {f} is {datum or 'absent'}; an aligned cycle needs a gauge pressure")
     t_ref = ref["time_s"].to_numpy(dtype=float)
     reference = {c: ref[c].to_numpy(dtype=float) for c in ALIGNED_COLUMNS if c in ref}
     reference["radius_change_mid_m"] = reference["radius_change_mid_m"] - reference["radius_change_mid_m"].min()
@@ -315,6 +356,11 @@ def aligned_error(ctx, dataset, file, quantity, statistic, sim=None, candidate_f
     cand = sim if sim is not None else f"file:{candidate_file}"
     al = aligned_cycle(ctx, cand, dataset, file)
     column, norm = BENCHMARK_QUANTITIES[quantity]
+    if quantity == "pressure" and sim is not None:
+        ctx.notes.append(
+            f"the reference pressure is gauge (against atmosphere): compared with the simulated pressure "
+            f"+ reference_pressure_pa = {al.p_ref_pa:.6g} Pa"
+        )
     ref = al.reference[column]
     err = al.candidate[column] - ref
     err = err / ref if norm == "pointwise" else err / np.abs(ref).max()

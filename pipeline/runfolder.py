@@ -254,17 +254,28 @@ def write_experiment(run: ExperimentRun, folder: Path) -> None:
         for m in run.experiment.metrics:
             if m.extract == "series_error":
                 ds = run.datasets[m.args["dataset"]]
-                key = f"{ds.name}__{Path(m.args['file']).stem}"
+                file = m.args["file"]
+                datums = ds.series_datums.get(file, {})
+                gauge = [c for c, d in datums.items() if d == "gauge"]
+                # a gauge pressure is placed as judged, on the simulation's datum (p - p_ref)
+                key = f"{ds.name}__{Path(file).stem}" + (f"__{m.simulation}" if gauge else "")
                 if key not in measured:
                     (tmp / "measured").mkdir(exist_ok=True)
-                    frame = ds.series[m.args["file"]]
-                    _write_csv(tmp / "measured" / f"{key}.csv", list(frame.columns), frame.to_numpy(dtype=float))
-                    measured[key] = {
+                    frame = ds.series[file].copy()
+                    meta: dict[str, Any] = {
                         "dataset": ds.name,
-                        "file": m.args["file"],
+                        "file": file,
                         "citation": ds.citation,
-                        "kinds": ds.series_kinds.get(m.args["file"], {}),
+                        "kinds": ds.series_kinds.get(file, {}),
+                        "datums": {c: ("reference" if d == "gauge" else d) for c, d in datums.items()},
                     }
+                    if gauge:
+                        p_ref = run.results[m.simulation].problem.vessel.reference_pressure_pa
+                        frame[gauge] -= p_ref
+                        meta["simulation"] = m.simulation
+                        meta["placed"] = f"gauge pressures {gauge} less reference_pressure_pa = {p_ref:.6g} Pa"
+                    _write_csv(tmp / "measured" / f"{key}.csv", list(frame.columns), frame.to_numpy(dtype=float))
+                    measured[key] = meta
         measured.update(_write_aligned(run, tmp))
         (tmp / "run.json").write_text(
             json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
@@ -318,6 +329,7 @@ def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
                     "model": models.get("flow_mid_m3_s"),
                     "simulation": label,
                     "aligned_on": f"{file} (mid-vessel flow), shift {al.shift_s:.6g} s",
+                    "placed": f"gauge pressure less reference_pressure_pa = {al.p_ref_pa:.6g} Pa",
                 }
     return out
 

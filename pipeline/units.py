@@ -6,7 +6,7 @@ table does not hold is never guessed.
 
 from __future__ import annotations
 
-__all__ = ["UNITS", "to_si", "MMHG_PA", "unit_of_column"]
+__all__ = ["UNITS", "to_si", "MMHG_PA", "unit_of_column", "is_pressure", "DATUMS"]
 
 MMHG_PA = 133.322387415  # 1 mmHg [Pa] (conventional millimetre of mercury)
 
@@ -37,6 +37,22 @@ UNITS: dict[str, tuple[float, str]] = {
     "m^3/Pa": (1.0, "m^3/Pa"),
     "l/min": (1e-3 / 60.0, "m^3/s"),
 }
+
+
+#: how a pressure is measured (``datum`` of a dataset column or fact row). The simulation
+#: writes every pressure relative to its configuration's ``reference_pressure_pa`` (a pressure
+#: on the gauge scale: the pressure at which the wall has its reference radius R).
+DATUMS: dict[str, str] = {
+    "gauge": "against atmosphere (a catheter's or cuff's reading; what clinical and benchmark "
+    "data call absolute): compared with the simulated pressure plus reference_pressure_pa",
+    "reference": "relative to the simulation's reference_pressure_pa, as the simulation writes it",
+    "difference": "a difference of two pressures (a drop, a pulse pressure): no datum",
+}
+
+
+def is_pressure(unit: str) -> bool:
+    """Whether ``unit`` (a key of :data:`UNITS`) measures a pressure (SI unit Pa)."""
+    return unit in UNITS and UNITS[unit][1] == "Pa"
 
 
 def to_si(value: float, unit: str) -> tuple[float, str]:

@@ -31,6 +31,7 @@ from .extract import EXTRACTORS, Context
 from .model import make_simulation
 from .model.parameters import wave_speed_m_s
 from .outcome import ExperimentRun
+from .units import unit_of_column
 from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
 
 __all__ = [
@@ -237,23 +238,66 @@ def _reference(exp: Experiment, m: MetricSpec, datasets: dict[str, Dataset], ctx
                 exp.path, f"[[metrics]] {m.id} reference.quantity", ref["quantity"], f"a quantity of {ds.name}"
             )
         row = rows.iloc[0]
-        return {
+        out = {
             "value": float(row["value"]),
             "unit": row["unit"],
             "uncertainty": None if math.isnan(row["uncertainty"]) else float(row["uncertainty"]),
             "kind": row["kind"],
             "source": f"{ds.name}: {row['quantity']} ({row['source']})",
         }
+        if row.get("datum"):
+            out["datum"] = str(row["datum"])
+        return out
     if "computed" in ref:
         value, unit = EXTRACTORS[ref["computed"]](ctx, **ref.get("args", {}))
         return {"value": value, "unit": unit, "uncertainty": None, "kind": "exact", "source": ref["source"]}
-    return {
+    out = {
         "value": float(ref["value"]),
         "unit": ref["unit"],
         "uncertainty": None,
         "kind": ref.get("kind", "reported"),
         "source": ref["source"],
     }
+    if ref.get("datum"):
+        out["datum"] = str(ref["datum"])
+    return out
+
+
+def _value_datum(m: MetricSpec) -> str | None:
+    """The datum of a metric's value when it is a simulated pressure: a level relative to
+    ``reference_pressure_pa`` (the largest or smallest of a pressure probe), a difference
+    (its range); None for anything else."""
+    column = str(m.args.get("column", ""))
+    if unit_of_column(column) != "Pa":
+        return None
+    return {"probe_max": "reference", "probe_min": "reference", "probe_range": "difference"}.get(m.extract)
+
+
+def _on_value_datum(exp: Experiment, m: MetricSpec, ref: dict | None, ctx: Context) -> dict | None:
+    """The reference put on the datum of the metric's value (a gauge pressure compared with a
+    simulated one loses the simulation's ``reference_pressure_pa``); a pressure the two sides
+    do not share a datum for is refused."""
+    if ref is None or ref.get("kind") == "exact" or ref["unit"] != "Pa":
+        return ref
+    value_datum, ref_datum = _value_datum(m), ref.get("datum", "")
+    if value_datum is None and not ref_datum:
+        return ref  # a modulus or a stress, not a pressure level
+    if value_datum == ref_datum:
+        return ref
+    if value_datum == "reference" and ref_datum == "gauge" and m.simulation is not None:
+        p_ref = ctx.results[m.simulation].problem.vessel.reference_pressure_pa
+        ctx.notes.append(
+            f"the reference is a gauge pressure: {ref['value']:.6g} Pa - reference_pressure_pa {p_ref:.6g} Pa "
+            "is compared with the simulated pressure"
+        )
+        return {**ref, "value": ref["value"] - p_ref, "datum": "reference", "as_given_pa": ref["value"]}
+    raise ConfigError(
+        exp.path,
+        f"[[metrics]] {m.id} reference",
+        f"{ref['source']} ({ref_datum or 'no datum'})",
+        f"a pressure on the datum of {m.extract}'s value ({value_datum or 'not a pressure level'}): "
+        'declare the reference\'s datum ("gauge", "reference" or "difference")',
+    )
 
 
 def _judge(
@@ -336,6 +380,7 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
         args = dict(m.args)
         if m.simulation is not None:
             args["sim"] = m.simulation
+        ctx.notes.clear()
         try:
             value, unit = EXTRACTORS[m.extract](ctx, **args)
         except TypeError as exc:
@@ -354,7 +399,7 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
             raise ConfigError(
                 exp.path, f"[[metrics]] {m.id}", value, f"a finite value from {m.extract} (the simulation gave none)"
             )
-        ref = _reference(exp, m, datasets, ctx)
+        ref = _on_value_datum(exp, m, _reference(exp, m, datasets, ctx), ctx)
         why = _input_reference(m, ref, inputs)
         if why is not None and m.role != "consistency":
             raise ConfigError(
@@ -382,6 +427,7 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
                 "as_declared": passed is None or passed == (not m.known_gap),
                 "input_derived": why,
                 "depends_on_reconstructed_input": bool(m.depends_on_inputs and input_kind == "reconstructed"),
+                "notes": list(ctx.notes),
             }
         )
     if exp.periodic_tolerance is not None:

@@ -55,6 +55,21 @@ def test_user_series_dataset_in_the_drop_in_format():
     assert list(s.columns) == ["time_s", "pressure_inlet_pa", "diameter_mid_m"]
     assert s["pressure_inlet_pa"].iloc[1] == pytest.approx(110 * MMHG_PA)
     assert s["diameter_mid_m"].iloc[1] == pytest.approx(0.0202)
+    # units and datums kept beside the SI values
+    assert d.series_units["series.csv"] == {"time_s": "s", "pressure_inlet_pa": "Pa", "diameter_mid_m": "m"}
+    assert d.series_datums["series.csv"] == {"pressure_inlet_pa": "gauge"}
+
+
+def test_datum_belongs_to_pressures_only(tmp_path):
+    """A datum on a column that is no pressure, or a misspelt key, is one line."""
+    shutil.copytree(TESTDATA / "synthetic-bench", tmp_path / "s")
+    m = tmp_path / "s" / "manifest.toml"
+    _edit(m, 'canonical = "diameter_mid_m"\n', 'canonical = "diameter_mid_m"\ndatum = "gauge"\n')
+    with pytest.raises(ConfigError, match=r"d_mm.datum = 'gauge'.*no datum for a column in mm"):
+        load_dataset("s", root=tmp_path)
+    _edit(m, 'canonical = "diameter_mid_m"\ndatum = "gauge"\n', 'canonical = "diameter_mid_m"\ndatun = "gauge"\n')
+    with pytest.raises(ConfigError, match=r"d_mm datun.*one of the keys"):
+        load_dataset("s", root=tmp_path)
 
 
 @pytest.fixture

@@ -47,6 +47,9 @@ MEASURED = (214, 39, 40)
 REFERENCE = ((240, 240, 240), (150, 150, 150), (200, 170, 120))
 QUANTITIES = ("pressure", "pressure_drop", "diameter", "displacement", "flow", "axial_velocity")
 UNITS = {q: unit_of_column(next(c for c, g in PROBES_RECORDED if g == q)) for q in QUANTITIES}
+#: view titles that say more than the quantity: the simulation's pressures are relative to
+#: its reference_pressure_pa (data on another datum are placed on it when written)
+VIEW_NAMES = {"pressure": "pressure − reference_pressure_pa", "pressure_drop": "pressure drop P(0) − P(L)"}
 #: how a probe is named in a legend, and its shade of the simulation's colour (0 dark .. 1 light)
 PROBE_NAMES = {
     "pressure_inlet_pa": ("inlet", 0.0),
@@ -465,7 +468,7 @@ def blueprint(content: RunContent) -> rrb.Blueprint:
     series = [
         rrb.TimeSeriesView(
             origin=f"/{q}",
-            name=f"{q.replace('_', ' ')} [{UNITS[q]}]",
+            name=f"{VIEW_NAMES.get(q, q.replace('_', ' '))} [{UNITS[q]}]",
             axis_y=rrb.ScalarAxis(range=_range(content, q)),
             # a legend for a few series; a sweep's dozens would cover the plot
             plot_legend=rrb.PlotLegend(corner="RightBottom", visible=len(content.simulations) <= 4),
