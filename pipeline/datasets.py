@@ -140,8 +140,11 @@ _DATUM_EXPECTED = (
 def _datum(file, fld, datum) -> str:
     if datum == "absolute":
         raise ConfigError(
-            file, fld, datum, '"gauge" for a pressure against atmosphere (an absolute pressure against vacuum: '
-            "subtract the atmospheric pressure first)"
+            file,
+            fld,
+            datum,
+            '"gauge" for a pressure against atmosphere (an absolute pressure against vacuum: '
+            "subtract the atmospheric pressure first)",
         )
     if datum not in DATUMS:
         raise ConfigError(file, fld, datum, _DATUM_EXPECTED)
@@ -250,7 +253,9 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
     for key in ("name", "citation", "description"):
         if not isinstance(head.get(key), str) or not head.get(key):
             raise ConfigError(manifest, f"[dataset] {key}", head.get(key, MISSING), "a non-empty string")
-    facts, series, sums, kinds, models, units, datums = [], {}, {}, {}, {}, {}, {}
+    facts, series, sums, kinds, models = [], {}, {}, {}, {}
+    units: dict[str, dict[str, str]] = {}
+    datums: dict[str, dict[str, str]] = {}
     files = data.get("files", [])
     if not isinstance(files, list):
         raise ConfigError(manifest, "[[files]]", files, "an array of tables [[files]]")
@@ -325,7 +330,10 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
                     datums[rel][canon] = _datum(manifest, f"{where} columns.{col}.datum", meta.get("datum", MISSING))
                 elif "datum" in meta:
                     raise ConfigError(
-                        manifest, f"{where} columns.{col}.datum", meta["datum"], f"no datum for a column in {meta['unit']}"
+                        manifest,
+                        f"{where} columns.{col}.datum",
+                        meta["datum"],
+                        f"no datum for a column in {meta['unit']}",
                     )
             _check_series(path, manifest, where, renamed, cols)
             series[rel] = pd.DataFrame(renamed)

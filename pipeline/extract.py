@@ -316,7 +316,9 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> Alig
     for f in [file] + ([candidate[5:]] if candidate.startswith("file:") else []):
         datum = ctx.datasets[dataset].series_datums.get(f, {}).get("pressure_mid_abs_pa")
         if datum != "gauge":
-            raise ValueError(f"pressure_mid_abs_pa of {f} is {datum or 'absent'}; an aligned cycle needs a gauge pressure")
+            raise ValueError(
+                f"pressure_mid_abs_pa of {f} is {datum or 'absent'}; an aligned cycle needs a gauge pressure"
+            )
     t_ref = ref["time_s"].to_numpy(dtype=float)
     reference = {c: ref[c].to_numpy(dtype=float) for c in ALIGNED_COLUMNS if c in ref}
     reference["radius_change_mid_m"] = reference["radius_change_mid_m"] - reference["radius_change_mid_m"].min()

@@ -270,7 +270,7 @@ def write_experiment(run: ExperimentRun, folder: Path) -> None:
                         "datums": {c: ("reference" if d == "gauge" else d) for c, d in datums.items()},
                     }
                     if gauge:
-                        p_ref = run.results[m.simulation].problem.vessel.reference_pressure_pa
+                        p_ref = run.results[str(m.simulation)].problem.vessel.reference_pressure_pa
                         frame[gauge] -= p_ref
                         meta["simulation"] = m.simulation
                         meta["placed"] = f"gauge pressures {gauge} less reference_pressure_pa = {p_ref:.6g} Pa"

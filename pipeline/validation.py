@@ -31,8 +31,8 @@ from .extract import EXTRACTORS, Context
 from .model import make_simulation
 from .model.parameters import wave_speed_m_s
 from .outcome import ExperimentRun
-from .units import unit_of_column
 from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
+from .units import unit_of_column
 
 __all__ = [
     "ExperimentRun",

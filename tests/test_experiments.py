@@ -342,7 +342,9 @@ def gauge_case(tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("gauge")
     text = (EXPERIMENTS_DIR / "simulations" / "femoral-fig-8-2.toml").read_text()
-    text = text.replace("wall_viscosity_pa_s = 1.0e3", f"wall_viscosity_pa_s = 1.0e3\nreference_pressure_pa = {P_REF_PA}")
+    text = text.replace(
+        "wall_viscosity_pa_s = 1.0e3", f"wall_viscosity_pa_s = 1.0e3\nreference_pressure_pa = {P_REF_PA}"
+    )
     text = text.replace("mean_pa = 0.0\n\n[outlet]", "mean_pa = 4000.0\ncos_pa = [-4000.0]\n\n[outlet]", 1)
     text = text.replace("mean_pa = 0.0\n\n[numerics]", "mean_pa = 3000.0\ncos_pa = [-3000.0]\n\n[numerics]", 1)
     (tmp / "experiments" / "simulations").mkdir(parents=True)
@@ -452,7 +454,7 @@ def test_gauge_fact_reference_is_put_on_the_simulated_datum(gauge_case):
             threshold = 1e-6
             threshold_unit = "Pa"
             threshold_reason = "the reference is the simulation's own peak"
-            """).replace(f"value = {peak_mmhg!r}, unit = \"Pa\"", f"value = {peak_mmhg * MMHG_PA!r}, unit = \"Pa\"")
+            """).replace(f'value = {peak_mmhg!r}, unit = "Pa"', f'value = {peak_mmhg * MMHG_PA!r}, unit = "Pa"')
         if datum:
             m = _compare_gauge(gauge_case, "gauge", p + P_REF_PA, extra=extra)["peak"]
             assert m["passed"] and m["reference"]["value"] == pytest.approx(float(p.max()), abs=1e-6), m

@@ -270,5 +270,6 @@ def test_units_are_right_in_both_recordings(main_job):
         for n in rb.schema.names:
             if "name" in n.lower():
                 names.update(v[0] if isinstance(v, list) else str(v) for v in rb.column(n).to_pylist() if v)
-    for title in ("pressure − reference_pressure_pa [Pa]", "flow [m^3/s]", "axial velocity [m/s]", "diameter [m]", "displacement [m]"):
+    titles = ("pressure − reference_pressure_pa [Pa]", "flow [m^3/s]", "axial velocity [m/s]", "diameter [m]")
+    for title in (*titles, "displacement [m]"):
         assert title in names, (title, sorted(names))
