@@ -80,7 +80,8 @@ def test_fv_scheme_against_3d_reproduces_the_quoted_figures(data, site, quantity
     rename = {f"{q}_{probe}_{u}": f"{q}_mid_{u}" for q, u in (("pressure", "abs_pa"), ("flow", "m3_s"))}
     rename[f"radius_change_{probe}_m"] = "radius_change_mid_m"
     series = {f: s.rename(columns=rename) for f, s in data.series.items()}
-    ctx = Context({}, datasets={NAME: type(data)(**{**data.__dict__, "series": series})})
+    datums = {f: {rename.get(c, c): d for c, d in cols.items()} for f, cols in data.series_datums.items()}
+    ctx = Context({}, datasets={NAME: type(data)(**{**data.__dict__, "series": series, "series_datums": datums})})
     for stat, quoted in zip(("rms", "max"), README_FV[site][quantity], strict=True):
         value, _ = aligned_error(
             ctx, NAME, f"reference_3d_{site}.csv", quantity, stat, candidate_file=f"scheme_1d_fv_{site}.csv"
