@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from pipeline.config import load_config  # noqa: E402
 from pipeline.model.exact import PeriodicSolution  # noqa: E402
-from pipeline.runs import read_csv  # noqa: E402
+from pipeline.runs import read_table  # noqa: E402
 
 PIPELINE = [sys.executable, "-m", "pipeline"]
 LATEX = ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
@@ -57,7 +57,7 @@ def _timed(cmd: list[str], repeat: int = 3) -> tuple[float, float]:
 
 def _errors(cfg_path: Path, out: Path) -> dict[str, float]:
     c = load_config(cfg_path)
-    p = read_csv(out / "probes.csv")
+    p = read_table(out / "probes.parquet")
     sel = p["time_s"] > p["time_s"][-1] - 1.0 + 1e-9
     ex = PeriodicSolution(
         c.problem.vessel, c.problem.fluid, 1.0, c.problem.inlet.harmonics()[1], c.problem.outlet.harmonics()[1]

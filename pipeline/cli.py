@@ -19,17 +19,16 @@ __all__ = ["main"]
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
-def _simulate(config: Path, out: Path, quiet: bool) -> Path:
+def _simulate(config: Path, out: Path, quiet: bool, csv: bool = False) -> Path:
     from .config import load_config
-    from .runs import simulate, write_result
+    from .runfolder import run_simulation
 
     cfg = load_config(config)
     bar = Progress(f"simulate {config.name}")
     try:
-        result = simulate(cfg, progress=bar)
+        result = run_simulation(cfg, out, progress=bar, csv=csv)
     finally:
         bar.close()
-    write_result(result.arrays, cfg, out)
     for w in result.warnings:
         print(f"pipeline simulate: warning: {config}: {w}", file=sys.stderr)
     if not quiet:
@@ -41,7 +40,24 @@ def _simulate(config: Path, out: Path, quiet: bool) -> Path:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    _simulate(Path(args.config), Path(args.out), args.quiet)
+    _simulate(Path(args.config), Path(args.out), args.quiet, args.csv)
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """The CSV export of a simulation folder's tables (or of every simulation of a run folder)."""
+    from .errors import ConfigError
+    from .runfolder import PROBES_FILE, export_tables
+
+    folder = Path(args.folder)
+    sims = [folder] if (folder / PROBES_FILE).is_file() or (folder / "probes.csv").is_file() else []
+    sims = sims or sorted(p.parent for p in folder.glob(f"*/{PROBES_FILE}"))
+    if not sims:
+        raise ConfigError(folder, "folder", str(folder), f"a simulation folder (holding {PROBES_FILE}) or a run folder")
+    for sim in sims:
+        for path in export_tables(sim):
+            if not args.quiet:
+                print(path)
     return 0
 
 
@@ -318,8 +334,8 @@ def build_parser() -> argparse.ArgumentParser:
         "simulate",
         help="run one simulation configuration",
         description=(
-            "Run one simulation configuration and write its files (probes.csv, profiles_mid.csv, "
-            "fields.npz, config.resolved.toml, summary.json)."
+            "Run one simulation configuration and write its files as it goes (probes.parquet, "
+            "profiles_mid.parquet, fields.nc, config.resolved.toml, summary.json; docs/formats.md)."
         ),
     )
     s.add_argument("config", help="simulation configuration (TOML; see the README)")
@@ -328,8 +344,20 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="output folder (written when the run completes; an earlier one is replaced only if the pipeline wrote it)",
     )
+    s.add_argument("--csv", action="store_true", help="also export the tables as probes.csv and profiles_mid.csv")
     s.add_argument("--quiet", action="store_true", help=quiet)
     s.set_defaults(func=cmd_simulate)
+    ex = sub.add_parser(
+        "export",
+        help="export a simulation's tables as CSV",
+        description=(
+            "Write probes.csv and profiles_mid.csv beside probes.parquet and profiles_mid.parquet of a simulation "
+            "folder (or of every simulation of a run folder); every double in its shortest exact form."
+        ),
+    )
+    ex.add_argument("folder", help="a simulation folder (pipeline simulate --out) or a run folder (runs/<experiment>)")
+    ex.add_argument("--quiet", action="store_true", help=quiet)
+    ex.set_defaults(func=cmd_export)
     for name, func, text in (
         (
             "run",

@@ -3,14 +3,19 @@
 A *simulation folder* (``pipeline simulate --out DIR``, and one per simulation inside an
 experiment folder), written atomically — all or nothing:
 
-``probes.csv``
+``probes.parquet``
     One row per output time, from t = 0: the columns of
-    :func:`pipeline.model.observe.probe_columns` (pressures relative to p_ref).
-``profiles_mid.csv``
+    :func:`pipeline.model.observe.probe_columns` (pressures relative to p_ref), written in
+    row groups as the run goes (:mod:`pipeline.tables`).
+``profiles_mid.parquet``
     Long form ``time_s, r_m, vz_m_s, vr_m_s`` at z = L/2, every output time, r = 0 .. R.
-``fields.npz``
-    Full fields at the field times (see :class:`~pipeline.model.SimulationResult`), and
-    η(z, t) at every output time (``output_time_s``, ``eta_zt_m``).
+``fields.nc``
+    netCDF (:mod:`pipeline.netcdf`): η(z, t) at every output time, and the full fields at
+    the field times, on named coordinates with units (:func:`open_fields` opens it as an
+    xarray Dataset).
+``probes.csv``, ``profiles_mid.csv``
+    Only when asked (``pipeline simulate --csv``, ``pipeline export``): the CSV export of the
+    two tables, every double in its shortest exact form.
 ``config.resolved.toml``
     The configuration with every default filled in; tables are copied beside it, so
     ``pipeline simulate DIR/config.resolved.toml --out ...`` repeats the run.
@@ -24,18 +29,20 @@ metrics compared with), ``timing.json``, one simulation folder per simulation, a
 later stages add: ``recording.rrd``, ``recording.mcap``, ``figure.png``.
 
 Recordings, the report and ``pipeline check`` read a run folder only through
-:func:`load_run` and :func:`read_metrics`.
+:func:`load_run` and :func:`read_metrics`. A simulation folder of the CSV layout written
+before (``probes.csv`` without ``probes.parquet``) is refused with one line saying how to
+redo it. The formats are in docs/formats.md.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import shutil
 import sys
 import uuid
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -50,9 +57,19 @@ from .metrics import last_period
 from .model import SimulationResult
 from .model import parameters as par
 from .outcome import ExperimentRun
+from .tables import read_csv
+from .tables import write_csv as _write_csv
 from .units import unit_of_column
 
 __all__ = [
+    "PROBES_FILE",
+    "PROFILES_FILE",
+    "FIELDS_FILE",
+    "FolderOutput",
+    "run_simulation",
+    "export_tables",
+    "read_simulation_tables",
+    "open_fields",
     "METRICS_FILE",
     "TIMING_FILE",
     "write_simulation",
@@ -107,95 +124,199 @@ def derived_quantities(cfg: SimulationConfig) -> dict[str, float]:
     }
 
 
-def _write_csv(path: Path, columns: list[str], data: np.ndarray) -> None:
-    """Columns of doubles as CSV, each in its shortest form that reads back to the same
-    double (orjson's, in C): the files hold the results exactly (recordings and reports are
-    built from them)."""
-    import orjson
-
-    body = orjson.dumps(np.ascontiguousarray(data, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)
-    with open(path, "wb") as fh:
-        fh.write((",".join(columns) + "\n").encode())
-        if data.shape[0]:
-            # [[a,b],[c,d]] -> a,b\nc,d\n
-            fh.write(body[2:-2].replace(b"],[", b"\n") + b"\n")
+#: the files of a simulation folder that hold its results, and the CSV export of its tables
+PROBES_FILE, PROFILES_FILE, FIELDS_FILE = "probes.parquet", "profiles_mid.parquet", "fields.nc"
+CSV_EXPORTS = {PROBES_FILE: "probes.csv", PROFILES_FILE: "profiles_mid.csv"}
+PROFILE_COLUMNS = ("time_s", "r_m", "vz_m_s", "vr_m_s")
 
 
-def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """The columns of a numeric CSV as this module writes it (a header line, then rows of
-    doubles): parsed in C by orjson, exactly. Raises ValueError on anything else."""
-    import orjson
+class FolderOutput:
+    """The outputs of a run written to a simulation folder as the run goes (a
+    :class:`pipeline.model.outputs.RunOutput`): ``probes.parquet`` and
+    ``profiles_mid.parquet`` in row groups, ``fields.nc`` from its spills at the end.
 
-    with open(path, "rb") as fh:
-        header = fh.readline().decode().strip().split(",")
-        body = fh.read().strip()
-    if not body:
-        return {c: np.zeros(0) for c in header}
-    data = np.array(orjson.loads(b"[[" + body.replace(b"\n", b"],[") + b"]]"), dtype=float)
-    if data.ndim != 2 or data.shape[1] != len(header):
-        raise ValueError(f"{path}: expected {len(header)} numeric columns in every row")
-    return {c: data[:, i] for i, c in enumerate(header)}
+    Parameters
+    ----------
+    folder : Path
+        The folder (a temporary one: :func:`run_simulation` renames it when complete).
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+        self.field_steps: list[int] = []
+
+    def begin(self, layout) -> None:
+        from .netcdf import NetCDFStream
+        from .tables import TableStream
+
+        self.probes = TableStream(self.folder / PROBES_FILE, layout.columns)
+        self.profiles = TableStream(self.folder / PROFILES_FILE, PROFILE_COLUMNS)
+        nz = layout.zc_m.size
+        nc = NetCDFStream(
+            self.folder / FIELDS_FILE,
+            {"time_s": None, "z_m": nz + 1, "zc_m": nz, "r_m": layout.r_m.size, "field_time_s": None},
+            record="time_s",
+            attrs={
+                "title": "fields of one simulation of the arterial-fsi pipeline",
+                "source": f"pipeline {__version__}",
+                "Conventions": "CF-1.8",
+            },
+        )
+        m, s, pa, ms = "m", "s", "Pa", "m s-1"
+        for name, dims, unit, long, data in (
+            ("z_m", ("z_m",), m, "axial position of the nodes", layout.z_m),
+            ("zc_m", ("zc_m",), m, "axial position of the cell centres", layout.zc_m),
+            ("r_m", ("r_m",), m, "radial position of the nodes (reference radius)", layout.r_m),
+            ("time_s", ("time_s",), s, "output time", None),
+            ("eta_zt_m", ("time_s", "z_m"), m, "wall displacement eta(z, t) at every output time", None),
+            ("field_time_s", ("field_time_s",), s, "time of the full fields", None),
+            ("eta_m", ("field_time_s", "z_m"), m, "wall displacement", None),
+            ("pressure_pa", ("field_time_s", "z_m"), pa, "pressure relative to reference_pressure_pa", None),
+            ("vz_m_s", ("field_time_s", "r_m", "zc_m"), ms, "axial velocity at the cell centres", None),
+            ("vr_m_s", ("field_time_s", "r_m", "z_m"), ms, "radial velocity at the nodes (ends extrapolated)", None),
+        ):
+            nc.variable(name, dims, {"units": unit, "long_name": long}, data=data)
+        self.fields = nc
+
+    def rows(self, block) -> None:
+        self.probes.append(block.probes)
+        t = block.probes[:, 0]
+        nt, nr = block.vz_mid_m_s.shape
+        long = np.empty((nt * nr, 4))
+        long[:, 0] = np.repeat(t, nr)
+        long[:, 1] = block.r_mid_m.ravel()
+        long[:, 2] = block.vz_mid_m_s.ravel()
+        long[:, 3] = block.vr_mid_m_s.ravel()
+        self.profiles.append(long)
+        self.fields.append("time_s", t)
+        self.fields.append("eta_zt_m", block.eta_zt_m)
+
+    def field(self, k: int, t_s: float, fields: dict[str, np.ndarray]) -> None:
+        self.field_steps.append(k)
+        self.fields.append("field_time_s", np.array([t_s]))
+        for name in ("eta_m", "pressure_pa", "vz_m_s", "vr_m_s"):
+            self.fields.append(name, fields[name][None])
+
+    def forget_fields(self, before_k: int) -> None:
+        """The spills keep them; :meth:`finish` writes only those kept."""
+
+    def finish(self, kept_fields: list[int]) -> None:
+        where = {k: i for i, k in enumerate(self.field_steps)}
+        index = np.array([where[k] for k in kept_fields], dtype=int)
+        for name in ("field_time_s", "eta_m", "pressure_pa", "vz_m_s", "vr_m_s"):
+            self.fields.keep_rows(name, index)
+        self.probes.close()
+        self.profiles.close()
+        self.fields.close()
+        return None
 
 
-def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path) -> Path:
-    """Write the files of a finished run to ``out_dir`` (replacing it only when complete);
-    ``result`` may also be the :class:`pipeline.runs.Result` of :func:`pipeline.simulate`."""
+def _write_result(result: SimulationResult, tmp: Path) -> None:
+    """The arrays of a finished (in-memory) result through :class:`FolderOutput`."""
+    from .model.outputs import OutputBlock, OutputLayout
+
+    out = FolderOutput(tmp)
+    columns = tuple(result.probes)
+    out.begin(OutputLayout(columns, result.r_m, result.z_m, result.zc_m))
+    nt = result.time_s.size
+    r_mid = np.broadcast_to(result.r_m, (nt, result.r_m.size)) if result.r_mid_m is None else result.r_mid_m
+    probes = np.column_stack([result.probes[c] for c in columns])
+    out.rows(OutputBlock(probes, result.vz_mid_m_s, result.vr_mid_m_s, r_mid, result.eta_zt_m))
+    for i, t in enumerate(result.field_time_s):
+        out.field(
+            i,
+            float(t),
+            {
+                "eta_m": result.eta_field_m[i],
+                "pressure_pa": result.pressure_field_pa[i],
+                "vz_m_s": result.vz_field_m_s[i],
+                "vr_m_s": result.vr_field_m_s[i],
+            },
+        )
+    out.finish(list(range(result.field_time_s.size)))
+
+
+def _write_metadata(result: SimulationResult, cfg: SimulationConfig, tmp: Path) -> None:
+    """``config.resolved.toml`` (with copies of its tables) and ``summary.json``."""
+    names = {}
+    for side, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)):
+        if spec.file is not None:
+            names[side] = f"{side}.csv"
+            shutil.copyfile(spec.file, tmp / names[side])
+    header = f"Resolved configuration written by pipeline {__version__}"
+    if cfg.source is not None:
+        header += f" from {cfg.source}"
+    (tmp / "config.resolved.toml").write_text(to_toml(resolved_sections(cfg, names), header), encoding="utf-8")
+    summary = {
+        "pipeline_version": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "derived": {k: (v if math.isfinite(v) else None) for k, v in derived_quantities(cfg).items()},
+        "numerics": resolved_sections(cfg, names)["numerics"],
+        "steps": result.steps,
+        "wall_time_s": result.wall_time_s,
+        "periodicity": result.periodicity,
+        "regime": result.regime,
+        "formulation": cfg.options.formulation,
+        "warnings": result.warnings,
+        "tables_sha256": {s: spec.sha256 for s, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)) if spec.sha256},
+        "files": {"probes": PROBES_FILE, "profiles": PROFILES_FILE, "fields": FIELDS_FILE},
+        "command": " ".join(["pipeline"] + sys.argv[1:]) if sys.argv and "pipeline" in sys.argv[0] else None,
+    }
+    (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+
+
+def export_tables(folder: Path, target: Path | None = None) -> list[Path]:
+    """The CSV export of a simulation folder's tables (``probes.csv``, ``profiles_mid.csv``),
+    written into ``target`` (default: the folder itself), each atomically."""
+    from .tables import export_csv
+
+    folder = Path(folder)
+    target = folder if target is None else Path(target)
+    _check_layout(folder)
+    written = []
+    for src, name in CSV_EXPORTS.items():
+        # under a pid-tagged temporary name (removed by the next run if this one is killed)
+        part = target / f".{name}.tmp-{os.getpid()}-"
+        try:
+            export_csv(folder / src, part)
+            os.replace(part, target / name)
+        finally:
+            part.unlink(missing_ok=True)
+        written.append(target / name)
+    return written
+
+
+def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path, csv: bool = False) -> Path:
+    """Write the files of a finished (in-memory) run to ``out_dir`` (replacing it only when
+    complete); ``result`` may also be the :class:`pipeline.runs.Result` of
+    :func:`pipeline.simulate`. ``csv`` adds the CSV export of the tables."""
     result = getattr(result, "arrays", result)
     out = Path(out_dir)
     with atomic_directory(out) as tmp:
-        columns = list(result.probes)
-        _write_csv(tmp / "probes.csv", columns, np.column_stack([result.probes[c] for c in columns]))
-        nt, nr = result.vz_mid_m_s.shape
-        long = np.column_stack(
-            [
-                np.repeat(result.time_s, nr),
-                (np.tile(result.r_m, nt) if result.r_mid_m is None else result.r_mid_m.ravel()),
-                result.vz_mid_m_s.ravel(),
-                result.vr_mid_m_s.ravel(),
-            ]
-        )
-        _write_csv(tmp / "profiles_mid.csv", ["time_s", "r_m", "vz_m_s", "vr_m_s"], long)
-        np.savez_compressed(
-            tmp / "fields.npz",
-            time_s=result.field_time_s,
-            z_m=result.z_m,
-            zc_m=result.zc_m,
-            r_m=result.r_m,
-            eta_m=result.eta_field_m,
-            pressure_pa=result.pressure_field_pa,
-            vz_m_s=result.vz_field_m_s,
-            vr_m_s=result.vr_field_m_s,
-            output_time_s=result.time_s,
-            eta_zt_m=result.eta_zt_m,
-        )
-        names = {}
-        for side, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)):
-            if spec.file is not None:
-                names[side] = f"{side}.csv"
-                shutil.copyfile(spec.file, tmp / names[side])
-        header = f"Resolved configuration written by pipeline {__version__}"
-        if cfg.source is not None:
-            header += f" from {cfg.source}"
-        (tmp / "config.resolved.toml").write_text(to_toml(resolved_sections(cfg, names), header), encoding="utf-8")
-        summary = {
-            "pipeline_version": __version__,
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "derived": {k: (v if math.isfinite(v) else None) for k, v in derived_quantities(cfg).items()},
-            "numerics": resolved_sections(cfg, names)["numerics"],
-            "steps": result.steps,
-            "wall_time_s": result.wall_time_s,
-            "periodicity": result.periodicity,
-            "regime": result.regime,
-            "formulation": cfg.options.formulation,
-            "warnings": result.warnings,
-            "tables_sha256": {
-                s: spec.sha256 for s, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)) if spec.sha256
-            },
-            "command": " ".join(["pipeline"] + sys.argv[1:]) if sys.argv and "pipeline" in sys.argv[0] else None,
-        }
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        _write_result(result, tmp)
+        _write_metadata(result, cfg, tmp)
+        if csv:
+            export_tables(tmp)
     return out
+
+
+def run_simulation(cfg: SimulationConfig, out_dir: str | Path, progress=None, csv: bool = False) -> SimulationResult:
+    """Run a configuration with its outputs streamed to ``out_dir`` as it goes (memory flat
+    in the duration; the folder appears, or replaces an earlier one, only when complete).
+
+    Returns the result, whose arrays hold only the last two periods
+    (:meth:`pipeline.model.Simulation.run`)."""
+    from .model import make_simulation
+
+    out = Path(out_dir)
+    with atomic_directory(out) as tmp:
+        sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
+        result = sim.run(progress=progress, output=FolderOutput(tmp))
+        _write_metadata(result, cfg, tmp)
+        if csv:
+            export_tables(tmp)
+    return result
 
 
 # -- experiment folders ------------------------------------------------------------------------
@@ -458,20 +579,49 @@ def _period(folder: Path, cfg: dict) -> float:
     return float(period) if period else float(cfg["numerics"]["duration_s"])
 
 
-def _load_sim(folder: Path, label: str) -> SimulatedRun:
-    """One simulation's files, or a :class:`ConfigError` naming the file that is missing,
-    damaged or holds non-finite values (a finished run writes none)."""
-    for name in ("config.resolved.toml", "probes.csv", "profiles_mid.csv", "fields.npz"):
-        if not (folder / name).is_file():
-            raise ConfigError(folder / name, "file", MISSING, f"the {name} a finished simulation of the run writes")
-    cfg = read_toml(folder / "config.resolved.toml", "the resolved configuration of a finished run")
+def _check_layout(folder: Path) -> None:
+    """Refuse, with one line saying how to redo it, a simulation folder of the CSV layout
+    written before the Parquet/netCDF one."""
+    if (folder / "probes.csv").is_file() and not (folder / PROBES_FILE).is_file():
+        raise ConfigError(
+            folder,
+            "layout",
+            "probes.csv, profiles_mid.csv, fields.npz (written before pipeline 0.2)",
+            f"{PROBES_FILE}, {PROFILES_FILE} and {FIELDS_FILE}: run it again "
+            f"(`pipeline run NAME`, or `pipeline simulate {folder / 'config.resolved.toml'} --out {folder}`)",
+        )
+
+
+def _read_fields(folder: Path, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Variables of ``fields.nc`` as arrays (scipy's reader: no xarray needed here), or a
+    :class:`ConfigError` naming the file."""
+    from scipy.io import netcdf_file
+
+    path = folder / FIELDS_FILE
+    try:
+        with netcdf_file(path, "r", mmap=False) as nc:
+            return {k: np.array(nc.variables[k].data, dtype=float) for k in names}
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+        raise ConfigError(path, "file", type(exc).__name__, "the netCDF fields a finished run writes") from None
+
+
+def read_simulation_tables(folder: str | Path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The probes and the long-form profiles of a simulation folder, checked: a
+    :class:`ConfigError` naming the file that is missing, damaged or holds non-finite
+    values (a finished run writes none)."""
+    from .tables import read_table
+
+    folder = Path(folder)
+    _check_layout(folder)
     cols: dict[str, np.ndarray] = {}
     prof: dict[str, np.ndarray] = {}
-    for name, target in (("probes.csv", cols), ("profiles_mid.csv", prof)):
+    for name, target in ((PROBES_FILE, cols), (PROFILES_FILE, prof)):
+        if not (folder / name).is_file():
+            raise ConfigError(folder / name, "file", MISSING, f"the {name} a finished simulation writes")
         try:
-            target.update(read_csv(folder / name))
-        except ValueError as exc:  # orjson's JSONDecodeError is a ValueError
-            raise ConfigError(folder / name, "rows", str(exc)[:80], "the numeric CSV a finished run writes") from None
+            target.update(read_table(folder / name))
+        except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+            raise ConfigError(folder / name, "file", str(exc)[:80], "the Parquet table a finished run writes") from None
         for col, values in target.items():
             bad = ~np.isfinite(values)
             if bad.any():
@@ -482,22 +632,26 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
                     float(values[i]),
                     "finite values (a finished run writes no NaN)",
                 )
-    try:
-        with np.load(folder / "fields.npz") as npz:
-            fields = {k: npz[k] for k in ("r_m", "z_m", "eta_zt_m")}
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        raise ConfigError(
-            folder / "fields.npz", "file", type(exc).__name__, "the fields a finished run writes"
-        ) from None
     if "time_s" not in cols or "time_s" not in prof or "vz_m_s" not in prof:
-        raise ConfigError(folder / "probes.csv", "columns", sorted(cols), "the columns a finished run writes")
+        raise ConfigError(folder / PROBES_FILE, "columns", sorted(cols), "the columns a finished run writes")
+    return cols, prof
+
+
+def _load_sim(folder: Path, label: str) -> SimulatedRun:
+    """One simulation's files, or a :class:`ConfigError` naming the file that is missing,
+    damaged or holds non-finite values (a finished run writes none)."""
+    _check_layout(folder)
+    for name in ("config.resolved.toml", PROBES_FILE, PROFILES_FILE, FIELDS_FILE):
+        if not (folder / name).is_file():
+            raise ConfigError(folder / name, "file", MISSING, f"the {name} a finished simulation of the run writes")
+    cfg = read_toml(folder / "config.resolved.toml", "the resolved configuration of a finished run")
+    cols, prof = read_simulation_tables(folder)
+    fields = _read_fields(folder, ("r_m", "z_m", "eta_zt_m"))
     t = cols["time_s"]
     nt = t.size
     r = fields["r_m"]
     if prof["vz_m_s"].size != nt * r.size:
-        raise ConfigError(
-            folder / "profiles_mid.csv", "rows", prof["vz_m_s"].size, f"{nt} x {r.size} rows (times x radii)"
-        )
+        raise ConfigError(folder / PROFILES_FILE, "rows", prof["vz_m_s"].size, f"{nt} x {r.size} rows (times x radii)")
     cols["pressure_drop_pa"] = cols["pressure_inlet_pa"] - cols["pressure_outlet_pa"]
     return SimulatedRun(
         label=label,
@@ -508,11 +662,24 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
         r_mid_m=prof["r_m"].reshape(nt, r.size),
         vr_mid_m_s=prof["vr_m_s"].reshape(nt, r.size),
         z_m=fields["z_m"],
-        eta_zt_m=fields["eta_zt_m"],
+        eta_zt_m=fields["eta_zt_m"].reshape(nt, -1),
         radius_m=float(cfg["vessel"]["radius_m"]),
         thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
         period_s=_period(folder, cfg),
     )
+
+
+def open_fields(folder: str | Path):
+    """The fields of a simulation folder as a labelled :class:`xarray.Dataset`: coordinates
+    ``time_s``, ``field_time_s`` [s], ``z_m``, ``zc_m``, ``r_m`` [m]; variables
+    ``eta_zt_m`` (time_s, z_m), ``eta_m``, ``pressure_pa`` (field_time_s, z_m),
+    ``vz_m_s`` (field_time_s, r_m, zc_m), ``vr_m_s`` (field_time_s, r_m, z_m), each with its
+    ``units`` attribute (docs/formats.md)."""
+    import xarray as xr
+
+    folder = Path(folder)
+    _check_layout(folder)
+    return xr.open_dataset(folder / FIELDS_FILE, engine="scipy")
 
 
 def load_run(folder: str | Path) -> RunContent:

@@ -1,22 +1,15 @@
-"""Run one simulation: the ``pipeline simulate`` stage (its files are written by
-:func:`pipeline.runfolder.write_simulation`, re-exported here as ``write_result``).
+"""Run one simulation: the ``pipeline simulate`` stage. Its files are written by
+:mod:`pipeline.runfolder` (``write_result`` of a finished in-memory result;
+``run_simulation`` streams them as the run goes); the formats are in docs/formats.md:
 
-Files written to the output directory (atomically: all or nothing):
-
-``probes.csv``
-    One row per output time, from t = 0: the columns of
-    :func:`pipeline.model.observe.probe_columns` (pressures relative to p_ref).
-``profiles_mid.csv``
-    Long form ``time_s, r_m, vz_m_s, vr_m_s`` at z = L/2, every output time, r = 0 .. R.
-``fields.npz``
-    Full fields at the field times (see :class:`~pipeline.model.SimulationResult`), and
-    η(z, t) at every output time (``output_time_s``, ``eta_zt_m``).
-``config.resolved.toml``
-    The configuration with every default filled in; tables are copied beside it, so
-    ``pipeline simulate DIR/config.resolved.toml --out ...`` repeats the run.
-``summary.json``
-    Derived parameters, numerics, the periodicity of the last cycle (cycles run, its change
-    from the cycle before), warnings, timings and versions.
+``probes.parquet``, ``profiles_mid.parquet``
+    The probes at every output time and the mid-tube profiles in long form (Parquet).
+``fields.nc``
+    η(z, t) at every output time and the full fields at the field times (netCDF, named
+    coordinates and units; :func:`open_fields` gives a labelled xarray Dataset).
+``config.resolved.toml``, ``summary.json``
+    The configuration with every default filled in, and the derived parameters, numerics,
+    periodicity, warnings and timings.
 """
 
 from __future__ import annotations
@@ -28,10 +21,22 @@ import numpy as np
 
 from .config import SimulationConfig, config_from_dict, load_config
 from .model import SimulationResult, make_simulation
-from .runfolder import derived_quantities, read_csv
+from .runfolder import derived_quantities, open_fields, read_simulation_tables, run_simulation
 from .runfolder import write_simulation as write_result
+from .tables import read_csv, read_table
 
-__all__ = ["simulate", "Result", "write_result", "read_csv", "derived_quantities"]
+__all__ = [
+    "simulate",
+    "Result",
+    "write_result",
+    "run_simulation",
+    "open_fields",
+    "read_probes",
+    "read_table",
+    "read_csv",
+    "read_simulation_tables",
+    "derived_quantities",
+]
 
 
 @dataclass
@@ -111,3 +116,13 @@ def simulate(config, progress=None) -> Result:
     """
     cfg = _as_config(config)
     return Result(make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress), cfg)
+
+
+def read_probes(folder):
+    """The probes of a simulation folder as a DataFrame indexed by ``time_s`` [s] (units in
+    the column names)."""
+    import pandas as pd
+
+    cols, _ = read_simulation_tables(folder)
+    t = cols.pop("time_s")
+    return pd.DataFrame(cols, index=pd.Index(t, name="time_s"))

@@ -10,6 +10,7 @@ import shutil
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 from test_cli import BASE, TABLE
 
@@ -354,12 +355,20 @@ def _null_value(folder: Path):
 
 
 def _nan_probe(folder: Path):
-    p = folder / "tube" / "probes.csv"
-    lines = p.read_text().splitlines()
-    cells = lines[3].split(",")
-    cells[1] = "NaN"
-    lines[3] = ",".join(cells)
-    p.write_text("\n".join(lines) + "\n")
+    from pipeline.tables import read_table, write_table
+
+    p = folder / "tube" / "probes.parquet"
+    cols = read_table(p)
+    cols["eta_mid_m"][3] = np.nan
+    write_table(p, cols)
+
+
+def _old_layout(folder: Path):
+    """A simulation folder as written before the Parquet/netCDF layout."""
+    sim = folder / "tube"
+    for name in ("probes.parquet", "profiles_mid.parquet", "fields.nc"):
+        (sim / name).unlink()
+    (sim / "probes.csv").write_text("time_s,eta_mid_m\n0.0,0.0\n")
 
 
 RUN_FOLDER_DAMAGE = {
@@ -368,9 +377,10 @@ RUN_FOLDER_DAMAGE = {
     "metrics.json truncated": lambda f: (f / "metrics.json").write_text((f / "metrics.json").read_text()[:100]),
     "a metric value null": _null_value,
     "a simulation folder missing": lambda f: shutil.rmtree(f / "tube"),
-    "probes.csv truncated": lambda f: (f / "tube" / "probes.csv").write_text("time_s,eta_mid_m\n0.0,"),
-    "probes.csv with NaN": _nan_probe,
-    "fields.npz truncated": lambda f: (f / "tube" / "fields.npz").write_bytes(b"PK\x03\x04"),
+    "probes.parquet truncated": lambda f: (f / "tube" / "probes.parquet").write_bytes(b"PAR1\x15\x04"),
+    "probes.parquet with NaN": _nan_probe,
+    "fields.nc truncated": lambda f: (f / "tube" / "fields.nc").write_bytes(b"CDF\x02\x00"),
+    "simulation folder of the old CSV layout": _old_layout,
     "run.json without run_id": lambda f: (f / "run.json").write_text("{}"),
     "config.resolved.toml broken": lambda f: (f / "tube" / "config.resolved.toml").write_text("[vessel\n"),
 }
@@ -389,7 +399,12 @@ def test_damaged_run_folders(finished, tmp_path, capsys, command, damage):
     else:
         argv = [command, "mine", "--root", proj, "--runs", copy] + (["--quiet"] if command == "report" else [])
     rc, err = _cli(argv, capsys)
-    if command == "check" and damage in ("probes.csv truncated", "probes.csv with NaN", "fields.npz truncated"):
+    if command == "check" and damage in (
+        "probes.parquet truncated",
+        "probes.parquet with NaN",
+        "fields.nc truncated",
+        "simulation folder of the old CSV layout",
+    ):
         # check reads metrics.json only: the series are not its business
         assert rc == 0, err
         return

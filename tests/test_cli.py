@@ -13,6 +13,8 @@ import pytest
 from pipeline import cli
 from pipeline.atomic import atomic_directory
 from pipeline.progress import Progress
+from pipeline.runs import open_fields, write_result
+from pipeline.tables import read_csv, read_table
 
 BASE = """
 [vessel]
@@ -50,20 +52,75 @@ def test_simulate_writes_the_contract_files(tmp_path):
     cfg = _write(tmp_path)
     out = tmp_path / "out"
     assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
-    with open(out / "probes.csv") as fh:
-        rows = list(csv.DictReader(fh))
+    probes = read_table(out / "probes.parquet")
     for col in ("time_s", "eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s"):
-        assert col in rows[0]
-    assert float(rows[0]["time_s"]) == 0.0
-    times = [float(r["time_s"]) for r in rows]
-    assert times[-1] == pytest.approx(0.5)
-    prof = np.loadtxt(out / "profiles_mid.csv", delimiter=",", skiprows=1)
-    assert set(np.unique(prof[:, 0])) == set(np.round(times, 12)) or len(np.unique(prof[:, 0])) == len(times)
-    r0 = prof[prof[:, 0] == prof[-1, 0], 1]
+        assert col in probes
+    times = probes["time_s"]
+    assert times[0] == 0.0 and times[-1] == pytest.approx(0.5)
+    prof = read_table(out / "profiles_mid.parquet")
+    assert list(prof) == ["time_s", "r_m", "vz_m_s", "vr_m_s"]
+    assert np.array_equal(np.unique(prof["time_s"]), times)
+    r0 = prof["r_m"][prof["time_s"] == times[-1]]
     assert r0[0] == 0.0 and r0[-1] == pytest.approx(0.011)
-    fields = np.load(out / "fields.npz")
-    assert fields["eta_m"].shape[1] == fields["z_m"].size
+    # the units are in the table too, and the fields come labelled
+    import pyarrow.parquet as pq
+
+    assert pq.read_schema(out / "probes.parquet").field("flow_mid_m3_s").metadata == {b"unit": b"m^3/s"}
+    ds = open_fields(out)
+    assert ds["eta_m"].dims == ("field_time_s", "z_m") and ds["vz_m_s"].dims == ("field_time_s", "r_m", "zc_m")
+    assert ds["eta_zt_m"].attrs["units"] == "m" and ds["time_s"].attrs["units"] == "s"
+    assert np.array_equal(ds["time_s"].values, times)
+    assert np.array_equal(ds["eta_zt_m"].sel(z_m=0.17, method="nearest").values, probes["eta_mid_m"])
     assert (out / "outlet.csv").exists() and (out / "summary.json").exists()
+    assert not (out / "probes.csv").exists()  # CSV only when asked
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [".pipeline-output"]
+
+
+def test_streamed_files_equal_the_in_memory_result(tmp_path):
+    """The run written as it goes holds exactly the arrays of the in-memory run."""
+    from pipeline.config import load_config
+    from pipeline.runs import simulate
+
+    cfg = load_config(_write(tmp_path))
+    res = simulate(cfg)
+    assert cli.main(["simulate", str(tmp_path / "sim.toml"), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    probes = read_table(tmp_path / "o" / "probes.parquet")
+    assert all(np.array_equal(probes[c], res.arrays.probes[c]) for c in res.arrays.probes)
+    prof = read_table(tmp_path / "o" / "profiles_mid.parquet")
+    assert np.array_equal(prof["vz_m_s"], res.vz_mid_m_s.ravel()) and np.array_equal(prof["r_m"], res.r_mid_m.ravel())
+    ds = open_fields(tmp_path / "o")
+    assert np.array_equal(ds["eta_zt_m"].values, res.eta_zt_m)
+    assert np.array_equal(ds["field_time_s"].values, res.field_time_s)
+    for nc, arr in (("eta_m", "eta_field_m"), ("pressure_pa", "pressure_field_pa"), ("vz_m_s", "vz_field_m_s")):
+        assert np.array_equal(ds[nc].values, getattr(res, arr)), nc
+    assert np.array_equal(ds["vr_m_s"].values, res.vr_field_m_s)
+    # and the in-memory result written afterwards gives the same tables, byte for byte
+    write_result(res, cfg, tmp_path / "m")
+    for name in ("probes.parquet", "profiles_mid.parquet", "fields.nc"):
+        assert (tmp_path / "m" / name).read_bytes() == (tmp_path / "o" / name).read_bytes(), name
+
+
+def test_csv_export_is_exact(tmp_path):
+    cfg = _write(tmp_path)
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert cli.main(["simulate", str(cfg), "--out", str(a), "--quiet", "--csv"]) == 0
+    assert cli.main(["simulate", str(cfg), "--out", str(b), "--quiet"]) == 0
+    assert cli.main(["export", str(b), "--quiet"]) == 0
+    for name, table in (("probes.csv", "probes.parquet"), ("profiles_mid.csv", "profiles_mid.parquet")):
+        assert (a / name).read_bytes() == (b / name).read_bytes()
+        with open(a / name) as fh:
+            header = next(csv.reader(fh))
+        back, ref = read_csv(a / name), read_table(a / table)
+        assert header == list(ref) and all(np.array_equal(back[c], ref[c]) for c in ref)
+
+
+def test_old_csv_layout_is_refused_with_how_to_redo_it(tmp_path, capsys):
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "probes.csv").write_text("time_s,eta_mid_m\n0.0,0.0\n")
+    assert cli.main(["export", str(old)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "probes.parquet" in err and "pipeline simulate" in err, err
 
 
 def test_resolved_configuration_repeats_the_run(tmp_path):
@@ -71,8 +128,8 @@ def test_resolved_configuration_repeats_the_run(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert cli.main(["simulate", str(cfg), "--out", str(a), "--quiet"]) == 0
     assert cli.main(["simulate", str(a / "config.resolved.toml"), "--out", str(b), "--quiet"]) == 0
-    assert (a / "probes.csv").read_bytes() == (b / "probes.csv").read_bytes()
-    assert (a / "profiles_mid.csv").read_bytes() == (b / "profiles_mid.csv").read_bytes()
+    for name in ("probes.parquet", "profiles_mid.parquet", "fields.nc"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
 
 BAD = [
@@ -136,7 +193,7 @@ def test_failed_run_keeps_the_earlier_result(tmp_path, capsys):
     cfg = _write(tmp_path)
     out = tmp_path / "out"
     assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
-    before = (out / "probes.csv").read_bytes()
+    before = (out / "probes.parquet").read_bytes()
     # a solution that turns non-finite: pressures so large that eta00^2 overflows
     huge = "time_s,pressure_pa\n0.0,0\n0.5,1e200\n1.0,0\n"
     cfg2 = tmp_path / "b"
@@ -145,7 +202,7 @@ def test_failed_run_keeps_the_earlier_result(tmp_path, capsys):
     assert cli.main(["simulate", str(bad), "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "not finite" in err or "non-finite" in err, err
-    assert (out / "probes.csv").read_bytes() == before
+    assert (out / "probes.parquet").read_bytes() == before
 
 
 def test_interrupted_run_leaves_nothing(tmp_path, monkeypatch, capsys):
@@ -287,10 +344,10 @@ def test_free_boundary_runs_from_the_command_line_and_reports_its_regime(tmp_pat
     assert summary["regime"]["delta"] > 0 and summary["regime"]["womersley"] == pytest.approx(14.74, rel=1e-3)
     resolved = (out / "config.resolved.toml").read_text()
     assert 'formulation = "free-boundary"' in resolved and 'corrections = ["epsilon"]' in resolved
-    prof = np.loadtxt(out / "profiles_mid.csv", delimiter=",", skiprows=1)
-    eta = np.loadtxt(out / "probes.csv", delimiter=",", skiprows=1, usecols=1)
+    prof = read_table(out / "profiles_mid.parquet")
+    eta = read_table(out / "probes.parquet")["eta_mid_m"]
     # the profile's last node is on the moving wall R + eta
-    walls = prof[7::8, 1]
+    walls = prof["r_m"][7::8]
     assert np.allclose(walls, 0.011 + eta, rtol=1e-12)
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from pipeline import cli
+from pipeline.tables import read_table
 
 FLOW_WK = """
 [vessel]
@@ -59,13 +60,13 @@ def test_flow_inlet_windkessel_outlet_runs_writes_its_state_and_repeats(tmp_path
     cfg = _write(tmp_path)
     a, b = tmp_path / "a", tmp_path / "b"
     assert cli.main(["simulate", str(cfg), "--out", str(a), "--quiet"]) == 0
-    header = (a / "probes.csv").read_text().splitlines()[0].split(",")
+    header = list(read_table(a / "probes.parquet"))
     assert header[-1] == "windkessel_pressure_pa"
     resolved = (a / "config.resolved.toml").read_text()
     assert 'condition = "windkessel"' in resolved and 'start = "periodic"' in resolved
     assert "prestress_term = false" in resolved
     assert cli.main(["simulate", str(a / "config.resolved.toml"), "--out", str(b), "--quiet"]) == 0
-    assert (a / "probes.csv").read_bytes() == (b / "probes.csv").read_bytes()
+    assert (a / "probes.parquet").read_bytes() == (b / "probes.parquet").read_bytes()
     summary = json.loads((a / "summary.json").read_text())
     assert summary["periodicity"]["cycles"] == pytest.approx(1.0)
 
@@ -86,7 +87,7 @@ def test_resistance_and_fourier_flow(tmp_path):
     text = text.replace("output_interval_s = 1.1e-2", "output_interval_s = 1e-2")
     cfg = _write(tmp_path, text)
     assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 0
-    assert "windkessel" not in (tmp_path / "o" / "probes.csv").read_text().splitlines()[0]
+    assert "windkessel_pressure_pa" not in read_table(tmp_path / "o" / "probes.parquet")
 
 
 BAD = [

@@ -69,7 +69,7 @@ def test_every_metric_is_documented_and_judged(runs):
             if m["reference"] is not None:
                 assert m["reference"]["source"] and m["reference"]["kind"]
         for label in doc["configurations"]:
-            assert (runs / name / label / "probes.csv").exists()
+            assert (runs / name / label / "probes.parquet").exists()
     assert cli.main(["check", "--runs", str(runs)]) == 0
 
 

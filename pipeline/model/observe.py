@@ -146,12 +146,12 @@ def _stack(levels: list[Level], name: str) -> np.ndarray:
     return np.stack([getattr(lv, name) for lv in levels])
 
 
-def zeroth_ends(sim: Observed, levels: list[Level], flow0: np.ndarray) -> EndsAtLevel:
+def zeroth_ends(sim: Observed, levels: list[Level], flow0: np.ndarray, eta0: np.ndarray | None = None) -> EndsAtLevel:
     """The zeroth order's end values at L levels (flux ends solved from their law);
-    ``flow0`` (L, N_z) [m³/s]."""
+    ``flow0`` (L, N_z) [m³/s]; ``eta0`` (L, N_z+1), the levels' η⁰⁰ stacked, if at hand."""
     ks = np.array([lv.k for lv in levels])
     given = _stack(levels, "ends")
-    eta_ends = np.stack([lv.eta0[[0, -1]] for lv in levels])
+    eta_ends = (_stack(levels, "eta0") if eta0 is None else eta0)[:, [0, -1]]
     b0 = sim.level_offsets(ks, _states(levels, "x0"), correction=False)
     p, q, d = sim.system.end_levels(eta_ends, flow0, given, sim.level_y, b0)
     return EndsAtLevel(p, q, d)
@@ -161,19 +161,27 @@ def _states(levels: list[Level], name: str) -> np.ndarray:
     return np.stack([getattr(lv, name) if getattr(lv, name) is not None else np.zeros(2) for lv in levels])
 
 
-def delta_ends(sim: Observed, levels: list[Level], flow1: np.ndarray, z0: EndsAtLevel) -> EndsAtLevel:
+def delta_ends(
+    sim: Observed,
+    levels: list[Level],
+    flow1: np.ndarray,
+    z0: EndsAtLevel,
+    eta0: np.ndarray | None = None,
+    eta1: np.ndarray | None = None,
+    q: np.ndarray | None = None,
+) -> EndsAtLevel:
     """The δ-correction's end values at L levels: p⁰¹ = 0 (or q with η⁰¹ = 0) at Dirichlet
     ends; at flux ends the forcing-free law with the pressure offset q and the mass source
     s = −η⁰⁰ ∂η⁰⁰/∂t / R of (5.3)."""
     R = sim.problem.vessel.radius_m
     ks = np.array([lv.k for lv in levels])
-    q_ends = np.stack([lv.q[[0, -1]] for lv in levels])  # type: ignore[index]
+    q_ends = (_stack(levels, "q") if q is None else q)[:, [0, -1]]
     given = q_ends.copy() if sim.options.delta_boundary == "displacement" else np.zeros_like(q_ends)
-    s_ends = -np.stack([lv.eta0[[0, -1]] for lv in levels]) * z0.deta / R
+    s_ends = -(_stack(levels, "eta0") if eta0 is None else eta0)[:, [0, -1]] * z0.deta / R
     b1 = sim.level_offsets(ks, _states(levels, "x1"), correction=True)
-    eta1 = np.stack([lv.eta1[[0, -1]] for lv in levels])  # type: ignore[index]
-    p, q, d = sim.system.end_levels(eta1, flow1, given, sim.level_y, b1, q_ends, s_ends)
-    return EndsAtLevel(p, q, d)
+    eta1_ends = (_stack(levels, "eta1") if eta1 is None else eta1)[:, [0, -1]]
+    p, qo, d = sim.system.end_levels(eta1_ends, flow1, given, sim.level_y, b1, q_ends, s_ends)
+    return EndsAtLevel(p, qo, d)
 
 
 def observe(sim: Observed, lv: Level) -> dict[str, np.ndarray]:
@@ -276,7 +284,7 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
     eta0 = _stack(levels, "eta0")
     vel0 = cells("vel0")
     q00 = flows(vel0)
-    e0 = zeroth_ends(sim, levels, q00)
+    e0 = zeroth_ends(sim, levels, q00, eta0)
     vol_j = ax.volume[j]
     deta0 = (q00[:, j - 1] - q00[:, j]) / (2 * math.pi * R * vol_j)
     p = sysm.C * eta0[:, j] + sysm.D * deta0
@@ -302,7 +310,7 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
         p += sysm.C * eta1[:, j] + sysm.D * deta1 + q[:, j]
         eta01 = eta1[:, j]
         vz = vz + mid_profiles(vel1) + g[None, :, two]
-        e1 = delta_ends(sim, levels, q01, e0)
+        e1 = delta_ends(sim, levels, q01, e0, eta0, eta1, q)
         p_ends += e1.pressure
         q_out += e1.q_out
         if lv0.x1 is not None:

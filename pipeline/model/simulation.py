@@ -12,6 +12,7 @@ import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +23,7 @@ from .coupled import CoupledSystem, theta_of
 from .ends import BoundEnd
 from .errors import ParameterError, SimulationError
 from .observe import Level, ProbeRow, observe, observe_probe_rows, observe_probes, probe_columns
+from .outputs import MemoryOutput, OutputBlock, OutputLayout, RunOutput, Tail
 from .periodic import periodic_heat_state, periodic_state
 from .problem import CORRECTIONS, DELTA_BOUNDARIES, ModelOptions, Numerics, Problem
 from .radial import radial_basis
@@ -412,13 +414,18 @@ class Simulation:
         fixed nodes of the expansion."""
         return np.broadcast_to(self.radial.r, (len(eta_mid_m), self.radial.n_nodes)).copy()
 
-    def run(self, progress: Callable[[float], None] | None = None) -> SimulationResult:
+    def run(self, progress: Callable[[float], None] | None = None, output: RunOutput | None = None) -> SimulationResult:
         """Run the whole duration (or up to the periodic tolerance) and collect the outputs.
 
         Parameters
         ----------
         progress : callable, optional
             Called with the fraction done (0..1) about a hundred times per run.
+        output : RunOutput, optional
+            Receives the outputs as the run goes (:mod:`pipeline.model.outputs`). Default:
+            kept in memory, in the result. With another output, the result's arrays hold
+            only the last two periods (what the run judged its periodicity and regime on)
+            and no fields.
         """
         num = self.numerics
         n_steps = num.steps(num.duration_s, "duration_s")
@@ -435,36 +442,39 @@ class Simulation:
                 raise ParameterError("output_interval_s", num.output_interval_s, "an interval dividing the period")
         f_first = int(math.ceil(num.field_start_s / self.dt - 1e-9))
         columns = self.probe_columns
-        n_out = n_steps // every + 1
         nr, nz = self.radial.n_nodes, self.axial.n_cells
-        probes = np.empty((n_out, len(columns)))
-        vz_mid = np.empty((n_out, nr))
-        vr_mid = np.empty((n_out, nr))
-        eta_zt = np.empty((n_out, nz + 1))
-        fields: dict[int, tuple[float, dict]] = {}  # field level -> (time, observation)
+        out: RunOutput = MemoryOutput() if output is None else output
+        out.begin(OutputLayout(columns, self.radial.r.copy(), self.axial.z.copy(), self.axial.zc.copy()))
+        # two periods and a little: the cycle-to-cycle change of the last cycle
+        tail = Tail(None if period is None else 2 * period + 2 * num.output_interval_s)
+        fields: list[int] = []  # the field levels seen (the last cycle's only, with a tolerance)
         t0 = time.perf_counter()
         tick = max(1, n_steps // 100)
         watch = [columns.index(c) for c in PERIODICITY_COLUMNS]
+        i_eta = columns.index("eta_mid_m")
 
-        def is_field(k):
+        def is_field(k: int) -> bool:
             if cycle_steps is not None:  # the last cycle is not known in advance: keep every cycle's
                 return (k % cycle_steps) % f_every == 0
-            return (k >= f_first) & ((k - f_first) % f_every == 0)
+            return k >= f_first and (k - f_first) % f_every == 0
 
         def keep(ks: np.ndarray) -> np.ndarray:
-            return (ks % every == 0) | is_field(ks) | (ks == n_steps)
+            if cycle_steps is not None:
+                fk = (ks % cycle_steps) % f_every == 0
+            else:
+                fk = (ks >= f_first) & ((ks - f_first) % f_every == 0)
+            return (ks % every == 0) | fk | (ks == n_steps)
 
         batch: list[Level] = []
 
         def flush() -> None:
-            """Observe the buffered output levels at once (probe rows and mid-tube profiles)."""
+            """Observe the buffered output levels at once and hand them on."""
             if not batch:
                 return
             rows, vzm, vrm = self.probe_rows(batch)
-            idx = np.array([lv.k // every for lv in batch])
-            probes[idx], vz_mid[idx], vr_mid[idx] = rows, vzm, vrm
-            for i, lv in zip(idx, batch, strict=True):
-                eta_zt[i] = lv.eta0 if lv.eta1 is None else lv.eta0 + lv.eta1
+            eta_zt = np.stack([lv.eta0 for lv in batch])
+            if batch[0].eta1 is not None:
+                eta_zt += np.stack([lv.eta1 for lv in batch if lv.eta1 is not None])
             finite = np.all(np.isfinite(rows), axis=1) & np.all(np.isfinite(vzm), axis=1)
             if not finite.all():
                 bad = batch[int(np.argmin(finite))].k
@@ -472,21 +482,30 @@ class Simulation:
                     f"the solution became non-finite at t = {bad * self.dt:.6g} s (step {bad}); "
                     "check the parameters and try a smaller time_step_s"
                 )
+            block = OutputBlock(rows, vzm, vrm, self.profile_radius(rows[:, i_eta]), eta_zt)
+            out.rows(block)
+            tail.add(block)
             batch.clear()
 
         def record(lv: Level) -> None:
             k = lv.k
             if k % every == 0:
                 batch.append(lv)  # the schedules yield copies, so levels can wait in a batch
-                if len(batch) >= 64:
+                if len(batch) >= 256:
                     flush()
             if is_field(k):
                 obs = self.observe(lv)
-                kept = ("eta_m", "pressure_pa", "vz_m_s", "vr_m_s")
-                fields[k] = (k * self.dt, {key: np.array(obs[key]) for key in kept})
+                out.field(
+                    k,
+                    k * self.dt,
+                    {key: np.array(obs[key]) for key in ("eta_m", "pressure_pa", "vz_m_s")}
+                    | {"vr_m_s": _vr_nodes(obs["vr_m_s"])},
+                )
+                fields.append(k)
                 if cycle_steps is not None:  # only the last cycle's fields are kept
-                    for old in [j for j in fields if j < k - cycle_steps]:
-                        del fields[old]
+                    out.forget_fields(k - cycle_steps)
+                    while fields[0] < k - cycle_steps:
+                        fields.pop(0)
 
         record(self.current().copy())
         next_tick, last = tick, 0
@@ -502,45 +521,53 @@ class Simulation:
                 if cycle_steps is not None and lv.k % cycle_steps == 0 and lv.k >= 2 * cycle_steps:
                     assert period is not None and tol is not None
                     flush()
-                    i = lv.k // every
-                    sofar = {c: probes[: i + 1, j] for c, j in zip(PERIODICITY_COLUMNS, watch, strict=True)}
-                    ch = cycle_change(probes[: i + 1, 0], sofar, period)
+                    tb = tail.joined(len(columns), nr, nz)
+                    sofar = {c: tb.probes[:, j] for c, j in zip(PERIODICITY_COLUMNS, watch, strict=True)}
+                    ch = cycle_change(tb.time_s, sofar, period)
                     if ch is not None and ch["max"] < tol:
                         met = True
                         break
             flush()
         if last != n_steps and not met:
             raise SimulationError(f"the run stopped at step {last} of {n_steps}")
-        n_keep = last // every + 1
-        if not np.all(np.isfinite(probes[:n_keep])):
-            raise SimulationError(f"the solution became non-finite before t = {last * self.dt:.6g} s")
-        time_s = probes[:n_keep, 0].copy()
-        f_levels = sorted(k for k in fields if k <= last and (cycle_steps is None or k >= last - cycle_steps))
+        f_levels = [k for k in fields if k <= last and (cycle_steps is None or k >= last - cycle_steps)]
+        kept = out.finish(f_levels)
+        tb = tail.joined(len(columns), nr, nz)
+        if kept is not None:
+            arrays: dict[str, Any] = kept
+        else:  # the outputs went elsewhere: the result holds the tail
+            e = np.empty
+            arrays = {
+                "time_s": tb.time_s.copy(),
+                "probes": {c: tb.probes[:, i].copy() for i, c in enumerate(columns)},
+                "r_mid_m": tb.r_mid_m,
+                "vz_mid_m_s": tb.vz_mid_m_s,
+                "vr_mid_m_s": tb.vr_mid_m_s,
+                "eta_zt_m": tb.eta_zt_m,
+                "field_time_s": e(0),
+                "eta_field_m": e((0, nz + 1)),
+                "pressure_field_pa": e((0, nz + 1)),
+                "vz_field_m_s": e((0, nr, nz)),
+                "vr_field_m_s": e((0, nr, nz + 1)),
+            }
         result = SimulationResult(
-            time_s=time_s,
-            probes={c: probes[:n_keep, i].copy() for i, c in enumerate(columns)},
             r_m=self.radial.r.copy(),
-            r_mid_m=self.profile_radius(probes[:n_keep, columns.index("eta_mid_m")]),
             z_m=self.axial.z.copy(),
             zc_m=self.axial.zc.copy(),
-            vz_mid_m_s=vz_mid[:n_keep],
-            vr_mid_m_s=vr_mid[:n_keep],
-            eta_zt_m=eta_zt[:n_keep],
-            field_time_s=np.array([fields[k][0] for k in f_levels]),
-            eta_field_m=_stack(fields, f_levels, "eta_m", (nz + 1,)),
-            pressure_field_pa=_stack(fields, f_levels, "pressure_pa", (nz + 1,)),
-            vz_field_m_s=_stack(fields, f_levels, "vz_m_s", (nr, nz)),
-            vr_field_m_s=np.stack([_vr_nodes(fields[k][1]["vr_m_s"]) for k in f_levels])
-            if f_levels
-            else np.empty((0, nr, nz + 1)),
             problem=self.problem,
             numerics=num,
             options=self.options,
             wall_time_s=time.perf_counter() - t0,
             steps=last,
+            **arrays,
         )
         cycles = last * self.dt / period if period else None
-        change = cycle_change(time_s, {c: result.probes[c] for c in PERIODICITY_COLUMNS}, period) if period else None
+        t_tail = tb.time_s
+        change = (
+            cycle_change(t_tail, {c: tb.probes[:, j] for c, j in zip(PERIODICITY_COLUMNS, watch, strict=True)}, period)
+            if period
+            else None
+        )
         result.periodicity = {
             "period_s": period,
             "cycles": None if cycles is None else round(cycles, 9),
@@ -549,10 +576,13 @@ class Simulation:
             "met": None if tol is None else met,
         }
         # the regime of the expansion, measured on the judged part (the last cycle if there is one)
-        judged = time_s >= time_s[-1] - period * (1 + 1e-9) if period and time_s[-1] >= period else slice(None)
+        if period and t_tail[-1] >= period:
+            judged = tb.eta_zt_m[t_tail >= t_tail[-1] - period * (1 + 1e-9)]
+        else:
+            judged = np.array([tail.eta_max_m])
         v, fl = self.problem.vessel, self.problem.fluid
         result.regime = validity.measure(
-            result.eta_zt_m[judged],
+            judged,
             v.radius_m,
             v.length_m,
             1.0 / period if period else self.problem.max_frequency_hz,
@@ -569,12 +599,6 @@ class Simulation:
                 f"({cycles:g} cycles; last cycle-to-cycle change {worst})"
             )
         return result
-
-
-def _stack(fields: dict, levels: list[int], key: str, shape: tuple[int, ...]) -> np.ndarray:
-    if not levels:
-        return np.empty((0,) + shape)
-    return np.stack([fields[k][1][key] for k in levels])
 
 
 def _vr_nodes(vr: np.ndarray) -> np.ndarray:

@@ -368,6 +368,9 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         application_id=f"arterial-fsi-{content.experiment}",
         recording_id=content.run_id,
         send_properties=False,  # a start time would make two recordings of one run differ
+        # chunks only at the explicit flush, never on a timer: the chunking (and so the file)
+        # must not depend on how busy the machine is while recording
+        batcher_config=rr.ChunkBatcherConfig.NEVER(),
     )
     rec.save(str(path), default_blueprint=blueprint(content))
     full = set(_in_full(content))

@@ -1,0 +1,161 @@
+"""Tables of doubles as Parquet files written as a run goes, read back exactly, and
+exported to CSV.
+
+A :class:`TableStream` is any table of named double columns whose names carry their unit
+(the probes of a simulation, the long form of its profiles, the probes of one vessel of a
+network): rows arrive in blocks and leave in row groups of :data:`ROWS_PER_GROUP` rows, so
+memory holds one row group whatever the length of the run. Each column's unit is also in
+the file, as the field metadata ``unit`` (:func:`pipeline.units.unit_of_column`). Parquet is
+read by pandas, polars, pyarrow, DuckDB, R's arrow, MATLAB's ``parquetread`` and Spark; the
+doubles are stored as they are (no rounding), compressed with zstd.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["ROWS_PER_GROUP", "TableStream", "read_table", "write_table", "write_csv", "read_csv", "export_csv"]
+
+#: rows of one row group: a few MB of doubles — large enough for fast column reads, small
+#: enough to keep the writer's memory flat
+ROWS_PER_GROUP = 1 << 16
+
+
+class TableStream:
+    """A Parquet file of double columns, appended block by block.
+
+    Parameters
+    ----------
+    path : Path
+        The file (complete only after :meth:`close`; write it inside a temporary folder).
+    columns : sequence of str
+        Column names, units in the names.
+    rows_per_group : int
+        Rows buffered before a row group is written.
+    """
+
+    def __init__(self, path: Path, columns, rows_per_group: int = ROWS_PER_GROUP) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        from .units import unit_of_column
+
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.rows_per_group = rows_per_group
+
+        def unit(c: str) -> bytes:
+            try:
+                return unit_of_column(c).encode()
+            except (KeyError, ValueError):
+                return b"-"
+
+        self.schema = pa.schema(
+            [pa.field(c, pa.float64(), nullable=False, metadata={"unit": unit(c)}) for c in self.columns]
+        )
+        self._pa = pa
+        self._writer = pq.ParquetWriter(
+            self.path,
+            self.schema,
+            compression="zstd",
+            compression_level=1,
+            use_dictionary=False,
+            write_statistics=False,
+        )
+        self._buffer: list[np.ndarray] = []
+        self._buffered = 0
+        self.rows = 0
+
+    def append(self, block: np.ndarray) -> None:
+        """Append rows, shape (n, n_columns)."""
+        block = np.asarray(block, dtype=float)
+        if block.ndim != 2 or block.shape[1] != len(self.columns):
+            raise ValueError(f"{self.path.name}: rows of {len(self.columns)} columns expected, got {block.shape}")
+        self._buffer.append(block)
+        self._buffered += block.shape[0]
+        self.rows += block.shape[0]
+        if self._buffered >= self.rows_per_group:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self._buffer:
+            return
+        data = np.concatenate(self._buffer) if len(self._buffer) > 1 else self._buffer[0]
+        self._buffer, self._buffered = [], 0
+        pa, n = self._pa, data.shape[0]
+        # from the buffers: pa.array() would import pandas (to ask whether this is a Series)
+        arrays = [
+            pa.Array.from_buffers(pa.float64(), n, [None, pa.py_buffer(np.ascontiguousarray(data[:, i]))])
+            for i in range(data.shape[1])
+        ]
+        self._writer.write_table(self._pa.Table.from_arrays(arrays, schema=self.schema), row_group_size=data.shape[0])
+
+    def close(self) -> Path:
+        """Write the last row group and the footer."""
+        self._flush()
+        self._writer.close()
+        return self.path
+
+
+def write_table(path: Path, columns: dict[str, np.ndarray]) -> Path:
+    """A whole table at once (:class:`TableStream` with one block)."""
+    names = list(columns)
+    t = TableStream(path, names)
+    t.append(np.column_stack([np.asarray(columns[c], dtype=float) for c in names]) if names else np.zeros((0, 0)))
+    return t.close()
+
+
+def read_table(path: Path, columns: list[str] | None = None) -> dict[str, np.ndarray]:
+    """The columns of a Parquet table as (writable) float arrays, exactly as written. Raises
+    OSError or ValueError (pyarrow's ArrowInvalid) for a file that is not a readable Parquet
+    table."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path, columns=columns)
+    return {name: np.array(table.column(name).to_numpy(), dtype=float) for name in table.column_names}
+
+
+def write_csv(path: Path, columns: list[str], data: np.ndarray, append: bool = False) -> None:
+    """Columns of doubles as CSV, each in its shortest form that reads back to the same
+    double (orjson's, in C): the export holds the results exactly. ``append`` adds rows to
+    a file this function started (no header)."""
+    import orjson
+
+    body = orjson.dumps(np.ascontiguousarray(data, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)
+    with open(path, "ab" if append else "wb") as fh:
+        if not append:
+            fh.write((",".join(columns) + "\n").encode())
+        if data.shape[0]:
+            # [[a,b],[c,d]] -> a,b\nc,d\n
+            fh.write(body[2:-2].replace(b"],[", b"\n") + b"\n")
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """The columns of a numeric CSV as :func:`write_csv` writes it (a header line, then rows
+    of doubles): parsed in C by orjson, exactly. Raises ValueError on anything else."""
+    import orjson
+
+    with open(path, "rb") as fh:
+        header = fh.readline().decode().strip().split(",")
+        body = fh.read().strip()
+    if not body:
+        return {c: np.zeros(0) for c in header}
+    data = np.array(orjson.loads(b"[[" + body.replace(b"\n", b"],[") + b"]]"), dtype=float)
+    if data.ndim != 2 or data.shape[1] != len(header):
+        raise ValueError(f"{path}: expected {len(header)} numeric columns in every row")
+    return {c: data[:, i] for i, c in enumerate(header)}
+
+
+def export_csv(parquet: Path, csv: Path) -> Path:
+    """A Parquet table as CSV, one row group at a time (memory flat in the table's length)."""
+    import pyarrow.parquet as pq
+
+    f = pq.ParquetFile(parquet)
+    names = f.schema_arrow.names
+    write_csv(csv, names, np.zeros((0, len(names))))
+    for g in range(f.num_row_groups):
+        t = f.read_row_group(g)
+        write_csv(csv, names, np.column_stack([t.column(c).to_numpy() for c in names]), append=True)
+    return csv
