@@ -5,7 +5,8 @@ A configuration file has the sections ``[vessel]``, ``[fluid]``, ``[inlet]``, ``
 errors, and every error names the file, the key, the value and what was expected
 (:class:`~pipeline.errors.ConfigError`). Tables of boundary pressure are CSV files with the
 columns ``time_s`` and ``pressure_pa`` (lines starting with ``#`` are comments), relative to
-the configuration file.
+the configuration file; a column may carry any unit of its dimension in its name
+(``time_ms``, ``pressure_mmhg``, ``pressure_kpa``, ``flow_ml_s``), converted to SI on reading.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .model.ends import END_CONDITIONS, EndCondition
 from .model.problem import STARTS
 from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
+from .units import UNITS, split_column, units_of_dimension
 
 __all__ = [
     "SimulationConfig",
@@ -128,16 +130,15 @@ def read_table(path: Path, label: str, column: str = "pressure_pa") -> tuple[np.
         *[(i, row) for (i, _), row in zip(numbered, csv.reader([ln for _, ln in numbered]), strict=True)], strict=True
     )
     header = [h.strip() for h in rows[0]]
-    for col in ("time_s", column):
-        if col not in header:
-            raise ConfigError(path, f"column {col}", MISSING, f"a column named {col} (found {header})")
-    it, ip = header.index("time_s"), header.index(column)
+    it, ft = _table_column(path, header, "time_s")
+    ip, fp = _table_column(path, header, column)
+    names = (header[it], header[ip])
     t: list[float] = []
     p: list[float] = []
     for n, row in zip(line_no[1:], rows[1:], strict=True):
         if len(row) != len(header):
             raise ConfigError(path, f"line {n}", ",".join(row), f"{len(header)} comma-separated fields")
-        for col, idx, out in (("time_s", it, t), (column, ip, p)):
+        for col, idx, out in ((names[0], it, t), (names[1], ip, p)):
             try:
                 x = float(row[idx])
             except ValueError:
@@ -146,10 +147,34 @@ def read_table(path: Path, label: str, column: str = "pressure_pa") -> tuple[np.
                 raise ConfigError(path, f"{col} (line {n})", row[idx].strip(), "a finite number")
             out.append(x)
         if len(t) > 1 and t[-1] <= t[-2]:
-            raise ConfigError(path, f"time_s (line {n})", t[-1], f"a time after {t[-2]} s (times must increase)")
+            raise ConfigError(path, f"{names[0]} (line {n})", t[-1], f"a time after {t[-2]} (times must increase)")
     if len(t) < 2:
-        raise ConfigError(path, "rows", len(t), f"at least two rows of time_s, {column}")
-    return np.array(t), np.array(p)
+        raise ConfigError(path, "rows", len(t), f"at least two rows of {names[0]}, {names[1]}")
+    return np.array(t) * ft, np.array(p) * fp
+
+
+def _table_column(path: Path, header: list[str], column: str) -> tuple[int, float]:
+    """(index, factor to SI) of the header's column for the SI column ``column``: the same
+    name in any unit of its dimension (``pressure_pa`` as ``pressure_mmhg``, ``pressure_kpa``;
+    ``time_s`` as ``time_ms``), converted on reading (:mod:`pipeline.units`)."""
+    stem, si_unit = split_column(column)
+    si = UNITS[si_unit or "-"][1]
+    found = [(i, split_column(h)) for i, h in enumerate(header) if split_column(h)[0] == stem]
+    if not found:
+        raise ConfigError(
+            path,
+            f"column {column}",
+            MISSING,
+            f"a column {stem}_<unit> ({', '.join(units_of_dimension(si))}; found {header})",
+        )
+    if len(found) > 1:
+        raise ConfigError(path, f"column {column}", [header[i] for i, _ in found], f"one column {stem}_<unit>")
+    i, (_, unit) = found[0]
+    if unit is None or UNITS[unit][1] != si:
+        raise ConfigError(
+            path, f"column {header[i]}", unit or "no unit", f"a {stem} in {', '.join(units_of_dimension(si))}"
+        )
+    return i, UNITS[unit][0]
 
 
 def read_pressure_table(path: Path, label: str) -> tuple[np.ndarray, np.ndarray]:

@@ -50,7 +50,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import MISSING, ConfigError, read_toml, read_user_text
-from .units import DATUMS, UNITS, is_pressure, to_si
+from .units import DATUMS, UNITS, is_pressure, same_dimension, split_column, to_si, units_of_dimension
 
 __all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS"]
 
@@ -149,6 +149,35 @@ def _datum(file, fld, datum) -> str:
     if datum not in DATUMS:
         raise ConfigError(file, fld, datum, _DATUM_EXPECTED)
     return str(datum)
+
+
+def _column_unit(manifest: Path, fld: str, col: str, meta: dict) -> dict:
+    """A column's unit: its ``unit`` key, else the unit its name ends with (``p_in_mmhg``:
+    mmHg, :func:`pipeline.units.split_column`). The name, the key and the canonical name
+    must agree in dimension (a pressure in mm is refused)."""
+    named = split_column(col)[1]
+    unit = meta.get("unit", named)
+    if unit is None:
+        return meta  # reported as missing by the caller
+    if not isinstance(unit, str):
+        raise ConfigError(manifest, f"{fld}.unit", unit, "a unit name")
+    meta["unit"] = unit
+    if unit in ("row", "-") or unit not in UNITS:
+        return meta
+    if named is not None and not same_dimension(named, unit):
+        raise ConfigError(manifest, f"{fld}.unit", unit, f"a unit of the dimension its name {col} carries ({named})")
+    canon = meta.get("canonical")
+    if isinstance(canon, str):
+        c_named = split_column(canon)[1]
+        if c_named is not None and not same_dimension(c_named, unit):
+            raise ConfigError(
+                manifest,
+                f"{fld}.unit",
+                unit,
+                f"a unit of {UNITS[c_named][1]} ({', '.join(units_of_dimension(UNITS[c_named][1]))}), "
+                f"the dimension of its canonical name {canon}",
+            )
+    return meta
 
 
 def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
@@ -302,6 +331,8 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
                     path, f"column {col}", MISSING, f"the column the manifest describes (found {list(frame.columns)})"
                 )
             _keys(manifest, fld, meta, _COLUMN_KEYS)
+            meta = _column_unit(manifest, fld, col, dict(meta))
+            cols[col] = meta
             for key in ("quantity", "unit", "kind", "source"):
                 if key not in meta:
                     raise ConfigError(manifest, f"{fld}.{key}", MISSING, f"the column's {key}")

@@ -6,7 +6,18 @@ table does not hold is never guessed.
 
 from __future__ import annotations
 
-__all__ = ["UNITS", "to_si", "MMHG_PA", "unit_of_column", "is_pressure", "DATUMS"]
+__all__ = [
+    "UNITS",
+    "to_si",
+    "MMHG_PA",
+    "unit_of_column",
+    "is_pressure",
+    "DATUMS",
+    "NAME_UNITS",
+    "split_column",
+    "same_dimension",
+    "units_of_dimension",
+]
 
 MMHG_PA = 133.322387415  # 1 mmHg [Pa] (conventional millimetre of mercury)
 
@@ -36,6 +47,10 @@ UNITS: dict[str, tuple[float, str]] = {
     "Pa*s/m^3": (1.0, "Pa*s/m^3"),
     "m^3/Pa": (1.0, "m^3/Pa"),
     "l/min": (1e-3 / 60.0, "m^3/s"),
+    "ml/min": (1e-6 / 60.0, "m^3/s"),
+    "m^3": (1.0, "m^3"),
+    "ml": (1e-6, "m^3"),
+    "%": (1e-2, "-"),
 }
 
 
@@ -61,22 +76,57 @@ def to_si(value: float, unit: str) -> tuple[float, str]:
     return value * factor, si
 
 
-#: the SI unit a column name ends with, longest suffix first (``flow_mid_m3_s`` is m^3/s, not s)
-COLUMN_SUFFIXES = (
+#: the unit a column name a user writes ends with (``p_in_mmhg``, ``flow_ml_s``,
+#: ``time_s``), longest suffix first (``flow_mid_m3_s`` is m^3/s, not s). The one table of
+#: names: data files, boundary tables and the run files' own SI columns read it.
+NAME_UNITS = (
+    ("_dyn_cm2", "dyn/cm^2"),
+    ("_l_min", "l/min"),
+    ("_ml_min", "ml/min"),
     ("_m3_s", "m^3/s"),
+    ("_ml_s", "ml/s"),
+    ("_cm_s", "cm/s"),
     ("_m_s", "m/s"),
     ("_pa_s", "Pa*s"),
+    ("_mmhg", "mmHg"),
+    ("_kpa", "kPa"),
     ("_pa", "Pa"),
+    ("_ml", "ml"),
+    ("_m3", "m^3"),
+    ("_mm", "mm"),
+    ("_cm", "cm"),
+    ("_ms", "ms"),
+    ("_hz", "Hz"),
     ("_s", "s"),
     ("_m", "m"),
 )
 
 
+def split_column(column: str) -> tuple[str, str | None]:
+    """(the name without its unit, the unit of :data:`UNITS`) of a column whose name ends
+    with a unit (``pressure_mmhg`` → ("pressure", "mmHg")); (column, None) otherwise."""
+    for suffix, unit in NAME_UNITS:
+        if column.lower().endswith(suffix) and len(column) > len(suffix):
+            return column[: -len(suffix)], unit
+    return column, None
+
+
+def same_dimension(unit: str, other: str) -> bool:
+    """Whether two units of :data:`UNITS` measure the same dimension (same SI unit)."""
+    return unit in UNITS and other in UNITS and UNITS[unit][1] == UNITS[other][1]
+
+
+def units_of_dimension(si: str) -> list[str]:
+    """The units of the table that convert to the SI unit ``si`` (for error messages)."""
+    return [u for u, (_, s) in UNITS.items() if s == si]
+
+
 def unit_of_column(column: str) -> str:
-    """The SI unit of a column whose name carries it (``eta_mid_m`` → ``m``, ``flow_mid_m3_s``
-    → ``m^3/s``, ``pressure_mid_pa`` → ``Pa``); "-" for a dimensionless or unknown one. The
-    one unit table of the recordings, the report and the metrics."""
-    for suffix, unit in COLUMN_SUFFIXES:
-        if column.endswith(suffix):
-            return unit
-    return "-"
+    """The SI unit of a column whose name carries it in SI (``eta_mid_m`` → ``m``,
+    ``flow_mid_m3_s`` → ``m^3/s``, ``pressure_mid_pa`` → ``Pa``); "-" for a dimensionless or
+    unknown one, or a name in a unit that is not SI. The one unit table of the recordings,
+    the report and the metrics."""
+    _, unit = split_column(column)
+    if unit is None or UNITS[unit][0] != 1.0:
+        return "-"
+    return UNITS[unit][1]

@@ -32,7 +32,7 @@ from .model import make_simulation
 from .model.parameters import wave_speed_m_s
 from .outcome import ExperimentRun
 from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
-from .units import unit_of_column
+from .units import UNITS, to_si, unit_of_column, units_of_dimension
 
 __all__ = [
     "ExperimentRun",
@@ -251,13 +251,18 @@ def _reference(exp: Experiment, m: MetricSpec, datasets: dict[str, Dataset], ctx
     if "computed" in ref:
         value, unit = EXTRACTORS[ref["computed"]](ctx, **ref.get("args", {}))
         return {"value": value, "unit": unit, "uncertainty": None, "kind": "exact", "source": ref["source"]}
+    value, unit = float(ref["value"]), str(ref["unit"])
+    if unit in UNITS:  # converted at the edge; a compound SI unit ("Pa*m") stays as written
+        value, unit = to_si(value, unit)
     out = {
-        "value": float(ref["value"]),
-        "unit": ref["unit"],
+        "value": value,
+        "unit": unit,
         "uncertainty": None,
         "kind": ref.get("kind", "reported"),
         "source": ref["source"],
     }
+    if unit != ref["unit"]:
+        out["as_given"] = f"{ref['value']} {ref['unit']}"
     if ref.get("datum"):
         out["datum"] = str(ref["datum"])
     return out
@@ -300,16 +305,37 @@ def _on_value_datum(exp: Experiment, m: MetricSpec, ref: dict | None, ctx: Conte
     )
 
 
+def threshold_in_si(exp: Experiment, m: MetricSpec, unit: str) -> Any:
+    """The metric's threshold in the SI unit of its value (``threshold_unit`` may be any unit
+    of the table of the same dimension: "mmHg" for a pressure in Pa, "%" for a relative
+    error); a unit of another dimension is one line."""
+    thr, tu = m.threshold, m.threshold_unit
+    target = "-" if m.compare in ("relative_error", "ratio_within") else unit
+    if tu == target:
+        return thr
+    if tu not in UNITS or UNITS[tu][1] != target:
+        same = units_of_dimension(target) or [target]
+        raise ConfigError(
+            exp.path,
+            f"[[metrics]] {m.id} threshold_unit",
+            tu,
+            f"a unit of the value's dimension ({', '.join(same)})"
+            + (" for a relative comparison" if target == "-" else f"; the value is in {unit}"),
+        )
+    factor = UNITS[tu][0]
+    return [factor * float(x) for x in thr] if isinstance(thr, list) else factor * float(thr)
+
+
+def _si_threshold_unit(m: MetricSpec, unit: str) -> str:
+    return "-" if m.compare in ("relative_error", "ratio_within") else unit
+
+
 def _judge(
     exp: Experiment, m: MetricSpec, value: float, unit: str, ref: dict | None
 ) -> tuple[float | None, bool | None]:
-    thr, tu = m.threshold, m.threshold_unit
     if m.compare == "none":
         return None, None
-    if m.compare in ("relative_error", "ratio_within") and tu != "-":
-        raise ConfigError(exp.path, f"[[metrics]] {m.id} threshold_unit", tu, '"-" for a relative comparison')
-    if m.compare in ("absolute_error", "less_than", "greater_than", "within") and tu != unit:
-        raise ConfigError(exp.path, f"[[metrics]] {m.id} threshold_unit", tu, f'"{unit}", the unit of the value')
+    thr = threshold_in_si(exp, m, unit)
     if m.compare in ("relative_error", "absolute_error", "ratio_within") and ref is None:
         raise ConfigError(exp.path, f"[[metrics]] {m.id} reference", None, "a reference to compare with")
     if ref is not None and m.compare in ("relative_error", "absolute_error", "ratio_within") and ref["unit"] != unit:
@@ -419,8 +445,9 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
                 "reference": ref,
                 "compare": m.compare,
                 "score": score,
-                "threshold": m.threshold,
-                "threshold_unit": m.threshold_unit,
+                "threshold": m.threshold if m.compare == "none" else threshold_in_si(exp, m, unit),
+                "threshold_unit": m.threshold_unit if m.compare == "none" else _si_threshold_unit(m, unit),
+                "threshold_as_given": None if m.compare == "none" else f"{m.threshold} {m.threshold_unit}",
                 "threshold_reason": m.threshold_reason,
                 "passed": passed,
                 "known_gap": m.known_gap or None,

@@ -127,3 +127,34 @@ def test_a_flow_table_without_its_column_is_refused(tmp_path, capsys):
     assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert "inflow.csv" in err and "column flow_m3_s missing" in err, err
+
+
+def test_a_table_in_ml_s_or_mmhg_is_converted_on_reading(tmp_path):
+    """A boundary table may carry any unit of its dimension in its column names (the one
+    table of pipeline.units); the values inside are SI."""
+    from pipeline.config import load_config, read_table
+    from pipeline.units import MMHG_PA
+
+    si = read_table(_write(tmp_path).parent / "inflow.csv", "t", "flow_m3_s")
+    lines = INFLOW.splitlines()
+    rows = (r.split(",") for r in lines[1:])
+    ml = ["time_ms,flow_ml_s"] + [f"{float(a) * 1e3!r},{float(b) * 1e6!r}" for a, b in rows]
+    (tmp_path / "inflow_ml.csv").write_text("\n".join(ml) + "\n")
+    t, q = read_table(tmp_path / "inflow_ml.csv", "t", "flow_m3_s")
+    assert t == pytest.approx(si[0], rel=1e-15) and q == pytest.approx(si[1], rel=1e-15)
+    # the configuration loads with it and drives the same flow
+    a = load_config(_write(tmp_path, table=INFLOW))
+    b = load_config(_write(tmp_path, FLOW_WK.replace('"inflow.csv"', '"inflow_ml.csv"'), INFLOW))
+    tt = [0.1, 0.37, 0.9]
+    assert b.problem.inlet.waveform(tt) == pytest.approx(a.problem.inlet.waveform(tt), rel=1e-12)
+    # a pressure table in mmHg
+    (tmp_path / "p.csv").write_text("time_s,pressure_mmhg\n0,80\n0.5,120\n1,80\n")
+    assert read_table(tmp_path / "p.csv", "t")[1] == pytest.approx([80 * MMHG_PA, 120 * MMHG_PA, 80 * MMHG_PA])
+
+
+def test_a_table_in_the_wrong_dimension_is_one_line(tmp_path, capsys):
+    """A pressure in mm (or in no unit) is refused with the column and the units it may take."""
+    cfg = _write(tmp_path, table=INFLOW.replace("flow_m3_s", "flow_mm"))
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "column flow_mm" in err and "ml/s" in err and "m^3/s" in err, err

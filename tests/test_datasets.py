@@ -134,3 +134,39 @@ def test_reconstructed_column_needs_a_recipe(tmp_path):
     _edit(tmp_path / "s" / "manifest.toml", 'recipe = "synthetic sine, see the file header"\n', "")
     with pytest.raises(ConfigError, match="recipe"):
         load_dataset("s", root=tmp_path)
+
+
+def test_a_column_takes_its_unit_from_its_name_and_the_dimensions_must_agree(tmp_path):
+    """``unit`` may be left out when the column's name carries it (p_in_mmhg); a unit whose
+    dimension differs from the name's or the canonical name's is one line."""
+    shutil.copytree(TESTDATA / "synthetic-bench", tmp_path / "s")
+    m = tmp_path / "s" / "manifest.toml"
+    _edit(m, 'quantity = "inlet pressure"\nunit = "mmHg"\n', 'quantity = "inlet pressure"\n')
+    d = load_dataset("s", root=tmp_path)
+    assert d.series["series.csv"]["pressure_inlet_pa"].iloc[1] == pytest.approx(110 * MMHG_PA)
+    _edit(m, 'quantity = "inlet pressure"\n', 'quantity = "inlet pressure"\nunit = "mm"\n')
+    with pytest.raises(ConfigError, match=r"p_in_mmhg.unit = 'mm'.*dimension its name p_in_mmhg carries"):
+        load_dataset("s", root=tmp_path)
+    # a column without a unit in its name, given the wrong dimension for its canonical name
+    shutil.copytree(TESTDATA / "synthetic-bench", tmp_path / "t")
+    m = tmp_path / "t" / "manifest.toml"
+    _edit(m, 'unit = "mm"\n', 'unit = "mmHg"\n')
+    with pytest.raises(ConfigError, match=r"d_mm.unit = 'mmHg'"):
+        load_dataset("t", root=tmp_path)
+
+
+def test_units_table_reads_names():
+    from pipeline.model.observe import PROBE_COLUMNS
+    from pipeline.units import split_column, unit_of_column
+
+    assert split_column("pressure_mmhg") == ("pressure", "mmHg")
+    assert split_column("flow_mid_ml_s") == ("flow_mid", "ml/s")
+    assert split_column("flow_mid_m3_s") == ("flow_mid", "m^3/s")
+    assert split_column("vz_axis_mid_m_s") == ("vz_axis_mid", "m/s")
+    assert split_column("time_ms") == ("time", "ms")
+    assert split_column("quantity") == ("quantity", None)
+    expected = {"time_s": "s", "eta_mid_m": "m", "pressure_mid_pa": "Pa", "flow_mid_m3_s": "m^3/s"}
+    expected["vz_axis_mid_m_s"] = "m/s"
+    for col in PROBE_COLUMNS:
+        assert unit_of_column(col) == expected.get(col, unit_of_column(col)) != "-", col
+    assert unit_of_column("pressure_mmhg") == "-"  # not an SI column: the run files never write one

@@ -464,6 +464,36 @@ def test_gauge_fact_reference_is_put_on_the_simulated_datum(gauge_case):
                 _compare_gauge(gauge_case, "gauge", p + P_REF_PA, extra=extra)
 
 
+def test_threshold_in_mmhg_is_judged_in_pascal_and_a_length_unit_is_refused(gauge_case):
+    """``threshold_unit = "mmHg"`` for a pressure: converted once, judged in Pa, and the metric
+    keeps both; a threshold in mm for a pressure is one line."""
+    from pipeline.errors import ConfigError
+
+    *_, p = gauge_case
+    peak = float(p.max())
+    for unit, value in (("mmHg", peak / MMHG_PA * 1.001), ("kPa", peak / 1e3 * 0.999), ("mm", 1.0)):
+        extra = textwrap.dedent(f"""
+            [[metrics]]
+            id = "peak"
+            role = "consistency"
+            extract = "probe_max"
+            simulation = "mine"
+            args = {{ column = "pressure_mid_pa" }}
+            compare = "less_than"
+            threshold = {value!r}
+            threshold_unit = "{unit}"
+            threshold_reason = "the simulation's own peak, 0.1 % either side"
+            """)
+        if unit == "mm":
+            with pytest.raises(ConfigError, match=r"peak threshold_unit = 'mm'.*mmHg.*the value is in Pa"):
+                _compare_gauge(gauge_case, "gauge", p + P_REF_PA, extra=extra)
+            continue
+        m = _compare_gauge(gauge_case, "gauge", p + P_REF_PA, extra=extra)["peak"]
+        expected = peak * (1.001 if unit == "mmHg" else 0.999)
+        assert m["threshold_unit"] == "Pa" and m["threshold"] == pytest.approx(expected)
+        assert m["passed"] is (unit == "mmHg") and m["threshold_as_given"] == f"{value!r} {unit}", m
+
+
 def test_calibrate_command(capsys):
     assert cli.main(["calibrate", "texas-heart-latex-tube"]) == 0
     out = capsys.readouterr().out
