@@ -172,7 +172,10 @@ def _table_column(path: Path, header: list[str], column: str) -> tuple[int, floa
     i, (_, unit) = found[0]
     if unit is None or UNITS[unit][1] != si:
         raise ConfigError(
-            path, f"column {header[i]}", unit or "no unit", f"a {stem} in {', '.join(units_of_dimension(si))}"
+            path,
+            f"column {column}",
+            header[i],
+            f"{column}, or {stem}_<unit> in a unit of its dimension ({', '.join(units_of_dimension(si))})",
         )
     return i, UNITS[unit][0]
 

@@ -267,7 +267,8 @@ EXPERIMENT_EDITS = {
         "reference",
     ),
     "zero reference": ("value = 1e-4", "value = 0.0", "reference"),
-    "reference unit differs": ('unit = "m", source', 'unit = "mm", source', "reference"),
+    # a length in mm is converted (units at the edge); a pressure for a length is refused
+    "reference unit differs": ('unit = "m", source', 'unit = "Pa", source', "reference"),
     "column typo in args": ('column = "eta_mid_m"', 'column = "eta_mid"', "args"),
     "unknown argument": ('args = { column = "eta_mid_m" }', 'args = { column = "eta_mid_m", colour = 1 }', "args"),
     "unknown extractor": ('extract = "probe_max"', 'extract = "probe_maximum"', "extract"),

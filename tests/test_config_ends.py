@@ -157,4 +157,5 @@ def test_a_table_in_the_wrong_dimension_is_one_line(tmp_path, capsys):
     cfg = _write(tmp_path, table=INFLOW.replace("flow_m3_s", "flow_mm"))
     assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "column flow_mm" in err and "ml/s" in err and "m^3/s" in err, err
+    assert len(err.splitlines()) == 1 and "column flow_m3_s = 'flow_mm'" in err, err
+    assert "ml/s" in err and "m^3/s" in err, err
