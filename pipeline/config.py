@@ -54,7 +54,15 @@ _NUMERICS_KEYS = {
     "periodic_tolerance": "periodic_tolerance",
     "radial_basis": "radial_basis",
 }
-_MODEL_KEYS = {"corrections", "scheme", "delta_boundary", "prestress_term", "pressure_law", "formulation"}
+_MODEL_KEYS = {
+    "corrections",
+    "scheme",
+    "delta_boundary",
+    "epsilon_boundary",
+    "prestress_term",
+    "pressure_law",
+    "formulation",
+}
 SECTIONS = ("vessel", "fluid", "inlet", "outlet", "model", "numerics")
 
 
@@ -344,12 +352,15 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
     # solved): there the default is the ε-correction alone
     corr = mt.get("corrections", ["epsilon"] if formulation == "free-boundary" else ["delta", "epsilon"])
     if not isinstance(corr, list) or not all(isinstance(c, str) for c in corr):
-        raise ConfigError(file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"] or []')
+        raise ConfigError(
+            file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"], ["epsilon-paper"] or []'
+        )
     try:
         options = ModelOptions(
             corrections=tuple(corr),
             scheme=mt.get("scheme", "second-order"),
             delta_boundary=mt.get("delta_boundary", "pressure"),
+            epsilon_boundary=mt.get("epsilon_boundary", "static"),
             pressure_law=mt.get("pressure_law", "deformed"),
             formulation=formulation,
         )
@@ -448,6 +459,7 @@ def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None 
         "corrections": list(opt.corrections),
         "scheme": opt.scheme,
         "delta_boundary": opt.delta_boundary,
+        "epsilon_boundary": opt.epsilon_boundary,
         "pressure_law": opt.pressure_law,
         "prestress_term": bool(pr.vessel.prestress_term),
         "formulation": opt.formulation,

@@ -37,6 +37,8 @@ class Context:
     #: what the extractor of the metric being computed converted (a pressure's datum):
     #: cleared before each metric, stored with it
     notes: list[str] = field(default_factory=list)
+    #: candidates' own fitted alignment shifts [s] (key: candidate, dataset, file)
+    shifts: dict[tuple[str, str, str], float] = field(default_factory=dict)
 
 
 def last_cycle(res: SimulationResult) -> np.ndarray:
@@ -267,6 +269,8 @@ class AlignedCycle:
         ``pressure_drop_pa`` [Pa].
     p_ref_pa : float
         The reference pressure of the simulation (0 for a dataset candidate) [Pa].
+    shift_from : str or None
+        The candidate whose fitted shift is used (None: the candidate's own).
     """
 
     time_s: np.ndarray
@@ -274,6 +278,7 @@ class AlignedCycle:
     candidate: dict[str, np.ndarray]
     reference: dict[str, np.ndarray]
     p_ref_pa: float
+    shift_from: str | None = None
 
 
 def _cycle_of(ctx: Context, candidate: str, dataset: str) -> tuple[np.ndarray, dict[str, np.ndarray], float, float]:
@@ -300,7 +305,7 @@ def _cycle_of(ctx: Context, candidate: str, dataset: str) -> tuple[np.ndarray, d
     return t, cols, period, p_ref
 
 
-def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> AlignedCycle:
+def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str, shift_from: str | None = None) -> AlignedCycle:
     """The candidate's cycle aligned on the reference's mid-tube flow (cached in the context).
 
     The reference (``dataset``'s series ``file``, one cycle) has its own time origin, so the
@@ -308,9 +313,14 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> Alig
     mid-tube flows (to 1/100 of the reference's sampling interval) and interpolated
     periodically (linearly) onto the reference's times. Radius changes are measured from
     each cycle's own minimum.
+
+    ``shift_from`` (a simulation label or ``"file:<series>"``) fixes the shift instead: the one
+    fitted on that candidate, so that every candidate sharing its time origin (the inflow's)
+    is compared at one shift, fitted once, and a candidate's own fit cannot absorb part of its
+    error.
     """
     key = (candidate, dataset, file)
-    if key in ctx.aligned:
+    if key in ctx.aligned and ctx.aligned[key].shift_from == shift_from:
         return ctx.aligned[key]
     ref = ctx.datasets[dataset].series[file]
     for f in [file] + ([candidate[5:]] if candidate.startswith("file:") else []):
@@ -335,28 +345,50 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str) -> Alig
     # through its peak would be biased)
     q_ref = reference["flow_mid_m3_s"] - reference["flow_mid_m3_s"].mean()
     q_mean = float(np.mean(at(cols["flow_mid_m3_s"], t_ref)))
-    coarse = mt.phase_lag_s(t_ref, at(cols["flow_mid_m3_s"], t_ref), reference["flow_mid_m3_s"])
-    dt = float(np.mean(np.diff(t_ref)))
-    taus = coarse + dt * np.linspace(-1.5, 1.5, 301)
-    corr = [float(np.dot(at(cols["flow_mid_m3_s"], t_ref + tau) - q_mean, q_ref)) for tau in taus]
-    shift = float(taus[int(np.argmax(corr))])
+    if shift_from is not None:
+        shift = fitted_shift(ctx, shift_from, dataset, file)
+    elif (candidate, dataset, file) in ctx.shifts:
+        shift = ctx.shifts[(candidate, dataset, file)]
+    else:
+        coarse = mt.phase_lag_s(t_ref, at(cols["flow_mid_m3_s"], t_ref), reference["flow_mid_m3_s"])
+        dt = float(np.mean(np.diff(t_ref)))
+        taus = coarse + dt * np.linspace(-1.5, 1.5, 301)
+        corr = [float(np.dot(at(cols["flow_mid_m3_s"], t_ref + tau) - q_mean, q_ref)) for tau in taus]
+        shift = float(taus[int(np.argmax(corr))])
+        ctx.shifts[(candidate, dataset, file)] = shift
     cand = {c: at(v, t_ref + shift) for c, v in cols.items() if c in reference}
     cand["radius_change_mid_m"] = cand["radius_change_mid_m"] - cand["radius_change_mid_m"].min()
-    out = AlignedCycle(t_ref, float(shift), cand, reference, p_ref)
+    out = AlignedCycle(t_ref, float(shift), cand, reference, p_ref, shift_from)
     ctx.aligned[key] = out
     return out
 
 
-def aligned_error(ctx, dataset, file, quantity, statistic, sim=None, candidate_file=None):
+def fitted_shift(ctx: Context, candidate: str, dataset: str, file: str) -> float:
+    """The candidate's own alignment shift on the reference's mid-tube flow [s] (cached)."""
+    key = (candidate, dataset, file)
+    if key not in ctx.shifts:
+        if key in ctx.aligned and ctx.aligned[key].shift_from is None:
+            ctx.shifts[key] = ctx.aligned[key].shift_s
+        else:
+            saved = ctx.aligned.pop(key, None)
+            ctx.shifts[key] = aligned_cycle(ctx, candidate, dataset, file).shift_s
+            if saved is not None:
+                ctx.aligned[key] = saved
+    return ctx.shifts[key]
+
+
+def aligned_error(ctx, dataset, file, quantity, statistic, sim=None, candidate_file=None, align_on_file=None):
     """Error of a simulation's last cycle (``sim``) or of another series of the dataset
     (``candidate_file``) against a reference cycle, after aligning on the mid-tube flow [-].
 
     ``quantity``: "pressure" (relative to the pointwise reference), "flow" or
     "radius_change" (relative to the reference's maximum over the cycle); ``statistic``:
-    "rms" or "max" of the relative error over the cycle.
+    "rms" or "max" of the relative error over the cycle. ``align_on_file``: the dataset series
+    whose own alignment shift is used (one shift for every candidate, fitted once), instead of
+    the candidate's own.
     """
     cand = sim if sim is not None else f"file:{candidate_file}"
-    al = aligned_cycle(ctx, cand, dataset, file)
+    al = aligned_cycle(ctx, cand, dataset, file, None if align_on_file is None else f"file:{align_on_file}")
     column, norm = BENCHMARK_QUANTITIES[quantity]
     if quantity == "pressure" and sim is not None:
         ctx.notes.append(
@@ -371,9 +403,10 @@ def aligned_error(ctx, dataset, file, quantity, statistic, sim=None, candidate_f
 
 
 def alignment_shift(ctx, dataset, file, sim=None, candidate_file=None):
-    """The time shift that aligns the candidate's cycle on the reference's flow [s]."""
+    """The time shift that aligns the candidate's cycle on the reference's flow best (its own
+    fit) [s]."""
     cand = sim if sim is not None else f"file:{candidate_file}"
-    return aligned_cycle(ctx, cand, dataset, file).shift_s, "s"
+    return fitted_shift(ctx, cand, dataset, file), "s"
 
 
 def cv_from_ddt_coefficient(ctx, dataset, coefficient, diameter, thickness, length_unit="m"):

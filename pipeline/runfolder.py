@@ -257,6 +257,7 @@ def _write_metadata(result: SimulationResult, cfg: SimulationConfig, tmp: Path) 
         "wall_time_s": result.wall_time_s,
         "periodicity": result.periodicity,
         "regime": result.regime,
+        "verification": getattr(result, "verification", {}),
         "formulation": cfg.options.formulation,
         "warnings": result.warnings,
         "tables_sha256": {s: spec.sha256 for s, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)) if spec.sha256},
@@ -347,6 +348,7 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
         "regime": {label: res.regime for label, res in sorted(run.results.items())},
         "warnings": {label: res.warnings for label, res in sorted(run.results.items()) if res.warnings},
         "periodicity": {label: res.periodicity for label, res in sorted(run.results.items())},
+        "verification": {label: res.verification for label, res in sorted(run.results.items())},
         "provenance": run.provenance,
         "configurations": {k: resolved_sections(c) for k, c in sorted(run.configs.items())},
     }
@@ -449,7 +451,8 @@ def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
                     "kinds": {c: kinds.get("flow_mid_m3_s", "simulated") for c in cols if c != "time_s"},
                     "model": models.get("flow_mid_m3_s"),
                     "simulation": label,
-                    "aligned_on": f"{file} (mid-vessel flow), shift {al.shift_s:.6g} s",
+                    "aligned_on": f"{file} (mid-vessel flow), shift {al.shift_s:.6g} s"
+                    + ("" if al.shift_from is None else f" (fitted once, on {al.shift_from.removeprefix('file:')})"),
                     "placed": f"gauge pressure less reference_pressure_pa = {al.p_ref_pa:.6g} Pa",
                 }
     return out

@@ -97,7 +97,7 @@ def test_check_lists_known_gaps_and_passes_when_they_fail_as_declared(runs, caps
     assert cli.main(["check", "velocity-field-fig-6-1", "boileau-common-carotid", "--runs", str(runs)]) == 0
     out = capsys.readouterr().out
     assert "FAIL velocity-field-fig-6-1 max_axial_velocity [consistency]" in out and "known gap" in out
-    assert "FAIL boileau-common-carotid Q_rms_delta_epsilon [validation]" in out
+    assert "FAIL boileau-common-carotid" not in out  # the consistent epsilon-correction passes there
 
 
 def test_young_modulus_from_the_two_diameters():

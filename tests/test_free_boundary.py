@@ -144,7 +144,8 @@ def test_epsilon_correction_on_the_moving_domain_meets_the_expansions_at_small_a
         pr = Problem(v, f, quiet_start(a), quiet_start(a / 2))
         num = spectral(0.4, 16, 10, 2e-3, out=2e-3)
         fb = FreeBoundary(pr, num, replace(FB, corrections=("epsilon",))).run()
-        ex = Simulation(pr, num, ModelOptions(("epsilon",))).run()
+        # the free boundary's epsilon-correction is (4.26) as printed: the expansion's (5.6)
+        ex = Simulation(pr, num, ModelOptions(("epsilon-paper",))).run()
         q = ex.probes["flow10_mid_m3_s"]
         diffs.append(np.abs(fb.probes["flow10_mid_m3_s"] - q).max() / np.abs(q).max())
     # (4.26) on the moving domain differs from (5.5)-(5.6) on the fixed one by O(delta)

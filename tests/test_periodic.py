@@ -8,7 +8,7 @@ from test_ends import _flow_windkessel
 
 from pipeline.model import FourierPressure, ModelOptions, Numerics, ParameterError, Problem, Simulation
 
-CORRECTIONS = [(), ("delta",), ("delta", "epsilon")]
+CORRECTIONS = [(), ("delta",), ("delta", "epsilon"), ("delta", "epsilon-paper")]
 
 
 def _problems():
@@ -33,7 +33,7 @@ def test_periodic_state_is_a_fixed_point_of_one_period(name, corrections):
     for dt in (1e-2, 1.0 / 101):
         num = Numerics(2.0 if dt == 1e-2 else 1.0, 16, 17, dt, dt, 1.0, 0.0, start="periodic")
         sim = Simulation(pr, num, ModelOptions(corrections))
-        start = sim.state0.copy(), sim.state1.copy(), sim.v10.copy()
+        start = sim.state0.copy(), sim.state1.copy(), sim.v10.copy(), sim.state10.copy()
         list(sim.advance(round(1.0 / dt)))
         # the elastic wall's Nyquist mode makes the fixed-point problem ill-conditioned
         # (cond(I - Phi) ~ 3e7 on this grid): round-off there is ~1e-10 relative
@@ -44,9 +44,14 @@ def test_periodic_state_is_a_fixed_point_of_one_period(name, corrections):
             assert np.abs(start[1].eta).max() > 0
             assert _rel(sim.state1.eta, start[1].eta) < 1e-9
             assert _rel(sim.state1.vel, start[1].vel) < 1e-9
-        if "epsilon" in corrections:
+        if "epsilon-paper" in corrections:
             assert np.abs(start[2]).max() > 0
             assert _rel(sim.v10, start[2]) < 1e-12
+        if "epsilon" in corrections:  # the consistent one: a coupled system like the delta-correction's
+            assert np.abs(start[3].eta).max() > 0
+            assert _rel(sim.state10.eta, start[3].eta) < 1e-9
+            assert _rel(sim.state10.vel, start[3].vel) < 1e-9
+            assert _rel(sim.state10.ends, start[3].ends) < 1e-9
 
 
 @pytest.mark.parametrize("name", list(_problems()))

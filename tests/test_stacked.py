@@ -41,6 +41,7 @@ CASES = [
     (("epsilon",), "pressure"),
     (("delta", "epsilon"), "pressure"),
     (("delta", "epsilon"), "displacement"),
+    (("delta", "epsilon-paper"), "pressure"),
 ]
 
 
@@ -98,7 +99,7 @@ def test_advance_yields_the_kept_levels_in_order(per_step):
 
 
 @pytest.mark.parametrize("wall", [0.0, 1.0e3])
-@pytest.mark.parametrize("corrections", [(), ("delta",), ("delta", "epsilon")])
+@pytest.mark.parametrize("corrections", [(), ("delta",), ("delta", "epsilon"), ("epsilon-paper",)])
 def test_blocked_path_equals_the_step_by_step_scheme_with_flux_ends(wall, corrections):
     """A flow inlet and a Windkessel outlet (the end node joins the pressure system, the
     capacitor pressure steps with it): the same scheme in both schedules."""

@@ -20,8 +20,21 @@ zeroth-order solution.
     difference on the exact steady solution of the nonlinear problem).
 
 ε-correction
-    v_r¹⁰ of (5.5) and the heat equation (5.6) for v_z¹⁰, driven by
-    −ρ (v_r¹⁰ ∂_r v_z⁰⁰ + v_z⁰⁰ ∂_z v_z⁰⁰).
+    v_r¹⁰ of (5.5) and the convective forcing f = −ρ (v_r¹⁰ ∂_r v_z⁰⁰ + v_z⁰⁰ ∂_z v_z⁰⁰).
+
+    Consistent (``"epsilon"``, default): (η¹⁰, p¹⁰, v_z¹⁰) solve the δ-correction's coupled
+    system with f in the momentum equation and no other source,
+
+        ∂η¹⁰/∂t + (1/(2πR)) ∂Q¹⁰/∂z = 0,
+        ρ ∂v¹⁰/∂t − μ (1/r)∂_r(r ∂_r v¹⁰) = −∂p¹⁰/∂z + f,   v¹⁰(R) = 0,
+        p¹⁰ = C η¹⁰ + D ∂η¹⁰/∂t,
+
+    and every end's law without forcing (Q¹⁰ = 0 at a flow end, p¹⁰ = R Q¹⁰ at a
+    resistance, an unforced Windkessel; at a pressure end p¹⁰ = 0 or, with
+    ``epsilon_boundary = "total"``, the O(ε) part of (3.5), p¹⁰ = −ρ⟨v⁰⁰²⟩/2). So the total
+    meets the prescribed flow and conserves mass. The paper's (5.6) (``"epsilon-paper"``) is the
+    heat equation alone: averaged over a cycle it is a Poiseuille problem driven by the mean
+    of f with no pressure to balance it, and its mean flow is not small on a periodic state.
 """
 
 from __future__ import annotations
@@ -34,7 +47,15 @@ from .axial import AxialGrid
 from .coupled import CoupledSystem
 from .radial import RadialMesh
 
-__all__ = ["radial_velocity_nodes", "radial_velocity_cells", "convective_source", "delta_inputs", "delta_sources"]
+__all__ = [
+    "radial_velocity_nodes",
+    "radial_velocity_cells",
+    "convective_source",
+    "convective_loads",
+    "dynamic_end_pressure",
+    "delta_inputs",
+    "delta_sources",
+]
 
 
 def radial_velocity_nodes(
@@ -103,6 +124,45 @@ def convective_source(radial: RadialMesh, axial: AxialGrid, vz_full_cells: np.nd
     f = -rho * (vr * dr + vz * dz)
     load = radial.full_mass_matvec(f).reshape((radial.n_free,) + shape[1:])
     return np.asfortranarray(load) if len(shape) == 2 else load
+
+
+def convective_loads(radial: RadialMesh, axial: AxialGrid, vel_levels: np.ndarray, rho: float) -> np.ndarray:
+    """The ε-correction's loads at t^{i+1/2} for the K steps between L = K+1 levels [Pa·m].
+
+    Parameters
+    ----------
+    vel_levels : ndarray (n_free, L, N_z)
+        v_z⁰⁰ at the free radial nodes at the levels [m/s].
+
+    Returns
+    -------
+    ndarray (K, n_free, N_z): the mean of :func:`convective_source` at the two levels of a step.
+    """
+    f = convective_source(radial, axial, radial.full(vel_levels), rho)
+    return np.ascontiguousarray(np.moveaxis(0.5 * (f[:, :-1] + f[:, 1:]), 1, 0))
+
+
+def dynamic_end_pressure(radial: RadialMesh, vel_levels: np.ndarray, rho: float) -> np.ndarray:
+    """−ρ⟨v_z⁰⁰²⟩/2 at the two end nodes at L levels [Pa], (L, 2): the O(ε) part of the
+    pressure where (3.5) prescribes the dynamic pressure p + ρ v_z²/2.
+
+    ⟨v²⟩ = (2/R²)∫₀ᴿ v² r dr of the profile extrapolated to the end node from its two
+    nearest cells (as the end flows at a pressure end), integrated with the radial mass matrix.
+
+    Parameters
+    ----------
+    vel_levels : ndarray (n_free, L, N_z)
+        v_z⁰⁰ at the free radial nodes [m/s].
+    """
+    ends = np.stack(
+        [1.5 * vel_levels[:, :, 0] - 0.5 * vel_levels[:, :, 1], 1.5 * vel_levels[:, :, -1] - 0.5 * vel_levels[:, :, -2]]
+        if vel_levels.shape[2] > 1
+        else [vel_levels[:, :, 0], vel_levels[:, :, 0]],
+        axis=-1,
+    )  # (n_free, L, 2)
+    flat = ends.reshape(ends.shape[0], -1)
+    mean_sq = 2.0 * np.sum(flat * radial.combination(1.0, 0.0).matvec(flat), axis=0) / radial.R**2
+    return -0.5 * rho * mean_sq.reshape(ends.shape[1], 2)
 
 
 def delta_inputs(

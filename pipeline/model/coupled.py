@@ -3,14 +3,15 @@
 scheme and its end conditions. Its two time integrators are in
 :mod:`~pipeline.model.stepping`.
 
-Both problems have the form, on the fixed domain (0, R) × (0, L),
+All three problems have the form, on the fixed domain (0, R) × (0, L),
 
-    ∂η/∂t + (1/(2πR)) ∂Q/∂z = s(z, t),                  Q = 2π∫₀ᴿ r v dr
-    ρ ∂v/∂t − μ (1/r) ∂_r(r ∂_r v) = −∂p/∂z − e(z, t),   v(R) = 0 (after lifting)
+    ∂η/∂t + (1/(2πR)) ∂Q/∂z = s(z, t),                         Q = 2π∫₀ᴿ r v dr
+    ρ ∂v/∂t − μ (1/r) ∂_r(r ∂_r v) = −∂p/∂z − e(z, t) + f(r, z, t),   v(R) = 0 (after lifting)
     p = C η + D ∂η/∂t + q(z, t),
 
-with p (or η) given at z = 0, L; (5.1) has s = e = q = 0. The δ-correction brings the
-sources of (5.3)–(5.4) and a uniform lifting of its wall value (see ``corrections``).
+with p (or η) given at z = 0, L; (5.1) has s = e = q = f = 0. The δ-correction brings the
+sources of (5.3)–(5.4) and a uniform lifting of its wall value, the consistent ε-correction
+the convective forcing f (see ``corrections``).
 
 Space: :class:`~pipeline.model.radial.RadialMesh` × :class:`~pipeline.model.axial.AxialGrid`.
 
@@ -97,6 +98,9 @@ class StepSources:
         Extra cell forcing e [Pa/m] added to the pressure gradient.
     flux_mid : ndarray (N_z,)
         Extra flow rate [m³/s] from the lifted wall value (π R² g).
+    load_mid : ndarray (n_free, N_z)
+        Load of a radially varying momentum source in every cell [Pa·m] (∫ f φ_i r dr; the
+        convective forcing of the ε-correction).
     """
 
     end_new: np.ndarray
@@ -109,6 +113,7 @@ class StepSources:
     s_mid: np.ndarray | None = None
     e_mid: np.ndarray | None = None
     flux_mid: np.ndarray | None = None
+    load_mid: np.ndarray | None = None
 
 
 @dataclass

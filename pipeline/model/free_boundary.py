@@ -276,7 +276,9 @@ class FreeBoundary(Simulation):
         u(ξ) = v⁰⁰(Rξ) + η ξ ∂_r v⁰⁰(Rξ) + v⁰¹(Rξ), which vanishes at ξ = 1 to O(δ²)."""
         if not getattr(self, "_ready", False):
             return
-        corr = ("delta",) + (("epsilon",) if self.epsilon else ())
+        # the ε-correction here is (4.26), a heat equation on the moving domain: start it from
+        # the expansion's (5.6)
+        corr = ("delta",) + (("epsilon-paper",) if self.epsilon else ())
         lin = Simulation(self.problem, self.numerics, replace(self.options, formulation="expansion", corrections=corr))
         lv = lin.current()
         rad = lin.radial
@@ -840,6 +842,7 @@ class FreeBoundary(Simulation):
             "flow00_mid_m3_s": 0.5 * (q0[:, j - 1] + q0[:, j]),
             "flow01_mid_m3_s": np.zeros(len(levels)),
             "flow10_mid_m3_s": 0.5 * (q1[:, j - 1] + q1[:, j]),
+            "eta10_mid_m": np.zeros(len(levels)),
             WINDKESSEL_COLUMN: wk,
         }
         rows = np.column_stack([cols[c] for c in self.probe_columns])

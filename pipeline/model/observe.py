@@ -2,9 +2,10 @@
 
 The total solution reported is
 
-    η = η⁰⁰ + η⁰¹,   p − p_ref = p⁰⁰ + p⁰¹,   v_z = v_z⁰⁰ + v_z⁰¹ + v_z¹⁰,   v_r = v_r¹⁰,
+    η = η⁰⁰ + η⁰¹ + η¹⁰,   p − p_ref = p⁰⁰ + p⁰¹ + p¹⁰,   v_z = v_z⁰⁰ + v_z⁰¹ + v_z¹⁰,   v_r = v_r¹⁰,
 
-with the terms of the corrections that are switched off left out.
+with the terms of the corrections that are switched off left out (η¹⁰ and p¹⁰ only with the
+consistent ε-correction; the paper's (5.6) has none).
 """
 
 from __future__ import annotations
@@ -52,6 +53,10 @@ class Observed(Protocol):
         """b0 of Q_out = Y0 p − b0 of both ends at the levels ``ks`` [m³/s] (L, 2)."""
         ...
 
+    def epsilon_end_pressures(self, vel_levels: np.ndarray) -> np.ndarray:
+        """p¹⁰ of the consistent ε-correction at Dirichlet ends at L levels [Pa] (L, 2)."""
+        ...
+
 
 #: probe columns of every result, with their units in the name
 PROBE_COLUMNS = (
@@ -70,6 +75,7 @@ PROBE_COLUMNS = (
     "flow00_mid_m3_s",
     "flow01_mid_m3_s",
     "flow10_mid_m3_s",
+    "eta10_mid_m",
 )
 #: extra columns, present when their condition stands at an end
 WINDKESSEL_COLUMN = "windkessel_pressure_pa"
@@ -100,7 +106,7 @@ class Level:
     eta1, vel1 : ndarray or None
         η⁰¹ [m] and the lifted v⁰¹ − g [m/s] of the δ-correction.
     v10 : ndarray (n_free, N_z) or None
-        v_z¹⁰ of the ε-correction [m/s].
+        v_z¹⁰ of the ε-correction [m/s] (of either kind).
     g : ndarray (N_z,) or None
         Wall value of v⁰¹ at the cells [m/s].
     q : ndarray (N_z+1,) or None
@@ -108,6 +114,8 @@ class Level:
     x0, x1 : ndarray (2,) or None
         End states of the zeroth order and of the δ-correction (a Windkessel's capacitor
         pressure [Pa]).
+    eta10, x10 : ndarray or None
+        η¹⁰ [m] and the end states of the consistent ε-correction (None for (5.6)).
     """
 
     k: int
@@ -121,6 +129,8 @@ class Level:
     q: np.ndarray | None = None
     x0: np.ndarray | None = None
     x1: np.ndarray | None = None
+    eta10: np.ndarray | None = None
+    x10: np.ndarray | None = None
 
     def copy(self) -> Level:
         """A copy that owns its arrays."""
@@ -128,8 +138,21 @@ class Level:
         def cp(a):
             return None if a is None else a.copy(order="K")
 
-        parts = (self.ends, self.eta0, self.vel0, self.eta1, self.vel1, self.v10, self.g, self.q, self.x0, self.x1)
-        return Level(self.k, *map(cp, parts))
+        return Level(
+            self.k,
+            cp(self.ends),
+            cp(self.eta0),
+            cp(self.vel0),
+            cp(self.eta1),
+            cp(self.vel1),
+            cp(self.v10),
+            cp(self.g),
+            cp(self.q),
+            cp(self.x0),
+            cp(self.x1),
+            cp(self.eta10),
+            cp(self.x10),
+        )
 
 
 @dataclass
@@ -184,6 +207,19 @@ def delta_ends(
     return EndsAtLevel(p, qo, d)
 
 
+def epsilon_ends(sim: Observed, levels: list[Level], flow10: np.ndarray) -> EndsAtLevel:
+    """The consistent ε-correction's end values at L levels: its Dirichlet pressure
+    (:meth:`Simulation.epsilon_end_pressures`) at pressure ends, the forcing-free law at flux
+    ends."""
+    ks = np.array([lv.k for lv in levels])
+    vel0 = np.stack([lv.vel0 for lv in levels], axis=1)
+    given = sim.epsilon_end_pressures(vel0)
+    b1 = sim.level_offsets(ks, _states(levels, "x10"), correction=True)
+    eta10 = np.stack([lv.eta10[[0, -1]] for lv in levels])  # type: ignore[index]
+    p, q, d = sim.system.end_levels(eta10, flow10, given, sim.level_y, b1)
+    return EndsAtLevel(p, q, d)
+
+
 def observe(sim: Observed, lv: Level) -> dict[str, np.ndarray]:
     """The total solution at one level on the whole grid.
 
@@ -219,10 +255,18 @@ def observe(sim: Observed, lv: Level) -> dict[str, np.ndarray]:
         out["pressure_pa"] += p1
         out["flow01_m3_s"] = flow1
         vz = vz + sim.radial.full(lv.vel1, wall=0.0) + lv.g[None, :]
+    out["eta10_m"] = np.zeros_like(lv.eta0)
     if lv.v10 is not None:
         out["flow10_m3_s"] = sysm.flow(lv.v10)
         vz = vz + sim.radial.full(lv.v10)
-    out["eta_m"] = out["eta00_m"] + out["eta01_m"]
+    if lv.v10 is not None and lv.eta10 is not None:
+        deta10 = sysm.deta_dt(lv.v10)
+        p10 = sysm.C * lv.eta10 + 0.0
+        p10[1:-1] += sysm.D * deta10
+        p10[[0, -1]] = epsilon_ends(sim, [lv], out["flow10_m3_s"][None]).pressure[0]
+        out["eta10_m"] = lv.eta10
+        out["pressure_pa"] += p10
+    out["eta_m"] = out["eta00_m"] + out["eta01_m"] + out["eta10_m"]
     out["flow_m3_s"] = out["flow00_m3_s"] + out["flow01_m3_s"] + out["flow10_m3_s"]
     out["vz_m_s"] = vz
     return out
@@ -261,8 +305,8 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
 
     Only the two cells around z = L/2 are expanded to profiles. The flows at the ends are the
     boundary flows of flux ends (exactly the prescribed Q at a flow end), extrapolated from
-    the cells at Dirichlet ends; the ε-correction's flow is extrapolated at both (5.6 has no
-    end condition).
+    the cells at Dirichlet ends; the paper's ε-correction's flow is extrapolated at both (5.6
+    has no end condition), the consistent one's obeys each end's law.
     """
     sysm, ax, rad = sim.system, sim.axial, sim.radial
     j = ax.mid
@@ -296,6 +340,7 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
     deta_pairs[::2] = deta0
     vr = radial_velocity_nodes(rad, ax, vz.reshape(rad.n_nodes, 2 * n), deta_pairs)[:, ::2].T
     eta01 = np.zeros(n)
+    eta10 = np.zeros(n)
     q01 = np.zeros_like(q00)
     q10 = np.zeros_like(q00)
     wk = _states(levels, "x0")[:, 1]
@@ -319,10 +364,19 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
         v10 = cells("v10")
         q10 = flows(v10)
         vz = vz + mid_profiles(v10)
-        q_out[:, 0] -= 1.5 * q10[:, 0] - 0.5 * q10[:, 1]
-        q_out[:, 1] += 1.5 * q10[:, -1] - 0.5 * q10[:, -2]
+        if lv0.eta10 is not None:  # the consistent ε-correction: its own wall and end laws
+            eta10 = _stack(levels, "eta10")[:, j]
+            p += sysm.C * eta10 + sysm.D * (q10[:, j - 1] - q10[:, j]) / (2 * math.pi * R * vol_j)
+            e10 = epsilon_ends(sim, levels, q10)
+            p_ends += e10.pressure
+            q_out += e10.q_out
+            if lv0.x10 is not None:
+                wk = wk + _states(levels, "x10")[:, 1]
+        else:
+            q_out[:, 0] -= 1.5 * q10[:, 0] - 0.5 * q10[:, 1]
+            q_out[:, 1] += 1.5 * q10[:, -1] - 0.5 * q10[:, -2]
     flow = q00 + q01 + q10
-    eta = eta0[:, j] + eta01
+    eta = eta0[:, j] + eta01 + eta10
     cols = {
         "time_s": np.array([lv.k for lv in levels]) * sim.dt,
         "eta_mid_m": eta,
@@ -339,6 +393,7 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
         "flow00_mid_m3_s": 0.5 * (q00[:, j - 1] + q00[:, j]),
         "flow01_mid_m3_s": 0.5 * (q01[:, j - 1] + q01[:, j]),
         "flow10_mid_m3_s": 0.5 * (q10[:, j - 1] + q10[:, j]),
+        "eta10_mid_m": eta10,
         WINDKESSEL_COLUMN: wk,
     }
     rows = np.column_stack([cols[c] for c in probe_columns(sim)])

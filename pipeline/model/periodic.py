@@ -17,9 +17,13 @@ the scalar σ_z = q·(zH₁ − H₀)⁻¹m), η̂ and x̂ leaves one complex tr
 harmonic. The result is the scheme's periodic solution, so one time-stepped period from it
 returns to it to round-off (``tests/test_periodic.py``).
 
+with f̂ the load of a radially varying source (the consistent ε-correction's convective
+forcing; its response u = (z H₁ − H₀)⁻¹ f̂ adds q·u to Q̂*).
+
 The zeroth order is solved first; its orbit over one period gives the data of the
-δ-correction (a linear system of the same form) and the load of the ε-correction (heat only),
-whose periodic states are solved the same way. Every system then starts on its orbit.
+δ-correction and of the consistent ε-correction (linear systems of the same form) and the
+load of the paper's ε-correction (5.6) (heat only), whose periodic states are solved the same
+way. Every system then starts on its orbit.
 """
 
 from __future__ import annotations
@@ -109,6 +113,9 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
     m = sysm.radial.load
     w_z = _radial_solve(sysm, z, np.broadcast_to(m, (n_k, m.size)).astype(complex))
     sigma = w_z @ sysm._qstar_row
+    # a load's response u = (z H₁ − H₀)⁻¹ f̂ (system 0's columns)
+    f_hat = _dft(None if data.load is None else data.load[:, :, :nz], n_k)
+    u_hat = None if f_hat is None else _radial_solve(sysm, z, f_hat)
     # the wall: η̂ = (p̂ − γ ŝ)/a_z on the active nodes, a_z = C + γ (z − 1)
     a_z = C + gamma * (z - 1.0)
     singular = np.abs(a_z) < 1e-12 * max(abs(C), abs(gamma))  # D = 0 at the Nyquist harmonic
@@ -129,6 +136,8 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
         rhs -= sigma[:, None] * sysm.divergence_active(g_hat) / two_pi_r
     if s_hat is not None:
         rhs -= vol_gdt[None] * C * gamma * s_hat / a_safe[:, None]
+    if u_hat is not None:  # the load's part of Q̂* = q·v̂
+        rhs += sysm.divergence_active(np.einsum("r,krz->kz", sysm._qstar_row, u_hat)) / two_pi_r
     # Dirichlet ends enter the Laplacian as neighbours
     if lo == 1:
         rhs[:, 0] += coef_s * p_end_hat[:, 0]
@@ -191,6 +200,8 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
         grad = grad + g_hat
     # v̂ = −w_z ⊗ Ĝ, summed over the harmonics with their weights (Re of the conjugate pairs)
     vel = -np.einsum("k,kr,ke->re", weight, w_z, grad).real
+    if u_hat is not None:
+        vel += np.einsum("k,kre->re", weight, u_hat).real
     eta = (weight[:, None] * eta_hat).sum(axis=0).real
     ends = (weight[:, None] * x_hat).sum(axis=0).real
     return PeriodicSolve(eta, np.asfortranarray(vel), ends)

@@ -20,14 +20,22 @@ __all__ = [
     "Numerics",
     "ModelOptions",
     "CORRECTIONS",
+    "DEFAULT_CORRECTIONS",
     "DELTA_BOUNDARIES",
+    "EPSILON_BOUNDARIES",
     "PRESSURE_LAWS",
     "STARTS",
     "FORMULATIONS",
 ]
 
-CORRECTIONS = ("delta", "epsilon")
+#: "epsilon" is the consistent ε-correction (η¹⁰, p¹⁰, v¹⁰ with its own mass balance and the
+#: unforced end laws); "epsilon-paper" the heat equation (5.6) alone, as the paper prints it
+CORRECTIONS = ("delta", "epsilon", "epsilon-paper")
+DEFAULT_CORRECTIONS = ("delta", "epsilon")
 DELTA_BOUNDARIES = ("pressure", "displacement")
+#: p¹⁰ at a prescribed-pressure end: 0 ("static": the given pressure is the static one) or
+#: −ρ⟨v⁰⁰²⟩/2 ("total": the O(ε) part of (3.5), the given pressure being p + ρv²/2)
+EPSILON_BOUNDARIES = ("static", "total")
 PRESSURE_LAWS = ("deformed", "linear")
 STARTS = ("rest", "periodic")
 #: bounds on a run, checked before anything is allocated (Numerics.validate)
@@ -239,7 +247,13 @@ class ModelOptions:
     Attributes
     ----------
     corrections : tuple of str
-        Subset of ("delta", "epsilon"); () is the zeroth-order problem alone.
+        Subset of ("delta", "epsilon", "epsilon-paper"); () is the zeroth-order problem alone.
+        "epsilon" is the consistent ε-correction: (η¹⁰, p¹⁰, v¹⁰) solve the δ-correction's
+        coupled system (mass balance, wall law, each end's law without forcing) with the
+        convective forcing −ρ(v_r⁰⁰ ∂_r v_z⁰⁰ + v_z⁰⁰ ∂_z v_z⁰⁰) in the momentum equation.
+        "epsilon-paper" is (5.6) as printed: the heat equation alone, with no pressure or
+        displacement of its own (its mean flow is not small on periodic states; docs/model.md).
+        At most one of the two.
     scheme : str
         "second-order" (Crank–Nicolson, default) or "douglas-rachford" (§6, first order).
     delta_boundary : str
@@ -252,6 +266,10 @@ class ModelOptions:
         expansion gives the offset of (5.4)), or "linear" (p = C0 η + D0 ∂η/∂t exactly, the
         tube law of 1D benchmarks; the δ-correction then has no pressure offset). The zeroth
         order is the same for both.
+    epsilon_boundary : str
+        p¹⁰ of the consistent ε-correction at a prescribed-pressure end: "static" (p¹⁰ = 0,
+        default: the given pressure is the static pressure) or "total" (p¹⁰ = −ρ⟨v⁰⁰²⟩/2, the
+        O(ε) part of (3.5) when the given pressure is p + ρ v_z²/2, ⟨·⟩ the cross-section mean).
     formulation : str
         "expansion" (default: the fixed-domain problems (5.1)–(5.6) about the radius R) or
         "free-boundary" (the nonlinear problem (4.17) on the moving domain, with the
@@ -263,11 +281,12 @@ class ModelOptions:
     prestress_term`` in a configuration.
     """
 
-    corrections: tuple[str, ...] = CORRECTIONS
+    corrections: tuple[str, ...] = DEFAULT_CORRECTIONS
     scheme: str = "second-order"
     delta_boundary: str = "pressure"
     pressure_law: str = "deformed"
     formulation: str = "expansion"
+    epsilon_boundary: str = "static"
 
     def __post_init__(self) -> None:
         for c in self.corrections:
@@ -275,6 +294,12 @@ class ModelOptions:
                 raise ParameterError("corrections", c, f"a subset of {list(CORRECTIONS)}")
         if len(set(self.corrections)) != len(self.corrections):
             raise ParameterError("corrections", list(self.corrections), "each correction at most once")
+        if "epsilon" in self.corrections and "epsilon-paper" in self.corrections:
+            raise ParameterError(
+                "corrections", list(self.corrections), 'at most one of "epsilon" (consistent) and "epsilon-paper" (5.6)'
+            )
+        if self.epsilon_boundary not in EPSILON_BOUNDARIES:
+            raise ParameterError("epsilon_boundary", self.epsilon_boundary, f"one of {list(EPSILON_BOUNDARIES)}")
         if self.scheme not in SCHEMES:
             raise ParameterError("scheme", self.scheme, f"one of {list(SCHEMES)}")
         if self.delta_boundary not in DELTA_BOUNDARIES:

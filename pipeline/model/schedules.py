@@ -21,13 +21,21 @@ from typing import Protocol
 
 import numpy as np
 
-from .corrections import convective_source, delta_inputs, delta_sources
+from .corrections import convective_loads, delta_inputs, delta_sources
 from .coupled import CoupledState, StepSources
 from .observe import Level, Observed
 from .stepping import BlockData, coupled_data, pressure_end_displacement, step_block
 from .stepping import step as step_once
 
-__all__ = ["advance_per_step", "advance_blocks", "zeroth_block", "corrections_block", "step_systems", "Scheduled"]
+__all__ = [
+    "advance_per_step",
+    "advance_blocks",
+    "zeroth_block",
+    "corrections_block",
+    "CorrectionsData",
+    "step_systems",
+    "Scheduled",
+]
 
 
 class Scheduled(Observed, Protocol):
@@ -38,8 +46,10 @@ class Scheduled(Observed, Protocol):
     delta: bool
     epsilon: bool
     block_steps: int
+    eps_coupled: bool
     state0: CoupledState
     state1: CoupledState
+    state10: CoupledState
     v10: np.ndarray
 
     def boundary(self, k) -> np.ndarray:
@@ -99,6 +109,7 @@ def advance_per_step(sim: Scheduled, n_steps: int, keep) -> Iterator[Level]:
         b_old, b_new = ends[i], ends[i + 1]
         gq_old = sim.delta_gq() if sim.delta else None
         f_old = sim.convective_load() if sim.epsilon else None
+        pe_old = sim.epsilon_end_pressures(sim.state0.vel[:, None])[0] if sim.eps_coupled else None
         eta0_old = sim.state0.eta.copy() if sim.delta else None
         step_once(
             sysm,
@@ -132,7 +143,22 @@ def advance_per_step(sim: Scheduled, n_steps: int, keep) -> Iterator[Level]:
                     **sources,
                 ),
             )
-        if sim.epsilon:
+        if sim.eps_coupled:
+            assert f_old is not None and pe_old is not None
+            f_new = sim.convective_load()
+            pe_new = sim.epsilon_end_pressures(sim.state0.vel[:, None])[0]
+            step_once(
+                sysm,
+                sim.state10,
+                StepSources(
+                    end_new=pe_new,
+                    end_mid=0.5 * (pe_old + pe_new),
+                    end_b=offs1[i],
+                    state_e=e1,
+                    load_mid=np.asfortranarray(0.5 * (f_old + f_new) if cn else f_new),
+                ),
+            )
+        elif sim.epsilon:
             f_new = sim.convective_load()
             rhs = sysm.heat_rhs.matvec(sim.v10)
             rhs += 0.5 * (f_old + f_new) if cn else f_new
@@ -186,8 +212,13 @@ def step_systems(sim: Scheduled, data: BlockData, zeroth: bool, corrections: boo
     """:func:`step_block` on the current states of the chosen systems (in the order
     zeroth, δ, ε), writing the results back."""
     nz = sim.axial.n_cells
-    coupled = ([sim.state0] if zeroth else []) + ([sim.state1] if corrections and sim.delta else [])
-    vels = [st.vel for st in coupled] + ([sim.v10] if corrections and sim.epsilon else [])
+    coupled = (
+        ([sim.state0] if zeroth else [])
+        + ([sim.state1] if corrections and sim.delta else [])
+        + ([sim.state10] if corrections and sim.eps_coupled else [])
+    )
+    heat_only = corrections and sim.epsilon and not sim.eps_coupled
+    vels = [st.vel for st in coupled] + ([sim.v10] if heat_only else [])
     if coupled:
         eta = np.asfortranarray(np.stack([st.eta for st in coupled], axis=1))
         states = np.stack([st.ends for st in coupled], axis=1)
@@ -200,28 +231,50 @@ def step_systems(sim: Scheduled, data: BlockData, zeroth: bool, corrections: boo
         st.eta[:] = eta[:, c]
         st.vel = vel[:, c * nz : (c + 1) * nz]
         st.ends[:] = states[:, c]
-    if corrections and sim.epsilon:
+    if heat_only:
         sim.v10 = vel[:, -nz:]
     return kept
 
 
-def corrections_block(sim: Scheduled, ks, b, trace) -> tuple[BlockData, np.ndarray | None, np.ndarray | None, tuple]:
-    """The data of both corrections for the steps between the zeroth-order levels ``trace``
-    (η, velocity and end states at the levels ``ks``; Dirichlet pressures ``b``).
+@dataclass
+class CorrectionsData:
+    """The data of the corrections for the steps of one block.
 
-    Returns the block data, the δ data g and q at the levels (None without the δ-correction)
-    and how the δ-correction's Dirichlet end displacements are given, for
-    :func:`pipeline.model.periodic.periodic_state`: ("levels", η at levels 1..K) or
-    ("recurrence", the pressures driving the Crank–Nicolson end recurrence).
+    Attributes
+    ----------
+    data : BlockData
+        All corrections stacked, as :func:`step_systems` steps them (δ, then the consistent
+        ε, then the heat-only ε of (5.6)).
+    delta, epsilon : BlockData or None
+        The δ-correction's and the consistent ε-correction's data alone (for the periodic
+        solve, which takes one system at a time).
+    g, q : ndarray or None
+        The δ data at the levels (None without the δ-correction).
+    end_eta_delta, end_eta_epsilon : tuple
+        How each system's Dirichlet end displacements are given, for
+        :func:`pipeline.model.periodic.periodic_state`: ("levels", η at levels 1..K) or
+        ("recurrence", the pressures driving the Crank–Nicolson end recurrence).
     """
+
+    data: BlockData
+    delta: BlockData | None = None
+    epsilon: BlockData | None = None
+    g: np.ndarray | None = None
+    q: np.ndarray | None = None
+    end_eta_delta: tuple = ("levels", None)
+    end_eta_epsilon: tuple = ("levels", None)
+
+
+def corrections_block(sim: Scheduled, ks, b, trace) -> CorrectionsData:
+    """The data of the corrections for the steps between the zeroth-order levels ``trace``
+    (η, velocity and end states at the levels ``ks``; Dirichlet pressures ``b``)."""
     sysm = sim.system
     R, rho = sim.problem.vessel.radius_m, sim.problem.fluid.density_kg_m3
     steps = len(ks) - 1
     trace_eta, trace_vel, trace_x = trace
     vel2d = trace_vel.reshape(trace_vel.shape[0], -1)
-    data = BlockData(steps)
-    g = q = None
-    end_eta: tuple = ("levels", np.zeros((steps, 2)))
+    out = CorrectionsData(BlockData(steps))
+    offs = sim.step_offsets(ks, True) if sysm.has_flux_ends else None
     if sim.delta:
         ends_p = sim.level_end_pressures(ks, trace_eta, vel2d, trace_x, b)
         p, grad, _, _ = sysm.levels_diagnostics(trace_eta, vel2d, ends_p)
@@ -239,21 +292,30 @@ def corrections_block(sim: Scheduled, ks, b, trace) -> tuple[BlockData, np.ndarr
         else:  # η⁰¹ = 0, so p⁰¹ = q there
             p_ends, eta_ends = src["q_mid"][:, [0, -1]], np.zeros((steps, 2))
             end_eta = ("levels", eta_ends)
-        offs = sim.step_offsets(ks, True) if sysm.has_flux_ends else None
-        data = coupled_data(sysm, p_ends, eta_ends, **src, b_ends=offs, state_e=sim.state_forcing(True))
+        out.delta = coupled_data(sysm, p_ends, eta_ends, **src, b_ends=offs, state_e=sim.state_forcing(True))
+        out.data, out.g, out.q, out.end_eta_delta = out.delta, g, q, end_eta
     if sim.epsilon:
-        f = convective_source(sim.radial, sim.axial, sim.radial.full(trace_vel), rho)
-        data.heat = np.ascontiguousarray(np.moveaxis(0.5 * (f[:, :-1] + f[:, 1:]), 1, 0))
-    return data, g, q, end_eta
+        load = convective_loads(sim.radial, sim.axial, trace_vel, rho)
+        if sim.eps_coupled:
+            # p¹⁰ at Dirichlet ends (0, or −ρ⟨v⁰⁰²⟩/2), the end displacements from the law
+            p_lv = sim.epsilon_end_pressures(trace_vel)
+            p_mid = 0.5 * (p_lv[:-1] + p_lv[1:])
+            eta_ends = pressure_end_displacement(sysm, sim.state10.eta[[0, -1]], p_lv[1:], p_mid)
+            out.epsilon = coupled_data(sysm, p_mid, eta_ends, b_ends=offs, state_e=sim.state_forcing(True), load=load)
+            out.end_eta_epsilon = ("levels", eta_ends) if sysm.D == 0.0 else ("recurrence", p_mid)
+            out.data = out.epsilon if out.delta is None else out.delta.stacked_with(out.epsilon)
+        else:
+            out.data.heat = load
+    return out
 
 
 def _corrections_data(sim: Scheduled, ks, b, mask, trace) -> _Pending:
     """The pending corrections of the block whose zeroth-order levels are ``trace`` (the
     corrections are at the block's first level)."""
-    data, g, q, _ = corrections_block(sim, ks, b, trace)
-    if g is not None and q is not None:
-        sim.remember_delta(g[-1], q[-1])
-    return _Pending(ks, b, trace[0], trace[1], trace[2], g, q, data, mask)
+    cd = corrections_block(sim, ks, b, trace)
+    if cd.g is not None and cd.q is not None:
+        sim.remember_delta(cd.g[-1], cd.q[-1])
+    return _Pending(ks, b, trace[0], trace[1], trace[2], cd.g, cd.q, cd.data, mask)
 
 
 def zeroth_block(sim: Scheduled, ks) -> tuple[BlockData, np.ndarray, tuple]:
@@ -292,18 +354,24 @@ class _Pending:
     def levels(self, sim: Scheduled, kept: list) -> Iterator[Level]:
         """The kept levels of this block: its zeroth order joined with the corrections."""
         nz = sim.axial.n_cells
+        # the coupled columns end with δ, then the consistent ε; the velocities with δ, then ε
+        d_col = -1 - int(sim.eps_coupled)
+        has_x = sim.delta or sim.eps_coupled
         for i, e, v, x in kept:
             off = v.shape[1] - nz * (int(sim.delta) + int(sim.epsilon))
+            with_x = has_x and x is not None and x.shape[1] > 0
             yield Level(
                 int(self.ks[i]),
                 self.ends[i],
                 self.eta0[i],
                 self.vel0[:, i],
-                e[:, -1] if sim.delta else None,
+                e[:, d_col] if sim.delta else None,
                 v[:, off : off + nz] if sim.delta else None,
                 v[:, -nz:] if sim.epsilon else None,
                 None if self.g is None else self.g[i],
                 None if self.q is None else self.q[i],
                 self.x0[i],
-                x[:, -1] if sim.delta and x is not None and x.shape[1] else None,
+                x[:, d_col] if sim.delta and with_x else None,
+                eta10=e[:, -1] if sim.eps_coupled else None,
+                x10=x[:, -1] if sim.eps_coupled and with_x else None,
             )

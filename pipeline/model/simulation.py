@@ -18,7 +18,8 @@ import numpy as np
 
 from . import validity
 from .axial import AxialGrid
-from .corrections import convective_source, delta_inputs
+from .balance import CycleBalance, flow_end_residual
+from .corrections import convective_source, delta_inputs, dynamic_end_pressure
 from .coupled import CoupledSystem, theta_of
 from .ends import BoundEnd
 from .errors import ParameterError, SimulationError
@@ -113,6 +114,7 @@ class SimulationResult:
     regime: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
     periodicity: dict = field(default_factory=dict)
+    verification: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
 
@@ -176,11 +178,17 @@ class Simulation:
             self.options.scheme,
             self.ends0,  # type: ignore[arg-type]
         )
-        self.delta = "delta" in self.options.corrections
-        self.epsilon = "epsilon" in self.options.corrections
+        corr = self.options.corrections
+        self.delta = "delta" in corr
+        #: the consistent ε-correction (a coupled system: η¹⁰, p¹⁰, v¹⁰) of the expansion
+        self.eps_coupled = "epsilon" in corr and self.options.formulation == "expansion"
+        #: any ε-correction (its velocity v¹⁰; a heat equation alone unless ``eps_coupled``)
+        self.epsilon = self.eps_coupled or "epsilon" in corr or "epsilon-paper" in corr
         self.state0 = self.system.rest_state()
         self.state1 = self.system.rest_state()
         self.state1.ends[:] = [b.end.initial_state() for b in self.ends1]
+        self.state10 = self.system.rest_state()
+        self.state10.ends[:] = [b.end.initial_state() for b in self.ends1]
         self.v10 = np.zeros((self.radial.n_free, self.axial.n_cells), order="F")
         self.n = 0
         #: step the general per-step path even for Crank–Nicolson (the reference of a test)
@@ -243,7 +251,15 @@ class Simulation:
         n_period = self.numerics.steps(period, "the period of the forcing (for start = periodic)")
         with np.errstate(all="ignore"):  # overflow is reported below, with a clear message
             self._solve_periodic(n_period)
-        states = (self.state0.eta, self.state0.vel, self.state1.eta, self.state1.vel, self.v10)
+        states = (
+            self.state0.eta,
+            self.state0.vel,
+            self.state1.eta,
+            self.state1.vel,
+            self.v10,
+            self.state10.eta,
+            self.state10.vel,
+        )
         if not all(np.all(np.isfinite(a)) for a in states):
             raise SimulationError(
                 "the periodic state is not finite (the forcing is too large for the model); "
@@ -267,13 +283,16 @@ class Simulation:
             data, b, _ = zeroth_block(self, ks)
             step_systems(self, data, True, False, trace=trace)
             self.state0 = saved
-            cdata, _, _, end_eta1 = corrections_block(self, ks, b, trace)
-            if self.delta:
-                s1 = periodic_state(self.system, cdata, end_eta1)
+            cd = corrections_block(self, ks, b, trace)
+            if cd.delta is not None:
+                s1 = periodic_state(self.system, cd.delta, cd.end_eta_delta)
                 self.state1.eta[:], self.state1.vel, self.state1.ends[:] = s1.eta, s1.vel, s1.ends
-            if self.epsilon:
-                assert cdata.heat is not None
-                self.v10 = periodic_heat_state(self.system, cdata.heat)
+            if cd.epsilon is not None:
+                s10 = periodic_state(self.system, cd.epsilon, cd.end_eta_epsilon)
+                self.state10.eta[:], self.state10.vel, self.state10.ends[:] = s10.eta, s10.vel, s10.ends
+            elif self.epsilon:
+                assert cd.data.heat is not None
+                self.v10 = periodic_heat_state(self.system, cd.data.heat)
 
     # -- end data ----------------------------------------------------------------------------
     def boundary(self, k) -> np.ndarray:
@@ -299,6 +318,18 @@ class Simulation:
     def state_forcing(self, correction: bool) -> np.ndarray:
         """e of the state recurrences of both ends [Pa] (2,)."""
         return np.array([b.e for b in (self.ends1 if correction else self.ends0)])
+
+    def epsilon_end_pressures(self, vel_levels: np.ndarray) -> np.ndarray:
+        """p¹⁰ of the consistent ε-correction at Dirichlet ends at L levels [Pa], (L, 2), from
+        v_z⁰⁰ (n_free, L, N_z): 0 (``epsilon_boundary = "static"``) or −ρ⟨v⁰⁰²⟩/2
+        (``"total"``, the O(ε) part of (3.5)); 0 at flux ends."""
+        out = np.zeros((vel_levels.shape[1], 2))
+        if self.options.epsilon_boundary == "total":
+            dyn = dynamic_end_pressure(self.radial, vel_levels, self.problem.fluid.density_kg_m3)
+            for side, e in enumerate(self.problem.ends):
+                if e.dirichlet:
+                    out[:, side] = dyn[:, side]
+        return out
 
     def level_offsets(self, ks, states: np.ndarray, correction: bool) -> np.ndarray:
         """b0 of Q_out = Y0 p − b0 of both ends at the levels ``ks`` with the end states
@@ -363,11 +394,13 @@ class Simulation:
             self.state0.vel,
             self.state1.eta if self.delta else None,
             self.state1.vel if self.delta else None,
-            self.v10 if self.epsilon else None,
+            (self.state10.vel if self.eps_coupled else self.v10) if self.epsilon else None,
             g,
             q,
             self.state0.ends,
             self.state1.ends if self.delta else None,
+            eta10=self.state10.eta if self.eps_coupled else None,
+            x10=self.state10.ends if self.eps_coupled else None,
         )
 
     # -- time stepping ---------------------------------------------------------------------
@@ -458,12 +491,23 @@ class Simulation:
                 return (k % cycle_steps) % f_every == 0
             return k >= f_first and (k - f_first) % f_every == 0
 
+        # the mass balance needs every level of its window: the last cycle (or the whole run)
+        balance = CycleBalance(self.system) if self.options.formulation == "expansion" else None
+        whole_cycle = None
+        if period is not None:
+            try:
+                whole_cycle = num.steps(period, "period")
+            except ParameterError:
+                whole_cycle = None
+        bal_from = 0 if tol is not None or whole_cycle is None else max(0, n_steps - whole_cycle)
+
         def keep(ks: np.ndarray) -> np.ndarray:
             if cycle_steps is not None:
                 fk = (ks % cycle_steps) % f_every == 0
             else:
                 fk = (ks >= f_first) & ((ks - f_first) % f_every == 0)
-            return (ks % every == 0) | fk | (ks == n_steps)
+            kept = (ks % every == 0) | fk | (ks == n_steps)
+            return kept | (ks >= bal_from) if balance is not None else kept
 
         batch: list[Level] = []
 
@@ -473,8 +517,9 @@ class Simulation:
                 return
             rows, vzm, vrm = self.probe_rows(batch)
             eta_zt = np.stack([lv.eta0 for lv in batch])
-            if batch[0].eta1 is not None:
-                eta_zt += np.stack([lv.eta1 for lv in batch if lv.eta1 is not None])
+            for part in ("eta1", "eta10"):
+                if getattr(batch[0], part) is not None:
+                    eta_zt += np.stack([getattr(lv, part) for lv in batch])
             finite = np.all(np.isfinite(rows), axis=1) & np.all(np.isfinite(vzm), axis=1)
             if not finite.all():
                 bad = batch[int(np.argmin(finite))].k
@@ -489,6 +534,10 @@ class Simulation:
 
         def record(lv: Level) -> None:
             k = lv.k
+            if balance is not None and k >= bal_from:
+                balance.add(lv)
+                if tol is not None and whole_cycle is not None:  # only the last two cycles are needed
+                    balance.levels.pop(k - 2 * whole_cycle - 1, None)
             if k % every == 0:
                 batch.append(lv)  # the schedules yield copies, so levels can wait in a batch
                 if len(batch) >= 256:
@@ -575,6 +624,20 @@ class Simulation:
             "tolerance": tol,
             "met": None if tol is None else met,
         }
+        # verification: the mass balance over the last cycle (or the run) and the flow-end residual
+        if balance is not None:
+            k0 = max(0, last - whole_cycle) if whole_cycle is not None else 0
+            t0 = k0 * self.dt
+            window = t_tail >= t0 - 1e-9 * max(1.0, t0)
+            result.verification = {
+                "mass_balance": balance.mass_balance(k0, last),
+                "flow_end_residual": flow_end_residual(
+                    self.problem.ends,
+                    t_tail[window],
+                    {c: tb.probes[window, i] for i, c in enumerate(columns) if c.startswith("flow_")},
+                ),
+                "window_s": [t0, last * self.dt],
+            }
         # the regime of the expansion, measured on the judged part (the last cycle if there is one)
         if period and t_tail[-1] >= period:
             judged = tb.eta_zt_m[t_tail >= t_tail[-1] - period * (1 + 1e-9)]

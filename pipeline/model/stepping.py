@@ -4,9 +4,10 @@ one-step form, and the Douglas–Rachford splitting of §6 (:func:`step`).
 
 Crank–Nicolson blocks.
 
-The zeroth-order problem (5.1), the δ-correction (5.3) and the ε-correction (5.6) all use
-the radial heat operator of :class:`~pipeline.model.coupled.CoupledSystem`, and the first two
-the whole coupled operator; they differ only in their data (boundary values and sources).
+The zeroth-order problem (5.1), the δ-correction (5.3) and the ε-correction all use the
+radial heat operator of :class:`~pipeline.model.coupled.CoupledSystem`, and all but the
+paper's ε-correction (5.6) (a heat equation alone) the whole coupled operator; they differ
+only in their data (boundary values and sources).
 The corrections are driven by the zeroth-order solution and never act back on it, so
 :class:`~pipeline.model.simulation.Simulation` runs them one block of K steps behind it:
 
@@ -75,6 +76,9 @@ class BlockData:
         reports).
     state_e : ndarray (2, m) or None
         Forcing e of the state recurrence of stateful ends, per system [Pa] (constant).
+    load : ndarray (K, n_free, m·N_z) or None
+        Load of a radially varying momentum source of the coupled systems at t^{i+1/2}
+        [Pa·m] (system c in columns c·N_z … (c+1)·N_z − 1; its flow is already in ``rhs``).
     """
 
     steps: int
@@ -86,8 +90,9 @@ class BlockData:
     heat: np.ndarray | None = None
     b_ends: np.ndarray | None = None
     state_e: np.ndarray | None = None
+    load: np.ndarray | None = None
 
-    _PER_STEP = ("p_ends", "eta_ends", "rhs", "grad", "eta_shift", "heat", "b_ends")
+    _PER_STEP = ("p_ends", "eta_ends", "rhs", "grad", "eta_shift", "heat", "b_ends", "load")
 
     def part(self, start: int, stop: int) -> BlockData:
         """The data of steps start..stop−1."""
@@ -128,6 +133,21 @@ class BlockData:
         states = [
             d.state_e if d.state_e is not None else np.zeros((2, d.rhs.shape[-1])) for d in parts if d.rhs is not None
         ]
+        load = None
+        present = [d.load for d in parts if d.load is not None]
+        if present:
+            n_free, per = (
+                present[0].shape[1],
+                present[0].shape[2] // next(d.rhs.shape[-1] for d in parts if d.load is not None and d.rhs is not None),
+            )
+            load = np.concatenate(
+                [
+                    d.load if d.load is not None else np.zeros((self.steps, n_free, per * d.rhs.shape[-1]))
+                    for d in parts
+                    if d.rhs is not None
+                ],
+                axis=-1,
+            )
         return BlockData(
             self.steps,
             p_ends=cat("p_ends"),
@@ -138,6 +158,7 @@ class BlockData:
             heat=self.heat if self.heat is not None else other.heat,
             b_ends=cat("b_ends", optional=True),
             state_e=np.concatenate(states, axis=-1),
+            load=load,
         )
 
 
@@ -151,6 +172,7 @@ def coupled_data(
     flux_mid: np.ndarray | None = None,
     b_ends: np.ndarray | None = None,
     state_e: np.ndarray | None = None,
+    load: np.ndarray | None = None,
 ) -> BlockData:
     """The data of one coupled system for K steps, in the form :func:`step_block` uses.
 
@@ -158,7 +180,12 @@ def coupled_data(
     (first axis = step), at t^{i+1/2}: ``p_ends`` (K, 2) [Pa] and ``eta_ends`` (K, 2) [m] at
     t^{i+1} for Dirichlet ends, and optionally q (K, N_z+1) [Pa], s (K, N_z+1) [m/s],
     e (K, N_z) [Pa/m], the extra flow rate (K, N_z) [m³/s], the data part of the outflow
-    offset of flux ends (K, 2) [m³/s] and the state forcing of stateful ends (2,) [Pa].
+    offset of flux ends (K, 2) [m³/s], the state forcing of stateful ends (2,) [Pa] and the
+    load of a radially varying momentum source (K, n_free, N_z) [Pa·m].
+
+    A load f adds A⁻¹f to v^{n+1} (A = ρM/Δt + μK/2), so the cell flow Q^{n+1/2} =
+    π m·(v^n + v^{n+1}) gains π m·A⁻¹f = π w·f (A symmetric, w = A⁻¹m): an extra flow
+    of the mass balance, like the uniform forcing e's −S e.
     """
     steps = len(p_ends)
     lo, hi = sysm.lo, sysm.hi
@@ -176,6 +203,9 @@ def coupled_data(
         extra_flow = flux_mid.copy()
     if e_mid is not None:
         extra_flow = -sysm.S * e_mid if extra_flow is None else extra_flow - sysm.S * e_mid
+    if load is not None:
+        load_flow = np.pi * np.einsum("r,krz->kz", sysm.w, load)
+        extra_flow = load_flow if extra_flow is None else extra_flow + load_flow
     if extra_flow is not None:
         rhs += sysm.divergence_active(extra_flow) * sysm._inv_2pir
     shift = None
@@ -193,6 +223,7 @@ def coupled_data(
         eta_shift=shift,
         b_ends=None if b_ends is None else b_ends[..., None],
         state_e=None if state_e is None else np.asarray(state_e, dtype=float).reshape(2, 1),
+        load=None if load is None else np.ascontiguousarray(load),
     )
 
 
@@ -284,7 +315,7 @@ def step_block(
     mnz = m * nz
     heat_op, heat_rhs = sysm.heat, sysm.heat_rhs
     kept: list[tuple[int, np.ndarray, np.ndarray, np.ndarray | None]] = []
-    heat, grad_x, shift = data.heat, data.grad, data.eta_shift
+    heat, grad_x, shift, load = data.heat, data.grad, data.eta_shift, data.load
 
     def done(i: int, vel: np.ndarray) -> None:
         if trace is not None:
@@ -333,6 +364,8 @@ def step_block(
         hr = heat_rhs.matvec(vel)
         if heat is not None:
             hr[:, mnz:] += heat[i]
+        if load is not None:
+            hr[:, :mnz] += load[i]
         # Q* = π(m + B A⁻¹ m)·v^n of every cell (see CoupledSystem), (N_z, m)
         qs = (qrow @ vel[:, :mnz]).reshape(m, nz).T
         new = heat_op.solve(hr)
@@ -413,6 +446,7 @@ def step_sources(sysm: CoupledSystem, st: CoupledState, src: StepSources) -> Ste
         flux_mid=one(src.flux_mid),
         b_ends=one(src.end_b),
         state_e=src.state_e,
+        load=one(src.load_mid),
     )
     eta = np.asfortranarray(st.eta[:, None].copy())
     states = st.ends[:, None].copy()
@@ -454,6 +488,8 @@ def _dr_pass(sysm: CoupledSystem, st: CoupledState, p_used: np.ndarray, src: Ste
     if src.e_mid is not None:
         grad_used = grad_used + src.e_mid
     rhs_r = sysm.heat_rhs.matvec(st.vel) - np.multiply.outer(sysm.radial.load, grad_used)
+    if src.load_mid is not None:
+        rhs_r += src.load_mid
     vel_new = sysm.heat.solve(np.asfortranarray(rhs_r))
     # The wave step (6.1) in flux form: ρ(Q_w^{n+1} − Q_u^n)/Δt = −πR² G p^{n+1} + F with
     # the wall friction F of the velocity just computed; by the consistent reaction of the

@@ -1,0 +1,98 @@
+"""The mass balance and the flow-end residual of a run's total solution: verification metrics
+(consistency checks of the scheme and of the corrections, not validations).
+
+Mass balance
+    Every problem of the expansion conserves mass node by node: summed over the interior nodes,
+    the discrete mass equations of one Crank–Nicolson step telescope to
+
+        Δt (Q_first^{n+1/2} − Q_last^{n+1/2}) = ΔV,   V = Σ_interior vol (2πR η + π (η⁰⁰)²),
+
+    where Q^{n+1/2} of a cell is the mean of its two levels (Q is linear in the profile, and the
+    δ-correction's lifted wall flow π R² g is taken at the midpoint), η is the total
+    displacement and the π (η⁰⁰)² term is the storage of the δ-correction's mass source
+    −∂(η⁰⁰)²/∂t/(2R). The zeroth order, the δ-correction and the consistent ε-correction each
+    satisfy it to round-off; the paper's ε-correction (5.6) adds a flow with no storage and
+    breaks it. The residual over a window of whole steps, divided by the window's duration and
+    the flow's amplitude, is :attr:`CycleBalance.mass_balance`.
+
+Flow-end residual
+    The total flow at a flow end minus the prescribed one, relative to the prescribed
+    amplitude: zero to round-off when every part obeys the end's law (the corrections with the
+    law without forcing, Q = 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .coupled import CoupledSystem
+from .ends import EndCondition
+from .observe import Level
+
+__all__ = ["CycleBalance", "flow_end_residual"]
+
+
+class CycleBalance:
+    """Collects, level by level, the total flows of the first and last cells and the stored
+    volume of the interior nodes, and gives the mass balance over a window of whole steps.
+
+    Parameters
+    ----------
+    system : CoupledSystem
+        The expansion's operator (its grid, radius and time step).
+    """
+
+    def __init__(self, system: CoupledSystem) -> None:
+        self.sysm, self.dt = system, system.dt
+        R = system.R
+        self._vol = system.axial.volume[1:-1]
+        self._two_pi_r, self._pi_r2 = 2.0 * math.pi * R, math.pi * R * R
+        self.levels: dict[int, tuple[float, float, float]] = {}
+
+    def add(self, lv: Level) -> None:
+        """Record one level (its k, total first/last cell flows [m³/s], stored volume [m³/m·m])."""
+        sysm = self.sysm
+        flow = sysm.flow(lv.vel0[:, [0, -1]])
+        eta = lv.eta0[1:-1].copy()
+        store = 0.0
+        if lv.vel1 is not None and lv.eta1 is not None and lv.g is not None:
+            flow = flow + sysm.flow(lv.vel1[:, [0, -1]]) + self._pi_r2 * lv.g[[0, -1]]
+            eta += lv.eta1[1:-1]
+            store = math.pi * float(self._vol @ lv.eta0[1:-1] ** 2)
+        if lv.v10 is not None:
+            flow = flow + sysm.flow(lv.v10[:, [0, -1]])
+        if lv.eta10 is not None:
+            eta += lv.eta10[1:-1]
+        self.levels[lv.k] = (float(flow[0]), float(flow[1]), self._two_pi_r * float(self._vol @ eta) + store)
+
+    def mass_balance(self, k_start: int, k_end: int) -> float | None:
+        """(∫(Q_first − Q_last) dt − ΔV) over the steps k_start … k_end, divided by the window's
+        duration and the amplitude of Q_first (its range, or its largest magnitude for a
+        steady flow) [-]; None when a level of the window was not recorded."""
+        ks = range(k_start, k_end + 1)
+        if k_end <= k_start or any(k not in self.levels for k in ks):
+            return None
+        rows = np.array([self.levels[k] for k in ks])
+        net = rows[:, 0] - rows[:, 1]
+        moved = self.dt * float(np.sum(0.5 * (net[:-1] + net[1:])))
+        stored = float(rows[-1, 2] - rows[0, 2])
+        scale = float(np.ptp(rows[:, 0])) or float(np.abs(rows[:, 0]).max()) or 1.0
+        return (moved - stored) / ((k_end - k_start) * self.dt * scale)
+
+
+def flow_end_residual(
+    ends: tuple[EndCondition, EndCondition], time_s: np.ndarray, probes: dict[str, np.ndarray]
+) -> float | None:
+    """max |total flow − prescribed flow| at the flow ends (inlet, outlet) over the given output
+    times, relative to the prescribed flow's largest magnitude [-]; None without a flow end."""
+    worst = None
+    for e, column in zip(ends, ("flow_inlet_m3_s", "flow_outlet_m3_s"), strict=True):
+        if getattr(e, "name", None) != "flow":
+            continue
+        given = np.asarray(e.waveform(np.asarray(time_s, dtype=float))).astype(float)  # type: ignore[attr-defined]
+        scale = float(np.abs(given).max()) or 1.0
+        r = float(np.abs(probes[column] - given).max()) / scale
+        worst = r if worst is None else max(worst, r)
+    return worst
