@@ -14,7 +14,15 @@ from typing import IO
 
 from .errors import PipelineError
 
-__all__ = ["atomic_directory", "atomic_file", "remove_stale", "folder_lock"]
+__all__ = [
+    "atomic_directory",
+    "atomic_file",
+    "remove_stale",
+    "folder_lock",
+    "refuse_if_locked",
+    "StagedDirectory",
+    "check_output_folder",
+]
 
 
 def _umask() -> int:
@@ -24,6 +32,7 @@ def _umask() -> int:
 
 
 MARKER = ".pipeline-output"
+_MARKER_HEAD = "written by the arterial-fsi pipeline; these entries are its own (the rest is kept by its next run):"
 _STALE = re.compile(r"^\.(?P<name>.+)\.(tmp|old)-(?P<pid>\d+)-")
 
 
@@ -55,6 +64,30 @@ def remove_stale(folder: Path) -> list[Path]:
     return removed
 
 
+def refuse_if_locked(path: Path, what: str, name: str = ".pipeline.lock") -> None:
+    """Refuse, with one line, to write into ``path`` while another pipeline process holds the
+    lock of a folder that contains it (a ``pipeline run`` on the runs folder)."""
+    import fcntl
+
+    for folder in [Path(path).absolute(), *Path(path).absolute().parents]:
+        lock = folder / name
+        if not lock.is_file():
+            continue
+        try:
+            fh = open(lock)
+        except OSError:
+            continue
+        with fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = fh.read().strip() or "another process"
+                raise PipelineError(
+                    f"{folder}: {holder} is writing here; wait for it to finish ({what} refused)"
+                ) from None
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 @contextlib.contextmanager
 def folder_lock(folder: Path, what: str, name: str = ".pipeline.lock") -> Iterator[None]:
     """Hold an exclusive lock on ``folder`` (a ``name`` file in it) for the duration; a second
@@ -82,50 +115,136 @@ def folder_lock(folder: Path, what: str, name: str = ".pipeline.lock") -> Iterat
         fh.close()
 
 
-@contextlib.contextmanager
-def atomic_directory(final: Path) -> Iterator[Path]:
-    """Yield a fresh temporary directory beside ``final``; on success it replaces ``final``.
+def _marker_owned(folder: Path) -> set[str] | None:
+    """The top-level entries of an earlier output folder that the pipeline wrote, as its
+    marker lists them; None for a marker of the earlier form (no list: all of it was ours)."""
+    try:
+        lines = (folder / MARKER).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return None
+    if not lines or lines[0] != _MARKER_HEAD:
+        return None
+    return {line for line in lines[1:] if line}
 
-    On an exception the temporary directory is removed and ``final`` is left untouched. An
-    existing ``final`` is replaced only if it is empty or was written by this pipeline (it
-    holds the marker file ``.pipeline-output``): ``--out`` pointing at a folder of the user's
-    own is refused, never emptied.
-    """
+
+def check_output_folder(final: Path) -> None:
+    """Refuse, before anything is written, an output folder that is not ours to replace: a
+    file, or a non-empty folder without the pipeline's marker (a folder of the user's own)."""
     final = Path(final)
     if final.exists() and (not final.is_dir() or (any(final.iterdir()) and not (final / MARKER).exists())):
         raise PipelineError(
             f"{final}: exists and was not written by the pipeline; expected a new, empty or earlier output folder"
         )
-    final.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale(final.parent)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent))
-    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; give it the usual permissions
-    try:
-        (tmp / MARKER).write_text("written by the arterial-fsi pipeline; replaced by its next run\n")
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    # the swap: the earlier result is moved aside, the new one into place, the earlier one
-    # removed; if any step fails, the earlier result is put back and the new one dropped
-    old = None
-    try:
-        if final.exists():
-            old = final.parent / f".{final.name}.old-{os.getpid()}-"
-            shutil.rmtree(old, ignore_errors=True)
-            final.rename(old)
+
+
+def _link_tree(src: Path, dst: Path) -> None:
+    """Hard-link ``src`` (a file, a symlink or a folder, recursively) at ``dst``: the user's
+    entry then stands in both folders, so no moment of the swap leaves it only in a folder
+    that a later run would remove as stale."""
+    if src.is_dir() and not src.is_symlink():
+        dst.mkdir()
+        shutil.copystat(src, dst)
+        for entry in src.iterdir():
+            _link_tree(entry, dst / entry.name)
+    else:
+        os.link(src, dst, follow_symlinks=False)
+
+
+def _carry_over(old: Path, new: Path) -> None:
+    """Link into ``new`` every entry of ``old`` that the pipeline did not write (its marker
+    lists what it did), also inside the folders both hold (a simulation's folder in an
+    experiment's); refuse when ``new`` writes an entry of that name."""
+    owned = _marker_owned(old)
+    if owned is None:  # a folder of the earlier form: all of it was the pipeline's
+        return
+    for entry in sorted(old.iterdir()):
+        target = new / entry.name
+        if entry.name == MARKER:
+            continue
+        if entry.name not in owned:
+            if target.exists() or target.is_symlink():
+                raise PipelineError(
+                    f"{entry}: was not written by the pipeline and this run writes an entry of that name; "
+                    "move it away (nothing was replaced)"
+                )
+            _link_tree(entry, target)
+        elif entry.is_dir() and not entry.is_symlink() and target.is_dir() and not target.is_symlink():
+            _carry_over(entry, target)
+
+
+class StagedDirectory:
+    """A new output folder built beside its final place and swapped in whole.
+
+    The folder is made at once (:attr:`path`, a pid-tagged temporary that a later run removes
+    if this process dies); :meth:`commit` puts it in place of ``final``, :meth:`discard`
+    drops it. Until ``commit``, ``final`` is never touched. An existing ``final`` is replaced
+    only if it is empty or was written by this pipeline (its marker ``.pipeline-output``
+    lists the entries it wrote); entries in it that the pipeline did not write (a user's
+    notes, a screenshot), also inside its sub-folders, are kept in the new folder, and a run
+    that would overwrite one of them is refused, changing nothing.
+    """
+
+    def __init__(self, final: Path) -> None:
+        self.final = Path(final)
+        check_output_folder(self.final)
+        self.final.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(self.final.parent)
+        self.path = Path(tempfile.mkdtemp(prefix=f".{self.final.name}.tmp-{os.getpid()}-", dir=self.final.parent))
+        os.chmod(self.path, 0o777 & ~_umask())  # mkdtemp makes it private; give it the usual permissions
+        self._open = True
+
+    def discard(self) -> None:
+        """Drop the new folder; ``final`` stays as it was."""
+        if self._open:
+            shutil.rmtree(self.path, ignore_errors=True)
+            self._open = False
+
+    def commit(self) -> None:
+        """Swap the new folder in: the earlier one is moved aside, the new one into place, the
+        earlier one removed; if a step fails, the earlier result is put back and the new one
+        dropped (a failure raises; an interrupt between the two renames leaves the earlier
+        result under its pid-tagged name, restored by nobody but never half-replaced)."""
+        final, tmp = self.final, self.path
         try:
-            tmp.rename(final)
+            check_output_folder(final)
+            ours = sorted(e.name for e in tmp.iterdir() if e.name != MARKER)
+            if final.is_dir():
+                _carry_over(final, tmp)
+            (tmp / MARKER).write_text("\n".join([_MARKER_HEAD, *ours]) + "\n", encoding="utf-8")
+            old = None
+            if final.exists():
+                old = final.parent / f".{final.name}.old-{os.getpid()}-"
+                shutil.rmtree(old, ignore_errors=True)
+                final.rename(old)
+            try:
+                tmp.rename(final)
+            except BaseException:
+                if old is not None and not final.exists():
+                    old.rename(final)
+                    old = None
+                raise
         except BaseException:
-            if old is not None and not final.exists():
-                old.rename(final)
-                old = None
+            self.discard()
             raise
+        self._open = False
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def atomic_directory(final: Path) -> Iterator[Path]:
+    """Yield a fresh temporary directory beside ``final``; on success it replaces ``final``
+    (:class:`StagedDirectory`: the user's own entries in an earlier folder are kept).
+
+    On an exception the temporary directory is removed and ``final`` is left untouched.
+    """
+    staged = StagedDirectory(final)
+    try:
+        yield staged.path
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        staged.discard()
         raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    staged.commit()
 
 
 @contextlib.contextmanager

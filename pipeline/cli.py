@@ -20,10 +20,13 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
 def _simulate(config: Path, out: Path, quiet: bool, csv: bool = False) -> Path:
+    from .atomic import check_output_folder, refuse_if_locked
     from .config import load_config
     from .runfolder import run_simulation
 
     cfg = load_config(config)
+    check_output_folder(out)  # before the run: a folder of the user's own is refused at once
+    refuse_if_locked(out, "pipeline simulate")
     bar = Progress(f"simulate {config.name}")
     try:
         result = run_simulation(cfg, out, progress=bar, csv=csv)
@@ -83,51 +86,71 @@ def _verdict(m: dict) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """Every shipped experiment (or those named) end to end into runs/<experiment>/."""
-    from .atomic import folder_lock
+    """Every shipped experiment (or those named) end to end into runs/<experiment>/.
+
+    Each experiment's folder is built beside its final place, recorded and drawn there, and
+    swapped in only once complete: an interrupt or a failure at any moment leaves every
+    earlier folder as it was, or complete and new (the message names those)."""
+    from .atomic import StagedDirectory, check_output_folder, folder_lock
     from .background import BackgroundRecorder
-    from .runfolder import add_timing
+    from .runfolder import add_timing, stage_experiment
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
+    runs = Path(args.runs)
+    for exp in exps:  # a folder that is not ours to replace is refused before anything runs
+        check_output_folder(runs / exp.name)
     undeclared: list[str] = []
-    with folder_lock(Path(args.runs), "pipeline run"), BackgroundRecorder() as recorder:
-        for exp in exps:
-            bar = Progress(f"run {exp.name}")
-            try:
-                run = run_experiment(exp, Path(args.runs), progress=bar)
-            finally:
-                bar.close()
-            folder = Path(args.runs) / exp.name
-            recorder.submit(folder)
-            undeclared += [m["id"] for m in run.metrics if not m["as_declared"]]
-            if not args.quiet:
-                n_fail = sum(m["passed"] is False for m in run.metrics)
-                n_gap = sum(m["passed"] is False and bool(m["known_gap"]) for m in run.metrics)
-                print(
-                    f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold ({n_gap} known gaps) -> {folder}"
-                )
-            for res in run.results.values():
-                for w in res.warnings:
-                    print(f"pipeline run: warning: {exp.name}: {w}", file=sys.stderr)
-        # the report's on-the-spot verification, beside the worker's figures
-        from .report.verification import verification_status
+    staged: dict[Path, StagedDirectory] = {}
+    kept: list[str] = []
+    try:
+        with folder_lock(runs, "pipeline run"), BackgroundRecorder() as recorder:
+            for exp in exps:
+                bar = Progress(f"run {exp.name}")
+                try:
+                    run = run_experiment(exp, runs, write=False, progress=bar)
+                finally:
+                    bar.close()
+                stage = stage_experiment(run, runs / exp.name)
+                staged[stage.path] = stage
+                recorder.submit(stage.path)
+                undeclared += [m["id"] for m in run.metrics if not m["as_declared"]]
+                if not args.quiet:
+                    n_fail = sum(m["passed"] is False for m in run.metrics)
+                    n_gap = sum(m["passed"] is False and bool(m["known_gap"]) for m in run.metrics)
+                    print(
+                        f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold ({n_gap} known gaps)"
+                        f" -> {runs / exp.name}"
+                    )
+                for res in run.results.values():
+                    for w in res.warnings:
+                        print(f"pipeline run: warning: {exp.name}: {w}", file=sys.stderr)
+            # the report's on-the-spot verification, beside the worker's figures
+            from .report.verification import verification_status
 
-        verification = verification_status()
-        done = recorder.finish()
-        # the report covers every finished run in the folder (a named run refreshes its part)
-        ran = {e.name for e in exps}
-        finished = [
-            f.stem
-            for f in sorted((Path(args.root) / "experiments").glob("*.toml"))
-            if f.stem in ran or (Path(args.runs) / f.stem / "metrics.json").exists()
-        ]
-        out = _report(Path(args.runs), finished, verification)
-        for folder, timing, waited in done:
-            parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s", "figure_s")}
-            add_timing(folder, {"record_s": sum(parts.values()), "record_wait_s": waited, **parts})
-            if not args.quiet:
-                print(f"{folder.name}: recording.rrd, recording.mcap -> {folder}")
+            verification = verification_status()
+            for path, timing, waited in recorder.finish():
+                parts = {f"record_{k}": timing[k] for k in ("load_s", "rrd_s", "mcap_s", "figure_s")}
+                add_timing(path, {"record_s": sum(parts.values()), "record_wait_s": waited, **parts})
+                stage = staged.pop(path)
+                stage.commit()  # complete: figure, recordings and layout written
+                kept.append(stage.final.name)
+                if not args.quiet:
+                    print(f"{stage.final.name}: recording.rrd, recording.mcap -> {stage.final}")
+            # the report covers every finished run in the folder (a named run refreshes its part)
+            ran = {e.name for e in exps}
+            finished = [
+                f.stem
+                for f in sorted((Path(args.root) / "experiments").glob("*.toml"))
+                if f.stem in ran or (runs / f.stem / "metrics.json").exists()
+            ]
+            out = _report(runs, finished, verification)
+    except BaseException as exc:
+        for stage in staged.values():
+            stage.discard()
+        if isinstance(exc, KeyboardInterrupt | OSError | PipelineError) and kept:
+            exc.kept = kept  # type: ignore[union-attr]  # named in main()'s one line
+        raise
     if out is not None and not args.quiet:
         print(f"report -> {out / 'index.html'}")
     if undeclared:
@@ -466,6 +489,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _kept(exc: BaseException, otherwise: str) -> str:
+    """What an interrupted or failed command left: the folders it finished (complete and
+    new) and that nothing else was replaced."""
+    kept = getattr(exc, "kept", None)
+    if kept:
+        return f"finished and kept: {', '.join(kept)}; every other earlier result left untouched"
+    return otherwise
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status: 2 for a user error, 1 for a failure of the
     system (a full disk, a read-only folder), 130 or 143 for Ctrl-C or SIGTERM — each with
@@ -486,12 +518,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"pipeline {args.command}: error: {where}{exc.strerror or exc}; nothing was replaced", file=sys.stderr)
+        left = _kept(exc, "nothing was replaced")
+        print(f"pipeline {args.command}: error: {where}{exc.strerror or exc}; {left}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else 2
         name = "SIGTERM" if signum == 15 else "interrupted"
-        print(f"pipeline {args.command}: {name}; earlier results left untouched", file=sys.stderr)
+        print(f"pipeline {args.command}: {name}; {_kept(exc, 'earlier results left untouched')}", file=sys.stderr)
         return 128 + signum
 
 

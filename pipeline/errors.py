@@ -69,6 +69,8 @@ def read_toml(path: str | Path, what: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(p, "syntax", str(exc), "valid TOML") from None
+    except RecursionError:  # tomllib recurses once per level of nesting
+        raise ConfigError(p, "syntax", "arrays or tables nested too deeply", "TOML nested a few levels") from None
 
 
 #: the largest text file the pipeline reads (a configuration, a table, a manifest) [bytes]

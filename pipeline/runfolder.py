@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .atomic import atomic_directory, atomic_file
+from .atomic import StagedDirectory, atomic_directory, atomic_file
 from .config import SimulationConfig, resolved_sections, to_toml
 from .errors import MISSING, ConfigError, read_toml
 from .metrics import last_period
@@ -370,42 +370,59 @@ def write_experiment(run: ExperimentRun, folder: Path) -> None:
     compared with (SI, canonical columns, with their kind and source), so that recordings can
     be rebuilt from the folder alone.
     """
-    with atomic_directory(folder) as tmp:
-        for label, res in run.results.items():
-            write_simulation(res, run.configs[label], tmp / label)
-        measured = {}
-        for m in run.experiment.metrics:
-            if m.extract == "series_error":
-                ds = run.datasets[m.args["dataset"]]
-                file = m.args["file"]
-                datums = ds.series_datums.get(file, {})
-                gauge = [c for c, d in datums.items() if d == "gauge"]
-                # a gauge pressure is placed as judged, on the simulation's datum (p - p_ref)
-                key = f"{ds.name}__{Path(file).stem}" + (f"__{m.simulation}" if gauge else "")
-                if key not in measured:
-                    (tmp / "measured").mkdir(exist_ok=True)
-                    frame = ds.series[file].copy()
-                    meta: dict[str, Any] = {
-                        "dataset": ds.name,
-                        "file": file,
-                        "citation": ds.citation,
-                        "kinds": ds.series_kinds.get(file, {}),
-                        "datums": {c: ("reference" if d == "gauge" else d) for c, d in datums.items()},
-                    }
-                    if gauge:
-                        p_ref = run.results[str(m.simulation)].problem.vessel.reference_pressure_pa
-                        frame[gauge] -= p_ref
-                        meta["simulation"] = m.simulation
-                        meta["placed"] = f"gauge pressures {gauge} less reference_pressure_pa = {p_ref:.6g} Pa"
-                    _write_csv(tmp / "measured" / f"{key}.csv", list(frame.columns), frame.to_numpy(dtype=float))
-                    measured[key] = meta
-        measured.update(_write_aligned(run, tmp))
-        (tmp / "run.json").write_text(
-            json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
-        )
-        doc = metrics_document(run)
-        (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
-        (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")
+    stage_experiment(run, folder).commit()
+
+
+def stage_experiment(run: ExperimentRun, folder: Path) -> StagedDirectory:
+    """Write the experiment's folder beside ``folder`` (:func:`write_experiment`) without
+    putting it in place: the caller adds the recordings and the figure to ``.path`` and then
+    commits it, so that an interrupted ``pipeline run`` never leaves an incomplete folder
+    where a complete one stood."""
+    staged = StagedDirectory(folder)
+    try:
+        _write_experiment_files(run, staged.path)
+    except BaseException:
+        staged.discard()
+        raise
+    return staged
+
+
+def _write_experiment_files(run: ExperimentRun, tmp: Path) -> None:
+    for label, res in run.results.items():
+        write_simulation(res, run.configs[label], tmp / label)
+    measured = {}
+    for m in run.experiment.metrics:
+        if m.extract == "series_error":
+            ds = run.datasets[m.args["dataset"]]
+            file = m.args["file"]
+            datums = ds.series_datums.get(file, {})
+            gauge = [c for c, d in datums.items() if d == "gauge"]
+            # a gauge pressure is placed as judged, on the simulation's datum (p - p_ref)
+            key = f"{ds.name}__{Path(file).stem}" + (f"__{m.simulation}" if gauge else "")
+            if key not in measured:
+                (tmp / "measured").mkdir(exist_ok=True)
+                frame = ds.series[file].copy()
+                meta: dict[str, Any] = {
+                    "dataset": ds.name,
+                    "file": file,
+                    "citation": ds.citation,
+                    "kinds": ds.series_kinds.get(file, {}),
+                    "datums": {c: ("reference" if d == "gauge" else d) for c, d in datums.items()},
+                }
+                if gauge:
+                    p_ref = run.results[str(m.simulation)].problem.vessel.reference_pressure_pa
+                    frame[gauge] -= p_ref
+                    meta["simulation"] = m.simulation
+                    meta["placed"] = f"gauge pressures {gauge} less reference_pressure_pa = {p_ref:.6g} Pa"
+                _write_csv(tmp / "measured" / f"{key}.csv", list(frame.columns), frame.to_numpy(dtype=float))
+                measured[key] = meta
+    measured.update(_write_aligned(run, tmp))
+    (tmp / "run.json").write_text(
+        json.dumps({"run_id": str(uuid.uuid4()), "measured": measured}, indent=2, sort_keys=True) + "\n"
+    )
+    doc = metrics_document(run)
+    (tmp / METRICS_FILE).write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
+    (tmp / "timing.json").write_text(json.dumps(run.timings_s, indent=2, sort_keys=True) + "\n")
 
 
 def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
@@ -475,7 +492,7 @@ def read_metrics(folder: str | Path) -> dict[str, Any]:
         doc = json.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise ConfigError(path, "file", str(path), "a finished run (pipeline run first)") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ConfigError(path, "syntax", str(exc)[:80], "the valid JSON pipeline run writes") from None
     except OSError as exc:
         raise ConfigError(path, "file", str(path), f"a readable file ({exc.strerror})") from None
@@ -577,7 +594,7 @@ def _period(folder: Path, cfg: dict) -> float:
     """The forcing's period, as the simulation wrote it (else the duration)."""
     try:
         period = json.loads((folder / "summary.json").read_text())["periodicity"]["period_s"]
-    except (FileNotFoundError, KeyError, TypeError, json.JSONDecodeError):
+    except (OSError, KeyError, TypeError, ValueError, RecursionError):
         period = None
     return float(period) if period else float(cfg["numerics"]["duration_s"])
 
@@ -693,7 +710,7 @@ def load_run(folder: str | Path) -> RunContent:
         run_info = json.loads((folder / RUN_FILE).read_text())
     except FileNotFoundError:
         raise ConfigError(folder / RUN_FILE, "file", MISSING, "a finished run folder (run.json)") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ConfigError(folder / RUN_FILE, "syntax", str(exc)[:80], "the valid JSON pipeline run writes") from None
     if not isinstance(run_info, dict) or not isinstance(run_info.get("run_id"), str):
         raise ConfigError(folder / RUN_FILE, "run_id", MISSING, "the run id pipeline run writes")

@@ -1,4 +1,4 @@
-"""Write both recordings of a finished run folder, atomically."""
+"""Write both recordings of a finished run folder, atomically (all or none)."""
 
 from __future__ import annotations
 
@@ -16,35 +16,33 @@ from .rerun_writer import write_rrd
 __all__ = ["record_run"]
 
 
-def _atomic(final: Path, write) -> object:
+def _temporary(final: Path) -> str:
     fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent)
     os.close(fd)
     mask = os.umask(0)
     os.umask(mask)
     os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private
+    return tmp
+
+
+def _written(final: Path, tmp: str, write) -> object:
     try:
-        try:
-            out = write(tmp)
-        except RuntimeError as exc:  # the Rerun SDK reports an OS failure of its writer this way
-            m = re.search(r"os error (\d+)", str(exc))
-            if m is None:
-                raise
-            code = int(m.group(1))
-            raise OSError(code, os.strerror(code), str(final)) from None
-        os.replace(tmp, final)
-        return out
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        return write(tmp)
+    except RuntimeError as exc:  # the Rerun SDK reports an OS failure of its writer this way
+        m = re.search(r"os error (\d+)", str(exc))
+        if m is None:
+            raise
+        code = int(m.group(1))
+        raise OSError(code, os.strerror(code), str(final)) from None
 
 
 def record_run(folder: str | Path) -> dict:
     """Write ``recording.rrd``, ``recording.mcap`` and its Foxglove layout
     ``foxglove-layout.json`` into ``folder``; return timings and counts.
 
-    Each file is written to a temporary name and renamed when complete, so an interrupted or
-    failed recording never leaves a truncated file at the final name nor replaces a good one.
+    The three files are written to temporary names and renamed only when all three are
+    complete, so an interrupted or failed recording (a full disk) never leaves a truncated
+    file at a final name, nor one recording of this run beside one of an earlier run.
     """
     import rerun
 
@@ -55,10 +53,22 @@ def record_run(folder: str | Path) -> dict:
     t0 = time.perf_counter()
     content = load_run(folder)
     extra = {"rerun_sdk": rerun.__version__}
-    t1 = time.perf_counter()
-    _atomic(folder / "recording.rrd", lambda p: write_rrd(content, p, extra))
-    t2 = time.perf_counter()
-    counts = _atomic(folder / "recording.mcap", lambda p: write_mcap(content, p, extra))
-    _atomic(folder / "foxglove-layout.json", lambda p: write_layout(content, p))
-    t3 = time.perf_counter()
+    finals = [folder / "recording.rrd", folder / "recording.mcap", folder / "foxglove-layout.json"]
+    temps: list[str] = []
+    try:
+        for final in finals:
+            temps.append(_temporary(final))
+        t1 = time.perf_counter()
+        _written(finals[0], temps[0], lambda p: write_rrd(content, p, extra))
+        t2 = time.perf_counter()
+        counts = _written(finals[1], temps[1], lambda p: write_mcap(content, p, extra))
+        _written(finals[2], temps[2], lambda p: write_layout(content, p))
+        t3 = time.perf_counter()
+        for tmp, final in zip(temps, finals, strict=True):
+            os.replace(tmp, final)  # a rename needs no room on the disk
+    except BaseException:
+        for tmp in temps:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        raise
     return {"load_s": t1 - t0, "rrd_s": t2 - t1, "mcap_s": t3 - t2, "mcap_counts": counts}

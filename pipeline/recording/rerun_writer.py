@@ -27,6 +27,7 @@ paths:
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import rerun as rr
@@ -363,7 +364,11 @@ def _judged_numbers(content: RunContent, rec: rr.RecordingStream) -> None:
 
 
 def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -> None:
-    """Write ``path`` (the caller renames it into place)."""
+    """Write ``path`` (the caller renames it into place).
+
+    The recording is encoded in memory and written by this process, not by the SDK's file
+    sink: that sink logs an OS failure (a full disk) instead of raising it, and can block on
+    it, so a damaged file would look written. Here a failed write is an ``OSError``."""
     rec = rr.RecordingStream(
         application_id=f"arterial-fsi-{content.experiment}",
         recording_id=content.run_id,
@@ -372,7 +377,8 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         # must not depend on how busy the machine is while recording
         batcher_config=rr.ChunkBatcherConfig.NEVER(),
     )
-    rec.save(str(path), default_blueprint=blueprint(content))
+    stream = rr.binary_stream(recording=rec)
+    rec.send_blueprint(blueprint(content), make_active=False, make_default=True)
     full = set(_in_full(content))
     for i, (label, sim) in enumerate(sorted(content.simulations.items())):
         color = PALETTE[i % len(PALETTE)]
@@ -446,7 +452,12 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         static=True,
     )
     rec.flush()
+    data = stream.read(flush=True) or b""
     rec.disconnect()
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def _range(content: RunContent, quantity: str) -> tuple[float, float]:

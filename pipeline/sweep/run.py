@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -41,7 +42,7 @@ def _check_folder(spec: SweepSpec, out: Path) -> None:
     if meta.exists():
         try:
             old = json.loads(meta.read_text())
-        except (UnicodeDecodeError, json.JSONDecodeError):
+        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
             raise ConfigError(meta, "syntax", "not JSON", "the sweep.json a sweep writes") from None
         if not isinstance(old, dict) or old.get("fingerprint") != spec.fingerprint:
             raise ConfigError(
@@ -69,13 +70,32 @@ def _make_folder(spec: SweepSpec, out: Path) -> None:
             )
 
 
+_POINT_KEYS = {"status": str, "error": str, "metrics": dict}
+
+
+def _stored(f: Path) -> dict[str, Any] | None:
+    """A point's stored record, or None when it is missing or damaged (truncated, not JSON,
+    not the record a sweep writes): such a point is computed again."""
+    try:
+        rec = json.loads(f.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return None
+    if not isinstance(rec, dict) or any(not isinstance(rec.get(k), t) for k, t in _POINT_KEYS.items()):
+        return None
+    if not isinstance(rec.get("run_time_s"), (int, float)):
+        return None
+    return rec
+
+
 def collect(spec: SweepSpec, out: Path) -> pd.DataFrame:
     """The results table (one row per point, sweep order) from the stored point files."""
     rows = []
     for i, pt in enumerate(spec.points):
         f = out / "points" / f"{point_key(pt)}.json"
         missing: dict[str, Any] = {"status": "missing", "error": "", "metrics": {}, "run_time_s": np.nan}
-        rec: dict[str, Any] = json.loads(f.read_text()) if f.exists() else missing
+        rec: dict[str, Any] = _stored(f) or missing
         metrics: dict[str, float] = rec["metrics"]
         if spec.metrics:
             metrics = {k: v for k, v in metrics.items() if k in spec.metrics}
@@ -107,7 +127,14 @@ def run_sweep(
 
 
 def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None, quiet: bool) -> pd.DataFrame:
-    todo = [pt for pt in spec.points if not (out / "points" / f"{point_key(pt)}.json").exists()]
+    stored = {point_key(pt): out / "points" / f"{point_key(pt)}.json" for pt in spec.points}
+    damaged = [f for f in stored.values() if f.exists() and _stored(f) is None]
+    if damaged and not quiet:
+        print(
+            f"sweep: {len(damaged)} stored point file(s) damaged, computed again (first: {damaged[0]})",
+            file=sys.stderr,
+        )
+    todo = [pt for pt in spec.points if _stored(stored[point_key(pt)]) is None]
     bar = Progress("sweep")
     done = failed = 0
     t0 = time.monotonic()
@@ -173,7 +200,10 @@ def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None,
         with atomic_file(out / "sensitivity.json") as fh:
             json.dump(sens, fh, indent=2, sort_keys=True)
     write_sweep_report(spec, table, sens, out)
+    n_fail = int((table["status"] != "ok").sum())
     if not quiet:
-        n_fail = int((table["status"] != "ok").sum())
         print(f"sweep: {len(table)} runs ({len(todo)} computed now), {n_fail} failed -> {out / 'results.parquet'}")
+    if len(table) and n_fail == len(table):
+        first = str(table["error"].iloc[0])[:200]
+        raise SystemFailure(f"{out}: every point of the sweep failed (first: {first}); the tables say why for each")
     return table

@@ -89,6 +89,18 @@ def _experiment_metric_ids(base: Path) -> set[str]:
     return {m["id"] for m in data.get("metrics", []) if isinstance(m, dict) and isinstance(m.get("id"), str)}
 
 
+def _simulation_metric_names(base: Path, base_cfgs) -> set[str]:
+    """The metrics a simulation base gives: each probe column's min, max and mean over the
+    last period (:func:`pipeline.sweep.tasks._simulation_metrics`)."""
+    from ..model import make_simulation
+    from ..model.observe import probe_columns
+
+    cfg_path, data = base_cfgs[0]
+    cfg = config_from_dict(data, cfg_path.parent, cfg_path)
+    sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
+    return {f"{c}.{stat}" for c in probe_columns(sim) if c != "time_s" for stat in ("min", "max", "mean")}
+
+
 def _check_point(file: Path, base_cfgs, point: dict[str, float]) -> None:
     for cfg_path, data in base_cfgs:
         d = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
@@ -124,6 +136,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
     sw = data.get("sweep")
     if not isinstance(sw, dict):
         raise ConfigError(p, "[sweep]", MISSING, "a [sweep] table")
+    for section in data:
+        if section != "sweep":
+            raise ConfigError(p, f"[{section}]", "unknown section", "only a [sweep] table (and its sub-tables)")
     for k in sw:
         if k not in ("base", "grid", "sample", "metrics"):
             raise ConfigError(p, f"[sweep] {k}", sw[k], "one of base, grid, sample, metrics")
@@ -208,8 +223,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
     metrics = sw.get("metrics")
     if metrics is not None and not (isinstance(metrics, list) and all(isinstance(m, str) for m in metrics)):
         raise ConfigError(p, "[sweep] metrics", metrics, "a list of metric names")
-    if metrics is not None and kind == "experiment":
-        known = _experiment_metric_ids(base)
+    if metrics is not None:
+        known = _experiment_metric_ids(base) if kind == "experiment" else _simulation_metric_names(base, cfgs)
         for m in metrics:
             if m not in known:
                 raise ConfigError(p, "[sweep] metrics", m, f"a metric of the base experiment {sorted(known)}")

@@ -1,0 +1,285 @@
+"""Faults at every moment (issue 23): an interrupted `pipeline run` leaves each earlier
+experiment folder byte-identical or complete and new; a user's own files in an output folder
+are kept; a folder that is not ours is refused before anything runs; deep nesting, a locked
+runs folder, damaged or failed sweep points are one line with the documented exit code; a
+recording on a disk with little room left is complete or absent, never damaged, and never
+hangs."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pipeline import cli
+from pipeline.atomic import MARKER, folder_lock
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
+TWO = ["armentano-human-femoral", "texas-heart-latex-tube"]
+COMPLETE = (
+    "metrics.json",
+    "run.json",
+    "timing.json",
+    "figure.png",
+    "recording.rrd",
+    "recording.mcap",
+    "foxglove-layout.json",
+    MARKER,
+)
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _small_config(tmp_path: Path, duration: float = 1.0) -> Path:
+    cfg = tmp_path / "small.toml"
+    text = BASE.read_text().replace("duration_s = 10.0", f"duration_s = {duration}")
+    cfg.write_text(text)
+    for f in BASE.parent.glob("*.csv"):
+        shutil.copy(f, tmp_path / f.name)
+    return cfg
+
+
+@pytest.fixture
+def earlier_runs(main_job, tmp_path):
+    """A runs folder holding two complete, earlier experiment folders."""
+    runs = tmp_path / "runs"
+    for name in TWO:
+        shutil.copytree(main_job / name, runs / name, ignore=shutil.ignore_patterns("screenshot.png"))
+    return runs
+
+
+def _complete_and_new(folder: Path, before: dict[str, bytes]) -> bool:
+    now = _snapshot(folder)
+    return all(f in now for f in COMPLETE) and now["run.json"] != before["run.json"]
+
+
+#: (signal, moment as a fraction of an uninterrupted run): while simulating, while the
+#: recordings and figures are written, while the folders are swapped and the report written
+MOMENTS = [
+    (signal.SIGINT, 0.2),
+    (signal.SIGINT, 0.6),
+    (signal.SIGINT, 0.9),
+    (signal.SIGTERM, 0.45),
+    (signal.SIGTERM, 0.97),
+    (signal.SIGKILL, 0.5),
+    (signal.SIGKILL, 0.85),
+]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals as on Linux")
+def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(earlier_runs):
+    """Interrupts at several moments of a `pipeline run` over two finished experiments: every
+    folder is the earlier one byte for byte, or complete and new; the line says which."""
+    before = {n: _snapshot(earlier_runs / n) for n in TWO}
+    cmd = [sys.executable, "-m", "pipeline", "run", *TWO, "--runs", str(earlier_runs), "--quiet"]
+    t0 = time.monotonic()
+    full = subprocess.run(cmd, capture_output=True, cwd=ROOT, timeout=600)
+    assert full.returncode == 0, full.stderr.decode()
+    whole = time.monotonic() - t0
+    for n in TWO:  # the uninterrupted run replaced both, complete
+        assert _complete_and_new(earlier_runs / n, before[n])
+    before = {n: _snapshot(earlier_runs / n) for n in TWO}
+    for sig, fraction in MOMENTS:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+        time.sleep(fraction * whole)
+        proc.send_signal(sig)
+        t1 = time.monotonic()
+        _, err = proc.communicate(timeout=60)
+        text = err.decode().strip()
+        if sig != signal.SIGKILL and proc.returncode != 0:
+            assert time.monotonic() - t1 < 10, "the run should answer the signal at once"
+            assert len(text.splitlines()) == 1 and "left untouched" in text, text
+            assert proc.returncode == 128 + sig
+        for n in TWO:
+            now = _snapshot(earlier_runs / n)
+            assert now == before[n] or _complete_and_new(earlier_runs / n, before[n]), (sig, fraction, n)
+            if sig != signal.SIGKILL and now != before[n] and proc.returncode != 0:
+                assert n in text, "the line names the experiments finished and kept"
+            before[n] = now
+        if sig != signal.SIGKILL:
+            assert not [p for p in earlier_runs.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+
+
+def test_a_users_files_in_an_output_folder_are_kept(tmp_path, capsys):
+    cfg = _small_config(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    (out / "notes.txt").write_text("my notes")
+    (out / "analysis").mkdir()
+    (out / "analysis" / "fit.py").write_text("print(1)")
+    first = (out / "summary.json").read_bytes()
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert (out / "notes.txt").read_text() == "my notes"
+    assert (out / "analysis" / "fit.py").read_text() == "print(1)"
+    assert (out / "summary.json").exists() and (out / "summary.json").read_bytes() != b""
+    assert first  # the run's own files are replaced, the user's kept
+    # a user file where the run would write one of its own: refused, nothing changed
+    marker = (out / MARKER).read_text().splitlines()
+    (out / MARKER).write_text("\n".join(x for x in marker if x != "summary.json") + "\n")
+    snap = _snapshot(out)
+    capsys.readouterr()
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "summary.json" in err and "move it away" in err, err
+    assert _snapshot(out) == snap
+    assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
+
+
+def test_a_run_keeps_the_users_files_in_an_experiment_folder(earlier_runs):
+    name = TWO[0]
+    folder = earlier_runs / name
+    sim = next(p for p in folder.iterdir() if p.is_dir() and (p / "summary.json").exists())
+    (folder / "notes.txt").write_text("reviewed")
+    (folder / "screenshot.png").write_bytes(b"\x89PNG picture the user took")
+    (sim / "mine.csv").write_text("a,b\n1,2\n")
+    assert cli.main(["run", name, "--runs", str(earlier_runs), "--quiet"]) == 0
+    assert (folder / "notes.txt").read_text() == "reviewed"
+    assert (folder / "screenshot.png").read_bytes() == b"\x89PNG picture the user took"
+    assert (sim / "mine.csv").read_text() == "a,b\n1,2\n"
+    assert all((folder / f).exists() for f in COMPLETE)
+
+
+def test_a_user_folder_at_a_later_experiments_name_is_refused_before_anything_runs(earlier_runs, capsys):
+    user = earlier_runs / TWO[1]
+    shutil.rmtree(user)
+    user.mkdir()
+    (user / "thesis.tex").write_text("\\chapter{}")
+    before = _snapshot(earlier_runs)
+    capsys.readouterr()
+    assert cli.main(["run", *TWO, "--runs", str(earlier_runs), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and str(user) in err, err
+    assert _snapshot(earlier_runs) == before
+
+
+@pytest.mark.parametrize("kind", ["arrays", "tables"])
+def test_deeply_nested_toml_is_one_line(tmp_path, capsys, kind):
+    cfg = tmp_path / "deep.toml"
+    deep = "[" * 5000 + "]" * 5000 if kind == "arrays" else "{a = " * 3000 + "1" + "}" * 3000
+    cfg.write_text(f"x = {deep}\n")
+    capsys.readouterr()
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "deep.toml" in err and "nested" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_simulate_into_a_runs_folder_being_written_is_refused(tmp_path, capsys):
+    cfg = _small_config(tmp_path)
+    runs = tmp_path / "runs"
+    with folder_lock(runs, "pipeline run"):
+        capsys.readouterr()
+        assert cli.main(["simulate", str(cfg), "--out", str(runs / "latex" / "sim"), "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "is writing here" in err, err
+    assert not (runs / "latex").exists()
+
+
+def _sweep(tmp_path: Path) -> tuple[Path, Path]:
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        f'[sweep]\nbase = "{BASE}"\nmetrics = ["eta_mid_m.max"]\n[sweep.grid]\n'
+        '"vessel.young_modulus_pa" = [0.9e6, 1.1e6]\n"numerics.duration_s" = [1.0]\n'
+    )
+    return spec, tmp_path / "sweep"
+
+
+def test_a_damaged_point_is_recomputed_and_a_sweep_where_every_point_failed_exits_1(tmp_path, capsys):
+    spec, out = _sweep(tmp_path)
+    argv = ["sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]
+    assert cli.main(argv) == 0
+    points = sorted((out / "points").glob("*.json"))
+    good = json.loads(points[0].read_text())
+    points[0].write_text(points[0].read_text()[:20])  # truncated
+    capsys.readouterr()
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "damaged" in err and points[0].name in err, err
+    again = json.loads(points[0].read_text())
+    assert again["status"] == "ok" and again["metrics"] == good["metrics"]
+    for p in points:  # as if every point had failed
+        rec = json.loads(p.read_text())
+        p.write_text(json.dumps({**rec, "status": "failed", "error": "SimulationError: test", "metrics": {}}))
+    capsys.readouterr()
+    assert cli.main(argv) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "every point of the sweep failed" in err, err
+
+
+@pytest.mark.parametrize("metric,section", [("eta_mid_m.maxx", None), ("eta_mid_m.max", "extra")])
+def test_a_sweep_metric_typo_or_an_unknown_section_is_one_line(tmp_path, capsys, metric, section):
+    spec, out = _sweep(tmp_path)
+    text = spec.read_text().replace("eta_mid_m.max", metric)
+    if section:
+        text += f"[{section}]\nx = 1\n"
+    spec.write_text(text)
+    capsys.readouterr()
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and (metric in err if section is None else f"[{section}]" in err), err
+    assert not out.exists()
+
+
+def _fill_leaving(mount: Path, room: int) -> None:
+    """Fill a filesystem until only ``room`` bytes are left (a filler file, unbuffered)."""
+    st = os.statvfs(mount)
+    free = st.f_bavail * st.f_frsize
+    fd = os.open(mount / "filler", os.O_WRONLY | os.O_CREAT)
+    try:
+        left = max(0, free - room)
+        while left > 0:
+            n = os.write(fd, b"\0" * min(left, 1 << 20))
+            left -= n
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@pytest.mark.parametrize("room_kb", [0, 64, 128, 256, 512, 2048])
+def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_path, room_kb):
+    """`pipeline record` with little room left: exit 0 with recordings that verify, or exit 1
+    with one line and every earlier file unchanged; never a hang, never a damaged file at its
+    final name."""
+    if os.geteuid() != 0:
+        pytest.skip("mounting a filesystem needs root")
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=24m", "tmpfs", str(mnt)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
+    try:
+        folder = mnt / "armentano-human-femoral"
+        shutil.copytree(main_job / "armentano-human-femoral", folder, ignore=shutil.ignore_patterns("screenshot.png"))
+        for f in ("recording.rrd", "recording.mcap", "foxglove-layout.json"):
+            (folder / f).unlink()
+        before = _snapshot(folder)
+        _fill_leaving(mnt, room_kb * 1024)
+        proc = subprocess.run(
+            [sys.executable, "-m", "pipeline", "record", str(folder), "--quiet"],
+            capture_output=True,
+            cwd=ROOT,
+            timeout=120,  # a hang fails the test
+        )
+        err = proc.stderr.decode().strip()
+        (mnt / "filler").unlink()
+        if proc.returncode == 0:
+            rrd = folder / "recording.rrd"
+            rerun = Path(sys.executable).parent / "rerun"
+            check = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True, timeout=120)
+            assert check.returncode == 0, check.stderr.decode()[-400:]
+            assert (folder / "recording.mcap").stat().st_size > 0
+        else:
+            assert proc.returncode == 1 and "\n" not in err and "No space left on device" in err, (proc.returncode, err)
+            assert _snapshot(folder) == before
+        assert not [p for p in folder.rglob("*") if ".tmp-" in p.name]
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
