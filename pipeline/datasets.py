@@ -42,6 +42,7 @@ e.g. ``time_s, pressure_inlet_pa``). Loaders convert units at the edge (``pipeli
 from __future__ import annotations
 
 import hashlib
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -300,7 +301,9 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
         path = _inside(folder, folder / rel, manifest, f"{where} path")
         if not path.exists():
             raise ConfigError(manifest, f"{where} path", rel, "an existing file in the dataset folder")
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        # a regular UTF-8 text file of bounded size, or one clear line (a FIFO would block the read)
+        text = read_user_text(path, "a CSV file of the dataset")
+        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
         if spec.get("sha256") != digest:
             raise ConfigError(
                 manifest, f"{where} sha256", spec.get("sha256", MISSING), f"{digest} (the file's checksum)"
@@ -310,9 +313,8 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
         cols = spec.get("columns", {})
         if not isinstance(cols, dict):
             raise ConfigError(manifest, f"{where} columns", cols, "a table of column descriptions")
-        read_user_text(path, "a CSV file of the dataset")  # a regular UTF-8 text file, or one clear line
         try:
-            frame = pd.read_csv(path, comment="#", skipinitialspace=True)
+            frame = pd.read_csv(io.StringIO(text.removeprefix("\ufeff")), comment="#", skipinitialspace=True)
         except pd.errors.EmptyDataError:
             raise ConfigError(path, "header", MISSING, "a CSV file with a header line and rows") from None
         except (pd.errors.ParserError, ValueError) as exc:

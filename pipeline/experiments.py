@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -91,6 +92,10 @@ COMPARISONS = ("relative_error", "absolute_error", "within", "less_than", "great
 ROLES = ("verification", "consistency", "validation")
 INPUT_OUTLETS = ("same", "delayed", "delayed-from-rest")
 _TOP = {"experiment", "inputs", "calibration", "simulations", "metrics"}
+#: the most simulations an experiment runs (the expansion-regime study runs 42; each is
+#: recorded and drawn in the report: beyond this a study belongs in a sweep)
+MAX_SIMULATIONS = 500
+_METRIC_ID = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 _EXP_KEYS = {"title", "question", "paper", "datasets", "notes", "periodic_tolerance", "transient", "figure"}
 #: the report figures an experiment may ask for (default: chosen from its content)
 FIGURES = ("amplitude-sweep",)
@@ -229,9 +234,18 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
         if inputs.get("outlet", "same") not in INPUT_OUTLETS:
             raise ConfigError(p, "[inputs] outlet", inputs.get("outlet"), f"one of {list(INPUT_OUTLETS)}")
     sims = []
-    for n, s in enumerate(data.get("simulations", [])):
+    entries = data.get("simulations", [])
+    if not isinstance(entries, list):
+        raise ConfigError(p, "[[simulations]]", entries, "an array of tables [[simulations]]")
+    for n, s in enumerate(entries):
         where = f"[[simulations]] #{n + 1}"
+        if not isinstance(s, dict):
+            raise ConfigError(p, where, s, "a table with label and config")
         _keys(p, where, s, _SIM_KEYS)
+        if not isinstance(s.get("set", {}), dict):
+            raise ConfigError(p, f"{where} set", s["set"], "a table of dotted keys and values")
+        if not isinstance(s.get("calibrated", False), bool):
+            raise ConfigError(p, f"{where} calibrated", s["calibrated"], "true or false")
         if not isinstance(s.get("label"), str) or not isinstance(s.get("config"), str):
             raise ConfigError(p, f"{where} label/config", s.get("label", MISSING), "a label and a config file")
         cfg = (p.parent / s["config"]).resolve()
@@ -257,17 +271,34 @@ def load_experiment(path: str | Path, known_extractors=None, known_datasets=None
             sims.append(SimulationSpec(f"{s['label']}-{i}", cfg, bool(s.get("calibrated", False)), {**base, **values}))
     if not sims:
         raise ConfigError(p, "[[simulations]]", MISSING, "at least one simulation")
+    if len(sims) > MAX_SIMULATIONS:
+        raise ConfigError(
+            p,
+            "[[simulations]]",
+            f"{len(sims)} simulations",
+            f"at most {MAX_SIMULATIONS} (each is recorded and drawn; a larger study is a `pipeline sweep`)",
+        )
     labels = {s.label for s in sims}
     if len(labels) != len(sims):
         dup = next(s.label for s in sims if [x.label for x in sims].count(s.label) > 1)
         raise ConfigError(p, "[[simulations]] label", dup, "a label used by one simulation only")
     metrics: list[MetricSpec] = []
-    for n, m in enumerate(data.get("metrics", [])):
+    specs = data.get("metrics", [])
+    if not isinstance(specs, list):
+        raise ConfigError(p, "[[metrics]]", specs, "an array of tables [[metrics]]")
+    for n, m in enumerate(specs):
         where = f"[[metrics]] #{n + 1}"
+        if not isinstance(m, dict):
+            raise ConfigError(p, where, m, "a table with id, extract, compare and role")
         _keys(p, where, m, _METRIC_KEYS)
         mid = m.get("id")
-        if not isinstance(mid, str):
-            raise ConfigError(p, f"{where} id", mid if mid is not None else MISSING, "a metric id")
+        if not isinstance(mid, str) or not _METRIC_ID.fullmatch(mid):
+            raise ConfigError(
+                p,
+                f"{where} id",
+                mid if mid is not None else MISSING,
+                "a metric id of letters, digits, '_', '-' or '.' (it names recording entities and files)",
+            )
         where = f"[[metrics]] {mid}"
         if any(x.id == mid for x in metrics):
             raise ConfigError(p, f"{where} id", mid, "an id used by one metric only")

@@ -297,6 +297,15 @@ EXPERIMENT_EDITS = {
         'config = "simulations/tube.toml"\n[simulations.set]\n"vessel.radius" = 0.01',
         "radius",
     ),
+    # issue 23's corpus: tables that are not tables, strings for flags, ids that name paths
+    "set not a table": ('config = "simulations/tube.toml"', 'config = "simulations/tube.toml"\nset = 3', "set"),
+    "calibrated a string": (
+        'config = "simulations/tube.toml"',
+        'config = "simulations/tube.toml"\ncalibrated = "yes"',
+        "calibrated",
+    ),
+    "empty metric id": ('id = "eta_max"', 'id = ""', "id"),
+    "path-like metric id": ('id = "eta_max"', 'id = "../../etc/passwd"', "id"),
     "override value out of range": (
         'config = "simulations/tube.toml"',
         'config = "simulations/tube.toml"\n[simulations.set]\n"vessel.radius_m" = -1.0',
@@ -317,6 +326,19 @@ def test_the_corpus_experiment_runs(tmp_path, capsys):
     proj = _project(tmp_path, EXPERIMENT)
     rc, err = _cli(["run", "mine", "--root", proj, "--runs", tmp_path / "runs", "--quiet"], capsys)
     assert rc == 0, err
+
+
+@pytest.mark.parametrize("array", ["simulations", "metrics"])
+def test_experiment_arrays_that_are_not_tables(tmp_path, capsys, array):
+    head, sims, metrics = EXPERIMENT.partition("[[simulations]]")[0], *EXPERIMENT.split("[[simulations]]")[1].split(
+        "[[metrics]]"
+    )
+    kept = "[[metrics]]" + metrics if array == "simulations" else "[[simulations]]" + sims
+    proj = _project(tmp_path, f"{array} = [1, 2]\n" + head + kept)
+    rc, err = _cli(["run", "mine", "--root", proj, "--runs", tmp_path / "runs", "--quiet"], capsys)
+    line = _one_line(err)
+    assert rc == 2 and "mine.toml" in line and f"[[{array}]] #1" in line and "a table" in line, line
+    assert not (tmp_path / "runs" / "mine").exists()
 
 
 @pytest.mark.parametrize("name", sorted(EXPERIMENT_EDITS))

@@ -283,3 +283,45 @@ def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_p
         assert not [p for p in folder.rglob("*") if ".tmp-" in p.name]
     finally:
         subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_a_fifo_or_a_bom_in_a_dataset(tmp_path):
+    """A FIFO given as a dataset file is one line, not a hang; a UTF-8 byte-order mark is
+    read as the text it precedes."""
+    data = tmp_path / "data"
+    shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", data / "texas-heart-mock-loop")
+    folder = data / "texas-heart-mock-loop"
+    csv = next(folder.glob("*.csv"))
+    csv.write_bytes(b"\xef\xbb\xbf" + csv.read_bytes())
+    code = (
+        "import sys; from pipeline.datasets import load_dataset; from pipeline.errors import ConfigError\n"
+        "try:\n    load_dataset('texas-heart-mock-loop', sys.argv[1])\n"
+        "except ConfigError as e:\n    print(e, file=sys.stderr); sys.exit(2)\n"
+    )
+    assert cli.main(["dataset-checksums", "texas-heart-mock-loop", "--root", str(data)]) == 0
+    ok = subprocess.run([sys.executable, "-c", code, str(data)], capture_output=True, cwd=ROOT, timeout=60)
+    assert ok.returncode == 0, ok.stderr.decode()
+    csv.unlink()
+    os.mkfifo(csv)
+    bad = subprocess.run([sys.executable, "-c", code, str(data)], capture_output=True, cwd=ROOT, timeout=60)
+    err = bad.stderr.decode().strip()
+    assert bad.returncode == 2 and "\n" not in err and csv.name in err and "regular file" in err, err
+
+
+def test_an_experiment_of_too_many_simulations_is_refused(tmp_path, capsys):
+    from pipeline.experiments import MAX_SIMULATIONS
+
+    exp = ROOT / "experiments" / "texas-heart-latex-tube.toml"
+    text = exp.read_text()
+    proj = tmp_path / "proj"
+    shutil.copytree(ROOT / "experiments" / "simulations", proj / "experiments" / "simulations")
+    values = ", ".join(str(0.9e6 + i) for i in range(MAX_SIMULATIONS + 1))
+    head, sep, rest = text.partition("[[simulations]]")
+    block, sep2, tail = rest.partition("[[metrics]]")
+    block += f'[simulations.sweep]\n"vessel.young_modulus_pa" = [{values}]\n'
+    (proj / "experiments" / "big.toml").write_text(head + sep + block + sep2 + tail)
+    capsys.readouterr()
+    assert cli.main(["run", "big", "--root", str(proj), "--runs", str(tmp_path / "runs"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "big.toml" in err and f"at most {MAX_SIMULATIONS}" in err, err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
