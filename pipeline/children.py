@@ -21,7 +21,7 @@ import signal
 import sys
 import threading
 
-__all__ = ["worker_init", "terminate_as_interrupt", "Interrupted"]
+__all__ = ["worker_init", "die_with_parent", "terminate_as_interrupt", "Interrupted"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -43,14 +43,21 @@ def _watch_parent(parent: int) -> None:
         time.sleep(0.5)
 
 
+def die_with_parent() -> bool:
+    """Ask the kernel to kill this process when its parent dies (Linux); True when armed.
+    For a ``preexec_fn`` of a helper child (the scheduler probe) as for the workers."""
+    if not sys.platform.startswith("linux"):
+        return False
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        return bool(libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0)
+    return False
+
+
 def worker_init(parent_pid: int | None = None) -> None:
     """Initialiser of every worker process (see the module docstring)."""
     parent = parent_pid if parent_pid is not None else os.getppid()
-    armed = False
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            libc = ctypes.CDLL(None, use_errno=True)
-            armed = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+    armed = die_with_parent()
     if os.getppid() != parent:  # the parent died before the request took effect
         os._exit(1)
     if not armed:

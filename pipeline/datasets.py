@@ -44,6 +44,7 @@ from __future__ import annotations
 import hashlib
 import io
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -181,6 +182,11 @@ def _column_unit(manifest: Path, fld: str, col: str, meta: dict) -> dict:
     return meta
 
 
+#: facts that are positive by their nature (a size, a modulus, a density, a period); a
+#: displacement or a radius *change* may have either sign
+_POSITIVE = re.compile(r"(radius|diameter|thickness|length|young_modulus|density|period)(_at_[a-z0-9_]+)?$")
+
+
 def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
     out: list[dict] = []
     for i, row in frame.iterrows():
@@ -216,6 +222,8 @@ def _facts(csv_path: Path, frame: pd.DataFrame) -> pd.DataFrame:
             if not is_pressure(unit):
                 raise ConfigError(csv_path, f"datum (line {line})", datum, f"blank for a value in {unit} (no pressure)")
             _datum(csv_path, f"datum (line {line})", datum)
+        if _POSITIVE.search(quantity) and not value > 0:
+            raise ConfigError(csv_path, f"value (line {line})", row["value"], f"a positive {quantity}")
         v_si, u_si = to_si(value, unit)
         out.append(
             {

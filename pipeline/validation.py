@@ -135,6 +135,13 @@ def calibrate(exp: Experiment, datasets: dict[str, Dataset]) -> dict[str, Any]:
     ds = datasets[spec["dataset"]]
     d_lo, d_hi = ds.fact("diameter_at_reference_pressure"), ds.fact("diameter_at_peak_systolic_pressure")
     p_lo, p_hi = ds.fact("reference_pressure"), ds.fact("peak_systolic_pressure")
+    if not (d_hi > d_lo and p_hi > p_lo):  # two readings on one rising line, or no modulus at all
+        raise ConfigError(
+            exp.path,
+            f"[calibration] dataset {ds.name}: diameter_at_peak_systolic_pressure",
+            f"{d_hi:g} m at {p_hi:g} Pa against {d_lo:g} m at {p_lo:g} Pa",
+            "a larger diameter at a higher pressure than the reference reading (two-point calibration)",
+        )
     h, R = ds.fact("wall_thickness"), ds.fact("radius")
     reading = float(spec.get("reading_resolution_m", 1e-4))
     # the convention of Table 4.1: R = 0.011 m, sigma = 0.5, p_ref = 0, bending factor kept;

@@ -325,3 +325,76 @@ def test_an_experiment_of_too_many_simulations_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "big.toml" in err and f"at most {MAX_SIMULATIONS}" in err, err
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+def _edited_dataset(tmp_path: Path, old: str, new: str) -> Path:
+    data = tmp_path / "data"
+    shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", data / "texas-heart-mock-loop")
+    facts = next(f for f in (data / "texas-heart-mock-loop").glob("*.csv") if old in f.read_text())
+    facts.write_text(facts.read_text().replace(old, new, 1))
+    assert cli.main(["dataset-checksums", "texas-heart-mock-loop", "--root", str(data)]) == 0
+    return data
+
+
+@pytest.mark.parametrize(
+    "old,new",
+    [
+        ("radius,0.011,m", "radius,0,m"),
+        ("wall_thickness,0.0009,m", "wall_thickness,-0.0009,m"),
+        ("young_modulus,1.0587e6,Pa", "young_modulus,0,Pa"),
+        ("length,0.34,m", "length,0.0,m"),
+    ],
+)
+def test_a_fact_that_must_be_positive(tmp_path, old, new):
+    from pipeline.datasets import load_dataset
+    from pipeline.errors import ConfigError
+
+    data = _edited_dataset(tmp_path, old, new)
+    with pytest.raises(ConfigError, match="a positive"):
+        load_dataset("texas-heart-mock-loop", data)
+
+
+@pytest.mark.parametrize("diameter", ["2.22", "2.10"])
+def test_equal_or_reversed_calibration_diameters_are_one_line(tmp_path, diameter):
+    from pipeline.datasets import load_dataset
+    from pipeline.errors import ConfigError
+    from pipeline.experiments import load_experiment
+    from pipeline.extract import EXTRACTORS
+    from pipeline.validation import calibrate
+
+    data = _edited_dataset(
+        tmp_path, "diameter_at_peak_systolic_pressure,2.38", f"diameter_at_peak_systolic_pressure,{diameter}"
+    )
+    exp = load_experiment(ROOT / "experiments" / "texas-heart-latex-tube.toml", EXTRACTORS)
+    ds = load_dataset("texas-heart-mock-loop", data)
+    with pytest.raises(ConfigError, match="larger diameter at a higher pressure"):
+        calibrate(exp, {"texas-heart-mock-loop": ds})
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_killed_command_leaves_no_scheduler_probe_behind(tmp_path):
+    import socket
+
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", 0))
+    silent.listen(4)  # accepts and never answers
+    port = silent.getsockname()[1]
+    spec, out = _sweep(tmp_path)
+    cmd = [sys.executable, "-m", "pipeline", "sweep", str(spec), "--out", str(out)]
+    proc = subprocess.Popen([*cmd, "--scheduler", f"tcp://127.0.0.1:{port}"], cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 60
+        kids: list[str] = []
+        while time.monotonic() < deadline and not kids:
+            kids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+            time.sleep(0.05)
+        assert kids, "the probe should have started"
+        proc.kill()
+        proc.wait(timeout=10)
+        time.sleep(1.0)
+        alive = [k for k in kids if Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text()]
+        assert not alive, alive
+    finally:
+        silent.close()
+        if proc.poll() is None:
+            proc.kill()

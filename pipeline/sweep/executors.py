@@ -77,6 +77,9 @@ def probe_scheduler(address: str) -> None:
     def limit() -> None:  # pragma: no cover - runs in the child
         import resource
 
+        from ..children import die_with_parent
+
+        die_with_parent()  # a killed command leaves no probe behind
         resource.setrlimit(resource.RLIMIT_AS, (PROBE_MEMORY_BYTES, PROBE_MEMORY_BYTES))
 
     try:
