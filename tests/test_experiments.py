@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from pipeline import cli
+from pipeline.atomic import MARKER
 from pipeline.calibration import fit_wall, modulus_conventions, two_point_modulus
 from pipeline.datasets import DATASETS_DIR
 from pipeline.experiments import EXPERIMENTS_DIR, load_experiment
@@ -170,6 +171,7 @@ def test_bad_experiment_exits_2_and_keeps_the_earlier_result(tmp_path, capsys, o
     earlier = runs / "texas-heart-latex-tube"
     earlier.mkdir(parents=True)
     (earlier / METRICS_FILE).write_text("earlier result")
+    (earlier / MARKER).write_text("an earlier output of the pipeline\n")
     code = cli.main(["run", "texas-heart-latex-tube", "--root", str(root), "--runs", str(runs)])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and message in err, err

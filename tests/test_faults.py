@@ -96,7 +96,7 @@ def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(ear
         text = err.decode().strip()
         if sig != signal.SIGKILL and proc.returncode != 0:
             assert time.monotonic() - t1 < 10, "the run should answer the signal at once"
-            assert len(text.splitlines()) == 1 and "left untouched" in text, text
+            assert len(text.splitlines()) == 1 and "left untouched" in text, (sig, fraction, proc.returncode, text)
             assert proc.returncode == 128 + sig
         for n in TWO:
             now = _snapshot(earlier_runs / n)
