@@ -21,12 +21,16 @@ tools/mcap-js/node_modules/.installed: tools/mcap-js/package-lock.json
 	  || echo "warning: npm ci failed; the @mcap/core test will be skipped"; \
 	else echo "warning: npm not found; the @mcap/core test will be skipped"; fi
 
-# Debian's chromium renders the report in a test; installed when missing and we are root
-# (on other machines that test is skipped with its reason)
+# Debian's chromium renders the report in a test, and mesa-vulkan-drivers lets the headless
+# Rerun viewer render (the screenshot test); installed when missing and we are root (on other
+# machines those tests are skipped with their reason)
 system-deps:
 	@if ! command -v chromium >/dev/null 2>&1 && [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
 	  || echo "warning: could not install chromium; the report-rendering test will be skipped"; fi
+	@if ! ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1 && [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers >/dev/null) \
+	  || echo "warning: could not install mesa-vulkan-drivers; the screenshot test will be skipped"; fi
 
 test: lint tools/mcap-js/node_modules/.installed system-deps   ## the linters and the whole test suite
 	$(BIN)/python -m pytest -q

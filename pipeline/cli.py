@@ -65,7 +65,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def _experiments(root: Path, names: list[str]):
-    from .datasets import DATASETS_DIR
+    from .datasets import dataset_roots, known_datasets
     from .experiments import load_experiment
     from .extract import EXTRACTORS
 
@@ -77,8 +77,24 @@ def _experiments(root: Path, names: list[str]):
     chosen = [by_name[n] for n in names] if names else files
     if not chosen:
         raise PipelineError(f"{root / 'experiments'}: no experiment (*.toml) found")
-    known = {d.name for d in DATASETS_DIR.iterdir() if d.is_dir()} if DATASETS_DIR.exists() else set()
+    known = set(known_datasets(dataset_roots(root)))
     return [load_experiment(f, EXTRACTORS, known) for f in chosen]
+
+
+def _finished(root: Path, runs: Path, names: list[str]):
+    """The named experiments, or (none named) those with a finished run in ``runs``."""
+    if names:
+        exps = _experiments(root, names)
+        for e in exps:
+            if not (runs / e.name / "metrics.json").exists():
+                raise PipelineError(f"{runs / e.name}: no finished run (run `pipeline run {e.name}` first)")
+        return exps
+    done = [f.stem for f in sorted((root / "experiments").glob("*.toml")) if (runs / f.stem / "metrics.json").exists()]
+    if not done:
+        raise PipelineError(
+            f"{runs}: no finished run of the experiments in {root / 'experiments'} (`pipeline run` first)"
+        )
+    return _experiments(root, done)
 
 
 def _verdict(m: dict) -> str:
@@ -93,6 +109,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     earlier folder as it was, or complete and new (the message names those)."""
     from .atomic import StagedDirectory, check_output_folder, folder_lock
     from .background import BackgroundRecorder
+    from .datasets import dataset_roots
     from .runfolder import add_timing, stage_experiment
     from .validation import run_experiment
 
@@ -108,7 +125,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             for exp in exps:
                 bar = Progress(f"run {exp.name}")
                 try:
-                    run = run_experiment(exp, runs, write=False, progress=bar)
+                    run = run_experiment(exp, runs, dataset_roots(Path(args.root)), write=False, progress=bar)
                 finally:
                     bar.close()
                 stage = stage_experiment(run, runs / exp.name)
@@ -171,10 +188,7 @@ def _report(runs: Path, names: list[str], verification: dict | None = None) -> P
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Write runs/report/ from the finished runs of every shipped experiment (or those named)."""
-    exps = _experiments(Path(args.root), args.names)
-    for e in exps:
-        if not (Path(args.runs) / e.name / "metrics.json").exists():
-            raise PipelineError(f"{Path(args.runs) / e.name}: no finished run (run `pipeline run {e.name}` first)")
+    exps = _finished(Path(args.root), Path(args.runs), args.names)
     out = _report(Path(args.runs), [e.name for e in exps])
     if not args.quiet:
         print(f"report -> {out / 'index.html'}")
@@ -208,7 +222,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     experiment file declares (a declared known gap is listed, and does not fail)."""
     from .validation import check_metrics
 
-    exps = _experiments(Path(args.root), args.names)
+    exps = _finished(Path(args.root), Path(args.runs), args.names)
     failed = undeclared = 0
     for exp in exps:
         for m in check_metrics(Path(args.runs) / exp.name):
@@ -232,16 +246,28 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """Fit the wall parameters an experiment's data allow; print values, uncertainty, residual."""
-    from .datasets import DATASETS_DIR
+    from .datasets import dataset_roots
     from .validation import _datasets, calibrate
 
     (exp,) = _experiments(Path(args.root), [args.experiment])
-    datasets = _datasets(exp, DATASETS_DIR)
+    datasets = _datasets(exp, dataset_roots(Path(args.root)))
     cal = calibrate(exp, datasets)
     if not cal:
         print(f"{exp.name}: the data hold no series to fit (only reported moduli); nothing to calibrate")
         return 0
     e, s = cal["vessel.young_modulus_pa"], cal["vessel.young_modulus_pa.sigma"]
+    if exp.calibration.get("method") == "pressure-diameter-series":
+        print(
+            f"{exp.name}: E = {e:.6g} Pa +- {s:.3g} Pa (least-squares standard error), "
+            f"residual {cal['residual_pa']:.3g} Pa"
+        )
+        if "vessel.wall_viscosity_pa_s" in cal:
+            print(
+                f"  hC_v/R = {cal['vessel.wall_viscosity_pa_s']:.6g} Pa s "
+                f"+- {cal['vessel.wall_viscosity_pa_s.sigma']:.3g} Pa s"
+            )
+        print(f"  method: {cal['method']}")
+        return 0
     print(f"{exp.name}: E = {e:.6g} Pa +- {s:.3g} Pa (reading resolution), residual {cal['residual_pa']} Pa")
     print(f"  method: {cal['method']}")
     if cal.get("wall_law") == "deformed":
@@ -328,9 +354,32 @@ DESCRIPTION = (
 )
 
 
+def extractor_lines() -> list[str]:
+    """Every metric extractor as ``name(arguments)`` and the first sentence of its docstring
+    (``sim`` is the metric's ``simulation``, the other arguments go in ``args``)."""
+    import inspect
+
+    from .extract import EXTRACTORS
+
+    out = []
+    for name, fn in sorted(EXTRACTORS.items()):
+        params = []
+        for p in list(inspect.signature(fn).parameters.values())[1:]:  # the context first
+            params.append(p.name if p.default is inspect.Parameter.empty else f"{p.name}={p.default!r}")
+        doc = " ".join((inspect.getdoc(fn) or "").split("\n\n")[0].split())
+        out.append(f"{name}({', '.join(params)})" + (f": {doc}" if doc else ""))
+    return out
+
+
 def cmd_list(args: argparse.Namespace) -> int:
-    """The shipped experiments with their question, and the datasets with their kinds."""
-    from .datasets import DATASETS_DIR, load_dataset
+    """The shipped experiments with their question, and the datasets with their kinds (with
+    ``--extractors``: the metric extractors and their arguments)."""
+    from .datasets import dataset_roots, known_datasets, load_dataset
+
+    if args.extractors:
+        for line in extractor_lines():
+            print(line)
+        return 0
 
     for exp in _experiments(Path(args.root), []):
         roles = sorted({m.role for m in exp.metrics})
@@ -338,8 +387,8 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"    question: {exp.question}")
         print(f"    datasets: {', '.join(exp.datasets)}; metric roles: {', '.join(roles)}")
     print()
-    for folder in sorted(p for p in DATASETS_DIR.iterdir() if (p / "manifest.toml").exists()):
-        ds = load_dataset(folder.name)
+    for name, where in sorted(known_datasets(dataset_roots(Path(args.root))).items()):
+        ds = load_dataset(name, where)
         kinds = sorted(set(ds.facts["kind"]) if len(ds.facts) else set())
         kinds = sorted(set(kinds) | {k for cols in ds.series_kinds.values() for k in cols.values()})
         print(f"dataset {ds.name}: {len(ds.facts)} facts, {len(ds.series)} series; kinds: {', '.join(kinds)}")
@@ -351,7 +400,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"pipeline {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     quiet = "print nothing but errors and warnings"
-    root = "project root holding experiments/ (default: this checkout)"
+    root = (
+        "project folder holding experiments/ and, optionally, datasets/ (looked up before the shipped "
+        "ones; default: this checkout)"
+    )
     runs = "runs folder (default: runs)"
     s = sub.add_parser(
         "simulate",
@@ -408,6 +460,9 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     li.add_argument("--root", default=str(PROJECT_ROOT), help=root)
+    li.add_argument(
+        "--extractors", action="store_true", help="the metric extractors, each with its arguments and what it returns"
+    )
     li.set_defaults(func=cmd_list)
     rec = sub.add_parser(
         "record",

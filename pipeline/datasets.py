@@ -54,7 +54,7 @@ import pandas as pd
 from .errors import MISSING, ConfigError, read_toml, read_user_text
 from .units import DATUMS, UNITS, is_pressure, same_dimension, split_column, to_si, units_of_dimension
 
-__all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS"]
+__all__ = ["Dataset", "load_dataset", "DATASETS_DIR", "KINDS", "dataset_roots", "known_datasets"]
 
 DATASETS_DIR = Path(__file__).resolve().parent.parent / "datasets"
 #: the kinds of data: measured, printed in a paper, read off a figure, built by a recipe, or
@@ -86,6 +86,8 @@ class Dataset:
         For every series file, the SI unit of each (canonical) column.
     series_datums : dict of str -> dict of str -> str
         For every series file, the datum of each pressure column (:data:`~pipeline.units.DATUMS`).
+    folder : Path
+        Where it was loaded from.
     """
 
     name: str
@@ -99,6 +101,7 @@ class Dataset:
     series_models: dict[str, dict[str, str]] = field(default_factory=dict)
     series_units: dict[str, dict[str, str]] = field(default_factory=dict)
     series_datums: dict[str, dict[str, str]] = field(default_factory=dict)
+    folder: Path | None = None
 
     def fact(self, quantity: str) -> float:
         """The SI value of a reported quantity; :class:`ConfigError` if absent."""
@@ -114,6 +117,28 @@ class Dataset:
         if rows.empty or "datum" not in rows:
             return ""
         return str(rows["datum"].iloc[0])
+
+
+def dataset_roots(project_root: Path | str | None = None) -> list[Path]:
+    """Where datasets are looked up, first match wins: ``<project_root>/datasets`` (a user's
+    own folder, ``--root``), then the shipped ``datasets/``."""
+    roots = []
+    if project_root is not None and (Path(project_root) / "datasets").is_dir():
+        roots.append((Path(project_root) / "datasets").resolve())
+    if DATASETS_DIR.resolve() not in roots:
+        roots.append(DATASETS_DIR.resolve())
+    return roots
+
+
+def known_datasets(roots: list[Path]) -> dict[str, Path]:
+    """Dataset name -> the root folder holding it (the first of ``roots`` that does)."""
+    out: dict[str, Path] = {}
+    for root in roots:
+        if root.is_dir():
+            for d in sorted(root.iterdir()):
+                if d.is_dir() and (d / "manifest.toml").exists():
+                    out.setdefault(d.name, root)
+    return out
 
 
 def _inside(root: Path, path: Path, file: Path, fld: str) -> Path:
@@ -395,6 +420,7 @@ def load_dataset(name: str, root: Path | str = DATASETS_DIR) -> Dataset:
         models,
         units,
         datums,
+        folder,
     )
 
 

@@ -8,8 +8,10 @@ An experiment file (``experiments/<name>.toml``)::
     paper = "Section 7, Fig. 7.3"       # what it reproduces
     datasets = ["texas-heart-mock-loop"]
     periodic_tolerance = 1e-6           # the judged cycle is periodic to this (a metric per simulation)
-    # or: transient = "why this experiment judges a transient, not the periodic state"
-    figure = "amplitude-sweep"          # optional: a report figure other than the default
+    transient = "..."                   # instead of periodic_tolerance (one of the two): why
+                                        # this experiment judges a transient, not the periodic state
+    figure = "amplitude-sweep"          # optional: a report figure other than the default (FIGURES)
+    notes = "..."                       # optional: what the comparison cannot show, and why
 
     [inputs]                            # optional: boundary pressures built from reported facts
     kind = "reconstructed-cosine"       # p - p_ref = (P_high - P_low)/2 (1 - cos 2 pi f t)
@@ -24,6 +26,7 @@ An experiment file (``experiments/<name>.toml``)::
     [calibration]                       # optional
     method = "two-point-diameter"
     dataset = "texas-heart-mock-loop"
+    reading_resolution_m = 1e-4         # optional (default 1e-4): the diameters' reading, for E's sigma
 
     [[simulations]]                     # one or more
     label = "latex"
@@ -38,16 +41,20 @@ An experiment file (``experiments/<name>.toml``)::
     [[metrics]]
     id = "..."
     description = "..."
-    extract = "probe_max"               # see pipeline.extract.EXTRACTORS
-    simulation = "latex"
-    column = "eta_mid_m"                # extractor arguments
-    compare = "relative_error"          # see pipeline.validation.COMPARISONS
-    reference = { dataset = "...", quantity = "..." }   # or { value = 1.0, unit = "m", source = "..." }
+    extract = "probe_max"               # see pipeline.extract.EXTRACTORS (`pipeline list --extractors`)
+    simulation = "latex"                # the extractor's ``sim`` argument
+    args = { column = "eta_mid_m" }     # the extractor's other arguments (only here, never top level)
+    compare = "relative_error"          # see COMPARISONS
+    reference = { dataset = "...", quantity = "..." }   # or { value = 1.0, unit = "m", source = "...",
+                                        # kind = "reported", datum = "gauge" } (unit converted to SI),
+                                        # or { computed = "exact_wall_lag", args = {...}, source = "..." }
     threshold = 0.1
-    threshold_unit = "-"
+    threshold_unit = "-"                # any unit of the value's dimension ("mmHg", "%", ...), converted
     threshold_reason = "..."            # why this threshold (an uncertainty, a method's tolerance)
     role = "validation"                 # what the metric proves (ROLES)
     known_gap = "..."                   # optional: the model misses this threshold, and why
+    depends_on_inputs = true            # optional (default false): the value depends on the
+                                        # reconstructed [inputs], and is marked so
 
 Roles (:data:`ROLES`):
 

@@ -53,14 +53,17 @@ def _series(ctx: Context, sim: str, column: str) -> tuple[np.ndarray, np.ndarray
 
 
 def probe_max(ctx, sim, column):
+    """The largest value of a probe column over the last cycle [the column's unit]."""
     return float(np.max(_series(ctx, sim, column)[1])), unit_of_column(column)
 
 
 def probe_min(ctx, sim, column):
+    """The smallest value of a probe column over the last cycle [the column's unit]."""
     return float(np.min(_series(ctx, sim, column)[1])), unit_of_column(column)
 
 
 def probe_range(ctx, sim, column):
+    """max − min of a probe column over the last cycle [the column's unit]."""
     return float(np.ptp(_series(ctx, sim, column)[1])), unit_of_column(column)
 
 
@@ -80,6 +83,7 @@ def exact_wall_lag(ctx, sim):
 
 
 def loop_area(ctx, sim, x="diameter_mid_m", y="pressure_mid_pa"):
+    """Area of the last cycle's loop of probe ``y`` over probe ``x`` [unit y · unit x]."""
     _, a = _series(ctx, sim, x)
     _, b = _series(ctx, sim, y)
     return mt.loop_area(a, b), f"{unit_of_column(y)}*{unit_of_column(x)}"
@@ -142,6 +146,7 @@ def stress_strain_viscous_modulus(ctx, sim):
 
 
 def calibrated(ctx, parameter):
+    """A value the experiment's calibration fitted (e.g. "vessel.young_modulus_pa") [its unit]."""
     return float(ctx.calibration[parameter]), ctx.calibration.get(parameter + ".unit", "-")
 
 
@@ -202,6 +207,10 @@ def simulated_on_datum(ctx: Context, sim: str, column: str, datum: str, data_col
     )
 
 
+#: what :func:`series_error` can measure
+SERIES_METRICS = ("relative_l2", "range_rms", "amplitude", "mean", "rms", "max", "phase_lag")
+
+
 def series_error(ctx, sim, column, dataset, file, series_column, metric="relative_l2"):
     """Error of a simulated probe against a measured series of a dataset (e.g. a user's own
     bench data), over one cycle: the series' times are read modulo the period and matched to
@@ -211,7 +220,13 @@ def series_error(ctx, sim, column, dataset, file, series_column, metric="relativ
     (a gauge series with the simulated pressure plus ``reference_pressure_pa``,
     :func:`simulated_on_datum`).
 
-    ``metric``: "relative_l2", "rms", "max" or "phase_lag" (s).
+    ``metric``: "relative_l2" (over the norm of the series: dominated by its mean),
+    "range_rms" (RMS over the series' peak-to-peak range), "amplitude" ((ptp − ptp_ref)/ptp_ref),
+    "mean" ((mean − mean_ref)/ptp_ref), "rms", "max" (in the column's unit) or "phase_lag" (s,
+    positive when the simulation lags).
+
+    Alignment rule: none — the series' times are the simulation's (t = 0 at the start of the
+    run, read modulo the period); a lag is measured (``phase_lag``), never removed.
     """
     res = ctx.results[sim]
     period = res.problem.period_s or res.numerics.duration_s
@@ -229,8 +244,13 @@ def series_error(ctx, sim, column, dataset, file, series_column, metric="relativ
     t_sim = res.time_s[res.time_s >= t0 - 1e-12] - t0
     x_sim = res.probes[column][res.time_s >= t0 - 1e-12] + offset
     x = np.interp(t_data, t_sim, x_sim)
+    if metric not in SERIES_METRICS:
+        raise ValueError(f"metric {metric!r} is not one of {list(SERIES_METRICS)}")
     if metric == "relative_l2":
         return mt.relative_l2(x, ref), "-"
+    if metric in ("range_rms", "amplitude", "mean"):
+        fn = {"range_rms": mt.range_rms_error, "amplitude": mt.amplitude_error, "mean": mt.mean_error}[metric]
+        return fn(x, ref), "-"
     if metric == "rms":
         return mt.rms_error(x, ref), unit_of_column(column)
     if metric == "max":

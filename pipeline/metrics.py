@@ -7,6 +7,12 @@ same times):
 * RMS error          sqrt(mean((x − ref)²))                     [unit of x]
 * maximum error      max |x − ref|                             [unit of x]
 * peak error         max x − max ref, and the time between the two maxima [unit, s]
+* range-normalised   sqrt(mean((x − ref)²)) / (max ref − min ref): the RMS error over the
+  RMS error          pulsatile (peak-to-peak) range [-] — beside the relative L2 error, which a
+                     large mean dominates (a rigid tube scores ~1 % on a diameter whose whole
+                     pulsation is 2 % of its mean)
+* amplitude error    (ptp x − ptp ref) / ptp ref [-]: the pulsation's size alone
+* mean error         (mean x − mean ref) / ptp ref [-]: the offset, on the same scale
 * phase lag          the time shift τ maximising the circular cross-correlation of the
                      two (mean-removed) periodic signals, refined by a parabola through the
                      peak; positive when ``x`` lags ``ref``                          [s]
@@ -26,6 +32,9 @@ __all__ = [
     "stress_strain_8_1",
     "relative_l2",
     "rms_error",
+    "range_rms_error",
+    "amplitude_error",
+    "mean_error",
     "max_error",
     "peak_error",
     "phase_lag_s",
@@ -68,6 +77,31 @@ def rms_error(x, ref) -> float:
     """Root-mean-square difference [unit of x]."""
     a, b = _pair(x, ref)
     return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def _range(b: np.ndarray) -> float:
+    r = float(np.ptp(b))
+    if r == 0.0:
+        raise ValueError("the reference has no range (a constant): normalise by its mean instead")
+    return r
+
+
+def range_rms_error(x, ref) -> float:
+    """RMS difference over the reference's peak-to-peak range [-]."""
+    a, b = _pair(x, ref)
+    return float(np.sqrt(np.mean((a - b) ** 2)) / _range(b))
+
+
+def amplitude_error(x, ref) -> float:
+    """(ptp x − ptp ref) / ptp ref [-]: the relative error of the pulsation's size."""
+    a, b = _pair(x, ref)
+    return float((np.ptp(a) - np.ptp(b)) / _range(b))
+
+
+def mean_error(x, ref) -> float:
+    """(mean x − mean ref) / ptp ref [-]: the offset, relative to the pulsation."""
+    a, b = _pair(x, ref)
+    return float((a.mean() - b.mean()) / _range(b))
 
 
 def max_error(x, ref) -> float:

@@ -325,8 +325,11 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
     """The content of ``metrics.json`` (deterministic)."""
     exp = run.experiment
     cal = {k: v for k, v in run.calibration.items() if k != "conventions"}
+    checkout = Path(__file__).resolve().parent.parent
+    path = Path(exp.path).resolve()
     return {
         "experiment": exp.name,
+        "experiment_file": str(path.relative_to(checkout)) if path.is_relative_to(checkout) else str(path),
         "title": exp.title,
         "question": exp.question,
         "paper": exp.paper,
@@ -334,7 +337,10 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
         "datasets": {
             name: {
                 "citation": d.citation,
-                "kinds": sorted(set(d.facts["kind"])) if len(d.facts) else [],
+                "kinds": sorted(
+                    (set(d.facts["kind"]) if len(d.facts) else set())
+                    | {k for cols in d.series_kinds.values() for k in cols.values() if k != "row"}
+                ),
             }
             for name, d in sorted(run.datasets.items())
         },

@@ -62,6 +62,26 @@ def _quiet_fds():
             os.close(fd)
 
 
+#: where Vulkan loaders look for installable client drivers (the viewer renders with wgpu)
+VULKAN_ICD_DIRS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d")
+
+
+def vulkan_missing() -> str | None:
+    """Why the headless viewer cannot render here (no Vulkan driver: on Debian the package
+    mesa-vulkan-drivers), or None. ``VK_ICD_FILENAMES``/``VK_DRIVER_FILES`` name one."""
+    import glob
+
+    if os.environ.get("VK_ICD_FILENAMES") or os.environ.get("VK_DRIVER_FILES"):
+        return None
+    if any(glob.glob(f"{d}/*.json") for d in VULKAN_ICD_DIRS):
+        return None
+    return (
+        "no Vulkan driver for the headless viewer (no driver file in "
+        + ", ".join(VULKAN_ICD_DIRS)
+        + "): on Debian install mesa-vulkan-drivers (apt-get install mesa-vulkan-drivers)"
+    )
+
+
 def screenshot(recording: Path, out: Path, timeout_s: float = 90.0) -> Path:
     """Save what the viewer shows of ``recording`` to ``out`` (PNG, 1920 × 1080); raise
     :class:`PipelineError` when no picture shows the data within ``timeout_s``.
@@ -77,6 +97,9 @@ def screenshot(recording: Path, out: Path, timeout_s: float = 90.0) -> Path:
     recording, out = Path(recording), Path(out)
     if not recording.exists():
         raise PipelineError(f"{recording}: no recording (run `pipeline record` on its run folder first)")
+    missing = vulkan_missing()
+    if missing:
+        raise PipelineError(missing)
     from rerun.experimental import ViewerClient
 
     with socket.socket() as sock:  # a free port for the viewer's gRPC server

@@ -10,9 +10,11 @@ anything is replaced.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import math
 import platform
+import re
 import subprocess
 import time
 import tomllib
@@ -22,10 +24,10 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .calibration import modulus_conventions, two_point_modulus
+from .calibration import fit_wall, modulus_conventions, two_point_modulus
 from .config import SimulationConfig, config_from_dict, resolved_sections, to_toml
 from .datasets import DATASETS_DIR, Dataset, load_dataset
-from .errors import ConfigError
+from .errors import MISSING, ConfigError
 from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
 from .model import make_simulation
@@ -58,9 +60,12 @@ def _git(*args: str) -> str | None:
     return out.stdout.strip()
 
 
-def provenance(configs: dict[str, SimulationConfig], datasets: dict[str, Dataset]) -> dict[str, Any]:
-    """Package and library versions, git commit and cleanliness, configuration and dataset
-    checksums (all deterministic for a given tree)."""
+def provenance(
+    configs: dict[str, SimulationConfig], datasets: dict[str, Dataset], files: list[Path] | None = None
+) -> dict[str, Any]:
+    """Package and library versions, git commit and cleanliness (of the tool's checkout),
+    configuration and dataset checksums, and the git status of every file the run used
+    (:func:`files_status`; all deterministic for a given tree)."""
     import mcap
     import pandas
     import scipy
@@ -87,7 +92,37 @@ def provenance(configs: dict[str, SimulationConfig], datasets: dict[str, Dataset
             k: hashlib.sha256(to_toml(resolved_sections(c)).encode()).hexdigest() for k, c in sorted(configs.items())
         },
         "datasets_sha256": {k: d.checksums for k, d in sorted(datasets.items())},
+        "files": files_status(files or []),
     }
+
+
+def files_status(paths: list[Path]) -> dict[str, str]:
+    """For every file a run used (experiment, configurations, tables, dataset files): whether
+    git tracks it unchanged ("tracked, unchanged"), tracked but edited ("tracked, modified"),
+    not tracked ("untracked"), or lies outside any repository ("outside a git repository").
+    Keys are the paths relative to the repository that holds them (else as given)."""
+    out: dict[str, str] = {}
+    for path in sorted({Path(p).resolve() for p in paths}):
+        top = _git_in(path.parent, "rev-parse", "--show-toplevel")
+        if top is None:
+            out[str(path)] = "outside a git repository"
+            continue
+        rel = str(path.relative_to(Path(top)))
+        if _git_in(Path(top), "ls-files", "--error-unmatch", rel) is None:
+            out[rel] = "untracked"
+        elif _git_in(Path(top), "diff", "--quiet", "HEAD", "--", rel) is None:
+            out[rel] = "tracked, modified"
+        else:
+            out[rel] = "tracked, unchanged"
+    return out
+
+
+def _git_in(cwd: Path, *args: str) -> str | None:
+    try:
+        out = subprocess.run(["git", *args], capture_output=True, text=True, check=True, cwd=cwd)
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return out.stdout.strip()
 
 
 # -- building the matched simulations ----------------------------------------------------------
@@ -130,8 +165,12 @@ def calibrate(exp: Experiment, datasets: dict[str, Dataset]) -> dict[str, Any]:
     spec = exp.calibration
     if not spec:
         return {}
+    if spec.get("method") == "pressure-diameter-series":
+        return _series_calibration(exp, datasets, spec)
     if spec.get("method") != "two-point-diameter":
-        raise ConfigError(exp.path, "[calibration] method", spec.get("method"), '"two-point-diameter"')
+        raise ConfigError(
+            exp.path, "[calibration] method", spec.get("method"), '"two-point-diameter" or "pressure-diameter-series"'
+        )
     ds = datasets[spec["dataset"]]
     d_lo, d_hi = ds.fact("diameter_at_reference_pressure"), ds.fact("diameter_at_peak_systolic_pressure")
     p_lo, p_hi = ds.fact("reference_pressure"), ds.fact("peak_systolic_pressure")
@@ -177,6 +216,83 @@ def calibrate(exp: Experiment, datasets: dict[str, Dataset]) -> dict[str, Any]:
         "closest_convention": closest,
         "conventions": conv,
     }
+
+
+_SERIES_CAL_KEYS = {"method", "dataset", "file", "diameter", "pressure", "fit_viscosity"}
+
+
+def _series_calibration(exp: Experiment, datasets: dict[str, Dataset], spec: dict) -> dict[str, Any]:
+    """E (and hC_v/R with ``fit_viscosity``, default true) fitted by least squares to a
+    measured pressure–diameter series (:func:`pipeline.calibration.fit_wall`) by the wall law
+    the calibrated simulations run: (p − p_ref)(1 + η/R) = C0(E) η + D0 ∂η/∂t with the
+    deformed law, without the factor with the linear one; the prestress term p_ref/R η of
+    C0 as the simulations have it. R, h, σ and p_ref are the calibrated simulation's; the
+    series (uniform sampling, whole periods) is put on its datum. Uncertainties: the least
+    squares' standard errors."""
+    for k in spec:
+        if k not in _SERIES_CAL_KEYS:
+            raise ConfigError(exp.path, f"[calibration] {k}", spec[k], f"one of the keys {sorted(_SERIES_CAL_KEYS)}")
+    name, file = spec.get("dataset"), spec.get("file")
+    if name not in datasets:
+        raise ConfigError(
+            exp.path, "[calibration] dataset", name, f"one of this experiment's datasets {sorted(datasets)}"
+        )
+    ds = datasets[name]
+    if file not in ds.series:
+        raise ConfigError(exp.path, "[calibration] file", file, f"a series file of {name} ({sorted(ds.series)})")
+    d_col, p_col = spec.get("diameter", "diameter_mid_m"), spec.get("pressure", "pressure_mid_pa")
+    data = ds.series[file]
+    for key, col, unit in (("diameter", d_col, "m"), ("pressure", p_col, "Pa")):
+        if col not in data or ds.series_units.get(file, {}).get(col) != unit:
+            raise ConfigError(exp.path, f"[calibration] {key}", col, f"a column of {file} in {unit}")
+    sims = [s for s in exp.simulations if s.calibrated]
+    if not sims:
+        raise ConfigError(exp.path, "[[simulations]] calibrated", MISSING, "a simulation that takes the fitted E")
+    cfg = build_configs(dataclasses.replace(exp, simulations=(sims[0],), inputs=exp.inputs), datasets, {})
+    vessel = cfg[sims[0].label].problem.vessel
+    law = _calibrated_wall_law(exp)
+    t = data["time_s"].to_numpy(dtype=float)
+    steps = np.diff(t)
+    if steps.max() - steps.min() > 1e-6 * steps.mean():
+        raise ConfigError(ds.name, f"{file} time_s", "non-uniform", "a uniformly sampled series (the fit wraps dD/dt)")
+    datum = ds.series_datums.get(file, {}).get(p_col)
+    if datum == "difference":
+        raise ConfigError(ds.name, f"{file} {p_col} datum", datum, '"gauge" or "reference" (a pressure level)')
+    p = data[p_col].to_numpy(dtype=float) - (vessel.reference_pressure_pa if datum == "gauge" else 0.0)
+    fit_visc = bool(spec.get("fit_viscosity", True))
+    fit = fit_wall(
+        t,
+        data[d_col].to_numpy(dtype=float),
+        p,
+        vessel.radius_m,
+        vessel.wall_thickness_m,
+        vessel.poisson_ratio,
+        vessel.reference_pressure_pa if vessel.prestress_term else 0.0,
+        fit_visc,
+        law == "deformed",
+    )
+    out: dict[str, Any] = {
+        "vessel.young_modulus_pa": fit.young_modulus_pa,
+        "vessel.young_modulus_pa.unit": "Pa",
+        "vessel.young_modulus_pa.sigma": fit.young_modulus_sigma_pa,
+        "residual_pa": fit.residual_rms_pa,
+        "wall_law": law,
+        "method": (
+            f"E{' and hC_v/R' if fit_visc else ''} by least squares on {file} of {ds.name} ({len(t)} samples), "
+            + ("(p - p_ref)(1 + eta/R)" if law == "deformed" else "p - p_ref")
+            + " = C0(E) eta + D0 d(eta)/dt, the wall law the calibrated simulations run"
+            + (
+                f"; gauge pressures less reference_pressure_pa = {vessel.reference_pressure_pa:.6g} Pa"
+                if datum == "gauge"
+                else ""
+            )
+        ),
+    }
+    if fit_visc:
+        out["vessel.wall_viscosity_pa_s"] = fit.viscous_modulus_pa_s
+        out["vessel.wall_viscosity_pa_s.unit"] = "Pa*s"
+        out["vessel.wall_viscosity_pa_s.sigma"] = fit.viscous_modulus_sigma_pa_s
+    return out
 
 
 def _calibrated_wall_law(exp: Experiment) -> str:
@@ -273,6 +389,34 @@ def _reference(exp: Experiment, m: MetricSpec, datasets: dict[str, Dataset], ctx
     if ref.get("datum"):
         out["datum"] = str(ref["datum"])
     return out
+
+
+def _first_author(citation: str) -> str:
+    """ "Boileau et al. 2015" from a citation that starts "Boileau E, Nithiarasu P, ... 2015"."""
+    who = re.match(r"([A-Z][\w'-]+)\s+[A-Z]{1,3}\b", citation)
+    year = re.search(r"\b(19|20)\d\d\b", citation)
+    if who is None:
+        return citation[:60]
+    return f"{who.group(1)} et al." + (f" {year.group(0)}" if year else "")
+
+
+def _compared_with(m: MetricSpec, datasets: dict[str, Dataset]) -> dict[str, Any] | None:
+    """The dataset series a metric compares with (its ``dataset`` and ``file`` arguments):
+    who computed or measured it, and its kind — what the report names as the reference."""
+    ds = datasets.get(str(m.args.get("dataset", "")))
+    file = m.args.get("file")
+    if ds is None or not isinstance(file, str) or file not in ds.series:
+        return None
+    kinds = sorted(set(ds.series_kinds.get(file, {}).values()) - {"row"})
+    models = sorted(set(ds.series_models.get(file, {}).values()))
+    return {
+        "dataset": ds.name,
+        "file": file,
+        "kind": ", ".join(kinds),
+        "model": "; ".join(models) or None,
+        "by": _first_author(ds.citation),
+        "candidate_file": m.args.get("candidate_file"),
+    }
 
 
 def _value_datum(m: MetricSpec) -> str | None:
@@ -462,6 +606,7 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
                 "input_derived": why,
                 "depends_on_reconstructed_input": bool(m.depends_on_inputs and input_kind == "reconstructed"),
                 "notes": list(ctx.notes),
+                "compared_with": _compared_with(m, datasets),
             }
         )
     if exp.periodic_tolerance is not None:
@@ -496,22 +641,31 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
 
 
 # -- the stage ------------------------------------------------------------------------------------
-def _datasets(exp: Experiment, root: Path) -> dict[str, Dataset]:
+def _datasets(exp: Experiment, root: Path | list[Path]) -> dict[str, Dataset]:
+    """The experiment's datasets, each from the first of the roots that holds it."""
+    roots = [Path(r) for r in root] if isinstance(root, list) else [Path(root)]
     out = {}
     for name in exp.datasets:
-        if not (root / name).exists():
-            raise ConfigError(exp.path, "[experiment] datasets", name, f"a dataset folder under {root}")
-        out[name] = load_dataset(name, root)
+        found = [r for r in roots if (r / name).exists()]
+        if not found:
+            raise ConfigError(
+                exp.path, "[experiment] datasets", name, f"a dataset folder under {' or '.join(map(str, roots))}"
+            )
+        out[name] = load_dataset(name, found[0])
     return out
 
 
 def run_experiment(
-    exp: Experiment, runs_dir: Path | str, datasets_root: Path = DATASETS_DIR, write: bool = True, progress=None
+    exp: Experiment,
+    runs_dir: Path | str,
+    datasets_root: Path | list[Path] = DATASETS_DIR,
+    write: bool = True,
+    progress=None,
 ) -> ExperimentRun:
     """Load, calibrate, simulate and compare one experiment; write its folder if ``write``."""
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    datasets = _datasets(exp, Path(datasets_root))
+    datasets = _datasets(exp, datasets_root)
     calibration = calibrate(exp, datasets)
     configs = build_configs(exp, datasets, calibration)
     timings["load_s"] = time.perf_counter() - t0
@@ -524,8 +678,11 @@ def run_experiment(
     ctx = Context(results, calibration, datasets)
     metrics = compare(exp, ctx, datasets, configs)
     timings["compare_s"] = time.perf_counter() - t0
+    used = [exp.path] + [s.config for s in exp.simulations]
+    used += [spec.file for c in configs.values() for spec in (c.inlet, c.outlet) if spec.file is not None]
+    used += [d.folder / f for d in datasets.values() if d.folder for f in [*d.checksums, "manifest.toml"]]
     run = ExperimentRun(
-        exp, configs, results, datasets, calibration, metrics, provenance(configs, datasets), timings, ctx.aligned
+        exp, configs, results, datasets, calibration, metrics, provenance(configs, datasets, used), timings, ctx.aligned
     )
     if write:
         write_experiment(run, Path(runs_dir) / exp.name)

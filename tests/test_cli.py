@@ -364,3 +364,17 @@ def test_free_boundary_failures_are_one_line_exit_2_and_leave_nothing(tmp_path, 
     err = capsys.readouterr().err
     assert message.replace('"', "'") in err.replace('"', "'") and err.count("\n") == 1
     assert not out.exists() and not list(tmp_path.glob(".out*"))
+
+
+def test_screenshot_without_a_vulkan_driver_names_the_package(tmp_path, monkeypatch, capsys):
+    """Without a Vulkan driver the headless viewer cannot render: one line naming Debian's
+    mesa-vulkan-drivers, not a transport error."""
+    from pipeline import screenshot
+
+    monkeypatch.setattr(screenshot, "VULKAN_ICD_DIRS", (str(tmp_path / "none"),))
+    monkeypatch.delenv("VK_ICD_FILENAMES", raising=False)
+    monkeypatch.delenv("VK_DRIVER_FILES", raising=False)
+    (tmp_path / "recording.rrd").write_bytes(b"")
+    assert cli.main(["screenshot", str(tmp_path)]) != 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "mesa-vulkan-drivers" in err and "Vulkan" in err, err

@@ -384,7 +384,7 @@ def _gauge_experiment(tmp: Path, dataset: str, metric: str, extra: str = "") -> 
                  series_column = "pressure_mid_pa", metric = "{metric}" }}
         compare = "less_than"
         threshold = 1e-3
-        threshold_unit = "{"-" if metric == "relative_l2" else "Pa"}"
+        threshold_unit = "{"Pa" if metric in ("rms", "max") else "-"}"
         threshold_reason = "the series is the model's own output"
         """)
         + extra
@@ -420,6 +420,17 @@ def test_gauge_pressure_series_is_compared_with_the_simulated_pressure_plus_its_
     # when the data say so)
     m = _compare_gauge(gauge_case, "reference", p + P_REF_PA)["pressure_error"]
     assert abs(m["value"] - P_REF_PA) < 1e-6 * P_REF_PA and not m["notes"], m
+
+
+def test_series_amplitude_and_range_errors_on_a_users_series(gauge_case):
+    """series_error's range-normalised, amplitude and mean errors on a scaled copy of the
+    model's own pressure: amplitude 1/1.1 - 1 exactly (the copy's pulsation is 1.1 times)."""
+    *_, p = gauge_case
+    scaled = p.mean() + 1.1 * (p - p.mean()) + P_REF_PA
+    m = _compare_gauge(gauge_case, "gauge", scaled, "amplitude")["pressure_error"]
+    assert m["value"] == pytest.approx(1 / 1.1 - 1, rel=1e-6), m
+    m = _compare_gauge(gauge_case, "gauge", p + P_REF_PA, "range_rms")["pressure_error"]
+    assert m["value"] < 1e-9, m
 
 
 def test_pressure_series_without_a_datum_is_refused_in_one_line(gauge_case):
@@ -494,6 +505,54 @@ def test_threshold_in_mmhg_is_judged_in_pascal_and_a_length_unit_is_refused(gaug
         expected = peak * (1.001 if unit == "mmHg" else 0.999)
         assert m["threshold_unit"] == "Pa" and m["threshold"] == pytest.approx(expected)
         assert m["passed"] is (unit == "mmHg") and m["threshold_as_given"] == f"{value!r} {unit}", m
+
+
+def test_calibration_from_a_measured_pressure_diameter_series(gauge_case):
+    """E and hC_v/R fitted to a pressure–diameter series (here the model's own, femoral wall
+    E = 1.3 MPa, hC_v/R = 1000 Pa s, gauge pressures in mmHg, diameters in mm) by the law the
+    simulation runs, with their standard errors; the model's own series gives back its
+    parameters to the expansion's order at mid-tube."""
+    from pipeline.datasets import load_dataset
+    from pipeline.validation import calibrate
+
+    tmp, _, _, t, d, p = gauge_case
+    name = f"cath-{next(_CASES)}"
+    _write_series_dataset(tmp / "data" / name, t, d * 1e3, (p + P_REF_PA) / MMHG_PA, datum="gauge")
+    path = tmp / "experiments" / f"{name}.toml"
+    path.write_text(
+        textwrap.dedent(f"""
+        [experiment]
+        title = "calibration"
+        question = "which E and wall viscosity does my series say?"
+        paper = "none"
+        datasets = ["{name}"]
+        periodic_tolerance = 1e-6
+
+        [calibration]
+        method = "pressure-diameter-series"
+        dataset = "{name}"
+        file = "bench.csv"
+
+        [[simulations]]
+        label = "mine"
+        config = "simulations/mine.toml"
+        calibrated = true
+
+        [[metrics]]
+        id = "E"
+        role = "consistency"
+        extract = "calibrated"
+        args = {{ parameter = "vessel.young_modulus_pa" }}
+        compare = "none"
+        """)
+    )
+    exp = load_experiment(path, EXTRACTORS)
+    cal = calibrate(exp, {name: load_dataset(name, tmp / "data")})
+    assert cal["wall_law"] == "deformed"
+    assert cal["vessel.young_modulus_pa"] == pytest.approx(1.3e6, rel=0.01), cal
+    assert cal["vessel.wall_viscosity_pa_s"] == pytest.approx(1.0e3, rel=0.05), cal
+    assert 0 < cal["vessel.young_modulus_pa.sigma"] < 0.01 * 1.3e6
+    assert 0 < cal["vessel.wall_viscosity_pa_s.sigma"] < 0.05 * 1.0e3
 
 
 def test_calibrate_command(capsys):

@@ -75,3 +75,25 @@ def test_fluid_viscosity_does_not_change_the_hysteresis_loop_to_leading_order():
         assert fits[mu]["viscous_pa_s_m"] == pytest.approx(d0 / 2, rel=2e-3)
         assert fits[mu]["elastic_pa_m"] == pytest.approx(pr.vessel.stiffness_pa_m / 2, rel=2e-3)
     assert fits[0.0]["viscous_pa_s_m"] == pytest.approx(fits[3.5e-3]["viscous_pa_s_m"], rel=2e-3)
+
+
+def test_range_normalised_errors_see_the_pulsation_not_the_mean():
+    """The issue's case: a rigid tube (a constant diameter) against a diameter pulsating by
+    2.3 % of its mean. The relative L2 error is ~0.8 % (its mean dominates); over the
+    peak-to-peak range the RMS error is 1/(2 sqrt 2) exactly and the amplitude error -1."""
+    from pipeline.metrics import amplitude_error, mean_error, range_rms_error, relative_l2
+
+    t = np.arange(200) / 200.0
+    d0, half = 6.25e-3, 0.0115 * 6.25e-3
+    ref = d0 + half * np.sin(2 * np.pi * t)
+    rigid = np.full_like(ref, d0)
+    assert relative_l2(rigid, ref) < 0.009
+    assert range_rms_error(rigid, ref) == pytest.approx(1 / (2 * np.sqrt(2)), rel=1e-12)
+    assert amplitude_error(rigid, ref) == pytest.approx(-1.0, abs=1e-12)
+    assert mean_error(rigid, ref) == pytest.approx(0.0, abs=1e-12)
+    # a model with the right pulsation 10 % too large and offset by a tenth of the range
+    model = d0 + 0.1 * 2 * half + 1.1 * half * np.sin(2 * np.pi * t)
+    assert amplitude_error(model, ref) == pytest.approx(0.1, rel=1e-9)
+    assert mean_error(model, ref) == pytest.approx(0.1, rel=1e-9)
+    with pytest.raises(ValueError, match="no range"):
+        range_rms_error(ref, rigid)

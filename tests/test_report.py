@@ -42,7 +42,7 @@ def test_report_lists_every_experiment_and_metric(main_job):
     assert "reconstructed" in md
     # the HTML is self-contained: every image inline, and decodable
     imgs = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
-    assert len(imgs) == len(SHIPPED)
+    assert len(imgs) == md.count("](img/") >= 2 * len(SHIPPED) - 1  # a figure and an error panel each
     assert all(_png_ok(base64.b64decode(b)) for b in imgs)
     assert "http://" not in html and "https://" not in html
     # nothing hides the page: outside comments, every experiment's heading is there
@@ -50,7 +50,7 @@ def test_report_lists_every_experiment_and_metric(main_job):
     assert "<!--" not in visible
     for name in SHIPPED:
         title = json.loads((main_job / name / "metrics.json").read_text())["title"]
-        assert f"<h2>{html_escape(title)}</h2>" in visible, title
+        assert re.search(r'<h2 id="[a-z0-9-]+">' + re.escape(html_escape(title)) + "</h2>", visible), title
 
 
 def test_two_reports_of_the_same_runs_are_identical_but_for_the_marked_line(main_job, tmp_path):
@@ -125,3 +125,25 @@ def test_named_run_rebuilds_the_report_from_every_finished_run(main_job, tmp_pat
     assert cli.main(["run", "armentano-human-femoral", "--runs", str(sub), "--quiet"]) == 0
     md = (sub / "report" / "report.md").read_text()
     assert "pipeline run armentano-human-femoral" in md and "make run" not in md
+
+
+def test_report_says_why(main_job):
+    """Every metric's description, threshold reason and known-gap reason stand in the report;
+    the benchmark's reference is named with who computed it; a table of contents links every
+    section; no source path outside the repository; no empty kinds."""
+    md = (main_job / "report" / "report.md").read_text()
+    html = (main_job / "report" / "index.html").read_text()
+    for name in SHIPPED:
+        for m in json.loads((main_job / name / "metrics.json").read_text())["metrics"]:
+            for key in ("description", "threshold_reason", "known_gap"):
+                if m.get(key):
+                    assert m[key].replace("|", "\\|") in md, (name, m["id"], key)
+    rows = [line for line in md.splitlines() if line.startswith("| boileau-common-carotid | P_rms_zeroth |")]
+    assert len(rows) == 1 and "simulated: 3D fluid-structure solution, Boileau et al. 2015" in rows[0], rows
+    assert "reference_3d.csv of boileau-2015-common-carotid" in rows[0]
+    anchors = re.findall(r'<h2 id="([a-z0-9-]+)">', html)
+    assert len(anchors) == len(set(anchors)) >= len(SHIPPED) + 3
+    for a in anchors:
+        assert f'href="#{a}"' in html and f"](#{a})" in md, a
+    assert "shared/" not in md and "(kinds: )" not in md
+    assert "| experiment | file | git status |" in md  # the files each run used, with their git status

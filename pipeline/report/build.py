@@ -19,7 +19,7 @@ from pathlib import Path
 from ..atomic import atomic_directory
 from ..display import fmt, verdict
 from ..runfolder import load_run, read_metrics
-from .plots import FIGURE_FILE, figure_for_run, has_references
+from .plots import FIGURE_FILE, figure_for_run, has_references, judged_figure
 from .verification import verification_status
 
 __all__ = ["write_report", "render_markdown", "render_html", "TIMESTAMP_MARK"]
@@ -29,11 +29,91 @@ TIMESTAMP_MARK = "<!-- varies: generation time -->"
 ROLE_ORDER = ("validation", "consistency", "verification")
 
 
+def _who(cw: dict) -> str:
+    """The series a metric compared with, as a reader names it: what computed or measured it
+    and who published it ("simulated: 3D fluid-structure solution, Boileau et al. 2015")."""
+    what = (cw.get("model") or "").split(" (")[0]
+    return f"{cw['kind']}: " + ", ".join(x for x in (what, cw.get("by")) if x)
+
+
 def _data_kind(m: dict) -> str:
-    kind = m["reference"]["kind"] if m["reference"] else "simulation"
+    cw = m.get("compared_with")
+    if cw:
+        kind = _who(cw)
+    elif m["reference"]:
+        kind = m["reference"]["kind"]
+    else:
+        kind = "this run alone (no external data)"
     if m.get("depends_on_reconstructed_input"):
         kind += " (input reconstructed)"
     return kind
+
+
+def _reference_cell(m: dict) -> str:
+    """The metric's reference: a value with its unit, or the series it was compared with."""
+    ref, cw = m["reference"], m.get("compared_with")
+    if ref:
+        return _with_unit(ref["value"], ref["unit"])
+    if cw:
+        return f"{cw['file']} of {cw['dataset']}"
+    return "–"
+
+
+def _unit_cell(unit: str) -> str:
+    return "dimensionless" if unit in ("-", "") else unit
+
+
+def _why_rows(doc: dict) -> list[list[str]]:
+    """Every metric of an experiment with what it measures, what it is compared with and who
+    made that, its threshold and the reason, its verdict and (a known gap) why it misses."""
+    rows = []
+    for m in doc["metrics"]:
+        ref, cw = m["reference"], m.get("compared_with")
+        what = m.get("description") or m["id"]
+        if m.get("notes"):
+            what += " — " + "; ".join(m["notes"])
+        if ref:
+            against = f"{_with_unit(ref['value'], ref['unit'])} ({ref['kind']}; {ref['source']})"
+        elif cw:
+            against = f"{cw['file']} of {cw['dataset']} ({_who(cw)})"
+        else:
+            against = "none: a property of the run itself"
+        if cw and ref:
+            against += f"; data: {cw['file']} ({_who(cw)})"
+        if m["compare"] == "none":
+            thr = "shown, not judged"
+        else:
+            thr = f"{_thr(m)} — {m.get('threshold_reason') or 'no reason given'}"
+        result = verdict(m).replace("**", "")
+        if m.get("known_gap"):
+            result += f" — known gap: {m['known_gap']}"
+        if m.get("input_derived"):
+            result += f" (consistency only: {m['input_derived']})"
+        rows.append([m["id"], what, _with_unit(m["value"], m["unit"]), against, thr, result])
+    return rows
+
+
+def _slug(title: str, seen: dict[str, int]) -> str:
+    """A stable anchor for a heading (unique on the page)."""
+    base = re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-") or "section"
+    n = seen.get(base, 0)
+    seen[base] = n + 1
+    return base if n == 0 else f"{base}-{n}"
+
+
+def _with_anchors(blocks: list[tuple]) -> list[tuple]:
+    """Give every h2 an anchor and put a table of contents after the page's first code block."""
+    seen: dict[str, int] = {}
+    out, toc = [], []
+    for blk in blocks:
+        if blk[0] == "h2":
+            anchor = _slug(blk[1], seen)
+            toc.append((anchor, blk[1]))
+            out.append(("h2", blk[1], anchor))
+        else:
+            out.append(blk)
+    first_code = next((i for i, blk in enumerate(out) if blk[0] == "code"), 0)
+    return out[: first_code + 1] + [("toc", toc)] + out[first_code + 1 :]
 
 
 #: how each comparison reads in a table
@@ -94,21 +174,25 @@ def _blocks(
             "the paper are not public.",
         ),
         ("raw", f"{TIMESTAMP_MARK} Generated {timestamp}"),
-        ("p", f"Commit `{prov['git_commit']}`, tree clean: {prov['git_clean']}. Reproduce with:"),
+        (
+            "p",
+            f"Commit `{prov['git_commit']}` of the tool, its checkout clean: {prov['git_clean']}"
+            + _untracked_note(docs)
+            + ". Reproduce with:",
+        ),
         ("code", reproduce),
         ("h2", "Summary"),
     ]
     by_role: dict[str, list] = {r: [] for r in ROLE_ORDER}
     for n in names:
         for m in docs[n]["metrics"]:
-            ref = m["reference"]
             by_role.setdefault(m.get("role", "consistency"), []).append(
                 [
                     n,
                     m["id"],
                     fmt(m["value"]),
-                    m["unit"],
-                    _with_unit(ref["value"], ref["unit"]) if ref else "–",
+                    _unit_cell(m["unit"]),
+                    _reference_cell(m),
                     COMPARE_WORDS.get(m["compare"], m["compare"]),
                     fmt(m["score"]),
                     _thr(m),
@@ -192,7 +276,12 @@ def _blocks(
         content = load_run(runs_dir / n)
         b.append(("h2", doc["title"]))
         b.append(("p", f"**Question.** {doc['question']}"))
-        b.append(("p", f"**Reproduces.** {doc['paper']}. Experiment file `experiments/{n}.toml`."))
+        b.append(
+            (
+                "p",
+                f"**Reproduces.** {doc['paper']}. Experiment file `{doc.get('experiment_file') or n + '.toml'}`.",
+            )
+        )
         if doc.get("inputs"):
             b.append(("p", f"**Boundary pressures (reconstructed).** {doc['inputs'].get('recipe', '')}"))
         b.append(
@@ -302,6 +391,14 @@ def _blocks(
                 )
             )
             b.append(("table", ["simulation", "δ", "ε", "α", "η α/R", "regime"], rrow))
+        b.append(("p", "**Metrics: what each measures, what it is compared with, and why its threshold.**"))
+        b.append(
+            (
+                "table",
+                ["metric", "what it measures", "value", "compared with", "threshold — why", "result — why"],
+                _why_rows(doc),
+            )
+        )
         crow = []
         for m in doc["metrics"]:
             ref = m["reference"]
@@ -341,10 +438,19 @@ def _blocks(
         else:
             caption = (
                 "pressures and diameter over the judged cycle, the pressure–diameter and stress–strain loops, the "
-                "mid-tube profiles and η(z, t); red: the reported values the experiment is judged against"
+                "mid-tube profiles and η(z, t); red: the data the experiment is judged against (their kinds are in "
+                "the metrics table)"
             )
         b.append(("img", f"img/{n}.png", f"Figure {figure_no}. {doc['title']}: {caption}."))
         b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
+        if judged_figure(content, img_dir / f"{n}-judged.png"):
+            figure_no += 1
+            caption = (
+                "every judged metric's distance from its threshold (score over threshold, log scale; the black line "
+                "is the threshold): green passes, red fails, orange fails as a declared known gap"
+            )
+            b.append(("img", f"img/{n}-judged.png", f"Figure {figure_no}. {doc['title']}: {caption}."))
+            b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
     if citations:
         b.append(("h2", "References"))
         b.append(("table", ["", "dataset", "citation"], [[f"[{i}]", k, c] for k, (i, c) in _numbered(citations)]))
@@ -361,9 +467,29 @@ def _blocks(
             for f_, sha in sorted(files.items()):
                 crow.append([n, f"dataset {ds}/{f_}", sha])
     b.append(("table", ["experiment", "input", "SHA-256"], crow))
+    frow = [[n, f, st] for n in names for f, st in sorted((docs[n]["provenance"].get("files") or {}).items())]
+    if frow:
+        b.append(("p", "Every file the runs used, and whether git tracks it unchanged at the commit above:"))
+        b.append(("table", ["experiment", "file", "git status"], frow))
     b.append(("p", "The exact command that reproduces this page:"))
     b.append(("code", reproduce))
     return b
+
+
+def _untracked_note(docs: dict[str, dict]) -> str:
+    """A warning when a file a run used is not tracked unchanged (the commit alone does not
+    reproduce it)."""
+    off = sorted(
+        {
+            f
+            for d in docs.values()
+            for f, st in (d["provenance"].get("files") or {}).items()
+            if st != "tracked, unchanged"
+        }
+    )
+    if not off:
+        return ""
+    return f"; {len(off)} file(s) the runs used are not tracked unchanged by git (see Provenance)"
 
 
 def _cite(citations: dict[str, str], name: str, citation: str) -> str:
@@ -405,7 +531,10 @@ def render_markdown(blocks: list[tuple]) -> str:
         if kind == "h1":
             out.append(f"# {blk[1]}\n")
         elif kind == "h2":
-            out.append(f"## {blk[1]}\n")
+            anchor = f'<a id="{blk[2]}"></a>\n\n' if len(blk) > 2 else ""
+            out.append(f"{anchor}## {blk[1]}\n")
+        elif kind == "toc":
+            out.append("**Contents.** " + " · ".join(f"[{t}](#{a})" for a, t in blk[1]) + "\n")
         elif kind == "h3":
             out.append(f"### {blk[1]}\n")
         elif kind in ("p", "raw"):
@@ -436,7 +565,7 @@ def render_html(blocks: list[tuple], base: Path) -> str:
         "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
         "table{border-collapse:collapse;margin:1em 0;font-size:0.85em}td,th{border:1px solid #ccc;padding:3px 6px;"
         "text-align:left}th{background:#f0f0f0}img{max-width:100%}code,pre{background:#f6f6f6}"
-        "td.pass{color:#1a7f37}td.FAIL{color:#cf222e;font-weight:bold}"
+        "td.pass{color:#1a7f37}td.FAIL{color:#cf222e;font-weight:bold}ul.toc{columns:2;font-size:0.9em}"
     )
     out = [
         "<!DOCTYPE html>",
@@ -449,7 +578,11 @@ def render_html(blocks: list[tuple], base: Path) -> str:
         if kind == "h1":
             out.append(f"<h1>{html.escape(blk[1])}</h1>")
         elif kind == "h2":
-            out.append(f"<h2>{html.escape(blk[1])}</h2>")
+            anchor = f' id="{blk[2]}"' if len(blk) > 2 else ""
+            out.append(f"<h2{anchor}>{html.escape(blk[1])}</h2>")
+        elif kind == "toc":
+            links = "".join(f'<li><a href="#{a}">{html.escape(t)}</a></li>' for a, t in blk[1])
+            out.append(f'<nav><p><strong>Contents</strong></p><ul class="toc">{links}</ul></nav>')
         elif kind == "h3":
             out.append(f"<h3>{html.escape(blk[1])}</h3>")
         elif kind == "p":
@@ -497,7 +630,7 @@ def write_report(
         from ..experiments import EXPERIMENTS_DIR
 
         shipped = sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
-        blocks = _blocks(runs_dir, names, tmp / "img", verification, stamp, shipped)
+        blocks = _with_anchors(_blocks(runs_dir, names, tmp / "img", verification, stamp, shipped))
         (tmp / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
         (tmp / "index.html").write_text(render_html(blocks, tmp), encoding="utf-8")
         (tmp / "verification.json").write_text(json.dumps(verification, indent=2, sort_keys=True) + "\n")

@@ -14,7 +14,15 @@ from ..metrics import stress_strain_8_1  # noqa: E402
 from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
 
-__all__ = ["experiment_figure", "benchmark_figure", "has_references", "figure_for_run", "FIGURE_FILE"]
+__all__ = [
+    "experiment_figure",
+    "benchmark_figure",
+    "judged_figure",
+    "judged_ratio",
+    "has_references",
+    "figure_for_run",
+    "FIGURE_FILE",
+]
 
 #: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
 FIGURE_FILE = "figure.png"
@@ -316,3 +324,48 @@ def figure_for_run(folder, content: RunContent | None = None) -> Path:
             os.unlink(tmp)
         raise
     return folder / FIGURE_FILE
+
+
+def judged_ratio(m: dict) -> float | None:
+    """How far a judged metric is from its threshold, as one number ≤ 1 when it passes: the
+    score over the threshold (an upper bound), the threshold over the score (a lower bound),
+    or the distance from the interval's middle over its half-width (an interval). None for a
+    metric shown only."""
+    score, thr, comp = m.get("score"), m.get("threshold"), m.get("compare")
+    if comp == "none" or score is None or thr is None:
+        return None
+    score = float(score)
+    if comp in ("within", "ratio_within"):
+        lo, hi = float(thr[0]), float(thr[1])
+        return abs(score - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
+    if comp == "greater_than":
+        return float(thr) / score if score > 0 else float("inf")
+    return abs(score) / float(thr) if float(thr) > 0 else (0.0 if score == 0 else float("inf"))
+
+
+def judged_figure(content: RunContent, path: Path) -> bool:
+    """The error panel of an experiment: every judged metric's distance from its threshold
+    (:func:`judged_ratio`, log scale; the line at 1 is the threshold), green when it passes,
+    red when it fails, orange for a declared known gap. False (nothing drawn) when the
+    experiment judges nothing."""
+    rows = [(m["id"], judged_ratio(m), m) for m in content.metrics["metrics"]]
+    judged = [(i, r, m) for i, r, m in rows if r is not None]
+    if not judged:
+        return False
+    fig, ax = plt.subplots(figsize=(9, 0.8 + 0.24 * len(judged)), dpi=80)
+    y = np.arange(len(judged))[::-1]
+    vals = np.array([min(max(float(r), 1e-6), 1e6) for _, r, _ in judged if r is not None])
+    colors = ["#1a7f37" if m["passed"] else ("#ff7f0e" if m.get("known_gap") else "#cf222e") for _, _, m in rows]
+    ax.barh(y, vals, color=colors, height=0.7)
+    ax.axvline(1.0, color="#000000", lw=1.0)
+    ax.set_xscale("log")
+    ax.set_yticks(y, [i for i, _, _ in judged], fontsize=8)
+    ax.set_xlabel("score / threshold (≤ 1 passes; interval: distance from its middle / half-width) [-]")
+    ax.set_title(
+        "judged metrics against their thresholds (green pass, red fail, orange declared known gap)", fontsize=9
+    )
+    ax.grid(alpha=0.3, axis="x", which="both")
+    fig.subplots_adjust(left=0.3, right=0.98, bottom=0.8 / (0.8 + 0.24 * len(judged)) + 0.02, top=0.92)
+    fig.savefig(path, format="png", metadata={"Software": None})
+    plt.close(fig)
+    return True

@@ -3,6 +3,8 @@ against the exact periodic solution and observed orders of convergence."""
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 
 import numpy as np
@@ -61,7 +63,15 @@ def _order(scheme: str, direction: str) -> float:
 
 
 def verification_status() -> dict:
-    """Exact-solution errors (latex tube, 1 Hz, default numerics) and observed orders."""
+    """Exact-solution errors (latex tube, 1 Hz, default numerics) and observed orders.
+
+    Computed once per process (a function of the code alone; about 10 s): `pipeline run`
+    and `pipeline report` in one process, and the test suite, share it."""
+    return copy.deepcopy(_verification_status())
+
+
+@functools.cache
+def _verification_status() -> dict:
     return {
         "exact_elastic": _exact_errors(0.0),
         "exact_viscoelastic": _exact_errors(1.0e3),

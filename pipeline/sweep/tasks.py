@@ -32,7 +32,7 @@ def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
 
 
 def _experiment_metrics(base: Path, point: dict[str, float]) -> dict[str, float]:
-    from ..datasets import DATASETS_DIR
+    from ..datasets import dataset_roots
     from ..experiments import load_experiment
     from ..extract import EXTRACTORS
     from ..validation import run_experiment
@@ -40,7 +40,8 @@ def _experiment_metrics(base: Path, point: dict[str, float]) -> dict[str, float]
     exp = load_experiment(base, EXTRACTORS)
     sims = tuple(dataclasses.replace(s, overrides={**s.overrides, **point}) for s in exp.simulations)
     exp = dataclasses.replace(exp, simulations=sims)
-    run = run_experiment(exp, Path("."), DATASETS_DIR, write=False)
+    # the experiment's own project folder first (experiments/<name>.toml beside datasets/)
+    run = run_experiment(exp, Path("."), dataset_roots(Path(base).resolve().parent.parent), write=False)
     return {m["id"]: float(m["value"]) for m in run.metrics}
 
 
