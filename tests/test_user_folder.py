@@ -9,35 +9,14 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from test_bad_input import SIM as CORPUS_SIM
 
 from pipeline import cli
 
-SIM = textwrap.dedent("""
-    [vessel]
-    radius_m = 0.011
-    length_m = 0.34
-    wall_thickness_m = 0.0009
-    young_modulus_pa = 1.0587e6
-    wall_viscosity_pa_s = 1000.0
-    reference_pressure_pa = 10654.7
-    [inlet]
-    kind = "fourier"
-    frequency_hz = 1.0
-    mean_pa = 2000.0
-    cos_pa = [-2000.0]
-    [outlet]
-    kind = "fourier"
-    frequency_hz = 1.0
-    mean_pa = 1000.0
-    cos_pa = [-1000.0]
-    [model]
-    corrections = []
-    [numerics]
-    duration_s = 2.0
-    axial_elements = 8
-    radial_nodes = 8
-    time_step_s = 0.01
-""")
+# the bad-input corpus' small tube, with a reference pressure (the catheter's series is gauge)
+SIM = CORPUS_SIM.replace(
+    "wall_viscosity_pa_s = 1000.0", "wall_viscosity_pa_s = 1000.0\nreference_pressure_pa = 10654.7"
+)
 
 
 _SERIES = 'dataset = "my-catheter", file = "cath.csv", series_column = "pressure_mid_pa", '

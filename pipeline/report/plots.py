@@ -352,10 +352,11 @@ def judged_figure(content: RunContent, path: Path) -> bool:
     judged = [(i, r, m) for i, r, m in rows if r is not None]
     if not judged:
         return False
-    fig, ax = plt.subplots(figsize=(9, 0.8 + 0.24 * len(judged)), dpi=80)
+    height = 1.3 + 0.24 * len(judged)  # [in]: the bars, and fixed room for the title and the axis
+    fig, ax = plt.subplots(figsize=(9, height), dpi=80)
     y = np.arange(len(judged))[::-1]
     vals = np.array([min(max(float(r), 1e-6), 1e6) for _, r, _ in judged if r is not None])
-    colors = ["#1a7f37" if m["passed"] else ("#ff7f0e" if m.get("known_gap") else "#cf222e") for _, _, m in rows]
+    colors = ["#1a7f37" if m["passed"] else ("#ff7f0e" if m.get("known_gap") else "#cf222e") for _, _, m in judged]
     ax.barh(y, vals, color=colors, height=0.7)
     ax.axvline(1.0, color="#000000", lw=1.0)
     ax.set_xscale("log")
@@ -365,7 +366,7 @@ def judged_figure(content: RunContent, path: Path) -> bool:
         "judged metrics against their thresholds (green pass, red fail, orange declared known gap)", fontsize=9
     )
     ax.grid(alpha=0.3, axis="x", which="both")
-    fig.subplots_adjust(left=0.3, right=0.98, bottom=0.8 / (0.8 + 0.24 * len(judged)) + 0.02, top=0.92)
+    fig.subplots_adjust(left=0.3, right=0.98, bottom=0.75 / height, top=1 - 0.35 / height)
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
     return True
