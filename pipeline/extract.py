@@ -526,3 +526,8 @@ EXTRACTORS: dict[str, Callable[..., tuple[float, str]]] = {
         correction_crossover,
     )
 }
+
+# the extractors of network runs live beside (issue 19)
+from .extract_network import NETWORK_EXTRACTORS  # noqa: E402
+
+EXTRACTORS.update(NETWORK_EXTRACTORS)

@@ -26,6 +26,7 @@ import orjson
 from ..units import unit_of_column
 from .content import PROBES_RECORDED, RunContent
 from .mcap_columns import ColumnarMcapWriter
+from .network_view import networks_of, write_networks_mcap
 from .rerun_writer import judged_rows
 
 __all__ = ["write_mcap", "SCHEMAS"]
@@ -201,6 +202,14 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         )
         t = _ns(sim.in_last_cycle(ms.time_s))
         w.add_messages(cid, t, _scalar_payloads(_stamps(t), ms.values))
+
+    def scalar_channel(topic: str, col: str, t, values, meta: dict) -> None:
+        unit = unit_of_column(col)
+        cid = w.register_channel(topic, "json", schema(f"pipeline.Scalar.{col}", _scalar_schema(col, unit)), meta)
+        ns = _ns(t)
+        w.add_messages(cid, ns, _scalar_payloads(_stamps(ns), values))
+
+    write_networks_mcap(networks_of(content), scalar_channel, w.add_metadata)
     doc = content.metrics
     for m in doc["metrics"]:
         ref = m["reference"]

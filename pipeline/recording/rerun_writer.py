@@ -36,6 +36,7 @@ import rerun.blueprint as rrb
 from ..metrics import stress_strain_8_1
 from ..units import unit_of_column
 from .content import PROBES_RECORDED, RunContent, SimulatedRun
+from .network_view import log_networks_rrd, network_views, networks_of
 from .text import metrics_markdown, provenance_markdown
 
 __all__ = ["write_rrd", "blueprint", "PALETTE", "judged_rows"]
@@ -378,7 +379,8 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         batcher_config=rr.ChunkBatcherConfig.NEVER(),
     )
     stream = rr.binary_stream(recording=rec)
-    rec.send_blueprint(blueprint(content), make_active=False, make_default=True)
+    networks = networks_of(content)
+    rec.send_blueprint(blueprint(content, networks), make_active=False, make_default=True)
     full = set(_in_full(content))
     for i, (label, sim) in enumerate(sorted(content.simulations.items())):
         color = PALETTE[i % len(PALETTE)]
@@ -421,6 +423,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         )
         _series(rec, content, sim, ent, t, [ref.value] * 2)
     _judged_numbers(content, rec)
+    log_networks_rrd(rec, content, networks, _series)
     models = sorted({m.model or "" for m in content.measured if m.group == "reference"})
     for ms in content.measured:
         ent = f"/{qty_of.get(ms.column, 'other')}/{ms.group}/{ms.name}"
@@ -472,8 +475,9 @@ def _range(content: RunContent, quantity: str) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
-def blueprint(content: RunContent) -> rrb.Blueprint:
-    """The default layout: time series on top, profiles and loops, then fields and metrics."""
+def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprint:
+    """The default layout: time series on top, profiles and loops, then fields and metrics;
+    a network run adds a row with its tree and per-vessel series (``network_view``)."""
     # the pressure drop P(0) − P(L) has its own view where a reference gives it
     present = {q for _, q in PROBES_RECORDED if q != "pressure_drop"}
     if any(m.column == "pressure_drop_pa" for m in content.measured):
@@ -525,7 +529,8 @@ def blueprint(content: RunContent) -> rrb.Blueprint:
                 rrb.TextDocumentView(origin="/metrics", name="metrics"),
                 rrb.TextDocumentView(origin="/provenance", name="provenance"),
             ),
-            row_shares=[3, 3, 2],
+            *([rrb.Horizontal(*network_views(networks))] if networks else []),
+            row_shares=[3, 3, 2] + ([3] if networks else []),
         ),
         # opens on the judged part (timeline "cycle"), where the comparison is made
         rrb.TimePanel(state="collapsed", timeline="cycle", play_state="paused"),

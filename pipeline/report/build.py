@@ -19,6 +19,7 @@ from pathlib import Path
 from ..atomic import atomic_directory
 from ..display import fmt, verdict
 from ..runfolder import load_run, read_metrics
+from .network_figure import network_blocks
 from .plots import FIGURE_FILE, figure_for_run, has_references, judged_figure
 from .verification import verification_status
 
@@ -451,6 +452,10 @@ def _blocks(
             )
             b.append(("img", f"img/{n}-judged.png", f"Figure {figure_no}. {doc['title']}: {caption}."))
             b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
+        net_blocks, figure_no = network_blocks(
+            runs_dir / n, content.simulations, bool(doc.get("transient")), img_dir, n, figure_no
+        )
+        b += net_blocks
     if citations:
         b.append(("h2", "References"))
         b.append(("table", ["", "dataset", "citation"], [[f"[{i}]", k, c] for k, (i, c) in _numbered(citations)]))

@@ -1,0 +1,212 @@
+"""The networks of a run in its recordings (issue 19), called from the two writers.
+
+For every simulation of the run that is a network (``summary.json`` has a ``network``
+section, :func:`pipeline.network_layout.load_network`):
+
+* Rerun: ``/network/<label>/<quantity>`` (quantity ``pressure`` [kPa] or ``flow`` [ml/s]): the
+  tree drawn from its topology (:func:`pipeline.network_layout.tree_layout`), each vessel a line
+  of three pieces (inlet, mid, outlet probes) as wide as the vessel's radius, coloured by the
+  quantity at the current time of the ``time`` and ``cycle`` timelines on one scale over the
+  judged cycle (viridis), the scale drawn beside it with its ticks; grey connectors from a
+  parent's end to its children. ``/vessels/<name>/<quantity>/<label>/<site>``: the vessel's
+  series (pressure [Pa], flow [m³/s], displacement η [m]) at inlet, mid and outlet.
+* MCAP: ``/vessels/<name>/<label>/<column>`` for every column of the vessel's
+  probes table, and a metadata record ``network/<label>`` (each vessel's parent and length).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..network_layout import SITES, NetworkRun, load_networks
+from .content import RunContent
+
+__all__ = ["networks_of", "colour_scale", "log_networks_rrd", "network_views", "write_networks_mcap", "QUANTITIES"]
+
+#: the quantities the tree is coloured by: (probe quantity, display factor, display unit)
+QUANTITIES = {"pressure": ("pressure", 1e-3, "kPa"), "flow": ("flow", 1e6, "ml/s")}
+#: the per-vessel series: (quantity in the path, probe quantity)
+SERIES = (("pressure", "pressure"), ("flow", "flow"), ("displacement", "eta"))
+CONNECTOR = (110, 110, 110)
+TEXT = (200, 200, 200)
+
+
+def networks_of(content: RunContent) -> dict[str, NetworkRun]:
+    """The network simulations of a run by label (none for a run of single vessels)."""
+    return load_networks(content.folder, content.simulations)
+
+
+def colour_scale(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """RGB (uint8, ``(..., 3)``) of ``values`` on viridis over [lo, hi] (clipped)."""
+    from matplotlib import colormaps
+
+    span = hi - lo if hi > lo else 1.0
+    u = np.clip((np.asarray(values, float) - lo) / span, 0.0, 1.0)
+    return (255 * colormaps["viridis"](u)[..., :3] + 0.5).astype(np.uint8)
+
+
+def _pieces(net: NetworkRun) -> tuple[list[np.ndarray], list[float], list[str]]:
+    """Three pieces per vessel (inlet, mid, outlet thirds), their widths and labels."""
+    seg = net.layout()
+    row = min(
+        (b.start[1] for a, b in seg.items() if b.start[1] > 0), default=max(v.length_m for v in net.vessels.values())
+    )
+    r_max = max((v.radius_m for v in net.vessels.values() if np.isfinite(v.radius_m)), default=1.0)
+    strips, widths, labels = [], [], []
+    for name, s in seg.items():
+        (x0, y), (x1, _) = s.start, s.end
+        r = net.vessels[name].radius_m
+        w = 0.25 * row * (r / r_max if np.isfinite(r) else 0.5)
+        for k, site in enumerate(SITES):
+            a, b = x0 + (x1 - x0) * k / 3, x0 + (x1 - x0) * (k + 1) / 3
+            strips.append(np.array([[a, y], [b, y]]))
+            widths.append(w)
+            labels.append(f"{name} ({site})")
+    return strips, widths, labels
+
+
+def _range(net: NetworkRun, quantity: str, judged: np.ndarray) -> tuple[float, float]:
+    vals = np.concatenate([v.site(quantity, s)[judged] for v in net.vessels.values() for s in SITES])
+    return float(vals.min()), float(vals.max())
+
+
+def _judged(content: RunContent, net: NetworkRun) -> np.ndarray:
+    """The judged part: the last cycle, or all of a transient experiment."""
+    return np.ones(net.time_s.size, dtype=bool) if content.metrics.get("transient") else net.last_cycle()
+
+
+def log_networks_rrd(rec, content: RunContent, networks: dict[str, NetworkRun], series: Callable[..., None]) -> None:
+    """Log every network of the run to the Rerun stream ``rec``; ``series(rec, content, net,
+    entity, t, values)`` is the writer's own temporal series on both timelines, so the vessels'
+    series align with the rest of the recording."""
+    import rerun as rr
+
+    for label, net in networks.items():
+        for name, v in net.vessels.items():
+            for qty, probe in SERIES:
+                for site in SITES:
+                    col = f"{probe}_{site}"
+                    if not any(c.startswith(col + "_") for c in v.probes):
+                        continue
+                    ent = f"/vessels/{name}/{qty}/{label}/{site}"
+                    rec.log(ent, rr.SeriesLines(names=[f"{label}: {name} {site}"], widths=[1.5]), static=True)
+                    series(rec, content, net, ent, net.time_s, v.site(probe, site))
+        strips, widths, labels = _pieces(net)
+        seg = net.layout()
+        connectors = [np.array(s.connector) for s in seg.values() if s.connector is not None]
+        sel = _judged(content, net)
+        times = net.time_s[sel]
+        for view, (probe, factor, unit) in QUANTITIES.items():
+            base = f"/network/{label}/{view}"
+            rec.log(
+                base + "/vessels", rr.LineStrips2D(strips, radii=widths, labels=labels, show_labels=False), static=True
+            )
+            if connectors:
+                rec.log(base + "/connectors", rr.LineStrips2D(connectors, colors=[CONNECTOR], radii=[0.0]), static=True)
+            names = list(seg)
+            rec.log(
+                base + "/names",
+                rr.Points2D(
+                    [seg[n].start for n in names],
+                    labels=names,
+                    radii=[0.0],
+                    colors=[TEXT],
+                    show_labels=len(names) <= 8,  # ADAN56's 77 names would hide the tree; hover shows them
+                ),
+                static=True,
+            )
+            lo, hi = _range(net, probe, sel)
+            values = np.stack([net.vessels[n].site(probe, s)[sel] for n in seg for s in SITES], axis=1)
+            colours = colour_scale(values, lo, hi)  # (n_t, n_pieces, 3)
+            n_t, n_p = values.shape
+            for idx in (
+                [rr.TimeColumn("time", duration=times)],
+                [rr.TimeColumn("cycle", duration=times - times[0])],
+            ):
+                rec.send_columns(
+                    base + "/vessels",
+                    indexes=idx,
+                    columns=rr.LineStrips2D.columns(colors=colours.reshape(n_t * n_p, 3)).partition(np.full(n_t, n_p)),
+                )
+            _colour_bar(rec, base + "/scale", seg, lo * factor, hi * factor, f"{view} [{unit}]")
+
+
+def _colour_bar(rec, path: str, seg: dict, lo: float, hi: float, title: str) -> None:
+    """The colour scale: a column of boxes right of the tree (low at the bottom), its ticks and
+    title, in display units."""
+    import rerun as rr
+    from matplotlib.ticker import MaxNLocator
+
+    x_max = max(s.end[0] for s in seg.values())
+    ys = [s.start[1] for s in seg.values()]
+    top, height = min(ys), (max(ys) - min(ys)) or 0.3 * x_max
+    x, w, n = 1.08 * x_max, 0.04 * x_max, 24
+    edges = top + height - np.arange(n + 1) * height / n  # from the bottom (lo) up
+    rec.log(
+        path + "/bar",
+        rr.LineStrips2D(
+            [np.array([[x, edges[k]], [x, edges[k + 1]]]) for k in range(n)],
+            radii=[0.5 * w],
+            colors=colour_scale(np.arange(n) / (n - 1), 0.0, 1.0),
+        ),
+        static=True,
+    )
+    span = hi - lo if hi > lo else 1.0
+    ticks = [
+        t
+        for t in MaxNLocator(5, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
+        if lo - 1e-9 * span <= t <= hi + 1e-9 * span
+    ] or [lo]
+    pos = [[x + w, top + height * (1 - (t - lo) / span)] for t in ticks] + [[x, top - 0.08 * height]]
+    rec.log(
+        path + "/ticks",
+        rr.Points2D(pos, labels=[f"{t:g}" for t in ticks] + [title], radii=[0.0], colors=[TEXT], show_labels=True),
+        static=True,
+    )
+
+
+def network_views(networks: dict[str, NetworkRun]) -> list:
+    """The blueprint's views of the networks: the tree coloured by pressure and by flow (the
+    first two networks), and the per-vessel series."""
+    import rerun.blueprint as rrb
+
+    views: list = []
+    for label in list(networks)[:2]:
+        for view in QUANTITIES:
+            views.append(rrb.Spatial2DView(origin=f"/network/{label}/{view}", name=f"network {label}: {view}"))
+    if networks:
+        views.append(
+            rrb.TimeSeriesView(
+                origin="/vessels",
+                name="per-vessel series (pressure [Pa], flow [m³/s], displacement [m])",
+                plot_legend=rrb.PlotLegend(visible=max(len(n.vessels) for n in networks.values()) <= 4),
+            )
+        )
+    return views
+
+
+def write_networks_mcap(
+    networks: dict[str, NetworkRun],
+    scalar_channel: Callable[[str, str, np.ndarray, np.ndarray, dict], None],
+    add_metadata: Callable[[str, dict], None],
+) -> None:
+    """The MCAP channels of every network: ``scalar_channel(topic, column, t, values, meta)``
+    writes one channel (the writer's own schema and message form)."""
+    import json
+
+    for label, net in networks.items():
+        for name, v in net.vessels.items():
+            for col, values in v.probes.items():
+                if col != "time_s":
+                    scalar_channel(
+                        f"/vessels/{name}/{label}/{col}", col, net.time_s, values, {"kind": "simulated", "vessel": name}
+                    )
+        add_metadata(
+            f"network/{label}",
+            {
+                n: json.dumps({"parent": v.parent, "length_m": v.length_m, "radius_m": v.radius_m})
+                for n, v in net.vessels.items()
+            },
+        )

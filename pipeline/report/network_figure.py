@@ -1,0 +1,114 @@
+"""The network of a run in the report (issue 19): the tree drawn from its topology
+(:func:`pipeline.network_layout.tree_layout`), each vessel a line as wide as its radius,
+coloured by its systolic pressure and by its mean flow over the judged cycle, with a colour
+bar each; and a table of the vessels for a small network."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.ticker import ScalarFormatter  # noqa: E402
+
+from ..network_layout import SITES, NetworkRun, load_networks  # noqa: E402
+
+__all__ = ["network_figure", "network_blocks"]
+
+#: vessels listed one per row in the report up to this many (ADAN56's 77 are in the figure)
+TABLE_MAX = 12
+
+
+def _per_vessel(net: NetworkRun, judged: np.ndarray) -> dict[str, dict[str, float]]:
+    out = {}
+    for name, v in net.vessels.items():
+        p = np.concatenate([v.site("pressure", s)[judged] for s in SITES])
+        q = v.site("flow", "mid")[judged]
+        out[name] = {"p_max": float(p.max()), "p_min": float(p.min()), "q_mean": float(q.mean())}
+    return out
+
+
+def network_figure(net: NetworkRun, path: Path, judged: np.ndarray | None = None) -> None:
+    """Draw ``net`` into ``path`` (PNG): left coloured by the systolic (largest) pressure along
+    each vessel over the judged cycle [kPa], right by its mean mid-vessel flow [ml/s]."""
+    judged = net.last_cycle() if judged is None else judged
+    seg = net.layout()
+    stats = _per_vessel(net, judged)
+    r = np.array([net.vessels[n].radius_m for n in seg])
+    r = np.where(np.isfinite(r), r, np.nanmean(r) if np.isfinite(r).any() else 1.0)
+    widths = 1.0 + 5.0 * r / r.max()
+    lines = [[s.start, s.end] for s in seg.values()]
+    connectors = [list(s.connector) for s in seg.values() if s.connector is not None]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+    for ax, (key, factor, title) in zip(
+        axes,
+        (("p_max", 1e-3, "systolic pressure − p_ref [kPa]"), ("q_mean", 1e6, "mean flow at mid-vessel [ml/s]")),
+        strict=True,
+    ):
+        vals = np.array([stats[n][key] * factor for n in seg])
+        if connectors:
+            ax.add_collection(LineCollection(connectors, colors="0.6", linewidths=0.8))
+        lc = LineCollection(lines, array=vals, cmap="viridis", linewidths=widths, capstyle="butt")
+        ax.add_collection(lc)
+        bar = fig.colorbar(lc, ax=ax, label=title, shrink=0.85)
+        bar.formatter = ScalarFormatter(useOffset=False)  # kPa as read, not as an offset
+        bar.update_ticks()
+        if len(seg) <= TABLE_MAX:
+            for n, s in seg.items():
+                ax.annotate(n, ((s.start[0] + s.end[0]) / 2, s.start[1]), textcoords="offset points", xytext=(0, 5),
+                            ha="center", fontsize=8)  # fmt: skip
+        ax.autoscale()
+        ax.invert_yaxis()  # children below their parents, as in the recording
+        ax.set_xlabel("distance from the inlet along the vessels [m]")
+        ax.set_yticks([])
+        ax.set_title(f"{net.label}: {title.split(' [')[0]}")
+        ax.margins(0.05, 0.12)
+    fig.tight_layout()
+    fig.savefig(path, format="png", metadata={"Software": None})
+    plt.close(fig)
+
+
+def network_blocks(run_folder: Path, labels, transient: bool, img_dir: Path, name: str, figure_no: int):
+    """The report's blocks for the networks of one experiment folder (none for single vessels)
+    and the figure count after them."""
+    blocks: list[tuple] = []
+    for label, net in load_networks(run_folder, labels).items():
+        judged = np.ones(net.time_s.size, dtype=bool) if transient else net.last_cycle()
+        png = img_dir / f"{name}-network-{label}.png"
+        network_figure(net, png, judged)
+        figure_no += 1
+        caption = (
+            f"the network of simulation {label} ({len(net.vessels)} vessels), drawn from its topology: each "
+            "vessel from where its parent ends, its first daughter continuing the line and the others below, as "
+            "long as the vessel and as wide as its radius; coloured by the largest pressure along it (left) and "
+            "its mean flow (right) over the judged cycle"
+        )
+        blocks.append(("img", f"img/{png.name}", f"Figure {figure_no}. {caption}."))
+        blocks.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
+        stats = _per_vessel(net, judged)
+        if len(net.vessels) <= TABLE_MAX:
+            rows = [
+                [
+                    n,
+                    v.parent or "(inlet)",
+                    f"{1e3 * v.length_m:.4g}",
+                    f"{1e3 * v.radius_m:.4g}",
+                    f"{1e-3 * stats[n]['p_min']:.4g} / {1e-3 * stats[n]['p_max']:.4g}",
+                    f"{1e6 * stats[n]['q_mean']:.4g}",
+                ]
+                for n, v in net.vessels.items()
+            ]
+            header = [
+                "vessel",
+                "parent",
+                "length [mm]",
+                "radius [mm]",
+                "pressure − p_ref min / max [kPa]",
+                "mean flow [ml/s]",
+            ]
+            blocks.append(("table", header, rows))
+    return blocks, figure_no

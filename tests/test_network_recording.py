@@ -1,0 +1,124 @@
+"""The network in the recordings: a finished run folder given a synthetic network (the output
+layout of issue 19: summary.json's network section and vessels/<name>/probes.parquet; the series
+are an analytic travelling wave written for this test, not a simulation) is recorded with the
+tree coloured by the vessels' values on the stated scale, the per-vessel series under
+/vessels/<name>/... in the rrd and as /vessels/<name>/... topics in the MCAP."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+from mcap.reader import make_reader
+from rerun.chunk import RrdReader
+
+from pipeline.network_layout import SITES, load_network
+from pipeline.recording import record_run
+from pipeline.recording.network_view import colour_scale
+from pipeline.tables import read_table, write_table
+
+VESSELS = [("aorta", None, 0.086, 0.0086), ("iliac_1", "aorta", 0.085, 0.006), ("iliac_2", "aorta", 0.085, 0.006)]
+LABEL = "zeroth"
+
+
+def synthetic_network(sim_folder, period_s: float) -> dict[str, pd.DataFrame]:
+    """Add a three-vessel network to a finished simulation folder: P = 10 kPa + 2 kPa sin(ω t −
+    φ), Q = 10 ml/s (1 + sin(ω t − φ)), η = 0.1 mm sin(ω t − φ), φ growing along the tree."""
+    t = read_table(sim_folder / "probes.parquet")["time_s"]
+    w = 2 * np.pi / period_s
+    summary = json.loads((sim_folder / "summary.json").read_text())
+    summary["network"] = {"vessels": [{"name": n, "parent": p, "length_m": L, "radius_m": r} for n, p, L, r in VESSELS]}
+    (sim_folder / "summary.json").write_text(json.dumps(summary))
+    out = {}
+    for i, (name, _, _, _) in enumerate(VESSELS):
+        cols = {"time_s": t}
+        for k, site in enumerate(SITES):
+            phi = 0.3 * (i + k)
+            cols[f"pressure_{site}_pa"] = 1e4 + 2e3 * np.sin(w * t - phi)
+            cols[f"flow_{site}_m3_s"] = 1e-5 * (1 + np.sin(w * t - phi)) / (1 + (i > 0))
+            cols[f"eta_{site}_m"] = 1e-4 * np.sin(w * t - phi)
+        frame = pd.DataFrame(cols)
+        (sim_folder / "vessels" / name).mkdir(parents=True)
+        write_table(sim_folder / "vessels" / name / "probes.parquet", {c: frame[c].to_numpy() for c in frame})
+        out[name] = frame
+    return out
+
+
+@pytest.fixture(scope="module")
+def network_run(main_job, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("netrec") / "boileau-common-carotid"
+    shutil.copytree(main_job / "boileau-common-carotid", folder)
+    period = json.loads((folder / LABEL / "summary.json").read_text())["periodicity"]["period_s"]
+    frames = synthetic_network(folder / LABEL, period)
+    record_run(folder)
+    return folder, frames
+
+
+def _chunks(path, entity):
+    return [ch.to_record_batch() for ch in RrdReader(path).store().stream() if ch.entity_path == entity]
+
+
+def test_vessel_series_in_the_rrd(network_run):
+    folder, frames = network_run
+    for name, frame in frames.items():
+        for qty, col in (
+            ("pressure", "pressure_mid_pa"),
+            ("flow", "flow_outlet_m3_s"),
+            ("displacement", "eta_inlet_m"),
+        ):
+            site = col.split("_")[1]
+            batches = [
+                b
+                for b in _chunks(folder / "recording.rrd", f"/vessels/{name}/{qty}/{LABEL}/{site}")
+                if "time" in b.schema.names
+            ]
+            t = np.concatenate([np.array([x.value for x in b.column("time").to_pandas()]) / 1e9 for b in batches])
+            v = np.concatenate([np.array([r[0] for r in b.column("Scalars:scalars").to_pylist()]) for b in batches])
+            order = np.argsort(t, kind="stable")
+            assert np.allclose(t[order], frame["time_s"], rtol=0, atol=2e-9)
+            assert np.array_equal(v[order], frame[col].to_numpy())
+
+
+def test_tree_coloured_on_the_scale(network_run):
+    folder, frames = network_run
+    net = load_network(folder / LABEL, LABEL)
+    sel = net.last_cycle()
+    ent = f"/network/{LABEL}/pressure/vessels"
+    batches = _chunks(folder / "recording.rrd", ent)
+    static = [b for b in batches if "LineStrips2D:strips" in b.schema.names]
+    assert len(static[0].column("LineStrips2D:strips").to_pylist()[0]) == 3 * len(VESSELS)
+    timed = [b for b in batches if "cycle" in b.schema.names and "LineStrips2D:colors" in b.schema.names]
+    colours = [row for b in timed for row in b.column("LineStrips2D:colors").to_pylist()]
+    assert len(colours) == int(sel.sum())
+    values = np.stack([frames[n][f"pressure_{s}_pa"].to_numpy()[sel] for n, *_ in VESSELS for s in SITES], axis=1)
+    lo, hi = values.min(), values.max()
+    j = int(np.argmax(values[:, 0]))  # the frame of the aorta inlet's peak: its piece is the top of the scale
+    rgb = colour_scale(values[j], lo, hi)
+    packed = [(int(r) << 24) | (int(g) << 16) | (int(b) << 8) | 255 for r, g, b in rgb]
+    assert colours[j] == packed
+    assert packed[0] == ((253 << 24) | (231 << 16) | (37 << 8) | 255)  # viridis(1), the scale's top
+    ticks = _chunks(folder / "recording.rrd", f"/network/{LABEL}/pressure/scale/ticks")
+    labels = [x for b in ticks for x in b.column("Points2D:labels").to_pylist()[0]]
+    assert "pressure [kPa]" in labels and any(float(x) == pytest.approx(10.0) for x in labels[:-1])
+
+
+def test_vessel_topics_in_the_mcap(network_run):
+    folder, frames = network_run
+    counts: dict[str, int] = {}
+    values: dict[str, list] = {}
+    with open(folder / "recording.mcap", "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        for _, channel, message in reader.iter_messages():
+            if channel.topic.startswith("/vessels/"):
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+                values.setdefault(channel.topic, []).append(json.loads(message.data)["value"])
+    for name, frame in frames.items():
+        for col in frame.columns[1:]:
+            topic = f"/vessels/{name}/{LABEL}/{col}"
+            assert counts[topic] == len(frame)
+            assert values[topic] == frame[col].tolist()
+    assert json.loads(meta[f"network/{LABEL}"]["iliac_2"])["parent"] == "aorta"
