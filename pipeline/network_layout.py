@@ -180,6 +180,8 @@ def load_network(folder: str | Path, label: str = "") -> NetworkRun | None:
             raise ConfigError(folder / "summary.json", "network vessels name", MISSING, "every vessel's name")
         length, radius = _geometry(cfg_vessels, name)
         length = entry.get("length_m", length)
+        if "inlet_radius_m" in entry and "outlet_radius_m" in entry:
+            radius = 0.5 * (entry["inlet_radius_m"] + entry["outlet_radius_m"])
         radius = entry.get("radius_m", radius)
         if length is None:
             raise ConfigError(folder / "summary.json", f"network vessel {name} length_m", MISSING, "its length")
@@ -196,9 +198,10 @@ def load_network(folder: str | Path, label: str = "") -> NetworkRun | None:
 
 
 def load_networks(run_folder: str | Path, labels) -> dict[str, NetworkRun]:
-    """The network simulations among ``labels`` of an experiment folder, by label."""
+    """The network simulations among ``labels`` of an experiment folder, by label (a network's
+    vessels may be listed as ``<label>/<vessel>``: the label is the part before the slash)."""
     out = {}
-    for label in sorted(labels):
+    for label in sorted({str(k).split("/")[0] for k in labels}):
         net = load_network(Path(run_folder) / label, label)
         if net is not None:
             out[label] = net
