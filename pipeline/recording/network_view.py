@@ -50,15 +50,15 @@ def colour_scale(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
 def _pieces(net: NetworkRun) -> tuple[list[np.ndarray], list[float], list[str]]:
     """Three pieces per vessel (inlet, mid, outlet thirds), their widths and labels."""
     seg = net.layout()
-    row = min(
-        (b.start[1] for a, b in seg.items() if b.start[1] > 0), default=max(v.length_m for v in net.vessels.values())
-    )
+    longest = max(b.end[0] for b in seg.values())
+    row = min((b.start[1] for b in seg.values() if b.start[1] > 0), default=longest)
     r_max = max((v.radius_m for v in net.vessels.values() if np.isfinite(v.radius_m)), default=1.0)
     strips, widths, labels = [], [], []
     for name, s in seg.items():
         (x0, y), (x1, _) = s.start, s.end
         r = net.vessels[name].radius_m
-        w = 0.25 * row * (r / r_max if np.isfinite(r) else 0.5)
+        # as wide as the vessel's radius, the widest a fifth of a row (a line's radius here)
+        w = 0.1 * min(row, 0.2 * longest) * (r / r_max if np.isfinite(r) else 0.5)
         for k, site in enumerate(SITES):
             a, b = x0 + (x1 - x0) * k / 3, x0 + (x1 - x0) * (k + 1) / 3
             strips.append(np.array([[a, y], [b, y]]))
@@ -142,7 +142,7 @@ def _colour_bar(rec, path: str, seg: dict, lo: float, hi: float, title: str) -> 
     x_max = max(s.end[0] for s in seg.values())
     ys = [s.start[1] for s in seg.values()]
     top, height = min(ys), (max(ys) - min(ys)) or 0.3 * x_max
-    x, w, n = 1.08 * x_max, 0.04 * x_max, 24
+    x, w, n = 1.15 * x_max, 0.04 * x_max, 24
     edges = top + height - np.arange(n + 1) * height / n  # from the bottom (lo) up
     rec.log(
         path + "/bar",
@@ -159,7 +159,7 @@ def _colour_bar(rec, path: str, seg: dict, lo: float, hi: float, title: str) -> 
         for t in MaxNLocator(5, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
         if lo - 1e-9 * span <= t <= hi + 1e-9 * span
     ] or [lo]
-    pos = [[x + w, top + height * (1 - (t - lo) / span)] for t in ticks] + [[x, top - 0.08 * height]]
+    pos = [[x + 1.5 * w, top + height * (1 - (t - lo) / span)] for t in ticks] + [[x, top - 0.12 * height]]
     rec.log(
         path + "/ticks",
         rr.Points2D(pos, labels=[f"{t:g}" for t in ticks] + [title], radii=[0.0], colors=[TEXT], show_labels=True),
@@ -169,7 +169,8 @@ def _colour_bar(rec, path: str, seg: dict, lo: float, hi: float, title: str) -> 
 
 def network_views(networks: dict[str, NetworkRun]) -> list:
     """The blueprint's views of the networks: the tree coloured by pressure and by flow (the
-    first two networks), and the per-vessel series."""
+    first two networks), the root's pressure and flow and the last leaf's pressure at inlet, mid
+    and outlet (every vessel's series are under /vessels)."""
     import rerun.blueprint as rrb
 
     views: list = []
@@ -177,13 +178,22 @@ def network_views(networks: dict[str, NetworkRun]) -> list:
         for view in QUANTITIES:
             views.append(rrb.Spatial2DView(origin=f"/network/{label}/{view}", name=f"network {label}: {view}"))
     if networks:
-        views.append(
-            rrb.TimeSeriesView(
-                origin="/vessels",
-                name="per-vessel series (pressure [Pa], flow [m³/s], displacement [m])",
-                plot_legend=rrb.PlotLegend(visible=max(len(n.vessels) for n in networks.values()) <= 4),
+        net = next(iter(networks.values()))
+        root = next(n for n, v in net.vessels.items() if v.parent is None)
+        parents = {v.parent for v in net.vessels.values()}
+        leaf = next(n for n in reversed(net.vessels) if n not in parents)
+        for name, (qty, probe), unit in ((root, SERIES[0], "Pa"), (root, SERIES[1], "m³/s"), (leaf, SERIES[0], "Pa")):
+            vals = np.concatenate([net.vessels[name].site(probe, s) for s in SITES])
+            lo, hi = float(vals.min()), float(vals.max())
+            pad = 0.05 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1e-300)
+            views.append(
+                rrb.TimeSeriesView(
+                    origin=f"/vessels/{name}/{qty}",
+                    name=f"{name}: {qty} [{unit}] (every vessel under /vessels)",
+                    # given, so the view opens fitted (as the writer's own series views)
+                    axis_y=rrb.ScalarAxis(range=(lo - pad, hi + pad)),
+                )
             )
-        )
     return views
 
 
