@@ -9,6 +9,7 @@ import re
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pipeline import cli
@@ -350,3 +351,32 @@ def test_shipped_models_are_openbfs_files():
         "cca.yaml",
     ):
         assert (MODELS / f).read_bytes() == (shared / f).read_bytes()
+
+
+@pytest.mark.parametrize("model", ["ibif", "adan56"])
+def test_imported_models_load_and_run(tmp_path, model):
+    """The imported bifurcation (as imported: two periodic cycles) and ADAN56 (a short run from
+    rest) load with the network parser and run: every vessel's probes finite, and the flow
+    conserved at every junction to round-off. Skipped until the network parser is on main."""
+    import pipeline
+    from pipeline import config
+
+    if not hasattr(config, "load_any_config"):
+        pytest.skip("the network configuration parser (issue 19) is not in this tree yet")
+    doc, toml = _import(tmp_path, model)
+    if model == "adan56":  # 80 steps from rest on a coarse grid (the inflow rises from 22 ms on)
+        text = toml.read_text().replace('start = "periodic"', 'start = "rest"\ntime_step_s = 0.001\nradial_nodes = 9')
+        toml.write_text(text.replace("duration_s = 2.0", "duration_s = 0.08"))
+    res = pipeline.simulate(config.load_any_config(toml))
+    assert set(res.vessels) == {v["name"] for v in doc["vessel"]}
+    children: dict[str, list[str]] = {}
+    for v in doc["vessel"]:
+        if "parent" in v:
+            children.setdefault(v["parent"], []).append(v["name"])
+    probes = {n: r.probes for n, r in res.vessels.items()}
+    for p in probes.values():
+        assert np.isfinite(p.to_numpy()).all()
+    scale = max(float(np.abs(p["flow_inlet_m3_s"]).max()) for p in probes.values())
+    for parent, kids in children.items():
+        imbalance = probes[parent]["flow_outlet_m3_s"] - sum(probes[k]["flow_inlet_m3_s"] for k in kids)
+        assert float(np.abs(imbalance).max()) <= 1e-12 * scale, parent
