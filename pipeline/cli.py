@@ -220,9 +220,12 @@ def cmd_record(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     """List every metric over its threshold; exit 1 when a verdict differs from what its
     experiment file declares (a declared known gap is listed, and does not fail)."""
+    from .runfolder import load_run
     from .validation import check_metrics
 
     exps = _finished(Path(args.root), Path(args.runs), args.names)
+    for exp in exps:  # every folder read whole and checked before a verdict is printed
+        load_run(Path(args.runs) / exp.name)
     failed = undeclared = 0
     for exp in exps:
         for m in check_metrics(Path(args.runs) / exp.name):

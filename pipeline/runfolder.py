@@ -512,10 +512,34 @@ def read_metrics(folder: str | Path) -> dict[str, Any]:
             raise ConfigError(path, f"metrics {m['id']} value", value, "a finite number")
         if m.get("passed") not in (True, False, None):
             raise ConfigError(path, f"metrics {m['id']} passed", m.get("passed"), "true, false or null")
+        for key, types, what in _METRIC_FIELDS:
+            if key in m and not isinstance(m[key], types):
+                raise ConfigError(path, f"metrics {m['id']} {key}", m[key], what)
+        if m.get("passed") is not None:  # a judged metric says what it was judged against
+            for key in ("unit", "threshold", "threshold_unit"):
+                if key not in m:
+                    raise ConfigError(path, f"metrics {m['id']} {key}", MISSING, "what a judged metric carries")
     for key in ("experiment", "configurations"):
         if key not in doc:
             raise ConfigError(path, key, MISSING, f"the {key} of the run")
+    if not isinstance(doc["experiment"], str) or not isinstance(doc["configurations"], dict):
+        raise ConfigError(path, "experiment/configurations", MISSING, "a name and a table of configurations")
     return doc
+
+
+#: the keys of a metric in metrics.json, their types and what they are (read_metrics)
+_METRIC_FIELDS: tuple[tuple[str, type | tuple[type, ...], str], ...] = (
+    ("unit", str, "a unit (a string)"),
+    ("threshold_unit", (str, type(None)), "a unit (a string) or null"),
+    ("threshold", (int, float, list, type(None)), "a number, an interval or null"),
+    ("known_gap", (str, type(None)), "a string: why the model misses (or null)"),
+    ("threshold_reason", (str, type(None)), "a string"),
+    ("description", (str, type(None)), "a string"),
+    ("role", str, "verification, consistency or validation"),
+    ("simulation", (str, type(None)), "a simulation label"),
+    ("reference", (dict, type(None)), "a table with value, unit, kind and source"),
+    ("args", (dict, type(None)), "a table of extractor arguments"),
+)
 
 
 def check_metrics(folder: Path) -> list[dict[str, Any]]:
@@ -597,12 +621,29 @@ class RunContent:
 
 
 def _period(folder: Path, cfg: dict) -> float:
-    """The forcing's period, as the simulation wrote it (else the duration)."""
+    """The forcing's period, as the simulation wrote it (else the duration), or a
+    :class:`ConfigError` naming ``summary.json`` when it is damaged."""
+    path = folder / "summary.json"
     try:
-        period = json.loads((folder / "summary.json").read_text())["periodicity"]["period_s"]
-    except (OSError, KeyError, TypeError, ValueError, RecursionError):
-        period = None
-    return float(period) if period else float(cfg["numerics"]["duration_s"])
+        summary = json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(path, "file", MISSING, "the summary.json a finished simulation writes") from None
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise ConfigError(path, "syntax", str(exc)[:80], "the valid JSON a finished simulation writes") from None
+    periodicity = summary.get("periodicity") if isinstance(summary, dict) else None
+    if not isinstance(periodicity, dict):
+        raise ConfigError(path, "periodicity", MISSING, "the periodicity table a finished simulation writes")
+    period = periodicity.get("period_s")
+    if period is None:
+        return _positive(folder / "config.resolved.toml", "[numerics] duration_s", cfg["numerics"].get("duration_s"))
+    return _positive(path, "periodicity period_s", period)
+
+
+def _positive(path: Path, fld: str, value: Any) -> float:
+    """``value`` as a positive finite number, or a :class:`ConfigError` naming the file."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+        raise ConfigError(path, fld, value if value is not None else MISSING, "a positive number")
+    return float(value)
 
 
 def _check_layout(folder: Path) -> None:
@@ -658,9 +699,30 @@ def read_simulation_tables(folder: str | Path) -> tuple[dict[str, np.ndarray], d
                     float(values[i]),
                     "finite values (a finished run writes no NaN)",
                 )
-    if "time_s" not in cols or "time_s" not in prof or "vz_m_s" not in prof:
-        raise ConfigError(folder / PROBES_FILE, "columns", sorted(cols), "the columns a finished run writes")
+    for name, table, required in ((PROBES_FILE, cols, PROBES_REQUIRED), (PROFILES_FILE, prof, PROFILES_REQUIRED)):
+        missing = [c for c in required if c not in table]
+        if missing:
+            raise ConfigError(folder / name, f"column {missing[0]}", MISSING, "the columns a finished run writes")
+    t = cols["time_s"]
+    if t.size < 1 or (t.size > 1 and not np.all(np.diff(t) > 0)):
+        raise ConfigError(folder / PROBES_FILE, "time_s", "not increasing", "output times that increase")
+    if prof["time_s"].size > 1 and not np.all(np.diff(prof["time_s"]) >= 0):
+        raise ConfigError(folder / PROFILES_FILE, "time_s", "decreasing", "rows in the order of the output times")
     return cols, prof
+
+
+#: the columns every simulation's tables hold (a network's vessels hold these too)
+PROBES_REQUIRED = (
+    "time_s",
+    "eta_mid_m",
+    "pressure_inlet_pa",
+    "pressure_mid_pa",
+    "pressure_outlet_pa",
+    "flow_inlet_m3_s",
+    "flow_mid_m3_s",
+    "flow_outlet_m3_s",
+)
+PROFILES_REQUIRED = ("time_s", "r_m", "vz_m_s", "vr_m_s")
 
 
 def _load_sim(folder: Path, label: str) -> SimulatedRun:
@@ -670,14 +732,28 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
     for name in ("config.resolved.toml", PROBES_FILE, PROFILES_FILE, FIELDS_FILE):
         if not (folder / name).is_file():
             raise ConfigError(folder / name, "file", MISSING, f"the {name} a finished simulation of the run writes")
-    cfg = read_toml(folder / "config.resolved.toml", "the resolved configuration of a finished run")
+    cfg_file = folder / "config.resolved.toml"
+    cfg = read_toml(cfg_file, "the resolved configuration of a finished run")
+    vessel = cfg.get("vessel")
+    if not isinstance(vessel, dict):
+        raise ConfigError(cfg_file, "[vessel]", MISSING, "the vessel table a finished simulation writes")
+    if not isinstance(cfg.get("numerics"), dict):
+        raise ConfigError(cfg_file, "[numerics]", MISSING, "the numerics table a finished simulation writes")
+    radius = _positive(cfg_file, "[vessel] radius_m", vessel.get("radius_m"))
+    thickness = _positive(cfg_file, "[vessel] wall_thickness_m", vessel.get("wall_thickness_m"))
     cols, prof = read_simulation_tables(folder)
     fields = _read_fields(folder, ("r_m", "z_m", "eta_zt_m"))
     t = cols["time_s"]
     nt = t.size
     r = fields["r_m"]
+    if r.ndim != 1 or r.size < 2 or not np.all(np.diff(r) > 0) or fields["z_m"].ndim != 1:
+        raise ConfigError(folder / FIELDS_FILE, "r_m/z_m", r.shape, "increasing radial and axial coordinates")
     if prof["vz_m_s"].size != nt * r.size:
         raise ConfigError(folder / PROFILES_FILE, "rows", prof["vz_m_s"].size, f"{nt} x {r.size} rows (times x radii)")
+    if fields["eta_zt_m"].size != nt * fields["z_m"].size:
+        raise ConfigError(
+            folder / FIELDS_FILE, "eta_zt_m", fields["eta_zt_m"].shape, f"{nt} x {fields['z_m'].size} (times x nodes)"
+        )
     cols["pressure_drop_pa"] = cols["pressure_inlet_pa"] - cols["pressure_outlet_pa"]
     return SimulatedRun(
         label=label,
@@ -689,8 +765,8 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
         vr_mid_m_s=prof["vr_m_s"].reshape(nt, r.size),
         z_m=fields["z_m"],
         eta_zt_m=fields["eta_zt_m"].reshape(nt, -1),
-        radius_m=float(cfg["vessel"]["radius_m"]),
-        thickness_m=float(cfg["vessel"]["wall_thickness_m"]),
+        radius_m=radius,
+        thickness_m=thickness,
         period_s=_period(folder, cfg),
     )
 
@@ -706,6 +782,25 @@ def open_fields(folder: str | Path):
     folder = Path(folder)
     _check_layout(folder)
     return xr.open_dataset(folder / FIELDS_FILE, engine="scipy")
+
+
+def _measured_table(path: Path) -> dict[str, np.ndarray]:
+    """A measured series the run placed beside its simulations, checked whole (a regular
+    file, numeric rows, finite values, a time column)."""
+    if not path.is_file():
+        raise ConfigError(path, "file", MISSING, "the measured series a finished run writes")
+    try:
+        data = read_csv(path)
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise ConfigError(path, "rows", str(exc)[:80], "the numeric CSV a finished run writes") from None
+    if "time_s" not in data or len(data) < 2:
+        raise ConfigError(path, "columns", sorted(data), "time_s and at least one measured column")
+    for col, values in data.items():
+        if not np.all(np.isfinite(values)):
+            raise ConfigError(path, col, "NaN or infinite", "finite values (a finished run writes no NaN)")
+    if data["time_s"].size < 1:  # times of an aligned cycle are phases: not monotone after the wrap
+        raise ConfigError(path, "rows", 0, "the rows of the measured series")
+    return data
 
 
 def load_run(folder: str | Path) -> RunContent:
@@ -731,8 +826,14 @@ def load_run(folder: str | Path) -> RunContent:
             refs.append(Reference(mid, ref["value"], ref["unit"], ref["kind"], ref["source"], m["simulation"], col))
     measured = []
     info = run_info.get("measured", {})
+    if not isinstance(info, dict):
+        raise ConfigError(folder / RUN_FILE, "measured", info, "a table of the measured series the metrics used")
     for key, meta in sorted(info.items()):
-        data = read_csv(folder / "measured" / f"{key}.csv")
+        if not isinstance(meta, dict) or not isinstance(meta.get("citation"), str):
+            raise ConfigError(folder / RUN_FILE, f"measured {key}", meta, "a table with dataset, file and citation")
+        if not isinstance(meta.setdefault("kinds", {}), dict):
+            raise ConfigError(folder / RUN_FILE, f"measured {key} kinds", meta["kinds"], "a table of column kinds")
+        data = _measured_table(folder / "measured" / f"{key}.csv")
         t = data["time_s"]
         for col in data:
             if col != "time_s":

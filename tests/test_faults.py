@@ -398,3 +398,148 @@ def test_a_killed_command_leaves_no_scheduler_probe_behind(tmp_path):
         silent.close()
         if proc.poll() is None:
             proc.kill()
+
+
+# -- damaged finished run folders: record, report and check read them whole and refuse ---------
+def _sim_folder(folder: Path) -> Path:
+    return next(p for p in sorted(folder.iterdir()) if p.is_dir() and (p / "summary.json").exists())
+
+
+def _parquet(path: Path, edit) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    pq.write_table(pa.table(edit({n: table.column(n).to_numpy() for n in table.column_names})), path)
+
+
+def _json(path: Path, edit) -> None:
+    path.write_text(json.dumps(edit(json.loads(path.read_text()))))
+
+
+def _measured(folder: Path) -> Path:
+    return sorted((folder / "measured").glob("*.csv"))[0]
+
+
+def _cut_last_row(text: str) -> str:
+    """A file cut inside its last row, before the row's last comma (as a full disk cuts it)."""
+    body = text.rstrip("\n")
+    return body[: body.rindex(",")]
+
+
+def _nan_first_value(text: str) -> str:
+    head, first, *rest = text.split("\n")
+    return "\n".join([head, "NaN," + first.split(",", 1)[1], *rest])
+
+
+def _drop(d: dict, key: str) -> dict:
+    d.pop(key)
+    return d
+
+
+def _first_judged(doc: dict, edit) -> dict:
+    m = next(m for m in doc["metrics"] if m["passed"] is not None)
+    edit(m)
+    return doc
+
+
+DAMAGES = {
+    "probes missing a column": (
+        "probes.parquet",
+        lambda f: _parquet(_sim_folder(f) / "probes.parquet", lambda c: _drop(c, "eta_mid_m")),
+    ),
+    "probe times reversed": (
+        "probes.parquet",
+        lambda f: _parquet(_sim_folder(f) / "probes.parquet", lambda c: {k: v[::-1].copy() for k, v in c.items()}),
+    ),
+    "profiles without r": (
+        "profiles_mid.parquet",
+        lambda f: _parquet(_sim_folder(f) / "profiles_mid.parquet", lambda c: _drop(c, "r_m")),
+    ),
+    "fields not netCDF": ("fields.nc", lambda f: (_sim_folder(f) / "fields.nc").write_bytes(b"\x00garbage" * 50)),
+    "config without [vessel]": (
+        "config.resolved.toml",
+        lambda f: (_sim_folder(f) / "config.resolved.toml").write_text(
+            (_sim_folder(f) / "config.resolved.toml").read_text().replace("[vessel]", "[vessels]")
+        ),
+    ),
+    "string radius": (
+        "config.resolved.toml",
+        lambda f: (_sim_folder(f) / "config.resolved.toml").write_text(
+            __import__("re").sub(
+                r"\nradius_m = [^\n]+",
+                '\nradius_m = "wide"',
+                (_sim_folder(f) / "config.resolved.toml").read_text(),
+                count=1,
+            )
+        ),
+    ),
+    "binary summary": ("summary.json", lambda f: (_sim_folder(f) / "summary.json").write_bytes(b"\xff\xfe\x00\x01")),
+    "truncated summary": (
+        "summary.json",
+        lambda f: (_sim_folder(f) / "summary.json").write_text((_sim_folder(f) / "summary.json").read_text()[:40]),
+    ),
+    "period a string": (
+        "summary.json",
+        lambda f: _json(
+            _sim_folder(f) / "summary.json", lambda d: {**d, "periodicity": {**d["periodicity"], "period_s": "one"}}
+        ),
+    ),
+    "period negative": (
+        "summary.json",
+        lambda f: _json(
+            _sim_folder(f) / "summary.json", lambda d: {**d, "periodicity": {**d["periodicity"], "period_s": -1.0}}
+        ),
+    ),
+    "measured truncated": ("measured", lambda f: _measured(f).write_text(_cut_last_row(_measured(f).read_text()))),
+    "measured NaN": (
+        "measured",
+        lambda f: _measured(f).write_text(_nan_first_value(_measured(f).read_text())),
+    ),
+    "measured binary": ("measured", lambda f: _measured(f).write_bytes(b"\x00\x01\x02\xff" * 30)),
+    "measured missing": ("measured", lambda f: _measured(f).unlink()),
+    "metric without unit": (
+        "metrics.json",
+        lambda f: _json(f / "metrics.json", lambda d: _first_judged(d, lambda m: m.pop("unit"))),
+    ),
+    "metric without threshold": (
+        "metrics.json",
+        lambda f: _json(f / "metrics.json", lambda d: _first_judged(d, lambda m: m.pop("threshold"))),
+    ),
+    "known gap not a string": (
+        "metrics.json",
+        lambda f: _json(f / "metrics.json", lambda d: _first_judged(d, lambda m: m.update(known_gap=3))),
+    ),
+    "measured list wrong": ("run.json", lambda f: _json(f / "run.json", lambda d: {**d, "measured": [1, 2]})),
+}
+
+
+#: every damage under record and check; under report (which also runs its verification
+#: first, seconds each) one of each file
+CASES = [(d, c) for d in sorted(DAMAGES) for c in ("record", "check")] + [
+    (d, "report")
+    for d in ("probe times reversed", "string radius", "period negative", "measured NaN", "known gap not a string")
+]
+
+
+@pytest.mark.parametrize("damage,command", CASES)
+def test_a_damaged_run_folder_is_refused_and_nothing_changes(main_job, tmp_path, capsys, damage, command):
+    where, damage_it = DAMAGES[damage]
+    # the carotid places measured series beside its simulations (the 3D solution, aligned)
+    name = "boileau-common-carotid" if where == "measured" else "armentano-human-femoral"
+    runs = tmp_path / "runs"
+    shutil.copytree(main_job / name, runs / name, ignore=shutil.ignore_patterns("screenshot.png"))
+    assert (runs / name / "measured").is_dir() or where != "measured"
+    damage_it(runs / name)
+    before = _snapshot(runs)
+    argv = {
+        "record": ["record", str(runs / name), "--quiet"],
+        "report": ["report", name, "--runs", str(runs), "--quiet"],
+        "check": ["check", name, "--runs", str(runs)],
+    }[command]
+    capsys.readouterr()
+    code = cli.main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and "Traceback" not in err, (code, err)
+    assert where in err, err
+    assert _snapshot(runs) == before
