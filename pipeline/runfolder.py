@@ -735,12 +735,15 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
     cfg_file = folder / "config.resolved.toml"
     cfg = read_toml(cfg_file, "the resolved configuration of a finished run")
     vessel = cfg.get("vessel")
-    if not isinstance(vessel, dict):
+    if not isinstance(vessel, (dict, list)):
         raise ConfigError(cfg_file, "[vessel]", MISSING, "the vessel table a finished simulation writes")
     if not isinstance(cfg.get("numerics"), dict):
         raise ConfigError(cfg_file, "[numerics]", MISSING, "the numerics table a finished simulation writes")
-    radius = _positive(cfg_file, "[vessel] radius_m", vessel.get("radius_m"))
-    thickness = _positive(cfg_file, "[vessel] wall_thickness_m", vessel.get("wall_thickness_m"))
+    if isinstance(vessel, dict):
+        radius = _positive(cfg_file, "[vessel] radius_m", vessel.get("radius_m"))
+        thickness = _positive(cfg_file, "[vessel] wall_thickness_m", vessel.get("wall_thickness_m"))
+    else:  # a network ([[vessel]]): each vessel's geometry is read with its own folder
+        radius = thickness = math.nan
     cols, prof = read_simulation_tables(folder)
     fields = _read_fields(folder, ("r_m", "z_m", "eta_zt_m"))
     t = cols["time_s"]
