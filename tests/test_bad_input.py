@@ -422,22 +422,7 @@ def test_damaged_run_folders(finished, tmp_path, capsys, command, damage):
     else:
         argv = [command, "mine", "--root", proj, "--runs", copy] + (["--quiet"] if command == "report" else [])
     rc, err = _cli(argv, capsys)
-    if command == "check" and damage in (
-        "probes.parquet truncated",
-        "probes.parquet with NaN",
-        "fields.nc truncated",
-        "simulation folder of the old CSV layout",
-    ):
-        # check reads metrics.json only: the series are not its business
-        assert rc == 0, err
-        return
-    if command == "check" and damage in (
-        "a simulation folder missing",
-        "config.resolved.toml broken",
-        "run.json without run_id",
-    ):
-        assert rc == 0, err
-        return
+    # check, like record and report, reads the folder whole before it gives a verdict (issue 23)
     line = _one_line(err)
     assert rc == 2, line
     assert "mine" in line and "expected" in line, line
