@@ -13,6 +13,7 @@ from rerun.chunk import RrdReader
 
 from pipeline import cli
 from pipeline.recording import load_run, record_run
+from pipeline.recording.rerun_writer import DISPLAY
 
 ROOT = Path(__file__).resolve().parent.parent
 RERUN = shutil.which("rerun") or str(Path(__import__("sys").executable).parent / "rerun")
@@ -52,9 +53,13 @@ def test_rrd_holds_the_runs_values(run_dir):
     for label, sim in content.simulations.items():
         t, v = series[f"/pressure/simulated/{label}/pressure_mid_pa"]
         assert np.allclose(t, sim.time_s, rtol=0, atol=2e-9)  # rerun stores integer nanoseconds
-        assert np.array_equal(v, sim.probes["pressure_mid_pa"])
+        # in the viewer's units (mmHg, mm), scaled once from the run's SI values
+        assert np.array_equal(v, sim.probes["pressure_mid_pa"] * DISPLAY["pressure"][1])
+        assert DISPLAY["pressure"][0] == "mmHg" and DISPLAY["diameter"] == ("mm", 1e3)
         _, d = series[f"/diameter/simulated/{label}/diameter_mid_m"]
-        assert np.array_equal(d, sim.probes["diameter_mid_m"])
+        assert np.array_equal(d, sim.probes["diameter_mid_m"] * 1e3)
+        _, q = series[f"/flow/simulated/{label}/flow_inlet_m3_s"]  # the inlet flow is recorded too
+        assert np.array_equal(q, sim.probes["flow_inlet_m3_s"] * 1e6)
     entries = RrdReader(run_dir / "recording.rrd").recordings()
     assert entries[0].application_id == "arterial-fsi-elastic-vs-viscoelastic"
     assert entries[0].recording_id == json.loads((run_dir / "run.json").read_text())["run_id"]
@@ -270,6 +275,7 @@ def test_units_are_right_in_both_recordings(main_job):
         for n in rb.schema.names:
             if "name" in n.lower():
                 names.update(v[0] if isinstance(v, list) else str(v) for v in rb.column(n).to_pylist() if v)
-    titles = ("pressure − reference_pressure_pa [Pa]", "flow [m^3/s]", "axial velocity [m/s]", "diameter [m]")
-    for title in (*titles, "displacement [m]"):
+    # the viewer in a reader's units; the MCAP above keeps SI
+    titles = ("pressure − reference_pressure_pa [mmHg]", "flow [ml/s]", "axial velocity [m/s]", "diameter [mm]")
+    for title in (*titles, "displacement [mm]"):
         assert title in names, (title, sorted(names))

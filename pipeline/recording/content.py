@@ -19,6 +19,8 @@ PROBES_RECORDED = (
     ("pressure_drop_pa", "pressure_drop"),
     ("diameter_mid_m", "diameter"),
     ("eta_mid_m", "displacement"),
+    ("flow_inlet_m3_s", "flow"),
     ("flow_mid_m3_s", "flow"),
+    ("flow_outlet_m3_s", "flow"),
     ("vz_axis_mid_m_s", "axial_velocity"),
 )

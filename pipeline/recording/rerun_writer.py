@@ -5,6 +5,9 @@ part only — the last cycle, or the whole run of a transient experiment — fro
 blueprint opens on, so that a reviewer starts where the comparison is made. Layout of entity
 paths:
 
+Time series are shown in the units a reader uses (:data:`DISPLAY`: mmHg, mm, ml/s; the view
+titles name them; the MCAP file keeps SI):
+
 * ``/<quantity>/simulated/<label>/<probe>``  whole probe series (``send_columns``), lines; the
   probes of one simulation in shades of its colour, named "<label>: inlet" etc.;
 * ``/<quantity>/measured/<name>``            dataset series and reported values, points;
@@ -34,7 +37,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ..metrics import stress_strain_8_1
-from ..units import unit_of_column
+from ..units import MMHG_PA, unit_of_column
 from .content import PROBES_RECORDED, RunContent, SimulatedRun
 from .network_view import log_networks_rrd, network_views, networks_of
 from .text import metrics_markdown, provenance_markdown
@@ -49,6 +52,34 @@ MEASURED = (214, 39, 40)
 REFERENCE = ((240, 240, 240), (150, 150, 150), (200, 170, 120))
 QUANTITIES = ("pressure", "pressure_drop", "diameter", "displacement", "flow", "axial_velocity")
 UNITS = {q: unit_of_column(next(c for c, g in PROBES_RECORDED if g == q)) for q in QUANTITIES}
+#: the units a reader uses, per quantity: (unit, factor from SI). The Rerun views show these;
+#: the MCAP file keeps SI (its channels name their unit)
+DISPLAY = {
+    "pressure": ("mmHg", 1.0 / MMHG_PA),
+    "pressure_drop": ("mmHg", 1.0 / MMHG_PA),
+    "diameter": ("mm", 1e3),
+    "displacement": ("mm", 1e3),
+    "flow": ("ml/s", 1e6),
+    "axial_velocity": ("m/s", 1.0),
+}
+#: the quantity of a data column that no probe has, by its SI unit
+BY_UNIT = {"Pa": "pressure", "m^3/s": "flow", "m/s": "axial_velocity"}
+
+
+def quantity_of(column: str) -> str:
+    """The view a column is drawn in: its probe's, else the one of its unit (a diameter or
+    a displacement by its name); "other" when none fits."""
+    known = dict(PROBES_RECORDED)
+    if column in known:
+        return known[column]
+    unit = unit_of_column(column)
+    if unit == "m":
+        return "diameter" if "diameter" in column else "displacement"
+    return BY_UNIT.get(unit, "other")
+
+
+def _scale(quantity: str) -> float:
+    return DISPLAY.get(quantity, ("", 1.0))[1]
 #: view titles that say more than the quantity: the simulation's pressures are relative to
 #: its reference_pressure_pa (data on another datum are placed on it when written)
 VIEW_NAMES = {"pressure": "pressure − reference_pressure_pa", "pressure_drop": "pressure drop P(0) − P(L)"}
@@ -60,7 +91,9 @@ PROBE_NAMES = {
     "pressure_drop_pa": ("P(0) − P(L)", 0.5),
     "diameter_mid_m": ("mid-tube", 0.5),
     "eta_mid_m": ("mid-tube", 0.5),
+    "flow_inlet_m3_s": ("inlet", 0.0),
     "flow_mid_m3_s": ("mid-tube", 0.5),
+    "flow_outlet_m3_s": ("outlet", 1.0),
     "vz_axis_mid_m_s": ("axis, mid-tube", 0.5),
 }
 AXES = (200, 200, 200)
@@ -392,7 +425,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
                 rr.SeriesLines(colors=[_shade(color, shade)], names=[f"{label}: {where}"], widths=[1.5]),
                 static=True,
             )
-            _series(rec, content, sim, ent, sim.time_s, sim.probes[col])
+            _series(rec, content, sim, ent, sim.time_s, sim.probes[col] * _scale(qty))
         if label not in full:
             continue
         for ent, arr, dims in (
@@ -406,10 +439,10 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
             rec.log(f"/fields/{label}/{ent}", rr.Tensor(arr, dim_names=dims, value_range=(lo, hi)), static=True)
     _profiles(content, rec)
     _loops(content, rec)
-    qty_of = dict(PROBES_RECORDED)
     for ref in content.references:
         sim = content.simulations[ref.simulation]
-        ent = f"/{qty_of.get(ref.column, 'other')}/measured/{ref.name}"
+        qty = quantity_of(ref.column)
+        ent = f"/{qty}/measured/{ref.name}"
         t = sim.time_s[_judged_mask(content, sim)][[0, -1]]
         rec.log(
             ent,
@@ -421,12 +454,13 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
             ),
             static=True,
         )
-        _series(rec, content, sim, ent, t, [ref.value] * 2)
+        _series(rec, content, sim, ent, t, [ref.value * _scale(qty)] * 2)
     _judged_numbers(content, rec)
     log_networks_rrd(rec, content, networks, _series)
     models = sorted({m.model or "" for m in content.measured if m.group == "reference"})
     for ms in content.measured:
-        ent = f"/{qty_of.get(ms.column, 'other')}/{ms.group}/{ms.name}"
+        qty = quantity_of(ms.column)
+        ent = f"/{qty}/{ms.group}/{ms.name}"
         name = ms.name.split("/")[-1]
         if ms.group == "reference":  # results of another model: a line, one colour per model
             color = REFERENCE[models.index(ms.model or "") % len(REFERENCE)]
@@ -445,7 +479,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         sim = content.simulations.get(ms.simulation or "", next(iter(content.simulations.values())))
         t = sim.in_last_cycle(ms.time_s)
         order = np.argsort(t)
-        _series(rec, content, sim, ent, t[order], ms.values[order])
+        _series(rec, content, sim, ent, t[order], ms.values[order] * _scale(qty))
     rec.log(
         "/metrics", rr.TextDocument(metrics_markdown(content.metrics), media_type=rr.MediaType.MARKDOWN), static=True
     )
@@ -467,8 +501,9 @@ def _range(content: RunContent, quantity: str) -> tuple[float, float]:
     """The y range of a quantity's view: all its series and references, with a 5 % margin
     (given explicitly, so the view opens fitted)."""
     vals = [sim.probes[c] for sim in content.simulations.values() for c, q in PROBES_RECORDED if q == quantity]
-    vals += [np.array([r.value]) for r in content.references if dict(PROBES_RECORDED).get(r.column) == quantity]
-    vals += [m.values for m in content.measured if dict(PROBES_RECORDED).get(m.column) == quantity]
+    vals += [np.array([r.value]) for r in content.references if quantity_of(r.column) == quantity]
+    vals += [m.values for m in content.measured if quantity_of(m.column) == quantity]
+    vals = [np.asarray(v, float) * _scale(quantity) for v in vals]
     lo = float(min(v.min() for v in vals))
     hi = float(max(v.max() for v in vals))
     pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.05
@@ -486,7 +521,7 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
     series = [
         rrb.TimeSeriesView(
             origin=f"/{q}",
-            name=f"{VIEW_NAMES.get(q, q.replace('_', ' '))} [{UNITS[q]}]",
+            name=f"{VIEW_NAMES.get(q, q.replace('_', ' '))} [{DISPLAY.get(q, (UNITS[q], 1.0))[0]}]",
             axis_y=rrb.ScalarAxis(range=_range(content, q)),
             # a legend for a few series; a sweep's dozens would cover the plot
             plot_legend=rrb.PlotLegend(corner="RightBottom", visible=len(content.simulations) <= 4),
