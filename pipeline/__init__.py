@@ -29,7 +29,23 @@ def _quiet_interrupt_while_starting() -> None:
 
 _quiet_interrupt_while_starting()
 
-from .config import SimulationConfig, config_from_dict, load_config  # noqa: E402
-from .runs import simulate, write_result  # noqa: E402
+#: the public names and the modules that hold them, imported on first use (PEP 562): the
+#: command line imports only what its command needs (``pipeline simulate`` starts in a few
+#: tenths of a second without pandas, matplotlib or the Rerun SDK)
+_LAZY = {
+    "SimulationConfig": "config",
+    "config_from_dict": "config",
+    "load_config": "config",
+    "simulate": "runs",
+    "write_result": "runs",
+}
 
-__all__ = ["__version__", "SimulationConfig", "config_from_dict", "load_config", "simulate", "write_result"]
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

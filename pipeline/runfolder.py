@@ -45,7 +45,7 @@ import sys
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -56,10 +56,12 @@ from .errors import MISSING, ConfigError, read_toml
 from .metrics import last_period
 from .model import SimulationResult
 from .model import parameters as par
-from .outcome import ExperimentRun
 from .tables import read_csv
 from .tables import write_csv as _write_csv
 from .units import unit_of_column
+
+if TYPE_CHECKING:  # pragma: no cover  (outcome imports the datasets, and so pandas)
+    from .outcome import ExperimentRun
 
 __all__ = [
     "PROBES_FILE",

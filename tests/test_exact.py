@@ -167,3 +167,15 @@ def test_inviscid_fluid_gives_plug_flow():
     assert np.ptp(res.vz_mid_m_s, axis=1).max() < 1e-12  # uniform in r
     err = last_cycle_errors(res, ex, 1.0)
     assert max(err["eta_mid_m"], err["flow_mid_m3_s"], err["vz"]) < 1e-3, err
+
+
+def test_bessel_ratio_of_f10_equals_scipys_to_round_off():
+    """F₁₀'s J₁/J₀ by its continued fraction (no scipy.special at startup) against jve."""
+    from scipy.special import jve
+
+    from pipeline.model.exact import _I32, bessel_j1_over_j0
+
+    for alpha in np.logspace(-4, 3.5, 200):
+        z = _I32 * alpha
+        ref = jve(1, z) / jve(0, z)
+        assert abs(bessel_j1_over_j0(z) - ref) <= 1e-14 * abs(ref), alpha

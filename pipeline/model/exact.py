@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import jve
 
 from .parameters import Fluid, Vessel
 
@@ -28,16 +27,36 @@ __all__ = ["PeriodicSolution", "womersley_f10"]
 _I32 = np.exp(0.75j * np.pi)  # i^{3/2}
 
 
+def bessel_j1_over_j0(z: complex) -> complex:
+    """J₁(z)/J₀(z) by the continued fraction of the ratios r_n = J_n/J_{n−1} =
+    1/(2n/z − r_{n+1}), evaluated backward from r_{N+1} = 0 (the ratio of the minimal
+    solution of the Bessel recurrence, stable for every complex z); N = |z| + 10|z|^{1/3} + 40
+    terms reach round-off (``tests/test_exact.py`` against ``scipy.special.jve``). In pure
+    Python: the default resolution needs F₁₀ at startup, and ``scipy.special`` costs
+    about a fifth of a second to import."""
+    if z == 0:
+        return 0j
+    n = int(abs(z) + 10.0 * abs(z) ** (1.0 / 3.0)) + 40
+    r = 0j
+    for k in range(n, 0, -1):
+        r = 1.0 / (2.0 * k / z - r)
+    return r
+
+
 def womersley_f10(alpha: float) -> complex:
     """F₁₀(α) = 1 − 2J₁(Λ)/(ΛJ₀(Λ)), Λ = i^{3/2}α: the flow/inviscid-flow ratio [-]."""
     if math.isinf(alpha):
         return 1.0 + 0j
     lam = _I32 * alpha
-    return complex(1.0 - 2.0 * jve(1, lam) / (lam * jve(0, lam)))
+    if lam == 0:
+        return 0j
+    return complex(1.0 - 2.0 * bessel_j1_over_j0(lam) / lam)
 
 
 def _bessel_ratio(order: int, k: complex, r: np.ndarray, R: float) -> np.ndarray:
     """J_order(k r)/J₀(k R), evaluated with exponential scaling."""
+    from scipy.special import jve  # only the exact solution's profiles need it
+
     kr = k * np.asarray(r, dtype=float)
     kR = k * R
     return jve(order, kr) / jve(0, kR) * np.exp(np.abs(kr.imag) - abs(kR.imag))
