@@ -25,7 +25,7 @@ __all__ = ["NetCDFStream"]
 
 _DIMENSION, _VARIABLE, _ATTRIBUTE = 0x0A, 0x0B, 0x0C
 _NC_CHAR, _NC_INT, _NC_DOUBLE = 2, 4, 6
-_CHUNK_BYTES = 1 << 22  # copy spills 4 MiB at a time
+_CHUNK_BYTES = 1 << 20  # copy spills 1 MiB at a time (memory flat)
 
 
 def _name(s: str) -> bytes:

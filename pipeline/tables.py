@@ -3,8 +3,8 @@ exported to CSV.
 
 A :class:`TableStream` is any table of named double columns whose names carry their unit
 (the probes of a simulation, the long form of its profiles, the probes of one vessel of a
-network): rows arrive in blocks and leave in row groups of :data:`ROWS_PER_GROUP` rows, so
-memory holds one row group whatever the length of the run. Each column's unit is also in
+network): rows arrive in blocks and leave in row groups of about :data:`ROW_GROUP_BYTES`, so memory
+holds one row group whatever the length of the run. Each column's unit is also in
 the file, as the field metadata ``unit`` (:func:`pipeline.units.unit_of_column`). Parquet is
 read by pandas, polars, pyarrow, DuckDB, R's arrow, MATLAB's ``parquetread`` and Spark; the
 doubles are stored as they are (no rounding), compressed with zstd.
@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ROWS_PER_GROUP", "TableStream", "read_table", "write_table", "write_csv", "read_csv", "export_csv"]
+__all__ = ["ROW_GROUP_BYTES", "TableStream", "read_table", "write_table", "write_csv", "read_csv", "export_csv"]
 
-#: rows of one row group: a few MB of doubles — large enough for fast column reads, small
-#: enough to keep the writer's memory flat
-ROWS_PER_GROUP = 1 << 16
+#: the doubles of one row group [bytes]: large enough for fast column reads, small enough
+#: that the buffered rows (and their copies while a group is written) stay a few MB
+ROW_GROUP_BYTES = 1 << 20
 
 
 class TableStream:
@@ -32,11 +32,12 @@ class TableStream:
         The file (complete only after :meth:`close`; write it inside a temporary folder).
     columns : sequence of str
         Column names, units in the names.
-    rows_per_group : int
-        Rows buffered before a row group is written.
+    rows_per_group : int, optional
+        Rows buffered before a row group is written (default: :data:`ROW_GROUP_BYTES` of
+        them, at least 1024).
     """
 
-    def __init__(self, path: Path, columns, rows_per_group: int = ROWS_PER_GROUP) -> None:
+    def __init__(self, path: Path, columns, rows_per_group: int | None = None) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -44,7 +45,7 @@ class TableStream:
 
         self.path = Path(path)
         self.columns = list(columns)
-        self.rows_per_group = rows_per_group
+        self.rows_per_group = rows_per_group or max(1024, ROW_GROUP_BYTES // (8 * max(1, len(self.columns))))
 
         def unit(c: str) -> bytes:
             try:

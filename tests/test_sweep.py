@@ -4,6 +4,7 @@ Sobol indices are right on functions with known answers, bad input exits 2."""
 import contextlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -57,6 +58,33 @@ def test_local_pool_and_dask_give_identical_results(tmp_path):
     stiff = a.sort_values("vessel.young_modulus_pa")
     assert stiff["eta_mid_m.max"].iloc[0] > stiff["eta_mid_m.max"].iloc[-1]  # softer wall, larger displacement
     assert (tmp_path / "pool" / "results.csv").exists()
+
+
+def test_batched_sweep_numbers_equal_pipeline_simulate_point_by_point(tmp_path):
+    """A sweep runs its points in batches keeping only the last two periods; each point's
+    numbers are those of `pipeline simulate` of the same configuration, exactly."""
+    from pipeline.runfolder import read_simulation_tables
+
+    s = _sweep(tmp_path, GRID)
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "sw"), "--workers", "1", "--quiet"]) == 0
+    table = _table(tmp_path / "sw")
+    for _, row in table.iterrows():
+        text = re.sub(
+            r"(?m)^young_modulus_pa = .*$", f"young_modulus_pa = {row['vessel.young_modulus_pa']!r}", BASE.read_text()
+        )
+        text = re.sub(
+            r"(?m)^wall_viscosity_pa_s = .*$", f"wall_viscosity_pa_s = {row['vessel.wall_viscosity_pa_s']!r}", text
+        )
+        cfg = tmp_path / "point.toml"
+        cfg.write_text(text)
+        out = tmp_path / "point"
+        assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+        probes, _ = read_simulation_tables(out)
+        last = probes["time_s"] > probes["time_s"][-1] - 1.0 + 1e-9
+        for col in ("eta_mid_m", "pressure_mid_pa", "flow_outlet_m3_s", "vz_axis_mid_m_s"):
+            x = probes[col][last]
+            assert row[f"{col}.max"] == x.max() and row[f"{col}.min"] == x.min(), col
+            assert row[f"{col}.mean"] == float(np.mean(x)), col
 
 
 def test_a_point_outside_the_rules_is_refused_before_anything_runs(tmp_path, capsys):

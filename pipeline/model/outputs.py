@@ -17,7 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["OutputLayout", "OutputBlock", "RunOutput", "MemoryOutput", "Tail"]
+__all__ = ["OutputLayout", "OutputBlock", "RunOutput", "MemoryOutput", "DiscardOutput", "Tail"]
 
 
 @dataclass(frozen=True)
@@ -181,3 +181,23 @@ class Tail:
         joined = OutputBlock.join(self.blocks, n_columns, n_r, n_z)
         self.blocks = [joined] if joined.probes.shape[0] else []
         return joined
+
+
+class DiscardOutput:
+    """Keep nothing but what the run itself judges on: the result then holds the last two
+    periods (a sweep's metrics of the last cycle need no more)."""
+
+    def begin(self, layout: OutputLayout) -> None:
+        pass
+
+    def rows(self, block: OutputBlock) -> None:
+        pass
+
+    def field(self, k: int, t_s: float, fields: dict[str, np.ndarray]) -> None:
+        pass
+
+    def forget_fields(self, before_k: int) -> None:
+        pass
+
+    def finish(self, kept_fields: list[int]) -> None:
+        return None

@@ -143,10 +143,10 @@ def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None,
     if todo:
         with executor(scheduler, workers) as (ex, _desc):
             _make_folder(spec, out)  # only once the executor stands: a scheduler failure leaves nothing
-            # a Dask task costs the scheduler tens of ms: send small batches there; the local
-            # pool gets single points (each stored the moment it finishes)
+            # batches are the unit of work (a task's cost shared, the base parsed once): about
+            # eight per worker, so the load stays balanced and progress shows, at most 64 points
             n_workers = workers or os.cpu_count() or 1
-            size = 1 if scheduler is None else max(1, min(8, len(todo) // (4 * n_workers)))
+            size = max(1, min(64, len(todo) // (8 * n_workers)))
             batches = [todo[i : i + size] for i in range(0, len(todo), size)]
             futures = {ex.submit(run_batch, str(spec.base), spec.base_kind, b): b for b in batches}
             for fut in as_completed(futures):

@@ -15,13 +15,20 @@ __all__ = ["run_point", "run_batch"]
 
 
 def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
+    """min, max and mean over the last cycle of every probe of one configuration: the run of
+    ``pipeline simulate`` (the same steps, so the same numbers), keeping only what the run
+    judges on (its last two periods), not the whole output."""
     from ..config import config_from_dict
     from ..metrics import last_period
     from ..model import make_simulation
+    from ..model.outputs import DiscardOutput
 
     cfg = config_from_dict(data, base.parent, base)
-    res = make_simulation(cfg.problem, cfg.numerics, cfg.options).run()
-    sel = last_period(res.time_s, cfg.problem.period_s or cfg.numerics.duration_s)
+    period = cfg.problem.period_s
+    sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
+    # without a period the "last cycle" is the whole run: keep it all
+    res = sim.run(output=DiscardOutput() if period else None)
+    sel = last_period(res.time_s, period or cfg.numerics.duration_s)
     out = {}
     for col in res.probes:
         if col == "time_s":
@@ -29,6 +36,18 @@ def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
         x = res.probes[col][sel]
         out[f"{col}.min"], out[f"{col}.max"], out[f"{col}.mean"] = float(x.min()), float(x.max()), float(np.mean(x))
     return out
+
+
+def _with_point(data: dict, point: dict[str, float]) -> dict:
+    """The base configuration with a point's values set (the base is not changed)."""
+    d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
+    for key, value in point.items():
+        sec, _, name = key.partition(".")
+        if name in ("axial_elements", "radial_nodes"):
+            value = int(round(value)) if float(value).is_integer() else value
+        d[sec] = dict(d.get(sec, {}))
+        d[sec][name] = value
+    return d
 
 
 def _experiment_metrics(base: Path, point: dict[str, float]) -> dict[str, float]:
@@ -45,21 +64,18 @@ def _experiment_metrics(base: Path, point: dict[str, float]) -> dict[str, float]
     return {m["id"]: float(m["value"]) for m in run.metrics}
 
 
-def run_point(base: str, kind: str, point: dict[str, float]) -> dict[str, Any]:
-    """Run one point; never raises: a failure is returned with its message."""
+def run_point(base: str, kind: str, point: dict[str, float], data: dict | None = None) -> dict[str, Any]:
+    """Run one point; never raises: a failure is returned with its message. ``data``: the
+    base configuration, parsed (a batch parses it once)."""
     t0 = time.perf_counter()
     try:
         base_p = Path(base)
         if kind == "experiment":
             metrics = _experiment_metrics(base_p, point)
         else:
-            data = copy.deepcopy(tomllib.loads(base_p.read_text(encoding="utf-8")))
-            for key, value in point.items():
-                sec, _, name = key.partition(".")
-                if name in ("axial_elements", "radial_nodes"):
-                    value = int(round(value)) if float(value).is_integer() else value
-                data.setdefault(sec, {})[name] = value
-            metrics = _simulation_metrics(data, base_p)
+            if data is None:
+                data = tomllib.loads(base_p.read_text(encoding="utf-8"))
+            metrics = _simulation_metrics(copy.deepcopy(_with_point(data, point)), base_p)
         return {"status": "ok", "error": "", "metrics": metrics, "run_time_s": time.perf_counter() - t0}
     except Exception as exc:  # a failed run is data, not a crash of the sweep
         return {
@@ -71,5 +87,12 @@ def run_point(base: str, kind: str, point: dict[str, float]) -> dict[str, Any]:
 
 
 def run_batch(base: str, kind: str, points: list[dict[str, float]]) -> list[dict[str, Any]]:
-    """Several points in one task (amortises a distributed scheduler's per-task cost)."""
-    return [run_point(base, kind, pt) for pt in points]
+    """Several points in one task, the unit of work of both executors: the base is read and
+    parsed once, the imports paid once per worker, and the scheduler's per-task cost shared."""
+    data = None
+    if kind != "experiment":
+        try:
+            data = tomllib.loads(Path(base).read_text(encoding="utf-8"))
+        except (OSError, tomllib.TOMLDecodeError):
+            data = None  # each point reports the error
+    return [run_point(base, kind, pt, data) for pt in points]
