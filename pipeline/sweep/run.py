@@ -1,8 +1,8 @@
 """Running a sweep: resumable, one atomic file per finished point, results table at the end.
 
 ``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/<key>.json`` holds
-each finished point, written atomically the moment it finishes (on Dask, the moment its small
-batch finishes), so an interrupted sweep resumes with only the missing points;
+each finished point, written atomically the moment its batch finishes (batches are the unit
+of work of both executors), so an interrupted sweep resumes with only the missing points;
 ``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from the point files in sweep
 order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled sweep, and
 ``DIR/report.md`` / ``DIR/index.html`` show the runs and the indices.
