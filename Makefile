@@ -45,6 +45,9 @@ bench: $(BIN)/.installed         ## speed and accuracy figures (not asserted)
 	$(BIN)/python benchmarks/bench_sweep.py
 	$(BIN)/python benchmarks/bench_periodic.py
 	$(BIN)/python benchmarks/bench_free_boundary.py
+	$(BIN)/python benchmarks/bench_output.py
+	$(BIN)/python benchmarks/bench_startup.py
+	$(BIN)/python benchmarks/bench_shooting.py
 
 clean:
 	rm -rf $(VENV) runs
