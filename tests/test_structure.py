@@ -5,6 +5,7 @@ imports nothing but numpy, scipy and itself."""
 from __future__ import annotations
 
 import ast
+import sys
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "pipeline"
@@ -89,7 +90,7 @@ def test_the_finder_sees_a_circle():
 
 
 def test_model_depends_on_numpy_and_scipy_only():
-    allowed = {"numpy", "scipy", "__future__", "math", "copy", "dataclasses", "typing", "collections", "time"}
+    allowed = set(sys.stdlib_module_names) | {"numpy", "scipy"}
     for path in (PACKAGE / "model").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Import):

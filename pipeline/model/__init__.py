@@ -3,8 +3,10 @@
 from .boundary import FourierPressure, TablePressure, Waveform
 from .ends import END_CONDITIONS, EndCondition, FlowEnd, PressureEnd, ResistanceEnd, WindkesselEnd
 from .errors import ModelError, ParameterError, SimulationError
-from .exact import PeriodicSolution
+from .exact import NetworkPeriodicSolution, PeriodicSolution
 from .free_boundary import FreeBoundary, make_simulation  # noqa: E402  (after Simulation)
+from .network import NetworkProblem, Segment
+from .network_simulation import NetworkResult, NetworkSimulation, VesselResult
 from .observe import Level
 from .parameters import Fluid, Vessel
 from .problem import ModelOptions, Numerics, Problem
@@ -34,4 +36,10 @@ __all__ = [
     "SimulationResult",
     "FreeBoundary",
     "make_simulation",
+    "NetworkPeriodicSolution",
+    "NetworkProblem",
+    "Segment",
+    "NetworkSimulation",
+    "NetworkResult",
+    "VesselResult",
 ]

@@ -22,7 +22,7 @@ import numpy as np
 
 from .parameters import Fluid, Vessel
 
-__all__ = ["PeriodicSolution", "womersley_f10"]
+__all__ = ["PeriodicSolution", "NetworkPeriodicSolution", "womersley_f10"]
 
 _I32 = np.exp(0.75j * np.pi)  # i^{3/2}
 
@@ -284,3 +284,120 @@ def steady_nonlinear(vessel: Vessel, fluid: Fluid, p_in_pa: float, p_out_pa: flo
     eta = p * R / (C * R - p)
     q = -math.pi * (f1 - f0) / (8.0 * mu * L)
     return {"eta_m": eta, "pressure_pa": p, "flow_m3_s": q}
+
+
+class NetworkPeriodicSolution:
+    """The exact periodic state of the zeroth order on a network of uniform vessels, for
+    Fourier forcings of a common frequency: in every vessel and every harmonic the Womersley
+    solution p̂(z) = A cos κz + B sin κz, Q̂ = −(πR²F₁₀/(iωρ)) p̂' (the mean: Poiseuille,
+    p̄ = A + B z, Q̄ = −πR⁴B/(8μ)), with the root's inlet law, each leaf's outlet law and at
+    every junction the pressure continuous and the flow conserved: 2V linear equations for the
+    2V constants per harmonic.
+
+    Parameters
+    ----------
+    problem : NetworkProblem
+        Untapered vessels, a viscous fluid, end conditions whose forcing is a Fourier series
+        (or passive: resistance, Windkessel).
+    """
+
+    def __init__(self, problem) -> None:
+        self.problem = problem
+        segs = problem.segments
+        fl = problem.fluid
+        rho, mu = fl.density_kg_m3, fl.viscosity_pa_s
+        if mu <= 0:
+            raise ValueError("the network's exact solution needs a viscous fluid")
+        for s in segs:
+            if s.outlet_radius_m not in (None, s.vessel.radius_m) or s.outlet_wall_thickness_m not in (
+                None,
+                s.vessel.wall_thickness_m,
+            ):
+                raise ValueError("the network's exact solution needs untapered vessels")
+        ends = [(0, "inlet", segs[0].inlet)] + [
+            (i, "outlet", s.outlet) for i, s in enumerate(segs) if s.outlet is not None
+        ]
+        freqs = [e.harmonics()[0] for _, _, e in ends if e.harmonics() is not None]
+        self.f = float(freqs[0])
+        n = 1 + max([len(e.harmonics()[1]) - 1 for _, _, e in ends if e.harmonics() is not None] + [0])
+        amps = {(i, side): _amplitudes(e, n - 1) for i, side, e in ends}
+        index = {s.name: i for i, s in enumerate(segs)}
+        V = len(segs)
+        self.constants: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []  # (ω, A, B, κ) per harmonic
+        self._g = []
+        for j in range(n):
+            w = 2.0 * math.pi * self.f * j
+            kap = np.zeros(V, dtype=complex)
+            g = np.zeros(V, dtype=complex)
+            for i, s in enumerate(segs):
+                v = s.vessel
+                if j == 0:
+                    g[i] = math.pi * v.radius_m**4 / (8 * mu)
+                    continue
+                alpha = v.radius_m * math.sqrt(w * rho / mu)
+                f10 = womersley_f10(alpha)
+                kap[i] = complex(
+                    np.sqrt(2.0 * rho * w * w / (v.radius_m * f10 * (v.stiffness_pa_m + 1j * w * v.damping_pa_s_m)))
+                )
+                g[i] = math.pi * v.radius_m**2 * f10 / (1j * w * rho)
+
+            def pq(i: int, z: float, j=j, g=g, kap=kap) -> tuple[np.ndarray, np.ndarray]:
+                """Rows of p̂ and Q̂ at z of vessel i in the 2V constants."""
+                rp, rq = np.zeros(2 * V, dtype=complex), np.zeros(2 * V, dtype=complex)
+                if j == 0:
+                    rp[2 * i], rp[2 * i + 1] = 1.0, z
+                    rq[2 * i + 1] = -g[i]
+                else:
+                    k = kap[i]
+                    rp[2 * i], rp[2 * i + 1] = np.cos(k * z), np.sin(k * z)
+                    rq[2 * i], rq[2 * i + 1] = g[i] * k * np.sin(k * z), -g[i] * k * np.cos(k * z)
+                return rp, rq
+
+            rows, rhs = [], []
+            for i, side, e in ends:
+                z = 0.0 if side == "inlet" else segs[i].vessel.length_m
+                ap, aq, c = _relation(e, side, j, w, amps[(i, side)][j])
+                rp, rq = pq(i, z)
+                rows.append(ap * rp + aq * rq)
+                rhs.append(c)
+            for s in segs:
+                kids = problem.children[s.name]
+                if not kids:
+                    continue
+                i = index[s.name]
+                pp, qp = pq(i, s.vessel.length_m)
+                qsum = qp.copy()
+                for d in kids:
+                    pd, qd = pq(index[d], 0.0)
+                    rows.append(pp - pd)
+                    rhs.append(0.0)
+                    qsum = qsum - qd
+                rows.append(qsum)
+                rhs.append(0.0)
+            sol = np.linalg.solve(np.array(rows), np.array(rhs, dtype=complex))
+            self.constants.append((w, sol[0::2], sol[1::2], kap))
+            self._g.append(g)
+
+    def at(self, name: str, z_m: float, t_s) -> dict[str, np.ndarray]:
+        """η [m], p − p_ref [Pa] and Q [m³/s] of vessel ``name`` at z [m] and the times t [s]."""
+        i = self.problem.names.index(name)
+        v = self.problem.segments[i].vessel
+        t = np.asarray(t_s, dtype=float)
+        p = np.zeros(t.shape)
+        q = np.zeros(t.shape)
+        eta = np.zeros(t.shape)
+        for j, ((w, A, B, kap), g) in enumerate(zip(self.constants, self._g, strict=True)):
+            if j == 0:
+                pm = (A[i] + B[i] * z_m).real
+                p += pm
+                q += (-g[i] * B[i]).real
+                eta += pm / v.stiffness_pa_m
+                continue
+            k = kap[i]
+            ph = A[i] * np.cos(k * z_m) + B[i] * np.sin(k * z_m)
+            qh = g[i] * k * (A[i] * np.sin(k * z_m) - B[i] * np.cos(k * z_m))
+            e = np.exp(1j * w * t)
+            p += (ph * e).real  # P(t) = Re Σ P̂_n e^{iωt} (FourierPressure.harmonics)
+            q += (qh * e).real
+            eta += (ph / (v.stiffness_pa_m + 1j * w * v.damping_pa_s_m) * e).real
+        return {"eta_m": eta, "pressure_pa": p, "flow_m3_s": q}

@@ -26,6 +26,7 @@ __all__ = [
     "PRESSURE_LAWS",
     "STARTS",
     "FORMULATIONS",
+    "EndsTiming",
 ]
 
 #: "epsilon" is the consistent ε-correction (η¹⁰, p¹⁰, v¹⁰ with its own mass balance and the
@@ -47,38 +48,14 @@ MAX_OUTPUT_BYTES = 4e9
 FORMULATIONS = ("expansion", "free-boundary")
 
 
-@dataclass(frozen=True)
-class Problem:
-    """Vessel, fluid and the two end conditions.
-
-    Parameters
-    ----------
-    vessel : Vessel
-    fluid : Fluid
-    inlet, outlet : EndCondition or Waveform
-        The conditions at z = 0 and z = L (:mod:`pipeline.model.ends`); a bare waveform is a
-        prescribed pressure p − p_ref [Pa], the paper's (3.5).
-    """
-
-    vessel: Vessel
-    fluid: Fluid
-    inlet: EndCondition | Waveform
-    outlet: EndCondition | Waveform
-
-    def __post_init__(self) -> None:
-        for side in ("inlet", "outlet"):
-            end = getattr(self, side)
-            if isinstance(end, Waveform):
-                object.__setattr__(self, side, PressureEnd(end, side))
-            elif not isinstance(end, EndCondition):
-                raise ParameterError(side, type(end).__name__, "an end condition or a pressure waveform")
-        check_pair(*self.ends)
+class EndsTiming:
+    """The time scales of a set of end conditions (``self.ends``): their common period, whether
+    they are periodic, their highest significant frequency. Shared by one vessel's
+    :class:`Problem` and a network's."""
 
     @property
-    def ends(self) -> tuple[EndCondition, EndCondition]:
-        """(inlet, outlet) as end conditions."""
-        assert isinstance(self.inlet, EndCondition) and isinstance(self.outlet, EndCondition)
-        return self.inlet, self.outlet
+    def ends(self) -> tuple[EndCondition, ...]:  # pragma: no cover - interface
+        raise NotImplementedError
 
     @property
     def period_s(self) -> float | None:
@@ -109,6 +86,40 @@ class Problem:
             if len(a) and max(a) > 0:
                 out = max(out, float(f[[i for i, x in enumerate(a) if x > 1e-3 * max(a)][-1]]))
         return out or 1.0 / (self.period_s or 1.0)
+
+
+@dataclass(frozen=True)
+class Problem(EndsTiming):
+    """Vessel, fluid and the two end conditions.
+
+    Parameters
+    ----------
+    vessel : Vessel
+    fluid : Fluid
+    inlet, outlet : EndCondition or Waveform
+        The conditions at z = 0 and z = L (:mod:`pipeline.model.ends`); a bare waveform is a
+        prescribed pressure p − p_ref [Pa], the paper's (3.5).
+    """
+
+    vessel: Vessel
+    fluid: Fluid
+    inlet: EndCondition | Waveform
+    outlet: EndCondition | Waveform
+
+    def __post_init__(self) -> None:
+        for side in ("inlet", "outlet"):
+            end = getattr(self, side)
+            if isinstance(end, Waveform):
+                object.__setattr__(self, side, PressureEnd(end, side))
+            elif not isinstance(end, EndCondition):
+                raise ParameterError(side, type(end).__name__, "an end condition or a pressure waveform")
+        check_pair(*self.ends)
+
+    @property
+    def ends(self) -> tuple[EndCondition, EndCondition]:
+        """(inlet, outlet) as end conditions."""
+        assert isinstance(self.inlet, EndCondition) and isinstance(self.outlet, EndCondition)
+        return self.inlet, self.outlet
 
     @property
     def pressure_scale_pa(self) -> float:

@@ -1,0 +1,88 @@
+"""The laws where vessels meet: at a junction a parent's outlet node and its daughters' inlet
+nodes share one pressure unknown and one mass balance.
+
+* **Flow conserved**: the junction's control volume is the union of the members' half end
+  volumes, so Σ_k 2πR_k V_k ∂η_k/∂t = (flow in from the parent's last cell) − Σ (flow out
+  into the daughters' first cells): nothing is lost or made at the junction, in the scheme
+  to round-off (``tests/test_network.py``).
+* **Pressure continuous** (``junction = "pressure"``, the default): one pressure p_J for all
+  members, each member's wall following its own law p_J = C_k η_k + D_k ∂η_k/∂t, so the
+  members' displacements differ when their walls do.
+
+``"total-pressure"`` (p + ρu²/2 continuous) belongs to formulations that carry convective
+inertia; the expansion's zeroth order and δ-correction carry none (their momentum equation
+is linear), so a network with them refuses it (:data:`JUNCTION_LAWS`).
+
+The same relations hold for a vessel end with a flux condition (one member and an outflow
+Y0 p − b0): :func:`level_relation` serves both when observing a time level.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["JUNCTION_LAWS", "level_relation"]
+
+#: the junction laws a configuration may name
+JUNCTION_LAWS = ("pressure", "total-pressure")
+
+
+def level_relation(
+    weight: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    eta: np.ndarray,
+    inflow: np.ndarray,
+    y0: float = 0.0,
+    b0: np.ndarray | float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pressure and the members' ∂η/∂t at a merged node at L time levels.
+
+    The unknowns are p and ∂η_k/∂t of the m members, from the m wall laws
+    p = C_k η_k + D_k ∂η_k/∂t and the mass balance Σ_k W_k ∂η_k/∂t = F − (Y0 p − b0)
+    (W_k = 2πR_k V_k [m²], F the net inflow of the cells [m³/s]). Viscoelastic members
+    (D_k > 0) give ∂η_k/∂t = (p − C_k η_k)/D_k and p follows from the balance. An elastic
+    member (D_k = 0) makes p = C_k η_k a constraint that the levels of the scheme meet only
+    to its truncation error when several members are elastic; p is then the compliance-weighted
+    mean Σ W_k η_k / Σ W_k/C_k over the elastic members (exactly C η for one), the
+    viscoelastic members follow their law and the elastic ones share the rest of the balance
+    as ∂η_k/∂t = ṗ/C_k. Either way Σ_k W_k ∂η_k/∂t = F − (Y0 p − b0) holds exactly, which is
+    what makes the flows at the members' ends conserve mass at every level.
+
+    Parameters
+    ----------
+    weight, stiffness, damping : ndarray (m,)
+        W_k [m²], C_k [Pa/m], D_k [Pa·s/m].
+    eta : ndarray (L, m)
+        The members' η at the node [m].
+    inflow : ndarray (L,)
+        F [m³/s].
+    y0 : float
+        Level admittance of a flux condition at the node [m³/(s·Pa)] (0 at a junction).
+    b0 : ndarray (L,) or float
+        Its level offset [m³/s].
+
+    Returns
+    -------
+    p : ndarray (L,) [Pa]
+    deta : ndarray (L, m) [m/s]
+    """
+    W, C, D = (np.asarray(a, dtype=float) for a in (weight, stiffness, damping))
+    eta = np.asarray(eta, dtype=float)
+    F = np.asarray(inflow, dtype=float) + b0
+    elastic = D == 0.0
+    visc = ~elastic
+    deta = np.zeros_like(eta)
+    if not elastic.any():
+        g = W / D
+        p = (F + eta @ (g * C)) / (g.sum() + y0)
+        deta = (p[:, None] - C * eta) / D
+        return p, deta
+    comp = (W / C)[elastic]
+    p = (eta[:, elastic] @ W[elastic]) / comp.sum()
+    if visc.any():
+        deta[:, visc] = (p[:, None] - C[visc] * eta[:, visc]) / D[visc]
+    rest = F - y0 * p - deta[:, visc] @ W[visc]
+    pdot = rest / comp.sum()
+    deta[:, elastic] = pdot[:, None] / C[elastic]
+    return p, deta

@@ -1,0 +1,301 @@
+"""The zeroth-order problem (5.1)–(5.2) on a network, discretised as on one vessel and
+assembled over the whole tree: the Crank–Nicolson step (:meth:`NetworkOperator.step`) and
+the matrices of the periodic solve (:meth:`NetworkOperator.harmonic_matrix`).
+
+Radial: the vessels share one radial basis of the unit radius (spectral or P1, the free
+nodes' mass M₁, stiffness K₁ and load m₁), which is exact for every radius since
+M_R = R² M₁, m_R = R² m₁ and K does not depend on R (both bases are maps of [0, 1]).
+In the generalised eigenbasis K₁ Φ = M₁ Φ Λ, Φᵀ M₁ Φ = I, the profile v = Φ w of every cell
+decouples into modes: the Crank–Nicolson heat step of a cell of radius R is
+
+    (ρR²/Δt + μλ_i/2) w_i^{n+1} = (ρR²/Δt − μλ_i/2) w_i^n − R² m̂_i G,   m̂ = Φᵀ m₁,
+
+i.e. w^{n+1} = a w^n − b G elementwise over the whole network, and Q = 2πR² m̂·w. The same
+arithmetic as one vessel's radial solves in another basis (equal to round-off,
+``tests/test_network.py``).
+
+Axial and mass: each vessel's staggered grid; node k of vessel v has the lumped length V_k
+and W_k = 2πR_k V_k (so W_k ∂η_k/∂t is its volume change). Over a step the mass balance of a
+pressure unknown P sums its members (one node, or the members of a junction):
+
+    Σ_k W_k (P − C_k η_k^n)/(γ_k Δt) = Σ_k (Q*_in − Q*_out)_k − Σ_cells S_c ∂G_c − (Y P − b),
+
+with Q^{n+1/2} = Q* − S G of every cell, γ = C/2 + D/Δt, and η_k^{n+1} = η_k^n + (P − C_k η_k^n)/γ_k.
+This is the single vessel's system multiplied by 2πR, so one symmetric positive definite
+sparse matrix over the whole tree, factored once (SuperLU with a minimum-degree ordering,
+which eliminates a tree without fill: cost linear in the cells).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .ends import BoundEnd
+from .errors import ParameterError
+from .network import NetworkProblem, Numbering
+from .radial import radial_basis
+
+__all__ = ["NetworkOperator", "unit_basis"]
+
+
+def unit_basis(kind: str, n_nodes: int, no_slip: bool):
+    """The radial basis on the unit radius and its free nodes' dense M₁, K₁, m₁."""
+    basis = radial_basis(kind, 1.0, n_nodes, no_slip)
+    nf = basis.n_free
+    if kind == "spectral":
+        M, K = basis._mass_free, basis._stiff_free
+    else:
+        M = np.diag(basis.mass[0]) + np.diag(basis.mass[1], 1) + np.diag(basis.mass[1], -1)
+        K = np.diag(basis.stiff[0]) + np.diag(basis.stiff[1], 1) + np.diag(basis.stiff[1], -1)
+    return basis, np.asarray(M, dtype=float)[:nf, :nf], np.asarray(K, dtype=float)[:nf, :nf], basis.load.copy()
+
+
+class NetworkOperator:
+    """The discrete zeroth-order operator of a network (module docstring).
+
+    Parameters
+    ----------
+    problem : NetworkProblem
+    cells : dict of str -> int
+        Axial cells per vessel (even).
+    radial_nodes : int
+    radial_kind : str
+        "spectral" or "p1".
+    dt_s : float
+        Δt [s] (Crank–Nicolson, θ = 1/2).
+    """
+
+    def __init__(
+        self, problem: NetworkProblem, cells: dict[str, int], radial_nodes: int, radial_kind: str, dt_s: float
+    ) -> None:
+        if problem.junction != "pressure":
+            raise ParameterError(
+                "network.junction",
+                problem.junction,
+                '"pressure": the expansion carries no convective inertia, so total pressure is not its junction law',
+            )
+        self.problem = problem
+        self.dt = dt = float(dt_s)
+        fl = problem.fluid
+        self.rho, self.mu = rho, mu = fl.density_kg_m3, fl.viscosity_pa_s
+        self.num = num = Numbering.of(problem, cells)
+        self.basis, M1, K1, m1 = unit_basis(radial_kind, radial_nodes, mu > 0)
+        lam, phi = scipy.linalg.eigh(K1, M1)
+        self.lam, self.phi = lam, phi
+        self.mhat = phi.T @ m1
+        # nodes and cells of every vessel
+        R_n, C_n, D_n, V_n, R_c, dz_c = [], [], [], [], [], []
+        for s, k in zip(problem.segments, num.cells, strict=True):
+            sn = np.linspace(0.0, 1.0, k + 1)
+            r, c, d = s.at(sn)
+            dz = s.vessel.length_m / k
+            vol = np.full(k + 1, dz)
+            vol[0] = vol[-1] = 0.5 * dz
+            R_n.append(r)
+            C_n.append(c)
+            D_n.append(d)
+            V_n.append(vol)
+            R_c.append(0.5 * (r[:-1] + r[1:]))
+            dz_c.append(np.full(k, dz))
+        self.R_node, self.C, self.D, self.vol = (np.concatenate(a) for a in (R_n, C_n, D_n, V_n))
+        self.R_cell, self.dz = np.concatenate(R_c), np.concatenate(dz_c)
+        self.W = 2.0 * math.pi * self.R_node * self.vol
+        self.gamma = 0.5 * self.C + self.D / dt
+        # the modal heat step of every cell: w' = a w − b G, Q = 2πR² m̂·w
+        R2 = self.R_cell**2
+        den = rho * R2[None, :] / dt + 0.5 * mu * lam[:, None]
+        self.a = (rho * R2[None, :] / dt - 0.5 * mu * lam[:, None]) / den
+        self.b = R2[None, :] * self.mhat[:, None] / den
+        self.q_row = 2.0 * math.pi * R2[None, :] * self.mhat[:, None]  # Q = Σ_i q_row_i w_i
+        self.qstar = 0.5 * self.q_row * (1.0 + self.a)  # Q* = π R² Σ m̂ (1 + a) w
+        self.S = 0.5 * (self.q_row * self.b).sum(axis=0)
+        # the ends bound to the step
+        self.flux_ends = [(node, p, BoundEnd(e, dt, 0.5)) for node, p, e in num.flux]
+        self.dir_ends = [(node, p, e) for node, p, e in num.dirichlet]
+        self.stateful = [i for i, (_, _, b) in enumerate(self.flux_ends) if b.stateful]
+        self._assemble()
+
+    # -- assembly ---------------------------------------------------------------------------
+    def _terms(self):
+        """Rows, columns and sources of the matrix terms: every node's storage term, every
+        cell's four conductance entries, every flux end's admittance."""
+        num = self.num
+        pid = num.pid
+        pl, pr = pid[num.left], pid[num.right]
+        nn, nc, ne = num.n_nodes, num.n_cells, len(self.flux_ends)
+        fe = np.array([p for _, p, _ in self.flux_ends], dtype=int)
+        rows = np.concatenate([pid, pl, pr, pl, pr, fe])
+        cols = np.concatenate([pid, pl, pr, pr, pl, fe])
+        src = np.concatenate(
+            [
+                np.arange(nn),
+                nn + np.arange(nc),
+                nn + np.arange(nc),
+                nn + np.arange(nc),
+                nn + np.arange(nc),
+                nn + nc + np.arange(ne),
+            ]
+        )
+        sign = np.concatenate([np.ones(nn), np.ones(nc), np.ones(nc), -np.ones(nc), -np.ones(nc), np.ones(ne)])
+        return rows, cols, src, sign, nn + nc + ne
+
+    def _assemble(self) -> None:
+        num = self.num
+        na = num.n_active
+        rows, cols, src, sign, n_src = self._terms()
+        act = (rows < na) & (cols < na)
+        coup = (rows < na) & (cols >= na)
+        # the active block: a fixed CSC pattern and the matrix taking source values to its data
+        key = cols[act].astype(np.int64) * na + rows[act]
+        uniq, inv = np.unique(key, return_inverse=True)
+        self._indices = (uniq % na).astype(np.int32)
+        self._indptr = np.searchsorted(uniq // na, np.arange(na + 1)).astype(np.int32)
+        self._to_data = sp.csr_matrix((sign[act], (inv, src[act])), shape=(uniq.size, n_src))
+        self._to_coupling = sp.csr_matrix(
+            (sign[coup], (np.arange(coup.sum()), src[coup])), shape=(int(coup.sum()), n_src)
+        )
+        self._coup_rows, self._coup_cols = rows[coup], cols[coup] - na
+        vals = self._sources(
+            self.W / (self.gamma * self.dt), self.S / self.dz, np.array([b.Y for _, _, b in self.flux_ends])
+        )
+        self.matrix = self._active(vals)
+        self.coupling = sp.csr_matrix(
+            (self._to_coupling @ vals, (self._coup_rows, self._coup_cols)), shape=(na, num.n_dirichlet)
+        )
+        self.lu = spla.splu(self.matrix, permc_spec="MMD_AT_PLUS_A")
+        # the right-hand side: storage of every node and the cells' Q* into their nodes
+        nn, nc = num.n_nodes, num.n_cells
+        node_act = num.pid < na
+        self.gather = sp.csr_matrix(
+            (np.ones(node_act.sum()), (num.pid[node_act], np.nonzero(node_act)[0])), shape=(na, nn)
+        )
+        r_act, l_act = num.pid[num.right] < na, num.pid[num.left] < na
+        self.divergence = sp.csr_matrix(
+            (
+                np.concatenate([np.ones(r_act.sum()), -np.ones(l_act.sum())]),
+                (
+                    np.concatenate([num.pid[num.right][r_act], num.pid[num.left][l_act]]),
+                    np.concatenate([np.nonzero(r_act)[0], np.nonzero(l_act)[0]]),
+                ),
+            ),
+            shape=(na, nc),
+        )
+        self.storage = self.W * self.C / (self.gamma * self.dt)
+        self.flux_rows = np.array([p for _, p, _ in self.flux_ends], dtype=int)
+        self.flux_nodes = np.array([n for n, _, _ in self.flux_ends], dtype=int)
+        self.dir_nodes = np.array([n for n, _, _ in self.dir_ends], dtype=int)
+        self.elastic_dir = np.array([self.D[n] == 0.0 for n in self.dir_nodes], dtype=bool)
+
+    def _sources(self, node_vals, cell_vals, end_vals) -> np.ndarray:
+        return np.concatenate([np.broadcast_to(node_vals, (self.num.n_nodes,)), cell_vals, end_vals])
+
+    def _active(self, vals: np.ndarray) -> sp.csc_matrix:
+        na = self.num.n_active
+        return sp.csc_matrix((self._to_data @ vals, self._indices, self._indptr), shape=(na, na))
+
+    # -- end data ---------------------------------------------------------------------------
+    def dirichlet_pressures(self, t_s: np.ndarray) -> np.ndarray:
+        """Given pressures of the Dirichlet ends at the times ``t_s`` [Pa] (len(t), N_d)."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        out = np.zeros((t.size, self.num.n_dirichlet))
+        for i, (_, _, e) in enumerate(self.dir_ends):
+            out[:, i] = e.pressure(t)
+        return out
+
+    def flux_offsets(self, t_s: np.ndarray) -> np.ndarray:
+        """d of b = c x + d of every flux end between the levels ``t_s`` [m³/s] (K, N_f)."""
+        t = np.asarray(t_s, dtype=float)
+        out = np.zeros((t.size - 1, len(self.flux_ends)))
+        for i, (_, _, b) in enumerate(self.flux_ends):
+            out[:, i] = b.offsets(t)
+        return out
+
+    def state_coefficients(self) -> tuple[np.ndarray, ...]:
+        """(A, B, e, c) of the stateful flux ends, arrays over them."""
+        bs = [self.flux_ends[i][2] for i in self.stateful]
+        return tuple(np.array([getattr(b, k) for b in bs], dtype=float) for k in ("A", "B", "e", "c"))
+
+    def initial_states(self) -> np.ndarray:
+        return np.array([self.flux_ends[i][2].end.initial_state() for i in self.stateful], dtype=float)
+
+    # -- one step -------------------------------------------------------------------------------
+    def step(self, eta, w, x, p_dir_mid, p_dir_new, d_flux) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One Crank–Nicolson step (in place for ``eta``, ``w``, ``x``).
+
+        Parameters
+        ----------
+        eta : ndarray (N_n,)  [m]
+        w : ndarray (n_free, N_c)  modal velocities [m/s]
+        x : ndarray (N_s,)  states of the stateful ends [Pa]
+        p_dir_mid, p_dir_new : ndarray (N_d,)
+            Dirichlet pressures at t^{n+1/2} and t^{n+1} [Pa].
+        d_flux : ndarray (N_f,)
+            Data part of the flux ends' outflow offsets over the step [m³/s].
+
+        Returns
+        -------
+        The pressures at t^{n+1/2} of every pressure unknown [Pa] (N_a + N_d), the cells'
+        Q^{n+1/2} [m³/s], the flux ends' outward flows [m³/s] and the gradients [Pa/m].
+        """
+        qs = np.einsum("ic,ic->c", self.qstar, w)
+        rhs = self.gather @ (self.storage * eta) + self.divergence @ qs
+        b = d_flux.copy()
+        if self.stateful:
+            A, B, e, c = self._states
+            b[self.stateful] += c * x
+        rhs[self.flux_rows] += b
+        if self.num.n_dirichlet:
+            rhs -= self.coupling @ p_dir_mid
+        p = np.empty(self.num.n_active + self.num.n_dirichlet)
+        p[: self.num.n_active] = self.lu.solve(rhs)
+        p[self.num.n_active :] = p_dir_mid
+        pn = p[self.num.pid]
+        grad = (pn[self.num.right] - pn[self.num.left]) / self.dz
+        q_mid = qs - self.S * grad
+        w *= self.a
+        w -= self.b * grad
+        eta += (pn - self.C * eta) / self.gamma
+        if self.elastic_dir.any():
+            nodes = self.dir_nodes[self.elastic_dir]
+            eta[nodes] = p_dir_new[self.elastic_dir] / self.C[nodes]
+        q_out = np.array([b.Y for _, _, b in self.flux_ends]) * pn[self.flux_nodes] - b
+        if self.stateful:
+            x *= A
+            x += B * pn[self.flux_nodes[self.stateful]] + e
+        return p, q_mid, q_out, grad
+
+    @property
+    def _states(self):
+        if not hasattr(self, "_state_cache"):
+            self._state_cache = self.state_coefficients()
+        return self._state_cache
+
+    # -- the periodic solve's matrices -------------------------------------------------------
+    def harmonic_terms(self, z: complex) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Source values of the matrix at the harmonic z = e^{2πik/N}: each node's
+        W(z − 1)/(a_z Δt) with a_z = C + γ(z − 1), each cell's σ_c(z)/Δz with
+        σ_c = −(Q̂^{n+1/2}/Ĝ) = π R² Σ_i m̂_i b_i (1 + z)/(z − a_i), each flux end's
+        Y − cB/(z − A); and a_z per node (for η̂ = P̂/a_z)."""
+        a_z = self.C + self.gamma * (z - 1.0)
+        sigma = (0.5 * self.q_row * self.b * (1.0 + z) / (z - self.a)).sum(axis=0)
+        ends = np.array([b.Y for _, _, b in self.flux_ends], dtype=complex)
+        for i in self.stateful:
+            bnd = self.flux_ends[i][2]
+            ends[i] -= bnd.c * bnd.B / (z - bnd.A)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            node = self.W * (z - 1.0) / (a_z * self.dt)
+        return node, sigma / self.dz, ends, a_z
+
+    def harmonic_matrix(self, node, cell, ends) -> tuple[sp.csc_matrix, sp.csr_matrix]:
+        """The active block and the coupling to the Dirichlet unknowns at one harmonic."""
+        vals = self._sources(node, cell, ends)
+        na = self.num.n_active
+        coupling = sp.csr_matrix(
+            (self._to_coupling @ vals, (self._coup_rows, self._coup_cols)), shape=(na, self.num.n_dirichlet)
+        )
+        return self._active(vals), coupling

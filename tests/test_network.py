@@ -1,0 +1,250 @@
+"""The zeroth order on a network (pipeline.model.network*): the one-vessel network is the
+single vessel, the exact periodic solution of a bifurcation (Womersley in every vessel, the
+junction laws, Windkessels) at the observed order 2, mass conserved at the junction to
+round-off, a vessel split at a junction of equal properties is the unsplit vessel, the
+periodic start is the scheme's orbit, and a taper's steady pressure drop converges to its
+exact integral. Every parameter set is synthetic (the bifurcation borrows benchmark 4's
+sizes; no measurement is involved)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from helpers import fluid, quiet_start, vessel
+
+from pipeline.model import (
+    FlowEnd,
+    Fluid,
+    FourierPressure,
+    ModelOptions,
+    Numerics,
+    ParameterError,
+    PressureEnd,
+    Problem,
+    ResistanceEnd,
+    Simulation,
+    Vessel,
+    WindkesselEnd,
+)
+from pipeline.model.exact import NetworkPeriodicSolution
+from pipeline.model.network import NetworkProblem, Segment
+from pipeline.model.network_simulation import NetworkSimulation
+
+P_REF = 9466.667
+
+
+def bifurcation(wall_viscosity=0.0, flow=None) -> NetworkProblem:
+    """An aorta splitting into two equal iliacs with Windkessels (benchmark 4's sizes)."""
+    f = Fluid(1060.0, 4e-3)
+    kw = dict(poisson_ratio=0.5, wall_viscosity_pa_s=wall_viscosity, reference_pressure_pa=P_REF, prestress_term=False)
+    aorta = Vessel(0.0086, 0.086, 1.032e-3, 5e5, **kw)
+    iliac = Vessel(0.006, 0.085, 0.72e-3, 7e5, **kw)
+    q = flow or FourierPressure(1.0, 5e-5, (-3e-5, 1e-5), (2e-5, -0.5e-5))
+    wk = WindkesselEnd(6.8123e7, 3.6664e-10, 3.1013e9, venous_pressure_pa=-P_REF)
+    return NetworkProblem(
+        (
+            Segment("aorta", aorta, None, inlet=FlowEnd(q, "inlet")),
+            Segment("iliac_1", iliac, "aorta", outlet=wk),
+            Segment("iliac_2", iliac, "aorta", outlet=wk),
+        ),
+        f,
+    )
+
+
+def net_run(problem, nz, dt, duration=1.0, start="periodic", nr=12, basis="spectral"):
+    num = Numerics(duration, nz, nr, dt, dt, duration, 0.0, start=start, radial_basis=basis)
+    sim = NetworkSimulation(problem, num, {n: nz for n in problem.names})
+    return sim.run(), sim
+
+
+@pytest.mark.parametrize("start", ["rest", "periodic"])
+@pytest.mark.parametrize(
+    "ends",
+    [
+        ("pressure", "pressure", 0.0),
+        ("flow", "windkessel", 50.0),
+        ("pressure", "resistance", 0.0),
+    ],
+)
+def test_one_vessel_network_is_the_single_vessel(start, ends):
+    kind_in, kind_out, visc = ends
+    v, f = vessel(wall_viscosity_pa_s=visc), fluid()
+    inlet = (
+        PressureEnd(quiet_start(2000.0), "inlet")
+        if kind_in == "pressure"
+        else FlowEnd(FourierPressure(1.0, 1e-4, (-1e-4,), ()), "inlet")
+    )
+    outlet = {
+        "pressure": PressureEnd(FourierPressure(1.0, 0.0, (0.0,), (0.0,)), "outlet"),
+        "windkessel": WindkesselEnd(1e7, 1e-9, 1e8, side="outlet"),
+        "resistance": ResistanceEnd(1e7),
+    }[kind_out]
+    num = Numerics(2.0, 16, 10, 0.005, 0.005, 0.5, 1.0, start=start, radial_basis="spectral")
+    one = Simulation(Problem(v, f, inlet, outlet), num, ModelOptions(corrections=(), pressure_law="linear")).run()
+    net = NetworkProblem((Segment("tube", v, None, inlet=inlet, outlet=outlet),), f)
+    res = NetworkSimulation(net, num, {"tube": 16}).run().vessels["tube"]
+    for c, x in one.probes.items():
+        assert np.abs(res.probes[c] - x).max() <= 1e-10 * max(np.abs(x).max(), 1e-30), c
+    for name in ("vz_mid_m_s", "eta_field_m", "pressure_field_pa", "vz_field_m_s"):
+        a, b = getattr(one, name), getattr(res, name)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), name
+    for name in ("vr_mid_m_s", "vr_field_m_s"):  # a difference quotient of the velocities
+        a, b = getattr(one, name), getattr(res, name)
+        assert np.abs(a - b).max() <= 1e-8 * np.abs(a).max(), name
+    assert np.array_equal(res.probes["eta_inlet_m"], res.eta_zt_m[:, 0])
+
+
+@pytest.mark.parametrize("wall_viscosity", [0.0, 20.0])
+def test_bifurcation_converges_to_the_exact_periodic_solution_at_order_two(wall_viscosity):
+    problem = bifurcation(wall_viscosity)
+    exact = NetworkPeriodicSolution(problem)
+    errors = []
+    for nz, dt in ((8, 0.01), (16, 0.005), (32, 0.0025)):
+        res, _ = net_run(problem, nz, dt)
+        worst = 0.0
+        for seg in problem.segments:
+            v = res.vessels[seg.name]
+            for z, suffix in ((seg.vessel.length_m / 2, "mid"), (seg.vessel.length_m, "outlet"), (0.0, "inlet")):
+                e = exact.at(seg.name, z, v.time_s)
+                for key, col in (("pressure_pa", "pressure"), ("flow_m3_s", "flow")):
+                    worst = max(
+                        worst,
+                        np.abs(v.probes[f"{col}_{suffix}_{'pa' if col == 'pressure' else 'm3_s'}"] - e[key]).max()
+                        / np.abs(e[key]).max(),
+                    )
+            e = exact.at(seg.name, seg.vessel.length_m / 2, v.time_s)
+            worst = max(worst, np.abs(v.probes["eta_mid_m"] - e["eta_m"]).max() / np.abs(e["eta_m"]).max())
+        errors.append(worst)
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[0] < 1e-3
+    assert np.all(np.abs(orders - 2.0) < 0.1), (errors, orders)
+
+
+def test_mass_is_conserved_at_the_junction_to_round_off():
+    problem = bifurcation(20.0)
+    res, sim = net_run(problem, 16, 0.005, duration=0.5, start="rest")
+    a, i1, i2 = (res.vessels[n].probes for n in problem.names)
+    scale = np.abs(a["flow_outlet_m3_s"]).max()
+    assert np.abs(a["flow_outlet_m3_s"] - i1["flow_inlet_m3_s"] - i2["flow_inlet_m3_s"]).max() < 1e-12 * scale
+    # and over every step: the junction's volume change is the parent's last cell's mid-step
+    # flow less the daughters' first cells'
+    op, num = sim.op, sim.op.num
+    members = num.groups[list(num.group_pid).index(num.pid[num.node_start[1]])]
+    report: list = []
+    before = sim.eta.copy()
+    sim.advance(40, report=report)
+    _ = before
+    eta = before.copy()
+    for p, q_mid, _ in report:
+        new = eta + (p[num.pid] - op.C * eta) / op.gamma
+        stored = (op.W[members] * (new[members] - eta[members])).sum() / op.dt
+        net = q_mid[num.cell_start[1] - 1] - q_mid[num.cell_start[1]] - q_mid[num.cell_start[2]]
+        assert abs(stored - net) < 1e-12 * scale
+        eta = new
+    assert np.allclose(eta, sim.eta, rtol=0, atol=1e-15 * np.abs(eta).max())
+
+
+def test_a_vessel_split_at_a_junction_is_the_unsplit_vessel():
+    v, f = vessel(wall_viscosity_pa_s=30.0), fluid()
+    half = Vessel(**{**v.__dict__, "length_m": v.length_m / 2})
+    inlet = PressureEnd(quiet_start(2000.0), "inlet")
+    outlet = WindkesselEnd(1e7, 1e-9, 1e8, side="outlet")
+    num = Numerics(1.0, 16, 10, 0.005, 0.005, 0.25, 0.5, start="periodic", radial_basis="spectral")
+    whole = NetworkSimulation(
+        NetworkProblem((Segment("whole", v, None, inlet=inlet, outlet=outlet),), f), num, {"whole": 16}
+    ).run()
+    split = NetworkProblem((Segment("a", half, None, inlet=inlet), Segment("b", half, "a", outlet=outlet)), f)
+    parts = NetworkSimulation(split, num, {"a": 8, "b": 8}).run()
+    w, a, b = whole.vessels["whole"], parts.vessels["a"], parts.vessels["b"]
+    joined = np.concatenate([a.eta_zt_m, b.eta_zt_m[:, 1:]], axis=1)
+    assert np.abs(joined - w.eta_zt_m).max() < 1e-11 * np.abs(w.eta_zt_m).max()
+    assert np.array_equal(a.eta_zt_m[:, -1], a.probes["eta_outlet_m"])
+    p = np.concatenate([a.pressure_field_pa, b.pressure_field_pa[:, 1:]], axis=1)
+    assert np.abs(p - w.pressure_field_pa).max() < 1e-10 * np.abs(w.pressure_field_pa).max()
+    assert (
+        np.abs(a.probes["pressure_outlet_pa"] - w.probes["pressure_mid_pa"]).max()
+        < 1e-10 * np.abs(w.probes["pressure_mid_pa"]).max()
+    )
+    q = w.probes["flow_mid_m3_s"]
+    assert np.abs(a.probes["flow_outlet_m3_s"] - b.probes["flow_inlet_m3_s"]).max() < 1e-13 * np.abs(q).max()
+    for key in ("flow_inlet_m3_s", "pressure_inlet_pa"):
+        assert np.abs(a.probes[key] - w.probes[key]).max() < 1e-10 * np.abs(w.probes[key]).max()
+    for key in ("flow_outlet_m3_s", "pressure_outlet_pa", "windkessel_pressure_pa"):
+        assert np.abs(b.probes[key] - w.probes[key]).max() < 1e-10 * np.abs(w.probes[key]).max()
+
+
+@pytest.mark.parametrize("wall_viscosity", [0.0, 20.0])
+def test_periodic_start_is_the_orbit_of_the_scheme(wall_viscosity):
+    res, _ = net_run(bifurcation(wall_viscosity), 16, 0.005, duration=2.0)
+    assert res.periodicity["change"]["max"] < 1e-9
+
+
+def test_a_tapered_vessel_has_the_exact_steady_pressure_drop_at_order_two():
+    """Steady flow Q through a linear taper into a resistance: p(0) = R_out Q + ∫ 8μQ/(πr⁴) dz
+    (Poiseuille in every section)."""
+    f = Fluid(1060.0, 4e-3)
+    v = Vessel(0.006, 0.2, 0.6e-3, 4e5, reference_pressure_pa=P_REF, prestress_term=False)
+    Q, R_out, r0, r1 = 5e-6, 1e8, 0.006, 0.003
+    seg = Segment(
+        "taper",
+        v,
+        None,
+        outlet_radius_m=r1,
+        outlet_wall_thickness_m=0.3e-3,
+        inlet=FlowEnd(FourierPressure(1.0, Q, (0.0,), ()), "inlet"),
+        outlet=ResistanceEnd(R_out),
+    )
+    problem = NetworkProblem((seg,), f)
+    # ∫₀ᴸ dz/r(z)⁴ for r linear: L (1/r0³ − 1/r1³)/(3 (r1 − r0))
+    exact = R_out * Q + 8 * f.viscosity_pa_s * Q / math.pi * v.length_m * (1 / r0**3 - 1 / r1**3) / (3 * (r1 - r0))
+    errors = []
+    for nz in (8, 16, 32):
+        num = Numerics(0.1, nz, 9, 0.05, 0.05, 0.1, 0.0, start="periodic", radial_basis="spectral")
+        res = NetworkSimulation(problem, num, {"taper": nz}).run().vessels["taper"]
+        assert np.allclose(res.probes["flow_outlet_m3_s"], Q, rtol=1e-10)
+        errors.append(abs(res.probes["pressure_inlet_pa"][0] - exact) / (exact - R_out * Q))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[-1] < 1e-3 and np.all(orders > 1.9), (errors, orders)
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        (lambda s: [s[0], Segment("iliac_1", s[1].vessel, "nowhere", outlet=s[1].outlet), s[2]], "parent"),
+        (lambda s: [s[0], s[1], Segment("iliac_1", s[2].vessel, "aorta", outlet=s[2].outlet)], "name"),
+        (lambda s: [s[0], Segment("iliac_1", s[1].vessel, None, outlet=s[1].outlet, inlet=s[0].inlet), s[2]], "root"),
+        (lambda s: [Segment("aorta", s[0].vessel, "iliac_1", inlet=s[0].inlet), s[1], s[2]], "root"),
+        (lambda s: [s[0], Segment("iliac_1", s[1].vessel, "aorta"), s[2]], "outlet"),
+        (lambda s: [Segment("aorta", s[0].vessel, None, inlet=s[0].inlet, outlet=s[1].outlet), s[1], s[2]], "outlet"),
+        (
+            lambda s: [s[0], Segment("iliac_1", s[1].vessel, "aorta", inlet=s[0].inlet, outlet=s[1].outlet), s[2]],
+            "inlet",
+        ),
+    ],
+)
+def test_bad_topologies_are_refused_naming_the_vessel(change, words):
+    good = bifurcation()
+    with pytest.raises(ParameterError) as err:
+        NetworkProblem(tuple(change(list(good.segments))), good.fluid)
+    assert words in str(err.value)
+
+
+def test_a_cycle_of_parents_is_refused():
+    good = bifurcation()
+    s = list(good.segments)
+    loop = [
+        s[0],
+        Segment("x", s[1].vessel, "y", outlet=s[1].outlet),
+        Segment("y", s[1].vessel, "x", outlet=s[1].outlet),
+        s[1],
+        s[2],
+    ]
+    with pytest.raises(ParameterError, match="cycle"):
+        NetworkProblem(tuple(loop), good.fluid)
+
+
+def test_a_taper_to_a_non_positive_radius_is_refused():
+    with pytest.raises(ParameterError, match="outlet_radius_m"):
+        Segment("t", vessel(), None, outlet_radius_m=-0.001)
