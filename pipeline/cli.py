@@ -21,10 +21,10 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 def _simulate(config: Path, out: Path, quiet: bool, csv: bool = False) -> Path:
     from .atomic import check_output_folder, refuse_if_locked
-    from .config import load_config
+    from .config import NetworkConfig, load_any_config
     from .runfolder import run_simulation
 
-    cfg = load_config(config)
+    cfg = load_any_config(config)
     check_output_folder(out)  # before the run: a folder of the user's own is refused at once
     refuse_if_locked(out, "pipeline simulate")
     bar = Progress(f"simulate {config.name}")
@@ -34,7 +34,13 @@ def _simulate(config: Path, out: Path, quiet: bool, csv: bool = False) -> Path:
         bar.close()
     for w in result.warnings:
         print(f"pipeline simulate: warning: {config}: {w}", file=sys.stderr)
-    if not quiet:
+    if not quiet and isinstance(cfg, NetworkConfig):
+        print(
+            f"{config}: {result.steps} steps ({len(cfg.cells)} vessels, {sum(cfg.cells.values())} cells x "
+            f"{cfg.numerics.radial_nodes} radial nodes, dt = {cfg.numerics.time_step_s:.4g} s) in "
+            f"{result.wall_time_s:.2f} s -> {out}"
+        )
+    elif not quiet:
         print(
             f"{config}: {result.steps} steps ({cfg.numerics.axial_cells} x {cfg.numerics.radial_nodes} grid, "
             f"dt = {cfg.numerics.time_step_s:.4g} s) in {result.wall_time_s:.2f} s -> {out}"

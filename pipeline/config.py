@@ -24,7 +24,9 @@ import numpy as np
 from .errors import MISSING, ConfigError, read_toml, read_user_text
 from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterError, Problem, TablePressure, Vessel
 from .model.boundary import DelayedWaveform, Waveform
-from .model.ends import END_CONDITIONS, EndCondition
+from .model.ends import END_CONDITIONS, EndCondition, ResistanceEnd
+from .model.junction import JUNCTION_LAWS
+from .model.network import NAME_PATTERN, NetworkProblem, Segment
 from .model.problem import STARTS
 from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
@@ -38,6 +40,12 @@ __all__ = [
     "read_table",
     "read_pressure_table",
     "to_toml",
+    "NetworkConfig",
+    "network_config_from_dict",
+    "load_any_config",
+    "network_sections",
+    "network_toml",
+    "is_network",
 ]
 
 _VESSEL_KEYS = {f.name for f in fields(Vessel)} - {"prestress_term"}
@@ -297,6 +305,51 @@ def end_sections(spec: EndSpec, table_name: str | None) -> dict[str, Any]:
     return out
 
 
+def _numerics_given(file, nt: dict) -> dict[str, Any]:
+    """The [numerics] keys given (besides duration_s), checked, by their Numerics names."""
+    given: dict[str, Any] = {}
+    for key, attr in _NUMERICS_KEYS.items():
+        if key in nt and key != "duration_s":
+            val = nt[key]
+            if key in ("axial_elements", "radial_nodes"):
+                if isinstance(val, bool) or not isinstance(val, int):
+                    raise ConfigError(file, f"[numerics] {key}", val, "an integer")
+                given[attr] = val
+            elif key == "start":
+                if val not in STARTS:
+                    raise ConfigError(file, "[numerics] start", val, f"one of {list(STARTS)}")
+                given[attr] = val
+            elif key == "radial_basis":
+                if val not in RADIAL_BASES:
+                    raise ConfigError(file, "[numerics] radial_basis", val, f"one of {list(RADIAL_BASES)}")
+                given[attr] = val
+            elif key == "periodic_tolerance":
+                given[attr] = _num(file, "numerics", key, val, "a relative change in (0, 1)")
+            else:
+                given[attr] = _num(file, "numerics", key, val, "a time in s")
+    return given
+
+
+def _model_options(file, mt: dict, default_corrections: list[str]) -> ModelOptions:
+    """The [model] options (checked keys already), ``corrections`` defaulting as given."""
+    corr = mt.get("corrections", default_corrections)
+    if not isinstance(corr, list) or not all(isinstance(c, str) for c in corr):
+        raise ConfigError(
+            file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"], ["epsilon-paper"] or []'
+        )
+    try:
+        return ModelOptions(
+            corrections=tuple(corr),
+            scheme=mt.get("scheme", "second-order"),
+            delta_boundary=mt.get("delta_boundary", "pressure"),
+            epsilon_boundary=mt.get("epsilon_boundary", "static"),
+            pressure_law=mt.get("pressure_law", "deformed"),
+            formulation=mt.get("formulation", "expansion"),
+        )
+    except ParameterError as exc:
+        raise ConfigError(file, f"[model] {exc.name}", exc.value, exc.expected) from None
+
+
 def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str | None = None) -> SimulationConfig:
     """Build a :class:`SimulationConfig` from parsed TOML (or an equivalent dict).
 
@@ -311,6 +364,10 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
     """
     file = source if source is not None else "<config>"
     base = Path(base_dir)
+    if is_network(data):
+        raise ConfigError(
+            file, "[[vessel]]", "a network", "a single-vessel configuration here ([vessel], [inlet], [outlet])"
+        )
     for sec in data:
         if sec not in SECTIONS:
             raise ConfigError(file, f"[{sec}]", "...", f"one of the sections {list(SECTIONS)}")
@@ -350,44 +407,10 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
     formulation = mt.get("formulation", "expansion")
     # the δ-expansion has no place in the free-boundary formulation (its nonlinearity is
     # solved): there the default is the ε-correction alone
-    corr = mt.get("corrections", ["epsilon"] if formulation == "free-boundary" else ["delta", "epsilon"])
-    if not isinstance(corr, list) or not all(isinstance(c, str) for c in corr):
-        raise ConfigError(
-            file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"], ["epsilon-paper"] or []'
-        )
-    try:
-        options = ModelOptions(
-            corrections=tuple(corr),
-            scheme=mt.get("scheme", "second-order"),
-            delta_boundary=mt.get("delta_boundary", "pressure"),
-            epsilon_boundary=mt.get("epsilon_boundary", "static"),
-            pressure_law=mt.get("pressure_law", "deformed"),
-            formulation=formulation,
-        )
-    except ParameterError as exc:
-        raise ConfigError(file, f"[model] {exc.name}", exc.value, exc.expected) from None
+    options = _model_options(file, mt, ["epsilon"] if formulation == "free-boundary" else ["delta", "epsilon"])
     if "duration_s" not in nt:
         raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")
-    given: dict[str, Any] = {}
-    for key, attr in _NUMERICS_KEYS.items():
-        if key in nt and key != "duration_s":
-            val = nt[key]
-            if key in ("axial_elements", "radial_nodes"):
-                if isinstance(val, bool) or not isinstance(val, int):
-                    raise ConfigError(file, f"[numerics] {key}", val, "an integer")
-                given[attr] = val
-            elif key == "start":
-                if val not in STARTS:
-                    raise ConfigError(file, "[numerics] start", val, f"one of {list(STARTS)}")
-                given[attr] = val
-            elif key == "radial_basis":
-                if val not in RADIAL_BASES:
-                    raise ConfigError(file, "[numerics] radial_basis", val, f"one of {list(RADIAL_BASES)}")
-                given[attr] = val
-            elif key == "periodic_tolerance":
-                given[attr] = _num(file, "numerics", key, val, "a relative change in (0, 1)")
-            else:
-                given[attr] = _num(file, "numerics", key, val, "a time in s")
+    given = _numerics_given(file, nt)
     duration = _num(file, "numerics", "duration_s", nt["duration_s"], "a time in s")
     try:
         problem = Problem(vessel, fluid, inlet.end, outlet.end)
@@ -478,3 +501,330 @@ def resolved_sections(cfg: SimulationConfig, table_names: dict[str, str] | None 
     if num.periodic_tolerance is not None:
         secs["numerics"]["periodic_tolerance"] = float(num.periodic_tolerance)
     return secs
+
+
+# -- networks ------------------------------------------------------------------------------------
+#: the keys of one [[vessel]] of a network (besides its [vessel.inlet] and [vessel.outlet])
+NETWORK_VESSEL_KEYS = (_VESSEL_KEYS - {"reference_pressure_pa"}) | {
+    "name",
+    "parent",
+    "inlet_radius_m",
+    "outlet_radius_m",
+    "inlet_wall_thickness_m",
+    "outlet_wall_thickness_m",
+    "inlet",
+    "outlet",
+}
+NETWORK_KEYS = {"reference_pressure_pa", "junction"}
+NETWORK_SECTIONS = ("network", "vessel", "fluid", "model", "numerics")
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """A fully resolved network simulation (defaults filled in).
+
+    Attributes
+    ----------
+    problem : NetworkProblem
+    options : ModelOptions
+    numerics : Numerics
+        Shared numerics (``axial_cells`` is the largest vessel's; ``cells`` has them all).
+    cells : dict of str -> int
+        Axial cells per vessel.
+    ends : dict of str -> EndSpec
+        ``"<vessel>.inlet"`` / ``"<vessel>.outlet"`` as given.
+    reference_pressure_pa : float
+    source : Path or None
+    """
+
+    problem: NetworkProblem
+    options: ModelOptions
+    numerics: Numerics
+    cells: dict[str, int]
+    ends: dict[str, EndSpec]
+    reference_pressure_pa: float = 0.0
+    source: Path | None = None
+
+
+def is_network(data: dict) -> bool:
+    """Whether parsed TOML describes a network (``[[vessel]]`` or ``[network]``)."""
+    return isinstance(data.get("vessel"), list) or "network" in data
+
+
+def _vessel_end(file, base: Path, name: str, side: str, table: Any) -> EndSpec:
+    """A vessel's [vessel.inlet] or [vessel.outlet], errors naming the vessel."""
+    try:
+        return _end(file, base, side, table)
+    except ConfigError as exc:
+        prefix = f"[{side}]"
+        if exc.file != str(file) or not exc.field.startswith(prefix):
+            raise
+        key = exc.field[len(prefix) :].strip()
+        raise ConfigError(
+            file, f"[[vessel]] {name!r}: {side}{'.' + key if key else ''}", exc.value, exc.expected
+        ) from None
+
+
+def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str | None = None) -> NetworkConfig:
+    """Build a :class:`NetworkConfig` from parsed TOML with ``[network]`` and ``[[vessel]]``
+    (README.md, "A network of vessels"); every error names the file, the vessel and the key."""
+    file = source if source is not None else "<config>"
+    base = Path(base_dir)
+    for sec in data:
+        if sec not in NETWORK_SECTIONS:
+            hint = (
+                "on a network the root's [vessel.inlet] and each leaf's [vessel.outlet]"
+                if sec in ("inlet", "outlet")
+                else f"one of the sections {list(NETWORK_SECTIONS)}"
+            )
+            raise ConfigError(file, f"[{sec}]", "...", hint)
+    vessels = data.get("vessel", MISSING)
+    if not isinstance(vessels, list):
+        raise ConfigError(
+            file,
+            "[vessel]",
+            "a single [vessel] table" if isinstance(vessels, dict) else vessels,
+            "[[vessel]] tables on a network (a single vessel has [vessel], [inlet], [outlet] and no [network])",
+        )
+    if "numerics" not in data:
+        raise ConfigError(file, "[numerics]", MISSING, "this section")
+    sections = {}
+    for sec in ("network", "fluid", "model", "numerics"):
+        t = data.get(sec, {})
+        if not isinstance(t, dict):
+            raise ConfigError(file, f"[{sec}]", t, "a table of key = value")
+        sections[sec] = t
+    nw, ft, mt, nt = sections["network"], sections["fluid"], sections["model"], sections["numerics"]
+    _check_keys(file, "network", nw, NETWORK_KEYS)
+    _check_keys(file, "fluid", ft, _FLUID_KEYS)
+    _check_keys(file, "model", mt, _MODEL_KEYS)
+    _check_keys(file, "numerics", nt, set(_NUMERICS_KEYS))
+    p_ref = _num(file, "network", "reference_pressure_pa", nw.get("reference_pressure_pa", 0.0), "a pressure in Pa")
+    junction = nw.get("junction", "pressure")
+    if junction not in JUNCTION_LAWS:
+        raise ConfigError(file, "[network] junction", junction, f"one of {list(JUNCTION_LAWS)}")
+    prestress = mt.get("prestress_term", True)
+    if not isinstance(prestress, bool):
+        raise ConfigError(file, "[model] prestress_term", prestress, "true or false")
+    try:
+        fluid = Fluid(**{k: _num(file, "fluid", k, v) for k, v in ft.items()})
+    except ParameterError as exc:
+        raise ConfigError(file, f"[fluid] {exc.name}", exc.value, exc.expected) from None
+    segments, ends = [], {}
+    seen: set[str] = set()
+    for i, vt in enumerate(vessels):
+        if not isinstance(vt, dict):
+            raise ConfigError(file, f"[[vessel]] number {i + 1}", vt, "a table of key = value")
+        name = vt.get("name", MISSING)
+        label = f"[[vessel]] {name!r}" if isinstance(name, str) else f"[[vessel]] number {i + 1}"
+        if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+            raise ConfigError(file, f"{label}: name", name, "a vessel name of [a-z0-9_-]+")
+        if name in seen:
+            raise ConfigError(file, f"{label}: name", name, "a name no other vessel has")
+        seen.add(name)
+        for k in vt:
+            if k not in NETWORK_VESSEL_KEYS:
+                raise ConfigError(file, f"{label}: {k}", vt[k], f"one of the keys {sorted(NETWORK_VESSEL_KEYS)}")
+        parent = vt.get("parent")
+        if parent is not None and not isinstance(parent, str):
+            raise ConfigError(file, f"{label}: parent", parent, "the name of another vessel")
+        params = {k: v for k, v in vt.items() if k in _VESSEL_KEYS}
+        taper = {}
+        for key in ("radius_m", "wall_thickness_m"):
+            ends_given = [k for k in (f"inlet_{key}", f"outlet_{key}") if k in vt]
+            if key in vt and ends_given:
+                raise ConfigError(
+                    file, f"{label}: {ends_given[0]}", vt[ends_given[0]], f"no {ends_given[0]} beside {key}"
+                )
+            if ends_given:
+                for k in (f"inlet_{key}", f"outlet_{key}"):
+                    if k not in vt:
+                        raise ConfigError(
+                            file, f"{label}: {k}", MISSING, f"both inlet_{key} and outlet_{key} (a linear taper)"
+                        )
+                    val = _num(file, label, k, vt[k], "a length in m")
+                    if not val > 0:
+                        raise ConfigError(file, f"{label}: {k}", vt[k], "a length > 0 m")
+                params[key] = vt[f"inlet_{key}"]
+                taper[key] = float(vt[f"outlet_{key}"])
+            elif key not in vt:
+                raise ConfigError(file, f"{label}: {key}", MISSING, f"{key}, or inlet_{key} and outlet_{key}")
+        try:
+            vessel = Vessel(
+                **{k: _num(file, label, k, v) for k, v in params.items()},
+                reference_pressure_pa=p_ref,
+                prestress_term=prestress,
+            )
+        except ParameterError as exc:
+            key = (
+                {"radius_m": "inlet_radius_m", "wall_thickness_m": "inlet_wall_thickness_m"}.get(exc.name, exc.name)
+                if taper
+                else exc.name
+            )
+            key = exc.name if exc.name not in taper else key
+            raise ConfigError(file, f"{label}: {key}", exc.value, exc.expected) from None
+        except TypeError:
+            missing = sorted({f.name for f in fields(Vessel) if f.default is NO_DEFAULT} - set(params))
+            raise ConfigError(file, f"{label}: {missing[0] if missing else '?'}", MISSING, "this key") from None
+        end_specs = {}
+        for side in ("inlet", "outlet"):
+            if side in vt:
+                end_specs[side] = _vessel_end(file, base, name, side, vt[side])
+                ends[f"{name}.{side}"] = end_specs[side]
+        try:
+            segments.append(
+                Segment(
+                    name,
+                    vessel,
+                    parent,
+                    outlet_radius_m=taper.get("radius_m"),
+                    outlet_wall_thickness_m=taper.get("wall_thickness_m"),
+                    inlet=end_specs["inlet"].end if "inlet" in end_specs else None,
+                    outlet=end_specs["outlet"].end if "outlet" in end_specs else None,
+                )
+            )
+        except ParameterError as exc:
+            raise ConfigError(file, f"{label}: {exc.name.split(': ', 1)[-1]}", exc.value, exc.expected) from None
+    try:
+        problem = NetworkProblem(tuple(segments), fluid, junction)
+    except ParameterError as exc:
+        where = exc.name.replace("vessel ", "[[vessel]] ", 1) if exc.name.startswith("vessel ") else exc.name
+        raise ConfigError(file, where, exc.value, exc.expected) from None
+    options = _model_options(file, mt, [])
+    corr, formulation = list(options.corrections), options.formulation
+    if options.corrections:
+        raise ConfigError(
+            file, "[model] corrections", corr, "[] on a network (the corrections run on one vessel so far)"
+        )
+    if options.formulation != "expansion":
+        raise ConfigError(file, "[model] formulation", formulation, '"expansion" on a network (its zeroth order)')
+    if options.scheme != "second-order":
+        raise ConfigError(file, "[model] scheme", options.scheme, '"second-order" on a network')
+    if junction != "pressure":
+        raise ConfigError(
+            file,
+            "[network] junction",
+            junction,
+            '"pressure" with the expansion (its zeroth order has no convective inertia for a total pressure)',
+        )
+    if "duration_s" not in nt:
+        raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")
+    duration = _num(file, "numerics", "duration_s", nt["duration_s"], "a time in s")
+    given = _numerics_given(file, nt)
+    if "periodic_tolerance" in given:
+        raise ConfigError(
+            file,
+            "[numerics] periodic_tolerance",
+            given["periodic_tolerance"],
+            'none on a network (start = "periodic" starts on the orbit)',
+        )
+    try:
+        numerics, cells = _network_numerics(problem, duration, given)
+        numerics.validate()
+        for spec in ends.values():
+            spec.end.check_covers(duration)
+    except ParameterError as exc:
+        name = {v: k for k, v in _NUMERICS_KEYS.items()}.get(exc.name, exc.name)
+        if ": " in name:
+            f, fld = name.split(": ", 1)
+            raise ConfigError(f, fld, exc.value, exc.expected) from None
+        raise ConfigError(file, f"[numerics] {name}", exc.value, exc.expected) from None
+    return NetworkConfig(problem, options, numerics, cells, ends, p_ref, Path(source) if source else None)
+
+
+def _network_numerics(problem: NetworkProblem, duration: float, given: dict) -> tuple[Numerics, dict[str, int]]:
+    """The shared numerics (the finest time step and radial basis any vessel needs by
+    :func:`~pipeline.model.resolution.default_numerics`) and each vessel's own axial cells."""
+    root_inlet = problem.root.inlet
+    assert root_inlet is not None
+    per = {}
+    for s in problem.segments:
+        single = Problem(s.vessel, problem.fluid, root_inlet, ResistanceEnd(1.0))
+        per[s.name] = default_numerics(single, duration, "second-order", **given)
+    shared = dict(given)
+    shared.setdefault("time_step_s", min(n.time_step_s for n in per.values()))
+    shared.setdefault("radial_nodes", max(n.radial_nodes for n in per.values()))
+    root = Problem(problem.root.vessel, problem.fluid, root_inlet, ResistanceEnd(1.0))
+    cells = {name: int(n.axial_cells) for name, n in per.items()}
+    shared["axial_cells"] = max(cells.values())
+    num = default_numerics(root, duration, "second-order", **shared)
+    if "start" not in given:
+        k = problem.period_s / num.time_step_s if problem.period_s else 0.5
+        whole = abs(k - round(k)) < 1e-6 * max(1.0, k) and round(k) >= 1
+        start = "periodic" if problem.periodic and whole and problem.fluid.viscosity_pa_s > 0 else "rest"
+        num = replace(num, start=start)
+    return num, cells
+
+
+def network_sections(cfg: NetworkConfig, table_names: dict[str, str] | None = None) -> dict[str, Any]:
+    """The network configuration with every default filled in: flat sections and the list
+    ``vessel`` of tables (each with its ``inlet``/``outlet`` tables), for :func:`network_toml`."""
+    pr, num, opt = cfg.problem, cfg.numerics, cfg.options
+    out: dict[str, Any] = {
+        "network": {"reference_pressure_pa": float(cfg.reference_pressure_pa), "junction": pr.junction},
+        "fluid": {f.name: float(getattr(pr.fluid, f.name)) for f in fields(Fluid)},
+        "model": {
+            "corrections": list(opt.corrections),
+            "scheme": opt.scheme,
+            "delta_boundary": opt.delta_boundary,
+            "pressure_law": opt.pressure_law,
+            "prestress_term": bool(pr.root.vessel.prestress_term),
+            "formulation": opt.formulation,
+        },
+        "numerics": {
+            "radial_nodes": int(num.radial_nodes),
+            "time_step_s": float(num.time_step_s),
+            "duration_s": float(num.duration_s),
+            "output_interval_s": float(num.output_interval_s),
+            "field_interval_s": float(num.field_interval_s),
+            "field_start_s": float(num.field_start_s),
+            "start": num.start,
+            "radial_basis": num.radial_basis,
+        },
+    }
+    if len(set(cfg.cells.values())) == 1:
+        out["numerics"]["axial_elements"] = int(next(iter(cfg.cells.values())))
+    vessels = []
+    for s in pr.segments:
+        v = s.vessel
+        t: dict[str, Any] = {"name": s.name}
+        if s.parent is not None:
+            t["parent"] = s.parent
+        for key in _VESSEL_KEYS - {"reference_pressure_pa"}:
+            t[key] = float(getattr(v, key))
+        if s.outlet_radius_m is not None or s.outlet_wall_thickness_m is not None:
+            for key, out_v in (("radius_m", s.radius_out_m), ("wall_thickness_m", s.thickness_out_m)):
+                t[f"inlet_{key}"] = t.pop(key)
+                t[f"outlet_{key}"] = float(out_v)
+        t = dict(sorted(t.items(), key=lambda kv: (kv[0] != "name", kv[0] != "parent", kv[0])))
+        for side in ("inlet", "outlet"):
+            spec = cfg.ends.get(f"{s.name}.{side}")
+            if spec is not None:
+                t[side] = end_sections(spec, (table_names or {}).get(f"{s.name}.{side}"))
+        vessels.append(t)
+    out["vessel"] = vessels
+    return out
+
+
+def network_toml(sections: dict[str, Any], header: str = "") -> str:
+    """Write :func:`network_sections` as TOML: flat sections, then ``[[vessel]]`` tables with
+    their ``[vessel.inlet]``/``[vessel.outlet]``."""
+    flat = {k: v for k, v in sections.items() if k != "vessel"}
+    out = [to_toml(flat, header).rstrip("\n")]
+    for t in sections.get("vessel", []):
+        out.append("\n[[vessel]]")
+        out.extend(f"{k} = {_toml_value(v)}" for k, v in t.items() if not isinstance(v, dict))
+        for side in ("inlet", "outlet"):
+            if side in t:
+                out.append(f"[vessel.{side}]")
+                out.extend(f"{k} = {_toml_value(v)}" for k, v in t[side].items())
+    return "\n".join(out) + "\n"
+
+
+def load_any_config(path: str | Path) -> SimulationConfig | NetworkConfig:
+    """Read a single-vessel or a network configuration (TOML)."""
+    p = Path(path)
+    data = read_toml(p, "a readable TOML file")
+    if is_network(data):
+        return network_config_from_dict(data, p.parent, p)
+    return config_from_dict(data, p.parent, p)

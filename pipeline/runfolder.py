@@ -51,10 +51,10 @@ import numpy as np
 
 from . import __version__
 from .atomic import StagedDirectory, atomic_directory, atomic_file
-from .config import SimulationConfig, resolved_sections, to_toml
+from .config import NetworkConfig, SimulationConfig, network_sections, network_toml, resolved_sections, to_toml
 from .errors import MISSING, ConfigError, read_toml
 from .metrics import last_period
-from .model import SimulationResult
+from .model import NetworkResult, SimulationResult
 from .model import parameters as par
 from .tables import read_csv
 from .tables import write_csv as _write_csv
@@ -290,11 +290,95 @@ def export_tables(folder: Path, target: Path | None = None) -> list[Path]:
     return written
 
 
-def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: str | Path, csv: bool = False) -> Path:
+def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path, csv: bool = False) -> Path:
+    """Write a network run: ``vessels/<name>/`` with one vessel's files (probes, with
+    ``eta_inlet_m`` and ``eta_outlet_m`` besides the single vessel's columns, profiles and
+    fields; their CSV export with ``csv``), and at the top the resolved configuration, its
+    tables and summary.json with the network's description (``network``: the junction law and
+    every vessel's parent, children, cells, length, radii, end conditions and regime)."""
+    out = Path(out_dir)
+    with atomic_directory(out) as tmp:
+        for name, vr in result.vessels.items():
+            folder = tmp / "vessels" / name
+            folder.mkdir(parents=True)
+            _write_result(vr, folder)  # type: ignore[arg-type]
+            if csv:
+                export_tables(folder)
+        names = {}
+        for key, spec in cfg.ends.items():
+            if spec.file is not None:
+                names[key] = f"{key.replace('.', '_')}.csv"
+                shutil.copyfile(spec.file, tmp / names[key])
+        header = f"Resolved configuration written by pipeline {__version__}"
+        if cfg.source is not None:
+            header += f" from {cfg.source}"
+        sections = network_sections(cfg, names)
+        (tmp / "config.resolved.toml").write_text(network_toml(sections, header), encoding="utf-8")
+        pr = cfg.problem
+        vessels = []
+        for s in pr.segments:
+            vessels.append(
+                {
+                    "name": s.name,
+                    "parent": s.parent,
+                    "children": list(pr.children[s.name]),
+                    "cells": int(cfg.cells[s.name]),
+                    "length_m": s.vessel.length_m,
+                    "inlet_radius_m": s.vessel.radius_m,
+                    "outlet_radius_m": s.radius_out_m,
+                    "inlet_condition": None if s.inlet is None else s.inlet.name,
+                    "outlet_condition": None if s.outlet is None else s.outlet.name,
+                    "wave_speed_m_s": par.wave_speed_m_s(s.vessel, pr.fluid),
+                    "regime": result.vessels[s.name].regime,
+                }
+            )
+        summary = {
+            "pipeline_version": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "network": {
+                "junction": pr.junction,
+                "reference_pressure_pa": cfg.reference_pressure_pa,
+                "root": pr.root.name,
+                "cells": int(sum(cfg.cells.values())),
+                "vessels": vessels,
+            },
+            "numerics": sections["numerics"],
+            "steps": result.steps,
+            "wall_time_s": result.wall_time_s,
+            "periodicity": result.periodicity,
+            "formulation": cfg.options.formulation,
+            "warnings": result.warnings,
+            "tables_sha256": {k: spec.sha256 for k, spec in cfg.ends.items() if spec.sha256},
+            "files": {
+                "vessels": "vessels/<name>/",
+                "probes": PROBES_FILE,
+                "profiles": PROFILES_FILE,
+                "fields": FIELDS_FILE,
+            },
+            "command": " ".join(["pipeline"] + sys.argv[1:]) if sys.argv and "pipeline" in sys.argv[0] else None,
+        }
+        (tmp / "summary.json").write_text(
+            json.dumps(summary, indent=2, sort_keys=True, default=_json_default) + "\n", encoding="utf-8"
+        )
+    return out
+
+
+def write_simulation(
+    result: SimulationResult | NetworkResult,
+    cfg: SimulationConfig | NetworkConfig,
+    out_dir: str | Path,
+    csv: bool = False,
+) -> Path:
     """Write the files of a finished (in-memory) run to ``out_dir`` (replacing it only when
     complete); ``result`` may also be the :class:`pipeline.runs.Result` of
-    :func:`pipeline.simulate`. ``csv`` adds the CSV export of the tables."""
+    :func:`pipeline.simulate`. ``csv`` adds the CSV export of the tables. A network writes
+    one folder per vessel (:func:`write_network`)."""
     result = getattr(result, "arrays", result)
+    if isinstance(cfg, NetworkConfig):
+        assert isinstance(result, NetworkResult)
+        return write_network(result, cfg, out_dir, csv)
+    assert isinstance(result, SimulationResult)
     out = Path(out_dir)
     with atomic_directory(out) as tmp:
         _write_result(result, tmp)
@@ -304,13 +388,21 @@ def write_simulation(result: SimulationResult, cfg: SimulationConfig, out_dir: s
     return out
 
 
-def run_simulation(cfg: SimulationConfig, out_dir: str | Path, progress=None, csv: bool = False) -> SimulationResult:
+def run_simulation(
+    cfg: SimulationConfig | NetworkConfig, out_dir: str | Path, progress=None, csv: bool = False
+) -> SimulationResult | NetworkResult:
     """Run a configuration with its outputs streamed to ``out_dir`` as it goes (memory flat
     in the duration; the folder appears, or replaces an earlier one, only when complete).
 
     Returns the result, whose arrays hold only the last two periods
-    (:meth:`pipeline.model.Simulation.run`)."""
-    from .model import make_simulation
+    (:meth:`pipeline.model.Simulation.run`). A network runs in memory and is written at the
+    end (:func:`write_network`)."""
+    from .model import NetworkSimulation, make_simulation
+
+    if isinstance(cfg, NetworkConfig):
+        res = NetworkSimulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options).run(progress=progress)
+        write_network(res, cfg, out_dir, csv)
+        return res
 
     out = Path(out_dir)
     with atomic_directory(out) as tmp:

@@ -19,8 +19,15 @@ from typing import Any
 
 import numpy as np
 
-from .config import SimulationConfig, config_from_dict, load_config
-from .model import SimulationResult, make_simulation
+from .config import (
+    NetworkConfig,
+    SimulationConfig,
+    config_from_dict,
+    is_network,
+    load_any_config,
+    network_config_from_dict,
+)
+from .model import NetworkResult, NetworkSimulation, SimulationResult, make_simulation
 from .runfolder import derived_quantities, open_fields, read_simulation_tables, run_simulation
 from .runfolder import write_simulation as write_result
 from .tables import read_csv, read_table
@@ -28,6 +35,7 @@ from .tables import read_csv, read_table
 __all__ = [
     "simulate",
     "Result",
+    "NetworkRun",
     "write_result",
     "run_simulation",
     "open_fields",
@@ -55,7 +63,7 @@ class Result:
     """
 
     arrays: SimulationResult
-    config: SimulationConfig
+    config: SimulationConfig | NetworkConfig
 
     @property
     def probes(self):
@@ -91,15 +99,32 @@ class Result:
         return getattr(self.arrays, name)
 
 
-def _as_config(config) -> SimulationConfig:
-    if isinstance(config, SimulationConfig):
+@dataclass
+class NetworkRun:
+    """What :func:`simulate` returns for a network: ``vessels[name]`` is the :class:`Result`
+    of that vessel (``res.vessels["aorta"].probes`` is the DataFrame a single vessel gives),
+    the network's arrays (``arrays``, a :class:`pipeline.model.NetworkResult`) beside."""
+
+    arrays: NetworkResult
+    config: NetworkConfig
+
+    @property
+    def vessels(self) -> dict[str, Result]:
+        return {name: Result(v, self.config) for name, v in self.arrays.vessels.items()}  # type: ignore[arg-type]
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.arrays, name)
+
+
+def _as_config(config) -> SimulationConfig | NetworkConfig:
+    if isinstance(config, (SimulationConfig, NetworkConfig)):
         return config
     if isinstance(config, dict):
-        return config_from_dict(config)
-    return load_config(config)
+        return network_config_from_dict(config) if is_network(config) else config_from_dict(config)
+    return load_any_config(config)
 
 
-def simulate(config, progress=None) -> Result:
+def simulate(config, progress=None) -> Result | NetworkRun:
     """Run the simulation a configuration describes.
 
     Parameters
@@ -115,6 +140,9 @@ def simulate(config, progress=None) -> Result:
         The probes and profiles as DataFrames, the model's arrays beside (SI units).
     """
     cfg = _as_config(config)
+    if isinstance(cfg, NetworkConfig):
+        sim = NetworkSimulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options)
+        return NetworkRun(sim.run(progress=progress), cfg)
     return Result(make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress), cfg)
 
 

@@ -627,6 +627,177 @@ def test_corpus_size():
         + 3
         + 3
         + 2
+        + len(NETWORK_EDITS)
     )
     assert n >= 100, n
     assert os.environ.get("PYTEST_XDIST_WORKER") is None or n
+
+
+# -- 9. network configurations (pipeline simulate) -------------------------------------------------
+NETWORK = textwrap.dedent(
+    """
+    [fluid]
+    density_kg_m3 = 1060.0
+    viscosity_pa_s = 4.0e-3
+    [network]
+    reference_pressure_pa = 9466.7
+    [model]
+    corrections = []
+    [numerics]
+    duration_s = 0.2
+    time_step_s = 0.01
+    axial_elements = 4
+    radial_nodes = 6
+    [[vessel]]
+    name = "aorta"
+    radius_m = 0.0086
+    length_m = 0.086
+    wall_thickness_m = 0.001032
+    young_modulus_pa = 5.0e5
+    [vessel.inlet]
+    condition = "flow"
+    kind = "fourier"
+    frequency_hz = 5.0
+    mean_m3_s = 1e-5
+    cos_m3_s = [-1e-5]
+    [[vessel]]
+    name = "left"
+    parent = "aorta"
+    radius_m = 0.006
+    length_m = 0.085
+    wall_thickness_m = 0.00072
+    young_modulus_pa = 7.0e5
+    [vessel.outlet]
+    condition = "resistance"
+    resistance_pa_s_m3 = 1e8
+    [[vessel]]
+    name = "right"
+    parent = "aorta"
+    radius_m = 0.006
+    length_m = 0.085
+    wall_thickness_m = 0.00072
+    young_modulus_pa = 7.0e5
+    [vessel.outlet]
+    condition = "resistance"
+    resistance_pa_s_m3 = 1e8
+    """
+)
+
+
+def _edit(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+NETWORK_EDITS = [
+    # (name, edit, what the line names)
+    (
+        "cycle",
+        lambda t: _edit(
+            _edit(t, 'name = "left"\nparent = "aorta"', 'name = "left"\nparent = "right"'),
+            'name = "right"\nparent = "aorta"',
+            'name = "right"\nparent = "left"',
+        ),
+        "parent",
+    ),
+    ("unknown-parent", lambda t: _edit(t, 'parent = "aorta"', 'parent = "aortaa"'), "'left': parent"),
+    ("no-root", lambda t: _edit(t, 'name = "aorta"\n', 'name = "aorta"\nparent = "left"\n'), "root"),
+    ("two-roots", lambda t: _edit(t, 'name = "right"\nparent = "aorta"\n', 'name = "right"\n'), "'right'"),
+    ("duplicate-name", lambda t: _edit(t, 'name = "right"', 'name = "left"'), "'left': name"),
+    (
+        "inlet-off-root",
+        lambda t: _edit(
+            t,
+            '[vessel.outlet]\ncondition = "resistance"\nresistance_pa_s_m3 = 1e8\n[[vessel]]',
+            '[vessel.inlet]\ncondition = "flow"\nkind = "fourier"\nfrequency_hz = 5.0\n'
+            '[vessel.outlet]\ncondition = "resistance"\nresistance_pa_s_m3 = 1e8\n[[vessel]]',
+        ),
+        "'left': inlet",
+    ),
+    ("leaf-without-outlet", lambda t: t[: t.rindex("[vessel.outlet]")], "'right': outlet"),
+    (
+        "outlet-on-inner",
+        lambda t: _edit(
+            t,
+            '[[vessel]]\nname = "left"',
+            '[vessel.outlet]\ncondition = "resistance"\nresistance_pa_s_m3 = 1e8\n[[vessel]]\nname = "left"',
+        ),
+        "'aorta': outlet",
+    ),
+    (
+        "taper-to-zero",
+        lambda t: _edit(
+            t,
+            'name = "left"\nparent = "aorta"\nradius_m = 0.006',
+            'name = "left"\nparent = "aorta"\ninlet_radius_m = 0.006\noutlet_radius_m = 0.0',
+        ),
+        "'left': outlet_radius_m",
+    ),
+    (
+        "taper-half-given",
+        lambda t: _edit(
+            t,
+            'name = "left"\nparent = "aorta"\nradius_m = 0.006',
+            'name = "left"\nparent = "aorta"\ninlet_radius_m = 0.006',
+        ),
+        "'left': outlet_radius_m",
+    ),
+    (
+        "taper-beside-radius",
+        lambda t: _edit(
+            t, 'name = "left"\nparent = "aorta"\n', 'name = "left"\nparent = "aorta"\noutlet_radius_m = 0.004\n'
+        ),
+        "'left': outlet_radius_m",
+    ),
+    ("mixed-single-sections", lambda t: t + '[inlet]\ncondition = "flow"\n', "[inlet]"),
+    ("mixed-vessel-table", lambda t: t[: t.index("[[vessel]]")] + "[vessel]\nradius_m = 0.01\n", "[vessel]"),
+    ("bad-name", lambda t: _edit(t, 'name = "right"', 'name = "Right Iliac"'), "name"),
+    ("unknown-vessel-key", lambda t: _edit(t, 'name = "right"\n', 'name = "right"\ncolour = "red"\n'), "colour"),
+    (
+        "bad-vessel-value",
+        lambda t: _edit(t, "young_modulus_pa = 7.0e5\n[vessel.outlet]", "young_modulus_pa = -7.0e5\n[vessel.outlet]"),
+        "'left': young_modulus_pa",
+    ),
+    (
+        "bad-outlet-value",
+        lambda t: _edit(t, "resistance_pa_s_m3 = 1e8", "resistance_pa_s_m3 = -1e8"),
+        "'left': outlet.resistance_pa_s_m3",
+    ),
+    ("bad-inlet-kind", lambda t: _edit(t, 'kind = "fourier"', 'kind = "sine"'), "'aorta': inlet.kind"),
+    ("corrections", lambda t: _edit(t, "corrections = []", 'corrections = ["delta"]'), "[model] corrections"),
+    (
+        "total-pressure",
+        lambda t: _edit(
+            t, "reference_pressure_pa = 9466.7", 'reference_pressure_pa = 9466.7\njunction = "total-pressure"'
+        ),
+        "[network] junction",
+    ),
+    (
+        "junction-law",
+        lambda t: _edit(t, "reference_pressure_pa = 9466.7", 'reference_pressure_pa = 9466.7\njunction = "momentum"'),
+        "[network] junction",
+    ),
+    (
+        "network-key",
+        lambda t: _edit(t, "reference_pressure_pa = 9466.7", "reference_pressure_pa = 9466.7\nroot = 1"),
+        "[network] root",
+    ),
+]
+
+
+@pytest.mark.parametrize("name, edit, fragment", NETWORK_EDITS, ids=[n for n, _, _ in NETWORK_EDITS])
+def test_network_configurations(tmp_path, capsys, name, edit, fragment):
+    cfg = tmp_path / "net.toml"
+    cfg.write_text(edit(NETWORK))
+    rc, err = _cli(["simulate", cfg, "--out", tmp_path / "out", "--quiet"], capsys)
+    line = _one_line(err)
+    assert rc == 2 and "net.toml" in line and fragment in line and "expected" in line, line
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_network_corpus_base_runs(tmp_path, capsys):
+    cfg = tmp_path / "net.toml"
+    cfg.write_text(NETWORK)
+    rc, err = _cli(["simulate", cfg, "--out", tmp_path / "out", "--quiet"], capsys)
+    assert rc == 0, err
+    assert (tmp_path / "out" / "vessels" / "left" / "probes.parquet").exists()

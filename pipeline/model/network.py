@@ -137,7 +137,11 @@ class NetworkProblem(EndsTiming):
             if s.parent == s.name:
                 raise ParameterError(f"vessel {s.name!r}: parent", s.parent, "another vessel (not itself)")
         if not roots:
-            raise ParameterError("vessel", "no root", "exactly one vessel without a parent (the root)")
+            raise ParameterError(
+                f"vessel {segs[0].name!r}: parent",
+                segs[0].parent,
+                "no parent on one vessel (the root; every vessel has one)",
+            )
         if len(roots) > 1:
             raise ParameterError(
                 f"vessel {roots[1]!r}: parent", "missing", f"a parent (only one root; {roots[0]!r} is one)"
