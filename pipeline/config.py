@@ -27,6 +27,7 @@ from .model.boundary import DelayedWaveform, Waveform
 from .model.ends import END_CONDITIONS, EndCondition, ResistanceEnd
 from .model.junction import JUNCTION_LAWS
 from .model.network import NAME_PATTERN, NetworkProblem, Segment
+from .model.parameters import SegmentVessel
 from .model.problem import STARTS
 from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
@@ -650,7 +651,7 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             elif key not in vt:
                 raise ConfigError(file, f"{label}: {key}", MISSING, f"{key}, or inlet_{key} and outlet_{key}")
         try:
-            vessel = Vessel(
+            vessel = SegmentVessel(
                 **{k: _num(file, label, k, v) for k, v in params.items()},
                 reference_pressure_pa=p_ref,
                 prestress_term=prestress,
@@ -664,7 +665,7 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             key = exc.name if exc.name not in taper else key
             raise ConfigError(file, f"{label}: {key}", exc.value, exc.expected) from None
         except TypeError:
-            missing = sorted({f.name for f in fields(Vessel) if f.default is NO_DEFAULT} - set(params))
+            missing = sorted({f.name for f in fields(SegmentVessel) if f.default is NO_DEFAULT} - set(params))
             raise ConfigError(file, f"{label}: {missing[0] if missing else '?'}", MISSING, "this key") from None
         end_specs = {}
         for side in ("inlet", "outlet"):

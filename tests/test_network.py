@@ -248,3 +248,16 @@ def test_a_cycle_of_parents_is_refused():
 def test_a_taper_to_a_non_positive_radius_is_refused():
     with pytest.raises(ParameterError, match="outlet_radius_m"):
         Segment("t", vessel(), None, outlet_radius_m=-0.001)
+
+
+def test_a_segment_of_a_network_may_be_shorter_than_its_radius():
+    """ADAN56 cuts its aortic arch into segments shorter than their radius; a single vessel
+    keeps the slender-tube bound."""
+    from pipeline.model.parameters import SegmentVessel
+
+    short = SegmentVessel(0.013, 0.0096, 1.5e-3, 4e5)
+    assert short.length_m < short.radius_m
+    with pytest.raises(ParameterError, match="length_m"):
+        Vessel(0.013, 0.0096, 1.5e-3, 4e5)
+    with pytest.raises(ParameterError, match="length_m"):
+        SegmentVessel(0.013, 0.0, 1.5e-3, 4e5)

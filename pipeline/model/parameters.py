@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from .errors import ParameterError
 
-__all__ = ["Vessel", "Fluid", "ShellCoefficients"]
+__all__ = ["Vessel", "SegmentVessel", "Fluid", "ShellCoefficients"]
 
 
 # The range of every parameter the model accepts: far wider than arteries and bench tubes
@@ -112,13 +112,7 @@ class Vessel:
 
     def __post_init__(self) -> None:
         _require("radius_m", self.radius_m, 0 < self.radius_m <= MAX_RADIUS_M, f"a radius in (0, {MAX_RADIUS_M:g}] m")
-        _require(
-            "length_m",
-            self.length_m,
-            self.radius_m <= self.length_m <= MAX_LENGTH_M,
-            f"a length of at least the radius ({self.radius_m:g} m: the model is for slender tubes) and at most "
-            f"{MAX_LENGTH_M:g} m",
-        )
+        self._check_length()
         _require(
             "wall_thickness_m",
             self.wall_thickness_m,
@@ -152,6 +146,15 @@ class Vessel:
         )
         if not isinstance(self.prestress_term, bool):
             raise ParameterError("prestress_term", self.prestress_term, "true or false")
+
+    def _check_length(self) -> None:
+        _require(
+            "length_m",
+            self.length_m,
+            self.radius_m <= self.length_m <= MAX_LENGTH_M,
+            f"a length of at least the radius ({self.radius_m:g} m: the model is for slender tubes) and at most "
+            f"{MAX_LENGTH_M:g} m",
+        )
 
     # -- the shell (2.13)–(2.15) -------------------------------------------------------
     @property
@@ -312,3 +315,14 @@ def womersley_number(vessel: Vessel, fluid: Fluid, frequency_hz: float) -> float
     if fluid.viscosity_pa_s == 0:
         return math.inf
     return vessel.radius_m * math.sqrt(2.0 * math.pi * frequency_hz / fluid.kinematic_viscosity_m2_s)
+
+
+@dataclass(frozen=True)
+class SegmentVessel(Vessel):
+    """A vessel that is a segment of a network: it may be shorter than its radius. The
+    expansion asks for a slender tube, R much smaller than the axial length over which the
+    solution varies (a wavelength, the path through the tree); a junction is not such a
+    length, and networks (ADAN56's aortic arch) cut their paths into short segments."""
+
+    def _check_length(self) -> None:
+        _require("length_m", self.length_m, 0 < self.length_m <= MAX_LENGTH_M, f"a length in (0, {MAX_LENGTH_M:g}] m")
