@@ -16,6 +16,7 @@ from . import metrics as mt
 from . import regime
 from .calibration import fit_wall
 from .model import SimulationResult
+from .sites import resolve
 from .units import unit_of_column
 
 __all__ = ["Context", "EXTRACTORS", "unit_of_column", "last_cycle"]
@@ -47,7 +48,7 @@ def last_cycle(res: SimulationResult) -> np.ndarray:
 
 
 def _series(ctx: Context, sim: str, column: str) -> tuple[np.ndarray, np.ndarray]:
-    res = ctx.results[sim]
+    res = resolve(ctx.results, sim)
     sel = last_cycle(res)
     return res.time_s[sel], res.probes[column][sel]
 
@@ -193,7 +194,7 @@ def simulated_on_datum(ctx: Context, sim: str, column: str, datum: str, data_col
         return 0.0
     if datum == "reference":
         return 0.0
-    p_ref = ctx.results[sim].problem.vessel.reference_pressure_pa
+    p_ref = resolve(ctx.results, sim).problem.vessel.reference_pressure_pa
     if datum == "gauge":
         ctx.notes.append(
             f"{data_column} is a gauge pressure (against atmosphere): compared with the simulated {column} "
@@ -301,6 +302,27 @@ class AlignedCycle:
     shift_from: str | None = None
 
 
+_PRESSURE_SITES = ("pressure_mid_abs_pa", "pressure_outlet_abs_pa", "pressure_inlet_abs_pa")
+
+
+def _site_columns(frame) -> dict[str, np.ndarray]:
+    """The aligned columns of a dataset series, under their mid-vessel names: a series
+    measured at another site of a vessel (``pressure_outlet_abs_pa``, ``flow_outlet_m3_s``,
+    ``radius_change_outlet_m``: a junction as the parent's outlet) is read as the site the
+    candidate puts in its mid columns (:mod:`pipeline.sites`)."""
+    out = {}
+    for c in ALIGNED_COLUMNS:
+        if c in frame:
+            out[c] = frame[c].to_numpy(dtype=float)
+            continue
+        for site in ("inlet", "outlet"):
+            other = c.replace("_mid_", f"_{site}_")
+            if other in frame:
+                out[c] = frame[other].to_numpy(dtype=float)
+                break
+    return out
+
+
 def _cycle_of(ctx: Context, candidate: str, dataset: str) -> tuple[np.ndarray, dict[str, np.ndarray], float, float]:
     """(phase times in [0, T), the three quantities, T, p_ref) of a simulation's last cycle or
     of a dataset series ("dataset file" as ``file:<name>``)."""
@@ -308,9 +330,9 @@ def _cycle_of(ctx: Context, candidate: str, dataset: str) -> tuple[np.ndarray, d
         data = ctx.datasets[dataset].series[candidate[5:]]
         period = float(ctx.datasets[dataset].fact("period"))
         t = np.mod(data["time_s"].to_numpy(dtype=float), period)
-        cols = {c: data[c].to_numpy(dtype=float) for c in ALIGNED_COLUMNS if c in data}
+        cols = _site_columns(data)
         return t, cols, period, 0.0
-    res = ctx.results[candidate]
+    res = resolve(ctx.results, candidate)
     period = res.problem.period_s or res.numerics.duration_s
     sel = last_cycle(res)
     t = res.time_s[sel] - (res.time_s[-1] - period)
@@ -344,13 +366,15 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str, shift_f
         return ctx.aligned[key]
     ref = ctx.datasets[dataset].series[file]
     for f in [file] + ([candidate[5:]] if candidate.startswith("file:") else []):
-        datum = ctx.datasets[dataset].series_datums.get(f, {}).get("pressure_mid_abs_pa")
+        datums = ctx.datasets[dataset].series_datums.get(f, {})
+        # a series at another site of a vessel (a junction: pressure_outlet_abs_pa) is read as mid
+        datum = next((datums[c] for c in _PRESSURE_SITES if c in datums), None)
         if datum != "gauge":
             raise ValueError(
                 f"pressure_mid_abs_pa of {f} is {datum or 'absent'}; an aligned cycle needs a gauge pressure"
             )
     t_ref = ref["time_s"].to_numpy(dtype=float)
-    reference = {c: ref[c].to_numpy(dtype=float) for c in ALIGNED_COLUMNS if c in ref}
+    reference = _site_columns(ref)
     reference["radius_change_mid_m"] = reference["radius_change_mid_m"] - reference["radius_change_mid_m"].min()
     t, cols, period, p_ref = _cycle_of(ctx, candidate, dataset)
     order = np.argsort(t)

@@ -7,10 +7,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from .config import SimulationConfig
+from .config import NetworkConfig, SimulationConfig
 from .datasets import Dataset
 from .experiments import Experiment
-from .model import SimulationResult
+from .model import NetworkResult, SimulationResult
 
 __all__ = ["ExperimentRun"]
 
@@ -20,8 +20,8 @@ class ExperimentRun:
     """The outcome of one experiment (what later stages record and report)."""
 
     experiment: Experiment
-    configs: dict[str, SimulationConfig]
-    results: dict[str, SimulationResult]
+    configs: dict[str, SimulationConfig | NetworkConfig]
+    results: dict[str, SimulationResult | NetworkResult]
     datasets: dict[str, Dataset]
     calibration: dict[str, Any]
     metrics: list[dict[str, Any]]

@@ -56,6 +56,7 @@ from .errors import MISSING, ConfigError, read_toml
 from .metrics import last_period
 from .model import NetworkResult, SimulationResult
 from .model import parameters as par
+from .sites import resolve
 from .tables import read_csv
 from .tables import write_csv as _write_csv
 from .units import unit_of_column
@@ -445,13 +446,23 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
         "periodic_tolerance": exp.periodic_tolerance,
         "transient": exp.transient or None,
         "figure": exp.figure or None,
-        "regime": {label: res.regime for label, res in sorted(run.results.items())},
+        "regime": {label: _regime(res) for label, res in sorted(run.results.items())},
         "warnings": {label: res.warnings for label, res in sorted(run.results.items()) if res.warnings},
         "periodicity": {label: res.periodicity for label, res in sorted(run.results.items())},
         "verification": {label: res.verification for label, res in sorted(run.results.items())},
         "provenance": run.provenance,
-        "configurations": {k: resolved_sections(c) for k, c in sorted(run.configs.items())},
+        "configurations": {
+            k: network_sections(c) if isinstance(c, NetworkConfig) else resolved_sections(c)
+            for k, c in sorted(run.configs.items())
+        },
     }
+
+
+def _regime(res: SimulationResult | NetworkResult) -> dict:
+    """A run's regime: one vessel's, or a network's per vessel."""
+    if isinstance(res, NetworkResult):
+        return {name: v.regime for name, v in res.vessels.items()}
+    return res.regime
 
 
 def _json_default(x):
@@ -510,7 +521,7 @@ def _write_experiment_files(run: ExperimentRun, tmp: Path) -> None:
                     "datums": {c: ("reference" if d == "gauge" else d) for c, d in datums.items()},
                 }
                 if gauge:
-                    p_ref = run.results[str(m.simulation)].problem.vessel.reference_pressure_pa
+                    p_ref = resolve(run.results, str(m.simulation)).problem.vessel.reference_pressure_pa
                     frame[gauge] -= p_ref
                     meta["simulation"] = m.simulation
                     meta["placed"] = f"gauge pressures {gauge} less reference_pressure_pa = {p_ref:.6g} Pa"
@@ -541,14 +552,14 @@ def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
         for label, al in cands.items():
             if label.startswith("file:"):
                 continue
-            res = run.results[label]
+            res: Any = resolve(run.results, label)  # a simulation, or a site of a network
             period = res.problem.period_s or res.numerics.duration_s
             eta_min = float(res.probes["eta_mid_m"][last_period(res.time_s, period)].min())
             phase = np.mod(al.time_s + al.shift_s, period)
             for name, series, series_file in [(Path(file).stem, al.reference, file)] + [
                 (Path(f).stem, o.candidate, f) for f, o in sorted(others.items())
             ]:
-                key = f"{dataset}__{name}__{label}"
+                key = f"{dataset}__{name}__{label.replace('/', '__').replace('@', '_at_')}"
                 cols = {
                     "time_s": phase,
                     "pressure_mid_pa": series["pressure_mid_abs_pa"] - al.p_ref_pa,
@@ -819,25 +830,51 @@ PROBES_REQUIRED = (
 PROFILES_REQUIRED = ("time_s", "r_m", "vz_m_s", "vr_m_s")
 
 
-def _load_sim(folder: Path, label: str) -> SimulatedRun:
-    """One simulation's files, or a :class:`ConfigError` naming the file that is missing,
-    damaged or holds non-finite values (a finished run writes none)."""
+def _load_sims(folder: Path, label: str) -> dict[str, SimulatedRun]:
+    """One simulation's runs by label: itself, or for a network each vessel as
+    ``"<label>/<vessel>"`` (its folder ``vessels/<vessel>/``)."""
+    if not (folder / "vessels").is_dir():
+        return {label: _load_sim(folder, label)}
+    if not (folder / "config.resolved.toml").is_file():
+        raise ConfigError(
+            folder / "config.resolved.toml", "file", MISSING, "the config.resolved.toml a finished simulation writes"
+        )
+    cfg = read_toml(folder / "config.resolved.toml", "the resolved configuration of a finished run")
+    out = {}
+    for t in cfg.get("vessel", []):
+        name = t["name"]
+        v = {"radius_m": t.get("radius_m", t.get("inlet_radius_m"))}
+        v["wall_thickness_m"] = t.get("wall_thickness_m", t.get("inlet_wall_thickness_m"))
+        out[f"{label}/{name}"] = _load_sim(folder / "vessels" / name, f"{label}/{name}", {**cfg, "vessel": v}, folder)
+    return out
+
+
+def _load_sim(folder: Path, label: str, cfg: dict | None = None, top: Path | None = None) -> SimulatedRun:
+    """One simulation's files (or one vessel's of a network: ``cfg`` its configuration with
+    that vessel's radius and thickness, ``top`` the network's folder), or a
+    :class:`ConfigError` naming the file that is missing, damaged or holds non-finite values
+    (a finished run writes none)."""
     _check_layout(folder)
-    for name in ("config.resolved.toml", PROBES_FILE, PROFILES_FILE, FIELDS_FILE):
+    names = (PROBES_FILE, PROFILES_FILE, FIELDS_FILE) + (() if cfg is not None else ("config.resolved.toml",))
+    for name in names:
         if not (folder / name).is_file():
             raise ConfigError(folder / name, "file", MISSING, f"the {name} a finished simulation of the run writes")
-    cfg_file = folder / "config.resolved.toml"
-    cfg = read_toml(cfg_file, "the resolved configuration of a finished run")
-    vessel = cfg.get("vessel")
-    if not isinstance(vessel, (dict, list)):
-        raise ConfigError(cfg_file, "[vessel]", MISSING, "the vessel table a finished simulation writes")
-    if not isinstance(cfg.get("numerics"), dict):
-        raise ConfigError(cfg_file, "[numerics]", MISSING, "the numerics table a finished simulation writes")
-    if isinstance(vessel, dict):
-        radius = _positive(cfg_file, "[vessel] radius_m", vessel.get("radius_m"))
-        thickness = _positive(cfg_file, "[vessel] wall_thickness_m", vessel.get("wall_thickness_m"))
-    else:  # a network ([[vessel]]): each vessel's geometry is read with its own folder
-        radius = thickness = math.nan
+    if cfg is None:
+        cfg_file = folder / "config.resolved.toml"
+        cfg = read_toml(cfg_file, "the resolved configuration of a finished run")
+        vessel = cfg.get("vessel")
+        if not isinstance(vessel, (dict, list)):
+            raise ConfigError(cfg_file, "[vessel]", MISSING, "the vessel table a finished simulation writes")
+        if not isinstance(cfg.get("numerics"), dict):
+            raise ConfigError(cfg_file, "[numerics]", MISSING, "the numerics table a finished simulation writes")
+        if isinstance(vessel, dict):
+            radius = _positive(cfg_file, "[vessel] radius_m", vessel.get("radius_m"))
+            thickness = _positive(cfg_file, "[vessel] wall_thickness_m", vessel.get("wall_thickness_m"))
+        else:  # a network ([[vessel]]): each vessel's geometry is read with its own folder
+            radius = thickness = math.nan
+    else:  # one vessel of a network: its geometry as the network's folder gave it
+        radius = float(cfg["vessel"]["radius_m"])
+        thickness = float(cfg["vessel"]["wall_thickness_m"])
     cols, prof = read_simulation_tables(folder)
     fields = _read_fields(folder, ("r_m", "z_m", "eta_zt_m"))
     t = cols["time_s"]
@@ -864,7 +901,7 @@ def _load_sim(folder: Path, label: str) -> SimulatedRun:
         eta_zt_m=fields["eta_zt_m"].reshape(nt, -1),
         radius_m=radius,
         thickness_m=thickness,
-        period_s=_period(folder, cfg),
+        period_s=_period(top or folder, cfg),
     )
 
 
@@ -912,7 +949,7 @@ def load_run(folder: str | Path) -> RunContent:
         raise ConfigError(folder / RUN_FILE, "syntax", str(exc)[:80], "the valid JSON pipeline run writes") from None
     if not isinstance(run_info, dict) or not isinstance(run_info.get("run_id"), str):
         raise ConfigError(folder / RUN_FILE, "run_id", MISSING, "the run id pipeline run writes")
-    sims = {label: _load_sim(folder / label, label) for label in sorted(doc["configurations"])}
+    sims = {k: v for label in sorted(doc["configurations"]) for k, v in _load_sims(folder / label, label).items()}
     refs = []
     specs = {m["id"]: m for m in doc["metrics"]}
     for mid, m in specs.items():

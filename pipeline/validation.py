@@ -25,12 +25,22 @@ import numpy as np
 
 from . import __version__
 from .calibration import fit_wall, modulus_conventions, two_point_modulus
-from .config import SimulationConfig, config_from_dict, resolved_sections, to_toml
+from .config import (
+    NetworkConfig,
+    SimulationConfig,
+    config_from_dict,
+    is_network,
+    network_config_from_dict,
+    network_sections,
+    network_toml,
+    resolved_sections,
+    to_toml,
+)
 from .datasets import DATASETS_DIR, Dataset, load_dataset
 from .errors import MISSING, ConfigError
 from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
-from .model import make_simulation
+from .model import NetworkSimulation, make_simulation
 from .model.parameters import wave_speed_m_s
 from .outcome import ExperimentRun
 from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
@@ -60,8 +70,16 @@ def _git(*args: str) -> str | None:
     return out.stdout.strip()
 
 
+def _sections(cfg: SimulationConfig | NetworkConfig) -> dict[str, Any]:
+    return network_sections(cfg) if isinstance(cfg, NetworkConfig) else resolved_sections(cfg)
+
+
+def _toml(cfg: SimulationConfig | NetworkConfig) -> str:
+    return network_toml(network_sections(cfg)) if isinstance(cfg, NetworkConfig) else to_toml(resolved_sections(cfg))
+
+
 def provenance(
-    configs: dict[str, SimulationConfig], datasets: dict[str, Dataset], files: list[Path] | None = None
+    configs: dict[str, SimulationConfig | NetworkConfig], datasets: dict[str, Dataset], files: list[Path] | None = None
 ) -> dict[str, Any]:
     """Package and library versions, git commit and cleanliness (of the tool's checkout),
     configuration and dataset checksums, and the git status of every file the run used
@@ -88,9 +106,7 @@ def provenance(
         "mcap": getattr(mcap, "__version__", None),
         "git_commit": _git("rev-parse", "HEAD"),
         "git_clean": (status == "") if status is not None else None,
-        "configurations_sha256": {
-            k: hashlib.sha256(to_toml(resolved_sections(c)).encode()).hexdigest() for k, c in sorted(configs.items())
-        },
+        "configurations_sha256": {k: hashlib.sha256(_toml(c).encode()).hexdigest() for k, c in sorted(configs.items())},
         "datasets_sha256": {k: d.checksums for k, d in sorted(datasets.items())},
         "files": files_status(files or []),
     }
@@ -249,7 +265,10 @@ def _series_calibration(exp: Experiment, datasets: dict[str, Dataset], spec: dic
     if not sims:
         raise ConfigError(exp.path, "[[simulations]] calibrated", MISSING, "a simulation that takes the fitted E")
     cfg = build_configs(dataclasses.replace(exp, simulations=(sims[0],), inputs=exp.inputs), datasets, {})
-    vessel = cfg[sims[0].label].problem.vessel
+    one = cfg[sims[0].label]
+    if isinstance(one, NetworkConfig):
+        raise ConfigError(exp.path, "[[simulations]] calibrated", sims[0].label, "a single-vessel simulation")
+    vessel = one.problem.vessel
     law = _calibrated_wall_law(exp)
     t = data["time_s"].to_numpy(dtype=float)
     steps = np.diff(t)
@@ -324,9 +343,9 @@ def _calibrated_wall_law(exp: Experiment) -> str:
 
 def build_configs(
     exp: Experiment, datasets: dict[str, Dataset], calibration: dict[str, Any]
-) -> dict[str, SimulationConfig]:
+) -> dict[str, SimulationConfig | NetworkConfig]:
     """The resolved simulation configuration of every simulation of the experiment."""
-    out = {}
+    out: dict[str, SimulationConfig | NetworkConfig] = {}
     for s in exp.simulations:
         try:
             data = tomllib.loads(s.config.read_text(encoding="utf-8"))
@@ -344,7 +363,10 @@ def build_configs(
             # the transit time uses the wave speed of this very vessel (after overrides)
             probe = config_from_dict({**data, "numerics": {"duration_s": 1.0}}, s.config.parent, s.config).problem
             _reconstructed_inputs(exp, datasets, data, wave_speed_m_s(probe.vessel, probe.fluid))
-        out[s.label] = config_from_dict(data, s.config.parent, s.config)
+        if is_network(data):
+            out[s.label] = network_config_from_dict(data, s.config.parent, s.config)
+        else:
+            out[s.label] = config_from_dict(data, s.config.parent, s.config)
     return out
 
 
@@ -508,7 +530,7 @@ def _judge(
     return value, value >= float(thr)
 
 
-def _config_values(configs: dict[str, SimulationConfig]) -> list[float]:
+def _config_values(configs: dict[str, SimulationConfig | NetworkConfig]) -> list[float]:
     """Every number of the experiment's resolved configurations (its inputs)."""
     out: list[float] = []
 
@@ -525,7 +547,7 @@ def _config_values(configs: dict[str, SimulationConfig]) -> list[float]:
                 walk(v)
 
     for cfg in configs.values():
-        walk(resolved_sections(cfg))
+        walk(_sections(cfg))
     return out
 
 
@@ -557,6 +579,9 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
         args = dict(m.args)
         if m.simulation is not None:
             args["sim"] = m.simulation
+            if "vessel" in args:  # a site of a network (pipeline.sites)
+                site = args.pop("site", "mid")
+                args["sim"] = f"{m.simulation}/{args.pop('vessel')}" + ("" if site == "mid" else f"@{site}")
         ctx.notes.clear()
         try:
             value, unit = EXTRACTORS[m.extract](ctx, **args)
@@ -670,16 +695,25 @@ def run_experiment(
     configs = build_configs(exp, datasets, calibration)
     timings["load_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    results = {}
+    results: dict[str, Any] = {}
     for label, cfg in configs.items():
-        results[label] = make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)
+        if isinstance(cfg, NetworkConfig):
+            sim = NetworkSimulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options)
+            results[label] = sim.run(progress=progress)
+        else:
+            results[label] = make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)
     timings["simulate_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     ctx = Context(results, calibration, datasets)
     metrics = compare(exp, ctx, datasets, configs)
     timings["compare_s"] = time.perf_counter() - t0
     used = [exp.path] + [s.config for s in exp.simulations]
-    used += [spec.file for c in configs.values() for spec in (c.inlet, c.outlet) if spec.file is not None]
+    used += [
+        spec.file
+        for c in configs.values()
+        for spec in (c.ends.values() if isinstance(c, NetworkConfig) else (c.inlet, c.outlet))
+        if spec.file is not None
+    ]
     used += [d.folder / f for d in datasets.values() if d.folder for f in [*d.checksums, "manifest.toml"]]
     run = ExperimentRun(
         exp, configs, results, datasets, calibration, metrics, provenance(configs, datasets, used), timings, ctx.aligned

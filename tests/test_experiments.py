@@ -32,7 +32,7 @@ PAPER = {
     "velocity-field-fig-6-1",
 }
 #: the experiments that compare the model with an independent observable
-INDEPENDENT = {"boileau-common-carotid"}
+INDEPENDENT = {"boileau-common-carotid", "boileau-aortic-bifurcation"}
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,10 @@ def test_every_metric_is_documented_and_judged(runs):
             if m["reference"] is not None:
                 assert m["reference"]["source"] and m["reference"]["kind"]
         for label in doc["configurations"]:
-            assert (runs / name / label / "probes.parquet").exists()
+            folder = runs / name / label
+            vs = doc["configurations"][label].get("vessel")  # a list of vessels: a network
+            folders = [folder / "vessels" / v["name"] for v in vs] if isinstance(vs, list) else [folder]
+            assert all((f / "probes.parquet").exists() for f in folders)
     assert cli.main(["check", "--runs", str(runs)]) == 0
 
 

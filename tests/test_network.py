@@ -128,6 +128,7 @@ def test_mass_is_conserved_at_the_junction_to_round_off():
     a, i1, i2 = (res.vessels[n].probes for n in problem.names)
     scale = np.abs(a["flow_outlet_m3_s"]).max()
     assert np.abs(a["flow_outlet_m3_s"] - i1["flow_inlet_m3_s"] - i2["flow_inlet_m3_s"]).max() < 1e-12 * scale
+    assert res.verification["junction_mass_balance"] < 1e-12 and res.verification["worst_junction"] == "aorta"
     # and over every step: the junction's volume change is the parent's last cell's mid-step
     # flow less the daughters' first cells'
     op, num = sim.op, sim.op.num

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-__all__ = ["SymTridiagonal", "TridiagonalSPD", "DenseSymmetric", "DenseSPD", "thomas"]
+__all__ = ["SymTridiagonal", "TridiagonalSPD", "DenseSymmetric", "DenseSPD", "thomas", "TreeSolver"]
 
 
 class SymTridiagonal:
@@ -139,3 +139,59 @@ def thomas(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarr
         for i in range(n - 2, -1, -1):
             x[..., i] = (b[..., i] - upper[..., i] * x[..., i + 1]) / d[..., i]
     return x
+
+
+class TreeSolver:
+    """Symmetric systems whose graph is a tree (a network's pressure unknowns: a chain per
+    vessel, joined at junctions), solved by elimination from the leaves to the root — no
+    fill, cost linear in the unknowns — for many systems of the same tree at once.
+
+    Parameters
+    ----------
+    parent : ndarray of int (n,)
+        Every unknown's neighbour towards the root (−1 for the root).
+    """
+
+    def __init__(self, parent: np.ndarray) -> None:
+        parent = np.asarray(parent, dtype=int)
+        n = parent.size
+        depth = np.full(n, -1)
+        roots = np.nonzero(parent < 0)[0]
+        if roots.size != 1:
+            raise ValueError("a tree has one root")
+        depth[roots[0]] = 0
+        order = [int(roots[0])]
+        children: list[list[int]] = [[] for _ in range(n)]
+        for i in range(n):
+            if parent[i] >= 0:
+                children[parent[i]].append(i)
+        k = 0
+        while k < len(order):
+            for c in children[order[k]]:
+                depth[c] = depth[order[k]] + 1
+                order.append(c)
+            k += 1
+        if len(order) != n:
+            raise ValueError("the parents do not form one tree")
+        self.parent = parent
+        self.levels = [np.nonzero(depth == d)[0] for d in range(int(depth.max()) + 1)]
+
+    def solve(self, diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """x with A x = rhs for every leading index: ``diag`` (…, n) the diagonal, ``off``
+        (…, n) the entry A[i, parent(i)] = A[parent(i), i] (ignored at the root)."""
+        d = np.array(diag, dtype=np.result_type(diag, off, rhs), copy=True)
+        b = np.array(rhs, dtype=d.dtype, copy=True)
+        par = self.parent
+        for lv in reversed(self.levels[1:]):  # the deepest first: each node's subtree is eliminated
+            f = off[..., lv] / d[..., lv]
+            p = par[lv]
+            # several nodes of a level may share a parent (a junction): accumulate
+            at: tuple = (slice(None),) * (d.ndim - 1) + (p,)
+            np.add.at(d, at, -f * off[..., lv])
+            np.add.at(b, at, -f * b[..., lv])
+        x = np.empty_like(b)
+        r = self.levels[0]
+        x[..., r] = b[..., r] / d[..., r]
+        for lv in self.levels[1:]:
+            x[..., lv] = (b[..., lv] - off[..., lv] * x[..., par[lv]]) / d[..., lv]
+        return x

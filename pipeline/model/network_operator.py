@@ -1,6 +1,6 @@
 """The zeroth-order problem (5.1)–(5.2) on a network, discretised as on one vessel and
 assembled over the whole tree: the Crank–Nicolson step (:meth:`NetworkOperator.step`) and
-the matrices of the periodic solve (:meth:`NetworkOperator.harmonic_matrix`).
+the systems of the periodic solve (:meth:`NetworkOperator.harmonic_systems`).
 
 Radial: the vessels share one radial basis of the unit radius (spectral or P1, the free
 nodes' mass M₁, stiffness K₁ and load m₁), which is exact for every radius since
@@ -37,6 +37,7 @@ import scipy.sparse.linalg as spla
 
 from .ends import BoundEnd
 from .errors import ParameterError
+from .linalg import TreeSolver
 from .network import NetworkProblem, Numbering
 from .radial import radial_basis
 
@@ -148,6 +149,7 @@ class NetworkOperator:
         num = self.num
         na = num.n_active
         rows, cols, src, sign, n_src = self._terms()
+        self._n_src = n_src
         act = (rows < na) & (cols < na)
         coup = (rows < na) & (cols >= na)
         # the active block: a fixed CSC pattern and the matrix taking source values to its data
@@ -190,6 +192,32 @@ class NetworkOperator:
         self.flux_nodes = np.array([n for n, _, _ in self.flux_ends], dtype=int)
         self.dir_nodes = np.array([n for n, _, _ in self.dir_ends], dtype=int)
         self.elastic_dir = np.array([self.D[n] == 0.0 for n in self.dir_nodes], dtype=bool)
+        # the active unknowns as a tree (edges: the cells between two of them), for the
+        # periodic solve's elimination over all harmonics at once (linalg.TreeSolver)
+        pl, pr = num.pid[num.left], num.pid[num.right]
+        inner = (pl < na) & (pr < na)
+        adj: list[list[tuple[int, int]]] = [[] for _ in range(na)]
+        for c in np.nonzero(inner)[0].tolist():
+            a_, b_ = int(pl[c]), int(pr[c])
+            adj[a_].append((b_, c))
+            adj[b_].append((a_, c))
+        parent = np.full(na, -1)
+        via = np.zeros(na, dtype=int)
+        seen = np.zeros(na, dtype=bool)
+        stack = [0] if na else []
+        if na:
+            seen[0] = True
+        while stack:
+            i = stack.pop()
+            for j, c in adj[i]:
+                if not seen[j]:
+                    seen[j], parent[j], via[j] = True, i, c
+                    stack.append(j)
+        self.tree = TreeSolver(parent) if na else None
+        self.tree_cell = via
+        diag_terms = rows == cols
+        keep = diag_terms & (rows < na)
+        self._to_diag = sp.csr_matrix((sign[keep], (rows[keep], src[keep])), shape=(na, n_src))
 
     def _sources(self, node_vals, cell_vals, end_vals) -> np.ndarray:
         return np.concatenate([np.broadcast_to(node_vals, (self.num.n_nodes,)), cell_vals, end_vals])
@@ -275,27 +303,35 @@ class NetworkOperator:
             self._state_cache = self.state_coefficients()
         return self._state_cache
 
-    # -- the periodic solve's matrices -------------------------------------------------------
-    def harmonic_terms(self, z: complex) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Source values of the matrix at the harmonic z = e^{2πik/N}: each node's
-        W(z − 1)/(a_z Δt) with a_z = C + γ(z − 1), each cell's σ_c(z)/Δz with
-        σ_c = −(Q̂^{n+1/2}/Ĝ) = π R² Σ_i m̂_i b_i (1 + z)/(z − a_i), each flux end's
-        Y − cB/(z − A); and a_z per node (for η̂ = P̂/a_z)."""
-        a_z = self.C + self.gamma * (z - 1.0)
-        sigma = (0.5 * self.q_row * self.b * (1.0 + z) / (z - self.a)).sum(axis=0)
-        ends = np.array([b.Y for _, _, b in self.flux_ends], dtype=complex)
+    # -- the periodic solve's systems -------------------------------------------------------
+    def harmonic_systems(self, z: np.ndarray):
+        """The periodic solve's systems at the harmonics ``z`` (K,) at once, as a tree:
+        the diagonal (K, N_a), each unknown's entry towards its tree parent (K, N_a), the
+        couplings to the Dirichlet unknowns (K, N_a, N_d) applied by :meth:`coupling_rhs`,
+        and a_z (K, N_n), σ (K, N_c)."""
+        z = np.asarray(z, dtype=complex)[:, None]
+        a_z = self.C[None] + self.gamma[None] * (z - 1.0)
+        sigma = np.einsum(
+            "ic,kic->kc", 0.5 * self.q_row * self.b, (1.0 + z[:, :, None]) / (z[:, :, None] - self.a[None])
+        )
+        ends = np.broadcast_to(
+            np.array([b.Y for _, _, b in self.flux_ends], dtype=complex), (z.shape[0], len(self.flux_ends))
+        ).copy()
         for i in self.stateful:
             bnd = self.flux_ends[i][2]
-            ends[i] -= bnd.c * bnd.B / (z - bnd.A)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            node = self.W * (z - 1.0) / (a_z * self.dt)
-        return node, sigma / self.dz, ends, a_z
+            ends[:, i] -= bnd.c * bnd.B / (z[:, 0] - bnd.A)
+        node = self.W[None] * (z - 1.0) / (a_z * self.dt)
+        cell = sigma / self.dz[None]
+        vals = np.concatenate([node, cell, ends], axis=1)  # (K, n_src)
+        diag = (self._to_diag @ vals.T).T
+        off = -cell[:, self.tree_cell]
+        return diag, off, vals, a_z, sigma
 
-    def harmonic_matrix(self, node, cell, ends) -> tuple[sp.csc_matrix, sp.csr_matrix]:
-        """The active block and the coupling to the Dirichlet unknowns at one harmonic."""
-        vals = self._sources(node, cell, ends)
-        na = self.num.n_active
-        coupling = sp.csr_matrix(
-            (self._to_coupling @ vals, (self._coup_rows, self._coup_cols)), shape=(na, self.num.n_dirichlet)
-        )
-        return self._active(vals), coupling
+    def coupling_rhs(self, vals: np.ndarray, p_dir: np.ndarray) -> np.ndarray:
+        """Σ_d A[:, d] P̂_d of the Dirichlet unknowns at K harmonics ((K, n_src), (K, N_d)) → (K, N_a)."""
+        out = np.zeros((vals.shape[0], self.num.n_active), dtype=complex)
+        if not self.num.n_dirichlet:
+            return out
+        coef = (self._to_coupling @ vals.T).T  # (K, n_coupling_terms)
+        np.add.at(out, (slice(None), self._coup_rows), coef * p_dir[:, self._coup_cols])  # type: ignore[arg-type]
+        return out

@@ -12,7 +12,10 @@ step's own equations with x^{n+1} → z x̂:
     mass        Σ_k W_k (z − 1) η̂_k/Δt = div Q̂ − (Y P̂ − ĉx̂ − d̂)
 
 which leaves one sparse system in P̂ over the whole tree per harmonic
-(:meth:`~pipeline.model.network_operator.NetworkOperator.harmonic_terms`).
+(:meth:`~pipeline.model.network_operator.NetworkOperator.harmonic_systems`). Its graph is the
+tree of the pressure unknowns, so it is eliminated from the leaves to the root without fill,
+for all harmonics at once (:class:`~pipeline.model.linalg.TreeSolver`): the cost is linear in
+the cells and the harmonics.
 
 The Nyquist harmonic (z = −1, N even) is zero: every datum of a Crank–Nicolson step is the
 mean of two consecutive levels (the mid-step Dirichlet pressure, the θ-point flow of a flow
@@ -25,7 +28,6 @@ mode), which is also where the elastic wall's a_z vanishes.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from .network_operator import NetworkOperator
 
@@ -51,29 +53,30 @@ def periodic_network_state(op: NetworkOperator, n_period: int) -> tuple[np.ndarr
     x = np.zeros(len(op.stateful))
     st_nodes = op.flux_nodes[op.stateful] if op.stateful else np.zeros(0, dtype=int)
     st_rows = op.flux_rows[op.stateful] if op.stateful else np.zeros(0, dtype=int)
-    for k in range(n_k):
-        if N % 2 == 0 and k == N // 2:
-            continue  # the Nyquist harmonic is zero (module docstring)
-        weight = 1.0 if k == 0 else 2.0
-        z = np.exp(2j * np.pi * k / N)
-        node, cell, ends, a_z = op.harmonic_terms(z)
-        mat, coupling = op.harmonic_matrix(node, cell, ends)
-        rhs = np.zeros(na, dtype=complex)
-        rhs[op.flux_rows] += d_hat[k]
-        e_hat = e if k == 0 else np.zeros_like(e)
+    ks = np.arange(n_k)
+    if N % 2 == 0:
+        ks = ks[ks != N // 2]  # the Nyquist harmonic is zero (module docstring)
+    for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))):
+        if chunk.size == 0:
+            continue
+        weight = np.where(chunk == 0, 1.0, 2.0)
+        z = np.exp(2j * np.pi * chunk / N)
+        diag, off, vals, a_z, _ = op.harmonic_systems(z)
+        rhs = np.zeros((chunk.size, na), dtype=complex)
+        rhs[:, op.flux_rows] += d_hat[chunk]
+        e_hat = np.where((chunk == 0)[:, None], e[None, :], 0.0)
         if op.stateful:
-            rhs[st_rows] += c * e_hat / (z - A)
-        if num.n_dirichlet:
-            rhs -= coupling @ p_hat[k]
-        p = np.empty(na + num.n_dirichlet, dtype=complex)
-        p[:na] = spla.splu(mat, permc_spec="MMD_AT_PLUS_A").solve(rhs) if na else rhs
-        p[na:] = p_hat[k]
-        pn = p[num.pid]
-        grad = (pn[num.right] - pn[num.left]) / op.dz
-        eta += weight * (pn / a_z).real
-        w += weight * (-op.b * grad / (z - op.a)).real
+            rhs[:, st_rows] += c * e_hat / (z[:, None] - A)
+        rhs -= op.coupling_rhs(vals, p_hat[chunk])
+        p = np.empty((chunk.size, na + num.n_dirichlet), dtype=complex)
+        p[:, :na] = op.tree.solve(diag, off, rhs) if op.tree is not None else rhs
+        p[:, na:] = p_hat[chunk]
+        pn = p[:, num.pid]
+        grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
+        eta += np.einsum("k,kn->n", weight, pn / a_z).real
+        w += np.einsum("k,kic->ic", weight, -op.b[None] * grad[:, None, :] / (z[:, None, None] - op.a[None])).real
         if op.stateful:
-            x += weight * ((B * pn[st_nodes] + e_hat) / (z - A)).real
+            x += np.einsum("k,ks->s", weight, (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)).real
     # an elastic Dirichlet end holds η = P/C at every level
     for node, _, end in op.dir_ends:
         if op.D[node] == 0.0:

@@ -83,6 +83,7 @@ class NetworkResult:
     periodicity: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     cells: dict[str, int] = field(default_factory=dict)
+    verification: dict = field(default_factory=dict)
 
 
 class NetworkSimulation:
@@ -330,6 +331,7 @@ class NetworkSimulation:
                 "flow00_mid_m3_s": 0.5 * (q_out[:, cs.start + k // 2 - 1] + q_out[:, cs.start + k // 2]),
                 "flow01_mid_m3_s": np.zeros(n_out),
                 "flow10_mid_m3_s": np.zeros(n_out),
+                "eta10_mid_m": np.zeros(n_out),
                 "eta_inlet_m": eta_out[:, ns.start],
                 "eta_outlet_m": eta_out[:, ns.stop - 1],
             }
@@ -397,6 +399,19 @@ class NetworkSimulation:
             worst = max(changes, key=changes.__getitem__)
             change = {"max": changes[worst], "vessel": worst, "per_vessel": changes}
         cycles = n_steps * self.dt / period if period else None
+        # verification: mass at every junction, the parent's outlet flow less its daughters'
+        # inlet flows at every output level, relative to the largest flow through the junction
+        mass_worst, where = 0.0, None
+        index = {s.name: i for i, s in enumerate(self.problem.segments)}
+        for seg in self.problem.segments:
+            kids = self.problem.children[seg.name]
+            if kids:
+                q = qout[:, index[seg.name]]
+                miss = q - sum(qin[:, index[k]] for k in kids)
+                rel = float(np.abs(miss).max() / max(float(np.abs(q).max()), 1e-300))
+                if rel >= mass_worst:
+                    mass_worst, where = rel, seg.name
+        verification = {"junction_mass_balance": mass_worst if where else None, "worst_junction": where}
         return NetworkResult(
             problem=self.problem,
             numerics=num_,
@@ -414,4 +429,5 @@ class NetworkSimulation:
             },
             warnings=warnings,
             cells=dict(self.cells),
+            verification=verification,
         )

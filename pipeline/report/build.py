@@ -319,13 +319,25 @@ def _blocks(
             )
         prow = []
         families = _families(list(doc["configurations"]))
+        rows_of = []
         for label, sec in doc["configurations"].items():
             if label in families and not label.endswith("-0"):
                 continue  # one row per swept family
-            v, f, num = sec["vessel"], sec["fluid"], sec["numerics"]
+            if isinstance(sec.get("vessel"), list):  # a network: one row per vessel
+                for t in sec["vessel"]:
+                    v = {
+                        **t,
+                        "radius_m": t.get("radius_m", t.get("inlet_radius_m")),
+                        "wall_thickness_m": t.get("wall_thickness_m", t.get("inlet_wall_thickness_m")),
+                    }
+                    rows_of.append((f"{label}/{t['name']}", sec, v))
+            else:
+                rows_of.append((families.get(label, label), sec, sec["vessel"]))
+        for label, sec, v in rows_of:
+            f, num = sec["fluid"], sec["numerics"]
             prow.append(
                 [
-                    families.get(label, label),
+                    label,
                     sec["model"].get("formulation", "expansion")
                     + (
                         ": " + ", ".join(sec["model"]["corrections"])
@@ -339,7 +351,7 @@ def _blocks(
                     fmt(v["wall_viscosity_pa_s"]),
                     fmt(f["density_kg_m3"]),
                     fmt(f["viscosity_pa_s"]),
-                    f"{num['axial_elements']} x {num['radial_nodes']}, {fmt(num['time_step_s'])} s, "
+                    f"{num.get('axial_elements', 'per vessel')} x {num['radial_nodes']}, {fmt(num['time_step_s'])} s, "
                     f"{fmt(num['duration_s'])} s",
                 ]
             )
@@ -364,7 +376,13 @@ def _blocks(
         regime = doc.get("regime") or {}
         if regime:
             rrow = []
+            flat = {}
             for label, reg in regime.items():
+                if reg and all(isinstance(x, dict) for x in reg.values()):  # a network: per vessel
+                    flat.update({f"{label}/{name}": r for name, r in reg.items()})
+                else:
+                    flat[label] = reg
+            for label, reg in flat.items():
                 if label in families and not label.endswith("-0") and not reg.get("outside"):
                     continue
                 rrow.append(
@@ -377,7 +395,7 @@ def _blocks(
                         "; ".join(reg.get("outside") or [])
                         or (
                             "not expanded (free-boundary)"
-                            if doc["configurations"][label]["model"].get("formulation") == "free-boundary"
+                            if doc["configurations"][label.split("/")[0]]["model"].get("formulation") == "free-boundary"
                             else "inside the measured regime"
                         ),
                     ]

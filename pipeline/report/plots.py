@@ -180,7 +180,11 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
     for row, (label, s) in enumerate(sims):
         sel = s.last_cycle()
         t = s.time_s[sel] - (s.time_s[-1] - s.period_s)
-        p_ref = float(content.metrics["configurations"][label]["vessel"]["reference_pressure_pa"])
+        sec = content.metrics["configurations"][label.split("/")[0]]
+        # a vessel of a network ("<simulation>/<vessel>") has the network's reference pressure
+        p_ref = float(
+            sec["network"]["reference_pressure_pa"] if "network" in sec else sec["vessel"]["reference_pressure_pa"]
+        )
         eta_min = float(s.probes["eta_mid_m"][sel].min())
         for col, (column, _, scale, absolute) in enumerate(panels):
             shift = (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
