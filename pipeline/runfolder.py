@@ -840,8 +840,10 @@ def _load_sims(folder: Path, label: str) -> dict[str, SimulatedRun]:
             folder / "config.resolved.toml", "file", MISSING, "the config.resolved.toml a finished simulation writes"
         )
     cfg = read_toml(folder / "config.resolved.toml", "the resolved configuration of a finished run")
+    if not isinstance(cfg.get("vessel"), list):  # a single vessel's folder that holds a vessels/ of its own
+        return {label: _load_sim(folder, label)}
     out = {}
-    for t in cfg.get("vessel", []):
+    for t in cfg["vessel"]:
         name = t["name"]
         v = {"radius_m": t.get("radius_m", t.get("inlet_radius_m"))}
         v["wall_thickness_m"] = t.get("wall_thickness_m", t.get("inlet_wall_thickness_m"))
