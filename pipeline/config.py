@@ -28,7 +28,7 @@ from .model.ends import END_CONDITIONS, EndCondition, ResistanceEnd
 from .model.junction import JUNCTION_LAWS
 from .model.network import NAME_PATTERN, NetworkProblem, Segment
 from .model.parameters import SegmentVessel
-from .model.problem import STARTS
+from .model.problem import STARTS, default_corrections
 from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
 from .units import UNITS, split_column, units_of_dimension
@@ -331,9 +331,9 @@ def _numerics_given(file, nt: dict) -> dict[str, Any]:
     return given
 
 
-def _model_options(file, mt: dict, default_corrections: list[str]) -> ModelOptions:
-    """The [model] options (checked keys already), ``corrections`` defaulting as given."""
-    corr = mt.get("corrections", default_corrections)
+def _model_options(file, mt: dict, defaults: list[str]) -> ModelOptions:
+    """The [model] options (checked keys already), ``corrections`` defaulting to ``defaults``."""
+    corr = mt.get("corrections", defaults)
     if not isinstance(corr, list) or not all(isinstance(c, str) for c in corr):
         raise ConfigError(
             file, "[model] corrections", corr, 'a list such as ["delta", "epsilon"], ["epsilon-paper"] or []'
@@ -408,7 +408,7 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
     formulation = mt.get("formulation", "expansion")
     # the δ-expansion has no place in the free-boundary formulation (its nonlinearity is
     # solved): there the default is the ε-correction alone
-    options = _model_options(file, mt, ["epsilon"] if formulation == "free-boundary" else ["delta", "epsilon"])
+    options = _model_options(file, mt, list(default_corrections(formulation)))
     if "duration_s" not in nt:
         raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")
     given = _numerics_given(file, nt)

@@ -96,11 +96,18 @@ TIMING_FILE = "timing.json"
 
 
 # -- simulation folders ------------------------------------------------------------------------
-def derived_quantities(cfg: SimulationConfig) -> dict[str, float]:
-    """The derived parameters of §2–§4 for a configuration, keys carrying units."""
+def derived_quantities(cfg: SimulationConfig, measured_scale_pa: float | None = None) -> dict[str, float]:
+    """The derived parameters of §2–§4 for a configuration, keys carrying units.
+
+    𝒫 of (3.22), and with it δ, V, Re₀ and Sh₀, is the largest end pressure where both ends
+    prescribe one; where an end is a flow, resistance or Windkessel, ``measured_scale_pa`` (the
+    run's own largest |p − p_ref| at the probes over the judged cycle) replaces the a-priori
+    estimate max|Q|·(R1 + R2), which overstates it several times."""
     v, f = cfg.problem.vessel, cfg.problem.fluid
     shell = v.shell
     scale = cfg.problem.pressure_scale_pa or 1.0
+    if measured_scale_pa is not None and not all(e.dirichlet for e in cfg.problem.ends):
+        scale = measured_scale_pa or 1.0
     f0 = min(
         (w.spectrum()[0][0] for w in (cfg.problem.inlet, cfg.problem.outlet) if len(w.spectrum()[0])),
         default=1.0,
@@ -254,7 +261,10 @@ def _write_metadata(result: SimulationResult, cfg: SimulationConfig, tmp: Path) 
         "pipeline_version": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "derived": {k: (v if math.isfinite(v) else None) for k, v in derived_quantities(cfg).items()},
+        "derived": {
+            k: (v if math.isfinite(v) else None)
+            for k, v in derived_quantities(cfg, result.regime.get("pressure_scale_pa")).items()
+        },
         "numerics": resolved_sections(cfg, names)["numerics"],
         "steps": result.steps,
         "wall_time_s": result.wall_time_s,

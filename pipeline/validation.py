@@ -42,6 +42,7 @@ from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
 from .model import NetworkSimulation, make_simulation
 from .model.parameters import wave_speed_m_s
+from .model.problem import default_corrections
 from .outcome import ExperimentRun
 from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
 from .units import UNITS, to_si, unit_of_column, units_of_dimension
@@ -331,7 +332,7 @@ def _calibrated_wall_law(exp: Experiment) -> str:
             if key.startswith("model."):
                 model[key[len("model.") :]] = value
         formulation = model.get("formulation", "expansion")
-        corr = model.get("corrections", ["epsilon"] if formulation == "free-boundary" else ["delta", "epsilon"])
+        corr = model.get("corrections", list(default_corrections(formulation)))
         beyond_zeroth = formulation == "free-boundary" or "delta" in corr
         laws.add("deformed" if beyond_zeroth and model.get("pressure_law", "deformed") == "deformed" else "linear")
     if len(laws) > 1:

@@ -330,8 +330,9 @@ def test_the_corpus_experiment_runs(tmp_path, capsys):
 
 @pytest.mark.parametrize("array", ["simulations", "metrics"])
 def test_experiment_arrays_that_are_not_tables(tmp_path, capsys, array):
-    head, sims, metrics = EXPERIMENT.partition("[[simulations]]")[0], *EXPERIMENT.split("[[simulations]]")[1].split(
-        "[[metrics]]"
+    head, sims, metrics = (
+        EXPERIMENT.partition("[[simulations]]")[0],
+        *EXPERIMENT.split("[[simulations]]")[1].split("[[metrics]]"),
     )
     kept = "[[metrics]]" + metrics if array == "simulations" else "[[simulations]]" + sims
     proj = _project(tmp_path, f"{array} = [1, 2]\n" + head + kept)

@@ -585,7 +585,9 @@ def test_expansion_regime_study_measures_the_orders_and_the_crossover(runs):
     assert by_id["eta_error_delta_latex_amplitude_a15"]["value"] < 0.01
     # the largest swept run of the delta family is outside the regime, and says so
     outside = doc["regime"]["delta-a15-6"]["outside"]
-    assert len(outside) == 1 and outside[0].startswith("eta alpha/R = ")
+    # first the profile's crossover; the guard also measures the corrections' sizes there
+    assert outside[0].startswith("eta alpha/R = ")
+    assert all(w.startswith(("eta alpha/R", "the delta-correction is", "the epsilon-correction is")) for w in outside)
     assert doc["warnings"]["delta-a15-6"] == outside
     assert not doc["regime"]["fb-a15-6"]["outside"]  # the free-boundary formulation is not expanded
     summary = json.loads((runs / "expansion-regime" / "delta-a15-6" / "summary.json").read_text())
@@ -595,8 +597,8 @@ def test_expansion_regime_study_measures_the_orders_and_the_crossover(runs):
 
     with open(runs / "expansion-regime" / "recording.mcap", "rb") as fh:
         meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
-    assert meta["warnings/delta-a15-6"] == {"0": outside[0]}
-    assert meta["regime/delta-a15-6"]["outside"] == outside[0]
+    assert meta["warnings/delta-a15-6"] == {str(i): w for i, w in enumerate(outside)}
+    assert meta["regime/delta-a15-6"]["outside"].startswith(outside[0])
 
 
 def test_calibration_uses_the_wall_law_the_simulation_runs(runs):

@@ -50,6 +50,9 @@ class CycleBalance:
         self._vol = system.axial.volume[1:-1]
         self._two_pi_r, self._pi_r2 = 2.0 * math.pi * R, math.pi * R * R
         self.levels: dict[int, tuple[float, float, float]] = {}
+        #: ‖v‖ of each part over the whole grid at the recorded levels (zeroth, δ, ε) [m/s·m]
+        self.norms: dict[int, tuple[float, float, float]] = {}
+        self._mass = system.radial.combination(1.0, 0.0)
 
     def add(self, lv: Level) -> None:
         """Record one level (its k, total first/last cell flows [m³/s], stored volume [m³/m·m])."""
@@ -57,15 +60,32 @@ class CycleBalance:
         flow = sysm.flow(lv.vel0[:, [0, -1]])
         eta = lv.eta0[1:-1].copy()
         store = 0.0
+        n1 = n10 = 0.0
         if lv.vel1 is not None and lv.eta1 is not None and lv.g is not None:
             flow = flow + sysm.flow(lv.vel1[:, [0, -1]]) + self._pi_r2 * lv.g[[0, -1]]
             eta += lv.eta1[1:-1]
             store = math.pi * float(self._vol @ lv.eta0[1:-1] ** 2)
+            n1 = self._norm(lv.vel1 + lv.g[None, :])
         if lv.v10 is not None:
             flow = flow + sysm.flow(lv.v10[:, [0, -1]])
+            n10 = self._norm(lv.v10)
+        self.norms[lv.k] = (self._norm(lv.vel0), n1, n10)
         if lv.eta10 is not None:
             eta += lv.eta10[1:-1]
         self.levels[lv.k] = (float(flow[0]), float(flow[1]), self._two_pi_r * float(self._vol @ eta) + store)
+
+    def _norm(self, vel: np.ndarray) -> float:
+        """(Σ_cells v·M v)^½ of free radial values (n_free, N_z) (the wall value of the
+        δ-correction's lifted profile is left out: a norm for sizes, not an exact integral)."""
+        return math.sqrt(max(float(np.sum(vel * self._mass.matvec(np.asfortranarray(vel)))), 0.0))
+
+    def profile_sizes(self, k_start: int, k_end: int) -> dict[str, float]:
+        """max over the window's levels of ‖v_c‖ over max of ‖v⁰⁰‖, per correction [-]."""
+        rows = np.array([self.norms[k] for k in range(k_start, k_end + 1) if k in self.norms])
+        if not rows.size or rows[:, 0].max() == 0:
+            return {}
+        top = rows.max(axis=0)
+        return {"delta": float(top[1] / top[0]), "epsilon": float(top[2] / top[0])}
 
     def mass_balance(self, k_start: int, k_end: int) -> float | None:
         """(∫(Q_first − Q_last) dt − ΔV) over the steps k_start … k_end, divided by the window's

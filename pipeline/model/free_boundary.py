@@ -153,7 +153,7 @@ class FreeBoundary(Simulation):
     max_geometry_passes = 12
 
     def __init__(self, problem: Problem, numerics: Numerics, options: ModelOptions | None = None) -> None:
-        options = options or ModelOptions(corrections=("epsilon",), formulation="free-boundary")
+        options = options or ModelOptions(corrections=(), formulation="free-boundary")
         if options.formulation != "free-boundary":
             raise ParameterError("formulation", options.formulation, '"free-boundary" for this class')
         if options.scheme != "second-order":

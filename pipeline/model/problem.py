@@ -21,6 +21,7 @@ __all__ = [
     "ModelOptions",
     "CORRECTIONS",
     "DEFAULT_CORRECTIONS",
+    "default_corrections",
     "DELTA_BOUNDARIES",
     "EPSILON_BOUNDARIES",
     "PRESSURE_LAWS",
@@ -32,13 +33,27 @@ __all__ = [
 #: "epsilon" is the consistent ε-correction (η¹⁰, p¹⁰, v¹⁰ with its own mass balance and the
 #: unforced end laws); "epsilon-paper" the heat equation (5.6) alone, as the paper prints it
 CORRECTIONS = ("delta", "epsilon", "epsilon-paper")
-DEFAULT_CORRECTIONS = ("delta", "epsilon")
+#: the default correction set of each formulation: the one closest to the independent benchmark
+#: (the carotid's 3D solution, one alignment shift for every candidate; README, docs/model.md):
+#: ["epsilon"] for the expansion (mean of its six errors 0.42 of the 1D FV scheme's, the largest
+#: 0.59; the zeroth order 0.42 / 0.69, with δ 0.70 / 0.81, both 0.82 / 0.97); [] for the
+#: free-boundary formulation (0.68 / 0.80; with its ε-correction (4.26) 6.4 / 22.8)
+DEFAULT_CORRECTIONS = ("epsilon",)
+FREE_BOUNDARY_DEFAULT_CORRECTIONS: tuple[str, ...] = ()
 DELTA_BOUNDARIES = ("pressure", "displacement")
 #: p¹⁰ at a prescribed-pressure end: 0 ("static": the given pressure is the static one) or
 #: −ρ⟨v⁰⁰²⟩/2 ("total": the O(ε) part of (3.5), the given pressure being p + ρv²/2)
 EPSILON_BOUNDARIES = ("static", "total")
 PRESSURE_LAWS = ("deformed", "linear")
 STARTS = ("rest", "periodic")
+
+
+def default_corrections(formulation: str) -> tuple[str, ...]:
+    """The default ``corrections`` of a formulation (:data:`DEFAULT_CORRECTIONS`, or
+    :data:`FREE_BOUNDARY_DEFAULT_CORRECTIONS` for "free-boundary")."""
+    return FREE_BOUNDARY_DEFAULT_CORRECTIONS if formulation == "free-boundary" else DEFAULT_CORRECTIONS
+
+
 #: bounds on a run, checked before anything is allocated (Numerics.validate)
 MAX_DURATION_S = 1e6
 MAX_AXIAL_CELLS = 2**20

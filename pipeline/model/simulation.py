@@ -42,6 +42,9 @@ __all__ = [
     "cycle_change",
 ]
 
+#: the probes whose largest magnitudes give the measured flow speed and pressure scale
+PROBE_FLOWS = ("flow_inlet_m3_s", "flow_mid_m3_s", "flow_outlet_m3_s")
+PROBE_PRESSURES = ("pressure_inlet_pa", "pressure_mid_pa", "pressure_outlet_pa")
 #: the probes whose cycle-to-cycle change measures periodicity
 PERIODICITY_COLUMNS = ("eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s")
 
@@ -538,6 +541,7 @@ class Simulation:
                 balance.add(lv)
                 if tol is not None and whole_cycle is not None:  # only the last two cycles are needed
                     balance.levels.pop(k - 2 * whole_cycle - 1, None)
+                    balance.norms.pop(k - 2 * whole_cycle - 1, None)
             if k % every == 0:
                 batch.append(lv)  # the schedules yield copies, so levels can wait in a batch
                 if len(batch) >= 256:
@@ -652,7 +656,24 @@ class Simulation:
             fl.density_kg_m3,
             fl.viscosity_pa_s,
         )
-        outside = validity.warnings_for(result.regime, self.options.formulation, self.options.corrections)
+        # the tail's probes on the judged cycle (the last one if there is one)
+        on = t_tail >= t_tail[-1] - period * (1 + 1e-9) if period and t_tail[-1] >= period else slice(None)
+        seen = {c: tb.probes[on, i] for i, c in enumerate(columns)}
+        if balance is not None:
+            result.regime["corrections"] = validity.correction_sizes(
+                seen, slice(None), self.options.corrections, balance.profile_sizes(k0, last)
+            )
+            result.regime["mass_balance"] = result.verification["mass_balance"]
+            result.regime["flow_end_residual"] = result.verification["flow_end_residual"]
+        # U/c: the largest cross-section mean speed at the probes over the wave speed
+        speed = max(float(np.abs(seen[c]).max()) for c in PROBE_FLOWS) / (math.pi * v.radius_m**2)
+        c_wave = math.sqrt(v.radius_m * v.stiffness_pa_m / (2.0 * fl.density_kg_m3))
+        result.regime["speed_ratio"] = speed / c_wave
+        # the pressure scale of (3.22) measured on the judged cycle: max|p − p_ref| at the probes
+        result.regime["pressure_scale_pa"] = max(float(np.abs(seen[c]).max()) for c in PROBE_PRESSURES)
+        outside = validity.warnings_for(
+            result.regime, self.options.formulation, self.options.corrections, self.options.scheme
+        )
         result.regime["outside"] = outside
         result.warnings.extend(outside)
         if tol is not None and not met:

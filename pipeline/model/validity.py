@@ -25,13 +25,63 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PROFILE_CROSSOVER", "LARGEST_DELTA_TESTED", "measure", "warnings_for"]
+__all__ = [
+    "PROFILE_CROSSOVER",
+    "LARGEST_DELTA_TESTED",
+    "CORRECTION_EPSILONS",
+    "CORRECTION_FRACTION",
+    "LARGEST_SPEED_RATIO",
+    "ROUND_OFF",
+    "measure",
+    "correction_sizes",
+    "warnings_for",
+]
 
 #: η α/R beyond which the δ-corrected velocity profile is worse than the zeroth order's
 #: (measured: 3.0 at α = 14.7, 2.5 at α = 29.5; none up to 1.3 at α = 3.9)
 PROFILE_CROSSOVER = 2.5
 #: the largest δ = max|η|/R at which the expansion was judged against (4.17)
 LARGEST_DELTA_TESTED = 0.33
+#: a correction larger than this multiple of ε relative to the zeroth order is not the O(ε)
+#: term the expansion assumes (both corrections are O(ε) under assumption (4), δ ≤ ε)
+CORRECTION_EPSILONS = 3.0
+#: the bound where ε is not defined [-]
+CORRECTION_FRACTION = 0.1
+#: U/c beyond which the reduced model's assumptions fail (convective inertia comparable to
+#: the wave's; a steady flow in a compliant tube chokes at U/c = 1)
+LARGEST_SPEED_RATIO = 0.5
+#: residuals of the mass balance and at flow ends above this are not round-off
+ROUND_OFF = 1e-9
+
+
+def correction_sizes(probes: dict[str, np.ndarray], judged, corrections: tuple[str, ...], norms: dict | None) -> dict:
+    """The size of each correction relative to the zeroth order on the judged cycle [-].
+
+    Per correction: ``flow_mean`` = |⟨Q_c⟩| over the zeroth order's flow amplitude (half its
+    range), ``flow_oscillating`` = max|Q_c − ⟨Q_c⟩| over the same, ``eta`` = max|η_c| over
+    max|η⁰⁰| (all at mid-tube), ``profile`` = max over the levels of ‖v_c‖/‖v⁰⁰‖ over the whole
+    grid (when measured), and ``largest``, the largest of them.
+    """
+    q00 = probes["flow00_mid_m3_s"][judged]
+    amp = 0.5 * float(np.ptp(q00)) or float(np.abs(q00).max()) or 1.0
+    e00 = float(np.abs(probes["eta00_mid_m"][judged]).max()) or 1.0
+    parts = {"delta": ("flow01_mid_m3_s", "eta01_mid_m"), "epsilon": ("flow10_mid_m3_s", "eta10_mid_m")}
+    out = {}
+    for name, (qc, ec) in parts.items():
+        if not any(c == name or c == f"{name}-paper" for c in corrections):
+            continue
+        q = probes[qc][judged]
+        mean = float(np.mean(q))
+        size = {
+            "flow_mean": abs(mean) / amp,
+            "flow_oscillating": float(np.abs(q - mean).max()) / amp,
+            "eta": float(np.abs(probes[ec][judged]).max()) / e00,
+        }
+        if norms and name in norms:
+            size["profile"] = norms[name]
+        size["largest"] = max(size.values())
+        out[name] = size
+    return out
 
 
 def measure(
@@ -75,9 +125,15 @@ def measure(
     }
 
 
-def warnings_for(regime: dict, formulation: str, corrections: tuple[str, ...]) -> list[str]:
+def warnings_for(
+    regime: dict, formulation: str, corrections: tuple[str, ...], scheme: str = "second-order"
+) -> list[str]:
     """One line per quantity outside the measured regime of the expansion (none for the
-    free-boundary formulation, which is not expanded)."""
+    free-boundary formulation, which is not expanded): the δ-corrected profile beyond
+    :data:`PROFILE_CROSSOVER`, δ beyond :data:`LARGEST_DELTA_TESTED`, a correction larger than
+    :data:`CORRECTION_EPSILONS` ε of the zeroth order, U/c beyond
+    :data:`LARGEST_SPEED_RATIO`, and a mass balance or flow-end residual that is not round-off
+    (Crank–Nicolson; Douglas–Rachford's mass balance is its O(Δt) splitting error)."""
     if formulation != "expansion":
         return []
     out = []
@@ -94,4 +150,28 @@ def warnings_for(regime: dict, formulation: str, corrections: tuple[str, ...]) -
             f"delta = max|eta|/R = {d:.3g} > {LARGEST_DELTA_TESTED}, the largest amplitude at which the expansion "
             'was judged against the free-boundary problem: use formulation = "free-boundary"'
         )
+    eps = regime.get("epsilon") or 0.0
+    limit = CORRECTION_EPSILONS * eps if eps > 0 else CORRECTION_FRACTION
+    for name, size in (regime.get("corrections") or {}).items():
+        if size["largest"] > limit:
+            which = max((k for k in size if k != "largest"), key=lambda k: size[k])
+            out.append(
+                f"the {name}-correction is {size['largest']:.3g} of the zeroth order ({which.replace('_', ' ')}) > "
+                f"{limit:.3g} = {CORRECTION_EPSILONS:g} epsilon: not the small term the "
+                "expansion assumes; compare with corrections = [] (and the free-boundary formulation)"
+            )
+    ratio = regime.get("speed_ratio")
+    if ratio is not None and ratio > LARGEST_SPEED_RATIO:
+        out.append(
+            f"U/c = {ratio:.3g} > {LARGEST_SPEED_RATIO}: the flow speed is comparable to the wave speed, where the "
+            "expansion and the reduced model's assumptions fail (a steady flow in a compliant tube chokes at U/c = 1)"
+        )
+    mb, fr = regime.get("mass_balance"), regime.get("flow_end_residual")
+    if mb is not None and scheme == "second-order" and abs(mb) > ROUND_OFF:
+        out.append(
+            f"mass balance {mb:.3g} over the last cycle (not round-off): a correction adds flow that no mass "
+            'equation balances (corrections with "epsilon-paper"?), docs/model.md'
+        )
+    if fr is not None and fr > ROUND_OFF:
+        out.append(f"the total flow at a flow end misses the prescribed one by {fr:.3g} of its maximum (not round-off)")
     return out

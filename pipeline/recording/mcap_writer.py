@@ -32,6 +32,18 @@ from .rerun_writer import judged_rows
 __all__ = ["write_mcap", "SCHEMAS"]
 
 
+def _regime_text(v) -> str:
+    """A regime entry as plain text: numbers to 6 digits, lines joined, the corrections'
+    sizes as JSON."""
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, dict):
+        return json.dumps(v, sort_keys=True)
+    return "; ".join(v)
+
+
 def _text(v) -> str:
     """A metadata value as plain text: numbers in full precision, lists and tables as JSON."""
     if v is None:
@@ -233,10 +245,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         # the expansion's regime of each simulation and the warnings of the run, as plain text
         w.add_metadata(
             f"regime/{label}",
-            {
-                k: ("" if v is None else (f"{v:.6g}" if isinstance(v, float) else "; ".join(v)))
-                for k, v in sorted(reg.items())
-            },
+            {k: _regime_text(v) for k, v in sorted(reg.items())},
         )
     for label, ws in sorted((doc.get("warnings") or {}).items()):
         w.add_metadata(f"warnings/{label}", {str(i): text for i, text in enumerate(ws)})

@@ -80,6 +80,8 @@ def quantity_of(column: str) -> str:
 
 def _scale(quantity: str) -> float:
     return DISPLAY.get(quantity, ("", 1.0))[1]
+
+
 #: view titles that say more than the quantity: the simulation's pressures are relative to
 #: its reference_pressure_pa (data on another datum are placed on it when written)
 VIEW_NAMES = {"pressure": "pressure − reference_pressure_pa", "pressure_drop": "pressure drop P(0) − P(L)"}
@@ -264,7 +266,8 @@ def _profiles(content: RunContent, rec: rr.RecordingStream) -> None:
             x_zero=True,
         )
         frame.log(rec, f"/profiles/{name}/axes")
-        for m, v in zip(reported[key], refs, strict=True):
+        with_ref = [m for m in reported[key] if m.get("reference")]  # a field maximum may be informative only
+        for m, v in zip(with_ref, refs, strict=True):
             ref = m["reference"]
             for sign in (1.0, -1.0) if key == "vr" else (1.0,):
                 rec.log(

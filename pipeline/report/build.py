@@ -392,6 +392,12 @@ def _blocks(
                         fmt(reg["epsilon"]),
                         fmt(reg["womersley"]) if reg["womersley"] is not None else "– (inviscid)",
                         fmt(reg["eta_alpha_over_r"]) if reg["eta_alpha_over_r"] is not None else "–",
+                        " / ".join(
+                            f"{name} {fmt(size['largest'])}" for name, size in (reg.get("corrections") or {}).items()
+                        )
+                        or "–",
+                        fmt(reg["speed_ratio"]) if reg.get("speed_ratio") is not None else "–",
+                        fmt(reg["mass_balance"]) if reg.get("mass_balance") is not None else "–",
                         "; ".join(reg.get("outside") or [])
                         or (
                             "not expanded (free-boundary)"
@@ -405,11 +411,15 @@ def _blocks(
                     "p",
                     "**Regime of the expansion**, measured on the judged part of each run (δ = max|η|/R, ε = R/L, "
                     "α the Womersley number; limits measured against the free-boundary problem, experiment "
-                    "`expansion-regime`)"
+                    "`expansion-regime`; corrections: the largest size of each relative to the zeroth order, "
+                    "warned above 3ε; U/c the flow over the wave speed; the mass balance of the total "
+                    "over the last cycle, a verification at round-off)"
                     + (" — swept families show their first run and every run outside the regime." if families else "."),
                 )
             )
-            b.append(("table", ["simulation", "δ", "ε", "α", "η α/R", "regime"], rrow))
+            b.append(
+                ("table", ["simulation", "δ", "ε", "α", "η α/R", "corrections", "U/c", "mass balance", "regime"], rrow)
+            )
         b.append(("p", "**Metrics: what each measures, what it is compared with, and why its threshold.**"))
         b.append(
             (
