@@ -244,7 +244,8 @@ def test_module_entry_point_runs_and_stays_quiet_off_a_terminal(tmp_path):
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr == ""
+    # no progress off a terminal: only the run's regime warnings (this start-up is far outside it)
+    assert all(line.startswith("pipeline simulate: warning: ") for line in proc.stderr.splitlines()), proc.stderr
     assert "steps" in proc.stdout
 
 
@@ -343,7 +344,7 @@ def test_free_boundary_runs_from_the_command_line_and_reports_its_regime(tmp_pat
     assert summary["formulation"] == "free-boundary" and summary["regime"]["outside"] == []
     assert summary["regime"]["delta"] > 0 and summary["regime"]["womersley"] == pytest.approx(14.74, rel=1e-3)
     resolved = (out / "config.resolved.toml").read_text()
-    assert 'formulation = "free-boundary"' in resolved and 'corrections = ["epsilon"]' in resolved
+    assert 'formulation = "free-boundary"' in resolved and "corrections = []" in resolved
     prof = read_table(out / "profiles_mid.parquet")
     eta = read_table(out / "probes.parquet")["eta_mid_m"]
     # the profile's last node is on the moving wall R + eta

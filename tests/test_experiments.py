@@ -125,7 +125,7 @@ def test_wall_fit_recovers_known_parameters_from_model_data():
     from pipeline.model import ModelOptions, Problem, Simulation
 
     pr = Problem(vessel(young_modulus_pa=8e5, wall_viscosity_pa_s=3e3), fluid(), sine(3000.0), sine(1500.0))
-    res = Simulation(pr, defaults(pr, 6.0, output_interval_s=2e-3), ModelOptions()).run()
+    res = Simulation(pr, defaults(pr, 6.0, output_interval_s=2e-3), ModelOptions(("delta", "epsilon"))).run()
     sel = res.time_s > 5.0 + 1e-9
     fit = fit_wall(
         res.time_s[sel], res.probes["diameter_mid_m"][sel], res.probes["pressure_mid_pa"][sel], 0.011, 0.0009
@@ -587,7 +587,8 @@ def test_expansion_regime_study_measures_the_orders_and_the_crossover(runs):
     outside = doc["regime"]["delta-a15-6"]["outside"]
     # first the profile's crossover; the guard also measures the corrections' sizes there
     assert outside[0].startswith("eta alpha/R = ")
-    assert all(w.startswith(("eta alpha/R", "the delta-correction is", "the epsilon-correction is")) for w in outside)
+    guard = ("eta alpha/R", "the delta-correction is", "the epsilon-correction is", "U/c = ")
+    assert all(w.startswith(guard) for w in outside)
     assert doc["warnings"]["delta-a15-6"] == outside
     assert not doc["regime"]["fb-a15-6"]["outside"]  # the free-boundary formulation is not expanded
     summary = json.loads((runs / "expansion-regime" / "delta-a15-6" / "summary.json").read_text())

@@ -140,13 +140,18 @@ def _small_config(tmp_path: Path, duration: float) -> Path:
     return cfg
 
 
+def _errors(stderr: str) -> str:
+    """stderr without the run's regime warnings (the small configuration is outside it)."""
+    return "\n".join(line for line in stderr.strip().splitlines() if ": warning: " not in line)
+
+
 def test_a_full_disk_is_one_line_and_keeps_the_earlier_result(tmp_path, tiny_disk, capsys):
     out = tiny_disk / "out"
     assert cli.main(["simulate", str(_small_config(tmp_path, 1.0)), "--out", str(out), "--quiet"]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     # a longer run does not fit beside the earlier one
     code = cli.main(["simulate", str(_small_config(tmp_path, 40.0)), "--out", str(out)])
-    err = capsys.readouterr().err.strip()
+    err = _errors(capsys.readouterr().err)
     assert code == 1 and "\n" not in err and "No space left on device" in err, err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert not [p for p in tiny_disk.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
@@ -168,7 +173,7 @@ def test_a_rename_that_fails_keeps_the_earlier_result(tmp_path, capsys, monkeypa
     monkeypatch.setattr(Path, "rename", broken)
     code = cli.main(["simulate", str(cfg), "--out", str(out)])
     monkeypatch.undo()
-    err = capsys.readouterr().err.strip()
+    err = _errors(capsys.readouterr().err)
     assert code == 1 and "\n" not in err and "Input/output error" in err, err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
