@@ -153,15 +153,15 @@ BAD = [
     ('role = "consistency"\nextract = "probe_max"', 'role = "validaton"\nextract = "probe_max"', "role = 'validaton'"),
     # a reported value that calibrated the model cannot validate it: E is the calibration's result
     ('role = "consistency"\nextract = "calibrated"', 'role = "validation"\nextract = "calibrated"', "calibration's"),
-    ('threshold_reason = "the 0.1 mm', 'note = "the 0.1 mm', "note"),
+    ('threshold_reason = "a chain check', 'note = "a chain check', "note"),
     ("periodic_tolerance = 1.0e-6", "", "periodic_tolerance missing"),
     ('id = "max_axial_velocity_axis_mid"', 'id = "max_displacement_mid"', "an id used by one metric only"),
     ('extract = "probe_max"', 'extract = "probe_maximum"', "probe_maximum"),
-    ('threshold = 0.1\nthreshold_unit = "-"', "threshold = 0.1", "threshold_unit missing"),
+    ('threshold = 0.01\nthreshold_unit = "-"', "threshold = 0.01", "threshold_unit missing"),
     ('compare = "relative_error"', 'compare = "closeish"', "closeish"),
     (
-        'threshold_unit = "-"\nthreshold_reason = "the 0.1 mm',
-        'threshold_unit = "m"\nthreshold_reason = "the 0.1 mm',
+        'threshold_unit = "-"\nthreshold_reason = "a chain check',
+        'threshold_unit = "m"\nthreshold_reason = "a chain check',
         "threshold_unit = 'm'",
     ),
 ]

@@ -100,7 +100,7 @@ def test_report_reads_as_prose(main_job):
     citation once, differences with their units."""
     md = (main_job / "report" / "report.md").read_text()
     row = next(line for line in md.splitlines() if line.startswith("| texas-heart-latex-tube | max_displacement_mid |"))
-    assert "≤ 10 %" in row and "relative error" in row and "relative_error" not in row
+    assert "≤ 1 %" in row and "relative error" in row and "relative_error" not in row
     assert "ratio_within" not in md and "less_than" not in md
     assert md.count("Figure 1.") >= 1 and f"*Figure {len(SHIPPED)}.*" in md
     assert "## References" in md
