@@ -95,7 +95,9 @@ def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(ear
         _, err = proc.communicate(timeout=120)
         text = err.decode().strip()
         if sig != signal.SIGKILL and proc.returncode != 0:
-            assert len(text.splitlines()) == 1 and "left untouched" in text, (sig, fraction, proc.returncode, text)
+            # one line for the interruption (besides the runs' regime warnings, printed as they finish)
+            lines = [line for line in text.splitlines() if ": warning: " not in line]
+            assert len(lines) == 1 and "left untouched" in text, (sig, fraction, proc.returncode, text)
             assert proc.returncode == 128 + sig
         for n in TWO:
             now = _snapshot(earlier_runs / n)
