@@ -562,6 +562,17 @@ def _kept(exc: BaseException, otherwise: str) -> str:
     return otherwise
 
 
+def _settled(argv: list[str] | None) -> None:
+    """The command's work is done and its exit status known: as a program (no ``argv``),
+    hold Ctrl-C and SIGTERM from here on, so that a signal during the interpreter's teardown
+    (when Python has put the default handlers back) cannot turn a finished command into a
+    silent death by signal. Pending signals are dropped at exit."""
+    import signal
+
+    if argv is None and hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status: 2 for a user error, 1 for a failure of the
     system (a full disk, a read-only folder), 130 or 143 for Ctrl-C or SIGTERM — each with
@@ -572,8 +583,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     terminate_as_interrupt()
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        _settled(argv)
+        return code
     except (PipelineError, ModelError) as exc:
+        _settled(argv)
         print(f"pipeline {args.command}: error: {exc}", file=sys.stderr)
         return int(getattr(exc, "exit_code", EXIT_USER_ERROR))
     except BrokenPipeError:  # the reader went away (`pipeline list | head`): not an error
@@ -581,11 +595,13 @@ def main(argv: list[str] | None = None) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as exc:
+        _settled(argv)
         where = f"{exc.filename}: " if exc.filename else ""
         left = _kept(exc, "nothing was replaced")
         print(f"pipeline {args.command}: error: {where}{exc.strerror or exc}; {left}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
+        _settled(argv)
         signum = exc.signum if isinstance(exc, Interrupted) else 2
         name = "SIGTERM" if signum == 15 else "interrupted"
         print(f"pipeline {args.command}: {name}; {_kept(exc, 'earlier results left untouched')}", file=sys.stderr)
