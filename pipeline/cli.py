@@ -564,13 +564,14 @@ def _kept(exc: BaseException, otherwise: str) -> str:
 
 def _settled(argv: list[str] | None) -> None:
     """The command's work is done and its exit status known: as a program (no ``argv``),
-    hold Ctrl-C and SIGTERM from here on, so that a signal during the interpreter's teardown
-    (when Python has put the default handlers back) cannot turn a finished command into a
-    silent death by signal. Pending signals are dropped at exit."""
+    ignore Ctrl-C and SIGTERM from here on, so that a signal during the interpreter's teardown
+    (when Python puts the default action back for the handlers it set) cannot turn a finished
+    command into a silent death by signal."""
     import signal
 
-    if argv is None and hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    if argv is None:  # ignored process-wide (a mask is per thread; Python's teardown keeps SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 def main(argv: list[str] | None = None) -> int:
