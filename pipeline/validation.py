@@ -85,16 +85,17 @@ def provenance(
     """Package and library versions, git commit and cleanliness (of the tool's checkout),
     configuration and dataset checksums, and the git status of every file the run used
     (:func:`files_status`; all deterministic for a given tree)."""
-    import mcap
+    from importlib.metadata import PackageNotFoundError, version
+
     import pandas
     import scipy
 
-    try:
-        import rerun
+    def installed(dist: str) -> str | None:  # without importing it (rerun's import takes seconds)
+        try:
+            return version(dist)
+        except PackageNotFoundError:  # pragma: no cover - optional at this stage
+            return None
 
-        rerun_version = rerun.__version__
-    except Exception:  # pragma: no cover - optional at this stage
-        rerun_version = None
     status = _git("status", "--porcelain", "--untracked-files=no")
     return {
         "package": "arterial-fsi-pipeline",
@@ -103,8 +104,8 @@ def provenance(
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "pandas": pandas.__version__,
-        "rerun_sdk": rerun_version,
-        "mcap": getattr(mcap, "__version__", None),
+        "rerun_sdk": installed("rerun-sdk"),
+        "mcap": installed("mcap"),
         "git_commit": _git("rev-parse", "HEAD"),
         "git_clean": (status == "") if status is not None else None,
         "configurations_sha256": {k: hashlib.sha256(_toml(c).encode()).hexdigest() for k, c in sorted(configs.items())},

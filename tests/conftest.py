@@ -1,9 +1,16 @@
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+# One verification cache for the session and every command it starts (computed once, by the
+# first command that needs it), apart from the user's own cache.
+_CACHE = tempfile.TemporaryDirectory(prefix="pipeline-cache-")
+os.environ["PIPELINE_CACHE_DIR"] = _CACHE.name
 
 
 @pytest.fixture(scope="session")

@@ -147,3 +147,34 @@ def test_report_says_why(main_job):
         assert f'href="#{a}"' in html and f"](#{a})" in md, a
     assert "shared/" not in md and "(kinds: )" not in md
     assert "| experiment | file | git status |" in md  # the files each run used, with their git status
+
+
+def test_the_verification_status_is_cached_by_the_model_code(tmp_path, monkeypatch):
+    """The cache returns what was computed for the same code, recomputes when the file is
+    damaged or the code changed, and a cache folder that cannot be written is not an error."""
+    from pipeline.report import verification as ver
+
+    calls = []
+
+    def fake():
+        calls.append(1)
+        return {"orders": {"n": len(calls)}}
+
+    monkeypatch.setattr(ver, "compute_status", fake)
+    monkeypatch.setenv("PIPELINE_CACHE_DIR", str(tmp_path / "cache"))
+    ver._verification_status.cache_clear()
+    assert ver.verification_status() == {"orders": {"n": 1}}
+    ver._verification_status.cache_clear()
+    assert ver.verification_status() == {"orders": {"n": 1}} and len(calls) == 1  # from the file
+    ver.cache_file().write_text("{not json")
+    ver._verification_status.cache_clear()
+    assert ver.verification_status() == {"orders": {"n": 2}}  # damaged: recomputed
+    monkeypatch.setattr(ver, "code_key", lambda: "another code")
+    ver._verification_status.cache_clear()
+    assert ver.verification_status() == {"orders": {"n": 3}}  # another code: another entry
+    (tmp_path / "cache").chmod(0o500)
+    monkeypatch.setenv("PIPELINE_CACHE_DIR", str(tmp_path / "cache" / "sub"))
+    ver._verification_status.cache_clear()
+    assert ver.verification_status() == {"orders": {"n": 4}}  # not writable (as a user): computed anyway
+    assert ver.verification_status(cached=False) == {"orders": {"n": 5}}
+    ver._verification_status.cache_clear()

@@ -1,11 +1,21 @@
 """The solver's verification status, computed on the spot at a small size (seconds): errors
-against the exact periodic solution and observed orders of convergence."""
+against the exact periodic solution and observed orders of convergence.
+
+The status is a function of the model's code and of numpy/scipy alone, so it is kept in a
+cache keyed by a hash of those (``$PIPELINE_CACHE_DIR``, else ``$XDG_CACHE_HOME`` or
+``~/.cache``, under ``arterial-fsi-pipeline/``): a `pipeline run` or `pipeline report`
+recomputes it only after the model changed. A cache that cannot be read or written is
+ignored (recomputed, not an error)."""
 
 from __future__ import annotations
 
 import copy
 import functools
+import hashlib
+import json
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -62,16 +72,62 @@ def _order(scheme: str, direction: str) -> float:
     return math.log(d[0] / d[1]) / math.log(h[0] / h[1])
 
 
-def verification_status() -> dict:
+def verification_status(cached: bool = True) -> dict:
     """Exact-solution errors (latex tube, 1 Hz, default numerics) and observed orders.
 
-    Computed once per process (a function of the code alone; about 10 s): `pipeline run`
-    and `pipeline report` in one process, and the test suite, share it."""
+    Parameters
+    ----------
+    cached : bool
+        Use the status computed before for the same model code (in this process, else in the
+        cache folder; about 10 s to compute). ``False`` computes it afresh.
+    """
+    if not cached:
+        return compute_status()
     return copy.deepcopy(_verification_status())
+
+
+def code_key() -> str:
+    """sha256 of the model's sources, this module's and the numpy/scipy versions: the inputs
+    the verification status is a function of."""
+    import scipy
+
+    h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}\n".encode())
+    model = Path(__file__).resolve().parent.parent / "model"
+    for path in sorted(model.glob("*.py")) + [Path(__file__).resolve()]:
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def cache_file() -> Path:
+    """Where the status of this code is kept (see the module's docstring)."""
+    base = os.environ.get("PIPELINE_CACHE_DIR")
+    if not base:
+        base = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "arterial-fsi-pipeline")
+    return Path(base) / f"verification-{code_key()[:32]}.json"
 
 
 @functools.cache
 def _verification_status() -> dict:
+    path = cache_file()
+    try:
+        doc = json.loads(path.read_text())
+        if isinstance(doc, dict) and doc.get("key") == code_key() and isinstance(doc.get("status"), dict):
+            return doc["status"]
+    except (OSError, ValueError):
+        pass  # no cache yet, or not readable: computed below
+    status = compute_status()
+    try:  # a cache: written whole by a rename, and nothing lost if it cannot be
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"key": code_key(), "status": status}, indent=1))
+        os.replace(tmp, path)
+    except OSError:
+        pass
+    return status
+
+
+def compute_status() -> dict:
+    """The status computed afresh (no cache)."""
     return {
         "exact_elastic": _exact_errors(0.0),
         "exact_viscoelastic": _exact_errors(1.0e3),
