@@ -22,7 +22,7 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 def _simulate(config: Path, out: Path, quiet: bool, csv: bool = False) -> Path:
     from .atomic import check_output_folder, refuse_if_locked
     from .config import NetworkConfig, load_any_config
-    from .runfolder import run_simulation
+    from .run_writer import run_simulation
 
     cfg = load_any_config(config)
     check_output_folder(out)  # before the run: a folder of the user's own is refused at once
@@ -116,7 +116,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .atomic import StagedDirectory, check_output_folder, folder_lock
     from .background import BackgroundRecorder
     from .datasets import dataset_roots
-    from .runfolder import add_timing, stage_experiment
+    from .run_writer import add_timing, stage_experiment
     from .validation import run_experiment
 
     exps = _experiments(Path(args.root), args.names)  # all are checked before any runs
@@ -203,9 +203,13 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_screenshot(args: argparse.Namespace) -> int:
     """Save the viewer's picture of a run's recording (retried until it shows the data)."""
+    from .runfolder import check_recordings, load_run
     from .screenshot import screenshot
 
     folder = Path(args.run_dir)
+    if (folder / "metrics.json").exists():
+        load_run(folder)  # a run folder is read whole and checked, as record, report and check do
+        check_recordings(folder)
     out = screenshot(folder / "recording.rrd", Path(args.out) if args.out else folder / "screenshot.png")
     if not args.quiet:
         print(f"screenshot -> {out}")

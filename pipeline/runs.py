@@ -1,5 +1,5 @@
 """Run one simulation: the ``pipeline simulate`` stage. Its files are written by
-:mod:`pipeline.runfolder` (``write_result`` of a finished in-memory result;
+:mod:`pipeline.run_writer` (``write_result`` of a finished in-memory result;
 ``run_simulation`` streams them as the run goes); the formats are in docs/formats.md:
 
 ``probes.parquet``, ``profiles_mid.parquet``
@@ -28,8 +28,9 @@ from .config import (
     network_config_from_dict,
 )
 from .model import NetworkResult, NetworkSimulation, SimulationResult, make_simulation
-from .runfolder import derived_quantities, open_fields, read_simulation_tables, run_simulation
-from .runfolder import write_simulation as write_result
+from .run_writer import derived_quantities, run_simulation
+from .run_writer import write_simulation as write_result
+from .runfolder import open_fields, read_simulation_tables
 from .tables import read_csv, read_table
 
 __all__ = [

@@ -44,7 +44,8 @@ from .model import NetworkSimulation, make_simulation
 from .model.parameters import wave_speed_m_s
 from .model.problem import default_corrections
 from .outcome import ExperimentRun
-from .runfolder import METRICS_FILE, check_metrics, metrics_document, write_experiment
+from .run_writer import metrics_document, write_experiment
+from .runfolder import METRICS_FILE, check_metrics
 from .units import UNITS, to_si, unit_of_column, units_of_dimension
 
 __all__ = [

@@ -515,17 +515,33 @@ DAMAGES = {
 }
 
 
-#: every damage under record and check; under report (which also runs its verification
-#: first, seconds each) one of each file
-CASES = [(d, c) for d in sorted(DAMAGES) for c in ("record", "check")] + [
-    (d, "report")
-    for d in ("probe times reversed", "string radius", "period negative", "measured NaN", "known gap not a string")
-]
+#: damaged recordings: refused by screenshot (record rebuilds them; check and report do not read them)
+RECORDING_DAMAGES = {
+    "rrd cut": ("recording.rrd", lambda f: _cut(f / "recording.rrd")),
+    "rrd missing": ("recording.rrd", lambda f: (f / "recording.rrd").unlink()),
+    "mcap cut": ("recording.mcap", lambda f: _cut(f / "recording.mcap")),
+    "layout not JSON": ("foxglove-layout.json", lambda f: (f / "foxglove-layout.json").write_text("{cut")),
+}
+
+
+def _cut(path: Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+#: every damage of the folder under every command that reads it through the run folder (a
+#: screenshot: one damage of each file, as it reads the folder as record does) and the
+#: recordings' under screenshot
+CASES = (
+    [(d, c) for d in sorted(DAMAGES) for c in ("record", "check", "report")]
+    + [(d, "screenshot") for d in sorted({where: d for d, (where, _) in sorted(DAMAGES.items())}.values())]
+    + [(d, "screenshot") for d in sorted(RECORDING_DAMAGES)]
+)
 
 
 @pytest.mark.parametrize("damage,command", CASES)
 def test_a_damaged_run_folder_is_refused_and_nothing_changes(main_job, tmp_path, capsys, damage, command):
-    where, damage_it = DAMAGES[damage]
+    where, damage_it = {**DAMAGES, **RECORDING_DAMAGES}[damage]
     # the carotid places measured series beside its simulations (the 3D solution, aligned)
     name = "boileau-common-carotid" if where == "measured" else "armentano-human-femoral"
     runs = tmp_path / "runs"
@@ -537,6 +553,7 @@ def test_a_damaged_run_folder_is_refused_and_nothing_changes(main_job, tmp_path,
         "record": ["record", str(runs / name), "--quiet"],
         "report": ["report", name, "--runs", str(runs), "--quiet"],
         "check": ["check", name, "--runs", str(runs)],
+        "screenshot": ["screenshot", str(runs / name), "--out", str(tmp_path / "shot.png"), "--quiet"],
     }[command]
     capsys.readouterr()
     code = cli.main(argv)

@@ -100,3 +100,28 @@ def test_model_depends_on_numpy_and_scipy_only():
             else:
                 continue
             assert roots <= allowed, (path.name, roots - allowed)
+
+
+def _closure(graph: dict[str, set[str]], start: str) -> set[str]:
+    seen, todo = set(), [start]
+    while todo:
+        for t in graph[todo.pop()] - seen:
+            seen.add(t)
+            todo.append(t)
+    return seen
+
+
+def test_the_run_folder_reader_and_the_recorder_stand_apart_from_the_model():
+    """The run folder's reader and every recording module import neither the model nor the
+    configuration (which imports the model), even indirectly; the report does not import the
+    recorder (data flows load -> simulate -> compare -> record -> report through the files)."""
+    graph = _imports()
+    for start in ["pipeline.runfolder"] + sorted(m for m in graph if m.startswith("pipeline.recording.")):
+        reached = _closure(graph, start)
+        assert not {m for m in reached if m.startswith("pipeline.model") or m == "pipeline.config"}, start
+    for start in sorted(m for m in graph if m.startswith("pipeline.report.")):
+        assert not {m for m in _closure(graph, start) if m.startswith("pipeline.recording")}, start
+
+
+def test_the_closure_follows_imports_through_other_modules():
+    assert _closure({"a": {"b"}, "b": {"c"}, "c": set()}, "a") == {"b", "c"}

@@ -5,7 +5,7 @@ writes its results.
 levels to a :class:`RunOutput` the moment it is observed, and every full field at a field
 time. The default, :class:`MemoryOutput`, keeps them all and gives the arrays of a
 :class:`~pipeline.model.simulation.SimulationResult` (what experiments compare); a writer of
-files (``pipeline.runfolder``) streams them to disk, so memory does not grow with the
+files (``pipeline.run_writer``) streams them to disk, so memory does not grow with the
 duration. The run itself keeps only a :class:`Tail` — the last two periods — to judge
 periodicity and the regime.
 """

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 
 from .content import PROBES_RECORDED, RunContent
-from .rerun_writer import UNITS, judged_rows
+from .rerun_writer import UNITS
 
 __all__ = ["foxglove_layout", "write_layout"]
 
@@ -73,7 +73,7 @@ def foxglove_layout(content: RunContent) -> dict:
         pid = f"Plot!q{i}"
         config[pid] = _plot(f"{qty.replace('_', ' ')} [{UNITS.get(qty, '-')}]", topics)
         ids.append(pid)
-    for j, row in enumerate(judged_rows(content)):
+    for j, row in enumerate(content.judged_rows()):
         group = "reference" if row["kind"] in ("exact", "simulated") else "measured"
         pid = f"Plot!j{j}"
         config[pid] = _plot(

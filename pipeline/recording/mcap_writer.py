@@ -27,7 +27,6 @@ from ..units import unit_of_column
 from .content import PROBES_RECORDED, RunContent
 from .mcap_columns import ColumnarMcapWriter
 from .network_view import networks_of, write_networks_mcap
-from .rerun_writer import judged_rows
 
 __all__ = ["write_mcap", "SCHEMAS"]
 
@@ -185,7 +184,7 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         w.add_messages(cid, t, _scalar_payloads(_stamps(t), [ref.value, ref.value]))
     first = content.simulations[sorted(content.simulations)[0]]
     t_judged = _ns(first.time_s[first.last_cycle()][[0, -1]])
-    for row in judged_rows(content):
+    for row in content.judged_rows():
         # a judged number and its reference (a modulus, a lag, a calibrated E), in its own unit
         group = "reference" if row["kind"] in ("exact", "simulated") else "measured"
         for topic, value, kind in (

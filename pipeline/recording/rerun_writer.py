@@ -42,7 +42,7 @@ from .content import PROBES_RECORDED, RunContent, SimulatedRun
 from .network_view import log_networks_rrd, network_views, networks_of
 from .text import metrics_markdown, provenance_markdown
 
-__all__ = ["write_rrd", "blueprint", "PALETTE", "judged_rows"]
+__all__ = ["write_rrd", "blueprint", "PALETTE"]
 
 #: colours of the simulations in their order; measured data is always red
 PALETTE = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14))
@@ -328,39 +328,8 @@ def _in_full(content: RunContent) -> list[str]:
     return out
 
 
-def judged_rows(content: RunContent) -> list[dict]:
-    """The judged numbers with a reference that no probe plot shows (a modulus, a lag, a
-    calibrated E): id, value, reference, kind, source, unit, threshold band over the reference
-    (for relative comparisons) — drawn over their reference in both recordings."""
-    drawn = {r.name for r in content.references}
-    out = []
-    for m in content.metrics["metrics"]:
-        ref = m.get("reference")
-        if not ref or m["id"] in drawn or not ref.get("value"):
-            continue
-        band = None
-        thr = m.get("threshold")
-        if m["compare"] == "relative_error" and isinstance(thr, (int, float)):
-            band = (1.0 - thr, 1.0 + thr)
-        elif m["compare"] == "ratio_within" and isinstance(thr, list):
-            band = (float(thr[0]), float(thr[1]))
-        out.append(
-            {
-                "id": m["id"],
-                "value": float(m["value"]),
-                "reference": float(ref["value"]),
-                "unit": m["unit"],
-                "kind": ref["kind"],
-                "source": ref["source"],
-                "band": band,
-                "passed": m["passed"],
-            }
-        )
-    return out
-
-
 def _judged_numbers(content: RunContent, rec: rr.RecordingStream) -> None:
-    rows = judged_rows(content)
+    rows = content.judged_rows()
     if not rows:
         return
     sim = next(iter(sorted(content.simulations.items())))[1]
@@ -532,7 +501,7 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
         for q in QUANTITIES
         if q in present
     ]
-    if judged_rows(content):
+    if content.judged_rows():
         series.append(rrb.TimeSeriesView(origin="/judged", name="judged numbers over their references [-]"))
     labels = _in_full(content)
     fields = []

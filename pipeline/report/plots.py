@@ -84,11 +84,10 @@ def experiment_figure(content: RunContent, path: Path) -> None:
                 label=f"{ref['kind']} max |v| = {ref['value'] * scale:g} {unit}" if sign > 0 else None,
             )
     # the other judged numbers with a reference, written where the loops are
-    from ..recording.rerun_writer import judged_rows
 
     rows = [
         r
-        for r in judged_rows(content)
+        for r in content.judged_rows()
         if r["id"] not in {m["id"] for m in content.metrics["metrics"] if m.get("extract") == "field_max"}
     ]
     if rows:
