@@ -115,10 +115,19 @@ class NetworkOperator:
         self.q_row = 2.0 * math.pi * R2[None, :] * self.mhat[:, None]  # Q = Σ_i q_row_i w_i
         self.qstar = 0.5 * self.q_row * (1.0 + self.a)  # Q* = π R² Σ m̂ (1 + a) w
         self.S = 0.5 * (self.q_row * self.b).sum(axis=0)
-        # the ends bound to the step
+        # the ends bound to the step, and as the corrections see them (the same laws
+        # without forcing: same admittance and state recurrence, no data)
         self.flux_ends = [(node, p, BoundEnd(e, dt, 0.5)) for node, p, e in num.flux]
+        self.flux_ends1 = [(node, p, BoundEnd(e.homogeneous(), dt, 0.5)) for node, p, e in num.flux]
         self.dir_ends = [(node, p, e) for node, p, e in num.dirichlet]
         self.stateful = [i for i, (_, _, b) in enumerate(self.flux_ends) if b.stateful]
+        # the wall shear of a cell's profile (the single vessel's consistent reaction of the
+        # wall node, CoupledSystem.wall_shear_rate, in the unit basis): with ψ₁ = M₁⁻¹m₁,
+        # R ∂v/∂r|_R = −(K₁ψ₁)·v + G R²(1/2 − m₁·ψ₁)/μ; in modes v = Φ w
+        psi = np.linalg.solve(M1, m1)
+        self.shear_row = (K1 @ psi) @ phi  # (n_free,): (K₁ψ₁)·Φ
+        self.shear_g = 0.5 - float(m1 @ psi)
+        self.den = rho * R2[None, :] / dt + 0.5 * mu * lam[:, None]  # a load's modal divisor
         self._assemble()
 
     # -- assembly ---------------------------------------------------------------------------
@@ -235,25 +244,59 @@ class NetworkOperator:
             out[:, i] = e.pressure(t)
         return out
 
-    def flux_offsets(self, t_s: np.ndarray) -> np.ndarray:
+    def bound_flux_ends(self, correction: bool = False) -> list:
+        """(node, pressure index, BoundEnd) of every flux end, of the zeroth order or as the
+        corrections see them (the laws without forcing)."""
+        return self.flux_ends1 if correction else self.flux_ends
+
+    def flux_offsets(self, t_s: np.ndarray, correction: bool = False) -> np.ndarray:
         """d of b = c x + d of every flux end between the levels ``t_s`` [m³/s] (K, N_f)."""
         t = np.asarray(t_s, dtype=float)
-        out = np.zeros((t.size - 1, len(self.flux_ends)))
-        for i, (_, _, b) in enumerate(self.flux_ends):
+        ends = self.bound_flux_ends(correction)
+        out = np.zeros((t.size - 1, len(ends)))
+        for i, (_, _, b) in enumerate(ends):
             out[:, i] = b.offsets(t)
         return out
 
-    def state_coefficients(self) -> tuple[np.ndarray, ...]:
+    def state_coefficients(self, correction: bool = False) -> tuple[np.ndarray, ...]:
         """(A, B, e, c) of the stateful flux ends, arrays over them."""
-        bs = [self.flux_ends[i][2] for i in self.stateful]
+        ends = self.bound_flux_ends(correction)
+        bs = [ends[i][2] for i in self.stateful]
         return tuple(np.array([getattr(b, k) for b in bs], dtype=float) for k in ("A", "B", "e", "c"))
 
-    def initial_states(self) -> np.ndarray:
-        return np.array([self.flux_ends[i][2].end.initial_state() for i in self.stateful], dtype=float)
+    def initial_states(self, correction: bool = False) -> np.ndarray:
+        ends = self.bound_flux_ends(correction)
+        return np.array([ends[i][2].end.initial_state() for i in self.stateful], dtype=float)
+
+    def wall_shear_rate(self, w: np.ndarray, grad: np.ndarray) -> np.ndarray:
+        """∂v/∂r at r = R of every cell [1/s] from modal velocities (…, n_free, N_c) and the
+        cells' forcing gradient (…, N_c) [Pa/m] (the single vessel's
+        :meth:`~pipeline.model.coupled.CoupledSystem.wall_shear_rate`)."""
+        if self.mu == 0:
+            return np.zeros_like(grad)
+        R = self.R_cell
+        return (-np.einsum("i,...ic->...c", self.shear_row, w) + grad * R * R * self.shear_g / self.mu) / R
+
+    def modal_load(self, load: np.ndarray) -> np.ndarray:
+        """A momentum source's load at the free radial nodes (…, n_free, N_c) [Pa·m] as the
+        modal increment of a Crank–Nicolson step, Φᵀ load / (ρR²/Δt + μλ/2) [m/s]."""
+        return np.einsum("ri,...rc->...ic", self.phi, load) / self.den
 
     # -- one step -------------------------------------------------------------------------------
-    def step(self, eta, w, x, p_dir_mid, p_dir_new, d_flux) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def step(
+        self, eta, w, x, p_dir_mid, p_dir_new, d_flux, src: dict | None = None, correction: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One Crank–Nicolson step (in place for ``eta``, ``w``, ``x``).
+
+        With ``src`` the step is a correction's (5.3): the single vessel's sources
+        (:class:`~pipeline.model.coupled.StepSources`) on the network's numbering, each
+        optional, at t^{n+1/2}: ``q`` the pressure-law offset at the nodes [Pa] (``q_new`` at
+        t^{n+1} for an elastic Dirichlet end), ``s`` the mass source at the nodes [m/s],
+        ``e`` the uniform cell forcing added to the gradient [Pa/m], ``flux`` the lifted wall
+        flow of the cells [m³/s] and ``load`` a momentum source's modal increment
+        (:meth:`modal_load`, (n_free, N_c)). Every member of a junction takes its own offset
+        and source; the junction shares the correction's pressure and conserves its flow, as
+        the zeroth order's. ``correction`` binds the flux ends' laws without forcing.
 
         Parameters
         ----------
@@ -270,11 +313,28 @@ class NetworkOperator:
         The pressures at t^{n+1/2} of every pressure unknown [Pa] (N_a + N_d), the cells'
         Q^{n+1/2} [m³/s], the flux ends' outward flows [m³/s] and the gradients [Pa/m].
         """
+        src = src or {}
+        q_off, s_node, e_cell = src.get("q"), src.get("s"), src.get("e")
         qs = np.einsum("ic,ic->c", self.qstar, w)
-        rhs = self.gather @ (self.storage * eta) + self.divergence @ qs
+        # the cells' flow besides the state's own Q* and the pressure's −S G
+        extra = None
+        if e_cell is not None or "flux" in src or "load" in src:
+            extra = np.zeros_like(qs)
+            if e_cell is not None:
+                extra -= self.S * e_cell
+            if "flux" in src:
+                extra += src["flux"]
+            if "load" in src:
+                extra += 0.5 * np.einsum("ic,ic->c", self.q_row, src["load"])
+        store = self.storage * eta
+        if q_off is not None:
+            store = store + self.storage / self.C * q_off
+        if s_node is not None:
+            store = store + self.W * s_node
+        rhs = self.gather @ store + self.divergence @ (qs if extra is None else qs + extra)
         b = d_flux.copy()
         if self.stateful:
-            A, B, e, c = self._states
+            A, B, e, c = self._states1 if correction else self._states
             b[self.stateful] += c * x
         rhs[self.flux_rows] += b
         if self.num.n_dirichlet:
@@ -284,13 +344,21 @@ class NetworkOperator:
         p[self.num.n_active :] = p_dir_mid
         pn = p[self.num.pid]
         grad = (pn[self.num.right] - pn[self.num.left]) / self.dz
+        forcing = grad if e_cell is None else grad + e_cell
         q_mid = qs - self.S * grad
+        if extra is not None:
+            q_mid += extra
         w *= self.a
-        w -= self.b * grad
-        eta += (pn - self.C * eta) / self.gamma
+        w -= self.b * forcing
+        if "load" in src:
+            w += src["load"]
+        eta += (pn - self.C * eta if q_off is None else pn - q_off - self.C * eta) / self.gamma
         if self.elastic_dir.any():
             nodes = self.dir_nodes[self.elastic_dir]
-            eta[nodes] = p_dir_new[self.elastic_dir] / self.C[nodes]
+            given = p_dir_new[self.elastic_dir]
+            if "q_new" in src:
+                given = given - src["q_new"][nodes]
+            eta[nodes] = given / self.C[nodes]
         q_out = np.array([b.Y for _, _, b in self.flux_ends]) * pn[self.flux_nodes] - b
         if self.stateful:
             x *= A
@@ -302,6 +370,12 @@ class NetworkOperator:
         if not hasattr(self, "_state_cache"):
             self._state_cache = self.state_coefficients()
         return self._state_cache
+
+    @property
+    def _states1(self):
+        if not hasattr(self, "_state_cache1"):
+            self._state_cache1 = self.state_coefficients(correction=True)
+        return self._state_cache1
 
     # -- the periodic solve's systems -------------------------------------------------------
     def harmonic_systems(self, z: np.ndarray):

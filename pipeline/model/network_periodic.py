@@ -23,29 +23,91 @@ end) or a constant (the resistances' and Windkessels' offsets), and (1 + z) = 0 
 homogeneous system's zero is its orbit (the only one with a viscoelastic wall; with an
 elastic wall the undamped ±1 mode of the algebraic wall law makes it the one without that
 mode), which is also where the elastic wall's a_z vanishes.
+
+The corrections (:class:`PeriodData`) are the same step with sources (the single vessel's
+(5.3) data, :meth:`~pipeline.model.network_operator.NetworkOperator.step`): with q̂, ŝ, ê,
+the lifted flow f̂ and the modal load l̂ of one period,
+
+    modes       ŵ = (−b (Ĝ + ê) + l̂)/(z − a),  Q̂^{n+1/2} = −σ_c(z)(Ĝ + ê) + λ̂ + f̂,
+                λ̂ = Σ_i (q_row_i/2) l̂_i (1 + z)/(z − a_i)
+    wall        η̂ = (P̂ − q̂)/a_z
+    mass        Σ_k W_k (z − 1)(P̂ − q̂_k)/(a_k Δt) = div Q̂ + Σ_k W_k ŝ_k − (Y P̂ − ĉx̂ − d̂)
+
+so the same tree system with a right-hand side of sources. Their differences over a step
+(the δ-correction's ŝ and ê) have a Nyquist part, which is solved when every wall is
+viscoelastic; with an elastic wall a_z vanishes there and the ±1 mode of the junction's
+elastic members is not determined by the step, so it is left out (its data are the aliasing
+of the zeroth order's harmonics: ``tests/test_network_corrections.py`` measures the return
+of one stepped period).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from .network_operator import NetworkOperator
 
-__all__ = ["periodic_network_state"]
+__all__ = ["periodic_network_state", "PeriodData"]
 
 
-def periodic_network_state(op: NetworkOperator, n_period: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@dataclass
+class PeriodData:
+    """The data of the N steps of one period of a correction (first axis = step, at
+    t^{n+1/2}; :meth:`~pipeline.model.network_operator.NetworkOperator.step`'s ``src``).
+
+    Attributes
+    ----------
+    p_mid : ndarray (N, N_d)
+        Dirichlet pressures [Pa].
+    p_level0 : ndarray (N_d,)
+        Dirichlet pressures at level 0 [Pa] (an elastic Dirichlet end's η).
+    d : ndarray (N, N_f)
+        Data part of the flux ends' outflow offsets [m³/s] (zero for the laws without forcing).
+    q, s : ndarray (N, N_n) or None
+        Pressure-law offset [Pa] and mass source [m/s] at the nodes; ``q0`` (N_n,) q at level 0.
+    e, flux : ndarray (N, N_c) or None
+        Uniform cell forcing [Pa/m] and lifted wall flow [m³/s].
+    load : ndarray (N, n_free, N_c) or None
+        Modal increments of a momentum source [m/s].
+    """
+
+    p_mid: np.ndarray
+    p_level0: np.ndarray
+    d: np.ndarray
+    q: np.ndarray | None = None
+    q0: np.ndarray | None = None
+    s: np.ndarray | None = None
+    e: np.ndarray | None = None
+    flux: np.ndarray | None = None
+    load: np.ndarray | None = None
+
+
+def periodic_network_state(
+    op: NetworkOperator, n_period: int, data: PeriodData | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """η (N_n,) [m], the modal velocities (n_free, N_c) [m/s] and the end states (N_s,) [Pa]
-    at level 0 of the periodic orbit of N = ``n_period`` steps."""
+    at level 0 of the periodic orbit of N = ``n_period`` steps: of the zeroth order, or of a
+    correction driven by ``data`` (its flux ends' laws without forcing)."""
     N = int(n_period)
-    t = np.arange(N + 1) * op.dt
-    p_dir = op.dirichlet_pressures(t)
-    p_mid = 0.5 * (p_dir[:-1] + p_dir[1:])
-    d = op.flux_offsets(t)
+    correction = data is not None
+    if data is None:
+        t = np.arange(N + 1) * op.dt
+        p_dir = op.dirichlet_pressures(t)
+        p_mid, p0, d = 0.5 * (p_dir[:-1] + p_dir[1:]), p_dir[0], op.flux_offsets(t)
+    else:
+        p_mid, p0, d = data.p_mid, data.p_level0, data.d
     n_k = N // 2 + 1
-    p_hat = np.fft.fft(p_mid, axis=0)[:n_k] / N
-    d_hat = np.fft.fft(d, axis=0)[:n_k] / N
-    A, B, e, c = op.state_coefficients()
+
+    def dft(a):
+        return None if a is None else np.fft.fft(a, axis=0)[:n_k] / N
+
+    p_hat, d_hat = dft(p_mid), dft(d)
+    q_hat, s_hat, e_hat_c, f_hat, l_hat = (
+        (None,) * 5 if data is None else (dft(data.q), dft(data.s), dft(data.e), dft(data.flux), dft(data.load))
+    )
+    A, B, e, c = op.state_coefficients(correction)
     num = op.num
     na = num.n_active
     eta = np.zeros(num.n_nodes)
@@ -54,31 +116,60 @@ def periodic_network_state(op: NetworkOperator, n_period: int) -> tuple[np.ndarr
     st_nodes = op.flux_nodes[op.stateful] if op.stateful else np.zeros(0, dtype=int)
     st_rows = op.flux_rows[op.stateful] if op.stateful else np.zeros(0, dtype=int)
     ks = np.arange(n_k)
-    if N % 2 == 0:
-        ks = ks[ks != N // 2]  # the Nyquist harmonic is zero (module docstring)
+    # the Nyquist harmonic: zero for the zeroth order; a correction's where every wall is
+    # viscoelastic (module docstring)
+    skip_nyquist = N % 2 == 0 and (data is None or bool(np.any(op.D == 0.0)))
+    if skip_nyquist:
+        ks = ks[ks != N // 2]
     for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))):
         if chunk.size == 0:
             continue
-        weight = np.where(chunk == 0, 1.0, 2.0)
+        weight = np.where((chunk == 0) | (2 * chunk == N), 1.0, 2.0)
         z = np.exp(2j * np.pi * chunk / N)
-        diag, off, vals, a_z, _ = op.harmonic_systems(z)
+        diag, off, vals, a_z, sigma = op.harmonic_systems(z)
         rhs = np.zeros((chunk.size, na), dtype=complex)
         rhs[:, op.flux_rows] += d_hat[chunk]
         e_hat = np.where((chunk == 0)[:, None], e[None, :], 0.0)
         if op.stateful:
             rhs[:, st_rows] += c * e_hat / (z[:, None] - A)
         rhs -= op.coupling_rhs(vals, p_hat[chunk])
+        # the sources' flows and storage (module docstring)
+        extra = None
+        lam = None
+        if e_hat_c is not None:
+            extra = -sigma * e_hat_c[chunk]
+        if f_hat is not None:
+            extra = f_hat[chunk] if extra is None else extra + f_hat[chunk]
+        if l_hat is not None:
+            lam = l_hat[chunk] / (z[:, None, None] - op.a[None])  # ŵ's part of the load
+            part = np.einsum("ic,kic->kc", 0.5 * op.q_row, lam * (1.0 + z[:, None, None]))
+            extra = part if extra is None else extra + part
+        if extra is not None:
+            rhs += (op.divergence @ extra.T).T
+        node = None
+        if q_hat is not None:
+            node = op.W[None] * (z[:, None] - 1.0) * q_hat[chunk] / (a_z * op.dt)
+        if s_hat is not None:
+            node = op.W[None] * s_hat[chunk] if node is None else node + op.W[None] * s_hat[chunk]
+        if node is not None:
+            rhs += (op.gather @ node.T).T
         p = np.empty((chunk.size, na + num.n_dirichlet), dtype=complex)
         p[:, :na] = op.tree.solve(diag, off, rhs) if op.tree is not None else rhs
         p[:, na:] = p_hat[chunk]
         pn = p[:, num.pid]
         grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
-        eta += np.einsum("k,kn->n", weight, pn / a_z).real
-        w += np.einsum("k,kic->ic", weight, -op.b[None] * grad[:, None, :] / (z[:, None, None] - op.a[None])).real
+        if e_hat_c is not None:
+            grad = grad + e_hat_c[chunk]
+        eta += np.einsum("k,kn->n", weight, (pn if q_hat is None else pn - q_hat[chunk]) / a_z).real
+        w_hat = -op.b[None] * grad[:, None, :] / (z[:, None, None] - op.a[None])
+        if lam is not None:
+            w_hat = w_hat + lam
+        w += np.einsum("k,kic->ic", weight, w_hat).real
         if op.stateful:
             x += np.einsum("k,ks->s", weight, (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)).real
-    # an elastic Dirichlet end holds η = P/C at every level
-    for node, _, end in op.dir_ends:
+    # an elastic Dirichlet end holds η = (P − q)/C at every level
+    for i, (node, _, _) in enumerate(op.dir_ends):
         if op.D[node] == 0.0:
-            eta[node] = float(end.pressure(np.array([0.0]))[0]) / op.C[node]
+            q0 = 0.0 if data is None or data.q0 is None else data.q0[node]
+            eta[node] = (float(p0[i]) - q0) / op.C[node]
     return eta, w, x

@@ -22,15 +22,24 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import validity
+from .axial import AxialGrid
+from .balance import flow_end_residual
 from .ends import WindkesselEnd
 from .errors import ParameterError, SimulationError
 from .junction import level_relation
 from .network import NetworkProblem, Segment
-from .network_operator import NetworkOperator
-from .network_periodic import periodic_network_state
+from .network_corrections import (
+    NetworkCorrectionData,
+    convective_modal_loads,
+    delta_level_data,
+    delta_step_sources,
+    dynamic_pressures,
+)
+from .network_operator import NetworkOperator, unit_basis
+from .network_periodic import PeriodData, periodic_network_state
 from .observe import PROBE_COLUMNS, WINDKESSEL_COLUMN
 from .problem import ModelOptions, Numerics
-from .simulation import PERIODICITY_COLUMNS, cycle_change
+from .simulation import PERIODICITY_COLUMNS, PROBE_FLOWS, PROBE_PRESSURES, cycle_change
 
 __all__ = ["NetworkSimulation", "NetworkResult", "VesselResult", "network_probe_columns", "END_ETA_COLUMNS"]
 
@@ -67,6 +76,7 @@ class VesselResult:
     cells: int
     regime: dict = field(default_factory=dict)
     r_mid_m: np.ndarray | None = None
+    verification: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -86,8 +96,35 @@ class NetworkResult:
     verification: dict = field(default_factory=dict)
 
 
+#: the corrections a network runs (the paper's (5.6), "epsilon-paper", has no end or
+#: junction law: its flow is not conserved)
+NETWORK_CORRECTIONS = ("delta", "epsilon")
+
+
+@dataclass
+class PartLevel:
+    """One part of the solution (the zeroth order or a correction) at one level: η (N_n,)
+    [m], modal velocities (n_free, N_c) [m/s], end states (N_s,) [Pa], its Dirichlet
+    pressures (N_d,) [Pa] (None: the zeroth order's data) and the δ data g, q, s at the level
+    (:func:`~pipeline.model.network_corrections.delta_level_data`)."""
+
+    eta: np.ndarray
+    w: np.ndarray
+    x: np.ndarray
+    p_dir: np.ndarray | None = None
+    g: np.ndarray | None = None
+    q: np.ndarray | None = None
+    s: np.ndarray | None = None
+
+    def copy(self) -> PartLevel:
+        def cp(a):
+            return None if a is None else np.array(a, copy=True)
+
+        return PartLevel(*(cp(getattr(self, k)) for k in ("eta", "w", "x", "p_dir", "g", "q", "s")))
+
+
 class NetworkSimulation:
-    """The reduced model's zeroth order on a network.
+    """The reduced model's expansion on a network: the zeroth order and its corrections.
 
     Parameters
     ----------
@@ -98,8 +135,19 @@ class NetworkSimulation:
     cells : dict of str -> int
         Axial cells of every vessel (even).
     options : ModelOptions, optional
-        The expansion's zeroth order with Crank–Nicolson (``corrections = []``).
+        The expansion with Crank–Nicolson and any of :data:`NETWORK_CORRECTIONS` (default:
+        none).
+
+    Notes
+    -----
+    The corrections step in blocks of up to 64 steps behind the zeroth order: a block of the
+    zeroth order is stepped keeping its levels, the corrections' data are computed for the
+    whole block at once (:mod:`~pipeline.model.network_corrections`), then each correction
+    steps the block with the same operator (:meth:`NetworkOperator.step` with sources).
     """
+
+    #: values (levels × unknowns) a block keeps at most
+    BLOCK_VALUES = 2**16
 
     def __init__(
         self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
@@ -112,9 +160,12 @@ class NetworkSimulation:
                 options.formulation,
                 '"expansion" on a network (the free-boundary formulation runs one vessel)',
             )
-        if options.corrections:
+        if any(c not in NETWORK_CORRECTIONS for c in options.corrections):
             raise ParameterError(
-                "model.corrections", list(options.corrections), "[] on a network (the corrections run on one vessel)"
+                "model.corrections",
+                list(options.corrections),
+                'a list of "delta" and "epsilon" on a network (the paper\'s (5.6), "epsilon-paper", obeys no '
+                "end or junction law)",
             )
         if options.scheme != "second-order":
             raise ParameterError("model.scheme", options.scheme, '"second-order" on a network')
@@ -137,11 +188,21 @@ class NetworkSimulation:
         self.w = np.zeros_like(op.a)
         self.x = op.initial_states()
         self.n = 0
+        #: the corrections switched on, in the order δ, ε, and their states (η, w, x)
+        self.parts = tuple(c for c in NETWORK_CORRECTIONS if c in options.corrections)
+        self.corr = {
+            name: (np.zeros(op.num.n_nodes), np.zeros_like(op.a), op.initial_states(correction=True))
+            for name in self.parts
+        }
+        self.axials = [AxialGrid(s.vessel.length_m, self.cells[s.name]) for s in problem.segments]
+        self.block_steps = int(np.clip(self.BLOCK_VALUES // max(op.a.size, 1), 1, 64))
         if numerics.start == "periodic":
             self.start_periodic()
 
     def start_periodic(self) -> None:
-        """Put the network on its discrete periodic orbit at t = 0."""
+        """Put the network on its discrete periodic orbit at t = 0: the zeroth order from its
+        forcing, then every correction from the data of the zeroth order's orbit over one
+        period (:mod:`~pipeline.model.network_periodic`)."""
         period = self.problem.period_s
         if period is None or not self.problem.periodic:
             raise ParameterError("start", "periodic", "periodic forcing at every end (or start = rest)")
@@ -150,31 +211,155 @@ class NetworkSimulation:
                 "start", "periodic", "a viscous fluid (an inviscid mean flow is undetermined), or start = rest"
             )
         n_period = self.numerics.steps(period, "the period of the forcing (for start = periodic)")
+        op = self.op
         with np.errstate(all="ignore"):
-            self.eta, self.w, self.x = periodic_network_state(self.op, n_period)
-        if not (np.all(np.isfinite(self.eta)) and np.all(np.isfinite(self.w))):
+            self.eta, self.w, self.x = periodic_network_state(op, n_period)
+            if self.parts:
+                saved, n = (self.eta.copy(), self.w.copy(), self.x.copy()), self.n
+                t = (self.n + np.arange(n_period + 1)) * self.dt
+                trace = self._step_zeroth(t)
+                self.eta, self.w, self.x = saved
+                self.n = n
+                d1 = op.flux_offsets(t, correction=True)
+                for name, cd in self._corrections_data(t, trace).items():
+                    src = cd.src
+                    data = PeriodData(
+                        cd.p_mid,
+                        cd.p_levels[0],
+                        d1,
+                        q=src.get("q"),
+                        q0=None if cd.q is None else cd.q[0],
+                        s=src.get("s"),
+                        e=src.get("e"),
+                        flux=src.get("flux"),
+                        load=src.get("load"),
+                    )
+                    self.corr[name] = periodic_network_state(op, n_period, data)
+        states = [self.eta, self.w] + [a for st in self.corr.values() for a in st[:2]]
+        if not all(np.all(np.isfinite(a)) for a in states):
             raise SimulationError("the periodic state is not finite; check the end conditions' values")
 
     # -- stepping ----------------------------------------------------------------------------
-    def advance(self, n_steps: int, record: Callable[[int], None] | None = None, report: list | None = None) -> None:
-        """Advance by ``n_steps`` steps; ``record(k)`` after each (the state is the
-        simulation's); ``report`` receives (P^{n+1/2}, Q^{n+1/2}, flux-end outflows) per step."""
+    def _step_zeroth(self, t: np.ndarray, report: list | None = None) -> tuple[np.ndarray, ...]:
+        """Step the zeroth order between the levels ``t`` (L,) [s], keeping them: η (L, N_n),
+        w (L, n_free, N_c), x (L, N_s)."""
         op = self.op
-        chunk = 4096
+        m = len(t) - 1
+        pd = op.dirichlet_pressures(t)
+        pm = 0.5 * (pd[:-1] + pd[1:])
+        d = op.flux_offsets(t)
+        eta = np.empty((m + 1, op.num.n_nodes))
+        w = np.empty((m + 1,) + op.a.shape)
+        x = np.empty((m + 1, len(op.stateful)))
+        eta[0], w[0], x[0] = self.eta, self.w, self.x
+        for i in range(m):
+            out = op.step(self.eta, self.w, self.x, pm[i], pd[i + 1], d[i])
+            self.n += 1
+            if report is not None:
+                report.append(out[:3])
+            eta[i + 1], w[i + 1], x[i + 1] = self.eta, self.w, self.x
+        return eta, w, x
+
+    def _corrections_data(self, t: np.ndarray, trace: tuple[np.ndarray, ...]) -> dict[str, NetworkCorrectionData]:
+        """The data of every correction between the zeroth order's levels ``trace`` at ``t``."""
+        op, opt = self.op, self.options
+        eta0, w0, x0 = trace
+        L, nd = len(t), op.num.n_dirichlet
+        out: dict[str, NetworkCorrectionData] = {}
+
+        def dirichlet(p_lv: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return 0.5 * (p_lv[:-1] + p_lv[1:]), p_lv[1:], p_lv
+
+        if "delta" in self.parts:
+            p0, deta0, _, _ = self.levels(t, eta0, self.flows(w0), x0)
+            g, q, s = delta_level_data(op, eta0, w0, p0, deta0, opt.pressure_law)
+            # p⁰¹ = 0 at a pressure end (or η⁰¹ = 0, p⁰¹ = q: delta_boundary = "displacement")
+            given = q[:, op.dir_nodes] if q is not None and opt.delta_boundary == "displacement" else np.zeros((L, nd))
+            out["delta"] = NetworkCorrectionData(delta_step_sources(op, eta0, g, q), *dirichlet(given), g, q, s)
+        if "epsilon" in self.parts:
+            given = dynamic_pressures(op, w0) if opt.epsilon_boundary == "total" else np.zeros((L, nd))
+            out["epsilon"] = NetworkCorrectionData(
+                {"load": convective_modal_loads(op, self.axials, w0)}, *dirichlet(given)
+            )
+        return out
+
+    def _step_correction(self, name: str, t: np.ndarray, cd: NetworkCorrectionData, reports=None) -> list[PartLevel]:
+        """Step one correction between the levels ``t`` with its data; its levels 1..K."""
+        op = self.op
+        eta, w, x = self.corr[name]
+        d1 = op.flux_offsets(t, correction=True)
+        kept = []
+        for i in range(len(t) - 1):
+            out = op.step(
+                eta, w, x, cd.p_mid[i], cd.p_new[i], d1[i], {k: v[i] for k, v in cd.src.items()}, correction=True
+            )
+            if reports is not None:
+                reports.setdefault(name, []).append(out[:3])
+            kept.append(
+                PartLevel(
+                    eta.copy(),
+                    w.copy(),
+                    x.copy(),
+                    cd.p_levels[i + 1],
+                    None if cd.g is None else cd.g[i + 1],
+                    None if cd.q is None else cd.q[i + 1],
+                    None if cd.s is None else cd.s[i + 1],
+                )
+            )
+        return kept
+
+    def current(self) -> dict[str, PartLevel]:
+        """The current level of every part (the solver's arrays; the corrections' δ data are
+        not at hand here: only at the levels :meth:`advance` gives)."""
+        out = {"zeroth": PartLevel(self.eta, self.w, self.x)}
+        for name in self.parts:
+            eta, w, x = self.corr[name]
+            out[name] = PartLevel(eta, w, x)
+        return out
+
+    def advance(
+        self,
+        n_steps: int,
+        record: Callable[[int, dict | None], None] | None = None,
+        report: list | None = None,
+        reports: dict | None = None,
+    ) -> None:
+        """Advance by ``n_steps`` steps; ``record(k, level)`` at every level k reached, with
+        ``level`` the parts' :class:`PartLevel` by name (None without corrections: the state
+        is the simulation's). ``report`` receives the zeroth order's (P^{n+1/2}, Q^{n+1/2},
+        flux-end outflows) per step, ``reports[name]`` a correction's."""
+        op = self.op
+        if not self.parts:
+            chunk = 4096
+            done = 0
+            while done < n_steps:
+                m = min(chunk, n_steps - done)
+                t = (self.n + np.arange(m + 1)) * self.dt
+                pd = op.dirichlet_pressures(t)
+                pm = 0.5 * (pd[:-1] + pd[1:])
+                d = op.flux_offsets(t)
+                for i in range(m):
+                    out = op.step(self.eta, self.w, self.x, pm[i], pd[i + 1], d[i])
+                    self.n += 1
+                    if report is not None:
+                        report.append(out[:3])
+                    if record is not None:
+                        record(self.n, None)
+                done += m
+            return
         done = 0
         while done < n_steps:
-            m = min(chunk, n_steps - done)
-            t = (self.n + np.arange(m + 1)) * self.dt
-            pd = op.dirichlet_pressures(t)
-            pm = 0.5 * (pd[:-1] + pd[1:])
-            d = op.flux_offsets(t)
-            for i in range(m):
-                out = op.step(self.eta, self.w, self.x, pm[i], pd[i + 1], d[i])
-                self.n += 1
-                if report is not None:
-                    report.append(out[:3])
-                if record is not None:
-                    record(self.n)
+            m = min(self.block_steps, n_steps - done)
+            k0 = self.n
+            t = (k0 + np.arange(m + 1)) * self.dt
+            trace = self._step_zeroth(t, report)
+            data = self._corrections_data(t, trace)
+            kept = {name: self._step_correction(name, t, cd, reports) for name, cd in data.items()}
+            if record is not None:
+                for i in range(1, m + 1):
+                    lv = {"zeroth": PartLevel(trace[0][i], trace[1][i], trace[2][i])}
+                    lv.update({name: kept[name][i - 1] for name in self.parts})
+                    record(k0 + i, lv)
             done += m
 
     def flows(self, w: np.ndarray) -> np.ndarray:
@@ -182,9 +367,23 @@ class NetworkSimulation:
         return np.einsum("ic,...ic->...c", self.op.q_row, w)
 
     # -- observation -------------------------------------------------------------------------
-    def levels(self, t_s: np.ndarray, eta: np.ndarray, q: np.ndarray, x: np.ndarray):
+    def levels(
+        self,
+        t_s: np.ndarray,
+        eta: np.ndarray,
+        q: np.ndarray,
+        x: np.ndarray,
+        q_off: np.ndarray | None = None,
+        s: np.ndarray | None = None,
+        p_dir: np.ndarray | None = None,
+        correction: bool = False,
+    ):
         """Pressure [Pa] and ∂η/∂t [m/s] at every node and the flows through every vessel's
-        inlet and outlet sections [m³/s] at L levels ((L, N_n), (L, N_n), (L, V), (L, V))."""
+        inlet and outlet sections [m³/s] at L levels ((L, N_n), (L, N_n), (L, V), (L, V)),
+        of the zeroth order or of a correction (its pressure offset ``q_off`` and mass source
+        ``s`` at the nodes (L, N_n), its Dirichlet pressures ``p_dir`` (L, N_d) and its flux
+        ends' laws without forcing): p = C η + D ∂η/∂t + q, W ∂η/∂t = (net inflow) + W s, at
+        a junction or flux end :func:`~pipeline.model.junction.level_relation` with η + q/C."""
         op, num = self.op, self.op.num
         L = eta.shape[0]
         if not hasattr(self, "_node_div"):
@@ -197,38 +396,44 @@ class NetworkSimulation:
                 shape=(num.n_nodes, nc),
             )
         net = (self._node_div @ q.T).T
-        deta = net / op.W
+        deta = net / op.W if s is None else net / op.W + s
         p = op.C * eta + op.D * deta
+        if q_off is not None:
+            p += q_off
+        eta_eff = eta if q_off is None else eta + q_off / op.C
+        inflow = net if s is None else net + op.W * s
+        ends = op.bound_flux_ends(correction)
         for g, members in zip(num.group_pid, num.groups, strict=True):
             y0, b0 = 0.0, np.zeros(L)
-            for i, (_, pid, bnd) in enumerate(op.flux_ends):
+            for i, (_, pid, bnd) in enumerate(ends):
                 if pid == g:
                     end = bnd.end
                     y0 = end.level_admittance()
                     state = x[:, op.stateful.index(i)] if i in op.stateful else np.zeros(L)
                     b0 = end.level_offset(t_s, state)
             pg, dg = level_relation(
-                op.W[members], op.C[members], op.D[members], eta[:, members], net[:, members].sum(axis=1), y0, b0
+                op.W[members], op.C[members], op.D[members], eta_eff[:, members], inflow[:, members].sum(axis=1), y0, b0
             )
             p[:, members] = pg[:, None]
             deta[:, members] = dg
-        pd = op.dirichlet_pressures(t_s)
+        pd = op.dirichlet_pressures(t_s) if p_dir is None else p_dir
         for i, (node, _, _) in enumerate(op.dir_ends):
             p[:, node] = pd[:, i]
         V = len(self.problem.segments)
         q_in, q_out = np.empty((L, V)), np.empty((L, V))
         dir_nodes = set(int(n) for n in op.dir_nodes)
+        stored = deta if s is None else deta - s  # the storage the sections' flows feed
         for v in range(V):
             first, last = int(num.node_start[v]), int(num.node_start[v + 1]) - 1
             c0, c1 = int(num.cell_start[v]), int(num.cell_start[v + 1]) - 1
             if first in dir_nodes:
                 q_in[:, v] = 1.5 * q[:, c0] - 0.5 * q[:, c0 + 1]
             else:
-                q_in[:, v] = q[:, c0] + op.W[first] * deta[:, first]
+                q_in[:, v] = q[:, c0] + op.W[first] * stored[:, first]
             if last in dir_nodes:
                 q_out[:, v] = 1.5 * q[:, c1] - 0.5 * q[:, c1 - 1]
             else:
-                q_out[:, v] = q[:, c1] - op.W[last] * deta[:, last]
+                q_out[:, v] = q[:, c1] - op.W[last] * stored[:, last]
         return p, deta, q_in, q_out
 
     def _vr(self, v_full: np.ndarray, R: float, dz: float, deta: np.ndarray) -> np.ndarray:
@@ -246,7 +451,8 @@ class NetworkSimulation:
         return vr
 
     def run(self, progress: Callable[[float], None] | None = None) -> NetworkResult:
-        """Run the whole duration and collect every vessel's outputs."""
+        """Run the whole duration and collect every vessel's outputs (the total solution, the
+        sum of the parts switched on, as :mod:`~pipeline.model.observe` for one vessel)."""
         num_ = self.numerics
         op, nb = self.op, self.op.num
         n_steps = num_.steps(num_.duration_s, "duration_s")
@@ -258,116 +464,218 @@ class NetworkSimulation:
         mid_cells = np.array(
             [[nb.cell_start[v] + nb.cells[v] // 2 - 1, nb.cell_start[v] + nb.cells[v] // 2] for v in range(V)]
         ).ravel()
-        eta_out = np.empty((n_out, nb.n_nodes))
-        q_out = np.empty((n_out, nb.n_cells))
-        x_out = np.empty((n_out, len(op.stateful)))
-        w_mid = np.empty((n_out,) + (op.a.shape[0], mid_cells.size))
-        fields: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        names = ("zeroth",) + self.parts
+        nn, nc, ns, nd = nb.n_nodes, nb.n_cells, len(op.stateful), nb.n_dirichlet
+        rec = {
+            name: {
+                "eta": np.empty((n_out, nn)),
+                "q": np.empty((n_out, nc)),
+                "x": np.empty((n_out, ns)),
+                "w_mid": np.empty((n_out,) + (op.a.shape[0], mid_cells.size)),
+                "p_dir": np.zeros((n_out, nd)),
+            }
+            for name in names
+        }
+        if "delta" in self.parts:
+            rec["delta"].update(g=np.zeros((n_out, nc)), q_off=np.zeros((n_out, nn)), s=np.zeros((n_out, nn)))
+        fields: dict[int, dict[str, PartLevel]] = {}
         t0 = time.perf_counter()
         tick = max(1, n_steps // 100)
+        period = self.problem.period_s
+        whole = None
+        if period:
+            try:
+                whole = num_.steps(period, "period")
+            except ParameterError:
+                whole = None
+        bal_from = 0 if whole is None else max(0, n_steps - whole)
+        balance = _VesselBalance(self, bal_from, n_steps)
+        lifted = math.pi * op.R_cell**2
 
-        def record(k: int) -> None:
+        def record(k: int, lv: dict | None) -> None:
+            lv = self.current() if lv is None else lv
             if k % every == 0:
                 i = k // every
-                eta_out[i] = self.eta
-                q_out[i] = self.flows(self.w)
-                x_out[i] = self.x
-                w_mid[i] = self.w[:, mid_cells]
-                if not np.isfinite(q_out[i]).all():
+                for name, part in lv.items():
+                    r = rec[name]
+                    r["eta"][i] = part.eta
+                    r["q"][i] = self.flows(part.w) if part.g is None else self.flows(part.w) + lifted * part.g
+                    r["x"][i] = part.x
+                    r["w_mid"][i] = part.w[:, mid_cells]
+                    if part.p_dir is not None:
+                        r["p_dir"][i] = part.p_dir
+                    if part.g is not None:
+                        r["g"][i] = part.g
+                        r["s"][i] = part.s
+                        if part.q is not None:
+                            r["q_off"][i] = part.q
+                if not np.isfinite(rec["zeroth"]["q"][i]).all() or not all(
+                    np.isfinite(rec[n]["q"][i]).all() for n in self.parts
+                ):
                     raise SimulationError(
                         f"the solution became non-finite at t = {k * self.dt:.6g} s (step {k}); "
                         "check the parameters and try a smaller time_step_s"
                     )
             if k >= f_first and (k - f_first) % f_every == 0:
-                fields[k] = (self.eta.copy(), self.w.copy(), self.x.copy())
+                fields[k] = {name: part.copy() for name, part in lv.items()}
+            if k >= bal_from:
+                balance.add(k, lv)
             if progress is not None and k % tick == 0:
                 progress(k / n_steps)
 
-        record(self.n)
+        if self.parts and self.n == 0:
+            # the first level's δ data (the schedule gives them from the second level on)
+            record(self.n, self._first_level())
+        else:
+            record(self.n, None)
         with np.errstate(over="ignore", invalid="ignore"):
             self.advance(n_steps, record)
         t_s = np.arange(n_out) * every * self.dt
-        p, deta, qin, qout = self.levels(t_s, eta_out, q_out, x_out)
+        rec["zeroth"]["p_dir"] = op.dirichlet_pressures(t_s)
+        obs = {name: self._observe_part(name, t_s, rec[name]) for name in names}
+        p = sum(o[0] for o in obs.values())
+        qin = sum(o[2] for o in obs.values())
+        qout = sum(o[3] for o in obs.values())
+        deta0 = obs["zeroth"][1]
+        eta_tot = sum(rec[name]["eta"] for name in names)
+        q_tot = sum(rec[name]["q"] for name in names)
         f_levels = sorted(fields)
         f_t = np.array(f_levels, dtype=float) * self.dt
         if f_levels:
-            f_eta = np.stack([fields[k][0] for k in f_levels])
-            f_w = np.stack([fields[k][1] for k in f_levels])
-            f_x = np.stack([fields[k][2] for k in f_levels])
-            f_p, f_deta, _, _ = self.levels(f_t, f_eta, self.flows(f_w), f_x)
+            f_parts = {}
+            for name in names:
+                part = {
+                    "eta": np.stack([fields[k][name].eta for k in f_levels]),
+                    "w": np.stack([fields[k][name].w for k in f_levels]),
+                    "x": np.stack([fields[k][name].x for k in f_levels]),
+                }
+                fr = {"eta": part["eta"], "x": part["x"], "q": self.flows(part["w"]), "p_dir": None}
+                if name != "zeroth":
+                    fr["p_dir"] = np.stack([fields[k][name].p_dir for k in f_levels])
+                if name == "delta":
+                    g = np.stack([fields[k][name].g for k in f_levels])
+                    fr["q"] = fr["q"] + lifted * g
+                    fr["s"] = np.stack([fields[k][name].s for k in f_levels])
+                    if self.options.pressure_law == "deformed":
+                        fr["q_off"] = np.stack([fields[k][name].q for k in f_levels])
+                    part["g"] = g
+                fp, fd, _, _ = self._observe_part(name, f_t, fr)
+                f_parts[name] = (part, fp, fd)
+            f_eta = sum(f_parts[n][0]["eta"] for n in names)
+            f_p = sum(f_parts[n][1] for n in names)
+            f_deta0 = f_parts["zeroth"][2]
         phi = op.phi
         basis = op.basis
         nr = basis.n_nodes
         vessels: dict[str, VesselResult] = {}
-        period = self.problem.period_s
         warnings: list[str] = []
         changes = {}
         fl = self.problem.fluid
+
+        def mid_profile(name: str, v: int) -> np.ndarray:
+            """The part's v_z at every radial node of the two mid cells of vessel v (N_r, L, 2)."""
+            prof = np.einsum("ri,lic->rlc", phi, rec[name]["w_mid"][:, :, 2 * v : 2 * v + 2])
+            full = np.zeros((nr, n_out, 2))
+            full[: prof.shape[0]] = prof
+            if name == "delta":
+                full += rec[name]["g"][:, mid_cells[2 * v : 2 * v + 2]][None]
+            return full
+
+        def at_mid(a: np.ndarray, cs: slice, k: int) -> np.ndarray:
+            return 0.5 * (a[:, cs.start + k // 2 - 1] + a[:, cs.start + k // 2])
+
         for v, seg in enumerate(self.problem.segments):
-            ns, cs = nb.vessel_nodes(v), nb.vessel_cells(v)
+            ns_, cs = nb.vessel_nodes(v), nb.vessel_cells(v)
             k = int(nb.cells[v])
-            j = ns.start + k // 2
+            j = ns_.start + k // 2
             dz = seg.vessel.length_m / k
             R_mid = float(op.R_node[j])
             Rc = op.R_cell[cs.start + k // 2 - 1 : cs.start + k // 2 + 1]
-            prof = np.einsum("ri,lic->rlc", phi, w_mid[:, :, 2 * v : 2 * v + 2])  # (n_free, L, 2)
-            full = np.zeros((nr, n_out, 2))
-            full[: prof.shape[0]] = prof
+            zeroth_mid = mid_profile("zeroth", v)
+            full = zeroth_mid + sum(mid_profile(n, v) for n in self.parts) if self.parts else zeroth_mid
             vz_mid = 0.5 * (full[:, :, 0] + full[:, :, 1]).T
-            vr_mid = self._vr(full, float(Rc.mean()), dz, deta[:, j][:, None])[:, :, 0].T
+            vr_mid = self._vr(zeroth_mid, float(Rc.mean()), dz, deta0[:, j][:, None])[:, :, 0].T
+            zero = np.zeros(n_out)
+            part_eta = {n: rec[n]["eta"][:, j] if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
+            part_q = {n: at_mid(rec[n]["q"], cs, k) if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
             cols = {
                 "time_s": t_s,
-                "eta_mid_m": eta_out[:, j],
-                "diameter_mid_m": 2.0 * (R_mid + eta_out[:, j]),
-                "pressure_inlet_pa": p[:, ns.start],
+                "eta_mid_m": eta_tot[:, j],
+                "diameter_mid_m": 2.0 * (R_mid + eta_tot[:, j]),
+                "pressure_inlet_pa": p[:, ns_.start],
                 "pressure_mid_pa": p[:, j],
-                "pressure_outlet_pa": p[:, ns.stop - 1],
+                "pressure_outlet_pa": p[:, ns_.stop - 1],
                 "flow_inlet_m3_s": qin[:, v],
-                "flow_mid_m3_s": 0.5 * (q_out[:, cs.start + k // 2 - 1] + q_out[:, cs.start + k // 2]),
+                "flow_mid_m3_s": at_mid(q_tot, cs, k),
                 "flow_outlet_m3_s": qout[:, v],
                 "vz_axis_mid_m_s": vz_mid[:, 0],
-                "eta00_mid_m": eta_out[:, j],
-                "eta01_mid_m": np.zeros(n_out),
-                "flow00_mid_m3_s": 0.5 * (q_out[:, cs.start + k // 2 - 1] + q_out[:, cs.start + k // 2]),
-                "flow01_mid_m3_s": np.zeros(n_out),
-                "flow10_mid_m3_s": np.zeros(n_out),
-                "eta10_mid_m": np.zeros(n_out),
-                "eta_inlet_m": eta_out[:, ns.start],
-                "eta_outlet_m": eta_out[:, ns.stop - 1],
+                "eta00_mid_m": part_eta["zeroth"],
+                "eta01_mid_m": part_eta["delta"],
+                "flow00_mid_m3_s": part_q["zeroth"],
+                "flow01_mid_m3_s": part_q["delta"],
+                "flow10_mid_m3_s": part_q["epsilon"],
+                "eta10_mid_m": part_eta["epsilon"],
+                "eta_inlet_m": eta_tot[:, ns_.start],
+                "eta_outlet_m": eta_tot[:, ns_.stop - 1],
             }
             if isinstance(seg.outlet, WindkesselEnd):
-                i = next(i for i, (node, _, _) in enumerate(op.flux_ends) if node == ns.stop - 1)
-                cols[WINDKESSEL_COLUMN] = x_out[:, op.stateful.index(i)]
+                i = next(i for i, (node, _, _) in enumerate(op.flux_ends) if node == ns_.stop - 1)
+                cols[WINDKESSEL_COLUMN] = sum(rec[n]["x"][:, op.stateful.index(i)] for n in names)
             columns = network_probe_columns(seg)
             probes = {c: np.ascontiguousarray(cols[c]) for c in columns}
             if not all(np.isfinite(a).all() for a in probes.values()):
                 raise SimulationError(f"vessel {seg.name!r}: the solution became non-finite")
             if f_levels:
-                fw = np.einsum("ri,lic->lrc", phi, f_w[:, :, cs])
                 vz_f = np.zeros((len(f_levels), nr, k))
-                vz_f[:, : fw.shape[1]] = fw
+                for n in names:
+                    part = f_parts[n][0]
+                    fw = np.einsum("ri,lic->lrc", phi, part["w"][:, :, cs])
+                    vz_f[:, : fw.shape[1]] += fw
+                    if n == "delta":
+                        vz_f += part["g"][:, None, cs]
+                z0 = np.zeros((len(f_levels), nr, k))
+                fw0 = np.einsum("ri,lic->lrc", phi, f_parts["zeroth"][0]["w"][:, :, cs])
+                z0[:, : fw0.shape[1]] = fw0
                 vr_in = self._vr(
-                    np.moveaxis(vz_f, 1, 0), float(op.R_cell[cs].mean()), dz, f_deta[:, ns.start + 1 : ns.stop - 1]
+                    np.moveaxis(z0, 1, 0), float(op.R_cell[cs].mean()), dz, f_deta0[:, ns_.start + 1 : ns_.stop - 1]
                 )
                 vr_in = np.moveaxis(vr_in, 0, 1)  # (L, N_r, k − 1)
                 vr_f = np.empty((len(f_levels), nr, k + 1))
                 vr_f[:, :, 1:-1] = vr_in
                 vr_f[:, :, 0] = 2 * vr_in[:, :, 0] - vr_in[:, :, 1] if k > 2 else vr_in[:, :, 0]
                 vr_f[:, :, -1] = 2 * vr_in[:, :, -1] - vr_in[:, :, -2] if k > 2 else vr_in[:, :, -1]
-                eta_f, p_f = f_eta[:, ns], f_p[:, ns]
+                eta_f, p_f = f_eta[:, ns_], f_p[:, ns_]
             else:
                 vz_f, vr_f = np.empty((0, nr, k)), np.empty((0, nr, k + 1))
                 eta_f = p_f = np.empty((0, k + 1))
             z = np.linspace(0.0, seg.vessel.length_m, k + 1)
             judged = t_s >= t_s[-1] - period * (1 + 1e-9) if period and t_s[-1] >= period else slice(None)
             regime = validity.measure(
-                eta_out[judged][:, ns],
+                eta_tot[judged][:, ns_],
                 seg.vessel.radius_m,
                 seg.vessel.length_m,
                 1.0 / period if period else self.problem.max_frequency_hz,
                 fl.density_kg_m3,
                 fl.viscosity_pa_s,
             )
+            seen = {c: probes[c][judged] for c in columns}
+            mass = balance.mass_balance(v)
+            ends = (seg.inlet, seg.outlet)
+            window = t_s >= balance.t_start - 1e-9 * max(1.0, balance.t_start)
+            residual = flow_end_residual(
+                ends,  # type: ignore[arg-type]
+                t_s[window],
+                {c: probes[c][window] for c in ("flow_inlet_m3_s", "flow_outlet_m3_s")},
+            )
+            regime["corrections"] = validity.correction_sizes(
+                seen, slice(None), self.options.corrections, balance.profile_sizes(v)
+            )
+            regime["mass_balance"] = mass
+            regime["flow_end_residual"] = residual
+            speed = max(float(np.abs(seen[c]).max()) for c in PROBE_FLOWS) / (math.pi * seg.vessel.radius_m**2)
+            c_wave = math.sqrt(seg.vessel.radius_m * seg.vessel.stiffness_pa_m / (2.0 * fl.density_kg_m3))
+            regime["speed_ratio"] = speed / c_wave
+            regime["pressure_scale_pa"] = max(float(np.abs(seen[c]).max()) for c in PROBE_PRESSURES)
             outside = validity.warnings_for(regime, self.options.formulation, self.options.corrections)
             regime["outside"] = outside
             warnings.extend(f"vessel {seg.name!r}: {w}" for w in outside)
@@ -380,7 +688,7 @@ class NetworkSimulation:
                 zc_m=0.5 * (z[:-1] + z[1:]),
                 vz_mid_m_s=vz_mid,
                 vr_mid_m_s=vr_mid,
-                eta_zt_m=eta_out[:, ns].copy(),
+                eta_zt_m=eta_tot[:, ns_].copy(),
                 field_time_s=f_t,
                 eta_field_m=eta_f,
                 pressure_field_pa=p_f,
@@ -389,6 +697,7 @@ class NetworkSimulation:
                 cells=k,
                 regime=regime,
                 r_mid_m=np.broadcast_to(R_mid * basis.r, (n_out, nr)).copy(),
+                verification={"mass_balance": mass, "flow_end_residual": residual},
             )
             if period:
                 ch = cycle_change(t_s, {c: probes[c] for c in PERIODICITY_COLUMNS}, period)
@@ -411,7 +720,14 @@ class NetworkSimulation:
                 rel = float(np.abs(miss).max() / max(float(np.abs(q).max()), 1e-300))
                 if rel >= mass_worst:
                     mass_worst, where = rel, seg.name
-        verification = {"junction_mass_balance": mass_worst if where else None, "worst_junction": where}
+        per_vessel = [vs.verification for vs in vessels.values()]
+        verification = {
+            "junction_mass_balance": mass_worst if where else None,
+            "worst_junction": where,
+            "mass_balance": _worst(d["mass_balance"] for d in per_vessel),
+            "flow_end_residual": _worst(d["flow_end_residual"] for d in per_vessel),
+            "window_s": [balance.t_start, n_steps * self.dt],
+        }
         return NetworkResult(
             problem=self.problem,
             numerics=num_,
@@ -431,3 +747,111 @@ class NetworkSimulation:
             cells=dict(self.cells),
             verification=verification,
         )
+
+    def _first_level(self) -> dict[str, PartLevel]:
+        """The current level of every part with the δ data and the corrections' Dirichlet
+        pressures computed (for the level a run starts from)."""
+        lv = self.current()
+        t = np.array([self.n * self.dt, (self.n + 1) * self.dt])
+        one = (self.eta[None].repeat(2, 0), self.w[None].repeat(2, 0), self.x[None].repeat(2, 0))
+        for name, cd in self._corrections_data(t, one).items():
+            lv[name].p_dir = cd.p_levels[0]
+            if cd.g is not None:
+                lv[name].g, lv[name].s = cd.g[0], cd.s[0]  # type: ignore[index]
+                lv[name].q = None if cd.q is None else cd.q[0]
+        return lv
+
+    def _observe_part(self, name: str, t_s: np.ndarray, r: dict) -> tuple[np.ndarray, ...]:
+        """:meth:`levels` of one part from what was recorded of it."""
+        deformed = name == "delta" and self.options.pressure_law == "deformed"
+        return self.levels(
+            t_s,
+            r["eta"],
+            r["q"],
+            r["x"],
+            q_off=r.get("q_off") if deformed else None,
+            s=r.get("s"),
+            p_dir=r["p_dir"],
+            correction=name != "zeroth",
+        )
+
+
+def _worst(values) -> float | None:
+    """The largest magnitude of the values that are not None (None if all are)."""
+    vals = [abs(v) for v in values if v is not None]
+    return max(vals) if vals else None
+
+
+class _VesselBalance:
+    """Per vessel, the mass balance of the total solution over the last cycle (the single
+    vessel's :class:`~pipeline.model.balance.CycleBalance`: the first and last cells' flows,
+    the interior nodes' storage 2πR η + π(η⁰⁰)², the δ-correction's source's share) and the
+    sizes of the corrections' profiles (‖v‖ of every part over the vessel's cells)."""
+
+    def __init__(self, sim: NetworkSimulation, k_start: int, k_end: int) -> None:
+        op, nb = sim.op, sim.op.num
+        self.sim, self.k_start, self.k_end = sim, k_start, k_end
+        self.t_start = k_start * sim.dt
+        V = len(nb.cells)
+        self.first = nb.cell_start[:-1]
+        self.last = nb.cell_start[1:] - 1
+        interior = np.zeros((V, nb.n_nodes))
+        for v in range(V):
+            interior[v, nb.node_start[v] + 1 : nb.node_start[v + 1] - 1] = 1.0
+        self.store_eta = interior * op.W[None]  # 2πR vol over each vessel's interior nodes
+        self.store_sq = interior * (math.pi * op.vol)[None]
+        self.cell_of = np.zeros((V, nb.n_cells))
+        for v in range(V):
+            self.cell_of[v, nb.vessel_cells(v)] = 1.0
+        # ‖Φw + g‖² in M_R = R²M₁: R²|w + g Φᵀ M₁ 1|² (the wall value left out, as one vessel's)
+        num_ = sim.numerics
+        _, M1, _, _ = unit_basis(num_.radial_basis, num_.radial_nodes, sim.problem.fluid.viscosity_pa_s > 0)
+        self.ones = op.phi.T @ M1 @ np.ones(M1.shape[0])
+        self.R2 = op.R_cell**2
+        self.rows: dict[int, np.ndarray] = {}
+        self.norms: dict[int, np.ndarray] = {}
+
+    def add(self, k: int, lv: dict) -> None:
+        sim = self.sim
+        op = sim.op
+        lifted = math.pi * op.R_cell**2
+        q = np.zeros(op.num.n_cells)
+        eta = np.zeros(op.num.n_nodes)
+        norms = []
+        sq = 0.0
+        for name in ("zeroth", "delta", "epsilon"):
+            part = lv.get(name)
+            if part is None:
+                norms.append(np.zeros(len(self.first)))
+                continue
+            qc = sim.flows(part.w)
+            w = part.w
+            if name == "delta" and part.g is not None:
+                qc = qc + lifted * part.g
+                w = w + part.g[None] * self.ones[:, None]
+                sq = self.store_sq @ lv["zeroth"].eta ** 2
+            q += qc
+            eta += part.eta
+            norms.append(np.sqrt(self.cell_of @ (self.R2 * np.sum(w * w, axis=0))))
+        self.rows[k] = np.column_stack([q[self.first], q[self.last], self.store_eta @ eta + sq])
+        self.norms[k] = np.column_stack(norms)
+
+    def mass_balance(self, v: int) -> float | None:
+        ks = range(self.k_start, self.k_end + 1)
+        if self.k_end <= self.k_start or any(k not in self.rows for k in ks):
+            return None
+        rows = np.array([self.rows[k][v] for k in ks])
+        dt = self.sim.dt
+        net = rows[:, 0] - rows[:, 1]
+        moved = dt * float(np.sum(0.5 * (net[:-1] + net[1:])))
+        stored = float(rows[-1, 2] - rows[0, 2])
+        scale = float(np.ptp(rows[:, 0])) or float(np.abs(rows[:, 0]).max()) or 1.0
+        return (moved - stored) / ((self.k_end - self.k_start) * dt * scale)
+
+    def profile_sizes(self, v: int) -> dict[str, float]:
+        if not self.norms:
+            return {}
+        top = np.array([n[v] for n in self.norms.values()]).max(axis=0)
+        if top[0] == 0:
+            return {}
+        return {"delta": float(top[1] / top[0]), "epsilon": float(top[2] / top[0])}
