@@ -28,7 +28,7 @@ from .model.ends import END_CONDITIONS, EndCondition, ResistanceEnd
 from .model.junction import JUNCTION_LAWS
 from .model.network import NAME_PATTERN, NetworkProblem, Segment
 from .model.parameters import SegmentVessel
-from .model.problem import STARTS, default_corrections
+from .model.problem import NETWORK_CORRECTIONS, STARTS, default_corrections
 from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
 from .units import UNITS, split_column, units_of_dimension
@@ -691,11 +691,14 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
     except ParameterError as exc:
         where = exc.name.replace("vessel ", "[[vessel]] ", 1) if exc.name.startswith("vessel ") else exc.name
         raise ConfigError(file, where, exc.value, exc.expected) from None
-    options = _model_options(file, mt, [])
+    options = _model_options(file, mt, list(default_corrections("expansion")))
     corr, formulation = list(options.corrections), options.formulation
-    if options.corrections:
+    if any(c not in NETWORK_CORRECTIONS for c in corr):
         raise ConfigError(
-            file, "[model] corrections", corr, "[] on a network (the corrections run on one vessel so far)"
+            file,
+            "[model] corrections",
+            corr,
+            'a list of "delta" and "epsilon" on a network (the paper\'s "epsilon-paper" obeys no junction law)',
         )
     if options.formulation != "expansion":
         raise ConfigError(file, "[model] formulation", formulation, '"expansion" on a network (its zeroth order)')
@@ -706,7 +709,8 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             file,
             "[network] junction",
             junction,
-            '"pressure" with the expansion (its zeroth order has no convective inertia for a total pressure)',
+            '"pressure" (the expansion\'s orders are linear: a total-pressure jump would force the epsilon-correction '
+            "at every junction, not built; docs/model.md)",
         )
     if "duration_s" not in nt:
         raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")
@@ -768,6 +772,7 @@ def network_sections(cfg: NetworkConfig, table_names: dict[str, str] | None = No
             "corrections": list(opt.corrections),
             "scheme": opt.scheme,
             "delta_boundary": opt.delta_boundary,
+            "epsilon_boundary": opt.epsilon_boundary,
             "pressure_law": opt.pressure_law,
             "prestress_term": bool(pr.root.vessel.prestress_term),
             "formulation": opt.formulation,

@@ -765,7 +765,7 @@ NETWORK_EDITS = [
         "'left': outlet.resistance_pa_s_m3",
     ),
     ("bad-inlet-kind", lambda t: _edit(t, 'kind = "fourier"', 'kind = "sine"'), "'aorta': inlet.kind"),
-    ("corrections", lambda t: _edit(t, "corrections = []", 'corrections = ["delta"]'), "[model] corrections"),
+    ("corrections", lambda t: _edit(t, "corrections = []", 'corrections = ["epsilon-paper"]'), "[model] corrections"),
     (
         "total-pressure",
         lambda t: _edit(

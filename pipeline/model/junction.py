@@ -10,8 +10,12 @@ nodes share one pressure unknown and one mass balance.
   members' displacements differ when their walls do.
 
 ``"total-pressure"`` (p + ρu²/2 continuous) belongs to formulations that carry convective
-inertia; the expansion's zeroth order and δ-correction carry none (their momentum equation
-is linear), so a network with them refuses it (:data:`JUNCTION_LAWS`).
+inertia. The expansion's zeroth order and δ-correction carry none (their momentum equation
+is linear); its consistent ε-correction carries it at O(ε), where continuity of p + ρ⟨v⁰⁰²⟩/2
+would be a jump of p¹⁰ forced by the zeroth order at every junction (the analogue of
+``epsilon_boundary = "total"`` at an end). That forced junction law is not built, so a
+network refuses it (:data:`JUNCTION_LAWS`); the corrections obey the junction's law without
+forcing (:mod:`~pipeline.model.network_corrections`).
 
 The same relations hold for a vessel end with a flux condition (one member and an outflow
 Y0 p − b0): :func:`level_relation` serves both when observing a time level.

@@ -78,7 +78,8 @@ class NetworkOperator:
             raise ParameterError(
                 "network.junction",
                 problem.junction,
-                '"pressure": the expansion carries no convective inertia, so total pressure is not its junction law',
+                '"pressure": the expansion\'s orders are linear (a total-pressure jump would force the '
+                "ε-correction at every junction; not built)",
             )
         self.problem = problem
         self.dt = dt = float(dt_s)

@@ -17,6 +17,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -38,7 +39,7 @@ from .network_corrections import (
 from .network_operator import NetworkOperator, unit_basis
 from .network_periodic import PeriodData, periodic_network_state
 from .observe import PROBE_COLUMNS, WINDKESSEL_COLUMN
-from .problem import ModelOptions, Numerics
+from .problem import NETWORK_CORRECTIONS, ModelOptions, Numerics
 from .simulation import PERIODICITY_COLUMNS, PROBE_FLOWS, PROBE_PRESSURES, cycle_change
 
 __all__ = ["NetworkSimulation", "NetworkResult", "VesselResult", "network_probe_columns", "END_ETA_COLUMNS"]
@@ -94,11 +95,6 @@ class NetworkResult:
     warnings: list[str] = field(default_factory=list)
     cells: dict[str, int] = field(default_factory=dict)
     verification: dict = field(default_factory=dict)
-
-
-#: the corrections a network runs (the paper's (5.6), "epsilon-paper", has no end or
-#: junction law: its flow is not conserved)
-NETWORK_CORRECTIONS = ("delta", "epsilon")
 
 
 @dataclass
@@ -533,36 +529,36 @@ class NetworkSimulation:
         t_s = np.arange(n_out) * every * self.dt
         rec["zeroth"]["p_dir"] = op.dirichlet_pressures(t_s)
         obs = {name: self._observe_part(name, t_s, rec[name]) for name in names}
-        p = sum(o[0] for o in obs.values())
-        qin = sum(o[2] for o in obs.values())
-        qout = sum(o[3] for o in obs.values())
+        p = _total(o[0] for o in obs.values())
+        qin = _total(o[2] for o in obs.values())
+        qout = _total(o[3] for o in obs.values())
         deta0 = obs["zeroth"][1]
-        eta_tot = sum(rec[name]["eta"] for name in names)
-        q_tot = sum(rec[name]["q"] for name in names)
+        eta_tot = _total(rec[name]["eta"] for name in names)
+        q_tot = _total(rec[name]["q"] for name in names)
         f_levels = sorted(fields)
         f_t = np.array(f_levels, dtype=float) * self.dt
         if f_levels:
             f_parts = {}
             for name in names:
-                part = {
+                part: dict[str, Any] = {
                     "eta": np.stack([fields[k][name].eta for k in f_levels]),
                     "w": np.stack([fields[k][name].w for k in f_levels]),
                     "x": np.stack([fields[k][name].x for k in f_levels]),
                 }
-                fr = {"eta": part["eta"], "x": part["x"], "q": self.flows(part["w"]), "p_dir": None}
+                fr: dict[str, Any] = {"eta": part["eta"], "x": part["x"], "q": self.flows(part["w"]), "p_dir": None}
                 if name != "zeroth":
-                    fr["p_dir"] = np.stack([fields[k][name].p_dir for k in f_levels])
+                    fr["p_dir"] = _levels_of(fields, f_levels, name, "p_dir")
                 if name == "delta":
-                    g = np.stack([fields[k][name].g for k in f_levels])
+                    g = _levels_of(fields, f_levels, name, "g")
                     fr["q"] = fr["q"] + lifted * g
-                    fr["s"] = np.stack([fields[k][name].s for k in f_levels])
+                    fr["s"] = _levels_of(fields, f_levels, name, "s")
                     if self.options.pressure_law == "deformed":
-                        fr["q_off"] = np.stack([fields[k][name].q for k in f_levels])
+                        fr["q_off"] = _levels_of(fields, f_levels, name, "q")
                     part["g"] = g
                 fp, fd, _, _ = self._observe_part(name, f_t, fr)
                 f_parts[name] = (part, fp, fd)
-            f_eta = sum(f_parts[n][0]["eta"] for n in names)
-            f_p = sum(f_parts[n][1] for n in names)
+            f_eta = _total(f_parts[n][0]["eta"] for n in names)
+            f_p = _total(f_parts[n][1] for n in names)
             f_deta0 = f_parts["zeroth"][2]
         phi = op.phi
         basis = op.basis
@@ -620,7 +616,7 @@ class NetworkSimulation:
             }
             if isinstance(seg.outlet, WindkesselEnd):
                 i = next(i for i, (node, _, _) in enumerate(op.flux_ends) if node == ns_.stop - 1)
-                cols[WINDKESSEL_COLUMN] = sum(rec[n]["x"][:, op.stateful.index(i)] for n in names)
+                cols[WINDKESSEL_COLUMN] = _total(rec[n]["x"][:, op.stateful.index(i)] for n in names)
             columns = network_probe_columns(seg)
             probes = {c: np.ascontiguousarray(cols[c]) for c in columns}
             if not all(np.isfinite(a).all() for a in probes.values()):
@@ -774,6 +770,20 @@ class NetworkSimulation:
             p_dir=r["p_dir"],
             correction=name != "zeroth",
         )
+
+
+def _levels_of(fields: dict, levels: list[int], name: str, attr: str) -> np.ndarray:
+    """One attribute of one part stacked over the kept field levels."""
+    return np.stack([getattr(fields[k][name], attr) for k in levels])
+
+
+def _total(arrays) -> np.ndarray:
+    """The sum of the parts' arrays (the total solution)."""
+    out: np.ndarray | None = None
+    for a in arrays:
+        out = np.array(a, dtype=float) if out is None else out + a
+    assert out is not None
+    return out
 
 
 def _worst(values) -> float | None:

@@ -22,6 +22,7 @@ __all__ = [
     "CORRECTIONS",
     "DEFAULT_CORRECTIONS",
     "default_corrections",
+    "NETWORK_CORRECTIONS",
     "DELTA_BOUNDARIES",
     "EPSILON_BOUNDARIES",
     "PRESSURE_LAWS",
@@ -33,6 +34,9 @@ __all__ = [
 #: "epsilon" is the consistent ε-correction (η¹⁰, p¹⁰, v¹⁰ with its own mass balance and the
 #: unforced end laws); "epsilon-paper" the heat equation (5.6) alone, as the paper prints it
 CORRECTIONS = ("delta", "epsilon", "epsilon-paper")
+#: the corrections a network runs: the paper's (5.6), "epsilon-paper", has no end or junction
+#: law (its flow is not conserved), so it runs on one vessel only
+NETWORK_CORRECTIONS = ("delta", "epsilon")
 #: the default correction set of each formulation: the one closest to the independent benchmark
 #: (the carotid's 3D solution, one alignment shift for every candidate; README, docs/model.md):
 #: ["epsilon"] for the expansion (mean of its six errors 0.42 of the 1D FV scheme's, the largest
