@@ -359,7 +359,9 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str, shift_f
     ``shift_from`` (a simulation label or ``"file:<series>"``) fixes the shift instead: the one
     fitted on that candidate, so that every candidate sharing its time origin (the inflow's)
     is compared at one shift, fitted once, and a candidate's own fit cannot absorb part of its
-    error.
+    error. ``"<candidate>@<reference series>"`` fits it against another reference series of
+    the dataset (one shift for every site of a benchmark whose reference files share a time
+    origin).
     """
     key = (candidate, dataset, file)
     if key in ctx.aligned and ctx.aligned[key].shift_from == shift_from:
@@ -390,7 +392,8 @@ def aligned_cycle(ctx: Context, candidate: str, dataset: str, file: str, shift_f
     q_ref = reference["flow_mid_m3_s"] - reference["flow_mid_m3_s"].mean()
     q_mean = float(np.mean(at(cols["flow_mid_m3_s"], t_ref)))
     if shift_from is not None:
-        shift = fitted_shift(ctx, shift_from, dataset, file)
+        on, _, against = shift_from.partition("@")
+        shift = fitted_shift(ctx, on, dataset, against or file)
     elif (candidate, dataset, file) in ctx.shifts:
         shift = ctx.shifts[(candidate, dataset, file)]
     else:
@@ -421,7 +424,17 @@ def fitted_shift(ctx: Context, candidate: str, dataset: str, file: str) -> float
     return ctx.shifts[key]
 
 
-def aligned_error(ctx, dataset, file, quantity, statistic, sim=None, candidate_file=None, align_on_file=None):
+def aligned_error(
+    ctx,
+    dataset,
+    file,
+    quantity,
+    statistic,
+    sim=None,
+    candidate_file=None,
+    align_on_file=None,
+    align_reference_file=None,
+):
     """Error of a simulation's last cycle (``sim``) or of another series of the dataset
     (``candidate_file``) against a reference cycle, after aligning on the mid-tube flow [-].
 
@@ -429,10 +442,14 @@ def aligned_error(ctx, dataset, file, quantity, statistic, sim=None, candidate_f
     "radius_change" (relative to the reference's maximum over the cycle); ``statistic``:
     "rms" or "max" of the relative error over the cycle. ``align_on_file``: the dataset series
     whose own alignment shift is used (one shift for every candidate, fitted once), instead of
-    the candidate's own.
+    the candidate's own; ``align_reference_file``: the reference series that shift is fitted
+    against (default ``file``: one shift per site; another site's: one for the benchmark).
     """
     cand = sim if sim is not None else f"file:{candidate_file}"
-    al = aligned_cycle(ctx, cand, dataset, file, None if align_on_file is None else f"file:{align_on_file}")
+    shift_from = None
+    if align_on_file is not None:
+        shift_from = f"file:{align_on_file}" + ("" if align_reference_file is None else f"@{align_reference_file}")
+    al = aligned_cycle(ctx, cand, dataset, file, shift_from)
     column, norm = BENCHMARK_QUANTITIES[quantity]
     if quantity == "pressure" and sim is not None:
         ctx.notes.append(

@@ -272,6 +272,7 @@ def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path
                     "outlet_condition": None if s.outlet is None else s.outlet.name,
                     "wave_speed_m_s": par.wave_speed_m_s(s.vessel, pr.fluid),
                     "regime": result.vessels[s.name].regime,
+                    "verification": result.vessels[s.name].verification,
                 }
             )
         summary = {
@@ -289,6 +290,7 @@ def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path
             "steps": result.steps,
             "wall_time_s": result.wall_time_s,
             "periodicity": result.periodicity,
+            "verification": result.verification,
             "formulation": cfg.options.formulation,
             "warnings": result.warnings,
             "tables_sha256": {k: spec.sha256 for k, spec in cfg.ends.items() if spec.sha256},
