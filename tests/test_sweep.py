@@ -61,13 +61,26 @@ def test_local_pool_and_dask_give_identical_results(tmp_path):
 
 
 def test_batched_sweep_numbers_equal_pipeline_simulate_point_by_point(tmp_path):
-    """A sweep runs its points in batches keeping only the last two periods; each point's
-    numbers are those of `pipeline simulate` of the same configuration, exactly."""
+    """A sweep runs its points in batches; each point's numbers are those of `pipeline
+    simulate` of the same configuration: exactly when stepped (keeping only the last two
+    periods), to round-off from the periodic orbit without steps (the default of a periodic
+    start), whose numbers are those of the stepped sweep to the same round-off."""
     from pipeline.runfolder import read_simulation_tables
 
-    s = _sweep(tmp_path, GRID)
+    s = _sweep(tmp_path, "stepped = true\n" + GRID)
     assert cli.main(["sweep", str(s), "--out", str(tmp_path / "sw"), "--workers", "1", "--quiet"]) == 0
     table = _table(tmp_path / "sw")
+    orbit = _sweep(tmp_path, GRID, "orbit.toml")
+    assert cli.main(["sweep", str(orbit), "--out", str(tmp_path / "orbit"), "--workers", "1", "--quiet"]) == 0
+    fast = _table(tmp_path / "orbit")
+    stats = [c for c in table.columns if c.endswith((".min", ".max", ".mean"))]
+    assert len(stats) == 45 and (fast["status"] == "ok").all()
+    for col in stats:
+        # round-off: what 400 Crank-Nicolson steps from the periodic state drift from the orbit
+        # (measured 1e-11 of the column's largest value; eta10 and flow10, themselves small, the most)
+        family = [c for c in stats if c.rsplit(".", 1)[0] == col.rsplit(".", 1)[0]]
+        scale = np.abs(table[family].to_numpy()).max()
+        assert np.abs(fast[col] - table[col]).max() <= 1e-9 * scale, col
     for _, row in table.iterrows():
         text = re.sub(
             r"(?m)^young_modulus_pa = .*$", f"young_modulus_pa = {row['vessel.young_modulus_pa']!r}", BASE.read_text()

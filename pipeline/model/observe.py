@@ -32,6 +32,7 @@ __all__ = [
     "observe_probes",
     "observe_probe_rows",
     "EndsAtLevel",
+    "LevelStack",
     "Observed",
 ]
 
@@ -156,6 +157,67 @@ class Level:
 
 
 @dataclass
+class LevelStack:
+    """L levels stacked, the attributes of :class:`Level` with a leading level axis (the
+    velocities (n_free, L, N_z)); the parts switched off are None (end states may be None
+    and read as zeros)."""
+
+    k: np.ndarray
+    ends: np.ndarray
+    eta0: np.ndarray
+    vel0: np.ndarray
+    eta1: np.ndarray | None = None
+    vel1: np.ndarray | None = None
+    v10: np.ndarray | None = None
+    g: np.ndarray | None = None
+    q: np.ndarray | None = None
+    x0: np.ndarray | None = None
+    x1: np.ndarray | None = None
+    eta10: np.ndarray | None = None
+    x10: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, levels: list[Level] | LevelStack) -> LevelStack:
+        """The levels stacked (a stack is returned as it is)."""
+        if isinstance(levels, LevelStack):
+            return levels
+        first = levels[0]
+
+        def rows(name: str, axis: int = 0):
+            if getattr(first, name) is None:
+                return None
+            return np.stack([getattr(lv, name) for lv in levels], axis=axis)
+
+        x = {n: _states(levels, n) if getattr(first, n) is not None else None for n in ("x0", "x1", "x10")}
+        return cls(
+            np.array([lv.k for lv in levels]),
+            rows("ends"),
+            rows("eta0"),
+            rows("vel0", axis=1),
+            rows("eta1"),
+            rows("vel1", axis=1),
+            rows("v10", axis=1),
+            rows("g"),
+            rows("q"),
+            eta10=rows("eta10"),
+            **x,
+        )
+
+    def __len__(self) -> int:
+        return len(self.k)
+
+    def states(self, name: str) -> np.ndarray:
+        """End states ``name`` (x0, x1, x10) at the levels, zeros where there are none (L, 2)."""
+        x = getattr(self, name)
+        return np.zeros((len(self.k), 2)) if x is None else x
+
+    def cells(self, name: str) -> np.ndarray:
+        """A velocity (n_free, L·N_z), level-major columns."""
+        v = getattr(self, name)
+        return v.reshape(v.shape[0], -1)
+
+
+@dataclass
 class EndsAtLevel:
     """Pressure [Pa], outward flow [m³/s] and ∂η/∂t [m/s] at the two end nodes at L levels
     (each (L, 2))."""
@@ -165,17 +227,15 @@ class EndsAtLevel:
     deta: np.ndarray
 
 
-def _stack(levels: list[Level], name: str) -> np.ndarray:
-    return np.stack([getattr(lv, name) for lv in levels])
-
-
-def zeroth_ends(sim: Observed, levels: list[Level], flow0: np.ndarray, eta0: np.ndarray | None = None) -> EndsAtLevel:
+def zeroth_ends(
+    sim: Observed, levels: list[Level] | LevelStack, flow0: np.ndarray, eta0: np.ndarray | None = None
+) -> EndsAtLevel:
     """The zeroth order's end values at L levels (flux ends solved from their law);
     ``flow0`` (L, N_z) [m³/s]; ``eta0`` (L, N_z+1), the levels' η⁰⁰ stacked, if at hand."""
-    ks = np.array([lv.k for lv in levels])
-    given = _stack(levels, "ends")
-    eta_ends = (_stack(levels, "eta0") if eta0 is None else eta0)[:, [0, -1]]
-    b0 = sim.level_offsets(ks, _states(levels, "x0"), correction=False)
+    st = LevelStack.of(levels)
+    given = st.ends
+    eta_ends = (st.eta0 if eta0 is None else eta0)[:, [0, -1]]
+    b0 = sim.level_offsets(st.k, st.states("x0"), correction=False)
     p, q, d = sim.system.end_levels(eta_ends, flow0, given, sim.level_y, b0)
     return EndsAtLevel(p, q, d)
 
@@ -186,7 +246,7 @@ def _states(levels: list[Level], name: str) -> np.ndarray:
 
 def delta_ends(
     sim: Observed,
-    levels: list[Level],
+    levels: list[Level] | LevelStack,
     flow1: np.ndarray,
     z0: EndsAtLevel,
     eta0: np.ndarray | None = None,
@@ -197,25 +257,24 @@ def delta_ends(
     ends; at flux ends the forcing-free law with the pressure offset q and the mass source
     s = −η⁰⁰ ∂η⁰⁰/∂t / R of (5.3)."""
     R = sim.problem.vessel.radius_m
-    ks = np.array([lv.k for lv in levels])
-    q_ends = (_stack(levels, "q") if q is None else q)[:, [0, -1]]
+    st = LevelStack.of(levels)
+    q_ends = (st.q if q is None else q)[:, [0, -1]]  # type: ignore[index]
     given = q_ends.copy() if sim.options.delta_boundary == "displacement" else np.zeros_like(q_ends)
-    s_ends = -(_stack(levels, "eta0") if eta0 is None else eta0)[:, [0, -1]] * z0.deta / R
-    b1 = sim.level_offsets(ks, _states(levels, "x1"), correction=True)
-    eta1_ends = (_stack(levels, "eta1") if eta1 is None else eta1)[:, [0, -1]]
+    s_ends = -(st.eta0 if eta0 is None else eta0)[:, [0, -1]] * z0.deta / R
+    b1 = sim.level_offsets(st.k, st.states("x1"), correction=True)
+    eta1_ends = (st.eta1 if eta1 is None else eta1)[:, [0, -1]]  # type: ignore[index]
     p, qo, d = sim.system.end_levels(eta1_ends, flow1, given, sim.level_y, b1, q_ends, s_ends)
     return EndsAtLevel(p, qo, d)
 
 
-def epsilon_ends(sim: Observed, levels: list[Level], flow10: np.ndarray) -> EndsAtLevel:
+def epsilon_ends(sim: Observed, levels: list[Level] | LevelStack, flow10: np.ndarray) -> EndsAtLevel:
     """The consistent ε-correction's end values at L levels: its Dirichlet pressure
     (:meth:`Simulation.epsilon_end_pressures`) at pressure ends, the forcing-free law at flux
     ends."""
-    ks = np.array([lv.k for lv in levels])
-    vel0 = np.stack([lv.vel0 for lv in levels], axis=1)
-    given = sim.epsilon_end_pressures(vel0)
-    b1 = sim.level_offsets(ks, _states(levels, "x10"), correction=True)
-    eta10 = np.stack([lv.eta10[[0, -1]] for lv in levels])  # type: ignore[index]
+    st = LevelStack.of(levels)
+    given = sim.epsilon_end_pressures(st.vel0)
+    b1 = sim.level_offsets(st.k, st.states("x10"), correction=True)
+    eta10 = st.eta10[:, [0, -1]]  # type: ignore[index]
     p, q, d = sim.system.end_levels(eta10, flow10, given, sim.level_y, b1)
     return EndsAtLevel(p, q, d)
 
@@ -299,7 +358,9 @@ def observe_probes(sim: Observed, lv: Level) -> ProbeRow:
     return ProbeRow(dict(zip(probe_columns(sim), rows[0].tolist(), strict=True)), sim.radial.r.copy(), vz[0], vr[0])
 
 
-def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def observe_probe_rows(
+    sim: Observed, levels: list[Level] | LevelStack
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The probe rows (columns :func:`probe_columns`) and the mid-tube profiles v_z(r),
     v_r(r) at L levels at once: (L, n_columns), (L, N_r), (L, N_r).
 
@@ -311,12 +372,11 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
     sysm, ax, rad = sim.system, sim.axial, sim.radial
     j = ax.mid
     R = sim.problem.vessel.radius_m
+    levels = LevelStack.of(levels)
     n = len(levels)
     nz = ax.n_cells
     two = slice(j - 1, j + 1)
-
-    def cells(name):  # (n_free, L·N_z), level-major columns
-        return np.concatenate([getattr(lv, name) for lv in levels], axis=1)
+    cells = levels.cells
 
     def flows(vel):
         return (sysm.m2pi @ vel).reshape(n, nz)
@@ -325,7 +385,7 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
         v = vel.reshape(vel.shape[0], n, nz)[:, :, two]
         return rad.full(v.reshape(v.shape[0], -1)).reshape(rad.n_nodes, n, 2)
 
-    eta0 = _stack(levels, "eta0")
+    eta0 = levels.eta0
     vel0 = cells("vel0")
     q00 = flows(vel0)
     e0 = zeroth_ends(sim, levels, q00, eta0)
@@ -343,12 +403,10 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
     eta10 = np.zeros(n)
     q01 = np.zeros_like(q00)
     q10 = np.zeros_like(q00)
-    wk = _states(levels, "x0")[:, 1]
-    lv0 = levels[0]
+    wk = levels.states("x0")[:, 1]
+    lv0 = levels
     if lv0.eta1 is not None and lv0.vel1 is not None and lv0.g is not None and lv0.q is not None:
-        eta1 = _stack(levels, "eta1")
-        g = _stack(levels, "g")
-        q = _stack(levels, "q")
+        eta1, g, q = lv0.eta1, lv0.g, lv0.q
         vel1 = cells("vel1")
         q01 = flows(vel1) + math.pi * R * R * g
         deta1 = (q01[:, j - 1] - q01[:, j]) / (2 * math.pi * R * vol_j) - eta0[:, j] * deta0 / R
@@ -359,26 +417,26 @@ def observe_probe_rows(sim: Observed, levels: list[Level]) -> tuple[np.ndarray, 
         p_ends += e1.pressure
         q_out += e1.q_out
         if lv0.x1 is not None:
-            wk = wk + _states(levels, "x1")[:, 1]
+            wk = wk + levels.states("x1")[:, 1]
     if lv0.v10 is not None:
         v10 = cells("v10")
         q10 = flows(v10)
         vz = vz + mid_profiles(v10)
         if lv0.eta10 is not None:  # the consistent ε-correction: its own wall and end laws
-            eta10 = _stack(levels, "eta10")[:, j]
+            eta10 = lv0.eta10[:, j]
             p += sysm.C * eta10 + sysm.D * (q10[:, j - 1] - q10[:, j]) / (2 * math.pi * R * vol_j)
             e10 = epsilon_ends(sim, levels, q10)
             p_ends += e10.pressure
             q_out += e10.q_out
             if lv0.x10 is not None:
-                wk = wk + _states(levels, "x10")[:, 1]
+                wk = wk + levels.states("x10")[:, 1]
         else:
             q_out[:, 0] -= 1.5 * q10[:, 0] - 0.5 * q10[:, 1]
             q_out[:, 1] += 1.5 * q10[:, -1] - 0.5 * q10[:, -2]
     flow = q00 + q01 + q10
     eta = eta0[:, j] + eta01 + eta10
     cols = {
-        "time_s": np.array([lv.k for lv in levels]) * sim.dt,
+        "time_s": levels.k * sim.dt,
         "eta_mid_m": eta,
         "diameter_mid_m": 2.0 * (R + eta),
         "pressure_inlet_pa": p_ends[:, 0],

@@ -28,6 +28,7 @@ way. Every system then starts on its orbit.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,12 +37,31 @@ from .coupled import CoupledSystem
 from .linalg import thomas
 from .stepping import BlockData
 
-__all__ = ["PeriodicSolve", "periodic_state", "periodic_heat_state"]
+__all__ = ["PeriodicSolve", "Orbit", "periodic_state", "periodic_heat_state"]
 
 
 def _radial_solve(sysm: CoupledSystem, z: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve (z H₁ − H₀) x = rhs for every z, with z H₁ − H₀ = (z−1)ρ/Δt M + (z+1)μ/2 K."""
     return sysm.radial.complex_solve((z - 1.0) * sysm.rho / sysm.dt, (z + 1.0) * 0.5 * sysm.mu, rhs)
+
+
+#: w_z = (z H₁ − H₀)⁻¹ m of a radial basis, by (N, ρ, μ, Δt): the same for every system
+#: of a simulation and every point of a sweep that shares the basis (read-only arrays)
+_LOAD_RESPONSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _load_response(sysm: CoupledSystem, n_steps: int, z: np.ndarray) -> np.ndarray:
+    """w_z = (z H₁ − H₀)⁻¹ m for every z = z_k of N = ``n_steps`` steps, computed once."""
+    cache = _LOAD_RESPONSES.setdefault(sysm.radial, {})
+    key = (n_steps, float(sysm.rho), float(sysm.mu), float(sysm.dt))
+    if key not in cache:
+        m = sysm.radial.load
+        w_z = _radial_solve(sysm, z, np.broadcast_to(m, (z.size, m.size)).astype(complex))
+        w_z.setflags(write=False)
+        if len(cache) >= 16:
+            cache.clear()
+        cache[key] = w_z
+    return cache[key]
 
 
 def _harmonics(n_steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -71,14 +91,52 @@ class PeriodicSolve:
     eta : ndarray (N_z+1,)  [m]
     vel : ndarray (n_free, N_z)  [m/s]
     ends : ndarray (2,)  end states [Pa]
+    orbit : Orbit or None
+        The orbit at every level of the period (asked for with ``orbit=True``).
     """
 
     eta: np.ndarray
     vel: np.ndarray
     ends: np.ndarray
+    orbit: Orbit | None = None
 
 
-def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.ndarray]) -> PeriodicSolve:
+@dataclass
+class Orbit:
+    """A periodic orbit at the levels 0..N−1 of one period, from its harmonics
+    (x^n = Σ_k w_k Re(x̂_k z_k^n), an inverse real FFT), in the layout of a schedule's trace.
+
+    Attributes
+    ----------
+    eta : ndarray (N, N_z+1) or None  [m]
+    vel : ndarray (n_free, N, N_z)  [m/s]
+    ends : ndarray (N, 2) or None  end states [Pa]
+    """
+
+    eta: np.ndarray | None
+    vel: np.ndarray
+    ends: np.ndarray | None
+
+    def closed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(η, velocity, end states) at the levels 0..N, level N being level 0 again (the
+        trace of one period, as :func:`~pipeline.model.schedules.corrections_block` takes it)."""
+        assert self.eta is not None and self.ends is not None
+        return (
+            np.concatenate([self.eta, self.eta[:1]]),
+            np.concatenate([self.vel, self.vel[:, :1]], axis=1),
+            np.concatenate([self.ends, self.ends[:1]]),
+        )
+
+
+def _levels(hat: np.ndarray, n_steps: int) -> np.ndarray:
+    """Values at the levels 0..N−1 (axis 0) of a real periodic series whose amplitudes at
+    k = 0..⌊N/2⌋ are ``hat`` (axis 0)."""
+    return np.fft.irfft(hat * n_steps, n=n_steps, axis=0)
+
+
+def periodic_state(
+    sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.ndarray], orbit: bool = False
+) -> PeriodicSolve:
     """The periodic orbit's state at level 0 of one coupled system driven by one period of
     block data (K = N steps, one system).
 
@@ -93,6 +151,9 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
         How the schedule gives η at Dirichlet end nodes: the values at levels 1..N
         (``eta_ends`` data: an elastic wall, or η⁰¹ = 0), or the pressures that drive the
         Crank–Nicolson recurrence η^{i+1} = η^i + (p_i − C η^i)/γ (a viscoelastic wall).
+    orbit : bool
+        Also the orbit at every level of the period (:class:`Orbit`), from the same
+        harmonics: what stepping from the level-0 state gives, to round-off, without the steps.
     """
     nz = sysm.axial.n_cells
     N = data.steps
@@ -110,8 +171,7 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
     assert r_hat is not None and p_end_hat is not None
     e_state = np.zeros(2) if data.state_e is None else data.state_e[:, 0]
     # the radial elimination: w_z = (z H₁ − H₀)⁻¹ m and σ_z = q·w_z
-    m = sysm.radial.load
-    w_z = _radial_solve(sysm, z, np.broadcast_to(m, (n_k, m.size)).astype(complex))
+    w_z = _load_response(sysm, N, z)
     sigma = w_z @ sysm._qstar_row
     # a load's response u = (z H₁ − H₀)⁻¹ f̂ (system 0's columns)
     f_hat = _dft(None if data.load is None else data.load[:, :, :nz], n_k)
@@ -204,15 +264,24 @@ def periodic_state(sysm: CoupledSystem, data: BlockData, end_eta: tuple[str, np.
         vel += np.einsum("k,kre->re", weight, u_hat).real
     eta = (weight[:, None] * eta_hat).sum(axis=0).real
     ends = (weight[:, None] * x_hat).sum(axis=0).real
-    return PeriodicSolve(eta, np.asfortranarray(vel), ends)
+    levels = None
+    if orbit:
+        v_hat = -w_z[:, :, None] * grad[:, None, :]
+        if u_hat is not None:
+            v_hat = v_hat + u_hat
+        levels = Orbit(_levels(eta_hat, N), np.moveaxis(_levels(v_hat, N), 0, 1), _levels(x_hat, N))
+    return PeriodicSolve(eta, np.asfortranarray(vel), ends, levels)
 
 
-def periodic_heat_state(sysm: CoupledSystem, heat: np.ndarray) -> np.ndarray:
+def periodic_heat_state(sysm: CoupledSystem, heat: np.ndarray, orbit: bool = False):
     """The level-0 state of the periodic orbit of a heat-only system (the ε-correction (5.6))
-    driven by one period of loads ``heat`` (N, n_free, N_z) [Pa·m]: (z H₁ − H₀) v̂ = f̂."""
+    driven by one period of loads ``heat`` (N, n_free, N_z) [Pa·m]: (z H₁ − H₀) v̂ = f̂; with
+    ``orbit``, the :class:`Orbit` (velocities only) instead."""
     N = heat.shape[0]
     z, weight = _harmonics(N)
     f_hat = _dft(heat, z.size)
     assert f_hat is not None
     v_hat = _radial_solve(sysm, z, f_hat)
+    if orbit:
+        return Orbit(None, np.moveaxis(_levels(v_hat, N), 0, 1), None)
     return np.asfortranarray(np.einsum("k,kre->re", weight, v_hat).real)

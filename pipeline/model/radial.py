@@ -331,6 +331,23 @@ def _barycentric_weights(x: np.ndarray) -> np.ndarray:
 RADIAL_BASES = {"p1": RadialMesh, "spectral": SpectralRadial}
 
 
+#: the bases built so far, by their arguments (a sweep's points share one)
+_BUILT: dict[tuple, RadialMesh | SpectralRadial] = {}
+
+
 def radial_basis(kind: str, radius_m: float, n_nodes: int, no_slip: bool = True):
-    """The radial discretisation ``kind`` ("p1" or "spectral")."""
-    return RADIAL_BASES[kind](radius_m, n_nodes, no_slip)
+    """The radial discretisation ``kind`` ("p1" or "spectral").
+
+    Built once per process for each set of arguments (its quadratures cost more than a
+    periodic solve) and shared: its arrays are read-only."""
+    key = (kind, float(radius_m), int(n_nodes), bool(no_slip))
+    basis = _BUILT.get(key)
+    if basis is None:
+        basis = RADIAL_BASES[kind](radius_m, n_nodes, no_slip)
+        for value in vars(basis).values():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+        if len(_BUILT) >= 64:  # a sweep over radii or node counts: keep the memory bounded
+            _BUILT.clear()
+        _BUILT[key] = basis
+    return basis

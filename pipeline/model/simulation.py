@@ -23,7 +23,7 @@ from .corrections import convective_source, delta_inputs, dynamic_end_pressure
 from .coupled import CoupledSystem, theta_of
 from .ends import BoundEnd
 from .errors import ParameterError, SimulationError
-from .observe import Level, ProbeRow, observe, observe_probe_rows, observe_probes, probe_columns
+from .observe import Level, LevelStack, ProbeRow, observe, observe_probe_rows, observe_probes, probe_columns
 from .outputs import MemoryOutput, OutputBlock, OutputLayout, RunOutput, Tail
 from .periodic import periodic_heat_state, periodic_state
 from .problem import CORRECTIONS, DELTA_BOUNDARIES, ModelOptions, Numerics, Problem
@@ -240,18 +240,9 @@ class Simulation:
         """Put every system on its discrete periodic orbit at t = 0
         (:mod:`pipeline.model.periodic`): the zeroth order from its forcing, then the
         corrections from the data of the zeroth order's orbit over one period."""
-        period = self.problem.period_s
-        if period is None or not self.problem.periodic:
-            raise ParameterError("start", "periodic", "periodic forcing at both ends (or start = rest)")
-        if self.options.scheme != "second-order":
-            raise ParameterError("start", "periodic", 'scheme = "second-order" (or start = rest)')
-        if self.problem.fluid.viscosity_pa_s == 0:
-            raise ParameterError(
-                "start", "periodic", "a viscous fluid (an inviscid mean flow is undetermined), or start = rest"
-            )
         if self.n != 0:
             raise SimulationError("the periodic start is the state at t = 0")
-        n_period = self.numerics.steps(period, "the period of the forcing (for start = periodic)")
+        n_period = self.period_steps()
         with np.errstate(all="ignore"):  # overflow is reported below, with a clear message
             self._solve_periodic(n_period)
         states = (
@@ -270,6 +261,20 @@ class Simulation:
             )
         self.forget_current(None)
         self.state0.p_last = self.observe()["pressure_pa"].copy()
+
+    def period_steps(self) -> int:
+        """The steps of one period of the forcing, once the problem is checked to have a
+        discrete periodic orbit of its own (else the one line of ``start = "periodic"``)."""
+        period = self.problem.period_s
+        if period is None or not self.problem.periodic:
+            raise ParameterError("start", "periodic", "periodic forcing at both ends (or start = rest)")
+        if self.options.scheme != "second-order":
+            raise ParameterError("start", "periodic", 'scheme = "second-order" (or start = rest)')
+        if self.problem.fluid.viscosity_pa_s == 0:
+            raise ParameterError(
+                "start", "periodic", "a viscous fluid (an inviscid mean flow is undetermined), or start = rest"
+            )
+        return self.numerics.steps(period, "the period of the forcing (for start = periodic)")
 
     def _solve_periodic(self, n_period: int) -> None:
         """The periodic states of every system (:meth:`start_periodic`)."""
@@ -440,7 +445,7 @@ class Simulation:
         (default: the current one) (:func:`pipeline.model.observe.observe_probes`)."""
         return observe_probes(self, self.current() if level is None else level)
 
-    def probe_rows(self, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def probe_rows(self, levels: list[Level] | LevelStack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The probe rows and mid-tube profiles at L levels
         (:func:`pipeline.model.observe.observe_probe_rows`)."""
         return observe_probe_rows(self, levels)

@@ -261,12 +261,19 @@ def end_recurrence(eta0: np.ndarray, p_mid: np.ndarray, stiffness: float, gamma:
     """
     a = 1.0 - stiffness / gamma
     drive = np.asarray(p_mid, dtype=float) / gamma
-    out = np.empty_like(drive)
-    eta = np.asarray(eta0, dtype=float)
-    for i in range(drive.shape[0]):
-        eta = a * eta + drive[i]
-        out[i] = eta
-    return out
+    # in Python floats, column by column: the same IEEE operations as on arrays, without
+    # NumPy's cost per call on a few values at every step
+    if drive.shape[0] == 0:
+        return drive
+    flat = drive.reshape(drive.shape[0], -1)
+    cols = []
+    for eta, d in zip(np.broadcast_to(eta0, drive.shape[1:]).ravel().tolist(), flat.T.tolist(), strict=True):
+        col = []
+        for di in d:
+            eta = a * eta + di
+            col.append(eta)
+        cols.append(col)
+    return np.array(cols, dtype=float).T.reshape(drive.shape)
 
 
 def step_block(

@@ -148,7 +148,7 @@ def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None,
             n_workers = workers or os.cpu_count() or 1
             size = max(1, min(64, len(todo) // (8 * n_workers)))
             batches = [todo[i : i + size] for i in range(0, len(todo), size)]
-            futures = {ex.submit(run_batch, str(spec.base), spec.base_kind, b): b for b in batches}
+            futures = {ex.submit(run_batch, str(spec.base), spec.base_kind, b, spec.stepped): b for b in batches}
             for fut in as_completed(futures):
                 try:
                     records = fut.result()
@@ -160,7 +160,7 @@ def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None,
                 for pt, rec in zip(futures[fut], records, strict=True):
                     rec["point"] = pt
                     with atomic_file(out / "points" / f"{point_key(pt)}.json") as fh:
-                        json.dump(rec, fh, sort_keys=True)
+                        fh.write(json.dumps(rec, sort_keys=True))  # dumps: the C encoder (dump is Python's)
                     done += 1
                     failed += rec["status"] != "ok"
                 if bar.enabled:

@@ -5,6 +5,7 @@
     [sweep]
     base = "../experiments/texas-heart-latex-tube.toml"  # an experiment or a simulation configuration
     metrics = ["max_displacement_mid"]                    # optional: a subset to collect
+    stepped = false                                       # optional: see below
     [sweep.grid]                                          # full factorial, dotted keys
     "vessel.young_modulus_pa" = [0.8e6, 1.0e6, 1.2e6]
     # or
@@ -18,6 +19,11 @@
 A dotted key names a section and a key of the base simulation configuration (for an
 experiment, of every one of its simulations). Every value is checked against the
 parameter's domain when the sweep is loaded.
+
+A simulation base started on its periodic state (``start = "periodic"``) gives its metrics
+from the periodic orbit without time steps (:mod:`pipeline.model.orbit`): the numbers of
+``pipeline simulate`` to round-off. ``stepped = true`` steps every point as ``pipeline
+simulate`` does (the same numbers exactly, at the cost of the steps).
 """
 
 from __future__ import annotations
@@ -57,6 +63,7 @@ class SweepSpec:
     ranges: dict[str, tuple[float, float]]
     metrics: tuple[str, ...] | None
     fingerprint: str
+    stepped: bool = False
 
 
 def point_key(point: dict[str, float]) -> str:
@@ -140,8 +147,11 @@ def load_sweep(path: str | Path) -> SweepSpec:
         if section != "sweep":
             raise ConfigError(p, f"[{section}]", "unknown section", "only a [sweep] table (and its sub-tables)")
     for k in sw:
-        if k not in ("base", "grid", "sample", "metrics"):
-            raise ConfigError(p, f"[sweep] {k}", sw[k], "one of base, grid, sample, metrics")
+        if k not in ("base", "grid", "sample", "metrics", "stepped"):
+            raise ConfigError(p, f"[sweep] {k}", sw[k], "one of base, grid, sample, metrics, stepped")
+    stepped = sw.get("stepped", False)
+    if not isinstance(stepped, bool):
+        raise ConfigError(p, "[sweep] stepped", stepped, "true or false")
     if not isinstance(sw.get("base"), str):
         raise ConfigError(p, "[sweep] base", sw.get("base", MISSING), "an experiment or simulation file")
     base = (p.parent / sw["base"]).resolve()
@@ -235,10 +245,13 @@ def load_sweep(path: str | Path) -> SweepSpec:
                 "base_sha": hashlib.sha256(base.read_bytes()).hexdigest(),
                 "points": points,
                 "metrics": metrics,
+                "stepped": stepped,
             },
             sort_keys=True,
         ).encode()
     ).hexdigest()
     if any(not math.isfinite(v) for pt in points for v in pt.values()):
         raise ConfigError(p, "[sweep]", "nan", "finite parameter values")
-    return SweepSpec(p, base, kind, keys, tuple(points), method, ranges, tuple(metrics) if metrics else None, fp)
+    return SweepSpec(
+        p, base, kind, keys, tuple(points), method, ranges, tuple(metrics) if metrics else None, fp, stepped
+    )

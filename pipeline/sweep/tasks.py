@@ -14,27 +14,70 @@ import numpy as np
 __all__ = ["run_point", "run_batch"]
 
 
-def _simulation_metrics(data: dict, base: Path) -> dict[str, float]:
-    """min, max and mean over the last cycle of every probe of one configuration: the run of
-    ``pipeline simulate`` (the same steps, so the same numbers), keeping only what the run
-    judges on (its last two periods), not the whole output."""
+def on_orbit(cfg) -> bool:
+    """Whether a configuration's sweep metrics come from its periodic orbit without steps
+    (:mod:`pipeline.model.orbit`): the expansion started on its periodic state, run without
+    a periodic tolerance (a run that may stop early is stepped)."""
+    num, opt = cfg.numerics, cfg.options
+    return (
+        num.start == "periodic"
+        and num.periodic_tolerance is None
+        and opt.formulation == "expansion"
+        and opt.scheme == "second-order"
+        and cfg.problem.period_s is not None
+    )
+
+
+def _orbit_rows(cfg) -> tuple[tuple[str, ...], np.ndarray]:
+    """The probe rows of the run's output levels on its last cycle, from the periodic orbit:
+    the levels ``pipeline simulate`` outputs (every output interval and the last step) that
+    its last cycle holds, each at its phase of the orbit."""
+    from ..metrics import last_period
+    from ..model import Simulation
+    from ..model.orbit import orbit_probe_rows
+
+    num = cfg.numerics
+    sim = Simulation(cfg.problem, dataclasses.replace(num, start="rest"), cfg.options)
+    n_steps = num.steps(num.duration_s, "duration_s")
+    every = num.steps(num.output_interval_s, "output_interval_s")
+    ks = np.arange(0, n_steps + 1, every)
+    if ks[-1] != n_steps:
+        ks = np.append(ks, n_steps)
+    ks = ks[last_period(ks * sim.dt, cfg.problem.period_s)]
+    return sim.probe_columns, orbit_probe_rows(sim, ks)
+
+
+def _simulation_metrics(data: dict, base: Path, stepped: bool = False) -> dict[str, float]:
+    """min, max and mean over the last cycle of every probe of one configuration.
+
+    From a periodic start (:func:`on_orbit`) the last cycle is the periodic orbit, computed
+    without steps: the numbers of ``pipeline simulate`` to round-off (a test), at the cost
+    of the periodic solve. Otherwise, or with ``stepped``, the run of ``pipeline simulate``
+    (the same steps, so the same numbers), keeping only what the run judges on (its last
+    two periods), not the whole output."""
     from ..config import config_from_dict
     from ..metrics import last_period
     from ..model import make_simulation
     from ..model.outputs import DiscardOutput
 
     cfg = config_from_dict(data, base.parent, base)
-    period = cfg.problem.period_s
-    sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
-    # without a period the "last cycle" is the whole run: keep it all
-    res = sim.run(output=DiscardOutput() if period else None)
-    sel = last_period(res.time_s, period or cfg.numerics.duration_s)
+    if not stepped and on_orbit(cfg):
+        columns, rows = _orbit_rows(cfg)
+    else:
+        period = cfg.problem.period_s
+        sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
+        # without a period the "last cycle" is the whole run: keep it all
+        res = sim.run(output=DiscardOutput() if period else None)
+        sel = last_period(res.time_s, period or cfg.numerics.duration_s)
+        columns = tuple(res.probes)
+        rows = np.column_stack([res.probes[c][sel] for c in columns])
+    # each column contiguous: its mean summed as numpy sums one column alone (pairwise)
+    cols = np.ascontiguousarray(rows.T)
+    lo, hi, mean = cols.min(axis=1), cols.max(axis=1), np.mean(cols, axis=1)
     out = {}
-    for col in res.probes:
-        if col == "time_s":
-            continue
-        x = res.probes[col][sel]
-        out[f"{col}.min"], out[f"{col}.max"], out[f"{col}.mean"] = float(x.min()), float(x.max()), float(np.mean(x))
+    for i, col in enumerate(columns):
+        if col != "time_s":
+            out[f"{col}.min"], out[f"{col}.max"], out[f"{col}.mean"] = float(lo[i]), float(hi[i]), float(mean[i])
     return out
 
 
@@ -64,9 +107,12 @@ def _experiment_metrics(base: Path, point: dict[str, float]) -> dict[str, float]
     return {m["id"]: float(m["value"]) for m in run.metrics}
 
 
-def run_point(base: str, kind: str, point: dict[str, float], data: dict | None = None) -> dict[str, Any]:
+def run_point(
+    base: str, kind: str, point: dict[str, float], data: dict | None = None, stepped: bool = False
+) -> dict[str, Any]:
     """Run one point; never raises: a failure is returned with its message. ``data``: the
-    base configuration, parsed (a batch parses it once)."""
+    base configuration, parsed (a batch parses it once); ``stepped``: see
+    :func:`_simulation_metrics`."""
     t0 = time.perf_counter()
     try:
         base_p = Path(base)
@@ -75,7 +121,7 @@ def run_point(base: str, kind: str, point: dict[str, float], data: dict | None =
         else:
             if data is None:
                 data = tomllib.loads(base_p.read_text(encoding="utf-8"))
-            metrics = _simulation_metrics(copy.deepcopy(_with_point(data, point)), base_p)
+            metrics = _simulation_metrics(copy.deepcopy(_with_point(data, point)), base_p, stepped)
         return {"status": "ok", "error": "", "metrics": metrics, "run_time_s": time.perf_counter() - t0}
     except Exception as exc:  # a failed run is data, not a crash of the sweep
         return {
@@ -86,7 +132,7 @@ def run_point(base: str, kind: str, point: dict[str, float], data: dict | None =
         }
 
 
-def run_batch(base: str, kind: str, points: list[dict[str, float]]) -> list[dict[str, Any]]:
+def run_batch(base: str, kind: str, points: list[dict[str, float]], stepped: bool = False) -> list[dict[str, Any]]:
     """Several points in one task, the unit of work of both executors: the base is read and
     parsed once, the imports paid once per worker, and the scheduler's per-task cost shared."""
     data = None
@@ -95,4 +141,4 @@ def run_batch(base: str, kind: str, points: list[dict[str, float]]) -> list[dict
             data = tomllib.loads(Path(base).read_text(encoding="utf-8"))
         except (OSError, tomllib.TOMLDecodeError):
             data = None  # each point reports the error
-    return [run_point(base, kind, pt, data) for pt in points]
+    return [run_point(base, kind, pt, data, stepped) for pt in points]
