@@ -94,3 +94,28 @@ def test_a_period_that_is_not_a_whole_number_of_steps_is_refused():
     pr = Problem(vessel(), fluid(), FourierPressure(1.3, 0.0, (1.0,)), sine(1.0, 1.3))
     with pytest.raises(ParameterError, match="period"):
         Simulation(pr, Numerics(10.0, 8, 9, 1e-2, 1e-2, 1.0, 0.0, start="periodic"), ModelOptions(()))
+
+
+@pytest.mark.parametrize("corrections", CORRECTIONS)
+@pytest.mark.parametrize("name", list(_problems()))
+def test_orbit_without_steps_is_the_stepped_run_from_the_periodic_start(name, corrections):
+    """pipeline.model.orbit: the probes of every level of a run from the periodic start (two
+    periods, 100 and 101 steps each), from the orbit's harmonics alone, equal the stepped
+    run's to round-off (the stepped run drifts from the orbit by its own round-off)."""
+    from pipeline.model.orbit import orbit_probe_rows
+
+    pr = _problems()[name]
+    for dt in (1e-2, 1.0 / 101):
+        num = Numerics(2.0, 16, 17, dt, dt, 1.0, 0.0, start="periodic")
+        res = Simulation(pr, num, ModelOptions(corrections)).run()
+        at_rest = Simulation(pr, Numerics(2.0, 16, 17, dt, dt, 1.0, 0.0), ModelOptions(corrections))
+        rows = orbit_probe_rows(at_rest, np.round(res.time_s / dt).astype(int))
+        for i, col in enumerate(at_rest.probe_columns):
+            # 1e-9 of the column's size, and of the displacement's or the flow's for a
+            # correction's own (small) part
+            family = {"eta": "eta_mid_m", "flo": "flow_mid_m3_s"}.get(col[:3], col)
+            scale = max(float(np.abs(res.probes[family]).max()), float(np.abs(res.probes[col]).max()))
+            assert np.abs(rows[:, i] - res.probes[col]).max() <= 1e-9 * scale, (name, corrections, col)
+    split = Simulation(pr, Numerics(2.0, 16, 17, 1e-2, 1e-2, 1.0, 0.0), ModelOptions(scheme="douglas-rachford"))
+    with pytest.raises(ParameterError, match="second-order"):
+        orbit_probe_rows(split, [0])

@@ -113,3 +113,18 @@ def test_blocked_path_equals_the_step_by_step_scheme_with_flux_ends(wall, correc
     (a, _), (b, _) = _pair(pr, num, corrections, block=16)
     assert np.abs(b.probes["windkessel_pressure_pa"]).max() > 0
     assert _worst(a, b) < 1e-11
+
+
+def test_end_recurrence_in_python_floats_is_the_array_recurrence_bit_for_bit():
+    """stepping.end_recurrence steps η^{i+1} = a η^i + p^{i+1/2}/γ in Python floats: the
+    same IEEE operations as the recurrence on arrays, so the same numbers exactly."""
+    rng = np.random.default_rng(7)
+    stiffness, gamma = 3.3e5, 0.5 * 3.3e5 + 1e3 / 5e-3
+    for shape in ((200, 2), (64, 2, 3), (1, 2, 1), (0, 2)):
+        p_mid, eta0 = rng.normal(size=shape) * 1e3, rng.normal(size=shape[1:]) * 1e-4
+        a, eta, ref = 1.0 - stiffness / gamma, eta0.copy(), np.empty(shape)
+        for i in range(shape[0]):
+            eta = a * eta + p_mid[i] / gamma
+            ref[i] = eta
+        out = end_recurrence(eta0, p_mid, stiffness, gamma)
+        assert out.shape == ref.shape and np.array_equal(out, ref)

@@ -358,9 +358,7 @@ def observe_probes(sim: Observed, lv: Level) -> ProbeRow:
     return ProbeRow(dict(zip(probe_columns(sim), rows[0].tolist(), strict=True)), sim.radial.r.copy(), vz[0], vr[0])
 
 
-def observe_probe_rows(
-    sim: Observed, levels: list[Level] | LevelStack
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def observe_probe_rows(sim: Observed, levels: list[Level] | LevelStack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The probe rows (columns :func:`probe_columns`) and the mid-tube profiles v_z(r),
     v_r(r) at L levels at once: (L, n_columns), (L, N_r), (L, N_r).
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SimulationError
-from .observe import LevelStack
+from .observe import LevelStack, observe_probe_rows
 from .periodic import Orbit, periodic_heat_state, periodic_state
 from .schedules import corrections_block, zeroth_block
 
@@ -98,5 +98,5 @@ def orbit_levels(sim, ks) -> LevelStack:
 def orbit_probe_rows(sim, ks) -> np.ndarray:
     """The probe rows (columns ``sim.probe_columns``) of the periodic orbit at the levels
     ``ks`` (L, n_columns): :func:`orbit_levels` observed as a run observes its levels."""
-    rows, _, _ = sim.probe_rows(orbit_levels(sim, ks))
+    rows, _, _ = observe_probe_rows(sim, orbit_levels(sim, ks))
     return rows

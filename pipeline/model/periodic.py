@@ -76,10 +76,11 @@ def _harmonics(n_steps: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _dft(a: np.ndarray | None, n_k: int) -> np.ndarray | None:
-    """Amplitudes of a periodic per-step series (axis 0 = step) at k = 0..n_k−1."""
+    """Amplitudes of a real periodic per-step series (axis 0 = step) at k = 0..n_k−1
+    (n_k ≤ ⌊N/2⌋ + 1: the real transform, half the work of the complex one)."""
     if a is None:
         return None
-    return np.fft.fft(a, axis=0)[:n_k] / a.shape[0]
+    return np.fft.rfft(a, axis=0)[:n_k] / a.shape[0]
 
 
 @dataclass

@@ -341,13 +341,12 @@ def radial_basis(kind: str, radius_m: float, n_nodes: int, no_slip: bool = True)
     Built once per process for each set of arguments (its quadratures cost more than a
     periodic solve) and shared: its arrays are read-only."""
     key = (kind, float(radius_m), int(n_nodes), bool(no_slip))
-    basis = _BUILT.get(key)
-    if basis is None:
-        basis = RADIAL_BASES[kind](radius_m, n_nodes, no_slip)
-        for value in vars(basis).values():
+    if key not in _BUILT:
+        built: RadialMesh | SpectralRadial = RADIAL_BASES[kind](radius_m, n_nodes, no_slip)  # type: ignore[assignment]
+        for value in vars(built).values():
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
         if len(_BUILT) >= 64:  # a sweep over radii or node counts: keep the memory bounded
             _BUILT.clear()
-        _BUILT[key] = basis
-    return basis
+        _BUILT[key] = built
+    return _BUILT[key]

@@ -23,7 +23,7 @@ from .corrections import convective_source, delta_inputs, dynamic_end_pressure
 from .coupled import CoupledSystem, theta_of
 from .ends import BoundEnd
 from .errors import ParameterError, SimulationError
-from .observe import Level, LevelStack, ProbeRow, observe, observe_probe_rows, observe_probes, probe_columns
+from .observe import Level, ProbeRow, observe, observe_probe_rows, observe_probes, probe_columns
 from .outputs import MemoryOutput, OutputBlock, OutputLayout, RunOutput, Tail
 from .periodic import periodic_heat_state, periodic_state
 from .problem import CORRECTIONS, DELTA_BOUNDARIES, ModelOptions, Numerics, Problem
@@ -445,7 +445,7 @@ class Simulation:
         (default: the current one) (:func:`pipeline.model.observe.observe_probes`)."""
         return observe_probes(self, self.current() if level is None else level)
 
-    def probe_rows(self, levels: list[Level] | LevelStack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def probe_rows(self, levels: list[Level]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The probe rows and mid-tube profiles at L levels
         (:func:`pipeline.model.observe.observe_probe_rows`)."""
         return observe_probe_rows(self, levels)

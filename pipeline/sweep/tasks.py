@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import gc
 import time
 import tomllib
 from pathlib import Path
@@ -135,6 +136,9 @@ def run_point(
 def run_batch(base: str, kind: str, points: list[dict[str, float]], stepped: bool = False) -> list[dict[str, Any]]:
     """Several points in one task, the unit of work of both executors: the base is read and
     parsed once, the imports paid once per worker, and the scheduler's per-task cost shared."""
+    # the objects that stand (modules, the base) out of the collector's way: a batch allocates
+    # many small ones, and every full collection would walk them all again
+    gc.freeze()
     data = None
     if kind != "experiment":
         try:
