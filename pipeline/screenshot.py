@@ -4,7 +4,8 @@
 a larger recording has loaded (empty panels). :func:`screenshot` drives a headless viewer
 through Rerun's viewer client instead and takes pictures until one shows the data — the
 simulations are drawn in colour, the viewer's own chrome in greys, so a picture without enough
-coloured pixels shows none. The PNG is written to a temporary name and renamed, so a failed
+coloured pixels shows none; and until the viewer's start-up notices (toasts over the
+top-right view) have expired. The PNG is written to a temporary name and renamed, so a failed
 attempt never leaves a picture that looks complete.
 """
 
@@ -20,10 +21,15 @@ import numpy as np
 
 from .errors import PipelineError
 
-__all__ = ["screenshot", "viewer", "coloured_fraction"]
+__all__ = ["screenshot", "viewer", "coloured_fraction", "notice_fraction"]
 
 #: the fraction of coloured pixels below which a picture shows no data
 MIN_COLOURED = 0.002
+#: the viewer's notices (its listening address, the software-rasteriser warning, ...) are
+#: toasts in the top-right corner, on this grey (the theme's toast background), for some
+#: seconds after it starts; a picture with more of it there than this fraction is retaken
+NOTICE_RGB = (33, 33, 33)
+MAX_NOTICE = 0.02
 
 
 def viewer() -> str | None:
@@ -42,6 +48,17 @@ def coloured_fraction(png: Path) -> float:
     hi, lo = img.max(axis=-1), img.min(axis=-1)
     sat = np.where(hi > 0, (hi - lo) / np.maximum(hi, 1e-9), 0.0)
     return float(np.mean((sat > 0.35) & (hi > 0.25)))
+
+
+def notice_fraction(png: Path) -> float:
+    """The fraction of the picture's top-right corner (a sixth of the width, a third of the
+    height below the top bar) on the viewer's toast background: its notices over the data."""
+    import matplotlib.image as mpimg
+
+    img = np.asarray(mpimg.imread(png))[..., :3]
+    h, w = img.shape[:2]
+    corner = np.round(img[int(0.04 * h) : h // 3, w - w // 6 :] * 255)
+    return float(np.mean(np.all(corner == NOTICE_RGB, axis=-1)))
 
 
 @contextlib.contextmanager
@@ -118,9 +135,13 @@ def screenshot(recording: Path, out: Path, timeout_s: float = 90.0) -> Path:
             tmp.write_bytes(client.take_screenshot())
             frac = coloured_fraction(tmp)
             if frac >= MIN_COLOURED:
-                os.replace(tmp, out)
-                return out
-            last = f"the picture shows no data yet ({100 * frac:.2f} % coloured pixels)"
+                # the data shows; wait for the viewer's start-up notices to expire (seconds)
+                if notice_fraction(tmp) <= MAX_NOTICE:
+                    os.replace(tmp, out)
+                    return out
+                last = "the viewer's notices still cover the top-right corner"
+            else:
+                last = f"the picture shows no data yet ({100 * frac:.2f} % coloured pixels)"
             time.sleep(1.0)
         raise PipelineError(f"{recording}: no screenshot showing the data within {timeout_s:g} s: {last}")
     except PipelineError:

@@ -67,7 +67,26 @@ def test_rrd_holds_the_runs_values(run_dir):
     static = {ch.entity_path for ch in RrdReader(run_dir / "recording.rrd").store().stream() if ch.is_static}
     assert {"/metrics", "/provenance"} <= static
     assert any(p.startswith("/fields/viscoelastic/eta_zt") for p in static)
+    # the fields as pictures with axes and a colour scale, drawn from the run's own values
+    assert {"/field_maps/viscoelastic/eta_zt", "/field_maps/viscoelastic/vz_rt"} <= static
     assert any(p.startswith("/loops/pressure_diameter/viscoelastic") for p in static)
+
+
+def test_a_field_map_draws_the_field_it_is_given(run_dir):
+    """The picture of η(z, t) changes where the field does: a field of zeros and one with a
+    bump give different pictures of the right size, both with axes (non-background pixels
+    outside the plotted area)."""
+    from pipeline.recording.field_maps import field_map
+    from pipeline.runfolder import load_run
+
+    sim = next(iter(load_run(run_dir).simulations.values()))
+    judged = sim.last_cycle()
+    flat = field_map(sim, judged, "eta_zt")
+    assert flat.shape == (360, 560, 3) and flat.dtype == np.uint8
+    sim.eta_zt_m = np.zeros_like(sim.eta_zt_m)
+    zero = field_map(sim, judged, "eta_zt")
+    assert zero.shape == flat.shape and not np.array_equal(zero, flat)
+    assert (flat[:, :40] < 200).any()  # the y axis' labels at the left margin
 
 
 def test_rerun_cli_verifies_the_file(run_dir):
@@ -240,11 +259,12 @@ def _viewer_runs() -> str | None:
 
 @pytest.mark.skipif(_viewer_runs() is not None, reason=str(_viewer_runs()))
 def test_screenshot_shows_the_data(main_job, tmp_path, capsys):
-    from pipeline.screenshot import MIN_COLOURED, coloured_fraction
+    from pipeline.screenshot import MAX_NOTICE, MIN_COLOURED, coloured_fraction, notice_fraction
 
     out = tmp_path / "shot.png"
     assert cli.main(["screenshot", str(main_job / "texas-heart-latex-tube"), "--out", str(out), "--quiet"]) == 0
     assert out.exists() and coloured_fraction(out) > MIN_COLOURED
+    assert notice_fraction(out) <= MAX_NOTICE  # no notice over the data
     assert not list(tmp_path.glob(".shot.png.tmp-*"))
     assert cli.main(["screenshot", str(tmp_path), "--quiet"]) == 2  # no recording there: one line, exit 2
     assert "no recording" in capsys.readouterr().err
@@ -279,3 +299,18 @@ def test_units_are_right_in_both_recordings(main_job):
     titles = ("pressure − reference_pressure_pa [mmHg]", "flow [ml/s]", "axial velocity [m/s]", "diameter [mm]")
     for title in (*titles, "displacement [mm]"):
         assert title in names, (title, sorted(names))
+
+
+def test_the_notice_detector_sees_the_viewers_toasts(tmp_path):
+    """A picture with the toast grey over its top-right corner counts as covered, one without
+    it does not (the screenshot waits for the first)."""
+    import matplotlib.image as mpimg
+
+    from pipeline.screenshot import MAX_NOTICE, NOTICE_RGB, notice_fraction
+
+    img = np.full((1080, 1920, 3), 13, dtype=np.uint8)
+    mpimg.imsave(tmp_path / "clear.png", img)
+    img[60:300, 1620:1910] = NOTICE_RGB
+    mpimg.imsave(tmp_path / "toasts.png", img)
+    assert notice_fraction(tmp_path / "clear.png") == 0.0
+    assert notice_fraction(tmp_path / "toasts.png") > MAX_NOTICE

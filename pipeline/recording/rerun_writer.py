@@ -22,7 +22,10 @@ titles name them; the MCAP file keeps SI):
   mm and kPa, one scale for all simulations so their sizes compare;
   ``/loops/stress_strain/<label>`` with τ, e of (8.1);
 * ``/fields/<label>/eta_zt``, ``/fields/<label>/vz_rt``  space–time fields as tensors, with
-  their value range;
+  their value range (values on hover);
+* ``/field_maps/<label>/eta_zt``, ``/field_maps/<label>/vz_rt``  the same over the judged
+  part as pictures with axes in s and mm and a colour scale (:mod:`.field_maps`), for the
+  first two simulations;
 * ``/metrics``, ``/provenance``              markdown documents (the metrics with the run's
   warnings).
 """
@@ -39,6 +42,7 @@ import rerun.blueprint as rrb
 from ..metrics import stress_strain_8_1
 from ..units import MMHG_PA, unit_of_column
 from .content import PROBES_RECORDED, RunContent, SimulatedRun
+from .field_maps import FIELD_MAPS, field_map
 from .network_view import log_networks_rrd, network_views, networks_of
 from .text import metrics_markdown, provenance_markdown
 
@@ -387,6 +391,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
     networks = networks_of(content)
     rec.send_blueprint(blueprint(content, networks), make_active=False, make_default=True)
     full = set(_in_full(content))
+    pictured = _in_full(content)[:2]  # the fields the blueprint shows as pictures
     for i, (label, sim) in enumerate(sorted(content.simulations.items())):
         color = PALETTE[i % len(PALETTE)]
         for col, qty in PROBES_RECORDED:
@@ -409,6 +414,9 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
                 hi = lo + max(abs(lo), 1e-12)
             # the viewer assumes [0, 1] for float tensors without a range
             rec.log(f"/fields/{label}/{ent}", rr.Tensor(arr, dim_names=dims, value_range=(lo, hi)), static=True)
+            if label in pictured:
+                picture = field_map(sim, _judged_mask(content, sim), ent)
+                rec.log(f"/field_maps/{label}/{ent}", rr.Image(picture), static=True)
     _profiles(content, rec)
     _loops(content, rec)
     for ref in content.references:
@@ -489,18 +497,34 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
     present = {q for _, q in PROBES_RECORDED if q != "pressure_drop"}
     if any(m.column == "pressure_drop_pa" for m in content.measured):
         present.add("pressure_drop")
-    # time series views show the whole timeline by default (Rerun's visible-time-range docs)
-    series = [
-        rrb.TimeSeriesView(
-            origin=f"/{q}",
-            name=f"{VIEW_NAMES.get(q, q.replace('_', ' '))} [{DISPLAY.get(q, (UNITS[q], 1.0))[0]}]",
-            axis_y=rrb.ScalarAxis(range=_range(content, q)),
-            # a legend for a few series; a sweep's dozens would cover the plot
-            plot_legend=rrb.PlotLegend(corner="RightBottom", visible=len(content.simulations) <= 4),
+    # of three or more simulations the views open on the mid-tube probes (the judged site; the
+    # inlet's and outlet's series stay in the recording, a view's entity filter away)
+    hidden = []
+    if len(content.simulations) > 2:
+        hidden = [
+            (q, label, c)
+            for label in content.simulations
+            for c, q in PROBES_RECORDED
+            if "_inlet_" in c or "_outlet_" in c
+        ]
+    series = []
+    for q in QUANTITIES:
+        if q not in present:
+            continue
+        drop = [f"- /{q}/simulated/{label}/{c}" for qq, label, c in hidden if qq == q]
+        shown = sum(1 for c, qq in PROBES_RECORDED if qq == q) * len(content.simulations) - len(drop)
+        shown += sum(1 for m in content.measured if quantity_of(m.column) == q)
+        # time series views show the whole timeline by default (Rerun's visible-time-range docs)
+        series.append(
+            rrb.TimeSeriesView(
+                origin=f"/{q}",
+                contents=["$origin/**", *drop],
+                name=f"{VIEW_NAMES.get(q, q.replace('_', ' '))} [{DISPLAY.get(q, (UNITS[q], 1.0))[0]}]",
+                axis_y=rrb.ScalarAxis(range=_range(content, q)),
+                # a legend for a few series; more would cover the plot (hover names each line)
+                plot_legend=rrb.PlotLegend(corner="RightBottom", visible=shown <= 6),
+            )
         )
-        for q in QUANTITIES
-        if q in present
-    ]
     if content.judged_rows():
         series.append(rrb.TimeSeriesView(origin="/judged", name="judged numbers over their references [-]"))
     labels = _in_full(content)
@@ -510,19 +534,25 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
             ("eta_zt", f"η(z,t) [m] {label}: z down, t across"),
             ("vz_rt", f"v_z(r,t) mid [m/s] {label}: r down, t across"),
         ):
+            # the picture with axes and colour scale first; the tensor (values on hover) beside it
             fields.append(
-                rrb.TensorView(
-                    origin=f"/fields/{label}/{ent}",
-                    name=name,
-                    slice_selection=rrb.TensorSliceSelection(width=0, height=1),
-                    scalar_mapping=rrb.TensorScalarMapping(colormap="viridis"),
-                    view_fit="fill",
+                rrb.Tabs(
+                    rrb.Spatial2DView(origin=f"/field_maps/{label}/{ent}", name=f"{label}: {FIELD_MAPS[ent][0]}"),
+                    rrb.TensorView(
+                        origin=f"/fields/{label}/{ent}",
+                        name=name,
+                        slice_selection=rrb.TensorSliceSelection(width=0, height=1),
+                        scalar_mapping=rrb.TensorScalarMapping(colormap="viridis"),
+                        view_fit="fill",
+                    ),
+                    active_tab=0,
                 )
             )
     bounds = rrb.VisualBounds2D(x_range=[-0.2, 1.05], y_range=[-1.12, 0.22])
     return rrb.Blueprint(
         rrb.Vertical(
-            rrb.Grid(*series),
+            # four across: each view wide enough for the time axis to label fractions of a second
+            rrb.Grid(*series, grid_columns=min(4, len(series))),
             rrb.Horizontal(
                 rrb.Spatial2DView(origin="/profiles/vz", name="v_z(r) at mid-tube", visual_bounds=bounds),
                 rrb.Spatial2DView(origin="/profiles/vr_mm_s", name="v_r(r) at mid-tube", visual_bounds=bounds),
@@ -537,7 +567,7 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
                 rrb.TextDocumentView(origin="/provenance", name="provenance"),
             ),
             *([rrb.Horizontal(*network_views(networks))] if networks else []),
-            row_shares=[3, 3, 2] + ([3] if networks else []),
+            row_shares=[4, 3, 3] + ([3] if networks else []),
         ),
         # opens on the judged part (timeline "cycle"), where the comparison is made
         rrb.TimePanel(state="collapsed", timeline="cycle", play_state="paused"),
