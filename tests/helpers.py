@@ -3,7 +3,14 @@ Table 4.1's (Canic et al. 2006); none of it is a measurement."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 from pipeline.model import Fluid, FourierPressure, ModelOptions, Numerics, PeriodicSolution, Problem, Simulation, Vessel
 from pipeline.model.resolution import default_numerics
@@ -80,3 +87,20 @@ def defaults(problem: Problem, duration_s: float, scheme="second-order", **given
 def fit_order(h, err) -> float:
     """Slope of log(err) against log(h): the observed order of convergence."""
     return float(np.polyfit(np.log(np.asarray(h, float)), np.log(np.asarray(err, float)), 1)[0])
+
+
+@contextlib.contextmanager
+def small_disk(where: Path, size: str) -> Iterator[Path]:
+    """A filesystem of ``size`` (a tmpfs, e.g. "400k", "16m") mounted at ``where``, unmounted
+    after; the test is skipped where mounting is not allowed (not root, a container without
+    the capability)."""
+    if os.geteuid() != 0:
+        pytest.skip("mounting a filesystem needs root")
+    where.mkdir(parents=True, exist_ok=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
+    try:
+        yield where
+    finally:
+        subprocess.run(["umount", "-l", str(where)], check=False)

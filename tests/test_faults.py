@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import small_disk
 
 from pipeline import cli
 from pipeline.atomic import MARKER, folder_lock
@@ -250,14 +251,7 @@ def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_p
     """`pipeline record` with little room left: exit 0 with recordings that verify, or exit 1
     with one line and every earlier file unchanged; never a hang, never a damaged file at its
     final name."""
-    if os.geteuid() != 0:
-        pytest.skip("mounting a filesystem needs root")
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=24m", "tmpfs", str(mnt)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
-    try:
+    with small_disk(tmp_path / "disk", "24m") as mnt:
         folder = mnt / "armentano-human-femoral"
         shutil.copytree(main_job / "armentano-human-femoral", folder, ignore=shutil.ignore_patterns("screenshot.png"))
         for f in ("recording.rrd", "recording.mcap", "foxglove-layout.json"):
@@ -282,8 +276,6 @@ def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_p
             assert proc.returncode == 1 and "\n" not in err and "No space left on device" in err, (proc.returncode, err)
             assert _snapshot(folder) == before
         assert not [p for p in folder.rglob("*") if ".tmp-" in p.name]
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], check=False)
 
 
 def test_a_fifo_or_a_bom_in_a_dataset(tmp_path):

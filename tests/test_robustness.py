@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import small_disk
 
 from pipeline import cli
 
@@ -121,17 +122,8 @@ def test_a_read_only_output_folder_is_one_line(tmp_path, capsys):
 @pytest.fixture
 def tiny_disk(tmp_path):
     """A 400 kB filesystem (tmpfs; needs root), unmounted after the test."""
-    mnt = tmp_path / "tiny"
-    mnt.mkdir()
-    if os.geteuid() != 0:
-        pytest.skip("mounting a tiny filesystem needs root")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=400k", "tmpfs", str(mnt)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
-    try:
+    with small_disk(tmp_path / "tiny", "400k") as mnt:
         yield mnt
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], check=False)
 
 
 def _small_config(tmp_path: Path, duration: float) -> Path:
@@ -219,14 +211,7 @@ def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, cap
     files were put there): one line, exit 1, every file at a final name the earlier one."""
     import shutil
 
-    if os.geteuid() != 0:
-        pytest.skip("mounting a filesystem needs root")
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16m", "tmpfs", str(mnt)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.decode().strip()})")
-    try:
+    with small_disk(tmp_path / "disk", "16m") as mnt:
         if writer == "sweep":
             spec = tmp_path / "s.toml"
             spec.write_text(
@@ -264,8 +249,6 @@ def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, cap
         after = {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
         assert after == before
         assert not [p for p in mnt.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], check=False)
 
 
 def test_two_sweeps_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
