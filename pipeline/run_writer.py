@@ -198,26 +198,45 @@ def _write_result(result: SimulationResult, tmp: Path) -> None:
     out.finish(list(range(result.field_time_s.size)))
 
 
-def _write_metadata(result: SimulationResult, cfg: SimulationConfig, tmp: Path) -> None:
-    """``config.resolved.toml`` (with copies of its tables) and ``summary.json``."""
+def _copy_tables(ends: dict, tmp: Path) -> dict[str, str]:
+    """Copy every end's table beside the resolved configuration: end key ("inlet",
+    "aorta.outlet", ...) -> the copy's file name."""
     names = {}
-    for side, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)):
+    for key, spec in ends.items():
         if spec.file is not None:
-            names[side] = f"{side}.csv"
-            shutil.copyfile(spec.file, tmp / names[side])
+            names[key] = f"{key.replace('.', '_')}.csv"
+            shutil.copyfile(spec.file, tmp / names[key])
+    return names
+
+
+def _header(cfg: SimulationConfig | NetworkConfig) -> str:
     header = f"Resolved configuration written by pipeline {__version__}"
-    if cfg.source is not None:
-        header += f" from {cfg.source}"
-    (tmp / "config.resolved.toml").write_text(to_toml(resolved_sections(cfg, names), header), encoding="utf-8")
-    summary = {
+    return header + (f" from {cfg.source}" if cfg.source is not None else "")
+
+
+def _versions() -> dict[str, Any]:
+    """What every summary.json begins with: versions, and the command that wrote it."""
+    return {
         "pipeline_version": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
+        "command": " ".join(["pipeline"] + sys.argv[1:]) if sys.argv and "pipeline" in sys.argv[0] else None,
+    }
+
+
+def _write_metadata(result: SimulationResult, cfg: SimulationConfig, tmp: Path) -> None:
+    """``config.resolved.toml`` (with copies of its tables) and ``summary.json``."""
+    ends = {"inlet": cfg.inlet, "outlet": cfg.outlet}
+    names = _copy_tables(ends, tmp)
+    sections = resolved_sections(cfg, names)
+    (tmp / "config.resolved.toml").write_text(to_toml(sections, _header(cfg)), encoding="utf-8")
+    summary = {
+        **_versions(),
         "derived": {
             k: (v if math.isfinite(v) else None)
             for k, v in derived_quantities(cfg, result.regime.get("pressure_scale_pa")).items()
         },
-        "numerics": resolved_sections(cfg, names)["numerics"],
+        "numerics": sections["numerics"],
         "steps": result.steps,
         "wall_time_s": result.wall_time_s,
         "periodicity": result.periodicity,
@@ -225,9 +244,8 @@ def _write_metadata(result: SimulationResult, cfg: SimulationConfig, tmp: Path) 
         "verification": getattr(result, "verification", {}),
         "formulation": cfg.options.formulation,
         "warnings": result.warnings,
-        "tables_sha256": {s: spec.sha256 for s, spec in (("inlet", cfg.inlet), ("outlet", cfg.outlet)) if spec.sha256},
+        "tables_sha256": {k: spec.sha256 for k, spec in ends.items() if spec.sha256},
         "files": {"probes": PROBES_FILE, "profiles": PROFILES_FILE, "fields": FIELDS_FILE},
-        "command": " ".join(["pipeline"] + sys.argv[1:]) if sys.argv and "pipeline" in sys.argv[0] else None,
     }
     (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
 
@@ -246,16 +264,9 @@ def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path
             _write_result(vr, folder)  # type: ignore[arg-type]
             if csv:
                 export_tables(folder)
-        names = {}
-        for key, spec in cfg.ends.items():
-            if spec.file is not None:
-                names[key] = f"{key.replace('.', '_')}.csv"
-                shutil.copyfile(spec.file, tmp / names[key])
-        header = f"Resolved configuration written by pipeline {__version__}"
-        if cfg.source is not None:
-            header += f" from {cfg.source}"
+        names = _copy_tables(cfg.ends, tmp)
         sections = network_sections(cfg, names)
-        (tmp / "config.resolved.toml").write_text(network_toml(sections, header), encoding="utf-8")
+        (tmp / "config.resolved.toml").write_text(network_toml(sections, _header(cfg)), encoding="utf-8")
         pr = cfg.problem
         vessels = []
         for s in pr.segments:
@@ -276,9 +287,7 @@ def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path
                 }
             )
         summary = {
-            "pipeline_version": __version__,
-            "python": platform.python_version(),
-            "numpy": np.__version__,
+            **_versions(),
             "network": {
                 "junction": pr.junction,
                 "reference_pressure_pa": cfg.reference_pressure_pa,
@@ -300,7 +309,6 @@ def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path
                 "profiles": PROFILES_FILE,
                 "fields": FIELDS_FILE,
             },
-            "command": " ".join(["pipeline"] + sys.argv[1:]) if sys.argv and "pipeline" in sys.argv[0] else None,
         }
         (tmp / "summary.json").write_text(
             json.dumps(summary, indent=2, sort_keys=True, default=_json_default) + "\n", encoding="utf-8"
