@@ -167,3 +167,13 @@ def test_the_papers_epsilon_correction_is_refused_on_a_network():
     num = Numerics(0.1, 8, 8, 0.01, 0.01, 0.1, 0.0, start="rest", radial_basis="spectral")
     with pytest.raises(ParameterError, match="epsilon-paper"):
         NetworkSimulation(problem, num, {n: 8 for n in problem.names}, ModelOptions(corrections=("epsilon-paper",)))
+
+
+def test_a_periodic_start_too_large_for_memory_is_refused_with_its_size(monkeypatch):
+    import pipeline.model.network_simulation as ns
+
+    monkeypatch.setattr(ns, "MAX_PERIOD_BYTES", 1e5)
+    problem = bifurcation(0.0)
+    num = Numerics(2.0, 16, 12, 0.005, 0.005, 2.0, 0.0, start="periodic", radial_basis="spectral")
+    with pytest.raises(ParameterError, match="GB"):
+        NetworkSimulation(problem, num, {n: 16 for n in problem.names}, ModelOptions(corrections=("epsilon",)))

@@ -119,6 +119,10 @@ class PartLevel:
         return PartLevel(*(cp(getattr(self, k)) for k in ("eta", "w", "x", "p_dir", "g", "q", "s")))
 
 
+#: the memory the corrections' periodic start may hold for one period's data [bytes]
+MAX_PERIOD_BYTES = 2e9
+
+
 class NetworkSimulation:
     """The reduced model's expansion on a network: the zeroth order and its corrections.
 
@@ -208,6 +212,17 @@ class NetworkSimulation:
             )
         n_period = self.numerics.steps(period, "the period of the forcing (for start = periodic)")
         op = self.op
+        if self.parts:
+            # one period of the zeroth order's levels, the corrections' data and their
+            # transforms are held at once: about three arrays of N × n_free × cells doubles
+            need = 3 * 8 * (n_period + 1) * op.a.size
+            if need > MAX_PERIOD_BYTES:
+                raise ParameterError(
+                    "start",
+                    "periodic",
+                    f"start = rest, or a coarser grid, with corrections on this network (one period's data would "
+                    f"take {need / 1e9:.3g} GB, more than {MAX_PERIOD_BYTES / 1e9:g} GB)",
+                )
         with np.errstate(all="ignore"):
             self.eta, self.w, self.x = periodic_network_state(op, n_period)
             if self.parts:
