@@ -704,13 +704,13 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
         raise ConfigError(file, "[model] formulation", formulation, '"expansion" on a network (its zeroth order)')
     if options.scheme != "second-order":
         raise ConfigError(file, "[model] scheme", options.scheme, '"second-order" on a network')
-    if junction != "pressure":
+    if junction == "total-pressure" and "epsilon" not in corr:
         raise ConfigError(
             file,
             "[network] junction",
             junction,
-            '"pressure" (the expansion\'s orders are linear: a total-pressure jump would force the epsilon-correction '
-            "at every junction, not built; docs/model.md)",
+            '"pressure", or [model] corrections with "epsilon" (the order that carries the convective inertia a '
+            "total pressure needs)",
         )
     if "duration_s" not in nt:
         raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")

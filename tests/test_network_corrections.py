@@ -177,3 +177,37 @@ def test_a_periodic_start_too_large_for_memory_is_refused_with_its_size(monkeypa
     num = Numerics(2.0, 16, 12, 0.005, 0.005, 2.0, 0.0, start="periodic", radial_basis="spectral")
     with pytest.raises(ParameterError, match="GB"):
         NetworkSimulation(problem, num, {n: 16 for n in problem.names}, ModelOptions(corrections=("epsilon",)))
+
+
+@pytest.mark.parametrize("wall_viscosity", [0.0, 20.0])
+def test_a_total_pressure_junction_holds_p_plus_half_rho_v2_continuous_at_order_epsilon(wall_viscosity):
+    from pipeline.model.network_corrections import junction_dynamic_offsets
+
+    base = bifurcation(wall_viscosity)
+    problem = NetworkProblem(base.segments, base.fluid, "total-pressure")
+    num = Numerics(2.0, 16, 12, 0.005, 0.005, 2.0, 0.0, start="periodic", radial_basis="spectral")
+    opts = ModelOptions(corrections=("epsilon",), pressure_law="linear")
+    sim = NetworkSimulation(problem, num, {n: 16 for n in problem.names}, opts)
+    res = sim.run()
+    nb = sim.op.num
+    # p + ρ⟨v⁰⁰²⟩/2 of every member at the last level: one value (the static pressures differ)
+    dyn = junction_dynamic_offsets(sim.op, sim.w[None])[0]
+    a, i1, i2 = (res.vessels[n].probes for n in problem.names)
+    ends = (
+        (a["pressure_outlet_pa"][-1], nb.node_start[1] - 1),
+        (i1["pressure_inlet_pa"][-1], nb.node_start[1]),
+        (i2["pressure_inlet_pa"][-1], nb.node_start[2]),
+    )
+    total = [p + dyn[node] for p, node in ends]
+    assert np.ptp(total) <= 1e-12 * abs(total[0])
+    assert abs(ends[0][0] - ends[1][0]) > 1e3 * np.ptp(total)  # the static pressure jumps
+    assert res.verification["junction_mass_balance"] < 1e-13
+    assert res.periodicity["change"]["max"] < 1e-9
+
+
+def test_a_total_pressure_junction_needs_the_epsilon_correction():
+    base = bifurcation(0.0)
+    problem = NetworkProblem(base.segments, base.fluid, "total-pressure")
+    num = Numerics(0.1, 8, 8, 0.01, 0.01, 0.1, 0.0, start="rest", radial_basis="spectral")
+    with pytest.raises(ParameterError, match="epsilon"):
+        NetworkSimulation(problem, num, {n: 8 for n in problem.names}, ModelOptions(corrections=("delta",)))

@@ -9,13 +9,14 @@ nodes share one pressure unknown and one mass balance.
   members, each member's wall following its own law p_J = C_k η_k + D_k ∂η_k/∂t, so the
   members' displacements differ when their walls do.
 
-``"total-pressure"`` (p + ρu²/2 continuous) belongs to formulations that carry convective
+``"total-pressure"`` (p + ρu²/2 continuous) belongs to the order that carries convective
 inertia. The expansion's zeroth order and δ-correction carry none (their momentum equation
-is linear); its consistent ε-correction carries it at O(ε), where continuity of p + ρ⟨v⁰⁰²⟩/2
-would be a jump of p¹⁰ forced by the zeroth order at every junction (the analogue of
-``epsilon_boundary = "total"`` at an end). That forced junction law is not built, so a
-network refuses it (:data:`JUNCTION_LAWS`); the corrections obey the junction's law without
-forcing (:mod:`~pipeline.model.network_corrections`).
+is linear: their pressure is continuous either way); the consistent ε-correction carries it
+at O(ε), where the law is p¹⁰_k + ρ⟨v⁰⁰_k²⟩/2 = p¹⁰_J for every member k: the junction's
+unknown is the total p¹⁰_J and each member's static pressure lies ρ⟨v⁰⁰_k²⟩/2 below it, an
+offset of the member's wall law and of its end cell's gradient given by the zeroth order
+(:func:`~pipeline.model.network_corrections.junction_dynamic_offsets`). So a network takes it
+only with the ε-correction.
 
 The same relations hold for a vessel end with a flux condition (one member and an outflow
 Y0 p − b0): :func:`level_relation` serves both when observing a time level.

@@ -19,7 +19,9 @@ correction's pressure is the junction's one unknown and its flow is conserved th
 
 the zeroth order's junction law applied to the correction's fields (no forcing: the
 junction has no data of its own), exactly as at a vessel's end the corrections obey the
-end's law without forcing. The sum of the orders then meets both laws to round-off.
+end's law without forcing. The sum of the orders then meets both laws to round-off. With
+``junction = "total-pressure"`` the ε-correction's law there is p¹⁰_k + ρ⟨v⁰⁰_k²⟩/2 = p¹⁰_J
+(:func:`junction_dynamic_offsets`, :func:`junction_static_gradients`; ``docs/model.md``).
 
 The radial arithmetic is the zeroth order's, in the shared unit basis: for a cell of radius
 R, M_R = R² M₁ and m_R = R² m₁, so v_r ∂_r v is R-free on the unit nodes and a load is
@@ -44,6 +46,7 @@ __all__ = [
     "delta_step_sources",
     "dynamic_pressures",
     "full_profiles",
+    "junction_dynamic_offsets",
 ]
 
 
@@ -162,4 +165,48 @@ def dynamic_pressures(op: NetworkOperator, w0: np.ndarray) -> np.ndarray:
         c0, c1 = (cs.start, cs.start + 1) if first else (cs.stop - 1, cs.stop - 2)
         w_end = 1.5 * w0[:, :, c0] - 0.5 * w0[:, :, c1] if cs.stop - cs.start > 1 else w0[:, :, c0]
         out[:, i] = -0.5 * op.rho * 2.0 * np.sum(w_end**2, axis=1)
+    return out
+
+
+def junction_members(op: NetworkOperator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every junction member's end node, its end cell, the cell next to it and the sign with
+    which the node's pressure enters the end cell's gradient (+1 at a parent's outlet, −1 at a
+    daughter's inlet)."""
+    num = op.num
+    flux_pids = {pid for _, pid, _ in op.flux_ends}
+    nodes, cells, nexts, signs = [], [], [], []
+    for g, members in zip(num.group_pid, num.groups, strict=True):
+        if int(g) in flux_pids or len(members) < 2:
+            continue
+        for node in members:
+            v = int(np.searchsorted(num.node_start, node, side="right")) - 1
+            cs = num.vessel_cells(v)
+            first = node == num.node_start[v]
+            nodes.append(int(node))
+            cells.append(cs.start if first else cs.stop - 1)
+            nexts.append(cs.start + 1 if first else cs.stop - 2)
+            signs.append(-1.0 if first else 1.0)
+    return (np.array(nodes, dtype=int), np.array(cells, dtype=int), np.array(nexts, dtype=int), np.array(signs))
+
+
+def junction_dynamic_offsets(op: NetworkOperator, w0: np.ndarray) -> np.ndarray:
+    """ρ⟨v_z⁰⁰²⟩/2 at every junction member's end node at L levels [Pa] (L, N_n), zero at
+    every other node: how far below the junction's pressure each member's static p¹⁰ lies
+    where ``junction = "total-pressure"`` makes p¹⁰ + ρ⟨v⁰⁰²⟩/2 continuous (the O(ε) part of
+    the total pressure's continuity; the profile extrapolated to the end node from the
+    member's two nearest cells, as at an end with ``epsilon_boundary = "total"``)."""
+    nodes, cells, nexts, _ = junction_members(op)
+    out = np.zeros((w0.shape[0], op.num.n_nodes))
+    w_end = 1.5 * w0[:, :, cells] - 0.5 * w0[:, :, nexts]
+    out[:, nodes] = op.rho * np.sum(w_end**2, axis=1)  # ρ⟨v²⟩/2 = ρ|w|² (M₁-orthonormal modes)
+    return out
+
+
+def junction_static_gradients(op: NetworkOperator, q_mid: np.ndarray) -> np.ndarray:
+    """The cell forcing (K, N_c) [Pa/m] that turns the junction's pressure into each member's
+    static pressure p_J − q_k in the gradient of the member's end cell (the momentum equation
+    is driven by the static pressure; the junction's unknown is the total)."""
+    nodes, cells, _, signs = junction_members(op)
+    out = np.zeros((q_mid.shape[0], op.num.n_cells))
+    out[:, cells] = -signs * q_mid[:, nodes] / op.dz[cells]
     return out

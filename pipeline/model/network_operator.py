@@ -36,7 +36,6 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .ends import BoundEnd
-from .errors import ParameterError
 from .linalg import TreeSolver
 from .network import NetworkProblem, Numbering
 from .radial import radial_basis
@@ -74,13 +73,6 @@ class NetworkOperator:
     def __init__(
         self, problem: NetworkProblem, cells: dict[str, int], radial_nodes: int, radial_kind: str, dt_s: float
     ) -> None:
-        if problem.junction != "pressure":
-            raise ParameterError(
-                "network.junction",
-                problem.junction,
-                '"pressure": the expansion\'s orders are linear (a total-pressure jump would force the '
-                "ε-correction at every junction; not built)",
-            )
         self.problem = problem
         self.dt = dt = float(dt_s)
         fl = problem.fluid

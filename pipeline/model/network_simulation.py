@@ -35,6 +35,8 @@ from .network_corrections import (
     delta_level_data,
     delta_step_sources,
     dynamic_pressures,
+    junction_dynamic_offsets,
+    junction_static_gradients,
 )
 from .network_operator import NetworkOperator, unit_basis
 from .network_periodic import PeriodData, periodic_network_state
@@ -169,6 +171,15 @@ class NetworkSimulation:
             )
         if options.scheme != "second-order":
             raise ParameterError("model.scheme", options.scheme, '"second-order" on a network')
+        #: p + ρu²/2 continuous at the junctions: at O(ε), the ε-correction's law there
+        self.total_pressure = problem.junction == "total-pressure"
+        if self.total_pressure and "epsilon" not in options.corrections:
+            raise ParameterError(
+                "network.junction",
+                problem.junction,
+                '"pressure", or corrections with "epsilon" (the order that carries the convective inertia a '
+                "total pressure needs; the zeroth order and the delta-correction have none)",
+            )
         if numerics.periodic_tolerance is not None:
             raise ParameterError(
                 "numerics.periodic_tolerance",
@@ -289,9 +300,15 @@ class NetworkSimulation:
             out["delta"] = NetworkCorrectionData(delta_step_sources(op, eta0, g, q), *dirichlet(given), g, q, s)
         if "epsilon" in self.parts:
             given = dynamic_pressures(op, w0) if opt.epsilon_boundary == "total" else np.zeros((L, nd))
-            out["epsilon"] = NetworkCorrectionData(
-                {"load": convective_modal_loads(op, self.axials, w0)}, *dirichlet(given)
-            )
+            src = {"load": convective_modal_loads(op, self.axials, w0)}
+            q_j = None
+            if self.total_pressure:
+                # p¹⁰ + ρ⟨v⁰⁰²⟩/2 continuous: each member's static p¹⁰ lies ρ⟨v⁰⁰_k²⟩/2 below the
+                # junction's, an offset of its wall law (as the δ-correction's q)
+                q_j = junction_dynamic_offsets(op, w0)
+                src["q"], src["q_new"] = 0.5 * (q_j[:-1] + q_j[1:]), q_j[1:]
+                src["e"] = junction_static_gradients(op, src["q"])
+            out["epsilon"] = NetworkCorrectionData(src, *dirichlet(given), q=q_j)
         return out
 
     def _step_correction(self, name: str, t: np.ndarray, cd: NetworkCorrectionData, reports=None) -> list[PartLevel]:
@@ -388,13 +405,17 @@ class NetworkSimulation:
         s: np.ndarray | None = None,
         p_dir: np.ndarray | None = None,
         correction: bool = False,
+        static_offsets: bool = False,
     ):
         """Pressure [Pa] and ∂η/∂t [m/s] at every node and the flows through every vessel's
         inlet and outlet sections [m³/s] at L levels ((L, N_n), (L, N_n), (L, V), (L, V)),
         of the zeroth order or of a correction (its pressure offset ``q_off`` and mass source
         ``s`` at the nodes (L, N_n), its Dirichlet pressures ``p_dir`` (L, N_d) and its flux
         ends' laws without forcing): p = C η + D ∂η/∂t + q, W ∂η/∂t = (net inflow) + W s, at
-        a junction or flux end :func:`~pipeline.model.junction.level_relation` with η + q/C."""
+        a junction or flux end :func:`~pipeline.model.junction.level_relation` with η + q/C.
+        With ``static_offsets`` q is instead a junction member's static pressure below the
+        junction's (the ε-correction at a ``"total-pressure"`` junction): the members' wall
+        law is C η + D ∂η/∂t = p_J − q_k, and each member shows p_J − q_k."""
         op, num = self.op, self.op.num
         L = eta.shape[0]
         if not hasattr(self, "_node_div"):
@@ -425,7 +446,7 @@ class NetworkSimulation:
             pg, dg = level_relation(
                 op.W[members], op.C[members], op.D[members], eta_eff[:, members], inflow[:, members].sum(axis=1), y0, b0
             )
-            p[:, members] = pg[:, None]
+            p[:, members] = pg[:, None] - q_off[:, members] if static_offsets and q_off is not None else pg[:, None]
             deta[:, members] = dg
         pd = op.dirichlet_pressures(t_s) if p_dir is None else p_dir
         for i, (node, _, _) in enumerate(op.dir_ends):
@@ -489,6 +510,8 @@ class NetworkSimulation:
         }
         if "delta" in self.parts:
             rec["delta"].update(g=np.zeros((n_out, nc)), q_off=np.zeros((n_out, nn)), s=np.zeros((n_out, nn)))
+        if self.total_pressure:
+            rec["epsilon"]["q_off"] = np.zeros((n_out, nn))
         fields: dict[int, dict[str, PartLevel]] = {}
         t0 = time.perf_counter()
         tick = max(1, n_steps // 100)
@@ -518,8 +541,8 @@ class NetworkSimulation:
                     if part.g is not None:
                         r["g"][i] = part.g
                         r["s"][i] = part.s
-                        if part.q is not None:
-                            r["q_off"][i] = part.q
+                    if part.q is not None:
+                        r["q_off"][i] = part.q
                 if not np.isfinite(rec["zeroth"]["q"][i]).all() or not all(
                     np.isfinite(rec[n]["q"][i]).all() for n in self.parts
                 ):
@@ -570,6 +593,8 @@ class NetworkSimulation:
                     if self.options.pressure_law == "deformed":
                         fr["q_off"] = _levels_of(fields, f_levels, name, "q")
                     part["g"] = g
+                if name == "epsilon" and self.total_pressure:
+                    fr["q_off"] = _levels_of(fields, f_levels, name, "q")
                 fp, fd, _, _ = self._observe_part(name, f_t, fr)
                 f_parts[name] = (part, fp, fd)
             f_eta = _total(f_parts[n][0]["eta"] for n in names)
@@ -769,21 +794,23 @@ class NetworkSimulation:
             lv[name].p_dir = cd.p_levels[0]
             if cd.g is not None:
                 lv[name].g, lv[name].s = cd.g[0], cd.s[0]  # type: ignore[index]
-                lv[name].q = None if cd.q is None else cd.q[0]
+            lv[name].q = None if cd.q is None else cd.q[0]
         return lv
 
     def _observe_part(self, name: str, t_s: np.ndarray, r: dict) -> tuple[np.ndarray, ...]:
         """:meth:`levels` of one part from what was recorded of it."""
         deformed = name == "delta" and self.options.pressure_law == "deformed"
+        total = name == "epsilon" and self.total_pressure
         return self.levels(
             t_s,
             r["eta"],
             r["q"],
             r["x"],
-            q_off=r.get("q_off") if deformed else None,
+            q_off=r.get("q_off") if deformed or total else None,
             s=r.get("s"),
             p_dir=r["p_dir"],
             correction=name != "zeroth",
+            static_offsets=total,
         )
 
 
