@@ -1,12 +1,17 @@
-"""One simulation of a network: the zeroth-order problem stepped by the coupled
-Crank–Nicolson scheme (:mod:`~pipeline.model.network_operator`) from rest or from its
-periodic state (:mod:`~pipeline.model.network_periodic`), observed per vessel with the
-single vessel's probes, profiles and fields (:class:`VesselResult`).
+"""One simulation of a network: the zeroth-order problem and its δ- and consistent
+ε-corrections (:mod:`~pipeline.model.network_corrections`) stepped by the coupled
+Crank–Nicolson scheme (:mod:`~pipeline.model.network_operator`) from rest or from their
+periodic states (:mod:`~pipeline.model.network_periodic`), observed per vessel with the
+single vessel's probes, profiles and fields (:class:`VesselResult`): the total solution,
+the sum of the orders switched on (as :mod:`~pipeline.model.observe` for one vessel), its
+parts in the ``*00*``, ``*01*``, ``*10*`` columns, and per vessel the verification of the
+total (mass balance over the last cycle, flow-end residual) and the regime guard.
 
 Per vessel the probes are those of one vessel (:data:`~pipeline.model.observe.PROBE_COLUMNS`,
 the Windkessel's capacitor pressure at a leaf that has one) and ``eta_inlet_m``,
-``eta_outlet_m``. At a junction every member's end shows the junction's pressure and its own
-displacement and end flow; the end flows are the flows through the end sections (the cell's
+``eta_outlet_m``. At a junction every member's end shows the junction's pressure (less its
+dynamic pressure's share with ``junction = "total-pressure"``) and its own displacement and
+end flow; the end flows are the flows through the end sections (the cell's
 flow less the half end volume's storage), so the parent's outlet flow is the sum of its
 daughters' inlet flows at every level to round-off.
 """
