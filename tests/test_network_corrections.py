@@ -211,3 +211,23 @@ def test_a_total_pressure_junction_needs_the_epsilon_correction():
     num = Numerics(0.1, 8, 8, 0.01, 0.01, 0.1, 0.0, start="rest", radial_basis="spectral")
     with pytest.raises(ParameterError, match="epsilon"):
         NetworkSimulation(problem, num, {n: 8 for n in problem.names}, ModelOptions(corrections=("delta",)))
+
+
+def test_a_tapered_network_with_corrections_conserves_mass_to_round_off():
+    """A tapered aorta into two iliacs, both corrections with the deformed wall law: every
+    vessel's corrected total keeps its mass balance over the last cycle and the junction its
+    flow to round-off (the sources at the nodes and cells of a taper are the local ones)."""
+    base = bifurcation(20.0)
+    aorta = base.segments[0]
+    tapered = Segment(
+        "aorta", aorta.vessel, None, outlet_radius_m=0.0075, outlet_wall_thickness_m=0.9e-3, inlet=aorta.inlet
+    )
+    problem = NetworkProblem((tapered,) + base.segments[1:], base.fluid)
+    num = Numerics(2.0, 16, 12, 0.005, 0.005, 2.0, 0.0, start="periodic", radial_basis="spectral")
+    opts = ModelOptions(corrections=("delta", "epsilon"), pressure_law="deformed")
+    res = NetworkSimulation(problem, num, {n: 16 for n in problem.names}, opts).run()
+    assert res.verification["junction_mass_balance"] < 1e-13
+    for v in res.vessels.values():
+        assert abs(v.verification["mass_balance"]) < 1e-11, v.verification
+    assert res.verification["flow_end_residual"] < 1e-13
+    assert np.abs(res.vessels["aorta"].probes["eta01_mid_m"]).max() > 0
