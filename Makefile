@@ -33,7 +33,7 @@ system-deps:
 	  || echo "warning: could not install mesa-vulkan-drivers; the screenshot test will be skipped"; fi
 
 test: lint tools/mcap-js/node_modules/.installed system-deps   ## the linters and the whole test suite
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --maxprocesses 4
 
 lint: $(BIN)/.installed
 	$(BIN)/ruff check pipeline tests benchmarks

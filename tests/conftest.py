@@ -1,3 +1,4 @@
+import fcntl
 import os
 import sys
 import tempfile
@@ -16,9 +17,19 @@ os.environ["PIPELINE_CACHE_DIR"] = _CACHE.name
 @pytest.fixture(scope="session")
 def main_job(tmp_path_factory):
     """`pipeline run` once for the whole session: every shipped experiment, its recordings
-    and the report, into a temporary runs folder."""
+    and the report, into a temporary runs folder. With pytest-xdist (``-n``) the workers share
+    one: the first to need it runs it under a file lock, the others wait for it and read it."""
     from pipeline import cli
 
-    out = tmp_path_factory.mktemp("runs")
-    assert cli.main(["run", "--runs", str(out), "--quiet"]) == 0
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        out = tmp_path_factory.mktemp("runs")
+        assert cli.main(["run", "--runs", str(out), "--quiet"]) == 0
+        return out
+    shared = tmp_path_factory.getbasetemp().parent  # the same for every worker of this session
+    out, done = shared / "main-job-runs", shared / "main-job.done"
+    with open(shared / "main-job.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            assert cli.main(["run", "--runs", str(out), "--quiet"]) == 0
+            done.touch()
     return out
