@@ -43,7 +43,7 @@ def main() -> None:
         probe = (
             "import sys; from pipeline import cli; "
             f"cli.main(['simulate', {str(cfg)!r}, '--out', {str(Path(tmp) / 'p')!r}, '--quiet']); "
-            "print(' '.join(m for m in ('pandas', 'matplotlib', 'rerun', 'xarray', 'scipy.special', 'dask') "
+            "print(' '.join(m for m in ('pandas', 'matplotlib', 'rerun', 'xarray', 'scipy', 'dask') "
             "if m in sys.modules))"
         )
         heavy = subprocess.run([py, "-c", probe], check=True, capture_output=True, text=True).stdout.strip()

@@ -23,7 +23,7 @@ from . import __version__
 from .atomic import StagedDirectory, atomic_directory, atomic_file
 from .config import NetworkConfig, SimulationConfig, network_sections, network_toml, resolved_sections, to_toml
 from .metrics import last_period
-from .model import NetworkResult, SimulationResult
+from .model import SimulationResult
 from .model import parameters as par
 from .runfolder import (
     FIELDS_FILE,
@@ -38,6 +38,7 @@ from .sites import resolve
 from .tables import write_csv as _write_csv
 
 if TYPE_CHECKING:  # pragma: no cover  (outcome imports the datasets, and so pandas)
+    from .model import NetworkResult
     from .outcome import ExperimentRun
 
 __all__ = [
@@ -328,6 +329,8 @@ def write_simulation(
     one folder per vessel (:func:`write_network`)."""
     result = getattr(result, "arrays", result)
     if isinstance(cfg, NetworkConfig):
+        from .model import NetworkResult  # on first use: a single vessel's run does not import the network's
+
         assert isinstance(result, NetworkResult)
         return write_network(result, cfg, out_dir, csv)
     assert isinstance(result, SimulationResult)
@@ -349,9 +352,11 @@ def run_simulation(
     Returns the result, whose arrays hold only the last two periods
     (:meth:`pipeline.model.Simulation.run`). A network runs in memory and is written at the
     end (:func:`write_network`)."""
-    from .model import NetworkSimulation, make_simulation
+    from .model import make_simulation
 
     if isinstance(cfg, NetworkConfig):
+        from .model import NetworkSimulation  # on first use (scipy.sparse)
+
         res = NetworkSimulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options).run(progress=progress)
         write_network(res, cfg, out_dir, csv)
         return res
@@ -411,9 +416,9 @@ def metrics_document(run: ExperimentRun) -> dict[str, Any]:
 
 def _regime(res: SimulationResult | NetworkResult) -> dict:
     """A run's regime: one vessel's, or a network's per vessel."""
-    if isinstance(res, NetworkResult):
-        return {name: v.regime for name, v in res.vessels.items()}
-    return res.regime
+    if isinstance(res, SimulationResult):
+        return res.regime
+    return {name: v.regime for name, v in res.vessels.items()}
 
 
 def _json_default(x):

@@ -5,6 +5,8 @@ profile and its wall shear, and reaches the accuracy of the P1 default with abou
 of the nodes; the time scheme keeps its invariants on it."""
 
 import math
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +168,49 @@ def test_a_one_by_one_tridiagonal_system_solves():
     np.testing.assert_allclose(a.solve(np.array([[2.0, 8.0]])), [[0.5, 2.0]])
     with pytest.raises(np.linalg.LinAlgError):
         TridiagonalSPD(np.array([0.0]), np.array([]))
+
+
+def test_tridiagonal_solve_through_dense_factors_is_lapacks_to_round_off_and_column_by_column():
+    """Small tridiagonal systems are solved through dense factors (no SciPy on a run's
+    path): the same solution as LAPACK's pttrs to round-off, and each column's numbers
+    independent of the columns solved beside it (a system alone or stacked with its
+    corrections), exactly; a larger system or more columns go to LAPACK."""
+    from scipy.linalg import lapack
+
+    from pipeline.model import linalg
+
+    rng = np.random.default_rng(3)
+    n = 15
+    diag, off = 4.0 + rng.random(n), -rng.random(n - 1)
+    a = TridiagonalSPD(diag, off)
+    d, e, _ = lapack.dpttrf(diag, off)
+    b = np.asfortranarray(rng.normal(size=(n, linalg.DENSE_COLUMNS)))
+    ref, _ = lapack.dpttrs(d, e, b)
+    x = a.solve(b)
+    assert np.abs(x - ref).max() <= 1e-14 * np.abs(ref).max()
+    for m in range(1, linalg.DENSE_COLUMNS + 1):
+        for c in range(m):
+            assert np.array_equal(a.solve(np.asfortranarray(b[:, :m]))[:, c], x[:, c])
+    assert np.abs(a.solve(b[:, 0]) - ref[:, 0]).max() <= 1e-14 * np.abs(ref).max()
+    many = rng.normal(size=(n, 16))
+    np.testing.assert_array_equal(a.solve(many), lapack.dpttrs(d, e, many)[0])
+    with pytest.raises(np.linalg.LinAlgError):
+        TridiagonalSPD(np.array([1.0, 1.0]), np.array([2.0]))
+
+
+def test_a_single_vessel_run_imports_neither_scipy_nor_pandas():
+    """`pipeline simulate` of the default (spectral) latex tube: SciPy (half the startup and
+    a fifth of the memory) and pandas stay out of the process."""
+    import subprocess
+    import sys
+
+    cfg = Path(__file__).resolve().parent.parent / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
+    probe = (
+        "import sys; from pipeline import cli; "
+        f"cli.main(['simulate', {str(cfg)!r}, '--out', sys.argv[1], '--quiet']); "
+        "print(sorted(m for m in ('scipy', 'pandas') if m in sys.modules))"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([sys.executable, "-c", probe, str(Path(tmp) / "o")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout

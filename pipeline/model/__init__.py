@@ -1,16 +1,36 @@
 """The physics of the reduced viscoelastic FSI model (Čanić et al. 2006); numpy/scipy only."""
 
+import importlib
+from typing import TYPE_CHECKING
+
 from .boundary import FourierPressure, TablePressure, Waveform
 from .ends import END_CONDITIONS, EndCondition, FlowEnd, PressureEnd, ResistanceEnd, WindkesselEnd
 from .errors import ModelError, ParameterError, SimulationError
 from .exact import NetworkPeriodicSolution, PeriodicSolution
 from .free_boundary import FreeBoundary, make_simulation  # noqa: E402  (after Simulation)
 from .network import NetworkProblem, Segment
-from .network_simulation import NetworkResult, NetworkSimulation, VesselResult
 from .observe import Level
 from .parameters import Fluid, Vessel
 from .problem import ModelOptions, Numerics, Problem
 from .simulation import Simulation, SimulationResult
+
+if TYPE_CHECKING:
+    from .network_simulation import NetworkResult, NetworkSimulation, VesselResult
+
+#: names imported on first use: the network's simulation needs scipy.sparse, whose import
+#: (with SciPy's own) a single vessel's run does not pay
+_LAZY = {
+    "NetworkResult": "network_simulation",
+    "NetworkSimulation": "network_simulation",
+    "VesselResult": "network_simulation",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "FourierPressure",

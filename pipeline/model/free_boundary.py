@@ -93,7 +93,6 @@ from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import lapack
 
 from .errors import ParameterError, SimulationError
 from .observe import WINDKESSEL_COLUMN, Level, ProbeRow
@@ -581,6 +580,8 @@ class FreeBoundary(Simulation):
         update squared (below the rounding once converged; a predictor's feeds c at O(Δt²)).
         The arithmetic writes into the work arrays of ``_nodal`` (a pass is a few dozen
         operations on short vectors: their allocation would be a third of its time)."""
+        from scipy.linalg import lapack  # only the free boundary's Newton steps need SciPy
+
         y0, y1 = self.flux
         k_area = self._k_area
         f0, c0e, num, s2 = law

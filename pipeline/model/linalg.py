@@ -1,13 +1,13 @@
-"""Small linear algebra of the model: symmetric tridiagonal matrices (factored once by
-LAPACK), small dense symmetric ones (inverted once) and a tridiagonal solver vectorised over
-leading axes (complex allowed). The radial and axial discretisations, the time schemes and
-the periodic solve all use them; they know nothing of the model.
+"""Small linear algebra of the model: symmetric tridiagonal matrices (factored once, solved
+through dense factors when small, by LAPACK when large), small dense symmetric ones (inverted
+once) and a tridiagonal solver vectorised over leading axes (complex allowed). The radial and
+axial discretisations, the time schemes and the periodic solve all use them; they know
+nothing of the model.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import lapack
 
 __all__ = ["SymTridiagonal", "TridiagonalSPD", "DenseSymmetric", "DenseSPD", "thomas", "TreeSolver"]
 
@@ -54,26 +54,76 @@ class SymTridiagonal:
         return y
 
 
+#: the largest symmetric tridiagonal system, and the most right-hand sides, solved through
+#: dense factors: at the model's pressure systems (tens of unknowns, one column per stacked
+#: system) two matrix products per solve cost less than a LAPACK call through its wrapper, and
+#: need no SciPy (whose import is half the startup of a run); anything larger is solved by
+#: LAPACK (``pttrf``/``pttrs``, SciPy imported then)
+DENSE_MAX, DENSE_COLUMNS = 64, 3
+
+
 class TridiagonalSPD(SymTridiagonal):
-    """A symmetric positive definite tridiagonal matrix, factored once (LAPACK ``pttrf``)."""
+    """A symmetric positive definite tridiagonal matrix A = L D Lᵀ, factored once (the
+    factorisation of LAPACK ``pttrf``).
+
+    Up to :data:`DENSE_MAX` unknowns and :data:`DENSE_COLUMNS` right-hand sides a solve is
+    x = L⁻ᵀ (D⁻¹ (L⁻¹ b)) with L⁻¹ formed once: the factors of A, not its inverse, so the
+    solve keeps the accuracy of the substitution (L is unit lower bidiagonal with |l_i| < 1
+    for the model's diagonally dominant matrices: well conditioned however ill-conditioned A
+    is). The columns go to BLAS in one layout and at least two at a time, so that a column's
+    numbers do not depend on the columns beside it (a system stepped alone or stacked with its
+    corrections: BLAS's vector path and the other layout round differently, and the elastic
+    wall's Nyquist mode would amplify that). More columns (a radial operator's cells) go to
+    LAPACK ``pttrs``, column by column the same arithmetic.
+    """
 
     def __init__(self, diag: np.ndarray, off: np.ndarray) -> None:
         super().__init__(diag, off)
-        if self.diag.size == 1:  # LAPACK's wrappers refuse an empty off-diagonal
-            if not self.diag[0] > 0:
-                raise np.linalg.LinAlgError("tridiagonal matrix not positive definite (its one entry)")
-            self._d, self._e = self.diag, self.off
-            return
-        d, e, info = lapack.dpttrf(self.diag, self.off)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"tridiagonal matrix not positive definite (pttrf info {info})")
-        self._d, self._e = d, e
+        n = self.diag.size
+        d, e = self.diag.tolist(), self.off.tolist()
+        piv, low = [d[0]], []
+        for i in range(1, n):  # pttrf's recurrence: l_i = e_i / d_i, d_{i+1} −= l_i e_i
+            low.append(e[i - 1] / piv[-1])
+            piv.append(d[i] - low[-1] * e[i - 1])
+        if not all(v > 0 for v in piv):
+            raise np.linalg.LinAlgError("tridiagonal matrix not positive definite")
+        self._low, self._piv = low, piv
+        self._dense: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._lapack: tuple | None = None
+
+    def _dense_factors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._dense is None:
+            n, low = len(self._piv), self._low
+            linv = np.eye(n)
+            for i in range(1, n):  # L⁻¹ row by row: row_i = e_i − l_{i−1} row_{i−1}
+                linv[i, :i] = -low[i - 1] * linv[i - 1, :i]
+            self._dense = (linv, np.ascontiguousarray(linv.T), 1.0 / np.array(self._piv))
+        return self._dense
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """Solve A x = b for one or many right-hand sides (columns of b)."""
-        if self._d.size == 1:
-            return np.asarray(b, dtype=float) / self._d[0]
-        x, info = lapack.dpttrs(self._d, self._e, b)
+        b = np.asarray(b, dtype=float)
+        if self.diag.size == 1:
+            return b / self._piv[0]
+        columns = 1 if b.ndim == 1 else b.shape[1]
+        if self.diag.size <= DENSE_MAX and columns <= DENSE_COLUMNS:
+            linv, linv_t, dinv = self._dense_factors()
+            if b.ndim == 1:
+                return linv_t @ (dinv * (linv @ b))
+            two = np.zeros((b.shape[0], max(2, columns)), order="F")
+            two[:, :columns] = b
+            y = linv @ two
+            y *= dinv[:, None]
+            return (linv_t @ y)[:, :columns]
+        if self._lapack is None:
+            from scipy.linalg import lapack  # only large systems and many columns need it
+
+            df, ef, info = lapack.dpttrf(self.diag, self.off)
+            if info != 0:  # pragma: no cover - the pivots are checked above
+                raise np.linalg.LinAlgError(f"tridiagonal matrix not positive definite (pttrf info {info})")
+            self._lapack = (df, ef, lapack.dpttrs)
+        df, ef, pttrs = self._lapack
+        x, info = pttrs(df, ef, b)
         if info != 0:  # pragma: no cover - only on malformed input
             raise np.linalg.LinAlgError(f"pttrs info {info}")
         return x
