@@ -8,12 +8,22 @@
    harmonic, 200 steps per period) per tree.
 2. The imported ADAN56 (openBF's 77 segments, `pipeline import-openbf`) to its periodic state
    (`start = "periodic"`, two cycles): whole-process time of `pipeline simulate`.
+3. The same with the consistent ε-correction (`[model] corrections = ["epsilon"]`), at dt 1 ms
+   with 17 radial nodes and at the default resolution: peak resident memory and wall time of
+   `pipeline simulate` (`/usr/bin/time -v`), summary.json's verification (junction mass
+   balance, mass balance, flow-end residual, periodicity) and the ε-correction's size
+   relative to the zeroth order per vessel (the regime guard's ``largest``, warned beyond
+   3 ε). The periodic start sweeps the period in chunks (`network_periodic.PeriodSweep`): its
+   memory is the per-cell series of one period, not one period of modal loads.
 
-Run: ``python benchmarks/bench_network.py``. Times on a shared machine vary by 10–30 %.
+Run: ``python benchmarks/bench_network.py`` (``--epsilon-only``: item 3 alone). Times on a shared
+machine vary by 10–30 %.
 """
 
 from __future__ import annotations
 
+import json
+import re
 import subprocess
 import sys
 import tempfile
@@ -138,14 +148,79 @@ def adan56() -> None:
         print("  " + (r.stdout.strip() or r.stderr.strip()[-400:]))
 
 
+def _simulate_measured(cfg: Path, out: Path) -> dict:
+    """Run `pipeline simulate` under /usr/bin/time -v: peak RSS [GB], wall [s], exit code
+    and the last lines of its output."""
+    r = subprocess.run(
+        ["/usr/bin/time", "-v", sys.executable, "-m", "pipeline", "simulate", str(cfg), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", r.stderr)
+    wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", r.stderr)
+    seconds = sum(float(x) * 60**i for i, x in enumerate(reversed(wall.group(1).split(":")))) if wall else None
+    tail = [line for line in r.stderr.splitlines() if not line.startswith("\t")][-3:]
+    return {"rss_gb": int(rss.group(1)) / 1e6 if rss else None, "wall_s": seconds, "rc": r.returncode, "tail": tail}
+
+
+def adan56_corrected(numerics: dict[str, float | int], label: str) -> None:
+    """ADAN56 with ["epsilon"] from its periodic state (module docstring, item 3)."""
+    model = SHARED / "adan56.yaml"
+    if not model.exists() or not Path("/usr/bin/time").exists():
+        print(f"ADAN56 with epsilon ({label}): adan56.yaml or /usr/bin/time not found; skipped")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "adan56"
+        subprocess.run(
+            [sys.executable, "-m", "pipeline", "import-openbf", str(model), "--out", str(out)],
+            check=True,
+            capture_output=True,
+        )
+        cfg = next(out.glob("*.toml"))
+        text = cfg.read_text().replace("corrections = []", 'corrections = ["epsilon"]')
+        extra = "".join(f"{k} = {v}\n" for k, v in numerics.items())
+        cfg.write_text(text.replace("[numerics]\n", "[numerics]\n" + extra, 1))
+        m = _simulate_measured(cfg, Path(tmp) / "run")
+        print(f"ADAN56 with epsilon ({label}): peak RSS {m['rss_gb']:.2f} GB, wall {m['wall_s']:.1f} s, exit {m['rc']}")
+        summary = Path(tmp) / "run" / "summary.json"
+        if m["rc"] != 0 or not summary.exists():
+            print("  " + " / ".join(m["tail"]))
+            return
+        doc = json.loads(summary.read_text())
+        ver = doc["verification"]
+        keys = ("junction_mass_balance", "mass_balance", "flow_end_residual")
+        print("  verification: " + ", ".join(f"{k} {ver.get(k)!r:.10}" for k in keys))
+        print(f"  periodicity: {doc.get('periodicity')}")
+        sizes = {
+            v["name"]: v["regime"]["corrections"]["epsilon"]
+            for v in doc["network"]["vessels"]
+            if v["regime"].get("corrections", {}).get("epsilon")
+        }
+        eps = {v["name"]: v["regime"]["epsilon"] for v in doc["network"]["vessels"]}
+        largest = sorted(sizes, key=lambda n: sizes[n]["largest"])
+        mid = largest[len(largest) // 2]
+        worst = largest[-1]
+        over = [n for n in largest if sizes[n]["largest"] > 3.0 * eps[n]]
+        print(
+            f"  epsilon-correction / zeroth order (largest of flow_mean, flow_oscillating, eta, profile): median "
+            f"{sizes[mid]['largest']:.3g} ({mid}), worst {sizes[worst]['largest']:.3g} ({worst}, R/L = "
+            f"{eps[worst]:.3g}); beyond 3 R/L in {len(over)} of {len(sizes)} vessels"
+        )
+        for n in largest[-5:]:
+            print(f"    {n}: " + ", ".join(f"{k} {v:.3g}" for k, v in sizes[n].items()) + f", R/L {eps[n]:.3g}")
+
+
 def main() -> None:
+    if "--epsilon-only" in sys.argv:
+        adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
+        adan56_corrected({}, "default resolution")
+        return
     one, two = single_vessel()
     print(f"one vessel, 16 cells x 12 nodes: {one:.2f} us/cell-step (single-vessel path), {two:.2f} (network path)")
     for cells in (256, 1024):
         one, two = single_vessel(cells=cells)
-        print(
-            f"one vessel, {cells} cells x 12 nodes: {one:.3f} us/cell-step (single path), {two:.3f} (network)"
-        )
+        print(f"one vessel, {cells} cells x 12 nodes: {one:.3f} us/cell-step (single path), {two:.3f} (network)")
     for n in (1, 8, 77, 1000):
         step, periodic, cells = per_cell_step(n)
         print(
@@ -153,6 +228,8 @@ def main() -> None:
             f"periodic solve {periodic:.2f} s (200 steps/period)"
         )
     adan56()
+    adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
+    adan56_corrected({}, "default resolution")
 
 
 if __name__ == "__main__":

@@ -231,3 +231,64 @@ def test_a_tapered_network_with_corrections_conserves_mass_to_round_off():
         assert abs(v.verification["mass_balance"]) < 1e-11, v.verification
     assert res.verification["flow_end_residual"] < 1e-13
     assert np.abs(res.vessels["aorta"].probes["eta01_mid_m"]).max() > 0
+
+
+def test_the_period_sweep_folds_a_load_into_what_its_transform_gave():
+    """The load's part of the harmonic solve from its response (network_periodic's module
+    docstring) is the transform's, Σ_i (q_row_i/2)(1 + z) l̂_i/(z − a_i) per harmonic and
+    Σ_k w_k Re(l̂_k/(z_k − a)) at level 0, to round-off, for random loads added in chunks of
+    three steps, N even and odd."""
+    from pipeline.model.network_periodic import PeriodSweep
+
+    problem = bifurcation(0.0)
+    num = Numerics(1.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="rest", radial_basis="spectral")
+    op = NetworkSimulation(problem, num, {n: 8 for n in problem.names}, ModelOptions(corrections=("epsilon",))).op
+    rng = np.random.default_rng(3)
+    for N in (20, 21):
+        load = rng.standard_normal((N,) + op.a.shape)
+        sweep = PeriodSweep(op, N)
+        for n0 in range(0, N, 3):
+            m = min(3, N - n0)
+            sweep.add({"p_mid": np.zeros((m, 0)), "d": np.zeros((m, 1)), "load": load[n0 : n0 + m]}, np.zeros(0))
+        data = sweep.data()
+        k = np.arange(N // 2 + 1)
+        z = np.exp(2j * np.pi * k / N)[:, None, None]
+        l_hat = np.fft.fft(load, axis=0)[: k.size] / N
+        lam = l_hat / (z - op.a[None])
+        flow = np.einsum("ic,kic->kc", 0.5 * op.q_row, lam * (1.0 + z))
+        folded = np.fft.rfft(data.load_flow, axis=0) / N + np.einsum(
+            "ic,kic->kc", 0.5 * op.q_row * (1.0 + op.a) * data.load_end / N, z / (z - op.a[None])
+        )
+        assert np.abs(folded - flow).max() < 1e-12 * np.abs(flow).max()
+        weight = np.where((k == 0) | (2 * k == N), 1.0, 2.0)
+        level0 = np.einsum("k,kic->ic", weight, lam).real
+        u0 = data.load_end / (1.0 - op.a**N)
+        assert np.abs(u0 - level0).max() < 1e-12 * np.abs(level0).max()
+        if N % 2 == 0:
+            # the Nyquist harmonic alone, for where it is left out
+            assert np.allclose(data.load_nyquist / (-1.0 - op.a), lam[-1].real, rtol=0, atol=1e-13 * np.abs(lam).max())
+
+
+@pytest.mark.parametrize("wall_viscosity", [0.0, 20.0])
+def test_the_corrections_periodic_start_does_not_depend_on_its_chunks(monkeypatch, wall_viscosity):
+    """The period swept one step at a time, in chunks of 7 and in one chunk gives the same
+    periodic start of both corrections (and of the total-pressure junction's ε) to round-off."""
+    base = bifurcation(wall_viscosity)
+    num = Numerics(1.0, 16, 12, 0.005, 0.005, 1.0, 0.0, start="periodic", radial_basis="spectral")
+    cases = [
+        (base, ModelOptions(corrections=("delta", "epsilon"), pressure_law="deformed", epsilon_boundary="total")),
+        (NetworkProblem(base.segments, base.fluid, "total-pressure"), ModelOptions(corrections=("epsilon",))),
+    ]
+    for problem, opts in cases:
+        states = []
+        unknowns = 11 * 48  # 11 free radial modes in each of 3 × 16 cells
+        for steps in (1, 7, 10**6):
+            monkeypatch.setattr(NetworkSimulation, "PERIOD_CHUNK_VALUES", steps * unknowns)
+            sim = NetworkSimulation(problem, num, {n: 16 for n in problem.names}, opts)
+            assert sim.op.a.size == unknowns
+            states.append(sim.corr)
+        for name in states[0]:
+            for i in range(3):
+                ref = states[-1][name][i]
+                for other in states[:-1]:
+                    assert np.abs(other[name][i] - ref).max() <= 1e-12 * np.abs(ref).max(), (name, i)

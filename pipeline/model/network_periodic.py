@@ -33,7 +33,17 @@ the lifted flow f̂ and the modal load l̂ of one period,
     wall        η̂ = (P̂ − q̂)/a_z
     mass        Σ_k W_k (z − 1)(P̂ − q̂_k)/(a_k Δt) = div Q̂ + Σ_k W_k ŝ_k − (Y P̂ − ĉx̂ − d̂)
 
-so the same tree system with a right-hand side of sources. Their differences over a step
+so the same tree system with a right-hand side of sources. The load's part is not taken from
+its transform, which is n_free times the size of the others: λ̂ is the transform of the
+flow Σ_i (q_row_i/2)(u_i^n + u_i^{n+1}) of the load's own modal response u^{n+1} = a u^n + l^n,
+and its level-0 value, the load's part of ŵ, is that response's periodic value
+u^0 = v^N/(1 − a^N) (v the response from rest). Writing u^n = a^n u^0 + v^n,
+
+    λ̂ = F̂_v + Σ_i (q_row_i/2)(1 + a_i) z v_i^N / (N (z − a_i))
+
+(F_v the flow of v), so one sweep of the period in chunks of steps (:class:`PeriodSweep`)
+holds the per-node and per-cell series and O(n_free × cells) for the load, never one
+period of loads. Their differences over a step
 (the δ-correction's ŝ and ê) have a Nyquist part, which is solved when every wall is
 viscoelastic; with an elastic wall a_z vanishes there and the ±1 mode of the junction's
 elastic members is not determined by the step, so it is left out (its data are the aliasing
@@ -49,13 +59,14 @@ import numpy as np
 
 from .network_operator import NetworkOperator
 
-__all__ = ["periodic_network_state", "PeriodData"]
+__all__ = ["periodic_network_state", "PeriodData", "PeriodSweep"]
 
 
 @dataclass
 class PeriodData:
     """The data of the N steps of one period of a correction (first axis = step, at
-    t^{n+1/2}; :meth:`~pipeline.model.network_operator.NetworkOperator.step`'s ``src``).
+    t^{n+1/2}; :meth:`~pipeline.model.network_operator.NetworkOperator.step`'s ``src``),
+    the momentum load as its response's flow and end value (module docstring).
 
     Attributes
     ----------
@@ -69,8 +80,13 @@ class PeriodData:
         Pressure-law offset [Pa] and mass source [m/s] at the nodes; ``q0`` (N_n,) q at level 0.
     e, flux : ndarray (N, N_c) or None
         Uniform cell forcing [Pa/m] and lifted wall flow [m³/s].
-    load : ndarray (N, n_free, N_c) or None
-        Modal increments of a momentum source [m/s].
+    load_flow : ndarray (N, N_c) or None
+        Σ_i (q_row_i/2)(v_i^n + v_i^{n+1}) [m³/s] of the response from rest
+        v^{n+1} = a v^n + l^n to the modal increments l of a momentum source.
+    load_end : ndarray (n_free, N_c) or None
+        v^N [m/s].
+    load_nyquist : ndarray (n_free, N_c) or None
+        l̂ at z = −1, (1/N) Σ_n (−1)^n l^n [m/s] (N even).
     """
 
     p_mid: np.ndarray
@@ -81,7 +97,101 @@ class PeriodData:
     s: np.ndarray | None = None
     e: np.ndarray | None = None
     flux: np.ndarray | None = None
-    load: np.ndarray | None = None
+    load_flow: np.ndarray | None = None
+    load_end: np.ndarray | None = None
+    load_nyquist: np.ndarray | None = None
+
+
+class PeriodSweep:
+    """One correction's :class:`PeriodData`, gathered chunk by chunk of consecutive steps
+    as the zeroth order sweeps one period: the per-node and per-cell series are stored, a
+    momentum load is folded into its response as it comes (module docstring), so a chunk's
+    loads can be dropped once added.
+
+    Parameters
+    ----------
+    op : NetworkOperator
+    n_period : int
+        Steps N of the period.
+    """
+
+    #: the series a chunk may carry, besides the load (:class:`PeriodData`'s names)
+    SERIES = ("p_mid", "d", "q", "s", "e", "flux")
+
+    def __init__(self, op: NetworkOperator, n_period: int) -> None:
+        self.op, self.N = op, int(n_period)
+        self.n = 0
+        self.series: dict[str, np.ndarray] = {}
+        self.p_level0: np.ndarray | None = None
+        self.q0: np.ndarray | None = None
+        self.v: np.ndarray | None = None
+        self.nyquist: np.ndarray | None = None
+
+    @classmethod
+    def bytes_needed(cls, op: NetworkOperator, n_period: int, steps: dict) -> float:
+        """The memory [bytes] the period's data of a correction whose chunks look like
+        ``steps`` take in :func:`periodic_network_state`: the series and their transforms
+        (N real and N/2 + 1 complex values per column; about three series' worth)."""
+        width = sum(a[0].size for k, a in steps.items() if k in cls.SERIES and a is not None)
+        if steps.get("load") is not None:
+            width += op.num.n_cells
+        return 3.0 * 8.0 * int(n_period) * width
+
+    def add(self, steps: dict, p_level0: np.ndarray | None = None, q0: np.ndarray | None = None) -> None:
+        """Add the next m steps: ``steps`` maps ``p_mid`` (m, N_d), ``d`` (m, N_f) and any of
+        ``q``, ``s``, ``e``, ``flux`` and ``load`` (m, n_free, N_c) to their values (None =
+        absent); ``p_level0`` and ``q0`` with the first chunk."""
+        m = int(steps["p_mid"].shape[0])
+        n0 = self.n
+        if n0 + m > self.N:
+            raise ValueError(f"{n0 + m} steps added to a period of {self.N}")
+        if n0 == 0:
+            self.p_level0, self.q0 = p_level0, q0
+        for key in self.SERIES:
+            a = steps.get(key)
+            if a is None:
+                continue
+            if key not in self.series:
+                self.series[key] = np.empty((self.N,) + a.shape[1:])
+            self.series[key][n0 : n0 + m] = a
+        load = steps.get("load")
+        if load is not None:
+            op = self.op
+            if self.v is None:
+                self.v = np.zeros_like(op.a)
+                self.series["load_flow"] = np.empty((self.N, op.a.shape[1]))
+            v = np.empty((m + 1,) + op.a.shape)
+            v[0] = self.v
+            for j in range(m):
+                np.multiply(op.a, v[j], out=v[j + 1])
+                v[j + 1] += load[j]
+            self.series["load_flow"][n0 : n0 + m] = np.einsum("ic,kic->kc", 0.5 * op.q_row, v[:-1] + v[1:])
+            self.v = v[-1]
+            if self.N % 2 == 0:
+                sign = 1.0 - 2.0 * (np.arange(n0, n0 + m) % 2)
+                part = np.einsum("k,kic->ic", sign, load) / self.N
+                self.nyquist = part if self.nyquist is None else self.nyquist + part
+        self.n += m
+
+    def data(self) -> PeriodData:
+        """The period's data, once all N steps are added."""
+        if self.n != self.N:
+            raise ValueError(f"{self.n} of the period's {self.N} steps added")
+        assert self.p_level0 is not None
+        get = self.series.get
+        return PeriodData(
+            get("p_mid"),
+            self.p_level0,
+            get("d"),
+            q=get("q"),
+            q0=self.q0,
+            s=get("s"),
+            e=get("e"),
+            flux=get("flux"),
+            load_flow=get("load_flow"),
+            load_end=self.v,
+            load_nyquist=self.nyquist,
+        )
 
 
 def periodic_network_state(
@@ -101,12 +211,14 @@ def periodic_network_state(
     n_k = N // 2 + 1
 
     def dft(a):
-        return None if a is None else np.fft.fft(a, axis=0)[:n_k] / N
+        return None if a is None else np.fft.rfft(a, axis=0)[:n_k] / N
 
     p_hat, d_hat = dft(p_mid), dft(d)
-    q_hat, s_hat, e_hat_c, f_hat, l_hat = (
-        (None,) * 5 if data is None else (dft(data.q), dft(data.s), dft(data.e), dft(data.flux), dft(data.load))
+    q_hat, s_hat, e_hat_c, f_hat, y_hat = (
+        (None,) * 5 if data is None else (dft(data.q), dft(data.s), dft(data.e), dft(data.flux), dft(data.load_flow))
     )
+    v_end = None if data is None else data.load_end
+    load_coef = None if v_end is None else 0.5 * op.q_row * (1.0 + op.a) * v_end / N
     A, B, e, c = op.state_coefficients(correction)
     num = op.num
     na = num.n_active
@@ -135,14 +247,14 @@ def periodic_network_state(
         rhs -= op.coupling_rhs(vals, p_hat[chunk])
         # the sources' flows and storage (module docstring)
         extra = None
-        lam = None
         if e_hat_c is not None:
             extra = -sigma * e_hat_c[chunk]
         if f_hat is not None:
             extra = f_hat[chunk] if extra is None else extra + f_hat[chunk]
-        if l_hat is not None:
-            lam = l_hat[chunk] / (z[:, None, None] - op.a[None])  # ŵ's part of the load
-            part = np.einsum("ic,kic->kc", 0.5 * op.q_row, lam * (1.0 + z[:, None, None]))
+        if y_hat is not None and v_end is not None:
+            # λ̂ = F̂_v + Σ_i (q_row_i/2)(1 + a_i) z v_i^N / (N (z − a_i)) (module docstring)
+            zz = z[:, None, None]
+            part = y_hat[chunk] + np.einsum("ic,kic->kc", load_coef, zz / (zz - op.a[None]))
             extra = part if extra is None else extra + part
         if extra is not None:
             rhs += (op.divergence @ extra.T).T
@@ -162,11 +274,15 @@ def periodic_network_state(
             grad = grad + e_hat_c[chunk]
         eta += np.einsum("k,kn->n", weight, (pn if q_hat is None else pn - q_hat[chunk]) / a_z).real
         w_hat = -op.b[None] * grad[:, None, :] / (z[:, None, None] - op.a[None])
-        if lam is not None:
-            w_hat = w_hat + lam
         w += np.einsum("k,kic->ic", weight, w_hat).real
         if op.stateful:
             x += np.einsum("k,ks->s", weight, (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)).real
+    if v_end is not None:
+        # the load's part of ŵ at level 0: its response's periodic value u⁰, less the Nyquist
+        # harmonic where that is left out
+        w += v_end / (1.0 - op.a**N)
+        if skip_nyquist and data is not None and data.load_nyquist is not None:
+            w -= data.load_nyquist / (-1.0 - op.a)
     # an elastic Dirichlet end holds η = (P − q)/C at every level
     for i, (node, _, _) in enumerate(op.dir_ends):
         if op.D[node] == 0.0:

@@ -44,7 +44,7 @@ from .network_corrections import (
     junction_static_gradients,
 )
 from .network_operator import NetworkOperator, unit_basis
-from .network_periodic import PeriodData, periodic_network_state
+from .network_periodic import PeriodSweep, periodic_network_state
 from .observe import PROBE_COLUMNS, WINDKESSEL_COLUMN
 from .problem import NETWORK_CORRECTIONS, ModelOptions, Numerics
 from .simulation import PERIODICITY_COLUMNS, PROBE_FLOWS, PROBE_PRESSURES, cycle_change
@@ -155,6 +155,9 @@ class NetworkSimulation:
 
     #: values (levels × unknowns) a block keeps at most
     BLOCK_VALUES = 2**16
+    #: values (levels × unknowns) a chunk of the corrections' periodic start keeps at most
+    #: (a few arrays of this many doubles: the chunk's levels, loads and profiles)
+    PERIOD_CHUNK_VALUES = 2**20
 
     def __init__(
         self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
@@ -228,43 +231,53 @@ class NetworkSimulation:
             )
         n_period = self.numerics.steps(period, "the period of the forcing (for start = periodic)")
         op = self.op
-        if self.parts:
-            # one period of the zeroth order's levels, the corrections' data and their
-            # transforms are held at once: about three arrays of N × n_free × cells doubles
-            need = 3 * 8 * (n_period + 1) * op.a.size
-            if need > MAX_PERIOD_BYTES:
-                raise ParameterError(
-                    "start",
-                    "periodic",
-                    f"start = rest, or a coarser grid, with corrections on this network (one period's data would "
-                    f"take {need / 1e9:.3g} GB, more than {MAX_PERIOD_BYTES / 1e9:g} GB)",
-                )
         with np.errstate(all="ignore"):
             self.eta, self.w, self.x = periodic_network_state(op, n_period)
             if self.parts:
                 saved, n = (self.eta.copy(), self.w.copy(), self.x.copy()), self.n
-                t = (self.n + np.arange(n_period + 1)) * self.dt
-                trace = self._step_zeroth(t)
-                self.eta, self.w, self.x = saved
-                self.n = n
-                d1 = op.flux_offsets(t, correction=True)
-                for name, cd in self._corrections_data(t, trace).items():
-                    src = cd.src
-                    data = PeriodData(
-                        cd.p_mid,
-                        cd.p_levels[0],
-                        d1,
-                        q=src.get("q"),
-                        q0=None if cd.q is None else cd.q[0],
-                        s=src.get("s"),
-                        e=src.get("e"),
-                        flux=src.get("flux"),
-                        load=src.get("load"),
-                    )
-                    self.corr[name] = periodic_network_state(op, n_period, data)
+                try:
+                    sweeps = self._sweep_period(n_period)
+                finally:
+                    self.eta, self.w, self.x = saved
+                    self.n = n
+                for name, sweep in sweeps.items():
+                    self.corr[name] = periodic_network_state(op, n_period, sweep.data())
         states = [self.eta, self.w] + [a for st in self.corr.values() for a in st[:2]]
         if not all(np.all(np.isfinite(a)) for a in states):
             raise SimulationError("the periodic state is not finite; check the end conditions' values")
+
+    def _sweep_period(self, n_period: int) -> dict[str, PeriodSweep]:
+        """Step the zeroth order over one period from its orbit in chunks of levels, each
+        correction's data of a chunk folded into its :class:`PeriodSweep` and dropped: the
+        memory held is the period's per-node and per-cell series, never a period of levels
+        or loads (n_free times larger). Refused when those series alone exceed
+        :data:`MAX_PERIOD_BYTES`."""
+        op = self.op
+        chunk = int(np.clip(self.PERIOD_CHUNK_VALUES // max(op.a.size, 1), 1, n_period))
+        sweeps: dict[str, PeriodSweep] = {}
+        done = 0
+        while done < n_period:
+            m = min(chunk, n_period - done)
+            t = (self.n + np.arange(m + 1)) * self.dt
+            trace = self._step_zeroth(t)
+            d1 = op.flux_offsets(t, correction=True)
+            data = self._corrections_data(t, trace)
+            # (q_new is not kept: the orbit's elastic Dirichlet ends take q at level 0, q0)
+            steps = {name: {"p_mid": cd.p_mid, "d": d1, **cd.src} for name, cd in data.items()}
+            if not sweeps:
+                need = sum(PeriodSweep.bytes_needed(op, n_period, st) for st in steps.values())
+                if need > MAX_PERIOD_BYTES:
+                    raise ParameterError(
+                        "start",
+                        "periodic",
+                        f"start = rest, or a coarser grid, with corrections on this network (one period's data "
+                        f"would take {need / 1e9:.3g} GB, more than {MAX_PERIOD_BYTES / 1e9:g} GB)",
+                    )
+                sweeps = {name: PeriodSweep(op, n_period) for name in steps}
+            for name, cd in data.items():
+                sweeps[name].add(steps[name], cd.p_levels[0], None if cd.q is None else cd.q[0])
+            done += m
+        return sweeps
 
     # -- stepping ----------------------------------------------------------------------------
     def _step_zeroth(self, t: np.ndarray, report: list | None = None) -> tuple[np.ndarray, ...]:
