@@ -180,9 +180,9 @@ class PeriodSweep:
         assert self.p_level0 is not None
         get = self.series.get
         return PeriodData(
-            get("p_mid"),
+            self.series["p_mid"],
             self.p_level0,
-            get("d"),
+            self.series["d"],
             q=get("q"),
             q0=self.q0,
             s=get("s"),
@@ -251,7 +251,7 @@ def periodic_network_state(
             extra = -sigma * e_hat_c[chunk]
         if f_hat is not None:
             extra = f_hat[chunk] if extra is None else extra + f_hat[chunk]
-        if y_hat is not None and v_end is not None:
+        if y_hat is not None and load_coef is not None:
             # λ̂ = F̂_v + Σ_i (q_row_i/2)(1 + a_i) z v_i^N / (N (z − a_i)) (module docstring)
             zz = z[:, None, None]
             part = y_hat[chunk] + np.einsum("ic,kic->kc", load_coef, zz / (zz - op.a[None]))
