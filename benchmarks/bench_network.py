@@ -124,19 +124,23 @@ def single_vessel(steps: int = 400, cells: int = 16) -> tuple[float, float]:
     return one, two
 
 
+def _import_adan56(tmp: str) -> Path:
+    """The configuration `pipeline import-openbf` writes for ADAN56 under ``tmp``."""
+    out = Path(tmp) / "adan56"
+    subprocess.run(
+        [sys.executable, "-m", "pipeline", "import-openbf", str(SHARED / "adan56.yaml"), "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    return next(out.glob("*.toml"))
+
+
 def adan56() -> None:
-    model = SHARED / "adan56.yaml"
-    if not model.exists():
+    if not (SHARED / "adan56.yaml").exists():
         print("ADAN56: shared/benchmarks/openbf-models/adan56.yaml not found; skipped")
         return
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "adan56"
-        subprocess.run(
-            [sys.executable, "-m", "pipeline", "import-openbf", str(model), "--out", str(out)],
-            check=True,
-            capture_output=True,
-        )
-        cfg = next(out.glob("*.toml"))
+        cfg = _import_adan56(tmp)
         t0 = time.perf_counter()
         r = subprocess.run(
             [sys.executable, "-m", "pipeline", "simulate", str(cfg), "--out", str(Path(tmp) / "run")],
@@ -166,18 +170,11 @@ def _simulate_measured(cfg: Path, out: Path) -> dict:
 
 def adan56_corrected(numerics: dict[str, float | int], label: str) -> None:
     """ADAN56 with ["epsilon"] from its periodic state (module docstring, item 3)."""
-    model = SHARED / "adan56.yaml"
-    if not model.exists() or not Path("/usr/bin/time").exists():
+    if not (SHARED / "adan56.yaml").exists() or not Path("/usr/bin/time").exists():
         print(f"ADAN56 with epsilon ({label}): adan56.yaml or /usr/bin/time not found; skipped")
         return
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "adan56"
-        subprocess.run(
-            [sys.executable, "-m", "pipeline", "import-openbf", str(model), "--out", str(out)],
-            check=True,
-            capture_output=True,
-        )
-        cfg = next(out.glob("*.toml"))
+        cfg = _import_adan56(tmp)
         text = cfg.read_text().replace("corrections = []", 'corrections = ["epsilon"]')
         extra = "".join(f"{k} = {v}\n" for k, v in numerics.items())
         cfg.write_text(text.replace("[numerics]\n", "[numerics]\n" + extra, 1))
@@ -187,28 +184,33 @@ def adan56_corrected(numerics: dict[str, float | int], label: str) -> None:
         if m["rc"] != 0 or not summary.exists():
             print("  " + " / ".join(m["tail"]))
             return
-        doc = json.loads(summary.read_text())
-        ver = doc["verification"]
-        keys = ("junction_mass_balance", "mass_balance", "flow_end_residual")
-        print("  verification: " + ", ".join(f"{k} {ver.get(k)!r:.10}" for k in keys))
-        print(f"  periodicity: {doc.get('periodicity')}")
-        sizes = {
-            v["name"]: v["regime"]["corrections"]["epsilon"]
-            for v in doc["network"]["vessels"]
-            if v["regime"].get("corrections", {}).get("epsilon")
-        }
-        eps = {v["name"]: v["regime"]["epsilon"] for v in doc["network"]["vessels"]}
-        largest = sorted(sizes, key=lambda n: sizes[n]["largest"])
-        mid = largest[len(largest) // 2]
-        worst = largest[-1]
-        over = [n for n in largest if sizes[n]["largest"] > 3.0 * eps[n]]
-        print(
-            f"  epsilon-correction / zeroth order (largest of flow_mean, flow_oscillating, eta, profile): median "
-            f"{sizes[mid]['largest']:.3g} ({mid}), worst {sizes[worst]['largest']:.3g} ({worst}, R/L = "
-            f"{eps[worst]:.3g}); beyond 3 R/L in {len(over)} of {len(sizes)} vessels"
-        )
-        for n in largest[-5:]:
-            print(f"    {n}: " + ", ".join(f"{k} {v:.3g}" for k, v in sizes[n].items()) + f", R/L {eps[n]:.3g}")
+        _epsilon_report(json.loads(summary.read_text()))
+
+
+def _epsilon_report(doc: dict) -> None:
+    """Print a corrected network run's verification and its ε-correction's sizes per vessel
+    from its summary.json ``doc``."""
+    ver = doc["verification"]
+    keys = ("junction_mass_balance", "mass_balance", "flow_end_residual")
+    print("  verification: " + ", ".join(f"{k} {ver.get(k):.3g}" for k in keys))
+    print(f"  periodicity (one cycle's change, worst vessel): {doc['periodicity']['change']['max']:.3g}")
+    sizes = {
+        v["name"]: v["regime"]["corrections"]["epsilon"]
+        for v in doc["network"]["vessels"]
+        if v["regime"].get("corrections", {}).get("epsilon")
+    }
+    eps = {v["name"]: v["regime"]["epsilon"] for v in doc["network"]["vessels"]}
+    largest = sorted(sizes, key=lambda n: sizes[n]["largest"])
+    mid, worst = largest[len(largest) // 2], largest[-1]
+    over = [n for n in largest if sizes[n]["largest"] > 3.0 * eps[n]]
+    print(
+        f"  epsilon-correction / zeroth order (largest of flow_mean, flow_oscillating, eta, profile): median "
+        f"{sizes[mid]['largest']:.3g} ({mid}), smallest {sizes[largest[0]]['largest']:.3g} ({largest[0]}), worst "
+        f"{sizes[worst]['largest']:.3g} ({worst}, R/L = {eps[worst]:.3g}); beyond 3 R/L in {len(over)} of "
+        f"{len(sizes)} vessels"
+    )
+    for n in largest[-5:]:
+        print(f"    {n}: " + ", ".join(f"{k} {v:.3g}" for k, v in sizes[n].items()) + f", R/L {eps[n]:.3g}")
 
 
 def main() -> None:
