@@ -161,11 +161,25 @@ def _simulate_measured(cfg: Path, out: Path) -> dict:
         text=True,
         cwd=ROOT,
     )
+    return _time_v(r)
+
+
+def _time_v(r: subprocess.CompletedProcess) -> dict:
+    """Peak RSS [GB], wall [s], exit code and the last lines of a process run under
+    /usr/bin/time -v."""
     rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", r.stderr)
     wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", r.stderr)
     seconds = sum(float(x) * 60**i for i, x in enumerate(reversed(wall.group(1).split(":")))) if wall else None
     tail = [line for line in r.stderr.splitlines() if not line.startswith("\t")][-3:]
     return {"rss_gb": int(rss.group(1)) / 1e6 if rss else None, "wall_s": seconds, "rc": r.returncode, "tail": tail}
+
+
+def _epsilon_config(cfg: Path, numerics: dict[str, float | int]) -> Path:
+    """The imported configuration ``cfg`` with ["epsilon"] and the given [numerics] keys."""
+    text = cfg.read_text().replace("corrections = []", 'corrections = ["epsilon"]')
+    extra = "".join(f"{k} = {v}\n" for k, v in numerics.items())
+    cfg.write_text(text.replace("[numerics]\n", "[numerics]\n" + extra, 1))
+    return cfg
 
 
 def adan56_corrected(numerics: dict[str, float | int], label: str) -> None:
@@ -174,10 +188,7 @@ def adan56_corrected(numerics: dict[str, float | int], label: str) -> None:
         print(f"ADAN56 with epsilon ({label}): adan56.yaml or /usr/bin/time not found; skipped")
         return
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = _import_adan56(tmp)
-        text = cfg.read_text().replace("corrections = []", 'corrections = ["epsilon"]')
-        extra = "".join(f"{k} = {v}\n" for k, v in numerics.items())
-        cfg.write_text(text.replace("[numerics]\n", "[numerics]\n" + extra, 1))
+        cfg = _epsilon_config(_import_adan56(tmp), numerics)
         m = _simulate_measured(cfg, Path(tmp) / "run")
         print(f"ADAN56 with epsilon ({label}): peak RSS {m['rss_gb']:.2f} GB, wall {m['wall_s']:.1f} s, exit {m['rc']}")
         summary = Path(tmp) / "run" / "summary.json"
@@ -213,10 +224,48 @@ def _epsilon_report(doc: dict) -> None:
         print(f"    {n}: " + ", ".join(f"{k} {v:.3g}" for k, v in sizes[n].items()) + f", R/L {eps[n]:.3g}")
 
 
+def start_only(cfg_path: str) -> None:
+    """Build the network of ``cfg_path`` (its periodic start, corrections included) and
+    step it 20 steps: the phase whose memory a corrected network's start bounds."""
+    from pipeline.config import load_any_config
+
+    cfg = load_any_config(cfg_path)
+    t0 = time.perf_counter()
+    sim = NetworkSimulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options)  # type: ignore[union-attr]
+    start = time.perf_counter() - t0
+    sim.advance(20)
+    print(f"periodic start {start:.1f} s, {sim.op.a.size} modal unknowns, {sim.dt * 1e3:.3f} ms")
+
+
+def adan56_start(numerics: dict[str, float | int], label: str) -> None:
+    """ADAN56 with ["epsilon"]: the periodic start alone (a whole run at the default
+    resolution takes most of an hour here), peak RSS and wall time of the process."""
+    if not (SHARED / "adan56.yaml").exists() or not Path("/usr/bin/time").exists():
+        print(f"ADAN56 start with epsilon ({label}): adan56.yaml or /usr/bin/time not found; skipped")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = _epsilon_config(_import_adan56(tmp), numerics)
+        r = subprocess.run(
+            ["/usr/bin/time", "-v", sys.executable, __file__, "--start-only", str(cfg)],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
+        m = _time_v(r)
+        print(
+            f"ADAN56 periodic start with epsilon ({label}): peak RSS {m['rss_gb']:.2f} GB, process "
+            f"{m['wall_s']:.1f} s, exit {m['rc']}: {(r.stdout.strip() or ' / '.join(m['tail']))}"
+        )
+
+
 def main() -> None:
+    if "--start-only" in sys.argv:
+        start_only(sys.argv[sys.argv.index("--start-only") + 1])
+        return
     if "--epsilon-only" in sys.argv:
+        adan56_start({}, "default resolution")
+        adan56_start({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
         adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
-        adan56_corrected({}, "default resolution")
         return
     one, two = single_vessel()
     print(f"one vessel, 16 cells x 12 nodes: {one:.2f} us/cell-step (single-vessel path), {two:.2f} (network path)")
@@ -230,8 +279,9 @@ def main() -> None:
             f"periodic solve {periodic:.2f} s (200 steps/period)"
         )
     adan56()
+    adan56_start({}, "default resolution")
+    adan56_start({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
     adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
-    adan56_corrected({}, "default resolution")
 
 
 if __name__ == "__main__":
