@@ -41,8 +41,9 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 
 def _small_config(tmp_path: Path, duration: float = 1.0) -> Path:
     cfg = tmp_path / "small.toml"
-    text = BASE.read_text().replace("duration_s = 10.0", f"duration_s = {duration}")
-    cfg.write_text(text)
+    text = BASE.read_text()
+    assert "duration_s = 2.0" in text  # the shipped duration, shortened here
+    cfg.write_text(text.replace("duration_s = 2.0", f"duration_s = {duration}"))
     for f in BASE.parent.glob("*.csv"):
         shutil.copy(f, tmp_path / f.name)
     return cfg
