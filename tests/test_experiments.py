@@ -556,6 +556,11 @@ def test_calibration_from_a_measured_pressure_diameter_series(gauge_case):
     assert cal["vessel.wall_viscosity_pa_s"] == pytest.approx(1.0e3, rel=0.05), cal
     assert 0 < cal["vessel.young_modulus_pa.sigma"] < 0.01 * 1.3e6
     assert 0 < cal["vessel.wall_viscosity_pa_s.sigma"] < 0.05 * 1.0e3
+    # the report says what was fitted, with its standard errors (it knew only section 7's calibration)
+    from pipeline.report.build import _calibration_text
+
+    text = _calibration_text(json.loads(json.dumps(cal)))  # as metrics.json holds it
+    assert "hC_v/R = " in text and "standard errors" in text and "paper reports" not in text
 
 
 def test_calibrate_command(capsys):

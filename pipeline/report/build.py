@@ -233,11 +233,46 @@ def _blocks(
             ),
         )
     )
-    header = ["experiment", "metric", "value", "unit", "reference", "compare", "score", "threshold", "result", "data"]
-    for role in ROLE_ORDER:
-        if by_role.get(role):
-            b.append(("h3", f"{role.capitalize()} metrics"))
-            b.append(("table", header, by_role[role]))
+    # one row per experiment: what it asks and how its metrics came out (the tables of every
+    # metric by role stand at the end, "All metrics"; each experiment's section says why)
+    orow = []
+    for n in names:
+        ms = docs[n]["metrics"]
+        cells = []
+        for role in ROLE_ORDER:
+            judged = [m for m in ms if m.get("role", "consistency") == role and m["passed"] is not None]
+            cells.append(f"{sum(m['passed'] is True for m in judged)} / {len(judged)}" if judged else "–")
+        over = [m for m in ms if m["passed"] is False]
+        gaps = sum(bool(m.get("known_gap")) for m in over)
+        cells.append(f"{len(over)} ({gaps} known gaps)" if over else "none")
+        orow.append([docs[n]["title"]] + cells)
+    b.append(("p", "**By experiment** (passed / judged, per role; each experiment's section below says why):"))
+    b.append(("table", ["experiment"] + [f"{r} passed" for r in ROLE_ORDER] + ["over threshold"], orow))
+    frow = []
+    for n in names:
+        for m in docs[n]["metrics"]:
+            if m["passed"] is False:
+                frow.append(
+                    [
+                        m["id"],
+                        n,
+                        m.get("role", "consistency"),
+                        _with_unit(m["value"], m["unit"]),
+                        f"{fmt(m['score'])} against {_thr(m)}",
+                        m.get("known_gap") or "NOT DECLARED: the experiment file does not expect this miss",
+                    ]
+                )
+    if frow:
+        b.append(
+            (
+                "p",
+                "**Every metric over its threshold, and why** (a known gap keeps its threshold; the reason is "
+                "the experiment file's, checked against the run):",
+            )
+        )
+        b.append(("table", ["metric", "experiment", "role", "value", "score", "why it misses"], frow))
+    else:
+        b.append(("p", "**No metric is over its threshold.**"))
     # verification
     b.append(("h2", "Verification of the solver"))
     b.append(
@@ -299,24 +334,7 @@ def _blocks(
             )
         )
         if doc.get("calibration"):
-            cal = doc["calibration"]
-            cc = cal.get("closest_convention", {})
-            b.append(
-                (
-                    "p",
-                    f"**Calibration.** {cal['method']}: E = {fmt(cal['vessel.young_modulus_pa'])} ± "
-                    f"{fmt(cal['vessel.young_modulus_pa.sigma'])} Pa (from the 0.1 mm reading resolution)"
-                    + (
-                        f"; by the paper's linear law of (4.17) E = {fmt(cal['linear_law_young_modulus_pa'])} Pa"
-                        if cal.get("wall_law") == "deformed"
-                        else ""
-                    )
-                    + f"; the paper reports {fmt(cal['paper_value_pa'])} Pa. The reading of section 7 closest to the "
-                    "paper's value (linear law) is "
-                    f"{cc.get('radius')}, σ = {cc.get('poisson_ratio')}, {cc.get('prestress')}: "
-                    f"{fmt(cc.get('young_modulus_pa'))} Pa.",
-                )
-            )
+            b.append(("p", _calibration_text(doc["calibration"])))
         prow = []
         families = _families(list(doc["configurations"]))
         rows_of = []
@@ -484,6 +502,19 @@ def _blocks(
             runs_dir / n, content.simulations, bool(doc.get("transient")), img_dir, n, figure_no
         )
         b += net_blocks
+    b.append(("h2", "All metrics"))
+    b.append(
+        (
+            "p",
+            "Every metric of every experiment, by role: its value, what it is compared with, the score and the "
+            "threshold, and the kind of data the reference is.",
+        )
+    )
+    header = ["experiment", "metric", "value", "unit", "reference", "compare", "score", "threshold", "result", "data"]
+    for role in ROLE_ORDER:
+        if by_role.get(role):
+            b.append(("h3", f"{role.capitalize()} metrics"))
+            b.append(("table", header, by_role[role]))
     if citations:
         b.append(("h2", "References"))
         b.append(("table", ["", "dataset", "citation"], [[f"[{i}]", k, c] for k, (i, c) in _numbered(citations)]))
@@ -507,6 +538,30 @@ def _blocks(
     b.append(("p", "The exact command that reproduces this page:"))
     b.append(("code", reproduce))
     return b
+
+
+def _calibration_text(cal: dict) -> str:
+    """The calibration paragraph: the fitted values with their uncertainty, and for the paper's
+    two-point calibration of section 7 its printed E and the reading closest to it."""
+    text = (
+        f"**Calibration.** {cal['method']}: E = {fmt(cal['vessel.young_modulus_pa'])} ± "
+        f"{fmt(cal['vessel.young_modulus_pa.sigma'])} Pa"
+    )
+    if "vessel.wall_viscosity_pa_s" in cal:  # a fitted series: the least squares' standard errors
+        text += (
+            f", hC_v/R = {fmt(cal['vessel.wall_viscosity_pa_s'])} ± {fmt(cal['vessel.wall_viscosity_pa_s.sigma'])} Pa·s"
+        )
+    if "paper_value_pa" not in cal:
+        return text + f" (standard errors of the least squares; residual {fmt(cal.get('residual_pa'))} Pa rms)."
+    cc = cal.get("closest_convention", {})
+    text += " (from the 0.1 mm reading resolution)"
+    if cal.get("wall_law") == "deformed":
+        text += f"; by the paper's linear law of (4.17) E = {fmt(cal['linear_law_young_modulus_pa'])} Pa"
+    return (
+        text + f"; the paper reports {fmt(cal['paper_value_pa'])} Pa. The reading of section 7 closest to the "
+        f"paper's value (linear law) is {cc.get('radius')}, σ = {cc.get('poisson_ratio')}, {cc.get('prestress')}: "
+        f"{fmt(cc.get('young_modulus_pa'))} Pa."
+    )
 
 
 def _untracked_note(docs: dict[str, dict]) -> str:
