@@ -3,13 +3,15 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: run test lint bench clean system-deps
+.PHONY: install run test lint bench clean system-deps
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test,dev]'
 	touch $@
+
+install: $(BIN)/.installed       ## the virtual environment only (.venv, with the test and dev extras)
 
 run: $(BIN)/.installed           ## every shipped experiment end to end, into runs/
 	$(BIN)/pipeline run

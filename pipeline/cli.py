@@ -253,7 +253,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     if undeclared:
         print(f"{undeclared} verdict(s) differ from what the experiment files declare; {failed} over threshold")
         return 1
-    print(f"{failed} metric(s) over threshold, all as declared (known gaps), in {len(exps)} experiment(s)")
+    if failed:
+        print(f"{failed} metric(s) over threshold, each a declared known gap, in {len(exps)} experiment(s)")
+    else:
+        print(f"every judged metric within its threshold, in {len(exps)} experiment(s)")
     return 0
 
 

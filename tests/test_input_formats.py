@@ -76,7 +76,10 @@ def test_the_documented_examples_load(tmp_path):
     rows = ["time_s,p_mid_mmhg,d_mid_mm"] + [f"{i / 100},{80 + i % 40},{20 + 0.01 * (i % 40)}" for i in range(100)]
     (ds / "bench.csv").write_text("\n".join(rows) + "\n")
     sha = hashlib.sha256((ds / "bench.csv").read_bytes()).hexdigest()
-    (ds / "manifest.toml").write_text(ex["dataset"].replace("<written by pipeline dataset-checksums my-bench>", sha))
+    (ds / "manifest.toml").write_text(ex["dataset"])  # as the docs show it: the checksum left empty
+    # the documented next step writes it
+    assert cli.main(["dataset-checksums", "my-bench", "--root", str(tmp_path / "datasets")]) == 0
+    assert sha in (ds / "manifest.toml").read_text()
     d = load_dataset("my-bench", tmp_path / "datasets")
     assert d.series_datums["bench.csv"] == {"pressure_mid_pa": "gauge"}
     assert d.series["bench.csv"]["diameter_mid_m"].iloc[0] == pytest.approx(0.02)

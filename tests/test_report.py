@@ -7,6 +7,7 @@ import re
 import shutil
 import subprocess
 from html import escape as html_escape
+from pathlib import Path
 
 import pytest
 
@@ -38,7 +39,7 @@ def test_report_lists_every_experiment_and_metric(main_job):
                 assert str(m["threshold_unit"]) in row[0]
         assert f"img/{name}.png" in md
     assert "Verification of the solver" in md and "order in t" in md
-    assert "Provenance" in md and "SHA-256" in md and "make run" in md
+    assert "Provenance" in md and "SHA-256" in md and f"pipeline run --runs {main_job}" in md
     assert "reconstructed" in md
     # the HTML is self-contained: every image inline, and decodable
     imgs = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
@@ -120,11 +121,11 @@ def test_named_run_rebuilds_the_report_from_every_finished_run(main_job, tmp_pat
     md = (runs / "report" / "report.md").read_text()
     for name in SHIPPED:  # every finished run, not only the one just made
         assert f"img/{name}.png" in md
-    assert "make run" in md
+    assert f"pipeline run --runs {runs}" in md  # every experiment, into this runs folder
     sub = tmp_path / "sub"
     assert cli.main(["run", "armentano-human-femoral", "--runs", str(sub), "--quiet"]) == 0
     md = (sub / "report" / "report.md").read_text()
-    assert "pipeline run armentano-human-femoral" in md and "make run" not in md
+    assert f"pipeline run armentano-human-femoral --runs {sub}" in md and "make run" not in md
 
 
 def test_report_says_why(main_job):
@@ -178,3 +179,16 @@ def test_the_verification_status_is_cached_by_the_model_code(tmp_path, monkeypat
     assert ver.verification_status() == {"orders": {"n": 4}}  # not writable (as a user): computed anyway
     assert ver.verification_status(cached=False) == {"orders": {"n": 5}}
     ver._verification_status.cache_clear()
+
+
+def test_the_reproduce_line_names_the_users_folders(tmp_path):
+    """A report of experiments from a user's project folder, into a runs folder of its own,
+    says how to rebuild it with both options; the shipped set in the checkout's runs/ is make run."""
+    from pipeline.report.build import _reproduce
+
+    checkout = Path(__file__).resolve().parent.parent
+    mine = {"mine": {"experiment_file": str(tmp_path / "proj" / "experiments" / "mine.toml")}}
+    line = _reproduce(["mine"], ["a", "b"], tmp_path / "runs", mine)
+    assert line.startswith(f".venv/bin/pipeline run mine --root {tmp_path / 'proj'} --runs {tmp_path / 'runs'}")
+    shipped = {"a": {"experiment_file": "experiments/a.toml"}, "b": {"experiment_file": "experiments/b.toml"}}
+    assert _reproduce(["a", "b"], ["a", "b"], checkout / "runs", shipped).startswith("make run")

@@ -147,18 +147,33 @@ def _with_unit(value, unit: str) -> str:
     return fmt(value) if unit in ("-", "", None) else f"{fmt(value)} {unit}"
 
 
-def _reproduce(names: list[str], shipped: list[str]) -> str:
-    """The exact command that rebuilds this page."""
+def _reproduce(names: list[str], shipped: list[str], runs_dir: Path, docs: dict[str, dict]) -> str:
+    """The exact command that rebuilds this page: with ``--root`` when an experiment file lies
+    outside this checkout (a user's project folder) and ``--runs`` when the runs folder is not
+    the checkout's ``runs/``."""
+    checkout = Path(__file__).resolve().parent.parent.parent
+    roots = sorted(
+        {
+            str(Path(d["experiment_file"]).parent.parent)
+            for d in docs.values()
+            if d.get("experiment_file") and Path(d["experiment_file"]).is_absolute()
+        }
+    )
+    options = "".join(f" --root {r}" for r in roots[:1])
+    if Path(runs_dir).resolve() != (checkout / "runs").resolve():
+        options += f" --runs {runs_dir}"
     if sorted(names) == sorted(shipped):
-        return "make run   # = .venv/bin/pipeline run (all experiments, recordings, this report)"
-    return f".venv/bin/pipeline run {' '.join(names)}   # these experiments, their recordings and this report"
+        if not options:
+            return "make run   # = .venv/bin/pipeline run (all experiments, recordings, this report)"
+        return f".venv/bin/pipeline run{options}   # all experiments, their recordings and this report"
+    return f".venv/bin/pipeline run {' '.join(names)}{options}   # these experiments, their recordings and this report"
 
 
 def _blocks(
     runs_dir: Path, names: list[str], img_dir: Path, verification: dict, timestamp: str, shipped: list[str]
 ) -> list[tuple]:
     docs = {n: read_metrics(runs_dir / n) for n in names}
-    reproduce = _reproduce(names, shipped)
+    reproduce = _reproduce(names, shipped, runs_dir, docs)
     figure_no = 0
     citations: dict[str, str] = {}
     first = docs[names[0]]
