@@ -380,3 +380,12 @@ def test_imported_models_load_and_run(tmp_path, model):
     for parent, kids in children.items():
         imbalance = probes[parent]["flow_outlet_m3_s"] - sum(probes[k]["flow_inlet_m3_s"] for k in kids)
         assert float(np.abs(imbalance).max()) <= 1e-12 * scale, parent
+
+
+def test_the_adan56_experiment_is_the_import(tmp_path):
+    """experiments/simulations/adan56-openbf/ is `pipeline import-openbf` of the shipped model,
+    file for file."""
+    _, toml = _import(tmp_path, "adan56")
+    shipped = Path(__file__).resolve().parent.parent / "experiments" / "simulations" / "adan56-openbf"
+    assert (shipped / "adan56.toml").read_text() == toml.read_text()
+    assert (shipped / "inflow.csv").read_text() == (toml.parent / "inflow.csv").read_text()
