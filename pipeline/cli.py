@@ -235,7 +235,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     exps = _finished(Path(args.root), Path(args.runs), args.names)
     for exp in exps:  # every folder read whole and checked before a verdict is printed
-        load_run(Path(args.runs) / exp.name)
+        load_run(Path(args.runs) / exp.name, every_vessel=True)
     failed = undeclared = 0
     for exp in exps:
         for m in check_metrics(Path(args.runs) / exp.name):

@@ -528,12 +528,15 @@ def _write_aligned(run: ExperimentRun, tmp: Path) -> dict[str, dict]:
                 _write_csv(tmp / "measured" / f"{key}.csv", list(cols), np.column_stack(list(cols.values())))
                 kinds = ds.series_kinds.get(series_file, {})
                 models = ds.series_models.get(series_file, {})
+                # the file's flow column, at whichever site it was recorded (a junction's is
+                # the parent's outlet flow)
+                flow = next((c for c in (f"flow_{s}_m3_s" for s in ("mid", "outlet", "inlet")) if c in kinds), "")
                 out[key] = {
                     "dataset": ds.name,
                     "file": series_file,
                     "citation": ds.citation,
-                    "kinds": {c: kinds.get("flow_mid_m3_s", "simulated") for c in cols if c != "time_s"},
-                    "model": models.get("flow_mid_m3_s"),
+                    "kinds": {c: kinds.get(flow, "simulated") for c in cols if c != "time_s"},
+                    "model": models.get(flow),
                     "simulation": label,
                     "aligned_on": f"{file} (mid-vessel flow), shift {al.shift_s:.6g} s"
                     + ("" if al.shift_from is None else f" (fitted once, on {al.shift_from.removeprefix('file:')})"),

@@ -72,6 +72,7 @@ __all__ = [
     "MeasuredSeries",
     "RunContent",
     "load_run",
+    "shown_vessels",
 ]
 
 METRICS_FILE = "metrics.json"
@@ -411,9 +412,27 @@ PROBES_REQUIRED = (
 PROFILES_REQUIRED = ("time_s", "r_m", "vz_m_s", "vr_m_s")
 
 
-def _load_sims(folder: Path, label: str) -> dict[str, SimulatedRun]:
+def shown_vessels(doc: dict, run_info: dict, label: str) -> set[str]:
+    """The vessels of network simulation ``label`` that its run judges: those its metrics name
+    (``args.vessel``) and those a measured series is placed beside (``"<label>/<vessel>"``,
+    ``"<label>/<vessel>@<site>"``)."""
+    out = {
+        str(m["args"]["vessel"])
+        for m in doc.get("metrics", [])
+        if m.get("simulation") == label and isinstance(m.get("args"), dict) and "vessel" in m["args"]
+    }
+    for meta in (run_info.get("measured") or {}).values():
+        sim = meta.get("simulation") if isinstance(meta, dict) else None
+        if isinstance(sim, str) and sim.startswith(label + "/"):
+            out.add(sim[len(label) + 1 :].split("@")[0])
+    return out
+
+
+def _load_sims(folder: Path, label: str, shown: set[str] | None = None) -> dict[str, SimulatedRun]:
     """One simulation's runs by label: itself, or for a network each vessel as
-    ``"<label>/<vessel>"`` (its folder ``vessels/<vessel>/``)."""
+    ``"<label>/<vessel>"`` (its folder ``vessels/<vessel>/``); with ``shown``, only those
+    vessels and the root (a network's other vessels are read by
+    :func:`pipeline.network_layout.load_network`, probes only)."""
     if not (folder / "vessels").is_dir():
         return {label: _load_sim(folder, label)}
     if not (folder / "config.resolved.toml").is_file():
@@ -426,6 +445,8 @@ def _load_sims(folder: Path, label: str) -> dict[str, SimulatedRun]:
     out = {}
     for t in cfg["vessel"]:
         name = t["name"]
+        if shown is not None and name not in shown and t.get("parent") is not None:
+            continue
         v = {"radius_m": t.get("radius_m", t.get("inlet_radius_m"))}
         v["wall_thickness_m"] = t.get("wall_thickness_m", t.get("inlet_wall_thickness_m"))
         out[f"{label}/{name}"] = _load_sim(folder / "vessels" / name, f"{label}/{name}", {**cfg, "vessel": v}, folder)
@@ -520,8 +541,13 @@ def _measured_table(path: Path) -> dict[str, np.ndarray]:
     return data
 
 
-def load_run(folder: str | Path) -> RunContent:
-    """Read a finished experiment folder (``runs/<experiment>``)."""
+def load_run(folder: str | Path, every_vessel: bool = False) -> RunContent:
+    """Read a finished experiment folder (``runs/<experiment>``).
+
+    Of a network simulation the runs are the vessels its metrics judge and the root
+    (:func:`shown_vessels`): the recordings and the report draw the single-vessel product
+    (profiles, loops, fields) for those, and the whole tree from every vessel's probes
+    (``network_layout``). ``every_vessel`` reads every vessel's files (``pipeline check``)."""
     folder = Path(folder)
     doc = read_metrics(folder)
     try:
@@ -532,7 +558,13 @@ def load_run(folder: str | Path) -> RunContent:
         raise ConfigError(folder / RUN_FILE, "syntax", str(exc)[:80], "the valid JSON pipeline run writes") from None
     if not isinstance(run_info, dict) or not isinstance(run_info.get("run_id"), str):
         raise ConfigError(folder / RUN_FILE, "run_id", MISSING, "the run id pipeline run writes")
-    sims = {k: v for label in sorted(doc["configurations"]) for k, v in _load_sims(folder / label, label).items()}
+    sims = {
+        k: v
+        for label in sorted(doc["configurations"])
+        for k, v in _load_sims(
+            folder / label, label, None if every_vessel else shown_vessels(doc, run_info, label)
+        ).items()
+    }
     refs = []
     specs = {m["id"]: m for m in doc["metrics"]}
     for mid, m in specs.items():

@@ -14,11 +14,25 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["VesselSite", "resolve", "SITES"]
+__all__ = ["VesselSite", "resolve", "site_probes", "SITES"]
 
 SITES = ("mid", "inlet", "outlet")
 #: the columns a site moves into the mid-vessel names
 _MOVED = (("eta_{}_m", "eta_mid_m"), ("pressure_{}_pa", "pressure_mid_pa"), ("flow_{}_m3_s", "flow_mid_m3_s"))
+
+
+def site_probes(probes: dict[str, Any], site: str, radius_m: float | None = None) -> dict[str, Any]:
+    """A vessel's probes with those of ``site`` ("inlet", "mid" or "outlet") in the ``*_mid_*``
+    columns (and ``diameter_mid_m`` from ``radius_m`` [m], the radius there, when given)."""
+    if site not in SITES:
+        raise ValueError(f"site {site!r} is not one of {list(SITES)}")
+    out = dict(probes)
+    if site != "mid":
+        for src, dst in _MOVED:
+            out[dst] = np.asarray(probes[src.format(site)])
+        if radius_m is not None:
+            out["diameter_mid_m"] = 2.0 * (radius_m + out["eta_mid_m"])
+    return out
 
 
 @dataclass
@@ -35,12 +49,7 @@ class VesselSite:
         if self.site not in SITES:
             raise ValueError(f"site {self.site!r} is not one of {list(SITES)}")
         self._v = self.network.vessels[self.vessel]  # KeyError: an unknown vessel
-        probes = dict(self._v.probes)
-        if self.site != "mid":
-            for src, dst in _MOVED:
-                probes[dst] = np.asarray(self._v.probes[src.format(self.site)])
-            probes["diameter_mid_m"] = 2.0 * (self._radius() + probes["eta_mid_m"])
-        self.probes = probes
+        self.probes = site_probes(self._v.probes, self.site, None if self.site == "mid" else self._radius())
 
     def _radius(self) -> float:
         seg = self._v.segment

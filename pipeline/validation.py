@@ -46,6 +46,7 @@ from .model.problem import default_corrections
 from .outcome import ExperimentRun
 from .run_writer import metrics_document, write_experiment
 from .runfolder import METRICS_FILE, check_metrics
+from .sites import resolve
 from .units import UNITS, to_si, unit_of_column, units_of_dimension
 
 __all__ = [
@@ -454,6 +455,16 @@ def _value_datum(m: MetricSpec) -> str | None:
     return {"probe_max": "reference", "probe_min": "reference", "probe_range": "difference"}.get(m.extract)
 
 
+def _candidate(m: MetricSpec) -> str:
+    """The label of the result a metric reads: its simulation, or a site of a network
+    (``"<simulation>/<vessel>"``, ``"<simulation>/<vessel>@<site>"``: :mod:`pipeline.sites`)."""
+    assert m.simulation is not None
+    if "vessel" not in m.args:
+        return m.simulation
+    site = m.args.get("site", "mid")
+    return f"{m.simulation}/{m.args['vessel']}" + ("" if site == "mid" else f"@{site}")
+
+
 def _on_value_datum(exp: Experiment, m: MetricSpec, ref: dict | None, ctx: Context) -> dict | None:
     """The reference put on the datum of the metric's value (a gauge pressure compared with a
     simulated one loses the simulation's ``reference_pressure_pa``); a pressure the two sides
@@ -466,7 +477,9 @@ def _on_value_datum(exp: Experiment, m: MetricSpec, ref: dict | None, ctx: Conte
     if value_datum == ref_datum:
         return ref
     if value_datum == "reference" and ref_datum == "gauge" and m.simulation is not None:
-        p_ref = ctx.results[m.simulation].problem.vessel.reference_pressure_pa
+        res = resolve(ctx.results, _candidate(m))
+        # a network's vessels share its reference pressure (the root's, for a metric on the whole)
+        p_ref = (res.problem.root.vessel if hasattr(res, "vessels") else res.problem.vessel).reference_pressure_pa
         ctx.notes.append(
             f"the reference is a gauge pressure: {ref['value']:.6g} Pa - reference_pressure_pa {p_ref:.6g} Pa "
             "is compared with the simulated pressure"
@@ -581,10 +594,10 @@ def compare(exp: Experiment, ctx: Context, datasets: dict[str, Dataset], configs
     for m in exp.metrics:
         args = dict(m.args)
         if m.simulation is not None:
-            args["sim"] = m.simulation
-            if "vessel" in args:  # a site of a network (pipeline.sites)
-                site = args.pop("site", "mid")
-                args["sim"] = f"{m.simulation}/{args.pop('vessel')}" + ("" if site == "mid" else f"@{site}")
+            args["sim"] = _candidate(m)  # a simulation, or a site of a network
+            if "vessel" in args:
+                del args["vessel"]
+                args.pop("site", None)
         ctx.notes.clear()
         try:
             value, unit = EXTRACTORS[m.extract](ctx, **args)

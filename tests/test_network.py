@@ -210,6 +210,35 @@ def test_a_tapered_vessel_has_the_exact_steady_pressure_drop_at_order_two():
     assert errors[-1] < 1e-3 and np.all(orders > 1.9), (errors, orders)
 
 
+def test_a_tapered_vessel_has_the_exact_steady_radial_velocity():
+    """Steady Poiseuille flow Q in a linear taper, v_z = 2Q/(πR²) (1 − s²) with s = r/R(z):
+    continuity at fixed r gives v_r = 2QR'/(πR²) s (1 − s²), regular on the axis (the taper's
+    share of ∂v_z/∂z at fixed s is not left over as 1/r), at order two in the axial cells."""
+    f = Fluid(1060.0, 4e-3)
+    v = Vessel(0.006, 0.2, 0.6e-3, 4e5, reference_pressure_pa=P_REF, prestress_term=False)
+    Q, r0, r1 = 5e-6, 0.006, 0.003
+    seg = Segment(
+        "taper",
+        v,
+        None,
+        outlet_radius_m=r1,
+        outlet_wall_thickness_m=0.3e-3,
+        inlet=FlowEnd(FourierPressure(1.0, Q, (0.0,), ()), "inlet"),
+        outlet=ResistanceEnd(1e8),
+    )
+    problem = NetworkProblem((seg,), f)
+    errors = []
+    for nz in (8, 16, 32):
+        num = Numerics(0.1, nz, 9, 0.05, 0.05, 0.1, 0.0, start="periodic", radial_basis="spectral")
+        res = NetworkSimulation(problem, num, {"taper": nz}).run().vessels["taper"]
+        R = res.r_m[-1]
+        s = res.r_m / R
+        exact = 2 * Q * (r1 - r0) / v.length_m / (math.pi * R**2) * s * (1 - s**2)
+        errors.append(float(np.abs(res.vr_mid_m_s - exact).max() / np.abs(exact).max()))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[-1] < 1e-3 and np.all(orders > 1.9), (errors, orders)
+
+
 @pytest.mark.parametrize(
     "change, words",
     [
@@ -262,3 +291,23 @@ def test_a_segment_of_a_network_may_be_shorter_than_its_radius():
         Vessel(0.013, 0.0096, 1.5e-3, 4e5)
     with pytest.raises(ParameterError, match="length_m"):
         SegmentVessel(0.013, 0.0, 1.5e-3, 4e5)
+
+
+@pytest.mark.parametrize("args", [{"column": "pressure_mid_pa", "vessel": "iliac_1"}, {"column": "pressure_mid_pa"}])
+def test_a_gauge_reference_is_put_on_a_networks_datum(args):
+    """A gauge pressure compared with a network's simulated pressure (relative to the network's
+    reference_pressure_pa, which every vessel shares) loses that reference pressure, whether the
+    metric reads one vessel's site or the network as a whole."""
+    from types import SimpleNamespace as NS
+
+    from pipeline.experiments import MetricSpec
+    from pipeline.extract import Context
+    from pipeline.validation import _on_value_datum
+
+    res, _ = net_run(bifurcation(), 8, 0.01, duration=1.0)
+    m = MetricSpec("p_max", "", "probe_max", "zeroth", "relative_error", None, 0.1, "-", args, False)
+    ref = {"kind": "measured", "unit": "Pa", "value": 16000.0, "datum": "gauge", "source": "a test value"}
+    ctx = Context({"zeroth": res})
+    out = _on_value_datum(NS(path="experiment.toml"), m, ref, ctx)
+    assert out["datum"] == "reference" and out["value"] == pytest.approx(16000.0 - P_REF, rel=1e-12)
+    assert out["as_given_pa"] == 16000.0 and "reference_pressure_pa" in ctx.notes[0]

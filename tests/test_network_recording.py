@@ -122,3 +122,43 @@ def test_vessel_topics_in_the_mcap(network_run):
             assert counts[topic] == len(frame)
             assert values[topic] == frame[col].tolist()
     assert json.loads(meta[f"network/{LABEL}"]["iliac_2"])["parent"] == "aorta"
+
+
+def test_a_network_is_recorded_in_proportion(main_job):
+    """ADAN56's run: the single-vessel views (probes, profiles, loops, fields) for the vessels
+    its metrics judge and the root only, every vessel's sites under /vessels/ (its whole
+    tables stay in the run folder); `pipeline check` reads every vessel."""
+    from pipeline.recording import load_run
+
+    folder = main_job / "adan56-openbf"
+    assert set(load_run(folder).simulations) == {"zeroth/aortic_arch_i"}
+    every = load_run(folder, every_vessel=True).simulations
+    assert len(every) == 77
+    assert set(load_run(main_job / "boileau-aortic-bifurcation").simulations) == {"zeroth/aorta", "zeroth/iliac_1"}
+    with open(folder / "recording.mcap", "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    topics = {c.topic for c in summary.channels.values()}
+    simulated = {t.split("/")[3] for t in topics if t.startswith("/simulated/zeroth/")}
+    assert simulated == {"aortic_arch_i"}
+    for label in every:
+        name = label.split("/")[1]
+        sites = {t.rsplit("/", 1)[1] for t in topics if t.startswith(f"/vessels/{name}/zeroth/")}
+        assert {f"{q}_{s}_{u}" for q, u in (("pressure", "pa"), ("flow", "m3_s"), ("eta", "m")) for s in SITES} <= sites
+
+
+def test_the_benchmark_figure_has_a_row_per_judged_site(main_job):
+    """The bifurcation's figure: the aorta's midpoint, the junction (the aorta's outlet) and an
+    iliac's midpoint, each row the simulated site beside the 3D solution placed there."""
+    from pipeline.recording import load_run
+    from pipeline.report.plots import _benchmark_rows
+
+    content = load_run(main_job / "boileau-aortic-bifurcation")
+    rows = _benchmark_rows(content)
+    assert [(title, members, placed) for title, members, placed in rows] == [
+        ("aorta", [("zeroth/aorta", "mid")], "zeroth/aorta"),
+        ("aorta@outlet", [("zeroth/aorta", "outlet")], "zeroth/aorta@outlet"),
+        ("iliac_1", [("zeroth/iliac_1", "mid")], "zeroth/iliac_1"),
+    ]
+    for _, _, placed in rows:
+        models = {ms.model for ms in content.measured if ms.simulation == placed and ms.group == "reference"}
+        assert any(m and m.startswith("3D fluid-structure") for m in models), (placed, models)

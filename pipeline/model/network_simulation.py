@@ -486,18 +486,29 @@ class NetworkSimulation:
                 q_out[:, v] = q[:, c1] - op.W[last] * stored[:, last]
         return p, deta, q_in, q_out
 
-    def _vr(self, v_full: np.ndarray, R: float, dz: float, deta: np.ndarray) -> np.ndarray:
-        """v_r of (5.5) at nodes between consecutive cells: v_full (N_r, …, m+1 cells) of
-        radius R, ∂η/∂t (…, m) → (N_r, …, m) [m/s]."""
+    def _vr(self, v_full: np.ndarray, R_cells: np.ndarray, dz: float, deta: np.ndarray) -> np.ndarray:
+        """v_r of (5.5) at nodes between consecutive cells: v_full (N_r, …, m+1 cells) on the
+        unit radial nodes s of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) → (N_r, …, m) [m/s].
+
+        Continuity at fixed r, with v_z = V(s, z) and s = r/R(z): ∂v_z/∂z|_r = V_z − s (R'/R) V_s,
+        so r v_r = −R² ∫₀^s ξ V_z dξ + R R' (s² V − 2 ∫₀^s ξ V dξ) =: −I(s). The wall's
+        r v_r = R ∂η/∂t = −I(1) is mass conservation, and v_r = (R ∂η/∂t + I(1) − I(s))/r holds
+        the wall's value exactly; in a tapered vessel the R' term keeps v_r regular on the
+        axis (without it, the taper's share of ∂v_z/∂z at fixed s is left over as 1/r)."""
         basis = self.op.basis
+        R = 0.5 * (R_cells[1:] + R_cells[:-1])
+        dR = (R_cells[1:] - R_cells[:-1]) / dz
         dvz = (v_full[..., 1:] - v_full[..., :-1]) / dz
+        V = 0.5 * (v_full[..., 1:] + v_full[..., :-1])
         shape = dvz.shape
-        inner = basis.cumulative_r_integral(dvz.reshape(shape[0], -1)).reshape(shape) * R * R
-        outer = inner[-1] - inner
         s = basis.r
-        num = R * deta[None] + outer
+        col = (-1,) + (1,) * (len(shape) - 1)
+        cum = basis.cumulative_r_integral
+        inner = R * R * cum(dvz.reshape(shape[0], -1)).reshape(shape)
+        inner -= R * dR * (s.reshape(col) ** 2 * V - 2.0 * cum(V.reshape(shape[0], -1)).reshape(shape))
+        num = R * deta[None] + inner[-1] - inner
         vr = np.zeros_like(num)
-        vr[1:] = num[1:] / (R * s[1:]).reshape((-1,) + (1,) * (num.ndim - 1))
+        vr[1:] = num[1:] / (R * s[1:].reshape(col))
         return vr
 
     def run(self, progress: Callable[[float], None] | None = None) -> NetworkResult:
@@ -648,7 +659,7 @@ class NetworkSimulation:
             zeroth_mid = mid_profile("zeroth", v)
             full = zeroth_mid + sum(mid_profile(n, v) for n in self.parts) if self.parts else zeroth_mid
             vz_mid = 0.5 * (full[:, :, 0] + full[:, :, 1]).T
-            vr_mid = self._vr(zeroth_mid, float(Rc.mean()), dz, deta0[:, j][:, None])[:, :, 0].T
+            vr_mid = self._vr(zeroth_mid, Rc, dz, deta0[:, j][:, None])[:, :, 0].T
             zero = np.zeros(n_out)
             part_eta = {n: rec[n]["eta"][:, j] if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
             part_q = {n: at_mid(rec[n]["q"], cs, k) if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
@@ -690,9 +701,7 @@ class NetworkSimulation:
                 z0 = np.zeros((len(f_levels), nr, k))
                 fw0 = np.einsum("ri,lic->lrc", phi, f_parts["zeroth"][0]["w"][:, :, cs])
                 z0[:, : fw0.shape[1]] = fw0
-                vr_in = self._vr(
-                    np.moveaxis(z0, 1, 0), float(op.R_cell[cs].mean()), dz, f_deta0[:, ns_.start + 1 : ns_.stop - 1]
-                )
+                vr_in = self._vr(np.moveaxis(z0, 1, 0), op.R_cell[cs], dz, f_deta0[:, ns_.start + 1 : ns_.stop - 1])
                 vr_in = np.moveaxis(vr_in, 0, 1)  # (L, N_r, k − 1)
                 vr_f = np.empty((len(f_levels), nr, k + 1))
                 vr_f[:, :, 1:-1] = vr_in

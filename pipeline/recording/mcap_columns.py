@@ -176,9 +176,12 @@ class ColumnarMcapWriter:
             index_start = len(out)
             index_offsets = {}
             cc, tt = c[start:stop], t[start:stop]
-            for cid in np.unique(cc).tolist():
-                sel = cc == cid
-                pairs = np.zeros(int(sel.sum()), dtype=_PAIR)
+            # the chunk's messages grouped by channel, each group in written order (a stable
+            # sort: one pass, however many channels the chunk holds)
+            by_channel = np.argsort(cc, kind="stable")
+            cids, first = np.unique(cc[by_channel], return_index=True)
+            for cid, sel in zip(cids.tolist(), np.split(by_channel, first[1:]), strict=True):
+                pairs = np.zeros(sel.size, dtype=_PAIR)
                 pairs["t"], pairs["off"] = tt[sel], offsets[sel]
                 body = struct.pack("<HI", cid, pairs.nbytes) + pairs.tobytes()
                 index_offsets[cid] = len(out)

@@ -10,8 +10,12 @@ section, :func:`pipeline.network_layout.load_network`):
   judged cycle (viridis), the scale drawn beside it with its ticks; grey connectors from a
   parent's end to its children. ``/vessels/<name>/<quantity>/<label>/<site>``: the vessel's
   series (pressure [Pa], flow [m³/s], displacement η [m]) at inlet, mid and outlet.
-* MCAP: ``/vessels/<name>/<label>/<column>`` for every column of the vessel's
-  probes table, and a metadata record ``network/<label>`` (each vessel's parent and length).
+* MCAP: ``/vessels/<name>/<label>/<column>`` for the same series (the columns
+  ``{pressure,flow,eta}_{inlet,mid,outlet}_*`` of the vessel's probes table) and a leaf's
+  Windkessel pressure, and a metadata record ``network/<label>`` (each vessel's parent and
+  length). The vessels' whole tables stay in the run folder (``vessels/<name>/``); the
+  recordings' single-vessel views (profiles, loops, fields) show the vessels the metrics
+  judge and the root (:func:`pipeline.runfolder.load_run`).
 """
 
 from __future__ import annotations
@@ -20,10 +24,19 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..network_layout import SITES, NetworkRun, load_networks
+from ..model.observe import WINDKESSEL_COLUMN
+from ..network_layout import SITES, NetworkRun, VesselSeries, load_networks
 from .content import RunContent
 
-__all__ = ["networks_of", "colour_scale", "log_networks_rrd", "network_views", "write_networks_mcap", "QUANTITIES"]
+__all__ = [
+    "networks_of",
+    "colour_scale",
+    "log_networks_rrd",
+    "network_views",
+    "write_networks_mcap",
+    "vessel_columns",
+    "QUANTITIES",
+]
 
 #: the quantities the tree is coloured by: (probe quantity, display factor, display unit)
 QUANTITIES = {"pressure": ("pressure", 1e-3, "kPa"), "flow": ("flow", 1e6, "ml/s")}
@@ -197,6 +210,14 @@ def network_views(networks: dict[str, NetworkRun]) -> list:
     return views
 
 
+def vessel_columns(v: VesselSeries) -> list[str]:
+    """The probe columns a vessel's series are recorded from: pressure, flow and η at its
+    inlet, mid and outlet, and the Windkessel pressure of a leaf that has one."""
+    units = {"pressure": "pa", "flow": "m3_s", "eta": "m"}
+    cols = [f"{probe}_{site}_{units[probe]}" for _, probe in SERIES for site in SITES]
+    return [c for c in cols + [WINDKESSEL_COLUMN] if c in v.probes]
+
+
 def write_networks_mcap(
     networks: dict[str, NetworkRun],
     scalar_channel: Callable[[str, str, np.ndarray, np.ndarray, dict], None],
@@ -208,11 +229,14 @@ def write_networks_mcap(
 
     for label, net in networks.items():
         for name, v in net.vessels.items():
-            for col, values in v.probes.items():
-                if col != "time_s":
-                    scalar_channel(
-                        f"/vessels/{name}/{label}/{col}", col, net.time_s, values, {"kind": "simulated", "vessel": name}
-                    )
+            for col in vessel_columns(v):
+                scalar_channel(
+                    f"/vessels/{name}/{label}/{col}",
+                    col,
+                    net.time_s,
+                    v.probes[col],
+                    {"kind": "simulated", "vessel": name},
+                )
         add_metadata(
             f"network/{label}",
             {

@@ -160,62 +160,98 @@ def has_references(content: RunContent) -> bool:
     return any(ms.group == "reference" for ms in content.measured)
 
 
+def _benchmark_rows(content: RunContent) -> list[tuple[str, list[tuple[str, str]], str | None]]:
+    """The rows of the benchmark figure: (title, [(simulation, site)], the label the
+    references of the row are placed beside). A single vessel has one row, every simulation
+    in it, the references of the first simulation they are placed beside; a network has one
+    row per judged site (``"<vessel>"`` or ``"<vessel>@<site>"``, the placements of the
+    references), every network simulation at that site, the references of the first."""
+    sims = sorted(content.simulations)
+    placements = [ms.simulation for ms in content.measured if ms.group == "reference" and ms.simulation]
+    if not any("/" in label for label in sims):
+        placed = next((label for label in sims if label in placements), None)
+        return [("", [(label, "mid") for label in sims], placed)]
+    order = {v: i for i, v in enumerate(content.simulations)}
+    rows: dict[str, tuple[list[tuple[str, str]], str | None]] = {}
+    for place in sorted(set(placements), key=lambda p: (order.get(p.split("@")[0], len(order)), p)):
+        at = place.partition("/")[2]
+        vessel, _, site = at.partition("@")
+        if at not in rows:
+            members = [(label, site or "mid") for label in sims if label.split("/", 1)[1:] == [vessel]]
+            rows[at] = (members, place)
+    return [(key, members, placed) for key, (members, placed) in rows.items()]
+
+
 def benchmark_figure(content: RunContent, path: Path) -> None:
-    """Four panels over the judged cycle at mid-vessel — pressure, flow, radius change (from
-    the cycle's minimum) and the pressure drop P(0) − P(L) — every simulation beside the
-    references it was compared with. The references are drawn as aligned on the first
-    simulation's flow (each simulation was judged with its own alignment, whose shift is a
-    metric)."""
-    sims = sorted(content.simulations.items())
-    fig, ax = plt.subplots(1, 4, figsize=(17, 4.2), dpi=80)
+    """Pressure, flow and radius change (from the cycle's minimum) over the judged cycle —
+    and, for a single vessel, the pressure drop P(0) − P(L) — every simulation beside the
+    references it was compared with: a single vessel's at mid-vessel in one row, a network's
+    one row per judged site (:func:`_benchmark_rows`). The references are drawn as aligned
+    on the row's first simulation's flow (each simulation was judged with its own alignment,
+    whose shift is a metric)."""
+    from ..sites import site_probes
+
+    rows = _benchmark_rows(content)
     models = sorted({ms.model or "" for ms in content.measured if ms.group == "reference"})
-    placed = next(label for label, _ in sims if any(ms.simulation == label for ms in content.measured))
-    panels = (
-        ("pressure_mid_pa", "pressure at mid [kPa]", 1e-3, True),
-        ("flow_mid_m3_s", "flow at mid [ml/s]", 1e6, False),
-        ("eta_mid_m", "radius change at mid [mm]", 1e3, False),
-        ("pressure_drop_pa", "P(0) − P(L) [kPa]", 1e-3, False),
+    network = any(title for title, _, _ in rows)
+    panels = [
+        ("pressure_mid_pa", "pressure [kPa]", 1e-3, True),
+        ("flow_mid_m3_s", "flow [ml/s]", 1e6, False),
+        ("eta_mid_m", "radius change [mm]", 1e3, False),
+    ]
+    if not network:
+        panels.append(("pressure_drop_pa", "P(0) − P(L) [kPa]", 1e-3, False))
+    fig, axes = plt.subplots(
+        len(rows), len(panels), figsize=(4.25 * len(panels), 4.2 * len(rows)), dpi=80, squeeze=False
     )
-    for row, (label, s) in enumerate(sims):
-        sel = s.last_cycle()
-        t = s.time_s[sel] - (s.time_s[-1] - s.period_s)
-        sec = content.metrics["configurations"][label.split("/")[0]]
-        # a vessel of a network ("<simulation>/<vessel>") has the network's reference pressure
-        p_ref = float(
-            sec["network"]["reference_pressure_pa"] if "network" in sec else sec["vessel"]["reference_pressure_pa"]
-        )
-        eta_min = float(s.probes["eta_mid_m"][sel].min())
-        for col, (column, _, scale, absolute) in enumerate(panels):
-            shift = (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
-            ax[col].plot(
-                t,
-                (s.probes[column][sel] + shift) * scale,
-                color=COLORS[row % len(COLORS)],
-                lw=1.8,
-                label=f"{label} (this model)",
+    for ax, (title, members, placed) in zip(axes, rows, strict=True):
+        for k, (label, site) in enumerate(members):
+            s = content.simulations[label]
+            sel = s.last_cycle()
+            t = s.time_s[sel] - (s.time_s[-1] - s.period_s)
+            probes = site_probes(s.probes, site)
+            sec = content.metrics["configurations"][label.split("/")[0]]
+            # a vessel of a network ("<simulation>/<vessel>") has the network's reference pressure
+            p_ref = float(
+                sec["network"]["reference_pressure_pa"] if "network" in sec else sec["vessel"]["reference_pressure_pa"]
             )
-            if label != placed:
-                continue
-            for ms in content.measured:
-                if ms.group != "reference" or ms.simulation != label or ms.column != column:
-                    continue
-                color, ls = REFERENCE_STYLES[models.index(ms.model or "") % len(REFERENCE_STYLES)]
-                tt = np.mod(ms.time_s, s.period_s)
-                order = np.argsort(tt)
-                name = (ms.model or ms.name).split(" (")[0]
-                ax[col].plot(
-                    tt[order],
-                    (ms.values[order] + shift) * scale,
-                    color=color,
-                    ls=ls,
-                    lw=1.3,
-                    label=f"{name} (by others)",
+            eta_min = float(probes["eta_mid_m"][sel].min())
+            here = label if site == "mid" else f"{label}@{site}"
+            for a, (column, _, scale, absolute) in zip(ax, panels, strict=True):
+                shift = (p_ref if absolute else 0.0) - (eta_min if column == "eta_mid_m" else 0.0)
+                a.plot(
+                    t,
+                    (probes[column][sel] + shift) * scale,
+                    color=COLORS[k % len(COLORS)],
+                    lw=1.8,
+                    label=f"{here} (this model)",
                 )
-    for a, (_, title, _, _) in zip(ax, panels, strict=True):
-        a.set(xlabel="time in the judged cycle [s]", ylabel=title)
-        a.grid(alpha=0.3)
-    ax[1].legend(fontsize=9, loc="upper right")  # the flow's diastole leaves the upper right free
-    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.13, top=0.95, wspace=0.28)
+                if placed != here:
+                    continue
+                for ms in content.measured:
+                    if ms.group != "reference" or ms.simulation != here or ms.column != column:
+                        continue
+                    color, ls = REFERENCE_STYLES[models.index(ms.model or "") % len(REFERENCE_STYLES)]
+                    tt = np.mod(ms.time_s, s.period_s)
+                    order = np.argsort(tt)
+                    name = (ms.model or ms.name).split(" (")[0]
+                    a.plot(
+                        tt[order],
+                        (ms.values[order] + shift) * scale,
+                        color=color,
+                        ls=ls,
+                        lw=1.3,
+                        label=f"{name} (by others)",
+                    )
+        where = f"{title.replace('@', ' at the ')}: " if title else "at mid: "
+        for a, (_, unit, _, _) in zip(ax, panels, strict=True):
+            a.set(xlabel="time in the judged cycle [s]", ylabel=where + unit if a is ax[0] else unit)
+            a.set_title(where.rstrip(": ") + ", " + unit.split(" [")[0], fontsize=10)
+            a.grid(alpha=0.3)
+        ax[1].legend(fontsize=8, loc="upper right")  # the flow's diastole leaves the upper right free
+    fig.subplots_adjust(
+        left=0.05, right=0.99, bottom=0.13 / len(rows), top=1 - 0.06 / len(rows), wspace=0.28, hspace=0.35
+    )
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
 
