@@ -182,22 +182,28 @@ def test_periodic_start_is_the_orbit_of_the_scheme(wall_viscosity):
     assert res.periodicity["change"]["max"] < 1e-9
 
 
-def test_a_tapered_vessel_has_the_exact_steady_pressure_drop_at_order_two():
-    """Steady flow Q through a linear taper into a resistance: p(0) = R_out Q + ∫ 8μQ/(πr⁴) dz
-    (Poiseuille in every section)."""
-    f = Fluid(1060.0, 4e-3)
+def _taper(Q: float, R_out: float) -> NetworkProblem:
+    """One vessel tapering linearly from 6 to 3 mm over 0.2 m, a steady inflow Q [m³/s] into a
+    resistance R_out [Pa s/m³]."""
     v = Vessel(0.006, 0.2, 0.6e-3, 4e5, reference_pressure_pa=P_REF, prestress_term=False)
-    Q, R_out, r0, r1 = 5e-6, 1e8, 0.006, 0.003
     seg = Segment(
         "taper",
         v,
         None,
-        outlet_radius_m=r1,
+        outlet_radius_m=0.003,
         outlet_wall_thickness_m=0.3e-3,
         inlet=FlowEnd(FourierPressure(1.0, Q, (0.0,), ()), "inlet"),
         outlet=ResistanceEnd(R_out),
     )
-    problem = NetworkProblem((seg,), f)
+    return NetworkProblem((seg,), Fluid(1060.0, 4e-3))
+
+
+def test_a_tapered_vessel_has_the_exact_steady_pressure_drop_at_order_two():
+    """Steady flow Q through a linear taper into a resistance: p(0) = R_out Q + ∫ 8μQ/(πr⁴) dz
+    (Poiseuille in every section)."""
+    Q, R_out, r0, r1 = 5e-6, 1e8, 0.006, 0.003
+    problem = _taper(Q, R_out)
+    f, v = problem.fluid, problem.segments[0].vessel
     # ∫₀ᴸ dz/r(z)⁴ for r linear: L (1/r0³ − 1/r1³)/(3 (r1 − r0))
     exact = R_out * Q + 8 * f.viscosity_pa_s * Q / math.pi * v.length_m * (1 / r0**3 - 1 / r1**3) / (3 * (r1 - r0))
     errors = []
@@ -214,19 +220,9 @@ def test_a_tapered_vessel_has_the_exact_steady_radial_velocity():
     """Steady Poiseuille flow Q in a linear taper, v_z = 2Q/(πR²) (1 − s²) with s = r/R(z):
     continuity at fixed r gives v_r = 2QR'/(πR²) s (1 − s²), regular on the axis (the taper's
     share of ∂v_z/∂z at fixed s is not left over as 1/r), at order two in the axial cells."""
-    f = Fluid(1060.0, 4e-3)
-    v = Vessel(0.006, 0.2, 0.6e-3, 4e5, reference_pressure_pa=P_REF, prestress_term=False)
     Q, r0, r1 = 5e-6, 0.006, 0.003
-    seg = Segment(
-        "taper",
-        v,
-        None,
-        outlet_radius_m=r1,
-        outlet_wall_thickness_m=0.3e-3,
-        inlet=FlowEnd(FourierPressure(1.0, Q, (0.0,), ()), "inlet"),
-        outlet=ResistanceEnd(1e8),
-    )
-    problem = NetworkProblem((seg,), f)
+    problem = _taper(Q, 1e8)
+    v = problem.segments[0].vessel
     errors = []
     for nz in (8, 16, 32):
         num = Numerics(0.1, nz, 9, 0.05, 0.05, 0.1, 0.0, start="periodic", radial_basis="spectral")
