@@ -421,7 +421,8 @@ def shown_vessels(doc: dict, run_info: dict, label: str) -> set[str]:
         for m in doc.get("metrics", [])
         if m.get("simulation") == label and isinstance(m.get("args"), dict) and "vessel" in m["args"]
     }
-    for meta in (run_info.get("measured") or {}).values():
+    measured = run_info.get("measured")  # checked whole by load_run
+    for meta in measured.values() if isinstance(measured, dict) else ():
         sim = meta.get("simulation") if isinstance(meta, dict) else None
         if isinstance(sim, str) and sim.startswith(label + "/"):
             out.add(sim[len(label) + 1 :].split("@")[0])

@@ -43,6 +43,30 @@ def bessel_j1_over_j0(z: complex) -> complex:
     return r
 
 
+def bessel_j1_over_j0_many(z: np.ndarray) -> np.ndarray:
+    """:func:`bessel_j1_over_j0` of every element of ``z`` at once (each with its own number
+    of terms), for the default resolution's many harmonics and vessels."""
+    z = np.asarray(z, dtype=complex)
+    out = np.zeros(z.shape, dtype=complex)
+    nz = z != 0
+    zz = z[nz]
+    n = (np.abs(zz) + 10.0 * np.abs(zz) ** (1.0 / 3.0)).astype(int) + 40
+    r = np.zeros(zz.shape, dtype=complex)
+    for k in range(int(n.max(initial=0)), 0, -1):
+        r = np.where(k <= n, 1.0 / (2.0 * k / zz - r), r)
+    out[nz] = r
+    return out
+
+
+def womersley_f10_many(alpha: np.ndarray) -> np.ndarray:
+    """:func:`womersley_f10` of every element of ``alpha`` [-] (finite, ≥ 0)."""
+    lam = _I32 * np.asarray(alpha, dtype=float)
+    out = np.zeros(lam.shape, dtype=complex)
+    nz = lam != 0
+    out[nz] = 1.0 - 2.0 * bessel_j1_over_j0_many(lam[nz]) / lam[nz]
+    return out
+
+
 def womersley_f10(alpha: float) -> complex:
     """F₁₀(α) = 1 − 2J₁(Λ)/(ΛJ₀(Λ)), Λ = i^{3/2}α: the flow/inviscid-flow ratio [-]."""
     if math.isinf(alpha):

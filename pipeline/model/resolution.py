@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from .errors import ParameterError
-from .exact import womersley_f10
+from .exact import womersley_f10_many
 from .problem import Numerics, Problem
 
 __all__ = ["default_numerics", "TARGET"]
@@ -59,10 +59,11 @@ def _harmonics(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     return f[keep], a[keep] / a.max()
 
 
-def _wavenumber(w: float, R: float, C: float, D: float, rho: float, mu: float) -> complex:
-    """κ of the exact dispersion relation κ² = 2ρω²/(R F₁₀ (C + iωD)) [1/m]."""
-    f10 = womersley_f10(R * math.sqrt(w * rho / mu) if mu > 0 else math.inf)
-    return complex(np.sqrt(2 * rho * w * w / (R * f10 * (C + 1j * w * D))))
+def _wavenumbers(w: np.ndarray, R: float, C: float, D: float, rho: float, mu: float) -> np.ndarray:
+    """κ of the exact dispersion relation κ² = 2ρω²/(R F₁₀ (C + iωD)) [1/m] at every ω [rad/s]."""
+    w = np.asarray(w, dtype=float)
+    f10 = womersley_f10_many(R * np.sqrt(w * rho / mu)) if mu > 0 else np.ones(w.shape, dtype=complex)
+    return np.sqrt(2 * rho * w * w / (R * f10 * (C + 1j * w * D)))
 
 
 def _snap_step(dt_max: float, interval: float) -> float:
@@ -132,9 +133,9 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
         nr = 1 + int(math.ceil(math.sqrt(max(RADIAL_CONSTANT * float(np.max(alpha_eff * a)) / RADIAL_TARGET, 256.0))))
         nr = min(nr, 257)
     # axial
-    kappa = np.array([_wavenumber(wi, R, C, D, rho, mu) for wi in w])
+    kappa = _wavenumbers(w, R, C, D, rho, mu)
     zs = np.linspace(0.0, L, 33)
-    gain = np.array([max(1.0, float(np.max(np.abs(np.sin(k * zs)))) / abs(np.sin(k * L))) for k in kappa])
+    gain = np.maximum(1.0, np.max(np.abs(np.sin(kappa[:, None] * zs)), axis=1) / np.abs(np.sin(kappa * L)))
     kk = np.abs(kappa)
     err_unit = a * gain * kk**2 * np.maximum(1.0, kk * L) / 24.0  # error per Δz²
     nz = int(math.ceil(L * math.sqrt(float(np.max(err_unit)) / TARGET)))
