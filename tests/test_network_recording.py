@@ -134,7 +134,8 @@ def test_a_network_is_recorded_in_proportion(main_job):
     assert set(load_run(folder).simulations) == {"zeroth/aortic_arch_i"}
     every = load_run(folder, every_vessel=True).simulations
     assert len(every) == 77
-    assert set(load_run(main_job / "boileau-aortic-bifurcation").simulations) == {"zeroth/aorta", "zeroth/iliac_1"}
+    bifurcation = load_run(main_job / "boileau-aortic-bifurcation").simulations
+    assert {label.split("/")[1] for label in bifurcation} == {"aorta", "iliac_1"}  # iliac_2 is judged nowhere
     with open(folder / "recording.mcap", "rb") as fh:
         summary = make_reader(fh).get_summary()
     topics = {c.topic for c in summary.channels.values()}
@@ -154,11 +155,11 @@ def test_the_benchmark_figure_has_a_row_per_judged_site(main_job):
 
     content = load_run(main_job / "boileau-aortic-bifurcation")
     rows = _benchmark_rows(content)
-    assert [(title, members, placed) for title, members, placed in rows] == [
-        ("aorta", [("zeroth/aorta", "mid")], "zeroth/aorta"),
-        ("aorta@outlet", [("zeroth/aorta", "outlet")], "zeroth/aorta@outlet"),
-        ("iliac_1", [("zeroth/iliac_1", "mid")], "zeroth/iliac_1"),
-    ]
-    for _, _, placed in rows:
+    assert [title for title, _, _ in rows] == ["aorta", "aorta@outlet", "iliac_1"]
+    for title, members, placed in rows:
+        vessel, _, site = title.partition("@")
+        assert (f"zeroth/{vessel}", site or "mid") in members  # and every correction set's run there
+        assert {label.split("/")[1] for label, _ in members} == {vessel}
+        assert placed.split("/", 1)[1] == title
         models = {ms.model for ms in content.measured if ms.simulation == placed and ms.group == "reference"}
         assert any(m and m.startswith("3D fluid-structure") for m in models), (placed, models)

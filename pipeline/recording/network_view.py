@@ -24,7 +24,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..model.observe import WINDKESSEL_COLUMN
 from ..network_layout import SITES, NetworkRun, VesselSeries, load_networks
 from .content import RunContent
 
@@ -42,6 +41,8 @@ __all__ = [
 QUANTITIES = {"pressure": ("pressure", 1e-3, "kPa"), "flow": ("flow", 1e6, "ml/s")}
 #: the per-vessel series: (quantity in the path, probe quantity)
 SERIES = (("pressure", "pressure"), ("flow", "flow"), ("displacement", "eta"))
+#: a leaf's Windkessel capacitor pressure in its probes (the column the model writes)
+WINDKESSEL_COLUMN = "windkessel_pressure_pa"
 CONNECTOR = (110, 110, 110)
 TEXT = (200, 200, 200)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -224,7 +225,7 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
                     (probes[column][sel] + shift) * scale,
                     color=COLORS[k % len(COLORS)],
                     lw=1.8,
-                    label=f"{here} (this model)",
+                    label=f"{label.split('/')[0]} (this model)",
                 )
                 if placed != here:
                     continue
@@ -248,10 +249,13 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
             a.set(xlabel="time in the judged cycle [s]", ylabel=where + unit if a is ax[0] else unit)
             a.set_title(where.rstrip(": ") + ", " + unit.split(" [")[0], fontsize=10)
             a.grid(alpha=0.3)
-        ax[1].legend(fontsize=8, loc="upper right")  # the flow's diastole leaves the upper right free
-    fig.subplots_adjust(
-        left=0.05, right=0.99, bottom=0.13 / len(rows), top=1 - 0.06 / len(rows), wspace=0.28, hspace=0.35
-    )
+    if network:  # one legend for every row (the same simulations, in the same colours)
+        handles, labels = axes[0][1].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize=9, frameon=False)
+    else:
+        axes[0][1].legend(fontsize=9, loc="upper right")  # the flow's diastole leaves the upper right free
+    bottom = (0.13 if not network else 0.13 + 0.05 * math.ceil(len(labels) / 3)) / len(rows)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=bottom, top=1 - 0.06 / len(rows), wspace=0.28, hspace=0.35)
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
 
