@@ -551,8 +551,8 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
     bounds = rrb.VisualBounds2D(x_range=[-0.2, 1.05], y_range=[-1.12, 0.22])
     return rrb.Blueprint(
         rrb.Vertical(
-            # four across: each view wide enough for the time axis to label fractions of a second
-            rrb.Grid(*series, grid_columns=min(4, len(series))),
+            # two rows, at most four across: each view wide enough for its time axis, no empty cells
+            rrb.Grid(*series, grid_columns=min(4, math.ceil(len(series) / 2))),
             rrb.Horizontal(
                 rrb.Spatial2DView(origin="/profiles/vz", name="v_z(r) at mid-tube", visual_bounds=bounds),
                 rrb.Spatial2DView(origin="/profiles/vr_mm_s", name="v_r(r) at mid-tube", visual_bounds=bounds),
