@@ -153,8 +153,11 @@ class NetworkSimulation:
     steps the block with the same operator (:meth:`NetworkOperator.step` with sources).
     """
 
-    #: values (levels × unknowns) a block keeps at most
-    BLOCK_VALUES = 2**16
+    #: values (levels × unknowns) a block keeps at most (a few arrays of 8 MB): a block of
+    #: one step made a big network's corrections cost its per-vessel loops at every step
+    #: (ADAN56 with ["epsilon"] at dt 1 ms: 2**16 gave blocks of 1 step and 4.6 times the
+    #: stepping time of blocks of 30, with the same numbers)
+    BLOCK_VALUES = 2**20
     #: values (levels × unknowns) a chunk of the corrections' periodic start keeps at most
     #: (a few arrays of this many doubles: the chunk's levels, loads and profiles)
     PERIOD_CHUNK_VALUES = 2**20
