@@ -8,13 +8,16 @@
    harmonic, 200 steps per period) per tree.
 2. The imported ADAN56 (openBF's 77 segments, `pipeline import-openbf`) to its periodic state
    (`start = "periodic"`, two cycles): whole-process time of `pipeline simulate`.
-3. The same with the consistent ε-correction (`[model] corrections = ["epsilon"]`), at dt 1 ms
-   with 17 radial nodes and at the default resolution: peak resident memory and wall time of
-   `pipeline simulate` (`/usr/bin/time -v`), summary.json's verification (junction mass
+3. The same with the consistent ε-correction (`[model] corrections = ["epsilon"]`): the
+   periodic start alone (the process's peak resident memory and time, `/usr/bin/time -v`) at
+   the default resolution and at dt 1 ms with 17 radial nodes, and the whole `pipeline
+   simulate` at dt 1 ms: peak memory and time, summary.json's verification (junction mass
    balance, mass balance, flow-end residual, periodicity) and the ε-correction's size
    relative to the zeroth order per vessel (the regime guard's ``largest``, warned beyond
-   3 ε). The periodic start sweeps the period in chunks (`network_periodic.PeriodSweep`): its
-   memory is the per-cell series of one period, not one period of modal loads.
+   3 R/L). The periodic start sweeps the period in chunks (`network_periodic.PeriodSweep`): its
+   memory is the per-cell series of one period, not one period of modal loads. Measured here
+   (docs/model.md, "Networks"): dt 1 ms whole run 3.22 → 0.72 GB, 611 → 207 s under load;
+   default resolution start refused (6.4 GB) → 0.40 GB, 348 s; dt 1 ms start alone 0.29 GB, 31 s.
 
 Run: ``python benchmarks/bench_network.py`` (``--epsilon-only``: item 3 alone). Times on a shared
 machine vary by 10–30 %.

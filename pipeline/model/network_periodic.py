@@ -43,12 +43,13 @@ u^0 = v^N/(1 − a^N) (v the response from rest). Writing u^n = a^n u^0 + v^n,
 
 (F_v the flow of v), so one sweep of the period in chunks of steps (:class:`PeriodSweep`)
 holds the per-node and per-cell series and O(n_free × cells) for the load, never one
-period of loads. Their differences over a step
+period of loads. The sources' differences over a step
 (the δ-correction's ŝ and ê) have a Nyquist part, which is solved when every wall is
 viscoelastic; with an elastic wall a_z vanishes there and the ±1 mode of the junction's
 elastic members is not determined by the step, so it is left out (its data are the aliasing
 of the zeroth order's harmonics: ``tests/test_network_corrections.py`` measures the return
-of one stepped period).
+of one stepped period); the load's response then leaves out its own Nyquist part,
+l̂_{N/2}/(−1 − a), accumulated in the sweep as (1/N) Σ_n (−1)^n l^n.
 """
 
 from __future__ import annotations
