@@ -1,11 +1,12 @@
 """The periodic state of the free-boundary problem by shooting, against stepping (not a test).
 
 The shipped latex tube (``texas-heart-latex-tube.toml``) with ``formulation =
-"free-boundary"`` and the ε-correction at the default resolution, started on the
-expansion's periodic orbit: periods stepped until the state changes by less than 1e-8 over
-one period (per block, relative to its scale: :mod:`pipeline.model.shooting`), by Anderson
-acceleration of the one-period map and by plain stepping. Goal (issue 21): at least 10×
-fewer stepped periods.
+"free-boundary"`` at the default resolution, with the ε-correction (the issue's case) and
+without, started on the expansion's periodic orbit: periods stepped until the state changes by
+less than 1e-8 over one period (per block, relative to its magnitude over the first period:
+:mod:`pipeline.model.shooting`), by Newton–Anderson shooting (its cost: the periods stepped plus
+the linearisation's single steps as a fraction of a period) and by plain stepping. Goal (issue
+21): at least 10× fewer stepped periods.
 
 Run: ``python benchmarks/bench_shooting.py [TOL]``.
 """
@@ -25,23 +26,35 @@ from pipeline.model import make_simulation  # noqa: E402
 from pipeline.model.shooting import shoot_periodic, step_periods  # noqa: E402
 
 
-def main(tol: float) -> None:
+def on_expansion_orbit(corrections: list[str], tol: float):
     d = tomllib.loads((ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml").read_text())
-    d["model"] = {"formulation": "free-boundary", "corrections": ["epsilon"]}
-    d["numerics"]["periodic_tolerance"] = tol
+    d["model"] = {"formulation": "free-boundary", "corrections": corrections}
+    d["numerics"].update(periodic_tolerance=tol, start="rest")
     cfg = config_from_dict(d)
-    rows = {}
-    for name, solve in (("Anderson on the period map", shoot_periodic), ("plain stepping", step_periods)):
-        sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
-        t0 = time.perf_counter()
-        rep = solve(sim, tol, max_periods=400)
-        rows[name] = rep.periods
-        print(
-            f"{name:28s}: {rep.periods:4d} periods, residual {rep.residual:.2e} "
-            f"({'converged' if rep.converged else 'NOT converged'}), {time.perf_counter() - t0:.1f} s"
-        )
-    a, b = rows.values()
-    print(f"stepped periods, stepping / shooting: {b / a:.1f} (goal >= 10)")
+    sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
+    sim.start_on_expansion_orbit()
+    return sim
+
+
+def main(tol: float) -> None:
+    for corrections in (["epsilon"], []):
+        print(f"latex tube, free boundary, corrections = {corrections}, tolerance {tol:g} per period")
+        cost = {}
+        for name, solve in (("Newton-Anderson shooting", shoot_periodic), ("plain stepping", step_periods)):
+            sim = on_expansion_orbit(corrections, tol)
+            t0 = time.perf_counter()
+            rep = solve(sim, tol, max_periods=400)
+            spent = time.perf_counter() - t0
+            check = step_periods(sim, tol, max_periods=1).residual  # one more period from the state returned
+            cost[name] = rep.cost_periods
+            print(
+                f"  {name:26s}: {rep.periods:4d} periods + {rep.jacobian_steps:4d} steps of the linearisation "
+                f"= {rep.cost_periods:6.2f} periods; residual {rep.residual:.2e} "
+                f"({'converged' if rep.converged else 'NOT converged'}), a period stepped from it {check:.2e}; "
+                f"{spent:.1f} s"
+            )
+        a, b = cost.values()
+        print(f"  stepped periods, stepping / shooting: {b / a:.1f} (goal >= 10)")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,13 @@
-"""The periodic state of the free-boundary problem by Anderson acceleration of the one-period
-map: the state it returns changes by less than the tolerance over a period stepped from it,
-and it costs fewer stepped periods than stepping."""
+"""The periodic state of the free-boundary problem by Newton–Anderson shooting on the
+one-period map (:mod:`pipeline.model.shooting`): the state it returns changes by less than
+the tolerance over a period stepped from it, it is the state plain stepping converges to, it
+costs fewer stepped periods, and ``start = "periodic"`` uses it and reports it."""
 
 import tomllib
 from pathlib import Path
+
+import numpy as np
+import pytest
 
 from pipeline.config import config_from_dict
 from pipeline.model import make_simulation
@@ -12,22 +16,63 @@ from pipeline.model.shooting import shoot_periodic, step_periods
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _coarse_latex_free_boundary():
+def _coarse_latex(corrections, start="rest", tol=1e-8):
     d = tomllib.loads((ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml").read_text())
-    d["model"] = {"formulation": "free-boundary", "corrections": ["epsilon"]}
-    d["numerics"].update(periodic_tolerance=1e-8, axial_elements=8, radial_nodes=8, time_step_s=0.01)
+    d["model"] = {"formulation": "free-boundary", "corrections": corrections}
+    d["numerics"].update(
+        periodic_tolerance=tol, axial_elements=8, radial_nodes=8, time_step_s=0.01, start=start, duration_s=4.0
+    )
     cfg = config_from_dict(d)
-    return make_simulation(cfg.problem, cfg.numerics, cfg.options)
+    sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
+    if start == "rest":
+        sim.start_on_expansion_orbit()
+    return sim
 
 
-def test_shooting_finds_the_periodic_state_in_fewer_periods_than_stepping():
+def _state(sim) -> np.ndarray:
+    parts = [sim.state0.eta / np.abs(sim.state0.eta).max(), sim.state0.vel.ravel() / np.abs(sim.state0.vel).max()]
+    if sim.epsilon:
+        parts.append(sim.v10.ravel() / np.abs(sim.v10).max())
+    return np.concatenate(parts)
+
+
+def test_shooting_reaches_the_stepped_periodic_state_in_fewer_periods():
     tol = 1e-8
-    sim = _coarse_latex_free_boundary()
+    sim = _coarse_latex(["epsilon"])
     shot = shoot_periodic(sim, tol)
     assert shot.converged and shot.residual < tol and shot.periods == len(shot.history)
+    assert shot.jacobian_steps > 0 and shot.cost_periods > shot.periods
+    shot_state = _state(sim)
     # independent check: one more period stepped from the state returned
     check = step_periods(sim, tol, max_periods=1)
     assert check.history[0] < tol
-    plain = step_periods(_coarse_latex_free_boundary(), tol)
+    # the same state as stepping reaches (stepping contracts by 0.85 a period, so its error is
+    # about its residual / 0.15: both within 1e-7 of the periodic state at these tolerances)
+    ref = _coarse_latex(["epsilon"])
+    plain = step_periods(ref, tol)
     assert plain.converged
-    assert shot.periods * 2 <= plain.periods, (shot.periods, plain.periods)  # measured: 35 against 94
+    assert np.max(np.abs(shot_state - _state(ref))) < 1e-6
+    # measured: 6.7 periods' cost against 91 stepped (benchmarks/bench_shooting.py: 8.0 against
+    # 91 on the default grid)
+    assert shot.cost_periods * 5 <= plain.periods
+
+
+def test_shooting_without_the_epsilon_correction_is_confirmed_by_a_period_stepped():
+    tol = 1e-8
+    sim = _coarse_latex([])
+    shot = shoot_periodic(sim, tol)
+    assert shot.converged and shot.periods <= 12
+    assert step_periods(sim, tol, max_periods=1).history[0] < tol
+
+
+def test_periodic_start_of_the_free_boundary_shoots_and_reports_it():
+    tol = 1e-8
+    sim = _coarse_latex(["epsilon"], start="periodic", tol=tol)
+    assert sim.shooting is not None and sim.shooting.converged
+    res = sim.run()
+    shot = res.periodicity["shooting"]
+    assert shot["method"] == "newton-anderson" and shot["residual"] < tol and shot["tolerance"] == tol
+    assert shot["periods"] == len(shot["history"]) and shot["cost_periods"] > shot["periods"]
+    # the run steps on from it and meets the tolerance on its probes in the two cycles it needs
+    assert res.periodicity["met"] and res.periodicity["cycles"] == pytest.approx(2.0)
+    assert res.periodicity["change"]["max"] < tol

@@ -98,6 +98,7 @@ from .errors import ParameterError, SimulationError
 from .observe import WINDKESSEL_COLUMN, Level, ProbeRow
 from .problem import FORMULATIONS, ModelOptions, Numerics, Problem
 from .radial import SpectralRadial
+from .shooting import ShootingReport, shoot_periodic
 from .simulation import Simulation
 
 #: the relative tolerance of a predictor pass's cell solve [-] (``FreeBoundary.step``)
@@ -131,10 +132,10 @@ class FreeBoundary(Simulation):
     ----------
     problem : Problem
     numerics : Numerics
-        ``radial_basis`` must be "spectral"; ``start = "periodic"`` starts from the expansion's
-        periodic orbit (zeroth order + δ-correction, mapped to the moving domain) and needs a
-        ``periodic_tolerance``: the problem is nonlinear, so its periodic state is reached by
-        stepping.
+        ``radial_basis`` must be "spectral"; ``start = "periodic"`` starts on the periodic
+        state found by shooting (:func:`~pipeline.model.shooting.shoot_periodic`) from the
+        expansion's periodic orbit (zeroth order + δ-correction, mapped to the moving domain)
+        to the ``periodic_tolerance`` it needs; :attr:`shooting` reports what that cost.
     options : ModelOptions
         ``formulation = "free-boundary"``; ``corrections`` () or ("epsilon",).
     """
@@ -172,7 +173,7 @@ class FreeBoundary(Simulation):
                 "start",
                 "periodic",
                 "a periodic_tolerance with formulation = free-boundary (the problem is nonlinear: its periodic "
-                "state is reached by stepping from the expansion's orbit), or start = rest",
+                "state is found by shooting from the expansion's orbit, to that tolerance), or start = rest",
             )
         self._ready = False
         super().__init__(problem, numerics, options)
@@ -248,6 +249,8 @@ class FreeBoundary(Simulation):
         self.iterations: list[int] = []
         #: the corrector passes of the steps taken (1 unless the predictor missed the geometry)
         self.corrections: list[int] = []
+        #: what the periodic start's shooting cost and reached (``start = "periodic"``)
+        self.shooting: ShootingReport | None = None
         self._ready = True
         if numerics.start == "periodic":
             self.start_periodic()
@@ -270,15 +273,32 @@ class FreeBoundary(Simulation):
 
     # -- the start ---------------------------------------------------------------------------
     def start_periodic(self) -> None:
-        """Start from the expansion's periodic orbit (zeroth order + δ-correction, and the
-        ε-correction when on), mapped to the moving domain:
-        u(ξ) = v⁰⁰(Rξ) + η ξ ∂_r v⁰⁰(Rξ) + v⁰¹(Rξ), which vanishes at ξ = 1 to O(δ²)."""
+        """Start on the periodic state of (4.17) to ``periodic_tolerance``, found by shooting
+        (:func:`~pipeline.model.shooting.shoot_periodic`) from the expansion's periodic orbit
+        (:meth:`start_on_expansion_orbit`); :attr:`shooting` reports its cost and residual."""
         if not getattr(self, "_ready", False):
             return
+        self.start_on_expansion_orbit()
+        tol = self.numerics.periodic_tolerance
+        assert tol is not None
+        # the run then steps on from it and measures the probes' change (relative to their
+        # ranges) itself, stepping further while that is above the tolerance
+        self.shooting = shoot_periodic(self, tol)
+        self.iterations.clear()
+        self.corrections.clear()
+
+    def start_on_expansion_orbit(self) -> None:
+        """Put the state on the expansion's periodic orbit at t = 0 (zeroth order +
+        δ-correction, and the ε-correction when on), mapped to the moving domain:
+        u(ξ) = v⁰⁰(Rξ) + η ξ ∂_r v⁰⁰(Rξ) + v⁰¹(Rξ), which vanishes at ξ = 1 to O(δ²)."""
         # the ε-correction here is (4.26), a heat equation on the moving domain: start it from
         # the expansion's (5.6)
         corr = ("delta",) + (("epsilon-paper",) if self.epsilon else ())
-        lin = Simulation(self.problem, self.numerics, replace(self.options, formulation="expansion", corrections=corr))
+        lin = Simulation(
+            self.problem,
+            replace(self.numerics, start="periodic"),
+            replace(self.options, formulation="expansion", corrections=corr),
+        )
         lv = lin.current()
         rad = lin.radial
         v00 = rad.full(lv.vel0)
@@ -294,9 +314,12 @@ class FreeBoundary(Simulation):
         if self.epsilon and lv.v10 is not None:
             self.v10 = np.asfortranarray(lv.v10.copy())
 
-    def set_state(self, eta_m: np.ndarray, vz_cells_m_s: np.ndarray, end_states=None) -> None:
+    def set_state(self, eta_m: np.ndarray, vz_cells_m_s: np.ndarray, end_states=None, memory=None) -> None:
         """Start from a given state: η at the nodes [m], v_z at all mapped radial nodes
-        ξ_i (R + η) of every cell [m/s] (the wall row is ignored), end states."""
+        ξ_i (R + η) of every cell [m/s] (the wall row is ignored), end states; ``memory`` (of
+        :meth:`memory`) carries what the steps before a level left (the predictor's last cells
+        and radius, the ε-correction's source at the level before), so that a periodic state
+        set at t = 0 with the memory of t = T steps on exactly as the run that reached it."""
         self.state0.eta = np.array(eta_m, dtype=float)  # a new array: yielded levels share the old
         nf = self.unit.n_free
         self.state0.vel = np.asfortranarray(np.asarray(vz_cells_m_s, dtype=float)[:nf].copy())
@@ -308,6 +331,16 @@ class FreeBoundary(Simulation):
         self._what = (None, None, None, None, None)
         self._eps_loads = []
         self._prev_cells = None
+        if memory is not None:
+            self._p_steps, self._a_before, self._prev_cells, before = memory
+            if self.epsilon and before is not None:  # Adams–Bashforth's source at the level before
+                a = self.cell_radius(self.state0.eta)
+                self._eps_loads = [before, self._convective_load(self.state0.eta, a, self.state0.vel)]
+
+    def memory(self) -> tuple:
+        """What the last steps leave for the next (:meth:`set_state`)."""
+        before = self._eps_loads[-2] if len(self._eps_loads) == 2 else None
+        return (list(self._p_steps), self._a_before, self._prev_cells, before)
 
     # -- time stepping -----------------------------------------------------------------------
     def current(self) -> Level:
@@ -463,6 +496,23 @@ class FreeBoundary(Simulation):
         self._p_steps = [*self._p_steps[-1:], p]
         self.n += 1
         self.forget_current(p_new)
+
+    def heat_step_matrix(self) -> np.ndarray:
+        """The last step's map of the ε-correction's v_z¹ at the free radial nodes, cell by
+        cell, (N_z, n_free, n_free) [-]: v_z¹^{n+1} = T v_z¹^n + (the source's part), with
+        T = (aⁿ/a^{n+1}) V (D⁻¹ − κŜ)⁻¹ (D⁻¹ − 2λμ/(2ā²) + κŜ) Vᵀ M (step 2 of the module
+        docstring: the cells' operator at the step's geometry, D⁻¹ = ρ/Δt + λμ/(2ā²)). v_z¹
+        does not act back on the zeroth order, so over a period v_z¹ is affine in itself
+        (:mod:`pipeline.model.shooting`)."""
+        s = self.last_step
+        abar = s["cells"].abar
+        a_n, a_new = self.cell_radius(s["eta_old_m"]), self.cell_radius(s["eta_new_m"])
+        kap = self.rho_dt * (abar - a_n) / abar  # ρ c / 2, c = (a_x − aⁿ)/(Δt ā), a_x = 2ā − aⁿ
+        lb = self.lam[None, :] * ((0.5 * self.mu) / (abar * abar))[:, None]  # (N_z, n_free)
+        eye = np.eye(self.unit.n_free)[None]
+        ks = kap[:, None, None] * self.Shat[None]
+        t = np.linalg.solve(eye * (self.rho_dt + lb)[:, :, None] - ks, eye * (self.rho_dt - lb)[:, :, None] + ks)
+        return (self.V[None] @ t @ self.VTM[None]) * (a_n / a_new)[:, None, None]
 
     def _level_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """The cells' radius a [m] and the coordinates Vᵀ M (a u) of u = v_z (and of v_z¹ with

@@ -1,24 +1,44 @@
-"""The periodic state of a nonlinear run by shooting: Anderson acceleration on the
-one-period map.
+"""The periodic state of the free-boundary problem (4.17) by shooting: Newton's method on the
+one-period map with a linearised Jacobian, accelerated by Anderson mixing.
 
-For periodic forcing of period T = N Δt, the periodic state is the fixed point of the map
-Φ: x(0) ↦ x(T) of N steps of the scheme. The expansion's map is linear and its fixed point
-is solved directly (:mod:`pipeline.model.periodic`); the free-boundary problem (4.17) is
-not, and stepping it from the expansion's orbit converges only as fast as its slowest
-transient decays (the mean flow's viscous time, tens of cycles in the latex tube). Anderson
-acceleration of depth m (Walker & Ni, SIAM J. Numer. Anal. 49(4), 2011, "Anderson
-acceleration for fixed-point iterations", Alg. AA with mixing β = 1) mixes the last m
-residuals g_k = Φ(x_k) − x_k:
+For periodic forcing of period T = N Δt the periodic state is the fixed point of the map
+Φ: x(0) ↦ x(T) of N steps of the scheme (:class:`~pipeline.model.free_boundary.FreeBoundary`),
+x = (η at the nodes, v_z at the free radial nodes of every cell, the states of stateful ends,
+v_z¹ of the ε-correction). Stepping, x_{k+1} = Φ(x_k), converges only as fast as Φ's slowest
+modes decay: on the latex tube the mean flow's viscous mode (0.85 a period; R²/(ν j₀₁²) = 6 s),
+the ε-correction's heat modes in every cell (0.85 too) and a dozen lightly damped waves of the
+elastic tube (0.56–0.75 a period). Plain Anderson acceleration needs about one evaluation per
+such eigenvalue (22 periods for 1e-8, against 93 stepped).
 
-    γ = argmin ‖g_k − ΔG γ‖₂,   x_{k+1} = Φ(x_k) − (ΔX + ΔG) γ,
+Newton's step on g(x) = Φ(x) − x is δx = (I − J)⁻¹ g with J = ∂Φ/∂x. Here J is replaced by a
+linearisation that costs about one period to build and nothing to apply:
 
-ΔX, ΔG the differences of the last m iterates and residuals. Every evaluation of Φ costs one
-stepped period: the count of periods is the cost, reported with the residual. The iterates
-are scaled per block (η, v_z, the end states, v_z¹ of the ε-correction: each divided by its
-largest magnitude in the starting state) so that the least-squares problem weighs them alike.
+* **the zeroth order** (η, v_z, end states): J₀₀ ≈ A^N, A the Jacobian of one step at the
+  period-mean state x̄ of the orbit with the period-mean end data (a steady linearisation: its
+  waves have the orbit's mean stiffness and radius, so their phases over a period are right to
+  second order in the amplitude), by forward differences of :meth:`FreeBoundary.step` (one
+  step per unknown: ``jacobian_steps``), A^N by repeated squaring;
+* **the ε-correction** v_z¹ of (4.26) is affine in itself given the zeroth order's orbit (its
+  source is the zeroth order's convection, its cells the zeroth order's geometry; it does not
+  act back), cell by cell: v_z¹(T) = T_e v_z¹(0) + f_e. T_e, the product of the steps'
+  matrices (:meth:`FreeBoundary.heat_step_matrix`), is formed while the period is stepped, at
+  no extra step; so each period sets v_z¹ to the exact periodic state of the orbit just
+  stepped, v_z¹* = (I − T_e)⁻¹ f_e, and the ε-correction converges with the zeroth order.
+  (The coupling ∂v_z¹/∂(zeroth order) is left out of the preconditioner: its effect is the lag
+  of v_z¹* behind the zeroth-order iterate, which the elimination removes at the end.)
 
-The residual of a state is the largest change over one period of each block relative to
-that block's scale, the measure the run's ``periodic_tolerance`` applies to the probes.
+With P = (I − J₀)⁻¹ the iteration is Anderson acceleration (Walker & Ni, SIAM J. Numer. Anal.
+49(4), 2011, "Anderson acceleration for fixed-point iterations", with mixing 1) of the
+preconditioned map x ↦ x + P g(x), depth 5: the linearisation's error leaves a few modes that
+the mixing removes. One stepped period per iteration; the cost reported is the periods
+stepped plus the linearisation's steps as a fraction of a period.
+
+The residual of a state is the largest change over one period of each block (η, v_z, end
+states, v_z¹) relative to that block's largest magnitude over the first period stepped (the
+orbit's scale, like the run's ``periodic_tolerance`` relative to each probe's range); for the
+returned state with the ε-correction, its v_z¹ block is the exact periodic state of its orbit
+(residual T v_z¹* + f − v_z¹* at round-off, computed, not assumed), and a period stepped from
+it confirms it (``tests/test_shooting.py``).
 """
 
 from __future__ import annotations
@@ -26,8 +46,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
+
+from .errors import ParameterError, SimulationError
 
 __all__ = ["ShootingReport", "shoot_periodic", "step_periods"]
+
+#: forward-difference step of the linearisation, relative to each block's scale [-]
+JACOBIAN_STEP = 1e-7
+#: depth of the Anderson mixing (past iterates kept)
+DEPTH = 5
 
 
 @dataclass
@@ -39,133 +67,284 @@ class ShootingReport:
     periods : int
         Periods stepped (evaluations of the one-period map).
     residual : float
-        The last state's change over one period, per block relative to its scale [-].
+        The returned state's change over one period, per block relative to its scale [-].
     converged : bool
         Whether ``residual`` is below the tolerance.
     history : list of float
         The residual after every period.
+    jacobian_steps : int
+        Single steps taken to build the linearisation (0 for plain stepping).
+    steps_per_period : int
+        N, the steps of one period.
+    method : str
+        "newton-anderson" or "stepping".
     """
 
     periods: int
     residual: float
     converged: bool
     history: list[float] = field(default_factory=list)
+    jacobian_steps: int = 0
+    steps_per_period: int = 1
+    method: str = "newton-anderson"
+
+    @property
+    def cost_periods(self) -> float:
+        """Everything stepped, in periods: ``periods`` + ``jacobian_steps`` / N."""
+        return self.periods + self.jacobian_steps / self.steps_per_period
+
+    def summary(self, tolerance: float) -> dict:
+        """The report as ``summary.json`` records it (``periodicity.shooting``)."""
+        return {
+            "method": self.method,
+            "tolerance": tolerance,
+            "residual": self.residual,
+            "converged": self.converged,
+            "periods": self.periods,
+            "jacobian_steps": self.jacobian_steps,
+            "steps_per_period": self.steps_per_period,
+            "cost_periods": round(self.cost_periods, 6),
+            "history": list(self.history),
+        }
 
 
 class _State:
-    """The state of a simulation at the start of a period as one scaled vector."""
+    """The state of a free-boundary simulation at the start of a period as one scaled vector:
+    blocks η, v_z (free radial nodes × cells), the stateful ends' states, v_z¹."""
 
     def __init__(self, sim) -> None:
         self.sim = sim
-        self.nf = sim.state0.vel.shape[0]
         self.shape = sim.state0.vel.shape
         self.eps = bool(getattr(sim, "epsilon", False))
-        parts = self._parts()
-        self.sizes = [p.size for p in parts]
-        self.scales = np.array([max(float(np.max(np.abs(p))), 1e-300) if p.size else 1.0 for p in parts])
+        self.stateful = [side for side, coef in enumerate(sim.system.state_coef) if coef is not None]
+        self.sizes = [p.size for p in self._parts()]
+        self.offsets = np.cumsum([0, *self.sizes])
+        self.scales = np.ones(len(self.sizes))
 
     def _parts(self) -> list[np.ndarray]:
         s = self.sim
-        parts = [np.asarray(s.state0.eta, float).ravel(), np.asarray(s.state0.vel, float).ravel()]
-        parts.append(np.asarray(s.state0.ends, float).ravel())
-        parts.append(np.asarray(s.v10, float).ravel() if self.eps else np.zeros(0))
-        return parts
+        return [
+            np.asarray(s.state0.eta, float).ravel(),
+            np.asarray(s.state0.vel, float).ravel(),
+            np.asarray(s.state0.ends, float)[self.stateful],
+            np.asarray(s.v10, float).ravel() if self.eps else np.zeros(0),
+        ]
+
+    def block(self, x: np.ndarray, i: int) -> np.ndarray:
+        return x[self.offsets[i] : self.offsets[i + 1]]
+
+    def rescale(self, magnitude: np.ndarray) -> np.ndarray:
+        """Take each block's scale from ``magnitude`` (a scaled vector of |x| maxima): the
+        factor by which scaled vectors of the old scales are divided."""
+        new = np.array(
+            [float(np.max(self.block(magnitude, i))) if n else 0.0 for i, n in enumerate(self.sizes)], dtype=float
+        )
+        new[~(new > 0)] = 1.0
+        self.scales = self.scales * new
+        return np.concatenate([np.full(n, f) for n, f in zip(self.sizes, new, strict=True)])
 
     def get(self) -> np.ndarray:
         """The current state, scaled."""
         return np.concatenate([p / sc for p, sc in zip(self._parts(), self.scales, strict=True)])
 
-    def blocks(self, x: np.ndarray) -> list[np.ndarray]:
-        out, i = [], 0
-        for n in self.sizes:
-            out.append(x[i : i + n])
-            i += n
-        return out
-
-    def set(self, x: np.ndarray) -> None:
-        """Put the simulation at step 0 in the (scaled) state ``x``."""
-        eta, vel, ends, v10 = (b * sc for b, sc in zip(self.blocks(x), self.scales, strict=True))
+    def set(self, x: np.ndarray, memory=None) -> None:
+        """Put the simulation at step 0 in the (scaled) state ``x``, with the ``memory`` of
+        the steps before (:meth:`FreeBoundary.memory`, of the end of the last period stepped)."""
+        eta, vel, ends, v10 = (self.block(x, i) * sc for i, sc in enumerate(self.scales))
         s = self.sim
         s.n = 0
-        s.set_state(eta, vel.reshape(self.shape), ends)
+        all_ends = np.array(s.state0.ends, dtype=float)
+        all_ends[self.stateful] = ends
+        s.set_state(eta, vel.reshape(self.shape), all_ends, memory)
         if self.eps:
             s.v10 = np.asfortranarray(v10.reshape(self.shape))
 
     def residual(self, g: np.ndarray) -> float:
         """The largest change of any block relative to its scale (g is scaled already)."""
-        return max((float(np.max(np.abs(b))) for b in self.blocks(g) if b.size), default=0.0)
+        return max((float(np.max(np.abs(self.block(g, i)))) for i, n in enumerate(self.sizes) if n), default=0.0)
 
 
-def _period_map(st: _State, x: np.ndarray, n_period: int) -> np.ndarray:
-    """Φ(x): N steps from the scaled state x at t = 0, the scaled state at t = T."""
-    st.set(x)
-    for _ in st.sim.advance(n_period):
-        pass
-    return st.get()
+class _Period:
+    """One period stepped from a scaled state: the end state, the mean and the largest
+    magnitude of the state over the period, and (with the ε-correction) T_e of every cell."""
+
+    def __init__(self, st: _State, x: np.ndarray, n: int, record: bool, memory=None) -> None:
+        sim = st.sim
+        st.set(x, memory)
+        self.memory_in = sim.memory()
+        ks = np.arange(n + 1)
+        ends = sim.boundary(ks)
+        offs = sim.step_offsets(ks, False)
+        self.mean = np.zeros_like(x)
+        self.magnitude = np.abs(x)
+        heat = None
+        if st.eps:
+            nf, nc = st.shape
+            heat = np.broadcast_to(np.eye(nf), (nc, nf, nf)).copy()
+        for i in range(n):
+            sim.step(ends[i], ends[i + 1], offs[i])
+            if record:
+                now = st.get()
+                self.mean += now
+                np.maximum(self.magnitude, np.abs(now), out=self.magnitude)
+            if heat is not None:
+                heat = sim.heat_step_matrix() @ heat
+        self.end = st.get()
+        self.memory = sim.memory()
+        self.mean /= n
+        self.heat = heat
+        #: the period-mean end data: Dirichlet pressures [Pa], flux ends' offsets [m³/s]
+        self.mean_ends = ends[:-1].mean(axis=0)
+        self.mean_offsets = offs.mean(axis=0)
 
 
 def _period_steps(sim) -> int:
     period = sim.problem.period_s
     if period is None or not sim.problem.periodic:
-        from .errors import ParameterError
-
         raise ParameterError("start", "periodic", "periodic forcing at both ends (for a periodic state)")
     return sim.numerics.steps(period, "the period of the forcing")
 
 
-def step_periods(sim, tol: float, max_periods: int = 400) -> ShootingReport:
-    """Plain stepping x_{k+1} = Φ(x_k) from the simulation's current state until the change
-    over one period is below ``tol`` (the reference shooting is measured against)."""
+def _matrix_power(a: np.ndarray, n: int) -> np.ndarray:
+    """a^n by repeated squaring."""
+    out = np.eye(a.shape[0])
+    while n:
+        if n & 1:
+            out = out @ a
+        a = a @ a
+        n >>= 1
+    return out
+
+
+def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray, tuple, int]:
+    """The indices of the zeroth order's unknowns, the LU factors of I − A^N (A the Jacobian
+    of one step at the period-mean state with the period-mean end data, by forward
+    differences) and the steps taken."""
+    sim = st.sim
+    idx = np.arange(st.offsets[0], st.offsets[3])
+    xbar = per.mean
+
+    def one(x: np.ndarray) -> np.ndarray:
+        st.set(x)
+        sim.step(per.mean_ends, per.mean_ends, per.mean_offsets)
+        return st.get()[idx]
+
+    base = one(xbar)
+    a = np.empty((idx.size, idx.size))
+    for j, i in enumerate(idx):
+        x = xbar.copy()
+        x[i] += JACOBIAN_STEP
+        a[:, j] = (one(x) - base) / JACOBIAN_STEP
+    lu = scipy.linalg.lu_factor(np.eye(idx.size) - _matrix_power(a, n))
+    return idx, lu, idx.size + 1
+
+
+def _periodic_heat(st: _State, x: np.ndarray, per: _Period) -> tuple[np.ndarray, np.ndarray]:
+    """The exact periodic v_z¹ of the orbit ``per`` stepped from ``x`` (scaled), and its own
+    change over a period (round-off): v* = (I − T)⁻¹ f, f = v(T) − T v(0), per cell."""
+    nf, nc = st.shape
+    assert per.heat is not None
+    v0 = st.block(x, 3).reshape(nf, nc).T[:, :, None]
+    vt = st.block(per.end, 3).reshape(nf, nc).T[:, :, None]
+    f = vt - per.heat @ v0
+    vs = np.linalg.solve(np.eye(nf)[None] - per.heat, f)
+    left = per.heat @ vs + f - vs
+    return vs[:, :, 0].T.ravel(), left[:, :, 0].T.ravel()
+
+
+def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
+    """The periodic state of a free-boundary simulation from its current state (the
+    expansion's orbit): Newton's method on the one-period map with the linearised Jacobian,
+    Anderson-accelerated (module docstring), until the change over one period is below
+    ``tol``. Leaves the simulation at step 0 in the best state found (the converged one).
+
+    Parameters
+    ----------
+    sim : FreeBoundary
+    tol : float
+        Largest change over one period of any block relative to its scale [-].
+    max_periods : int
+        Periods stepped at most.
+    """
     n = _period_steps(sim)
     st = _State(sim)
     x = st.get()
+    per = _Period(st, x, n, record=True, memory=sim.memory())
+    fac = st.rescale(per.magnitude)  # the orbit's scales
+    x, per.end, per.mean = x / fac, per.end / fac, per.mean / fac
+    idx, lu, jac_steps = _zeroth_order_jacobian(st, per, n)
+    lo, hi = st.offsets[3], st.offsets[4]
+    xs: list[np.ndarray] = []  # the zeroth order's iterates and preconditioned residuals (mixed)
+    pgs: list[np.ndarray] = []
     hist: list[float] = []
-    for k in range(1, max_periods + 1):
-        fx = _period_map(st, x, n)
-        hist.append(st.residual(fx - x))
-        x = fx
-        if hist[-1] < tol:
-            st.set(x)
-            return ShootingReport(k, hist[-1], True, hist)
-    st.set(x)
-    return ShootingReport(max_periods, hist[-1], False, hist)
-
-
-def shoot_periodic(sim, tol: float, depth: int = 6, max_periods: int = 60) -> ShootingReport:
-    """Anderson acceleration of the one-period map from the simulation's current state (for
-    the free-boundary formulation: the expansion's orbit), until the change over one period
-    is below ``tol``. Leaves the simulation at step 0 in the last state evaluated whose
-    residual is reported (the image Φ(x) of the best iterate: one more period than the
-    iterate itself, so at least as periodic)."""
-    n = _period_steps(sim)
-    st = _State(sim)
-    x = st.get()
-    xs: list[np.ndarray] = []
-    gs: list[np.ndarray] = []
-    hist: list[float] = []
-    best: tuple[float, np.ndarray] | None = None
-    for k in range(1, max_periods + 1):
-        fx = _period_map(st, x, n)
-        g = fx - x
+    best: tuple[float, np.ndarray, tuple] | None = None
+    periods = 1
+    while True:
+        g = per.end - x
+        x0, pg = x[idx], scipy.linalg.lu_solve(lu, g[idx])
+        cand = x
+        if st.eps:  # v_z¹ set to the exact periodic state of the orbit just stepped
+            vs, left = _periodic_heat(st, x, per)
+            cand = x.copy()
+            cand[lo:hi] = vs
+            g = g.copy()
+            g[lo:hi] = left
         r = st.residual(g)
         hist.append(r)
         if best is None or r < best[0]:
-            best = (r, fx)
-        if r < tol:
-            st.set(fx)
-            return ShootingReport(k, r, True, hist)
-        xs.append(x)
-        gs.append(g)
-        if len(xs) > depth + 1:
+            best = (r, cand, per.memory_in)
+        if r < tol or periods >= max_periods:
+            break
+        xs.append(x0)
+        pgs.append(pg)
+        if len(xs) > DEPTH + 1:
             xs.pop(0)
-            gs.pop(0)
-        if len(xs) == 1:
-            x = fx
-            continue
-        dg = np.stack([gs[i + 1] - gs[i] for i in range(len(gs) - 1)], axis=1)
-        dx = np.stack([xs[i + 1] - xs[i] for i in range(len(xs) - 1)], axis=1)
-        gamma, *_ = np.linalg.lstsq(dg, g, rcond=None)
-        x = fx - (dx + dg) @ gamma
+            pgs.pop(0)
+        step = pg
+        if len(xs) > 1:
+            dg = np.stack([pgs[i + 1] - pgs[i] for i in range(len(pgs) - 1)], axis=1)
+            dx = np.stack([xs[i + 1] - xs[i] for i in range(len(xs) - 1)], axis=1)
+            gamma, *_ = np.linalg.lstsq(dg, pg, rcond=None)
+            step = pg - (dx + dg) @ gamma
+        # an iterate the scheme cannot step (a wall driven to collapse) is pulled back halfway
+        for _ in range(4):
+            nxt = cand.copy()
+            nxt[idx] += step
+            try:
+                per = _Period(st, nxt, n, record=False, memory=per.memory)
+                break
+            except SimulationError:
+                step = 0.5 * step
+        else:
+            break
+        x = nxt
+        periods += 1
     assert best is not None
-    st.set(best[1])
-    return ShootingReport(max_periods, best[0], False, hist)
+    # with the memory its period started from: a period stepped from it repeats that period's
+    # zeroth order, and v_z¹* is periodic for exactly that
+    st.set(best[1], best[2])
+    return ShootingReport(periods, best[0], best[0] < tol, hist, jac_steps, n)
+
+
+def step_periods(sim, tol: float, max_periods: int = 400) -> ShootingReport:
+    """Plain stepping x_{k+1} = Φ(x_k) from the simulation's current state until the change
+    over one period is below ``tol`` (the reference shooting is measured against), the
+    blocks scaled by their magnitude over the first period as in :func:`shoot_periodic`."""
+    n = _period_steps(sim)
+    st = _State(sim)
+    x = st.get()
+    hist: list[float] = []
+    memory = sim.memory()
+    for k in range(1, max_periods + 1):
+        per = _Period(st, x, n, record=k == 1, memory=memory)
+        memory = per.memory
+        fx = per.end
+        if k == 1:
+            fac = st.rescale(per.magnitude)
+            x, fx = x / fac, fx / fac
+        hist.append(st.residual(fx - x))
+        x = fx
+        if hist[-1] < tol:
+            break
+    st.set(x, memory)
+    return ShootingReport(len(hist), hist[-1], hist[-1] < tol, hist, 0, n, "stepping")

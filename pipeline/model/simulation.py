@@ -633,6 +633,14 @@ class Simulation:
             "tolerance": tol,
             "met": None if tol is None else met,
         }
+        shot = getattr(self, "shooting", None)  # the free boundary's periodic start
+        if shot is not None and tol is not None:
+            result.periodicity["shooting"] = shot.summary(tol)
+            if not shot.converged:
+                result.warnings.append(
+                    f"the periodic start's shooting did not reach {tol:g} in {shot.periods} periods (residual "
+                    f"{shot.residual:.3g}): the run stepped on from its best state"
+                )
         # verification: the mass balance over the last cycle (or the run) and the flow-end residual
         if balance is not None:
             k0 = max(0, last - whole_cycle) if whole_cycle is not None else 0
