@@ -262,3 +262,81 @@ def test_bad_options_and_failures_are_one_clear_error():
     sim.geometry_tolerance, sim.max_geometry_passes = 0.0, 1
     with pytest.raises(SimulationError, match=r"geometry did not settle in 1 corrector passes at t = "):
         sim.run()
+
+
+# -- blood's viscosity (4e-3 Pa s), the default time step from rest, the wall's grid scale -------
+
+BLOOD = 4.0e-3
+
+
+def test_steady_state_with_blood_is_the_exact_one_by_the_periodic_start():
+    """Constant end pressures 16 kPa and 30 Pa below (delta = 0.14, U = 0.34 m/s, Re 1900):
+    the periodic start's shooting (from the expansion's steady state) reaches the exact
+    steady solution of (4.17), where stepping from rest would need the viscous time
+    R²/(ν j₀₁²) = 5.5 s many times over."""
+    v, f = vessel(), fluid(viscosity_pa_s=BLOOD)
+    amp, drop = 16000.0, 30.0
+    pr = Problem(v, f, FourierPressure(1.0, amp), FourierPressure(1.0, amp - drop))
+    num = replace(spectral(2.0, 16, 7, 1e-2, out=0.5), start="periodic", periodic_tolerance=1e-10)
+    sim = FreeBoundary(pr, num, FB)
+    assert sim.shooting is not None and sim.shooting.converged and sim.shooting.periods <= 10  # measured: 6
+    res = sim.run()
+    ex = steady_nonlinear(v, f, amp, amp - drop, sim.axial.z)
+    assert np.abs(res.eta_field_m[-1] - ex["eta_m"]).max() / ex["eta_m"].max() < 1e-9  # measured: 8e-13
+    assert abs(res.probes["flow_mid_m3_s"][-1] - ex["flow_m3_s"]) / ex["flow_m3_s"] < 1e-8  # measured: 5e-11
+
+
+def test_default_step_from_rest_follows_the_wave_speed():
+    """A run from rest (and a forcing without harmonics) gets a wave Courant number c Δt/Δz
+    of at most 1 (resolution.COURANT_FROM_REST); a periodic start keeps the step its forced
+    harmonics need (the latex tube's 5 ms, Courant 1.8)."""
+    from pipeline.model.resolution import default_numerics
+
+    v, f = vessel(), fluid(viscosity_pa_s=BLOOD)
+    c = math.sqrt(v.radius_m * v.stiffness_pa_m / (2.0 * f.density_kg_m3))
+    constant = Problem(v, f, FourierPressure(1.0, 16000.0), FourierPressure(1.0, 8000.0))
+    wave = Problem(v, fluid(), FourierPressure(1.0, 4266.3, (-4266.3,)), FourierPressure(1.0, 4266.3, (-4099.8,)))
+
+    def courant(num):
+        return c * num.time_step_s * num.axial_cells / v.length_m
+
+    assert courant(default_numerics(constant, 2.0)) <= 1.0  # was 10 ms: 3.6
+    assert courant(default_numerics(constant, 2.0, start="rest")) <= 1.0
+    assert courant(default_numerics(wave, 2.0, start="rest")) <= 1.0
+    periodic = default_numerics(wave, 2.0)
+    assert periodic.start == "periodic" and periodic.time_step_s == pytest.approx(5e-3)
+
+
+def test_an_elastic_wall_started_from_rest_with_blood_takes_one_corrector_pass():
+    """The latex tube (elastic wall) with blood, 16 kPa and 8 kPa switched on at t = 0, at the
+    default resolution (spectral, from rest): one corrector pass per step and no grid-scale
+    wall, as the expansion (measured with the former 10 ms step, Courant 3.6: 2.0 passes on
+    average at 16 kPa, 2.9 and up to 6 at 30 kPa, and a failure to settle at 50 kPa)."""
+    from pipeline.model.resolution import default_numerics
+
+    pr = Problem(vessel(), fluid(viscosity_pa_s=BLOOD), FourierPressure(1.0, 16000.0), FourierPressure(1.0, 8000.0))
+    num = default_numerics(pr, 1.0, start="rest", radial_basis="spectral")
+    sim = FreeBoundary(pr, num, FB)
+    res = sim.run()
+    assert np.mean(sim.corrections) <= 1.05 and max(sim.corrections) <= 2  # measured: 1.008, 2
+    assert not res.regime["grid_oscillation_flag"] and res.regime["grid_oscillation"] < 0.02  # measured: 0.008
+    assert not any("grid-scale" in w for w in res.warnings)
+    expansion = Simulation(pr, num, ModelOptions(())).run()
+    assert not expansion.regime["grid_oscillation_flag"]
+
+
+def test_a_wall_with_a_grid_scale_oscillation_is_warned_and_flagged():
+    """30 kPa switched on from rest with blood (delta ~ 0.4, synthetic): the wave front
+    steepens beyond what 16 cells resolve and the wall ends with a grid-scale part of 0.1 of
+    max|eta| (measured); the run says so in a warning line and the regime's flag."""
+    from pipeline.model.validity import GRID_OSCILLATION_LIMIT, grid_oscillation
+
+    # the measure itself: 1 for the grid's +-1 mode, sin^2(k dz/2) for a wave, 0 at rest
+    z = np.arange(33.0)
+    assert grid_oscillation((-1.0) ** z) == pytest.approx(1.0)
+    assert grid_oscillation(np.sin(0.3 * z)) == pytest.approx(math.sin(0.15) ** 2, rel=1e-3)
+    assert grid_oscillation(np.zeros((3, 33))) == 0.0
+    pr = Problem(vessel(), fluid(viscosity_pa_s=BLOOD), FourierPressure(1.0, 30000.0), FourierPressure(1.0, 15000.0))
+    res = FreeBoundary(pr, spectral(1.0, 16, 9, 1e-3, out=1e-2), FB).run()
+    assert res.regime["grid_oscillation"] > GRID_OSCILLATION_LIMIT and res.regime["grid_oscillation_flag"]
+    assert any("grid-scale oscillation" in w for w in res.warnings)

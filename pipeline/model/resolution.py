@@ -15,7 +15,15 @@ below ``TARGET`` per harmonic, weighted by a_n:
   with κ_n the complex wavenumber of the exact dispersion relation (``exact``), so short
   waves, viscoelastic walls and low Womersley numbers are all covered, and G_n >= 1 the
   gain of the tube at that frequency (large near a resonance, κL ≈ mπ);
-* time (Crank–Nicolson): relative error ≈ G_n max(1, |κ_n| L) (ω_n Δt)² / 12.
+* time (Crank–Nicolson): relative error ≈ G_n max(1, |κ_n| L) (ω_n Δt)² / 12; and, for a run
+  started from rest (or a forcing without harmonics), the wave Courant number c Δt/Δz at most
+  ``COURANT_FROM_REST``, c = √(R C0/(2ρ)): the start excites the tube's own waves at every
+  wave number the grid holds, which the forcing's spectrum does not bound (a constant forcing
+  had no bound at all: 10 ms, Courant 3.6–8.4). Measured on the latex tube with blood's
+  viscosity, constant end pressures switched on at t = 0 (``docs/model.md``): at Courant 3.6
+  the free-boundary step needs 2.0–2.9 corrector passes on average (16–30 kPa) and the wall
+  ends with a grid-scale oscillation of 0.6–2.6 % of R; at Courant 0.9, 1.00–1.05 passes and
+  0.03–1.1 %. A periodic start needs no such bound (its orbit holds the forced harmonics only).
 
 The constants were measured against the exact periodic solution (``tests/test_exact.py``
 checks the resulting accuracy) and the Douglas–Rachford scheme, being first order, gets a
@@ -35,6 +43,8 @@ from .problem import Numerics, Problem
 __all__ = ["default_numerics", "TARGET"]
 
 TARGET = 2.0e-4
+#: the largest wave Courant number c Δt/Δz of a run from rest by default (module docstring)
+COURANT_FROM_REST = 1.0
 RADIAL_CONSTANT = 0.15
 RADIAL_TARGET = 4.0e-4
 RADIAL_ALPHA_FLOOR = 13.0
@@ -70,6 +80,17 @@ def _snap_step(dt_max: float, interval: float) -> float:
     """The largest Δt <= dt_max that divides ``interval`` a whole number of times."""
     k = max(1, math.ceil(interval / dt_max - 1e-9))
     return interval / k
+
+
+def _starts_from_rest(problem: Problem, dt: float, mu: float, scheme: str, start) -> bool:
+    """Whether the run starts from rest: as ``start`` says, else wherever the periodic state
+    is not defined (it needs periodic forcing whose period is a whole number of steps, a viscous
+    fluid and Crank–Nicolson, docs/model.md)."""
+    if start is not None:
+        return start == "rest"
+    k = problem.period_s / dt if problem.period_s else 0.5
+    whole = abs(k - round(k)) < 1e-6 * max(1.0, k) and round(k) >= 1
+    return not (problem.periodic and whole and mu > 0 and scheme == "second-order")
 
 
 def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-order", **given) -> Numerics:
@@ -153,6 +174,9 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
     dt = given.get("time_step_s")
     if dt is None:
         dt = _snap_step(dt_max, out)
+        if _starts_from_rest(problem, dt, mu, scheme, given.get("start")) or not np.any(a > 0):
+            c = math.sqrt(R * C / (2.0 * rho))
+            dt = _snap_step(min(dt_max, COURANT_FROM_REST * (L / int(given.get("axial_cells", nz))) / c), out)
     elif "output_interval_s" not in given:
         out = dt * max(1, round(out / dt))
     f_int = given.get("field_interval_s")
@@ -161,13 +185,7 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
     f_start = given.get("field_start_s")
     if f_start is None:
         f_start = min(dt * math.ceil(max(0.0, duration_s - period) / dt - 1e-9), duration_s)
-    start = given.get("start")
-    if start is None:
-        # the periodic state directly wherever it is defined: periodic forcing whose period is
-        # a whole number of steps, a viscous fluid, Crank–Nicolson (docs/model.md)
-        k = problem.period_s / dt if problem.period_s else 0.5
-        whole = abs(k - round(k)) < 1e-6 * max(1.0, k) and round(k) >= 1
-        start = "periodic" if problem.periodic and whole and mu > 0 and scheme == "second-order" else "rest"
+    start = "rest" if _starts_from_rest(problem, dt, mu, scheme, given.get("start")) else "periodic"
     return Numerics(
         duration_s=float(duration_s),
         axial_cells=int(given.get("axial_cells", nz)),

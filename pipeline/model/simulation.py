@@ -669,6 +669,10 @@ class Simulation:
             fl.density_kg_m3,
             fl.viscosity_pa_s,
         )
+        # the wall's grid-scale part at the end (a start's sudden front may pass through earlier)
+        osc = validity.grid_oscillation(tb.eta_zt_m[-1:])
+        result.regime["grid_oscillation"] = osc
+        result.regime["grid_oscillation_flag"] = osc > validity.GRID_OSCILLATION_LIMIT
         # the tail's probes on the judged cycle (the last one if there is one)
         on = t_tail >= t_tail[-1] - period * (1 + 1e-9) if period and t_tail[-1] >= period else slice(None)
         seen = {c: tb.probes[on, i] for i, c in enumerate(columns)}

@@ -32,6 +32,8 @@ __all__ = [
     "CORRECTION_FRACTION",
     "LARGEST_SPEED_RATIO",
     "ROUND_OFF",
+    "GRID_OSCILLATION_LIMIT",
+    "grid_oscillation",
     "measure",
     "correction_sizes",
     "warnings_for",
@@ -52,6 +54,24 @@ CORRECTION_FRACTION = 0.1
 LARGEST_SPEED_RATIO = 0.5
 #: residuals of the mass balance and at flow ends above this are not round-off
 ROUND_OFF = 1e-9
+#: the wall's grid-scale part (``grid_oscillation``) beyond which the axial grid does not
+#: resolve the solution [-]: a resolved wave of wave number κ has a grid-scale part
+#: sin²(κΔz/2) ≈ (κΔz)²/4 of its amplitude, 1e-3 at the default grid's κΔz (its axial error
+#: below 2e-4), 0.05 at κΔz = 0.45 (14 cells a wavelength), 1 at the grid's own ±1 mode
+GRID_OSCILLATION_LIMIT = 0.05
+
+
+def grid_oscillation(eta_zt_m: np.ndarray) -> float:
+    """The wall's grid-scale part on the given levels [-] (a run measures its last): max over the levels and interior
+    nodes of |η_{j+1} − 2η_j + η_{j−1}|/4 (the difference between η and its [1/4, 1/2, 1/4]
+    average; 1 for the ±1 mode of the grid, sin²(κΔz/2) for a wave of wave number κ) over
+    max|η| on the same levels; 0 for fewer than three nodes or a wall at rest."""
+    eta = np.atleast_2d(np.asarray(eta_zt_m, dtype=float))
+    top = float(np.max(np.abs(eta))) if eta.size else 0.0
+    if eta.shape[-1] < 3 or top == 0.0:
+        return 0.0
+    d2 = eta[:, 2:] - 2.0 * eta[:, 1:-1] + eta[:, :-2]
+    return float(np.max(np.abs(d2))) / 4.0 / top
 
 
 def correction_sizes(probes: dict[str, np.ndarray], judged, corrections: tuple[str, ...], norms: dict | None) -> dict:
@@ -133,10 +153,19 @@ def warnings_for(
     :data:`PROFILE_CROSSOVER`, δ beyond :data:`LARGEST_DELTA_TESTED`, a correction larger than
     :data:`CORRECTION_EPSILONS` ε of the zeroth order, U/c beyond
     :data:`LARGEST_SPEED_RATIO`, and a mass balance or flow-end residual that is not round-off
-    (Crank–Nicolson; Douglas–Rachford's mass balance is its O(Δt) splitting error)."""
-    if formulation != "expansion":
-        return []
+    (Crank–Nicolson; Douglas–Rachford's mass balance is its O(Δt) splitting error); and, for
+    every formulation, a wall whose grid-scale part exceeds :data:`GRID_OSCILLATION_LIMIT`."""
     out = []
+    osc = regime.get("grid_oscillation") or 0.0
+    if osc > GRID_OSCILLATION_LIMIT:
+        out.append(
+            f"the wall carries a grid-scale oscillation ({osc:.3g} of max|eta| > {GRID_OSCILLATION_LIMIT} in "
+            "|eta[j+1] - 2 eta[j] + eta[j-1]|/4): the axial grid does not resolve the solution (a steepened wave "
+            "front, or pressures switched on suddenly from rest); refine axial_cells, smooth the start or lower "
+            "time_step_s"
+        )
+    if formulation != "expansion":
+        return out
     ea = regime.get("eta_alpha_over_r")
     if "delta" in corrections and ea is not None and ea > PROFILE_CROSSOVER:
         out.append(
