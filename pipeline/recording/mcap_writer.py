@@ -36,7 +36,9 @@ def _regime_text(v) -> str:
     sizes as JSON."""
     if v is None:
         return ""
-    if isinstance(v, float):
+    if isinstance(v, bool):  # a flag (grid_oscillation_flag)
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
         return f"{v:.6g}"
     if isinstance(v, dict):
         return json.dumps(v, sort_keys=True)
