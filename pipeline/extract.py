@@ -481,6 +481,20 @@ def cv_from_ddt_coefficient(ctx, dataset, coefficient, diameter, thickness, leng
     return 2.0 * coef * r * r / h, "Pa*s"
 
 
+def cv_from_viscous_modulus(ctx, dataset, modulus, radius, thickness):
+    """C_v = (R/h)·(hC_v/R) from a reported viscous modulus hC_v/R [Pa·s] (section 8's step
+    from Armentano's canine interval to C_v); arithmetic on the dataset's numbers."""
+    ds = ctx.datasets[dataset]
+    return ds.fact(modulus) * ds.fact(radius) / ds.fact(thickness), "Pa*s"
+
+
+def viscous_modulus_from_cv(ctx, dataset, cv, diameter, thickness):
+    """hC_v/R = C_v h/(D/2) from a reported C_v [Pa·s] with the measured diameter and wall
+    thickness ((8.3) from (8.2)); arithmetic on the dataset's numbers."""
+    ds = ctx.datasets[dataset]
+    return ds.fact(cv) * ds.fact(thickness) / (ds.fact(diameter) / 2.0), "Pa*s"
+
+
 def _family(ctx: Context, sweep: str) -> list[str]:
     """The labels of a swept simulation family ``sweep-0``, ``sweep-1``, … in order."""
     out: list[str] = []
@@ -560,6 +574,8 @@ EXTRACTORS: dict[str, Callable[..., tuple[float, str]]] = {
         mean_difference,
         series_error,
         cv_from_ddt_coefficient,
+        cv_from_viscous_modulus,
+        viscous_modulus_from_cv,
         aligned_error,
         alignment_shift,
         amplitude_order,
