@@ -340,3 +340,16 @@ def test_a_wall_with_a_grid_scale_oscillation_is_warned_and_flagged():
     res = FreeBoundary(pr, spectral(1.0, 16, 9, 1e-3, out=1e-2), FB).run()
     assert res.regime["grid_oscillation"] > GRID_OSCILLATION_LIMIT and res.regime["grid_oscillation_flag"]
     assert any("grid-scale oscillation" in w for w in res.warnings)
+
+
+def test_epsilon_on_the_free_boundary_is_the_papers_4_26_by_either_name():
+    """On the free boundary "epsilon" and "epsilon-paper" are one thing, (4.26) as printed
+    (docs/model.md): the same numbers."""
+    pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
+    runs = [
+        FreeBoundary(pr, spectral(0.2, 8, 8, 5e-3), ModelOptions((name,), formulation="free-boundary")).run()
+        for name in ("epsilon", "epsilon-paper")
+    ]
+    assert np.abs(runs[0].probes["flow10_mid_m3_s"]).max() > 0
+    for column in ("flow_mid_m3_s", "flow10_mid_m3_s", "eta_mid_m"):
+        assert np.array_equal(runs[0].probes[column], runs[1].probes[column])

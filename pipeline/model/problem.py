@@ -283,7 +283,9 @@ class ModelOptions:
         convective forcing −ρ(v_r⁰⁰ ∂_r v_z⁰⁰ + v_z⁰⁰ ∂_z v_z⁰⁰) in the momentum equation.
         "epsilon-paper" is (5.6) as printed: the heat equation alone, with no pressure or
         displacement of its own (its mean flow is not small on periodic states; docs/model.md).
-        At most one of the two.
+        At most one of the two. With ``formulation = "free-boundary"`` both mean (4.26) as
+        printed, the moving-domain form of (5.6) (the consistent one is built for the
+        expansion only).
     scheme : str
         "second-order" (Crank–Nicolson, default) or "douglas-rachford" (§6, first order).
     delta_boundary : str
