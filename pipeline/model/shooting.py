@@ -256,7 +256,9 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
     """The periodic state of a free-boundary simulation from its current state (the
     expansion's orbit): Newton's method on the one-period map with the linearised Jacobian,
     Anderson-accelerated (module docstring), until the change over one period is below
-    ``tol``. Leaves the simulation at step 0 in the best state found (the converged one).
+    ``tol``. Leaves the simulation at step 0 in the best state found (the converged one),
+    with the memory of the steps its period started from. Should the period-mean state not
+    be steppable (the linearisation's step fails), the iteration is Anderson on Φ alone.
 
     Parameters
     ----------
@@ -272,7 +274,10 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
     per = _Period(st, x, n, record=True, memory=sim.memory())
     fac = st.rescale(per.magnitude)  # the orbit's scales
     x, per.end, per.mean = x / fac, per.end / fac, per.mean / fac
-    idx, lu, jac_steps = _zeroth_order_jacobian(st, per, n)
+    try:
+        idx, lu, jac_steps = _zeroth_order_jacobian(st, per, n)
+    except SimulationError:  # the mean state cannot be stepped: Anderson on Φ alone
+        idx, lu, jac_steps = np.arange(st.offsets[0], st.offsets[3]), None, 0
     lo, hi = st.offsets[3], st.offsets[4]
     xs: list[np.ndarray] = []  # the zeroth order's iterates and preconditioned residuals (mixed)
     pgs: list[np.ndarray] = []
@@ -281,7 +286,7 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
     periods = 1
     while True:
         g = per.end - x
-        x0, pg = x[idx], scipy.linalg.lu_solve(lu, g[idx])
+        x0, pg = x[idx], (g[idx] if lu is None else scipy.linalg.lu_solve(lu, g[idx]))
         cand = x
         if st.eps:  # v_z¹ set to the exact periodic state of the orbit just stepped
             vs, left = _periodic_heat(st, x, per)
