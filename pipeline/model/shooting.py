@@ -46,7 +46,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 
 from .errors import ParameterError, SimulationError
 
@@ -220,6 +219,8 @@ def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray
     """The indices of the zeroth order's unknowns, the LU factors of I − A^N (A the Jacobian
     of one step at the period-mean state with the period-mean end data, by forward
     differences) and the steps taken."""
+    import scipy.linalg  # only a periodic start of the free boundary needs SciPy
+
     sim = st.sim
     idx = np.arange(st.offsets[0], st.offsets[3])
     xbar = per.mean
@@ -268,6 +269,8 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
     max_periods : int
         Periods stepped at most.
     """
+    import scipy.linalg
+
     n = _period_steps(sim)
     st = _State(sim)
     x = st.get()
