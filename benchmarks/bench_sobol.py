@@ -13,6 +13,7 @@ any N, the time of 10⁴ points is N's scaled).
 
 from __future__ import annotations
 
+import resource
 import statistics
 import sys
 import tempfile
@@ -41,15 +42,24 @@ def main(n: int) -> None:
             '"vessel.wall_viscosity_pa_s" = [0.0, 1000.0]\n'
         )
         t0 = time.perf_counter()
+        c0 = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
         spec = load_sweep(s)
         table = run_sweep(spec, Path(tmp) / "out", None, 2, quiet=True)
         wall = time.perf_counter() - t0
+        c1 = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    # the processor time of the parent and of the workers (ended with the pool): on a shared
+    # machine the wall time stretches with the others' load, these much less
+    parent, workers = ((b.ru_utime + b.ru_stime) - (a.ru_utime + a.ru_stime) for a, b in zip(c0, c1, strict=True))
     ok = int((table["status"] == "ok").sum())
     per = wall * 2 / n
     print(f"{n} Sobol points on 2 workers: {wall:.1f} s wall ({ok} ok), {per * 1e3:.1f} ms of a core per point")
     print(f"one point in-process (config, periodic start, two cycles): {solve * 1e3:.1f} ms")
     print(f"per-point overhead of the sweep: {(per - solve) * 1e3:.1f} ms ({(per - solve) / solve:.2f} of the run)")
     print(f"10^4 points at this rate: {wall / n * 1e4:.0f} s (goal <= 60 s)")
+    print(
+        f"processor time: parent {parent:.1f} s, workers {workers:.1f} s; on two free cores about "
+        f"{max(workers / 2, parent):.0f} s for {n} points"
+    )
 
 
 if __name__ == "__main__":
