@@ -266,3 +266,33 @@ def test_two_sweeps_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
     finally:
         proc.kill()
         proc.communicate()
+
+
+def test_a_fresh_sweep_stopped_by_a_full_disk_resumes_once_there_is_room(tmp_path, capsys):
+    """A new sweep whose disk fills after some points: one line, exit 1, no result table at its
+    final name; the folder it leaves is resumed (not refused) once room is made, and the
+    finished sweep has every point."""
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        f'[sweep]\nbase = "{BASE}"\n[sweep.grid]\n'
+        '"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6, 1.2e6, 1.3e6, 1.4e6, 1.5e6]\n'
+        '"numerics.duration_s" = [1.0]\n'
+    )
+    with small_disk(tmp_path / "disk", "120k") as mnt:
+        st = os.statvfs(mnt)
+        (mnt / "filler").write_bytes(b"\0" * (st.f_bavail * st.f_frsize - 20 * 1024))  # about 9 points' room
+        folder = mnt / "sweep"
+        argv = ["sweep", str(spec), "--out", str(folder), "--workers", "1", "--quiet"]
+        capsys.readouterr()
+        assert cli.main(argv) == 1
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "No space left on device" in err, err
+        assert not (folder / "results.csv").exists() and not (folder / "results.parquet").exists()
+        done = len(list((folder / "points").glob("*.json")))
+        assert 0 < done < 8  # some points finished before the disk filled
+        (mnt / "filler").unlink()
+        assert cli.main(argv) == 0  # resumed in the folder it left
+        import pandas as pd
+
+        table = pd.read_csv(folder / "results.csv")
+        assert len(table) == 8 and (table["status"] == "ok").all()
