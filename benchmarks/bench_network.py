@@ -19,8 +19,17 @@
    (docs/model.md, "Networks"): dt 1 ms whole run 3.22 → 0.72 GB, 611 → 207 s under load;
    default resolution start refused (6.4 GB) → 0.40 GB, 348 s; dt 1 ms start alone 0.29 GB, 31 s.
 
-Run: ``python benchmarks/bench_network.py`` (``--epsilon-only``: item 3 alone). Times on a shared
-machine vary by 10–30 %.
+4. Where ADAN56's time goes at its defaults (zeroth order), in one process: the configuration
+   with its per-vessel defaults, the operator, the periodic solve, the stepped cycles, the
+   observation, the files (``--stages``, also part of the whole run).
+5. With ``--accuracy``: ADAN56's error against a 0.25 ms, 30-node reference for other time
+   steps and radial nodes (each vessel's mid P, Q, η and axis velocity over the judged
+   cycle, the largest over the vessels, relative to the probe's range): what a coarser
+   default would cost. Several minutes.
+
+Run: ``python benchmarks/bench_network.py`` (``--epsilon-only``: item 3 alone; ``--stages``,
+``--accuracy``: items 4, 5 alone). Times on a shared machine vary by 10–30 %, and by much more
+under load: docs/model.md gives the figures with the load they were measured at.
 """
 
 from __future__ import annotations
@@ -31,6 +40,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -155,6 +165,89 @@ def adan56() -> None:
         print("  " + (r.stdout.strip() or r.stderr.strip()[-400:]))
 
 
+def adan56_stages() -> None:
+    """ADAN56's zeroth order at its defaults in this process, stage by stage (module docstring)."""
+    from pipeline.config import load_any_config
+    from pipeline.run_writer import write_network
+
+    if not (SHARED / "adan56.yaml").exists():
+        print("ADAN56 stages: shared/benchmarks/openbf-models/adan56.yaml not found; skipped")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        path = _import_adan56(tmp)
+        t = [time.perf_counter()]
+        cfg = load_any_config(path)
+        t.append(time.perf_counter())
+        num = cfg.numerics
+        sim = NetworkSimulation(cfg.problem, replace(num, start="rest"), cfg.cells, cfg.options)  # type: ignore[union-attr]
+        t.append(time.perf_counter())
+        sim.start_periodic()
+        t.append(time.perf_counter())
+        n_steps = num.steps(num.duration_s, "duration_s")
+        sim.advance(n_steps)
+        t.append(time.perf_counter())
+        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options).run()  # type: ignore[union-attr]
+        t.append(time.perf_counter())
+        write_network(res, cfg, Path(tmp) / "run")  # type: ignore[arg-type]
+        t.append(time.perf_counter())
+    cells = sum(cfg.cells.values())  # type: ignore[union-attr]
+    print(
+        f"ADAN56 at its defaults, stage by stage: dt = {num.time_step_s * 1e3:.3f} ms ({n_steps} steps), "
+        f"{cells} cells x {num.radial_nodes} radial nodes"
+    )
+    stages = {
+        "configuration and defaults": t[1] - t[0],
+        "operator": t[2] - t[1],
+        "periodic solve": t[3] - t[2],
+        "stepped cycles": t[4] - t[3],
+        # run() builds the operator, solves the periodic state and steps again, then observes
+        "observation": max(0.0, (t[5] - t[4]) - (t[4] - t[1])),
+        "files (vessels/<name>/)": t[6] - t[5],
+    }
+    for name, sec in stages.items():
+        print(f"  {name:28s} {sec:6.2f} s")
+    print(f"  stepping: {(t[4] - t[3]) / (n_steps * cells) * 1e6:.3f} us/cell-step with {num.radial_nodes} nodes")
+
+
+def adan56_accuracy() -> None:
+    """Errors of coarser resolutions against a 0.25 ms, 30-node reference (module docstring)."""
+    from pipeline.config import load_any_config
+
+    if not (SHARED / "adan56.yaml").exists():
+        print("ADAN56 accuracy: shared/benchmarks/openbf-models/adan56.yaml not found; skipped")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = load_any_config(_import_adan56(tmp))
+    cols = ("pressure_mid_pa", "flow_mid_m3_s", "eta_mid_m", "vz_axis_mid_m_s")
+
+    def run(dt: float, nr: int):
+        num = replace(
+            cfg.numerics,
+            time_step_s=dt,
+            radial_nodes=nr,
+            output_interval_s=0.01,
+            field_interval_s=1.0,
+            field_start_s=1.0,
+        )
+        t0 = time.perf_counter()
+        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options).run()  # type: ignore[union-attr]
+        sel = res.time_s > res.time_s[-1] - 1.0 + 1e-9
+        return {n: {c: v.probes[c][sel] for c in cols} for n, v in res.vessels.items()}, time.perf_counter() - t0
+
+    ref, el = run(0.00025, 30)
+    print(
+        f"ADAN56 accuracy against dt = 0.25 ms, 30 radial nodes ({el:.1f} s); its defaults: dt = "
+        f"{cfg.numerics.time_step_s * 1e3:.3f} ms, {cfg.numerics.radial_nodes} nodes"
+    )
+    for dt, nr in ((0.001, 30), (0.002, 30), (0.005, 30), (0.00025, 17), (0.00025, 12), (0.001, 17)):
+        r, el = run(dt, nr)
+        errs = [max(float(np.abs(r[n][c] - ref[n][c]).max() / np.ptp(ref[n][c])) for n in ref) for c in cols]
+        print(
+            f"  dt {dt * 1e3:5.2f} ms, {nr:2d} nodes ({el:5.1f} s): P {errs[0]:.1e}, Q {errs[1]:.1e}, "
+            f"eta {errs[2]:.1e}, v_axis {errs[3]:.1e}"
+        )
+
+
 def _simulate_measured(cfg: Path, out: Path) -> dict:
     """Run `pipeline simulate` under /usr/bin/time -v: peak RSS [GB], wall [s], exit code
     and the last lines of its output."""
@@ -270,11 +363,18 @@ def main() -> None:
         adan56_start({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
         adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
         return
-    one, two = single_vessel()
-    print(f"one vessel, 16 cells x 12 nodes: {one:.2f} us/cell-step (single-vessel path), {two:.2f} (network path)")
-    for cells in (256, 1024):
+    if "--stages" in sys.argv:
+        adan56_stages()
+        return
+    if "--accuracy" in sys.argv:
+        adan56_accuracy()
+        return
+    for cells in (16, 256, 1024):
         one, two = single_vessel(cells=cells)
-        print(f"one vessel, {cells} cells x 12 nodes: {one:.3f} us/cell-step (single path), {two:.3f} (network)")
+        print(
+            f"one vessel, {cells:4d} cells x 12 nodes: {one:.3f} us/cell-step (single path), {two:.3f} (network),"
+            f" ratio {two / one:.2f} (goal <= 1.5)"
+        )
     for n in (1, 8, 77, 1000):
         step, periodic, cells = per_cell_step(n)
         print(
@@ -282,6 +382,7 @@ def main() -> None:
             f"periodic solve {periodic:.2f} s (200 steps/period)"
         )
     adan56()
+    adan56_stages()
     adan56_start({}, "default resolution")
     adan56_start({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
     adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")

@@ -307,3 +307,29 @@ def test_a_gauge_reference_is_put_on_a_networks_datum(args):
     out = _on_value_datum(NS(path="experiment.toml"), m, ref, ctx)
     assert out["datum"] == "reference" and out["value"] == pytest.approx(16000.0 - P_REF, rel=1e-12)
     assert out["as_given_pa"] == 16000.0 and "reference_pressure_pa" in ctx.notes[0]
+
+
+def test_the_periodic_solve_skips_only_the_harmonics_no_datum_forces(monkeypatch):
+    """A Fourier inflow of two harmonics forces 3 of the 101 harmonics of a 200-step period
+    (the others are the DFT's round-off): the state from those alone is the state from all
+    of them to round-off."""
+    from pipeline.model import network_periodic as npd
+
+    problem = bifurcation(wall_viscosity=20.0)
+    num = Numerics(1.0, 16, 12, 0.005, 0.005, 1.0, 0.0, start="rest", radial_basis="spectral")
+    sim = NetworkSimulation(problem, num, {n: 16 for n in problem.names})
+    solved = []
+    harmonic_systems = sim.op.harmonic_systems
+
+    def counted(z):
+        solved.append(len(z))
+        return harmonic_systems(z)
+
+    monkeypatch.setattr(sim.op, "harmonic_systems", counted)
+    few = npd.periodic_network_state(sim.op, 200)
+    assert sum(solved) == 3
+    monkeypatch.setattr(npd, "ROUND_OFF", -1.0)  # every harmonic
+    every = npd.periodic_network_state(sim.op, 200)
+    assert sum(solved) == 3 + 100  # all but the Nyquist harmonic
+    for a, b in zip(few, every, strict=True):
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()

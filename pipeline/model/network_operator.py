@@ -194,6 +194,11 @@ class NetworkOperator:
         self.flux_nodes = np.array([n for n, _, _ in self.flux_ends], dtype=int)
         self.dir_nodes = np.array([n for n, _, _ in self.dir_ends], dtype=int)
         self.elastic_dir = np.array([self.D[n] == 0.0 for n in self.dir_nodes], dtype=bool)
+        self._elastic_dir_any = bool(self.elastic_dir.any())
+        # index arrays the step uses every time (a list index is converted on every use)
+        self._stateful_idx = np.array(self.stateful, dtype=int)
+        self._stateful_nodes = self.flux_nodes[self._stateful_idx]
+        self._rhs_op = sp.hstack([self.gather, self.divergence], format="csr")
         # the active unknowns as a tree (edges: the cells between two of them), for the
         # periodic solve's elimination over all harmonics at once (linalg.TreeSolver)
         pl, pr = num.pid[num.left], num.pid[num.right]
@@ -324,11 +329,12 @@ class NetworkOperator:
             store = store + self.storage / self.C * q_off
         if s_node is not None:
             store = store + self.W * s_node
-        rhs = self.gather @ store + self.divergence @ (qs if extra is None else qs + extra)
+        # the nodes' storage and the cells' flows into the pressure unknowns: one sparse product
+        rhs = self._rhs_op @ np.concatenate([store, qs if extra is None else qs + extra])
         b = d_flux.copy()
         if self.stateful:
             A, B, e, c = self._states1 if correction else self._states
-            b[self.stateful] += c * x
+            b[self._stateful_idx] += c * x
         rhs[self.flux_rows] += b
         if self.num.n_dirichlet:
             rhs -= self.coupling @ p_dir_mid
@@ -346,17 +352,23 @@ class NetworkOperator:
         if "load" in src:
             w += src["load"]
         eta += (pn - self.C * eta if q_off is None else pn - q_off - self.C * eta) / self.gamma
-        if self.elastic_dir.any():
+        if self._elastic_dir_any:
             nodes = self.dir_nodes[self.elastic_dir]
             given = p_dir_new[self.elastic_dir]
             if "q_new" in src:
                 given = given - src["q_new"][nodes]
             eta[nodes] = given / self.C[nodes]
-        q_out = np.array([b.Y for _, _, b in self.flux_ends]) * pn[self.flux_nodes] - b
+        q_out = self._flux_Y * pn[self.flux_nodes] - b
         if self.stateful:
             x *= A
-            x += B * pn[self.flux_nodes[self.stateful]] + e
+            x += B * pn[self._stateful_nodes] + e
         return p, q_mid, q_out, grad
+
+    @property
+    def _flux_Y(self) -> np.ndarray:
+        if not hasattr(self, "_flux_Y_cache"):
+            self._flux_Y_cache = np.array([b.Y for _, _, b in self.flux_ends])
+        return self._flux_Y_cache
 
     @property
     def _states(self):

@@ -195,6 +195,26 @@ class PeriodSweep:
         )
 
 
+#: a harmonic whose data are below this fraction of the data's largest harmonic is round-off
+#: of the DFT (a Fourier forcing's absent harmonics): its share of the orbit is not computed
+ROUND_OFF = 1e-15
+
+
+def _forced(ks: np.ndarray, hats: list) -> np.ndarray:
+    """Which of the harmonics ``ks`` the data ``hats`` force above round-off (the mean always:
+    it carries the end states' constant parts). Each datum is judged against its own largest
+    harmonic, so a small datum beside a large one is kept."""
+    keep = ks == 0
+    for h in hats:
+        if h[0].size == 0:
+            continue
+        amp = np.abs(h.reshape(h.shape[0], -1)).max(axis=1)
+        top = amp.max(initial=0.0)
+        if top > 0:
+            keep |= amp[ks] > ROUND_OFF * top
+    return keep
+
+
 def periodic_network_state(
     op: NetworkOperator, n_period: int, data: PeriodData | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -234,6 +254,8 @@ def periodic_network_state(
     skip_nyquist = N % 2 == 0 and (data is None or bool(np.any(op.D == 0.0)))
     if skip_nyquist:
         ks = ks[ks != N // 2]
+    if data is None:  # the zeroth order: only the harmonics its data force (a correction's load forces all)
+        ks = ks[_forced(ks, [p_hat, d_hat])]
     for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))):
         if chunk.size == 0:
             continue
