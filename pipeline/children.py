@@ -68,8 +68,12 @@ def worker_init(parent_pid: int | None = None) -> None:
         with contextlib.suppress(OSError):
             os.dup2(devnull, fd)
     os.close(devnull)
-    # a worker is ended by its parent, not by the terminal's Ctrl-C
+    # a worker is ended by its parent, not by the terminal's Ctrl-C; and the parent's SIGTERM
+    # ends it at once: a forked worker inherits the parent's handler that turns SIGTERM into
+    # an exception, which the pool's loop would catch and report while the worker finished
+    # its job (measured: a `pipeline run` answered an interrupt in about 3 s instead of < 1 s)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _raise(signum, frame) -> None:
