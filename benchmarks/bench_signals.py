@@ -58,10 +58,15 @@ def _answer(argv: list[str], after_s: float, sig: int) -> tuple[float, int, bool
     return took, code, left
 
 
-def _whole(argv: list[str]) -> float:
-    t0 = time.perf_counter()
-    subprocess.run(argv, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+def _whole(argv: list[str], repeats: int = 2) -> float:
+    """The uninterrupted wall time, the shortest of ``repeats`` runs (a first run is slower:
+    the moments are fractions of a warm one, so that they fall inside the run)."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run(argv, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def main() -> None:
@@ -95,6 +100,9 @@ def main() -> None:
             for sig in SIGNALS:
                 for frac in FRACTIONS:
                     took, code, left = _answer(argv, frac * whole, sig)
+                    if code == 0:  # it finished before the signal came: no answer to measure
+                        print(f"{name:9} {signal.Signals(sig).name:8} {frac:5.0%} {'finished first':>11}")
+                        continue
                     worst = max(worst, took)
                     print(f"{name:9} {signal.Signals(sig).name:8} {frac:5.0%} {took:11.3f} {code:5d} {str(left):>9}")
                     if name == "sweep":
