@@ -390,8 +390,8 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
     stream = rr.binary_stream(recording=rec)
     networks = networks_of(content)
     rec.send_blueprint(blueprint(content, networks), make_active=False, make_default=True)
-    full = set(_in_full(content))
-    pictured = _in_full(content)[:2]  # the fields the blueprint shows as pictures
+    drawn = _in_full(content)
+    full, pictured = set(drawn), drawn[:2]  # pictured: the fields the blueprint shows as pictures
     for i, (label, sim) in enumerate(sorted(content.simulations.items())):
         color = PALETTE[i % len(PALETTE)]
         for col, qty in PROBES_RECORDED:

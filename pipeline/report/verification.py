@@ -98,20 +98,21 @@ def code_key() -> str:
     return h.hexdigest()
 
 
-def cache_file() -> Path:
-    """Where the status of this code is kept (see the module's docstring)."""
+def cache_file(key: str | None = None) -> Path:
+    """Where the status of this code (``key``: :func:`code_key`) is kept (see the module's docstring)."""
     base = os.environ.get("PIPELINE_CACHE_DIR")
     if not base:
         base = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "arterial-fsi-pipeline")
-    return Path(base) / f"verification-{code_key()[:32]}.json"
+    return Path(base) / f"verification-{(key or code_key())[:32]}.json"
 
 
 @functools.cache
 def _verification_status() -> dict:
-    path = cache_file()
+    key = code_key()  # reads every model source once
+    path = cache_file(key)
     try:
         doc = json.loads(path.read_text())
-        if isinstance(doc, dict) and doc.get("key") == code_key() and isinstance(doc.get("status"), dict):
+        if isinstance(doc, dict) and doc.get("key") == key and isinstance(doc.get("status"), dict):
             return doc["status"]
     except (OSError, ValueError):
         pass  # no cache yet, or not readable: computed below
@@ -119,7 +120,7 @@ def _verification_status() -> dict:
     try:  # a cache: written whole by a rename, and nothing lost if it cannot be
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"key": code_key(), "status": status}, indent=1))
+        tmp.write_text(json.dumps({"key": key, "status": status}, indent=1))
         os.replace(tmp, path)
     except OSError:
         pass
