@@ -407,7 +407,7 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
     outlet = _end(file, base, "outlet", data["outlet"])
     formulation = mt.get("formulation", "expansion")
     # the δ-expansion has no place in the free-boundary formulation (its nonlinearity is
-    # solved): there the default is the ε-correction alone
+    # solved): its default set is its own, measured (problem.default_corrections)
     options = _model_options(file, mt, list(default_corrections(formulation)))
     if "duration_s" not in nt:
         raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")

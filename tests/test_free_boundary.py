@@ -137,19 +137,26 @@ def test_expansion_of_section_5_is_consistent_with_the_free_boundary_solution():
     assert fit_order(deltas, np.array(e1) / (np.array(deltas) * v.radius_m)) == pytest.approx(2.0, abs=0.1)
 
 
-def test_epsilon_correction_on_the_moving_domain_meets_the_expansions_at_small_amplitude():
+@pytest.mark.parametrize("name", ["epsilon-paper", "epsilon"])
+def test_epsilon_correction_on_the_moving_domain_meets_the_expansions_at_small_amplitude(name):
+    """(4.26) on the moving domain against (5.5)-(5.6) on the fixed one, and the consistent
+    correction on the zeroth order's moving domain against the expansion's about the radius R:
+    each pair differs by O(delta) (relative), so halving the amplitude halves the difference."""
     v, f = vessel(), fluid()
-    diffs = []
+    diffs = {"flow10_mid_m3_s": [], "eta10_mid_m": []}
     for a in (250.0, 500.0):
         pr = Problem(v, f, quiet_start(a), quiet_start(a / 2))
         num = spectral(0.4, 16, 10, 2e-3, out=2e-3)
-        fb = FreeBoundary(pr, num, replace(FB, corrections=("epsilon",))).run()
-        # the free boundary's epsilon-correction is (4.26) as printed: the expansion's (5.6)
-        ex = Simulation(pr, num, ModelOptions(("epsilon-paper",))).run()
-        q = ex.probes["flow10_mid_m3_s"]
-        diffs.append(np.abs(fb.probes["flow10_mid_m3_s"] - q).max() / np.abs(q).max())
-    # (4.26) on the moving domain differs from (5.5)-(5.6) on the fixed one by O(delta)
-    assert diffs[1] == pytest.approx(2 * diffs[0], rel=0.15) and diffs[1] < 0.05
+        fb = FreeBoundary(pr, num, replace(FB, corrections=(name,))).run()
+        ex = Simulation(pr, num, ModelOptions((name,))).run()
+        for column, d in diffs.items():
+            q = ex.probes[column]
+            if name == "epsilon" or column.startswith("flow"):  # (5.6) has no displacement of its own
+                d.append(np.abs(fb.probes[column] - q).max() / np.abs(q).max())
+    # measured at delta = 0.011: (4.26) 0.03 in flow; consistent 1.2 delta in flow, 6 delta in eta
+    for d in diffs.values():
+        if d:
+            assert d[1] == pytest.approx(2 * d[0], rel=0.15) and d[1] < 0.1
 
 
 def test_kinematic_condition_holds_on_the_moving_wall():
@@ -342,14 +349,65 @@ def test_a_wall_with_a_grid_scale_oscillation_is_warned_and_flagged():
     assert any("grid-scale oscillation" in w for w in res.warnings)
 
 
-def test_epsilon_on_the_free_boundary_is_the_papers_4_26_by_either_name():
-    """On the free boundary "epsilon" and "epsilon-paper" are one thing, (4.26) as printed
-    (docs/model.md): the same numbers."""
-    pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
-    runs = [
-        FreeBoundary(pr, spectral(0.2, 8, 8, 5e-3), ModelOptions((name,), formulation="free-boundary")).run()
+@pytest.mark.parametrize(
+    "inlet,outlet",
+    [
+        (FlowEnd(FourierPressure(1.0, 2e-4, (-2e-4,), ()), "inlet"), WindkesselEnd(2e7, 1e-9, 1.5e8, side="outlet")),
+        (FlowEnd(FourierPressure(1.0, 2e-4, (-2e-4,), ()), "inlet"), ResistanceEnd(3e7, 0.0, "outlet")),
+        (quiet_start(4000.0), FlowEnd(FourierPressure(1.0, 1e-4, (-1e-4,), ()), "outlet")),
+    ],
+)
+def test_consistent_epsilon_on_the_free_boundary_keeps_the_flow_ends_and_the_mass(inlet, outlet):
+    """The consistent ε-correction obeys every end's law without forcing and its own mass
+    balance: the total meets a prescribed flow and conserves mass over the run to round-off;
+    (4.26), a flow with no storage and no end law, does neither (the checks can fail)."""
+    pr = Problem(vessel(wall_viscosity_pa_s=3000.0), fluid(), inlet, outlet)
+    runs = {
+        name: FreeBoundary(pr, spectral(0.3, 16, 10, 2e-3, out=2e-3), replace(FB, corrections=(name,))).run()
         for name in ("epsilon", "epsilon-paper")
-    ]
-    assert np.abs(runs[0].probes["flow10_mid_m3_s"]).max() > 0
-    for column in ("flow_mid_m3_s", "flow10_mid_m3_s", "eta_mid_m"):
-        assert np.array_equal(runs[0].probes[column], runs[1].probes[column])
+    }
+    good, paper = runs["epsilon"].verification, runs["epsilon-paper"].verification
+    assert abs(good["mass_balance"]) < 1e-12 and good["flow_end_residual"] < 1e-12
+    assert abs(paper["mass_balance"]) > 1e-5 and paper["flow_end_residual"] > 1e-5
+    q10 = runs["epsilon"].probes["flow10_mid_m3_s"]
+    assert np.abs(q10).max() > 1e-4 * np.abs(runs["epsilon"].probes["flow00_mid_m3_s"]).max()
+    assert np.abs(runs["epsilon"].probes["eta10_mid_m"]).max() > 0
+
+
+def test_consistent_epsilon_on_the_free_boundary_is_periodic_by_shooting_and_conserves_mass():
+    """Started periodic (the shooting linearises the correction with the zeroth order), the
+    corrected run's probes repeat to the tolerance and its mass balance holds to round-off."""
+    qin = FourierPressure(1.0, 2e-4, (-2e-4,), ())
+    pr = Problem(vessel(wall_viscosity_pa_s=3000.0), fluid(), FlowEnd(qin, "inlet"), ResistanceEnd(3e7, 0.0, "outlet"))
+    num = replace(spectral(2.0, 8, 8, 1e-2, out=1e-2), start="periodic", periodic_tolerance=1e-8)
+    sim = FreeBoundary(pr, num, replace(FB, corrections=("epsilon",)))
+    assert sim.shooting is not None and sim.shooting.converged
+    res = sim.run()
+    assert res.periodicity["met"] and res.periodicity["change"]["max"] < 1e-8
+    assert abs(res.verification["mass_balance"]) < 1e-12 and res.verification["flow_end_residual"] < 1e-12
+
+
+def test_total_end_pressure_of_the_consistent_epsilon_on_the_free_boundary_is_the_dynamic_pressure():
+    """epsilon_boundary = "total": at a pressure end the correction's pressure is the O(ε) part
+    of (3.5), −ρ⟨v⁰²⟩/2 of the zeroth order's end profile; "static" leaves it at 0."""
+    pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
+    num = spectral(0.2, 16, 10, 2e-3, out=2e-3)
+    opts = replace(FB, corrections=("epsilon",), epsilon_boundary="total")
+    sim = FreeBoundary(pr, num, opts)
+    for _ in sim.advance(60):
+        pass
+    lv = sim.current()
+    eta = lv.eta0[None]
+    q0 = sim.flow(eta, lv.vel0[None])
+    p0 = sim._level_pressures([lv])
+    _, q_out0 = sim._ends_at([lv], q0, eta)
+    _, p1, _, _ = sim._correction_levels([lv], eta, q0, p0, q_out0)
+    u = lv.vel0
+    for node, cell, beside in ((0, 0, 1), (-1, -1, -2)):
+        end = 1.5 * u[:, cell] - 0.5 * u[:, beside]
+        assert p1[0, node] == pytest.approx(-0.5 * sim.rho * 2.0 * end @ sim.Mh @ end, rel=1e-12)
+        assert p1[0, node] < 0
+    static = FreeBoundary(pr, num, replace(opts, epsilon_boundary="static"))
+    for _ in static.advance(60):
+        pass
+    assert static.observe()["pressure_pa"][0] == pytest.approx(sim.problem.ends[0].pressure(np.array([60 * 2e-3]))[0])

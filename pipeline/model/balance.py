@@ -31,7 +31,7 @@ from .coupled import CoupledSystem
 from .ends import EndCondition
 from .observe import Level
 
-__all__ = ["CycleBalance", "flow_end_residual"]
+__all__ = ["CycleBalance", "MovingBalance", "flow_end_residual"]
 
 
 class CycleBalance:
@@ -99,6 +99,73 @@ class CycleBalance:
         moved = self.dt * float(np.sum(0.5 * (net[:-1] + net[1:])))
         stored = float(rows[-1, 2] - rows[0, 2])
         scale = float(np.ptp(rows[:, 0])) or float(np.abs(rows[:, 0]).max()) or 1.0
+        return (moved - stored) / ((k_end - k_start) * self.dt * scale)
+
+
+class MovingBalance(CycleBalance):
+    """The mass balance of the free-boundary formulation: the stored volume of the active nodes,
+    Σ V_j π (R + η⁰_j)² (+ Σ V_j 2π (R + η⁰_j) η¹_j of the consistent ε-correction, its
+    linearisation), against the flows into the first and out of the last active volume over
+    each step at the step's midpoint (the scheme's own flows, which its volume balance
+    telescopes to the solves' tolerance; the levels' flows differ from them by O(Δt²) on the
+    moving domain). The paper's (4.26) adds its flow with no storage and breaks it.
+
+    Parameters
+    ----------
+    sim : FreeBoundary
+        The simulation; :meth:`add` reads the flows of its last step, so a level is added
+        right after the step that made it.
+    """
+
+    def __init__(self, sim) -> None:
+        self.sim, self.dt = sim, sim.dt
+        self._sl = slice(sim.lo, sim.hi)
+        self._vol = sim.axial.volume[self._sl]
+        self._mass = sim.Mh
+        self.levels = {}
+        self.norms = {}
+
+    def add(self, lv: Level) -> None:
+        sim = self.sim
+        eta = lv.eta0[self._sl]
+        stored = math.pi * float(self._vol @ (sim.R + eta) ** 2)
+        if lv.eta10 is not None:
+            stored += 2.0 * math.pi * float(self._vol @ ((sim.R + eta) * lv.eta10[self._sl]))
+        flows = (math.nan, math.nan)
+        s = sim.last_step
+        if lv.k == sim.n and lv.k > 0 and s:
+            first, last = sim.step_end_flows()
+            if "q1_mid_m3_s" in s:  # the ε-correction's
+                q1 = s["q1_mid_m3_s"]
+                y0, y1 = sim.flux
+                if "p1_mid_pa" in s:  # consistent: its own end laws
+                    p1, b1 = s["p1_mid_pa"], s["offsets1_m3_s"]
+                    first += q1[0] if y0 is None else b1[0] - y0 * p1[0]
+                    last += q1[-1] if y1 is None else y1 * p1[-1] - b1[1]
+                else:
+                    first, last = first + q1[0], last + q1[-1]
+            flows = (float(first), float(last))
+        self.levels[lv.k] = (*flows, stored)
+        a = sim.cell_radius(lv.eta0)
+        self.norms[lv.k] = (self._norm(lv.vel0 * a), 0.0, 0.0 if lv.v10 is None else self._norm(lv.v10 * a))
+
+    def _norm(self, w: np.ndarray) -> float:
+        """(Σ_cells wᵀ M w)^½ of a·v at the free mapped nodes: the profile's norm on the moving section."""
+        return math.sqrt(max(float(np.sum(w * (self._mass @ w))), 0.0))
+
+    def mass_balance(self, k_start: int, k_end: int) -> float | None:
+        """(Σ Δt (Q_first − Q_last) over the steps − ΔV) over the steps k_start … k_end, divided
+        by the window's duration and the amplitude of Q_first [-]; None when a step of the
+        window was not recorded right after it was taken."""
+        ks = range(k_start, k_end + 1)
+        if k_end <= k_start or any(k not in self.levels for k in ks):
+            return None
+        rows = np.array([self.levels[k] for k in ks])
+        if not np.all(np.isfinite(rows[1:, :2])):
+            return None
+        moved = self.dt * float(np.sum(rows[1:, 0] - rows[1:, 1]))
+        stored = float(rows[-1, 2] - rows[0, 2])
+        scale = float(np.ptp(rows[1:, 0])) or float(np.abs(rows[1:, 0]).max()) or 1.0
         return (moved - stored) / ((k_end - k_start) * self.dt * scale)
 
 

@@ -1,5 +1,5 @@
-"""The free-boundary problem (4.17) solved directly, and the ε-correction (4.26) on the moving
-domain (``[model] formulation = "free-boundary"``).
+"""The free-boundary problem (4.17) solved directly, and its ε-correction on the moving domain,
+consistent or (4.26) as printed (``[model] formulation = "free-boundary"``).
 
 (4.17), on the moving domain 0 < r < a(z, t) = R + η(z, t):
 
@@ -74,16 +74,22 @@ Every step therefore costs, as a rule, two tridiagonal Newton passes and one sta
 solve, a few hundred operations on short vectors: NumPy's per-call overhead, not arithmetic,
 sets its time (``benchmarks/bench_free_boundary.py``).
 
-The ε-correction (4.26) on the moving domain: v_r from incompressibility with v_r(a) = ∂η/∂t,
-r v_r = a a_t + ∫_r^a s ∂_z v ds, and v_z¹ from the same mapped heat equation with the source
-−ρ (v_r ∂_r v + v ∂_z v) and v_z¹(a) = 0; it does not act back (p¹ = 0, as in (4.22)–(4.25)).
-It is stepped with the zeroth order's cells (its block in the same solve), the source at the
+The ε-correction on the moving domain: v_r from incompressibility with v_r(a) = ∂η/∂t,
+r v_r = a a_t + ∫_r^a s ∂_z v ds, the source −ρ (v_r ∂_r v + v ∂_z v), and v_z¹ with v_z¹(a) = 0
+stepped with the zeroth order's cells (its block in the same solve), the source at the
 midpoint by Adams–Bashforth, 3/2 Sⁿ − 1/2 Sⁿ⁻¹ (explicit: the source at n+1 needs η^{n+1};
-second order, and the ε-correction's operator does not depend on it).
+second order, and the ε-correction's operator does not depend on it). It does not act back on
+the zeroth order. "epsilon-paper" is (4.26): the heat equation alone (p¹ = 0, as in
+(4.22)–(4.25)). "epsilon" is consistent: the zeroth order's step linearised about itself
+(η¹, p¹, v¹: the same cells and conductances, the linearised midpoint law and area change,
+every end's law without forcing), one tridiagonal linear solve a step
+(:meth:`FreeBoundary._correction_step`; ``docs/model.md``), so the total meets a flow end and
+conserves mass to round-off.
 
 Outputs are those of the expansion: η, p, Q and v_z = v⁰ + v¹ of the free-boundary solution
-(in the columns of the zeroth order, "00"; the δ parts "01" are zero), the profiles on the
-physical radius r = ξ (R + η).
+(in the columns of the zeroth order, "00"; the δ parts "01" are zero; the consistent
+correction's η¹ in "10", its p¹ in the total pressure), the profiles on the physical radius
+r = ξ (R + η).
 """
 
 from __future__ import annotations
@@ -94,6 +100,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .balance import MovingBalance
 from .errors import ParameterError, SimulationError
 from .observe import WINDKESSEL_COLUMN, Level, ProbeRow
 from .problem import FORMULATIONS, ModelOptions, Numerics, Problem
@@ -137,7 +144,8 @@ class FreeBoundary(Simulation):
         expansion's periodic orbit (zeroth order + δ-correction, mapped to the moving domain)
         to the ``periodic_tolerance`` it needs; :attr:`shooting` reports what that cost.
     options : ModelOptions
-        ``formulation = "free-boundary"``; ``corrections`` () or ("epsilon",).
+        ``formulation = "free-boundary"``; ``corrections`` (), ("epsilon",) (consistent) or
+        ("epsilon-paper",) ((4.26)).
     """
 
     #: relative change of p̄ at which a step's Newton iteration stops, and the bound on the
@@ -216,6 +224,8 @@ class FreeBoundary(Simulation):
         self._cumulative_over_xi = cum
         self._rho_vtmf = self.rho * (self.VT @ unit.mass_full_matrix[:nf, :])  # of a load at all nodes
         self.delta = False
+        #: the consistent ε-correction (η¹, p¹, v¹ on the zeroth order's domain); else (4.26)
+        self.consistent = "epsilon" in options.corrections
         self.per_step = True
         self.flux = self.system.flux_y
         self.lo, self.hi = self.system.lo, self.system.hi
@@ -291,9 +301,9 @@ class FreeBoundary(Simulation):
         """Put the state on the expansion's periodic orbit at t = 0 (zeroth order +
         δ-correction, and the ε-correction when on), mapped to the moving domain:
         u(ξ) = v⁰⁰(Rξ) + η ξ ∂_r v⁰⁰(Rξ) + v⁰¹(Rξ), which vanishes at ξ = 1 to O(δ²)."""
-        # the ε-correction here is (4.26), a heat equation on the moving domain: start it from
-        # the expansion's (5.6)
-        corr = ("delta",) + (("epsilon-paper",) if self.epsilon else ())
+        # each ε-correction starts from the expansion's of the same kind: (4.26) from (5.6), the
+        # consistent one from the expansion's consistent one (v¹⁰ at ξ = r/R, η¹⁰, its ends)
+        corr = ("delta",) + ((("epsilon",) if self.consistent else ("epsilon-paper",)) if self.epsilon else ())
         lin = Simulation(
             self.problem,
             replace(self.numerics, start="periodic"),
@@ -313,6 +323,10 @@ class FreeBoundary(Simulation):
         self.set_state(lv.eta0 + lv.eta1, u, ends)
         if self.epsilon and lv.v10 is not None:
             self.v10 = np.asfortranarray(lv.v10.copy())
+        if self.consistent and lv.eta10 is not None:
+            self.state10.eta = lv.eta10.copy()
+            if lv.x10 is not None:
+                self.state10.ends[:] = lv.x10
 
     def set_state(self, eta_m: np.ndarray, vz_cells_m_s: np.ndarray, end_states=None, memory=None) -> None:
         """Start from a given state: η at the nodes [m], v_z at all mapped radial nodes
@@ -352,6 +366,8 @@ class FreeBoundary(Simulation):
             self.state0.vel,
             v10=self.v10 if self.epsilon else None,
             x0=self.state0.ends,
+            eta10=self.state10.eta if self.consistent else None,
+            x10=self.state10.ends if self.consistent else None,
         )
 
     def advance(self, n_steps: int, keep=None):
@@ -369,7 +385,16 @@ class FreeBoundary(Simulation):
                     # a step replaces η, v_z and v_z¹ by new arrays, never writes into them:
                     # only the end arrays, which it updates in place, are copied
                     lv = self.current()
-                    yield Level(lv.k, lv.ends.copy(), lv.eta0, lv.vel0, v10=lv.v10, x0=self.state0.ends.copy())
+                    yield Level(
+                        lv.k,
+                        lv.ends.copy(),
+                        lv.eta0,
+                        lv.vel0,
+                        v10=lv.v10,
+                        x0=self.state0.ends.copy(),
+                        eta10=lv.eta10,
+                        x10=None if lv.x10 is None else lv.x10.copy(),
+                    )
             done += len(ks) - 1
 
     def step(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
@@ -478,6 +503,12 @@ class FreeBoundary(Simulation):
             "eta_old_m": eta_n,
             "eta_new_m": eta_new,
         }
+        p1 = None
+        if self.consistent:  # its pressure and displacement at the zeroth order's cells and law
+            p1, eta1_new = self._correction_step(cells, hat, p, eta_n, eta_new, a_new, hat_new[:, 0], p_new)
+            hat_new[:, 1] -= ((p1[1:] - p1[:-1]) / self.axial.dz) * cells.x1
+        elif self.epsilon:  # (4.26): its midpoint flow, with no storage (the mass balance)
+            self.last_step["q1_mid_m3_s"] = (math.pi * cells.abar) * (self.mu_hat @ (hat[:, 1] + hat_new[:, 1]))
         nf, m, nc = hat.shape
         phys = (self.V @ hat_new.reshape(nf, m * nc)).reshape(nf, m, nc)
         phys /= a_new
@@ -488,7 +519,13 @@ class FreeBoundary(Simulation):
         # end states step with the end pressures at the midpoint
         for side, coef in enumerate(self.system.state_coef):
             if coef is not None:
-                st.ends[side] = coef[0] * st.ends[side] + coef[1] * p[0 if side == 0 else -1] + self.ends0[side].e
+                node = 0 if side == 0 else -1
+                st.ends[side] = coef[0] * st.ends[side] + coef[1] * p[node] + self.ends0[side].e
+                if p1 is not None:  # the correction's end, unforced
+                    ends10 = self.state10.ends
+                    ends10[side] = coef[0] * ends10[side] + coef[1] * p1[node] + self.ends1[side].e
+        if p1 is not None:
+            self.state10.eta = eta1_new
         st.eta = eta_new
         st.vel = u_new
         self._what = (hat_new, u_new, a_new, eta_new, self.v10)
@@ -496,6 +533,104 @@ class FreeBoundary(Simulation):
         self._p_steps = [*self._p_steps[-1:], p]
         self.n += 1
         self.forget_current(p_new)
+
+    def _correction_step(
+        self,
+        cells: _Cells,
+        hat: np.ndarray,
+        p0: np.ndarray,
+        eta_n: np.ndarray,
+        eta_new: np.ndarray,
+        a_new: np.ndarray,
+        what_new: np.ndarray,
+        p_new: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """p̄¹ [Pa] at the midpoint and η¹ⁿ⁺¹ [m] of the consistent ε-correction over the step
+        the zeroth order just took (``docs/model.md``, "The consistent ε-correction on the
+        moving domain"): the zeroth order's step linearised in (η¹, p¹, v¹) at its own cells,
+        with the convective load already in the cells' block 1, is linear, so one tridiagonal
+        solve on the active nodes gives it exactly:
+
+            Δη¹ = (p̄¹ f̄ + η¹ⁿ (p̄⁰/R − C0))/den,      (the midpoint law, linearised)
+            k (2 a^{n+1} Δη¹ + 2 η¹ⁿ Δη⁰) + Q̄¹_out − Q̄¹_in = 0,   Q̄¹_e = q¹_e − cond_e Δp̄¹_e,
+
+        f̄ = 1 + η̄⁰/R and den = C0/2 + D0/Δt − p̄⁰/(2R) (the zeroth order's own; 1, γ and no
+        p̄⁰ term with the linear law), k = π V_j/Δt. The ends' laws without forcing: a flux
+        end's outflow Y p̄¹ − c x¹ (Q¹ = 0 at a flow end), p̄¹ given at a Dirichlet end (0, or
+        −ρ⟨v⁰²⟩/2 with ``epsilon_boundary = "total"``)."""
+        R, c0 = self.R, self.C0
+        k = self._k_area
+        e1 = self.state10.eta
+        de0 = eta_new - eta_n
+        if self.deformed:
+            den = self.gam - p0 / (2.0 * R)
+            fbar = 1.0 + (eta_n + 0.5 * de0) / R
+            c1 = p0 / R - c0
+        else:
+            den = np.full_like(p0, self.gam)
+            fbar = np.ones_like(p0)
+            c1 = np.full_like(p0, -c0)
+        grow = 2.0 * k * (R + eta_new)  # ∂(area change)/∂Δη¹ = 2k a^{n+1}
+        q1 = (math.pi * cells.abar) * (self.mu_hat @ (hat[:, 1] + cells.x[:, 1]))
+        b1 = [0.0, 0.0]  # the homogeneous ends' data part is zero: only a Windkessel's state
+        for side, coef in enumerate(self.system.state_coef):
+            if coef is not None:
+                b1[side] = coef[2] * float(self.state10.ends[side])
+        p1 = np.zeros_like(p0)
+        dyn_mid = dyn_new = None
+        if self._dirichlet and self.options.epsilon_boundary == "total":
+            u_old = self.state0.vel
+            u_new = (self.V @ what_new) / a_new
+            dyn_old, dyn_new = self._dynamic_end_pressure(u_old), self._dynamic_end_pressure(u_new)
+            dyn_mid = 0.5 * (dyn_old + dyn_new)
+        for side, node in self._dirichlet:
+            p1[node] = 0.0 if dyn_mid is None else dyn_mid[side]
+        res = grow * (p1 * fbar + e1 * c1) / den + 2.0 * k * e1 * de0
+        dq = q1 - cells.cond * (p1[1:] - p1[:-1])
+        res[:-1] += dq
+        res[1:] -= dq
+        y0, y1 = self.flux
+        if y0 is not None:
+            res[0] += y0 * p1[0] - b1[0]
+        if y1 is not None:
+            res[-1] += y1 * p1[-1] - b1[1]
+        flows, off = cells.jac
+        lo, hi = self.lo, self.hi
+        diag = (grow * fbar / den + flows)[lo:hi]
+        if hi - lo > 1:
+            from scipy.linalg import lapack
+
+            _, _, _, dp, info = lapack.dgtsv(off, diag, off, -res[lo:hi])
+            if info != 0:
+                raise SimulationError(
+                    f"the epsilon-correction's matrix is singular at t = {self.t + self.dt:.6g} s (info {info})"
+                )
+        else:
+            dp = -res[lo:hi] / diag
+        p1[lo:hi] += dp
+        eta1 = e1 + (p1 * fbar + e1 * c1) / den
+        for side, node in self._dirichlet:
+            if self.D0 == 0.0:  # the law at t^{n+1}, as the zeroth order's end (``_end_eta``)
+                p1_new = 0.0 if dyn_new is None else float(dyn_new[side])
+                if self.deformed:
+                    eta1[node] = p1_new * (1.0 + eta_new[node] / R) / (c0 - float(p_new[side]) / R)
+                else:
+                    eta1[node] = p1_new / c0
+        self.last_step["p1_mid_pa"] = p1
+        self.last_step["q1_mid_m3_s"] = q1 - cells.cond * (p1[1:] - p1[:-1])
+        self.last_step["offsets1_m3_s"] = b1
+        return p1, eta1
+
+    def _dynamic_end_pressure(self, u: np.ndarray) -> np.ndarray:
+        """−ρ⟨v_z²⟩/2 at the two end nodes [Pa] (2,) of the free values ``u`` (n_free, N_z) of a
+        level: ⟨v²⟩ = 2∫₀¹ u² ξ dξ on the mapped section, the profile extrapolated to the end
+        node from its two nearest cells (as :func:`~pipeline.model.corrections.dynamic_end_pressure`)."""
+        if u.shape[1] > 1:
+            ends = np.stack([1.5 * u[:, 0] - 0.5 * u[:, 1], 1.5 * u[:, -1] - 0.5 * u[:, -2]], axis=1)
+        else:
+            ends = np.stack([u[:, 0], u[:, 0]], axis=1)
+        mean_sq = 2.0 * np.sum(ends * (self.Mh @ ends), axis=0)
+        return -0.5 * self.rho * mean_sq
 
     def heat_step_matrix(self) -> np.ndarray:
         """The last step's map of the ε-correction's v_z¹ at the free radial nodes, cell by
@@ -783,6 +918,49 @@ class FreeBoundary(Simulation):
             q_out[:, side] = y0 * p[:, side] - b0[:, side]
         return p, q_out
 
+    def _correction_levels(
+        self, levels: list[Level], eta: np.ndarray, q0: np.ndarray, p0: np.ndarray, q_out0: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The consistent ε-correction at L levels: η¹ [m] and p¹ [Pa] at the nodes (L, N_z+1),
+        its cells' flows Q¹ (L, N_z) and its outward end flows (L, 2) [m³/s]; p¹ from the
+        linearised law p¹ f + p⁰ η¹/R = C0 η¹ + D0 ∂η¹/∂t (f = 1 + η⁰/R; f = 1 and no p⁰ term
+        with the linear law), ∂η¹/∂t from the linearised mass balance of each node's volume,
+        2π (a ∂η¹/∂t + η¹ ∂η⁰/∂t) V = Q¹_in − Q¹_out, the flux ends' own law without forcing
+        (as :meth:`_ends_at` for the zeroth order), p¹ given at Dirichlet ends."""
+        eta1 = np.array([lv.eta10 for lv in levels])
+        q1 = self.flow(eta, np.array([lv.v10 for lv in levels]))
+        R, c0, d0 = self.R, self.C0, self.D0
+        vol = self.axial.volume
+        a = R + eta
+        lead = 1.0 + eta / R if self.deformed else np.ones_like(eta)
+        static = c0 * eta1 - (p0 * eta1 / R if self.deformed else 0.0)  # the law's part without rates
+        p1 = np.empty_like(eta)
+        # the interior: ∂η⁰/∂t and ∂η¹/∂t from the nodes' volumes
+        k_in = 2.0 * math.pi * a[:, 1:-1] * vol[1:-1]
+        rate0 = (q0[:, :-1] - q0[:, 1:]) / k_in
+        rate1 = (q1[:, :-1] - q1[:, 1:]) / k_in - eta1[:, 1:-1] * rate0 / a[:, 1:-1]
+        p1[:, 1:-1] = (static[:, 1:-1] + d0 * rate1) / lead[:, 1:-1]
+        ks = np.array([lv.k for lv in levels])
+        states = np.array([lv.x10 if lv.x10 is not None else np.zeros(2) for lv in levels])
+        b1 = self.level_offsets(ks, states, correction=True)
+        q_out1 = np.empty((len(levels), 2))
+        dyn = None
+        if self._dirichlet and self.options.epsilon_boundary == "total":
+            dyn = np.array([self._dynamic_end_pressure(lv.vel0) for lv in levels])
+        for side, (node, cell) in enumerate(((0, 0), (-1, -1))):
+            if self.flux[side] is None:
+                p1[:, node] = 0.0 if dyn is None else dyn[:, side]
+                q_out1[:, side] = -(1.5 * q1[:, 0] - 0.5 * q1[:, 1]) if side == 0 else 1.5 * q1[:, -1] - 0.5 * q1[:, -2]
+                continue
+            y = self.level_y[side]
+            k = 2.0 * math.pi * a[:, node] * vol[node]
+            sign = -1.0 if side == 0 else 1.0  # the cell's flow into the end's volume is sign·Q
+            rate0 = (sign * q0[:, cell] - q_out0[:, side]) / k
+            free = (sign * q1[:, cell] + b1[:, side]) / k - eta1[:, node] * rate0 / a[:, node]
+            p1[:, node] = (static[:, node] + d0 * free) / (lead[:, node] + d0 * y / k)
+            q_out1[:, side] = y * p1[:, node] - b1[:, side]
+        return eta1, p1, q1, q_out1
+
     def _level_pressures(self, levels: list[Level]) -> np.ndarray:
         """p − p_ref at every node at L levels [Pa] (L, N_z+1)."""
         eta = np.array([lv.eta0 for lv in levels])
@@ -831,10 +1009,16 @@ class FreeBoundary(Simulation):
             "flow10_m3_s": np.zeros_like(q0),
             "vr_m_s": self._radial_velocity(lv.eta0, u, q0, interior),
         }
+        out["eta10_m"] = np.zeros_like(lv.eta0)
         if lv.v10 is not None:
             out["flow10_m3_s"] = self.flow(lv.eta0, lv.v10)
             u = u + self.unit.full(lv.v10)
-        out["eta_m"] = lv.eta0
+        if lv.eta10 is not None:
+            _, q_out0 = self._ends_at([lv], q0[None], lv.eta0[None])
+            eta1, p1, _, _ = self._correction_levels([lv], lv.eta0[None], q0[None], out["pressure_pa"][None], q_out0)
+            out["eta10_m"] = eta1[0]
+            out["pressure_pa"] = out["pressure_pa"] + p1[0]
+        out["eta_m"] = lv.eta0 + out["eta10_m"]
         out["flow_m3_s"] = out["flow00_m3_s"] + out["flow10_m3_s"]
         out["vz_m_s"] = u
         return out
@@ -867,20 +1051,27 @@ class FreeBoundary(Simulation):
         u[:, :nf] = vel
         vr = self._radial_velocity(eta, u, q0, np.array([j]))[:, :, 0]
         q1 = np.zeros_like(q0)
+        eta1 = np.zeros_like(eta)
         if levels[0].v10 is not None:
             v1 = np.array([lv.v10 for lv in levels if lv.v10 is not None])
             q1 = 2.0 * math.pi * self.cell_radius(eta) ** 2 * (self.mh @ v1)
             u[:, :nf] += v1
         vz = 0.5 * (u[:, :, j - 1] + u[:, :, j])
-        if levels[0].v10 is not None:
+        if levels[0].eta10 is not None:  # the consistent correction: its own law and ends
+            p0 = self._level_pressures(levels)
+            eta1, p1, _, q_out1 = self._correction_levels(levels, eta, q0, p0, q_out)
+            p_ends = p_ends + p1[:, [0, -1]]
+            p_mid = p_mid + p1[:, j]
+            q_out = q_out + q_out1
+        elif levels[0].v10 is not None:  # (4.26): its end flows from the cells
             q_out[:, 0] -= 1.5 * q1[:, 0] - 0.5 * q1[:, 1]
             q_out[:, 1] += 1.5 * q1[:, -1] - 0.5 * q1[:, -2]
         flow = q0 + q1
         wk = np.array([lv.x0[1] if lv.x0 is not None else 0.0 for lv in levels])
         cols = {
             "time_s": np.array([lv.k for lv in levels]) * self.dt,
-            "eta_mid_m": eta[:, j],
-            "diameter_mid_m": 2.0 * (self.R + eta[:, j]),
+            "eta_mid_m": eta[:, j] + eta1[:, j],
+            "diameter_mid_m": 2.0 * (self.R + eta[:, j] + eta1[:, j]),
             "pressure_inlet_pa": p_ends[:, 0],
             "pressure_mid_pa": p_mid,
             "pressure_outlet_pa": p_ends[:, 1],
@@ -893,13 +1084,17 @@ class FreeBoundary(Simulation):
             "flow00_mid_m3_s": 0.5 * (q0[:, j - 1] + q0[:, j]),
             "flow01_mid_m3_s": np.zeros(len(levels)),
             "flow10_mid_m3_s": 0.5 * (q1[:, j - 1] + q1[:, j]),
-            "eta10_mid_m": np.zeros(len(levels)),
+            "eta10_mid_m": eta1[:, j],
             WINDKESSEL_COLUMN: wk,
         }
         rows = np.column_stack([cols[c] for c in self.probe_columns])
         return rows, vz, vr
 
-    # -- balances (tests) ------------------------------------------------------------------------
+    # -- balances ------------------------------------------------------------------------------
+    def cycle_balance(self) -> MovingBalance:
+        """The mass balance on the moving domain (:class:`~pipeline.model.balance.MovingBalance`)."""
+        return MovingBalance(self)
+
     def energy(self) -> float:
         """The discrete energy of the current level [J]: Σ_e Δz π ρ wᵀMw + Σ_j V_j π R C0 η_j²
         over the active nodes (the deformed law's stored energy), without an end's state."""

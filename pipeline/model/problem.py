@@ -41,7 +41,8 @@ NETWORK_CORRECTIONS = ("delta", "epsilon")
 #: (the carotid's 3D solution, one alignment shift for every candidate; README, docs/model.md):
 #: ["epsilon"] for the expansion (mean of its six errors 0.42 of the 1D FV scheme's, the largest
 #: 0.59; the zeroth order 0.42 / 0.69, with δ 0.70 / 0.81, both 0.82 / 0.97); [] for the
-#: free-boundary formulation (0.68 / 0.80; with its ε-correction (4.26) 6.4 / 22.8)
+#: free-boundary formulation (0.68 / 0.80; with its consistent ε-correction 0.79 / 0.93, with
+#: (4.26) as printed 6.4 / 22.8)
 DEFAULT_CORRECTIONS = ("epsilon",)
 FREE_BOUNDARY_DEFAULT_CORRECTIONS: tuple[str, ...] = ()
 DELTA_BOUNDARIES = ("pressure", "displacement")
@@ -283,9 +284,9 @@ class ModelOptions:
         convective forcing −ρ(v_r⁰⁰ ∂_r v_z⁰⁰ + v_z⁰⁰ ∂_z v_z⁰⁰) in the momentum equation.
         "epsilon-paper" is (5.6) as printed: the heat equation alone, with no pressure or
         displacement of its own (its mean flow is not small on periodic states; docs/model.md).
-        At most one of the two. With ``formulation = "free-boundary"`` both mean (4.26) as
-        printed, the moving-domain form of (5.6) (the consistent one is built for the
-        expansion only).
+        At most one of the two. With ``formulation = "free-boundary"`` "epsilon" is the
+        consistent correction linearised about the zeroth order's moving domain and
+        "epsilon-paper" (4.26) as printed, the moving-domain form of (5.6).
     scheme : str
         "second-order" (Crank–Nicolson, default) or "douglas-rachford" (§6, first order).
     delta_boundary : str
@@ -304,8 +305,8 @@ class ModelOptions:
         O(ε) part of (3.5) when the given pressure is p + ρ v_z²/2, ⟨·⟩ the cross-section mean).
     formulation : str
         "expansion" (default: the fixed-domain problems (5.1)–(5.6) about the radius R) or
-        "free-boundary" (the nonlinear problem (4.17) on the moving domain, with the
-        ε-correction (4.26) when ``corrections`` holds "epsilon";
+        "free-boundary" (the nonlinear problem (4.17) on the moving domain, with its
+        ε-correction when ``corrections`` holds "epsilon" or "epsilon-paper";
         :mod:`pipeline.model.free_boundary`).
 
     The wall law's prestress term is a property of the vessel
@@ -345,5 +346,5 @@ class ModelOptions:
                 "corrections",
                 list(self.corrections),
                 'no "delta" with formulation = "free-boundary" (its nonlinearity is solved, not expanded in delta): '
-                '[] or ["epsilon"]',
+                '[], ["epsilon"] or ["epsilon-paper"]',
             )

@@ -115,6 +115,9 @@ class _State:
         self.sim = sim
         self.shape = sim.state0.vel.shape
         self.eps = bool(getattr(sim, "epsilon", False))
+        #: the consistent ε-correction (η¹, v¹, its ends' states: coupled across the cells, so
+        #: linearised with the zeroth order) rather than (4.26)'s v_z¹ (eliminated per cell)
+        self.consistent = bool(getattr(sim, "consistent", False))
         self.stateful = [side for side, coef in enumerate(sim.system.state_coef) if coef is not None]
         self.sizes = [p.size for p in self._parts()]
         self.offsets = np.cumsum([0, *self.sizes])
@@ -127,7 +130,15 @@ class _State:
             np.asarray(s.state0.vel, float).ravel(),
             np.asarray(s.state0.ends, float)[self.stateful],
             np.asarray(s.v10, float).ravel() if self.eps else np.zeros(0),
+            np.asarray(s.state10.eta, float).ravel() if self.consistent else np.zeros(0),
+            np.asarray(s.state10.ends, float)[self.stateful] if self.consistent else np.zeros(0),
         ]
+
+    @property
+    def linearised(self) -> np.ndarray:
+        """The indices the linearised Jacobian covers: the zeroth order's blocks, and the
+        consistent ε-correction's with them."""
+        return np.arange(self.offsets[0], self.offsets[-1] if self.consistent else self.offsets[3])
 
     def block(self, x: np.ndarray, i: int) -> np.ndarray:
         return x[self.offsets[i] : self.offsets[i + 1]]
@@ -149,7 +160,7 @@ class _State:
     def set(self, x: np.ndarray, memory=None) -> None:
         """Put the simulation at step 0 in the (scaled) state ``x``, with the ``memory`` of
         the steps before (:meth:`FreeBoundary.memory`, of the end of the last period stepped)."""
-        eta, vel, ends, v10 = (self.block(x, i) * sc for i, sc in enumerate(self.scales))
+        eta, vel, ends, v10, eta10, ends10 = (self.block(x, i) * sc for i, sc in enumerate(self.scales))
         s = self.sim
         s.n = 0
         all_ends = np.array(s.state0.ends, dtype=float)
@@ -157,6 +168,9 @@ class _State:
         s.set_state(eta, vel.reshape(self.shape), all_ends, memory)
         if self.eps:
             s.v10 = np.asfortranarray(v10.reshape(self.shape))
+        if self.consistent:
+            s.state10.eta = eta10.copy()
+            s.state10.ends[self.stateful] = ends10
 
     def residual(self, g: np.ndarray) -> float:
         """The largest change of any block relative to its scale (g is scaled already)."""
@@ -177,7 +191,7 @@ class _Period:
         self.mean = np.zeros_like(x)
         self.magnitude = np.abs(x)
         heat = None
-        if st.eps:
+        if st.eps and not st.consistent:
             nf, nc = st.shape
             heat = np.broadcast_to(np.eye(nf), (nc, nf, nf)).copy()
         for i in range(n):
@@ -222,7 +236,7 @@ def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray
     import scipy.linalg  # only a periodic start of the free boundary needs SciPy
 
     sim = st.sim
-    idx = np.arange(st.offsets[0], st.offsets[3])
+    idx = st.linearised
     xbar = per.mean
 
     def one(x: np.ndarray) -> np.ndarray:
@@ -280,7 +294,7 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
     try:
         idx, lu, jac_steps = _zeroth_order_jacobian(st, per, n)
     except SimulationError:  # the mean state cannot be stepped: Anderson on Φ alone
-        idx, lu, jac_steps = np.arange(st.offsets[0], st.offsets[3]), None, 0
+        idx, lu, jac_steps = st.linearised, None, 0
     lo, hi = st.offsets[3], st.offsets[4]
     xs: list[np.ndarray] = []  # the zeroth order's iterates and preconditioned residuals (mixed)
     pgs: list[np.ndarray] = []
@@ -291,7 +305,7 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
         g = per.end - x
         x0, pg = x[idx], (g[idx] if lu is None else scipy.linalg.lu_solve(lu, g[idx]))
         cand = x
-        if st.eps:  # v_z¹ set to the exact periodic state of the orbit just stepped
+        if st.eps and not st.consistent:  # v_z¹ set to the exact periodic state of the orbit just stepped
             vs, left = _periodic_heat(st, x, per)
             cand = x.copy()
             cand[lo:hi] = vs

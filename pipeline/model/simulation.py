@@ -455,6 +455,10 @@ class Simulation:
         fixed nodes of the expansion."""
         return np.broadcast_to(self.radial.r, (len(eta_mid_m), self.radial.n_nodes)).copy()
 
+    def cycle_balance(self) -> CycleBalance | None:
+        """What records the run's mass balance (:mod:`pipeline.model.balance`)."""
+        return CycleBalance(self.system)
+
     def run(self, progress: Callable[[float], None] | None = None, output: RunOutput | None = None) -> SimulationResult:
         """Run the whole duration (or up to the periodic tolerance) and collect the outputs.
 
@@ -500,7 +504,7 @@ class Simulation:
             return k >= f_first and (k - f_first) % f_every == 0
 
         # the mass balance needs every level of its window: the last cycle (or the whole run)
-        balance = CycleBalance(self.system) if self.options.formulation == "expansion" else None
+        balance = self.cycle_balance()
         whole_cycle = None
         if period is not None:
             try:
