@@ -119,3 +119,40 @@ def test_orbit_without_steps_is_the_stepped_run_from_the_periodic_start(name, co
     split = Simulation(pr, Numerics(2.0, 16, 17, 1e-2, 1e-2, 1.0, 0.0), ModelOptions(scheme="douglas-rachford"))
     with pytest.raises(ParameterError, match="second-order"):
         orbit_probe_rows(split, [0])
+
+
+@pytest.mark.parametrize("corrections", CORRECTIONS)
+@pytest.mark.parametrize("name", list(_problems()))
+def test_orbits_solved_together_are_each_orbit_solved_alone(name, corrections):
+    """pipeline.model.orbit.orbit_levels_many (a sweep's points on one grid, their walls
+    different): every level of every system of each simulation equals its own orbit_levels
+    exactly (each harmonic's arithmetic is the same, whatever is stacked beside it); the
+    Nyquist harmonic of an elastic wall included (100 steps per period)."""
+    import dataclasses
+
+    from pipeline.model.orbit import orbit_levels, orbit_levels_many
+
+    pr = _problems()[name]
+    scale = (1.0, 0.8, 1.3) if pr.vessel.wall_viscosity_pa_s == 0 else (1.0, 0.5, 2.0)
+    key = "young_modulus_pa" if pr.vessel.wall_viscosity_pa_s == 0 else "wall_viscosity_pa_s"
+    sims = [
+        Simulation(
+            dataclasses.replace(pr, vessel=dataclasses.replace(pr.vessel, **{key: getattr(pr.vessel, key) * s})),
+            Numerics(2.0, 16, 17, 1e-2, 1e-2, 1.0, 0.0),
+            ModelOptions(corrections),
+        )
+        for s in scale
+    ]
+    ks = np.arange(100, 201, 3)
+    together = orbit_levels_many(sims, ks)
+    for sim, lv in zip(sims, together, strict=True):
+        alone = orbit_levels(sim, ks)
+        for field in ("eta0", "vel0", "eta1", "vel1", "v10", "g", "q", "x0", "x1", "eta10", "x10"):
+            a, b = getattr(lv, field), getattr(alone, field)
+            assert (a is None) == (b is None), field
+            if a is not None:
+                assert np.array_equal(a, b), (name, corrections, field)
+    assert not np.array_equal(together[0].eta0, together[1].eta0)  # the walls differ
+    mixed = Simulation(pr, Numerics(2.0, 16, 17, 1.0 / 101, 1.0 / 101, 1.0, 0.0), ModelOptions(corrections))
+    with pytest.raises(ValueError, match="one grid"):
+        orbit_levels_many([sims[0], mixed], ks)

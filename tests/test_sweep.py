@@ -100,6 +100,30 @@ def test_batched_sweep_numbers_equal_pipeline_simulate_point_by_point(tmp_path):
             assert row[f"{col}.mean"] == float(np.mean(x)), col
 
 
+def test_points_solved_together_are_each_point_run_alone(monkeypatch):
+    """run_batch solves the orbits of points sharing a grid together (in chunks): each
+    point's metrics equal those of the point run alone exactly, with elastic and viscoelastic
+    walls (two groups) and chunks of two; a bad point fails alone, with its own message."""
+    from pipeline.sweep import tasks
+
+    monkeypatch.setattr(tasks, "ORBIT_CHUNK", 2)
+    points = [
+        {"vessel.young_modulus_pa": 0.9e6, "vessel.wall_viscosity_pa_s": 0.0},
+        {"vessel.young_modulus_pa": 1.2e6, "vessel.wall_viscosity_pa_s": 300.0},
+        {"vessel.young_modulus_pa": -1.0, "vessel.wall_viscosity_pa_s": 300.0},
+        {"vessel.young_modulus_pa": 1.0e6, "vessel.wall_viscosity_pa_s": 800.0},
+        {"vessel.young_modulus_pa": 1.1e6, "vessel.wall_viscosity_pa_s": 0.0},
+        {"vessel.young_modulus_pa": 1.3e6, "vessel.wall_viscosity_pa_s": 50.0},
+    ]
+    together = tasks.run_batch(str(BASE), "simulation", points)
+    for pt, rec in zip(points, together, strict=True):
+        alone = tasks.run_point(str(BASE), "simulation", pt)
+        assert (rec["status"], rec["error"]) == (alone["status"], alone["error"]), pt
+        assert rec["metrics"] == alone["metrics"], pt
+    assert [r["status"] for r in together] == ["ok", "ok", "failed", "ok", "ok", "ok"]
+    assert "young_modulus" in together[2]["error"]
+
+
 def test_a_point_outside_the_rules_is_refused_before_anything_runs(tmp_path, capsys):
     """Every point is checked against the rules of `pipeline simulate` when the sweep is
     loaded: an odd axial_elements stops the sweep with one line, before the folder exists."""

@@ -58,13 +58,24 @@ def bessel_j1_over_j0_many(z: np.ndarray) -> np.ndarray:
     return out
 
 
+#: F₁₀ of the Womersley numbers asked for lately (the default resolution of every point of a
+#: sweep over the wall asks for the same ones): values by the bytes of α
+_F10: dict[bytes, np.ndarray] = {}
+
+
 def womersley_f10_many(alpha: np.ndarray) -> np.ndarray:
     """:func:`womersley_f10` of every element of ``alpha`` [-] (finite, ≥ 0)."""
-    lam = _I32 * np.asarray(alpha, dtype=float)
-    out = np.zeros(lam.shape, dtype=complex)
-    nz = lam != 0
-    out[nz] = 1.0 - 2.0 * bessel_j1_over_j0_many(lam[nz]) / lam[nz]
-    return out
+    a = np.asarray(alpha, dtype=float)
+    key = a.tobytes() + str(a.shape).encode()
+    if key not in _F10:
+        lam = _I32 * a
+        out = np.zeros(lam.shape, dtype=complex)
+        nz = lam != 0
+        out[nz] = 1.0 - 2.0 * bessel_j1_over_j0_many(lam[nz]) / lam[nz]
+        if len(_F10) >= 256:
+            _F10.clear()
+        _F10[key] = out
+    return _F10[key].copy()
 
 
 def womersley_f10(alpha: float) -> complex:

@@ -29,6 +29,7 @@ way. Every system then starts on its orbit.
 from __future__ import annotations
 
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,7 @@ from .coupled import CoupledSystem
 from .linalg import thomas
 from .stepping import BlockData
 
-__all__ = ["PeriodicSolve", "Orbit", "periodic_state", "periodic_heat_state"]
+__all__ = ["PeriodicSolve", "Orbit", "periodic_state", "periodic_states", "batch_key", "periodic_heat_state"]
 
 
 def _radial_solve(sysm: CoupledSystem, z: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -117,6 +118,8 @@ class Orbit:
     eta: np.ndarray | None
     vel: np.ndarray
     ends: np.ndarray | None
+    #: whether every value is finite (checked on the arrays of a batch at once)
+    finite: bool = True
 
     def closed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(η, velocity, end states) at the levels 0..N, level N being level 0 again (the
@@ -156,122 +159,197 @@ def periodic_state(
         Also the orbit at every level of the period (:class:`Orbit`), from the same
         harmonics: what stepping from the level-0 state gives, to round-off, without the steps.
     """
-    nz = sysm.axial.n_cells
+    kind, values = end_eta
+    return periodic_states([sysm], data, (kind, np.asarray(values)[..., None]), orbit)[0]
+
+
+def batch_key(sysm: CoupledSystem) -> tuple:
+    """What systems solved together by :func:`periodic_states` must share: the grid, the
+    radial basis, the fluid, the time step, the end kinds and whether the wall is elastic
+    (how Dirichlet end displacements are given); their walls (C, D) and data may differ."""
+    return (
+        sysm.axial.n_cells,
+        float(sysm.axial.dz),
+        id(sysm.radial),
+        float(sysm.rho),
+        float(sysm.mu),
+        float(sysm.dt),
+        float(sysm.R),
+        sysm.lo,
+        sysm.hi,
+        tuple(c is None for c in sysm.state_coef),
+        sysm.D == 0.0,
+    )
+
+
+def periodic_states(
+    systems: Sequence[CoupledSystem], data: BlockData, end_eta: tuple[str, np.ndarray], orbit: bool = False
+) -> list[PeriodicSolve]:
+    """:func:`periodic_state` of m systems at once (a sweep's points on one grid): the
+    harmonics of every system solved in the same array operations.
+
+    Parameters
+    ----------
+    systems : sequence of m CoupledSystem
+        Operators sharing :func:`batch_key` (their walls may differ).
+    data : BlockData
+        The data of the N steps of one period, system c in column c of every array (the
+        load's cells: N_z per system, system-major), as
+        :meth:`~pipeline.model.stepping.BlockData.stacked_with` stacks them.
+    end_eta : (kind, ndarray (N, 2, m))
+        As :func:`periodic_state`, one kind for all, the values of system c in column c.
+    orbit : bool
+        Also each system's :class:`Orbit`.
+
+    Returns
+    -------
+    list of m PeriodicSolve
+    """
+    sysm = systems[0]
+    if any(batch_key(s) != batch_key(sysm) for s in systems[1:]):
+        raise ValueError("systems solved together need one grid, fluid, time step and end kinds")
+    m = len(systems)
+    nz, nf = sysm.axial.n_cells, sysm.radial.n_free
     N = data.steps
     lo, hi = sysm.lo, sysm.hi
     n_act = hi - lo
     z, weight = _harmonics(N)
     n_k = z.size
+    zc = z[:, None]
     two_pi_r = 1.0 / sysm._inv_2pir
-    C, gamma = sysm.C, sysm.gamma
+    # the walls, one per system (axis 1 of every (harmonic, system, node) array below)
+    C = np.array([s.C for s in systems])
+    gamma = np.array([s.gamma for s in systems])
+    Cn, gn = C[:, None], gamma[:, None]
+
+    def hat(a: np.ndarray | None) -> np.ndarray | None:
+        """(N, nodes, m) per-step data -> amplitudes (n_k, m, nodes)."""
+        h = _dft(a, n_k)
+        return None if h is None else np.swapaxes(h, 1, 2)
+
     assert data.rhs is not None and data.p_ends is not None
-    r_hat = _dft(data.rhs[..., 0], n_k)
-    p_end_hat = _dft(data.p_ends[..., 0], n_k)
-    g_hat = _dft(None if data.grad is None else data.grad[..., 0], n_k)
-    s_hat = _dft(None if data.eta_shift is None else data.eta_shift[..., 0], n_k)
+    r_hat = hat(data.rhs)
+    p_end_hat = hat(data.p_ends)
+    g_hat = hat(data.grad)
+    s_hat = hat(data.eta_shift)
     assert r_hat is not None and p_end_hat is not None
-    e_state = np.zeros(2) if data.state_e is None else data.state_e[:, 0]
-    # the radial elimination: w_z = (z H₁ − H₀)⁻¹ m and σ_z = q·w_z
+    e_state = np.zeros((m, 2)) if data.state_e is None else data.state_e.T
+    # the radial elimination: w_z = (z H₁ − H₀)⁻¹ m and σ_z = q·w_z (the same for all)
     w_z = _load_response(sysm, N, z)
     sigma = w_z @ sysm._qstar_row
-    # a load's response u = (z H₁ − H₀)⁻¹ f̂ (system 0's columns)
-    f_hat = _dft(None if data.load is None else data.load[:, :, :nz], n_k)
-    u_hat = None if f_hat is None else _radial_solve(sysm, z, f_hat)
+    # a load's response u = (z H₁ − H₀)⁻¹ f̂, (n_k, n_free, m, N_z)
+    f_hat = _dft(None if data.load is None else data.load[:, :, : m * nz], n_k)
+    u_hat = None if f_hat is None else _radial_solve(sysm, z, f_hat).reshape(n_k, nf, m, nz)
     # the wall: η̂ = (p̂ − γ ŝ)/a_z on the active nodes, a_z = C + γ (z − 1)
-    a_z = C + gamma * (z - 1.0)
-    singular = np.abs(a_z) < 1e-12 * max(abs(C), abs(gamma))  # D = 0 at the Nyquist harmonic
-    a_safe = np.where(singular, 1.0, a_z)
-    # the tridiagonal in p̂ (active nodes), per harmonic
-    vol_gdt = sysm._vol_gdt
-    pm_diag = sysm.pressure_op.diag
+    a_z = C[None] + gamma[None] * (zc - 1.0)
+    singular = np.abs(a_z) < 1e-12 * np.maximum(np.abs(C), np.abs(gamma))[None]  # D = 0 at the Nyquist harmonic
+    a_safe = np.where(singular, 1.0, a_z)[:, :, None]
+    # the tridiagonal in p̂ (active nodes), per harmonic and system
+    vol_gdt = np.stack([s._vol_gdt for s in systems])
+    pm_diag = np.stack([s.pressure_op.diag for s in systems])
+    pm_off = np.stack([s.pressure_op.off for s in systems])
     coef_s = sigma / (two_pi_r * sysm.axial.dz)  # σ_z/(2πR Δz)
+    cs = coef_s[:, None, None]
     lap_diag = np.full(n_act, 2.0)
     if lo == 0:
         lap_diag[0] = 1.0
     if hi == nz + 1:
         lap_diag[-1] = 1.0
-    diag = pm_diag[None] - vol_gdt[None] * C / a_safe[:, None] + coef_s[:, None] * lap_diag[None]
-    off = np.broadcast_to(sysm.pressure_op.off[None] - coef_s[:, None], (n_k, n_act - 1))
-    rhs = r_hat.astype(complex).copy()
+    diag = pm_diag[None] - vol_gdt[None] * Cn / a_safe + cs * lap_diag
+    off = np.broadcast_to(pm_off[None] - cs, (n_k, m, n_act - 1))
+    rhs = r_hat.astype(complex)
     if g_hat is not None:  # −σ_z div(ĝ)/(2πR)
-        rhs -= sigma[:, None] * sysm.divergence_active(g_hat) / two_pi_r
+        rhs -= sigma[:, None, None] * sysm.divergence_active(g_hat) / two_pi_r
     if s_hat is not None:
-        rhs -= vol_gdt[None] * C * gamma * s_hat / a_safe[:, None]
+        rhs -= vol_gdt[None] * Cn * gn * s_hat / a_safe
     if u_hat is not None:  # the load's part of Q̂* = q·v̂
-        rhs += sysm.divergence_active(np.einsum("r,krz->kz", sysm._qstar_row, u_hat)) / two_pi_r
+        rhs += sysm.divergence_active(np.einsum("r,krcz->kcz", sysm._qstar_row, u_hat)) / two_pi_r
     # Dirichlet ends enter the Laplacian as neighbours
     if lo == 1:
-        rhs[:, 0] += coef_s * p_end_hat[:, 0]
+        rhs[:, :, 0] += coef_s[:, None] * p_end_hat[:, :, 0]
     if hi == nz:
-        rhs[:, -1] += coef_s * p_end_hat[:, 1]
+        rhs[:, :, -1] += coef_s[:, None] * p_end_hat[:, :, 1]
     # stateful ends: x̂ = (B p̂_end + ê)/(z − A), ê only in the mean (e is constant)
-    e_hat = np.zeros((n_k, 2), dtype=complex)
+    e_hat = np.zeros((n_k, m, 2), dtype=complex)
     e_hat[0] = e_state
-    for side, row in ((0, 0), (1, -1)):
-        coef = sysm.state_coef[side]
+    coefs = [_end_coefs(systems, side) for side in (0, 1)]
+    for (side, row), coef in zip(((0, 0), (1, -1)), coefs, strict=True):
         if coef is None:
             continue
         A, B, c = coef
-        diag[:, row] -= c * B / (two_pi_r * (z - A))
-        rhs[:, row] += c * e_hat[:, side] / (two_pi_r * (z - A))
+        diag[:, :, row] -= c * B / (two_pi_r * (zc - A))
+        rhs[:, :, row] += c * e_hat[:, :, side] / (two_pi_r * (zc - A))
     p_act = thomas(off, diag, off, rhs)
-    eta_act = (p_act - (0.0 if s_hat is None else gamma * s_hat)) / a_safe[:, None]
-    for k in np.nonzero(singular)[0]:
+    eta_act = (p_act - (0.0 if s_hat is None else gn * s_hat)) / a_safe
+    for k, j in zip(*np.nonzero(singular), strict=True):
         # an elastic wall at the Nyquist harmonic (z = −1): the wall row gives p̂ = γ ŝ and
         # the pressure row then gives η̂
-        p_k = np.zeros(n_act, dtype=complex) if s_hat is None else gamma * s_hat[k]
-        lhs = (pm_diag + coef_s[k] * lap_diag) * p_k
-        lhs[1:] += (sysm.pressure_op.off - coef_s[k]) * p_k[:-1]
-        lhs[:-1] += (sysm.pressure_op.off - coef_s[k]) * p_k[1:]
-        rest = rhs[k].copy()
+        p_k = np.zeros(n_act, dtype=complex) if s_hat is None else gamma[j] * s_hat[k, j]
+        lhs = (pm_diag[j] + coef_s[k] * lap_diag) * p_k
+        lhs[1:] += (pm_off[j] - coef_s[k]) * p_k[:-1]
+        lhs[:-1] += (pm_off[j] - coef_s[k]) * p_k[1:]
+        rest = rhs[k, j].copy()
         if s_hat is not None:  # undo the wall's shift term, which assumed a_z ≠ 0
-            rest += vol_gdt * C * gamma * s_hat[k]
-        for side, row in ((0, 0), (1, -1)):
-            coef = sysm.state_coef[side]
+            rest += vol_gdt[j] * C[j] * gamma[j] * s_hat[k, j]
+        for row, coef in zip((0, -1), coefs, strict=True):
             if coef is not None:
                 A, B, c = coef
-                rest[row] += c * B * p_k[row] / (two_pi_r * (z[k] - A))
-        p_act[k] = p_k
-        eta_act[k] = (lhs - rest) / (vol_gdt * C)
+                rest[row] += c[j] * B[j] * p_k[row] / (two_pi_r * (z[k] - A[j]))
+        p_act[k, j] = p_k
+        eta_act[k, j] = (lhs - rest) / (vol_gdt[j] * C[j])
     # assemble p̂ at all nodes, η̂, x̂ and v̂, and sum the harmonics at level 0
-    p_hat = np.empty((n_k, nz + 1), dtype=complex)
-    p_hat[:, lo:hi] = p_act
+    p_hat = np.empty((n_k, m, nz + 1), dtype=complex)
+    p_hat[:, :, lo:hi] = p_act
     if lo == 1:
-        p_hat[:, 0] = p_end_hat[:, 0]
+        p_hat[:, :, 0] = p_end_hat[:, :, 0]
     if hi == nz:
-        p_hat[:, -1] = p_end_hat[:, 1]
+        p_hat[:, :, -1] = p_end_hat[:, :, 1]
     eta_hat = np.empty_like(p_hat)
-    eta_hat[:, lo:hi] = eta_act
+    eta_hat[:, :, lo:hi] = eta_act
     kind, values = end_eta
-    ends_hat = _dft(values, n_k)
+    ends_hat = hat(values)
     assert ends_hat is not None
     for side, node, dirichlet in ((0, 0, lo == 1), (1, -1, hi == nz)):
         if not dirichlet:
             continue
         # levels: η at level i+1 is the data of step i, so η̂ = d̂/z; recurrence: η̂ = p̂/a_z
-        eta_hat[:, node] = ends_hat[:, side] / z if kind == "levels" else ends_hat[:, side] / a_z
-    x_hat = np.zeros((n_k, 2), dtype=complex)
+        eta_hat[:, :, node] = ends_hat[:, :, side] / zc if kind == "levels" else ends_hat[:, :, side] / a_z
+    x_hat = np.zeros((n_k, m, 2), dtype=complex)
     for side, row in ((0, 0), (1, -1)):
-        coef = sysm.state_coef[side]
+        coef = coefs[side]
         if coef is not None:
             A, B, _ = coef
-            x_hat[:, side] = (B * p_hat[:, row] + e_hat[:, side]) / (z - A)
-    grad = np.diff(p_hat, axis=1) / sysm.axial.dz
+            x_hat[:, :, side] = (B * p_hat[:, :, row] + e_hat[:, :, side]) / (zc - A)
+    grad = np.diff(p_hat, axis=-1) / sysm.axial.dz
     if g_hat is not None:
         grad = grad + g_hat
     # v̂ = −w_z ⊗ Ĝ, summed over the harmonics with their weights (Re of the conjugate pairs)
-    vel = -np.einsum("k,kr,ke->re", weight, w_z, grad).real
+    vel = -np.einsum("k,kr,kce->rce", weight, w_z, grad).real
     if u_hat is not None:
-        vel += np.einsum("k,kre->re", weight, u_hat).real
-    eta = (weight[:, None] * eta_hat).sum(axis=0).real
-    ends = (weight[:, None] * x_hat).sum(axis=0).real
-    levels = None
+        vel += np.einsum("k,krce->rce", weight, u_hat).real
+    eta = (weight[:, None, None] * eta_hat).sum(axis=0).real
+    ends = (weight[:, None, None] * x_hat).sum(axis=0).real
+    orbits: list[Orbit | None] = [None] * m
     if orbit:
-        v_hat = -w_z[:, :, None] * grad[:, None, :]
+        v_hat = -w_z[:, :, None, None] * grad[:, None]
         if u_hat is not None:
             v_hat = v_hat + u_hat
-        levels = Orbit(_levels(eta_hat, N), np.moveaxis(_levels(v_hat, N), 0, 1), _levels(x_hat, N))
-    return PeriodicSolve(eta, np.asfortranarray(vel), ends, levels)
+        eta_lv, v_lv, x_lv = _levels(eta_hat, N), _levels(v_hat, N), _levels(x_hat, N)
+        finite = (
+            np.isfinite(eta_lv).all(axis=(0, 2))
+            & np.isfinite(v_lv).all(axis=(0, 1, 3))
+            & np.isfinite(x_lv).all(axis=(0, 2))
+        )
+        orbits = [Orbit(eta_lv[:, j], np.moveaxis(v_lv[:, :, j], 0, 1), x_lv[:, j], bool(finite[j])) for j in range(m)]
+    return [PeriodicSolve(eta[j], np.asfortranarray(vel[:, j]), ends[j], orbits[j]) for j in range(m)]
+
+
+def _end_coefs(systems: Sequence[CoupledSystem], side: int) -> tuple[np.ndarray, ...] | None:
+    """(A, B, c) of one end's state recurrence, one value per system (None: no stateful end)."""
+    coefs = [s.state_coef[side] for s in systems]
+    if coefs[0] is None:
+        return None
+    return tuple(np.array(col) for col in zip(*coefs, strict=True))
 
 
 def periodic_heat_state(sysm: CoupledSystem, heat: np.ndarray, orbit: bool = False):
@@ -284,5 +362,6 @@ def periodic_heat_state(sysm: CoupledSystem, heat: np.ndarray, orbit: bool = Fal
     assert f_hat is not None
     v_hat = _radial_solve(sysm, z, f_hat)
     if orbit:
-        return Orbit(None, np.moveaxis(_levels(v_hat, N), 0, 1), None)
+        v = np.moveaxis(_levels(v_hat, N), 0, 1)
+        return Orbit(None, v, None, bool(np.isfinite(v).all()))
     return np.asfortranarray(np.einsum("k,kre->re", weight, v_hat).real)

@@ -274,8 +274,19 @@ class SpectralRadial:
 
     # -- the interface of RadialMesh -------------------------------------------------------
     def operator(self, a: float, b: float) -> DenseSPD:
-        """Factor a·M + b·K on the free nodes (a > 0, b >= 0)."""
-        return DenseSPD(a * self._mass_free + b * self._stiff_free)
+        """Factor a·M + b·K on the free nodes (a > 0, b >= 0); built once for each (a, b)
+        (every simulation on this basis with the same fluid and time step asks for the
+        same ones: a sweep over the wall), its arrays read-only."""
+        cache = self.__dict__.setdefault("_operators", {})
+        key = (float(a), float(b))
+        if key not in cache:
+            op = DenseSPD(a * self._mass_free + b * self._stiff_free)
+            for arr in (op.matrix, op._inv):
+                arr.setflags(write=False)
+            if len(cache) >= 64:
+                cache.clear()
+            cache[key] = op
+        return cache[key]
 
     def combination(self, a: float, b: float) -> DenseSymmetric:
         """a·M + b·K on the free nodes, for products."""

@@ -265,9 +265,11 @@ class CorrectionsData:
     end_eta_epsilon: tuple = ("levels", None)
 
 
-def corrections_block(sim: Scheduled, ks, b, trace) -> CorrectionsData:
+def corrections_block(sim: Scheduled, ks, b, trace, stepped: bool = True) -> CorrectionsData:
     """The data of the corrections for the steps between the zeroth-order levels ``trace``
-    (η, velocity and end states at the levels ``ks``; Dirichlet pressures ``b``)."""
+    (η, velocity and end states at the levels ``ks``; Dirichlet pressures ``b``);
+    ``stepped = False``: for a periodic solve alone (a viscoelastic wall's end displacements
+    not stepped, see :func:`~pipeline.model.stepping.pressure_end_displacement`)."""
     sysm = sim.system
     R, rho = sim.problem.vessel.radius_m, sim.problem.fluid.density_kg_m3
     steps = len(ks) - 1
@@ -284,7 +286,7 @@ def corrections_block(sim: Scheduled, ks, b, trace) -> CorrectionsData:
         if sim.options.delta_boundary == "pressure":  # p⁰¹ = 0: C η + D η' = −q at the ends
             p_ends = np.zeros((steps, 2))
             eta_ends = pressure_end_displacement(
-                sysm, sim.state1.eta[[0, -1]], -q_new[:, [0, -1]], -src["q_mid"][:, [0, -1]]
+                sysm, sim.state1.eta[[0, -1]], -q_new[:, [0, -1]], -src["q_mid"][:, [0, -1]], stepped
             )
             # the shift q/γ of the active rows is here the drive itself: the recurrence is
             # driven by p⁰¹ − q = −q
@@ -300,7 +302,7 @@ def corrections_block(sim: Scheduled, ks, b, trace) -> CorrectionsData:
             # p¹⁰ at Dirichlet ends (0, or −ρ⟨v⁰⁰²⟩/2), the end displacements from the law
             p_lv = sim.epsilon_end_pressures(trace_vel)
             p_mid = 0.5 * (p_lv[:-1] + p_lv[1:])
-            eta_ends = pressure_end_displacement(sysm, sim.state10.eta[[0, -1]], p_lv[1:], p_mid)
+            eta_ends = pressure_end_displacement(sysm, sim.state10.eta[[0, -1]], p_lv[1:], p_mid, stepped)
             out.epsilon = coupled_data(sysm, p_mid, eta_ends, b_ends=offs, state_e=sim.state_forcing(True), load=load)
             out.end_eta_epsilon = ("levels", eta_ends) if sysm.D == 0.0 else ("recurrence", p_mid)
             out.data = out.epsilon if out.delta is None else out.delta.stacked_with(out.epsilon)
@@ -318,14 +320,14 @@ def _corrections_data(sim: Scheduled, ks, b, mask, trace) -> _Pending:
     return _Pending(ks, b, trace[0], trace[1], trace[2], cd.g, cd.q, cd.data, mask)
 
 
-def zeroth_block(sim: Scheduled, ks) -> tuple[BlockData, np.ndarray, tuple]:
+def zeroth_block(sim: Scheduled, ks, stepped: bool = True) -> tuple[BlockData, np.ndarray, tuple]:
     """The zeroth order's data for the steps between the levels ``ks`` from its current
     state, the Dirichlet pressures at the levels, and how its Dirichlet end displacements are
-    given (see :func:`corrections_block`)."""
+    given (see :func:`corrections_block`, also for ``stepped``)."""
     sysm = sim.system
     b = sim.boundary(ks)
     b_mid = 0.5 * (b[:-1] + b[1:])
-    eta_ends = pressure_end_displacement(sysm, sim.state0.eta[[0, -1]], b[1:], b_mid)
+    eta_ends = pressure_end_displacement(sysm, sim.state0.eta[[0, -1]], b[1:], b_mid, stepped)
     data = coupled_data(
         sysm,
         b_mid,

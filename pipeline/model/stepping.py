@@ -102,15 +102,17 @@ class BlockData:
 
         return BlockData(stop - start, **{a: cut(getattr(self, a)) for a in self._PER_STEP}, state_e=self.state_e)
 
-    def stacked_with(self, other: BlockData) -> BlockData:
-        """The systems of ``self`` followed by those of ``other``, for the same steps.
+    def stacked_with(self, *others: BlockData) -> BlockData:
+        """The systems of ``self`` followed by those of each of ``others``, for the same steps.
 
-        Coupled systems are concatenated (``self``'s first); at most one of the two may carry
-        heat-only systems, which stay after all coupled ones.
+        Coupled systems are concatenated (``self``'s first); at most one of the blocks may
+        carry heat-only systems, which stay after all coupled ones.
         """
-        if self.steps != other.steps or (self.heat is not None and other.heat is not None):
+        blocks = (self, *others)
+        heats = [d.heat for d in blocks if d.heat is not None]
+        if any(d.steps != self.steps for d in others) or len(heats) > 1:
             raise ValueError("blocks to stack need the same steps and at most one heat-only part")
-        parts = [d for d in (self, other) if d.p_ends is not None]
+        parts = [d for d in blocks if d.p_ends is not None]
         # absent optional arrays are zeros shaped like the present ones
         rows_like = {
             name: next(getattr(d, name).shape[1] for d in parts if getattr(d, name) is not None)
@@ -155,7 +157,7 @@ class BlockData:
             rhs=cat("rhs"),
             grad=cat("grad", optional=True),
             eta_shift=cat("eta_shift", optional=True),
-            heat=self.heat if self.heat is not None else other.heat,
+            heat=heats[0] if heats else None,
             b_ends=cat("b_ends", optional=True),
             state_e=np.concatenate(states, axis=-1),
             load=load,
@@ -228,16 +230,19 @@ def coupled_data(
 
 
 def pressure_end_displacement(
-    sysm: CoupledSystem, eta_old: np.ndarray, p_new: np.ndarray, p_mid: np.ndarray
+    sysm: CoupledSystem, eta_old: np.ndarray, p_new: np.ndarray, p_mid: np.ndarray, stepped: bool = True
 ) -> np.ndarray:
     """Displacements at the two ends where the pressure (less the offset q) is given [m].
 
     C η + D ∂η/∂t = p: η = p/C at t^{i+1} for an elastic wall, else the Crank–Nicolson
     recurrence of :func:`end_recurrence` from ``eta_old`` (2,), with p at t^{i+1/2}.
-    ``p_new``, ``p_mid`` are (K, 2) [Pa].
+    ``p_new``, ``p_mid`` are (K, 2) [Pa]. ``stepped = False``: a viscoelastic wall's
+    recurrence is not run (zeros): the periodic solve takes its drive p, not its levels.
     """
     if sysm.D == 0.0:
         return p_new / sysm.C
+    if not stepped:
+        return np.zeros_like(p_mid)
     return end_recurrence(eta_old, p_mid, sysm.C, sysm.gamma)
 
 

@@ -29,13 +29,12 @@ def on_orbit(cfg) -> bool:
     )
 
 
-def _orbit_rows(cfg) -> tuple[tuple[str, ...], np.ndarray]:
-    """The probe rows of the run's output levels on its last cycle, from the periodic orbit:
-    the levels ``pipeline simulate`` outputs (every output interval and the last step) that
-    its last cycle holds, each at its phase of the orbit."""
+def _orbit_setup(cfg):
+    """The simulation (at rest) whose orbit gives a point's metrics, and the levels
+    ``pipeline simulate`` outputs (every output interval and the last step) that its last
+    cycle holds, each taken at its phase of the orbit."""
     from ..metrics import last_period
     from ..model import Simulation
-    from ..model.orbit import orbit_probe_rows
 
     num = cfg.numerics
     sim = Simulation(cfg.problem, dataclasses.replace(num, start="rest"), cfg.options)
@@ -44,8 +43,39 @@ def _orbit_rows(cfg) -> tuple[tuple[str, ...], np.ndarray]:
     ks = np.arange(0, n_steps + 1, every)
     if ks[-1] != n_steps:
         ks = np.append(ks, n_steps)
-    ks = ks[last_period(ks * sim.dt, cfg.problem.period_s)]
-    return sim.probe_columns, orbit_probe_rows(sim, ks)
+    return sim, ks[last_period(ks * sim.dt, cfg.problem.period_s)]
+
+
+def _orbit_metrics(setups: list) -> list[dict[str, float]]:
+    """The metrics of points (:func:`_orbit_setup` each) sharing one grid, time step and
+    output levels, their periodic orbits solved together (:func:`orbit_levels_many
+    <pipeline.model.orbit.orbit_levels_many>`)."""
+    from ..model.observe import observe_probe_rows
+    from ..model.orbit import orbit_levels_many
+
+    sims = [sim for sim, _ in setups]
+    levels = orbit_levels_many(sims, setups[0][1])
+    return [
+        _column_stats(sim.probe_columns, observe_probe_rows(sim, lv)[0]) for sim, lv in zip(sims, levels, strict=True)
+    ]
+
+
+def _column_stats(columns, rows: np.ndarray) -> dict[str, float]:
+    """min, max and mean of every probe column but time over the rows (the last cycle)."""
+    # each column contiguous: its mean summed as numpy sums one column alone (pairwise)
+    cols = np.ascontiguousarray(rows.T)
+    lo, hi, mean = cols.min(axis=1), cols.max(axis=1), np.mean(cols, axis=1)
+    out = {}
+    for i, col in enumerate(columns):
+        if col != "time_s":
+            out[f"{col}.min"], out[f"{col}.max"], out[f"{col}.mean"] = float(lo[i]), float(hi[i]), float(mean[i])
+    return out
+
+
+def _config(data: dict, base: Path):
+    from ..config import config_from_dict
+
+    return config_from_dict(data, base.parent, base)
 
 
 def _simulation_metrics(data: dict, base: Path, stepped: bool = False) -> dict[str, float]:
@@ -56,30 +86,20 @@ def _simulation_metrics(data: dict, base: Path, stepped: bool = False) -> dict[s
     of the periodic solve. Otherwise, or with ``stepped``, the run of ``pipeline simulate``
     (the same steps, so the same numbers), keeping only what the run judges on (its last
     two periods), not the whole output."""
-    from ..config import config_from_dict
     from ..metrics import last_period
     from ..model import make_simulation
     from ..model.outputs import DiscardOutput
 
-    cfg = config_from_dict(data, base.parent, base)
+    cfg = _config(data, base)
     if not stepped and on_orbit(cfg):
-        columns, rows = _orbit_rows(cfg)
-    else:
-        period = cfg.problem.period_s
-        sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
-        # without a period the "last cycle" is the whole run: keep it all
-        res = sim.run(output=DiscardOutput() if period else None)
-        sel = last_period(res.time_s, period or cfg.numerics.duration_s)
-        columns = tuple(res.probes)
-        rows = np.column_stack([res.probes[c][sel] for c in columns])
-    # each column contiguous: its mean summed as numpy sums one column alone (pairwise)
-    cols = np.ascontiguousarray(rows.T)
-    lo, hi, mean = cols.min(axis=1), cols.max(axis=1), np.mean(cols, axis=1)
-    out = {}
-    for i, col in enumerate(columns):
-        if col != "time_s":
-            out[f"{col}.min"], out[f"{col}.max"], out[f"{col}.mean"] = float(lo[i]), float(hi[i]), float(mean[i])
-    return out
+        return _orbit_metrics([_orbit_setup(cfg)])[0]
+    period = cfg.problem.period_s
+    sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
+    # without a period the "last cycle" is the whole run: keep it all
+    res = sim.run(output=DiscardOutput() if period else None)
+    sel = last_period(res.time_s, period or cfg.numerics.duration_s)
+    columns = tuple(res.probes)
+    return _column_stats(columns, np.column_stack([res.probes[c][sel] for c in columns]))
 
 
 def _with_point(data: dict, point: dict[str, float]) -> dict:
@@ -133,9 +153,19 @@ def run_point(
         }
 
 
+#: the points whose orbits are solved together at most (their arrays, a few MB, stay in cache)
+ORBIT_CHUNK = 32
+
+
 def run_batch(base: str, kind: str, points: list[dict[str, float]], stepped: bool = False) -> list[dict[str, Any]]:
     """Several points in one task, the unit of work of both executors: the base is read and
-    parsed once, the imports paid once per worker, and the scheduler's per-task cost shared."""
+    parsed once, the imports paid once per worker, and the scheduler's per-task cost shared.
+
+    Points on their periodic orbit (:func:`on_orbit`) that share a grid, a time step and
+    output levels are solved together, up to :data:`ORBIT_CHUNK` at a time (each system's
+    harmonics of every point in the same array operations); their ``run_time_s`` is their
+    own configuration's time plus an equal share of their chunk's. A chunk that fails is
+    run again point by point, so that each point reports its own error."""
     # the objects that stand (modules, the base) out of the collector's way: a batch allocates
     # many small ones, and every full collection would walk them all again
     gc.freeze()
@@ -145,4 +175,36 @@ def run_batch(base: str, kind: str, points: list[dict[str, float]], stepped: boo
             data = tomllib.loads(Path(base).read_text(encoding="utf-8"))
         except (OSError, tomllib.TOMLDecodeError):
             data = None  # each point reports the error
-    return [run_point(base, kind, pt, data, stepped) for pt in points]
+    if data is None or stepped:
+        return [run_point(base, kind, pt, data, stepped) for pt in points]
+    from ..model.orbit import batch_key
+
+    records: list[dict[str, Any] | None] = [None] * len(points)
+    groups: dict[tuple, list] = {}
+    for i, pt in enumerate(points):
+        t0 = time.perf_counter()
+        try:
+            cfg = _config(copy.deepcopy(_with_point(data, pt)), Path(base))
+            if not on_orbit(cfg):
+                records[i] = run_point(base, kind, pt, data)
+                continue
+            sim, ks = _orbit_setup(cfg)
+            key = (batch_key(sim), ks.tobytes())
+        except Exception:  # the point's own run says why
+            records[i] = run_point(base, kind, pt, data)
+            continue
+        groups.setdefault(key, []).append((i, (sim, ks), time.perf_counter() - t0))
+    for members in groups.values():
+        for c in range(0, len(members), ORBIT_CHUNK):
+            chunk = members[c : c + ORBIT_CHUNK]
+            t0 = time.perf_counter()
+            try:
+                metrics = _orbit_metrics([setup for _, setup, _ in chunk])
+            except Exception:
+                for i, _, _ in chunk:
+                    records[i] = run_point(base, kind, points[i], data)
+                continue
+            share = (time.perf_counter() - t0) / len(chunk)
+            for (i, _, setup_s), m in zip(chunk, metrics, strict=True):
+                records[i] = {"status": "ok", "error": "", "metrics": m, "run_time_s": setup_s + share}
+    return records  # type: ignore[return-value]
