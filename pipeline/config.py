@@ -691,8 +691,25 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
     except ParameterError as exc:
         where = exc.name.replace("vessel ", "[[vessel]] ", 1) if exc.name.startswith("vessel ") else exc.name
         raise ConfigError(file, where, exc.value, exc.expected) from None
-    options = _model_options(file, mt, list(default_corrections("expansion")))
+    formulation = mt.get("formulation", "expansion")
+    options = _model_options(file, mt, list(default_corrections(formulation)))
     corr, formulation = list(options.corrections), options.formulation
+    free = formulation == "free-boundary"
+    if free and corr:
+        raise ConfigError(
+            file,
+            "[model] corrections",
+            corr,
+            '[] with formulation = "free-boundary" on a network (its epsilon-correction is stepped on one vessel only)',
+        )
+    if free and junction != "pressure":
+        raise ConfigError(
+            file,
+            "[network] junction",
+            junction,
+            '"pressure" with formulation = "free-boundary" (its momentum equation (4.17) carries no convective '
+            "inertia, so no dynamic pressure: its junction pressure is the static one)",
+        )
     if any(c not in NETWORK_CORRECTIONS for c in corr):
         raise ConfigError(
             file,
@@ -700,8 +717,8 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             corr,
             'a list of "delta" and "epsilon" on a network (the paper\'s "epsilon-paper" obeys no junction law)',
         )
-    if options.formulation != "expansion":
-        raise ConfigError(file, "[model] formulation", formulation, '"expansion" on a network (its zeroth order)')
+    if options.formulation not in ("expansion", "free-boundary"):
+        raise ConfigError(file, "[model] formulation", formulation, '"expansion" or "free-boundary" on a network')
     if options.scheme != "second-order":
         raise ConfigError(file, "[model] scheme", options.scheme, '"second-order" on a network')
     if junction == "total-pressure" and "epsilon" not in corr:
@@ -716,12 +733,12 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
         raise ConfigError(file, "[numerics] duration_s", MISSING, "the simulated time in s")
     duration = _num(file, "numerics", "duration_s", nt["duration_s"], "a time in s")
     given = _numerics_given(file, nt)
-    if "periodic_tolerance" in given:
+    if "periodic_tolerance" in given and not free:
         raise ConfigError(
             file,
             "[numerics] periodic_tolerance",
             given["periodic_tolerance"],
-            'none on a network (start = "periodic" starts on the orbit)',
+            'none on a network with the expansion (start = "periodic" starts on the orbit)',
         )
     try:
         numerics, cells = _network_numerics(problem, duration, given)
@@ -734,6 +751,18 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             f, fld = name.split(": ", 1)
             raise ConfigError(f, fld, exc.value, exc.expected) from None
         raise ConfigError(file, f"[numerics] {name}", exc.value, exc.expected) from None
+    if free and numerics.radial_basis != "spectral":
+        raise ConfigError(
+            file, "[numerics] radial_basis", numerics.radial_basis, '"spectral" with formulation = "free-boundary"'
+        )
+    if free and numerics.start == "periodic" and numerics.periodic_tolerance is None:
+        raise ConfigError(
+            file,
+            "[numerics] periodic_tolerance",
+            MISSING,
+            'a tolerance with formulation = "free-boundary" and start = "periodic" (its periodic state is found by '
+            'shooting from the expansion\'s orbit to it), or start = "rest"',
+        )
     return NetworkConfig(problem, options, numerics, cells, ends, p_ref, Path(source) if source else None)
 
 
@@ -788,6 +817,8 @@ def network_sections(cfg: NetworkConfig, table_names: dict[str, str] | None = No
             "radial_basis": num.radial_basis,
         },
     }
+    if num.periodic_tolerance is not None:
+        out["numerics"]["periodic_tolerance"] = float(num.periodic_tolerance)
     if len(set(cfg.cells.values())) == 1:
         out["numerics"]["axial_elements"] = int(next(iter(cfg.cells.values())))
     vessels = []

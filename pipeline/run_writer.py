@@ -355,9 +355,9 @@ def run_simulation(
     from .model import make_simulation
 
     if isinstance(cfg, NetworkConfig):
-        from .model import NetworkSimulation  # on first use (scipy.sparse)
+        from .model import make_network_simulation  # on first use (scipy.sparse)
 
-        res = NetworkSimulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options).run(progress=progress)
+        res = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options).run(progress=progress)
         write_network(res, cfg, out_dir, csv)
         return res
 

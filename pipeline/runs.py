@@ -27,7 +27,7 @@ from .config import (
     load_any_config,
     network_config_from_dict,
 )
-from .model import NetworkResult, NetworkSimulation, SimulationResult, make_simulation
+from .model import NetworkResult, SimulationResult, make_network_simulation, make_simulation
 from .run_writer import derived_quantities, run_simulation
 from .run_writer import write_simulation as write_result
 from .runfolder import open_fields, read_simulation_tables
@@ -142,7 +142,7 @@ def simulate(config, progress=None) -> Result | NetworkRun:
     """
     cfg = _as_config(config)
     if isinstance(cfg, NetworkConfig):
-        sim = NetworkSimulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options)
+        sim = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options)
         return NetworkRun(sim.run(progress=progress), cfg)
     return Result(make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress), cfg)
 

@@ -783,6 +783,39 @@ NETWORK_EDITS = [
         lambda t: _edit(t, "reference_pressure_pa = 9466.7", "reference_pressure_pa = 9466.7\nroot = 1"),
         "[network] root",
     ),
+    (
+        "free-boundary-epsilon",
+        lambda t: _edit(t, "corrections = []", 'corrections = ["epsilon"]\nformulation = "free-boundary"'),
+        "[model] corrections",
+    ),
+    (
+        "free-boundary-total-pressure",
+        lambda t: _edit(
+            _edit(t, "corrections = []", 'corrections = []\nformulation = "free-boundary"'),
+            "reference_pressure_pa = 9466.7",
+            'reference_pressure_pa = 9466.7\njunction = "total-pressure"',
+        ),
+        "[network] junction",
+    ),
+    (
+        "free-boundary-periodic-without-tolerance",
+        lambda t: _edit(t, "corrections = []", 'corrections = []\nformulation = "free-boundary"'),
+        "[numerics] periodic_tolerance",
+    ),
+    (
+        "free-boundary-p1",
+        lambda t: _edit(
+            _edit(t, "corrections = []", 'corrections = []\nformulation = "free-boundary"'),
+            "radial_nodes = 6",
+            'radial_nodes = 6\nradial_basis = "p1"\nstart = "rest"',
+        ),
+        "[numerics] radial_basis",
+    ),
+    (
+        "expansion-periodic-tolerance",
+        lambda t: _edit(t, "radial_nodes = 6", "radial_nodes = 6\nperiodic_tolerance = 1e-8"),
+        "[numerics] periodic_tolerance",
+    ),
 ]
 
 

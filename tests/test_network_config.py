@@ -49,12 +49,7 @@ def test_a_network_configuration_runs_and_writes_every_vessel(tmp_path, capsys):
     ]
     assert all("eta_alpha_over_r" in v["regime"] for v in net["vessels"])
     # the resolved configuration reruns to the same numbers
-    again = tmp_path / "again"
-    assert cli.main(["simulate", str(out / "config.resolved.toml"), "--out", str(again), "--quiet"]) == 0
-    for name in ("aorta", "left", "right"):
-        a = read_table(out / "vessels" / name / "probes.parquet")
-        b = read_table(again / "vessels" / name / "probes.parquet")
-        assert all(np.array_equal(a[c], b[c]) for c in a)
+    _reruns_to_the_same_numbers(out, tmp_path / "again")
 
 
 def test_res_vessels_gives_the_single_vessel_dataframe(tmp_path):
@@ -73,3 +68,32 @@ def test_res_vessels_gives_the_single_vessel_dataframe(tmp_path):
         np.abs(q - left["flow_inlet_m3_s"].to_numpy() - right["flow_inlet_m3_s"].to_numpy()).max()
         < 1e-13 * np.abs(q).max()
     )
+
+
+def test_a_network_runs_the_free_boundary_from_its_configuration(tmp_path):
+    cfg = tmp_path / "net.toml"
+    cfg.write_text(
+        NETWORK.replace("corrections = []", 'corrections = []\nformulation = "free-boundary"').replace(
+            "radial_nodes = 6", "radial_nodes = 6\nperiodic_tolerance = 1e-8"
+        )
+    )
+    loaded = load_any_config(cfg)
+    assert loaded.options.formulation == "free-boundary" and loaded.numerics.periodic_tolerance == 1e-8
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["formulation"] == "free-boundary"
+    shot = summary["periodicity"]["shooting"]
+    assert shot["converged"] and shot["residual"] < 1e-8
+    assert summary["verification"]["junction_mass_balance"] < 1e-12
+    # the resolved configuration keeps the formulation and the tolerance, and reruns to the same numbers
+    _reruns_to_the_same_numbers(out, tmp_path / "again")
+
+
+def _reruns_to_the_same_numbers(out, again) -> None:
+    """The resolved configuration of a run folder reruns to the same probes in every vessel."""
+    assert cli.main(["simulate", str(out / "config.resolved.toml"), "--out", str(again), "--quiet"]) == 0
+    for name in ("aorta", "left", "right"):
+        a = read_table(out / "vessels" / name / "probes.parquet")
+        b = read_table(again / "vessels" / name / "probes.parquet")
+        assert all(np.array_equal(a[c], b[c]) for c in a)

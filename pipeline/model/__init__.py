@@ -15,6 +15,7 @@ from .problem import ModelOptions, Numerics, Problem
 from .simulation import Simulation, SimulationResult
 
 if TYPE_CHECKING:
+    from .network_free_boundary import make_network_simulation
     from .network_simulation import NetworkResult, NetworkSimulation, VesselResult
 
 #: names imported on first use: the network's simulation needs scipy.sparse, whose import
@@ -23,6 +24,7 @@ _LAZY = {
     "NetworkResult": "network_simulation",
     "NetworkSimulation": "network_simulation",
     "VesselResult": "network_simulation",
+    "make_network_simulation": "network_free_boundary",
 }
 
 
@@ -62,4 +64,5 @@ __all__ = [
     "NetworkSimulation",
     "NetworkResult",
     "VesselResult",
+    "make_network_simulation",
 ]

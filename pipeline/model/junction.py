@@ -56,8 +56,8 @@ def level_relation(
 
     Parameters
     ----------
-    weight, stiffness, damping : ndarray (m,)
-        W_k [m²], C_k [Pa/m], D_k [Pa·s/m].
+    weight, stiffness, damping : ndarray (m,) or (L, m)
+        W_k [m²], C_k [Pa/m], D_k [Pa·s/m] (per level where they vary with it).
     eta : ndarray (L, m)
         The members' η at the node [m].
     inflow : ndarray (L,)
@@ -75,19 +75,22 @@ def level_relation(
     W, C, D = (np.asarray(a, dtype=float) for a in (weight, stiffness, damping))
     eta = np.asarray(eta, dtype=float)
     F = np.asarray(inflow, dtype=float) + b0
-    elastic = D == 0.0
+    # the members' coefficients may vary with the level ((L, m): the free boundary's W_k =
+    # 2π(R_k + η_k)V_k and its law's 1 + η_k/R_k); which members are elastic may not
+    W, C, D = (np.broadcast_to(a, eta.shape) for a in (W, C, D))
+    elastic = D[0] == 0.0
     visc = ~elastic
     deta = np.zeros_like(eta)
     if not elastic.any():
         g = W / D
-        p = (F + eta @ (g * C)) / (g.sum() + y0)
+        p = (F + np.sum(eta * g * C, axis=-1)) / (g.sum(axis=-1) + y0)
         deta = (p[:, None] - C * eta) / D
         return p, deta
-    comp = (W / C)[elastic]
-    p = (eta[:, elastic] @ W[elastic]) / comp.sum()
+    comp = (W / C)[:, elastic].sum(axis=-1)
+    p = np.sum(eta[:, elastic] * W[:, elastic], axis=-1) / comp
     if visc.any():
-        deta[:, visc] = (p[:, None] - C[visc] * eta[:, visc]) / D[visc]
-    rest = F - y0 * p - deta[:, visc] @ W[visc]
-    pdot = rest / comp.sum()
-    deta[:, elastic] = pdot[:, None] / C[elastic]
+        deta[:, visc] = (p[:, None] - C[:, visc] * eta[:, visc]) / D[:, visc]
+    rest = F - y0 * p - np.sum(deta[:, visc] * W[:, visc], axis=-1)
+    pdot = rest / comp
+    deta[:, elastic] = pdot[:, None] / C[:, elastic]
     return p, deta

@@ -171,7 +171,7 @@ class NetworkSimulation:
             raise ParameterError(
                 "model.formulation",
                 options.formulation,
-                '"expansion" on a network (the free-boundary formulation runs one vessel)',
+                '"expansion" for this class (the free boundary on a network: make_network_simulation)',
             )
         if any(c not in NETWORK_CORRECTIONS for c in options.corrections):
             raise ParameterError(

@@ -1,0 +1,889 @@
+"""The free-boundary problem (4.17) on a network (``[model] formulation = "free-boundary"``
+with ``[[vessel]]``): every vessel's free-boundary step (:mod:`~pipeline.model.free_boundary`),
+coupled at the junctions by the junction laws of :mod:`~pipeline.model.junction`.
+
+Each vessel is the single vessel's moving-domain problem on its own staggered grid (η and p̄
+at its nodes, the mapped profile u(ξ) and Q at its cells, a tapered vessel's R, C0 and D0 per
+node); the cells' solve of a step is the single vessel's (:meth:`FreeBoundary._cells`, the
+same arithmetic per cell, all cells of the tree at once). What couples the vessels is the
+corrector's Newton system on p̄: its unknowns are the network's pressure unknowns
+(:class:`~pipeline.model.network.Numbering`: a junction's members share one), and the residual
+of an unknown sums its member nodes' area change, V_k (A_k^{n+1} − A_k^n)/Δt, and the flows of
+their cells, as the expansion's step does (:mod:`~pipeline.model.network_operator`):
+
+* **Pressure continuous**: one p̄_J for every member; each member's wall follows its own
+  midpoint law p̄_J (1 + η̄_k/R_k) = C0_k η̄_k + D0_k Δη_k/Δt, so their displacements differ.
+* **Flow conserved**: Σ_k V_k (A_k^{n+1} − A_k^n)/Δt = Q̄_parent − Σ Q̄_daughters: the members'
+  half end volumes are the junction's control volume; the flows through the members' end
+  sections (the cell's flow less its half volume's storage) then balance at every level to
+  round-off (``tests/test_network_free_boundary.py``).
+
+The Jacobian is symmetric positive definite on the tree (the single vessel's tridiagonal one
+where the network is one vessel), assembled on the expansion's pattern and factored by SuperLU
+at every pass (a minimum-degree ordering: no fill on a tree, cost linear in the nodes).
+
+``junction = "total-pressure"`` is refused here: the free boundary's momentum equation (4.17)
+is the mapped heat equation, with no convective inertia (ρ v ∂_z v enters only the
+ε-correction (4.26), which does not act back, p¹ = 0), so nothing in it carries the dynamic
+pressure whose continuity a total-pressure law would state; its pressure is the static one,
+continuous at a junction as in the expansion's zeroth order. The ε-correction itself is not
+yet stepped on a network (refused with one line).
+
+End conditions: the root's inlet and the leaves' outlets are the single vessel's, bound to the
+step in the same way (Dirichlet pressures at the end nodes; flux ends' outflow Y p̄ − b with
+b = c x + d and the state recurrence x' = A x + B p̄ + e).
+
+The periodic start (``start = "periodic"``, with ``periodic_tolerance``) shoots on the whole
+network's one-period map (:func:`~pipeline.model.shooting.shoot_periodic`) from the
+expansion's periodic network orbit (zeroth order + δ-correction, mapped to the moving domain
+as on one vessel); the state vector is η at every node, u at every cell's free radial nodes
+and the stateful ends' states.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from . import validity
+from .balance import flow_end_residual
+from .ends import WindkesselEnd
+from .errors import ParameterError, SimulationError
+from .free_boundary import PREDICTOR_TOLERANCE, FreeBoundary
+from .junction import level_relation
+from .network import NetworkProblem
+from .network_operator import NetworkOperator
+from .network_simulation import NetworkResult, NetworkSimulation, VesselResult, network_probe_columns
+from .observe import WINDKESSEL_COLUMN
+from .problem import ModelOptions, Numerics
+from .radial import radial_basis
+from .shooting import ShootingReport, shoot_periodic
+from .simulation import PERIODICITY_COLUMNS, PROBE_FLOWS, PROBE_PRESSURES, cycle_change
+
+__all__ = ["NetworkFreeBoundary", "make_network_simulation"]
+
+_min, _max = np.minimum.reduce, np.maximum.reduce
+
+
+@dataclass
+class _CellGrid:
+    """What the single vessel's cells' solve reads of its axial grid, for all cells of the
+    tree: Δz [m] and the cells' centres along their vessel [m] (error messages)."""
+
+    dz: np.ndarray
+    zc: np.ndarray
+
+
+class _State:
+    """The level the shooting reads and sets (:mod:`~pipeline.model.shooting`): η at the
+    nodes [m], u at the cells' free radial nodes [m/s], the stateful ends' states [Pa]."""
+
+    def __init__(self, eta: np.ndarray, vel: np.ndarray, ends: np.ndarray) -> None:
+        self.eta, self.vel, self.ends = eta, vel, ends
+
+
+class NetworkFreeBoundary:
+    """The free-boundary problem (4.17) on a tree of vessels (module docstring); the
+    interface of :class:`~pipeline.model.network_simulation.NetworkSimulation` (``run``).
+
+    Parameters
+    ----------
+    problem : NetworkProblem
+    numerics : Numerics
+        Shared by every vessel (``radial_basis = "spectral"``); ``start = "periodic"`` needs
+        ``periodic_tolerance`` (the shooting's).
+    cells : dict of str -> int
+        Axial cells of every vessel (even).
+    options : ModelOptions
+        ``formulation = "free-boundary"``, no corrections.
+    """
+
+    tolerance = FreeBoundary.tolerance
+    max_iterations = FreeBoundary.max_iterations
+    geometry_tolerance = FreeBoundary.geometry_tolerance
+    max_geometry_passes = FreeBoundary.max_geometry_passes
+
+    # the single vessel's per-cell and per-node arithmetic, bound to this class: the cells'
+    # solve at a geometry (with Δz per cell) and the midpoint law's constants (R, C0, D0 per node)
+    # (typed Any: they are FreeBoundary's functions, called with this class's instances)
+    _cells: Any = FreeBoundary._cells
+    _cell_solve: Any = FreeBoundary._cell_solve
+    _law_constants: Any = FreeBoundary._law_constants
+
+    def __init__(
+        self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
+    ) -> None:
+        numerics.validate()
+        options = options or ModelOptions(corrections=(), formulation="free-boundary")
+        if options.formulation != "free-boundary":
+            raise ParameterError("model.formulation", options.formulation, '"free-boundary" for this class')
+        if options.corrections:
+            raise ParameterError(
+                "model.corrections",
+                list(options.corrections),
+                '[] with formulation = "free-boundary" on a network (its epsilon-correction is stepped on one '
+                "vessel only)",
+            )
+        if options.scheme != "second-order":
+            raise ParameterError("model.scheme", options.scheme, '"second-order" (the free boundary\'s midpoint)')
+        if numerics.radial_basis != "spectral":
+            raise ParameterError("numerics.radial_basis", numerics.radial_basis, '"spectral" with the free boundary')
+        if problem.fluid.viscosity_pa_s <= 0:
+            raise ParameterError(
+                "fluid.viscosity_pa_s", problem.fluid.viscosity_pa_s, "a viscous fluid (> 0) with the free boundary"
+            )
+        if problem.junction != "pressure":
+            raise ParameterError(
+                "network.junction",
+                problem.junction,
+                '"pressure" with formulation = "free-boundary" (its momentum equation (4.17) carries no convective '
+                "inertia, so no dynamic pressure: its junction pressure is the static one)",
+            )
+        if numerics.start == "periodic" and numerics.periodic_tolerance is None:
+            raise ParameterError(
+                "start",
+                "periodic",
+                "a periodic_tolerance with formulation = free-boundary (its periodic state is found by shooting "
+                "from the expansion's orbit, to that tolerance), or start = rest",
+            )
+        for e in problem.ends:
+            e.check_covers(numerics.duration_s)
+        self.problem, self.numerics, self.options = problem, numerics, options
+        self.cells = {s.name: int(cells[s.name]) for s in problem.segments}
+        self.dt = dt = numerics.time_step_s
+        self.op = op = NetworkOperator(problem, self.cells, numerics.radial_nodes, "spectral", dt)
+        nb = op.num
+        fl = problem.fluid
+        self.rho, self.mu = fl.density_kg_m3, fl.viscosity_pa_s
+        self.rho_dt = self.rho / dt
+        self.deformed = options.pressure_law == "deformed"
+        # the nodes' wall (R, C0, D0 per node: a taper's), the law's constants
+        self.R, self.C0, self.D0 = op.R_node, op.C, op.D
+        self.gam = 0.5 * self.C0 + self.D0 / dt
+        self._num_slope = (self.gam - 0.5 * self.C0) / self.R
+        self.left, self.right = nb.left, nb.right
+        self.R_cell = 0.5 * (self.R[self.left] + self.R[self.right])
+        lengths = [s.vessel.length_m for s in problem.segments]
+        zc = np.concatenate([(np.arange(k) + 0.5) * ln / k for ln, k in zip(lengths, nb.cells, strict=True)])
+        self.axial = _CellGrid(op.dz, zc)
+        self.vol = op.vol
+        self._k_area = op.vol * (math.pi / dt)
+        # the unit radial basis and the cells' eigenbasis (as on one vessel)
+        self.unit = unit = radial_basis("spectral", 1.0, numerics.radial_nodes, True).rescaled(1.0)
+        nf = unit.n_free
+        Mh = unit.mass_full_matrix[:nf, :nf]
+        Kh = unit.stiff_full_matrix[:nf, :nf]
+        self.mh = unit.load.copy()
+        Sh = Mh + unit.transport_full_matrix()[:nf, :nf]
+        li = np.linalg.inv(np.linalg.cholesky(Mh))
+        lam, q = np.linalg.eigh(li @ Kh @ li.T)
+        self.V = li.T @ q
+        self.VT = np.ascontiguousarray(self.V.T)
+        self.lam = lam
+        self.mu_hat = self.VT @ self.mh
+        self.VTM = self.VT @ Mh
+        self.Shat = self.VT @ Sh @ self.V
+        self.shat_norm = float(np.linalg.norm(self.Shat, 2))
+        self.lam_col, self.mu_col = self.lam[:, None], self.mu_hat[:, None]
+        self.xi = unit.r.copy()
+        self._block_signs = {m: np.array([1.0] * (m + 1) + [-1.0])[:, None] for m in (1, 2)}
+        # the pressure unknowns: the nodes that have an active one, the flux and Dirichlet ends
+        self._act = np.nonzero(nb.pid < nb.n_active)[0]
+        self._pid_act = nb.pid[self._act]
+        self.flux_nodes = op.flux_nodes
+        self.flux_rows = op.flux_rows
+        self.Y = np.array([b.Y for _, _, b in op.flux_ends], dtype=float)
+        self.dir_nodes = op.dir_nodes
+        self._stateful = np.array(op.stateful, dtype=int)
+        self._A, self._B, self._e, self._c = op.state_coefficients()
+        self._stateful_nodes = self.flux_nodes[self._stateful] if self._stateful.size else self._stateful
+        # the state: η, u at the free radial nodes of every cell, the stateful ends' states
+        self.n = 0
+        self.state0 = _State(np.zeros(nb.n_nodes), np.zeros((nf, nb.n_cells), order="F"), op.initial_states())
+        #: what the shooting reads of the ends: every entry of ``state0.ends`` is a state
+        self.system = SimpleNamespace(state_coef=(True,) * len(op.stateful))
+        self.epsilon = False
+        self.v10 = None
+        self._p_steps: list[np.ndarray] = []
+        self._a_before: np.ndarray | None = None
+        self._what: tuple = (None, None, None, None)
+        self._prev_cells: Any = None
+        self._scale_p = 1e-9 * float(np.max(self.C0 * self.R))
+        self._den_min = math.inf
+        self._scale_deta = 1e-12 * float(np.max(self.R))
+        self.last_step: dict = {}
+        self.iterations: list[int] = []
+        self.corrections: list[int] = []
+        self.shooting: ShootingReport | None = None
+        if numerics.start == "periodic":
+            self.start_periodic()
+
+    # -- geometry, law, ends -------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self.n * self.dt
+
+    def cell_radius(self, eta: np.ndarray) -> np.ndarray:
+        """a at the cells [m]: the mean of their two nodes' R + η (last axis = nodes)."""
+        return self.R_cell + 0.5 * (eta[..., self.left] + eta[..., self.right])
+
+    def flow(self, eta: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Q = 2π a² mᵀu of every cell [m³/s] (u: free values (…, n_free, N_c))."""
+        a = self.cell_radius(eta)
+        return 2.0 * math.pi * a * a * np.einsum("i,...ic->...c", self.mh, u)
+
+    def level_pressure(self, eta: np.ndarray, eta_t: np.ndarray) -> np.ndarray:
+        """p − p_ref from the law at every node of a level [Pa] (last axis = nodes)."""
+        p = self.C0 * eta + self.D0 * eta_t
+        return p / (1.0 + eta / self.R) if self.deformed else p
+
+    def boundary(self, ks) -> np.ndarray:
+        """The Dirichlet ends' pressures at the step indices ``ks`` [Pa] (len(ks), N_d)."""
+        return self.op.dirichlet_pressures(np.asarray(ks) * self.dt)
+
+    def step_offsets(self, ks, correction: bool = False) -> np.ndarray:
+        """d of the flux ends' outflow offsets between the levels ``ks`` [m³/s] (len(ks) − 1, N_f)."""
+        return self.op.flux_offsets(np.asarray(ks) * self.dt, correction)
+
+    def _conductances(self, cond: np.ndarray) -> np.ndarray:
+        """The flows' part of the Newton matrix: the cells' conductances themselves (the tree's
+        matrix is assembled from them, :meth:`_newton`)."""
+        return cond
+
+    def _end_eta(self, node: int, p_mid: float, p_new: float, eta_n: float) -> float:
+        """η^{n+1} at a Dirichlet end node [m] (:meth:`FreeBoundary._end_eta` with the node's wall)."""
+        R, c0, d0, gam = float(self.R[node]), float(self.C0[node]), float(self.D0[node]), float(self.gam[node])
+        if d0 == 0.0:
+            if not self.deformed:
+                return p_new / c0
+            den = c0 * R - p_new
+            if den <= 0:
+                raise SimulationError(
+                    f"the end pressure {p_new:.6g} Pa reaches C0 R = {c0 * R:.6g} Pa at t = {self.t:.6g} s: the "
+                    "deformed wall law has no displacement there"
+                )
+            return p_new * R / den
+        if not self.deformed:
+            return eta_n + (p_mid - c0 * eta_n) / gam
+        den = gam - p_mid / (2.0 * R)
+        if den <= 0:
+            raise self._no_displacement(p_mid, "at an end")
+        return eta_n + (p_mid * (1.0 + eta_n / R) - c0 * eta_n) / den
+
+    def _no_displacement(self, p_pa: float, where: str) -> SimulationError:
+        return SimulationError(
+            f"the wall law has no displacement for p - p_ref = {p_pa:.6g} Pa {where}, t = {self.t:.6g} s (the "
+            "deformed law p (1 + eta/R) = C0 eta + D0 deta/dt has none beyond 2 R (C0/2 + D0/dt) over a step): "
+            "the wall ruptures; lower the pressures"
+        )
+
+    # -- the state -----------------------------------------------------------------------------
+    def set_state(self, eta_m: np.ndarray, vz_cells_m_s: np.ndarray, end_states=None, memory=None) -> None:
+        """Start from a given state: η at the nodes [m], u at the free (or all) mapped radial
+        nodes of every cell [m/s], the stateful ends' states; ``memory`` (:meth:`memory`)
+        what the steps before left (:meth:`FreeBoundary.set_state`)."""
+        st = self.state0
+        st.eta = np.array(eta_m, dtype=float)
+        nf = self.unit.n_free
+        st.vel = np.asfortranarray(np.asarray(vz_cells_m_s, dtype=float)[:nf].copy())
+        if end_states is not None:
+            st.ends = np.array(end_states, dtype=float)
+        self._p_steps = [self._level_pressures(st.eta[None], st.vel[None], st.ends[None], self.n)[0]]
+        self._a_before = None
+        self._what = (None, None, None, None)
+        self._prev_cells = None
+        if memory is not None:
+            self._p_steps, self._a_before, self._prev_cells, _ = memory
+
+    def memory(self) -> tuple:
+        """What the last steps leave for the next (:meth:`set_state`)."""
+        return (list(self._p_steps), self._a_before, self._prev_cells, None)
+
+    def _level_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """The cells' radius [m] and the coordinates Vᵀ M (a u) of the current level (n_free, 1, N_c)."""
+        hat, vel, a, eta = self._what
+        st = self.state0
+        if hat is not None and vel is st.vel and eta is st.eta:
+            return a, hat
+        a = self.cell_radius(st.eta)
+        return a, (self.VTM @ (st.vel * a))[:, None, :]
+
+    # -- one step ------------------------------------------------------------------------------
+    def step(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
+        """One step n → n+1 of every vessel, coupled at the junctions (the single vessel's
+        :meth:`FreeBoundary.step`: a predictor pass with the last step's cells, the cells at
+        the predicted geometry and Newton's method on the network's pressure unknowns,
+        repeated from the geometry that produced while the predicted one was off it).
+
+        Parameters
+        ----------
+        p_old, p_new : ndarray (N_d,)
+            The Dirichlet ends' pressures at t^n and t^{n+1} [Pa].
+        d : ndarray (N_f,)
+            The data part of the flux ends' outflow offsets over the step [m³/s].
+        """
+        st = self.state0
+        eta_n = st.eta
+        a_n, hat = self._level_geometry()
+        what_n = hat[:, 0]
+        law = self._law_constants(eta_n)
+        two_a = 2.0 * self.R + 2.0 * eta_n
+        b = np.array(d, dtype=float)
+        if self._stateful.size:
+            b[self._stateful] += self._c * st.ends
+        ps = self._p_steps
+        p = 2.0 * ps[-1] - ps[-2] if len(ps) == 2 else (ps[-1].copy() if ps else np.zeros(eta_n.size))
+        end_eta = []
+        for i, node in enumerate(self.dir_nodes.tolist()):
+            p[node] = pm = 0.5 * (float(p_old[i]) + float(p_new[i]))
+            end_eta.append((node, self._end_eta(node, pm, float(p_new[i]), float(eta_n[node]))))
+        self._scale_p = max(self._scale_p, float(_max(np.abs(p))))
+        prev = self._prev_cells
+        if prev is None:
+            prev = self._cells(a_n, a_n, hat, PREDICTOR_TOLERANCE)
+        abar = a_n if self._a_before is None else 1.5 * a_n - 0.5 * self._a_before
+        q0 = (math.pi * abar) * np.add.reduce(prev.pred * what_n, 0)
+        p, de, its = self._newton(p, two_a, law, q0, abar * abar * prev.s, b, prev.jac, 1)
+        eta_x = eta_n + de
+        for node, value in end_eta:
+            eta_x[node] = value
+        for corrections in range(1, self.max_geometry_passes + 1):  # noqa: B007
+            cells = self._cells(a_n, self.cell_radius(eta_x), hat, self.tolerance)
+            p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b, cells.jac)
+            its += passes
+            eta_new = eta_n + de
+            for node, value in end_eta:
+                eta_new[node] = value
+            gap = float(_max(np.abs(eta_new - eta_x)))
+            if corrections == 1:
+                self._scale_deta = max(self._scale_deta, float(_max(np.abs(de))))
+            if gap <= self.geometry_tolerance * self._scale_deta:
+                break
+            eta_x = eta_new
+        else:
+            raise SimulationError(
+                f"the free-boundary step's geometry did not settle in {self.max_geometry_passes} corrector passes at "
+                f"t = {self.t + self.dt:.6g} s (the radius it produced differs by {gap:.3g} m from the one its cells "
+                "used); try a smaller time_step_s"
+            )
+        self.iterations.append(its)
+        self.corrections.append(corrections)
+        self._prev_cells = cells
+        if self.deformed and self._den_min <= 0.0:
+            j = int(np.argmin(self.gam - p / (2.0 * self.R)))
+            raise self._no_displacement(float(p[j]), f"at node {j}")
+        a_new = self.cell_radius(eta_new)
+        if _min(a_new) <= 0:
+            j = int(np.argmin(a_new))
+            raise SimulationError(
+                f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m of its vessel, "
+                f"t = {self.t + self.dt:.6g} s"
+            )
+        dp = p[self.right] - p[self.left]
+        hat_new = cells.x[:, :1].copy()
+        hat_new[:, 0] -= (dp / self.axial.dz) * cells.x1
+        self.last_step = {"p_mid_pa": p, "cells": cells, "dp": dp, "offsets_m3_s": b}
+        u_new = np.asfortranarray(self.V @ hat_new[:, 0]) / a_new
+        if self._stateful.size:
+            st.ends = self._A * st.ends + self._B * p[self._stateful_nodes] + self._e
+        st.eta = eta_new
+        st.vel = u_new
+        self._what = (hat_new, u_new, a_new, eta_new)
+        self._a_before = a_n
+        self._p_steps = [*self._p_steps[-1:], p]
+        self.n += 1
+
+    def step_mid_flows(self) -> np.ndarray:
+        """The cells' flows Q̄ at the midpoint of the last step [m³/s] (N_c,)."""
+        s = self.last_step
+        return s["cells"].q0 - s["cells"].cond * s["dp"]
+
+    def _newton(self, p, two_a, law, q0, cond, b, jac, passes=None):
+        """p̄ at the nodes from the nodal relations at the cells' geometry (the law solved for
+        Δη(p̄), the area change, the cells' flows Q̄ = q0 − cond Δp̄, the flux ends' Y p̄ − b),
+        summed over each pressure unknown's member nodes: Newton's method on the tree's
+        SPD Jacobian (conductances ``jac``), from the iterate ``p`` [Pa] (updated in place),
+        to the tolerance or (``passes``) that many passes (:meth:`FreeBoundary._newton`).
+        Returns p̄ [Pa], Δη [m] (Dirichlet end nodes not set) and the passes."""
+        op = self.op
+        f0, c0e, num, s2 = law
+        s2 = np.broadcast_to(s2, p.shape)
+        k_area, gam, act, pid = self._k_area, self.gam, self._act, self._pid_act
+        left, right = self.left, self.right
+        tol = self.tolerance * self._scale_p
+        change_p = last_p = math.inf
+        y = self.Y
+        for it in range(1, self.max_iterations + 1):
+            den = gam - s2 * p
+            de = (p * f0 - c0e) / den
+            dde = num / den / den
+            dq = q0 - cond * (p[right] - p[left])
+            area = k_area * (two_a + de)
+            res = op._rhs_op @ np.concatenate([area * de, -dq])
+            if y.size:
+                res[self.flux_rows] += y * p[self.flux_nodes] - b
+            tmp = (k_area * de + area) * dde  # dA/dp̄ of every node
+            mat = op._active(op._sources(tmp, jac, y))
+            try:
+                dpu = spla.splu(mat, permc_spec="MMD_AT_PLUS_A").solve(-res)
+            except RuntimeError as exc:
+                raise SimulationError(
+                    f"the free-boundary step's Newton matrix is singular at t = {self.t + self.dt:.6g} s ({exc})"
+                ) from None
+            dp = dpu[pid]
+            p[act] += dp
+            de[act] += dde[act] * dp
+            if it == passes:
+                break
+            change_p = float(_max(np.abs(dpu))) if dpu.size else 0.0
+            self._den_min = float(_min(den[act] - s2[act] * change_p)) if act.size else float(_min(gam))
+            if not math.isfinite(change_p):
+                raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + self.dt:.6g} s")
+            if change_p <= tol:
+                break
+            curv = 2.0 * k_area * dde * dde + tmp * (2.0 * s2) / den
+            if float(_max(curv[act])) * change_p * change_p <= tol * float(_min(tmp[act])):
+                break
+            if it >= 3 and change_p <= 100 * tol and change_p >= 0.5 * last_p:
+                break
+            last_p = change_p
+        else:
+            raise SimulationError(
+                f"the free-boundary iteration did not converge in {self.max_iterations} passes at "
+                f"t = {self.t + self.dt:.6g} s (last relative change of the pressure {change_p / self._scale_p:.3g}); "
+                "try a smaller time_step_s"
+            )
+        return p, de, it
+
+    def advance(self, n_steps: int, record=None) -> None:
+        """Advance by ``n_steps`` steps; ``record(k)`` at every level k reached."""
+        done = 0
+        while done < n_steps:
+            ks = self.n + np.arange(min(4096, n_steps - done) + 1)
+            ends = self.boundary(ks)
+            offs = self.step_offsets(ks)
+            for i in range(len(ks) - 1):
+                self.step(ends[i], ends[i + 1], offs[i])
+                if record is not None:
+                    record(self.n)
+            done += len(ks) - 1
+
+    # -- the periodic start --------------------------------------------------------------------
+    def start_on_expansion_orbit(self) -> None:
+        """Put the state on the expansion's periodic network orbit at t = 0 (zeroth order +
+        δ-correction), mapped to the moving domain as on one vessel
+        (:meth:`FreeBoundary.start_on_expansion_orbit`): u(ξ) = v⁰⁰(Rξ) + η ξ ∂_r v⁰⁰(Rξ) + v⁰¹(Rξ)."""
+        lin = NetworkSimulation(
+            self.problem,
+            replace(self.numerics, start="periodic", periodic_tolerance=None),
+            self.cells,
+            replace(self.options, formulation="expansion", corrections=("delta",)),
+        )
+        lv = lin.current()
+        first = lin._first_level()
+        z, d = lv["zeroth"], first["delta"]
+        phi, unit = lin.op.phi, self.unit
+        nf = unit.n_free
+        v00 = unit.full(phi @ z.w)
+        dv00 = unit.gradient_nodes(v00)  # ∂_ξ at the unit radius: R ∂_r
+        eta_c = 0.5 * (z.eta[self.left] + z.eta[self.right])
+        assert d.g is not None
+        u = v00[:nf] + self.xi[:nf, None] * (eta_c / self.R_cell)[None] * dv00[:nf] + phi @ d.w + d.g[None]
+        self.n = 0
+        self.set_state(z.eta + d.eta, u, z.x + d.x)
+
+    def start_periodic(self) -> None:
+        """Start on the periodic state to ``periodic_tolerance``, found by shooting on the
+        network's one-period map from the expansion's orbit; :attr:`shooting` reports it."""
+        self.start_on_expansion_orbit()
+        tol = self.numerics.periodic_tolerance
+        assert tol is not None
+        self.shooting = shoot_periodic(self, tol)
+        self.iterations.clear()
+        self.corrections.clear()
+
+    # -- observation ---------------------------------------------------------------------------
+    def _node_div(self) -> sp.csr_matrix:
+        if not hasattr(self, "_div"):
+            nb = self.op.num
+            nc = nb.n_cells
+            self._div = sp.csr_matrix(
+                (
+                    np.concatenate([np.ones(nc), -np.ones(nc)]),
+                    (np.concatenate([nb.right, nb.left]), np.concatenate([np.arange(nc)] * 2)),
+                ),
+                shape=(nb.n_nodes, nc),
+            )
+        return self._div
+
+    def levels(self, ks: np.ndarray, eta: np.ndarray, q: np.ndarray, x: np.ndarray):
+        """Pressure [Pa] and ∂η/∂t [m/s] at every node and the flows through every vessel's
+        inlet and outlet sections [m³/s] at L levels ((L, N_n), (L, N_n), (L, V), (L, V)):
+        at an interior node ∂η/∂t from its volume's balance, 2π(R + η)V ∂η/∂t = net inflow,
+        and p from the law; at a junction or flux end the members' laws with one pressure
+        and their summed balance (:func:`~pipeline.model.junction.level_relation`), so the
+        end sections' flows balance at every level to round-off."""
+        op, nb = self.op, self.op.num
+        L = eta.shape[0]
+        net = (self._node_div() @ q.T).T
+        weight = 2.0 * math.pi * (self.R + eta) * self.vol  # the nodes' dA/dη V [m²]
+        deta = net / weight
+        p = self.level_pressure(eta, deta)
+        f = 1.0 + eta / self.R if self.deformed else np.ones_like(eta)
+        t_s = np.asarray(ks, dtype=float) * self.dt
+        for g, members in zip(nb.group_pid, nb.groups, strict=True):
+            y0, b0 = 0.0, np.zeros(L)
+            for i, (_, pid, bnd) in enumerate(op.flux_ends):
+                if pid == g:
+                    y0 = bnd.end.level_admittance()
+                    state = x[:, op.stateful.index(i)] if i in op.stateful else np.zeros(L)
+                    b0 = bnd.end.level_offset(t_s, state)
+            fm = f[:, members]
+            pg, dg = level_relation(
+                weight[:, members],
+                self.C0[members] / fm,
+                self.D0[members] / fm,
+                eta[:, members],
+                net[:, members].sum(axis=1),
+                y0,
+                b0,
+            )
+            p[:, members] = pg[:, None]
+            deta[:, members] = dg
+        pd = op.dirichlet_pressures(t_s)
+        for i, node in enumerate(self.dir_nodes.tolist()):
+            p[:, node] = pd[:, i]
+        V = len(self.problem.segments)
+        q_in, q_out = np.empty((L, V)), np.empty((L, V))
+        dirs = set(self.dir_nodes.tolist())
+        for v in range(V):
+            first, last = int(nb.node_start[v]), int(nb.node_start[v + 1]) - 1
+            c0, c1 = int(nb.cell_start[v]), int(nb.cell_start[v + 1]) - 1
+            if first in dirs:
+                q_in[:, v] = 1.5 * q[:, c0] - 0.5 * q[:, c0 + 1]
+            else:
+                q_in[:, v] = q[:, c0] + weight[:, first] * deta[:, first]
+            if last in dirs:
+                q_out[:, v] = 1.5 * q[:, c1] - 0.5 * q[:, c1 - 1]
+            else:
+                q_out[:, v] = q[:, c1] - weight[:, last] * deta[:, last]
+        return p, deta, q_in, q_out
+
+    def _level_pressures(self, eta: np.ndarray, vel: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
+        """p at every node at L levels from η, u, x (the first level at step index k) [Pa]."""
+        ks = k + np.arange(eta.shape[0])
+        return self.levels(ks, eta, self.flow(eta, vel), x)[0]
+
+    def _vr(self, a, a_left, a_right, u_left, u_right, q_left, q_right, vol, dz) -> np.ndarray:
+        """v_r of (4.26) on the moving domain at nodes between two cells [m/s] (…, N_r, n)
+        (:meth:`FreeBoundary._radial_velocity`): r v_r = a ∂η/∂t + a² ∫_ξ^1 s ∂_z v ds, ∂_z v
+        at fixed r = ∂_z u − ξ (a_z/a) ∂_ξ u, ∂η/∂t from the node volume's balance; ``a`` the
+        nodes' R + η (…, n), u_* the cells' full profiles (…, N_r, n), the rest (…, n)."""
+        unit = self.unit
+        xi = self.xi[:, None]
+        a_z = (a_right - a_left) / dz
+        u_z = (u_right - u_left) / dz
+        u_xi = 0.5 * (unit.gradient_nodes(u_right) + unit.gradient_nodes(u_left))
+        dvz = u_z - xi * (a_z / a)[..., None, :] * u_xi
+        inner = unit.cumulative_r_integral(dvz)
+        eta_t = (q_left - q_right) / (2.0 * math.pi * a * vol)
+        num = (a * eta_t)[..., None, :] + (a * a)[..., None, :] * (inner[..., -1:, :] - inner)
+        vr = np.zeros_like(num)
+        vr[..., 1:, :] = num[..., 1:, :] / (a[..., None, :] * xi[1:])
+        return vr
+
+    def run(self, progress=None) -> NetworkResult:
+        """Run the whole duration and collect every vessel's outputs (the keys of the
+        expansion's network: :class:`~pipeline.model.network_simulation.VesselResult`)."""
+        num_ = self.numerics
+        op, nb = self.op, self.op.num
+        n_steps = num_.steps(num_.duration_s, "duration_s")
+        every = num_.steps(num_.output_interval_s, "output_interval_s")
+        f_every = num_.steps(num_.field_interval_s, "field_interval_s")
+        f_first = int(math.ceil(num_.field_start_s / self.dt - 1e-9))
+        n_out = n_steps // every + 1
+        V = len(self.problem.segments)
+        nn, nc, nf = nb.n_nodes, nb.n_cells, self.unit.n_free
+        half = nb.cell_start[:-1] + nb.cells // 2
+        mid = np.column_stack([half - 1, half])  # the two cells around every vessel's midpoint
+        mid_cells = mid.ravel()
+        k0 = self.n
+        rec = {
+            "eta": np.empty((n_out, nn)),
+            "q": np.empty((n_out, nc)),
+            "x": np.empty((n_out, len(op.stateful))),
+            "u_mid": np.empty((n_out, nf, mid_cells.size)),
+        }
+        fields: dict[int, tuple] = {}
+        period = self.problem.period_s
+        whole = None
+        if period:
+            try:
+                whole = num_.steps(period, "period")
+            except ParameterError:
+                whole = None
+        bal_from = 0 if whole is None else max(0, n_steps - whole)
+        first_cells, last_cells = nb.cell_start[:-1], nb.cell_start[1:] - 1
+        interior = np.zeros((V, nn))
+        for v in range(V):
+            interior[v, nb.node_start[v] + 1 : nb.node_start[v + 1] - 1] = math.pi * self.vol[nb.node_start[v] + 1]
+        moved = np.zeros(V)
+        stored: dict[int, np.ndarray] = {}
+        tick = max(1, n_steps // 100)
+        t0 = time.perf_counter()
+
+        def record(k: int) -> None:
+            st = self.state0
+            i_step = k - k0
+            if i_step % every == 0:
+                i = i_step // every
+                rec["eta"][i] = st.eta
+                rec["q"][i] = self.flow(st.eta, st.vel)
+                rec["x"][i] = st.ends
+                rec["u_mid"][i] = st.vel[:, mid_cells]
+                if not np.isfinite(rec["q"][i]).all():
+                    raise SimulationError(f"the solution became non-finite at t = {k * self.dt:.6g} s")
+            if i_step >= f_first and (i_step - f_first) % f_every == 0:
+                fields[i_step] = (st.eta.copy(), np.array(st.vel), st.ends.copy())
+            if i_step > bal_from:  # the exact discrete balance: the midpoint flows of the step
+                qbar = self.step_mid_flows()
+                moved[:] += self.dt * (qbar[first_cells] - qbar[last_cells])
+            if i_step >= bal_from and i_step in (bal_from, n_steps):
+                stored[i_step] = interior @ (self.R + st.eta) ** 2
+            if progress is not None and i_step % tick == 0:
+                progress(i_step / n_steps)
+
+        record(k0)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.advance(n_steps, record)
+        t_s = np.arange(n_out) * every * self.dt
+        ks = k0 + np.arange(n_out) * every
+        eta, q, x = rec["eta"], rec["q"], rec["x"]
+        p, deta, qin, qout = self.levels(ks, eta, q, x)
+        f_levels = sorted(fields)
+        f_t = np.array(f_levels, dtype=float) * self.dt
+        if f_levels:
+            f_eta = np.stack([fields[k][0] for k in f_levels])
+            f_vel = np.stack([fields[k][1] for k in f_levels])
+            f_x = np.stack([fields[k][2] for k in f_levels])
+            f_q = self.flow(f_eta, f_vel)
+            f_p = self.levels(k0 + np.array(f_levels), f_eta, f_q, f_x)[0]
+        unit = self.unit
+        nr = unit.n_nodes
+        vessels: dict[str, VesselResult] = {}
+        warnings: list[str] = []
+        changes = {}
+        fl = self.problem.fluid
+
+        def full(u: np.ndarray) -> np.ndarray:
+            """Free values (…, n_free, n) → all radial nodes (…, N_r, n) (0 at the wall)."""
+            out = np.zeros(u.shape[:-2] + (nr, u.shape[-1]))
+            out[..., :nf, :] = u
+            return out
+
+        for v, seg in enumerate(self.problem.segments):
+            ns_, cs = nb.vessel_nodes(v), nb.vessel_cells(v)
+            k = int(nb.cells[v])
+            j = ns_.start + k // 2
+            cl, cr = mid[v]
+            dz = seg.vessel.length_m / k
+            u2 = full(rec["u_mid"][:, :, 2 * v : 2 * v + 2])  # (L, N_r, 2)
+            a_c = self.cell_radius(eta)[:, [cl, cr]]
+            a_j = self.R[j] + eta[:, [j]]
+            vr_mid = self._vr(
+                a_j, a_c[:, :1], a_c[:, 1:], u2[:, :, :1], u2[:, :, 1:], q[:, [cl]], q[:, [cr]], self.vol[j], dz
+            )[:, :, 0]
+            vz_mid = 0.5 * (u2[:, :, 0] + u2[:, :, 1])
+            zero = np.zeros(n_out)
+            q_mid = 0.5 * (q[:, cl] + q[:, cr])
+            cols = {
+                "time_s": t_s,
+                "eta_mid_m": eta[:, j],
+                "diameter_mid_m": 2.0 * (self.R[j] + eta[:, j]),
+                "pressure_inlet_pa": p[:, ns_.start],
+                "pressure_mid_pa": p[:, j],
+                "pressure_outlet_pa": p[:, ns_.stop - 1],
+                "flow_inlet_m3_s": qin[:, v],
+                "flow_mid_m3_s": q_mid,
+                "flow_outlet_m3_s": qout[:, v],
+                "vz_axis_mid_m_s": vz_mid[:, 0],
+                "eta00_mid_m": eta[:, j],
+                "eta01_mid_m": zero,
+                "flow00_mid_m3_s": q_mid,
+                "flow01_mid_m3_s": zero,
+                "flow10_mid_m3_s": zero,
+                "eta10_mid_m": zero,
+                "eta_inlet_m": eta[:, ns_.start],
+                "eta_outlet_m": eta[:, ns_.stop - 1],
+            }
+            if isinstance(seg.outlet, WindkesselEnd):
+                i = next(i for i, (node, _, _) in enumerate(op.flux_ends) if node == ns_.stop - 1)
+                cols[WINDKESSEL_COLUMN] = x[:, op.stateful.index(i)]
+            columns = network_probe_columns(seg)
+            probes = {c: np.ascontiguousarray(cols[c]) for c in columns}
+            if not all(np.isfinite(a).all() for a in probes.values()):
+                raise SimulationError(f"vessel {seg.name!r}: the solution became non-finite")
+            if f_levels:
+                vz_f = full(f_vel[:, :, cs])
+                a_f = self.cell_radius(f_eta)[:, cs]
+                inner = np.arange(ns_.start + 1, ns_.stop - 1)
+                qv = f_q[:, cs]
+                vr_in = self._vr(
+                    self.R[inner] + f_eta[:, inner],
+                    a_f[:, :-1],
+                    a_f[:, 1:],
+                    vz_f[:, :, :-1],
+                    vz_f[:, :, 1:],
+                    qv[:, :-1],
+                    qv[:, 1:],
+                    self.vol[inner],
+                    dz,
+                )
+                vr_f = np.empty((len(f_levels), nr, k + 1))
+                vr_f[:, :, 1:-1] = vr_in
+                vr_f[:, :, 0] = 2 * vr_in[:, :, 0] - vr_in[:, :, 1] if k > 2 else vr_in[:, :, 0]
+                vr_f[:, :, -1] = 2 * vr_in[:, :, -1] - vr_in[:, :, -2] if k > 2 else vr_in[:, :, -1]
+                eta_f, p_f = f_eta[:, ns_], f_p[:, ns_]
+            else:
+                vz_f, vr_f = np.empty((0, nr, k)), np.empty((0, nr, k + 1))
+                eta_f = p_f = np.empty((0, k + 1))
+            z = np.linspace(0.0, seg.vessel.length_m, k + 1)
+            judged = t_s >= t_s[-1] - period * (1 + 1e-9) if period and t_s[-1] >= period else slice(None)
+            regime = validity.measure(
+                eta[judged][:, ns_],
+                seg.vessel.radius_m,
+                seg.vessel.length_m,
+                1.0 / period if period else self.problem.max_frequency_hz,
+                fl.density_kg_m3,
+                fl.viscosity_pa_s,
+            )
+            osc = validity.grid_oscillation(eta[-1:, ns_])
+            regime["grid_oscillation"] = osc
+            regime["grid_oscillation_flag"] = osc > validity.GRID_OSCILLATION_LIMIT
+            seen = {c: probes[c][judged] for c in columns}
+            mass = None
+            if n_steps > bal_from and bal_from in stored and n_steps in stored:
+                change = float(stored[n_steps][v] - stored[bal_from][v])
+                scale = float(np.ptp(q[:, int(first_cells[v])])) or float(np.abs(q[:, int(first_cells[v])]).max())
+                mass = (float(moved[v]) - change) / ((n_steps - bal_from) * self.dt * (scale or 1.0))
+            window = t_s >= bal_from * self.dt - 1e-9 * max(1.0, bal_from * self.dt)
+            residual = flow_end_residual(
+                (seg.inlet, seg.outlet),  # type: ignore[arg-type]
+                t_s[window],
+                {c: probes[c][window] for c in ("flow_inlet_m3_s", "flow_outlet_m3_s")},
+            )
+            regime["corrections"] = {}
+            regime["mass_balance"] = mass
+            regime["flow_end_residual"] = residual
+            speed = max(float(np.abs(seen[c]).max()) for c in PROBE_FLOWS) / (math.pi * seg.vessel.radius_m**2)
+            c_wave = math.sqrt(seg.vessel.radius_m * seg.vessel.stiffness_pa_m / (2.0 * fl.density_kg_m3))
+            regime["speed_ratio"] = speed / c_wave
+            regime["pressure_scale_pa"] = max(float(np.abs(seen[c]).max()) for c in PROBE_PRESSURES)
+            outside = validity.warnings_for(regime, self.options.formulation, self.options.corrections)
+            regime["outside"] = outside
+            warnings.extend(f"vessel {seg.name!r}: {w}" for w in outside)
+            vessels[seg.name] = VesselResult(
+                segment=seg,
+                time_s=t_s,
+                probes=probes,
+                r_m=self.R[j] * self.xi,
+                z_m=z,
+                zc_m=0.5 * (z[:-1] + z[1:]),
+                vz_mid_m_s=vz_mid,
+                vr_mid_m_s=vr_mid,
+                eta_zt_m=eta[:, ns_].copy(),
+                field_time_s=f_t,
+                eta_field_m=eta_f,
+                pressure_field_pa=p_f,
+                vz_field_m_s=vz_f,
+                vr_field_m_s=vr_f,
+                cells=k,
+                regime=regime,
+                r_mid_m=self.xi[None, :] * (self.R[j] + eta[:, j])[:, None],
+                verification={"mass_balance": mass, "flow_end_residual": residual},
+            )
+            if period:
+                ch = cycle_change(t_s, {c: probes[c] for c in PERIODICITY_COLUMNS}, period)
+                if ch is not None:
+                    changes[seg.name] = ch["max"]
+        return self._result(t_s, n_steps, vessels, warnings, changes, qin, qout, bal_from, t0)
+
+    def _result(self, t_s, n_steps, vessels, warnings, changes, qin, qout, bal_from, t0) -> NetworkResult:
+        """The :class:`NetworkResult` of a run: periodicity (with the shooting's report),
+        the mass balance at every junction and the worst of the vessels' verification."""
+        period = self.problem.period_s
+        tol = self.numerics.periodic_tolerance
+        change = None
+        if changes:
+            worst = max(changes, key=changes.__getitem__)
+            change = {"max": changes[worst], "vessel": worst, "per_vessel": changes}
+        cycles = n_steps * self.dt / period if period else None
+        periodicity = {
+            "period_s": period,
+            "cycles": None if cycles is None else round(cycles, 9),
+            "change": change,
+            "tolerance": tol,
+            "met": None if tol is None or change is None else bool(change["max"] <= tol),
+        }
+        if self.shooting is not None and tol is not None:
+            periodicity["shooting"] = self.shooting.summary(tol)
+            if not self.shooting.converged:
+                warnings.append(
+                    f"the periodic start's shooting did not reach {tol:g} in {self.shooting.periods} periods "
+                    f"(residual {self.shooting.residual:.3g}): the run stepped on from its best state"
+                )
+        mass_worst, where = 0.0, None
+        index = {s.name: i for i, s in enumerate(self.problem.segments)}
+        for seg in self.problem.segments:
+            kids = self.problem.children[seg.name]
+            if kids:
+                qo = qout[:, index[seg.name]]
+                miss = qo - sum(qin[:, index[k]] for k in kids)
+                rel = float(np.abs(miss).max() / max(float(np.abs(qo).max()), 1e-300))
+                if rel >= mass_worst:
+                    mass_worst, where = rel, seg.name
+        per_vessel = [vs.verification for vs in vessels.values()]
+
+        def worst_of(key: str) -> float | None:
+            vals = [abs(d[key]) for d in per_vessel if d[key] is not None]
+            return max(vals) if vals else None
+
+        verification = {
+            "junction_mass_balance": mass_worst if where else None,
+            "worst_junction": where,
+            "mass_balance": worst_of("mass_balance"),
+            "flow_end_residual": worst_of("flow_end_residual"),
+            "window_s": [bal_from * self.dt, n_steps * self.dt],
+        }
+        return NetworkResult(
+            problem=self.problem,
+            numerics=self.numerics,
+            options=self.options,
+            time_s=t_s,
+            vessels=vessels,
+            wall_time_s=time.perf_counter() - t0,
+            steps=n_steps,
+            periodicity=periodicity,
+            warnings=warnings,
+            cells=dict(self.cells),
+            verification=verification,
+        )
+
+
+def make_network_simulation(
+    problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
+) -> NetworkSimulation | NetworkFreeBoundary:
+    """The simulation of a network configuration: the expansion (:class:`NetworkSimulation`)
+    or the free-boundary problem (:class:`NetworkFreeBoundary`), by ``options.formulation``
+    (as :func:`~pipeline.model.free_boundary.make_simulation` for one vessel); both ``run()``
+    to a :class:`~pipeline.model.network_simulation.NetworkResult`."""
+    if options is not None and options.formulation == "free-boundary":
+        return NetworkFreeBoundary(problem, numerics, cells, options)
+    return NetworkSimulation(problem, numerics, cells, options)

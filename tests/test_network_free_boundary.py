@@ -1,0 +1,203 @@
+"""The free-boundary problem (4.17) on a network (pipeline.model.network_free_boundary): the
+one-vessel network is the single vessel's free boundary to round-off for every end
+condition, mass is conserved at a junction to round-off, a vessel split at a junction is the
+unsplit vessel (to round-off on one grid, at order two where the two grids differ), a small
+forcing reproduces the expansion's network (the zeroth order to O(amplitude) relative, with
+the δ-correction to O(amplitude²)), and the periodic start shoots on the whole network's
+one-period map to its tolerance. Every parameter set is synthetic (the bifurcation borrows
+benchmark 4's sizes, one iliac narrowed so that the junction is asymmetric)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import fit_order, fluid, quiet_start, vessel
+
+from pipeline.model import (
+    FlowEnd,
+    Fluid,
+    FourierPressure,
+    FreeBoundary,
+    ModelOptions,
+    Numerics,
+    ParameterError,
+    PressureEnd,
+    Problem,
+    ResistanceEnd,
+    Vessel,
+    WindkesselEnd,
+)
+from pipeline.model.network import NetworkProblem, Segment
+from pipeline.model.network_free_boundary import NetworkFreeBoundary, make_network_simulation
+from pipeline.model.network_simulation import NetworkSimulation
+
+P_REF = 9466.667
+FB = ModelOptions((), formulation="free-boundary")
+
+
+def bifurcation(flow, wall_viscosity=0.0) -> NetworkProblem:
+    """An aorta splitting into two iliacs of different radii with Windkessels."""
+    f = Fluid(1060.0, 4e-3)
+    kw = dict(poisson_ratio=0.5, wall_viscosity_pa_s=wall_viscosity, reference_pressure_pa=P_REF, prestress_term=False)
+    aorta = Vessel(0.0086, 0.086, 1.032e-3, 5e5, **kw)
+    iliac = Vessel(0.006, 0.085, 0.72e-3, 7e5, **kw)
+    wk = WindkesselEnd(6.8123e7, 3.6664e-10, 3.1013e9)
+    return NetworkProblem(
+        (
+            Segment("aorta", aorta, None, inlet=FlowEnd(flow, "inlet")),
+            Segment("iliac_1", iliac, "aorta", outlet=wk),
+            Segment("iliac_2", replace(iliac, radius_m=0.0055), "aorta", outlet=wk),
+        ),
+        f,
+    )
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / max(float(np.abs(b).max()), 1e-300))
+
+
+@pytest.mark.parametrize(
+    "ends, law",
+    [
+        (("pressure", "pressure", 0.0), "deformed"),
+        (("flow", "windkessel", 50.0), "deformed"),
+        (("pressure", "resistance", 0.0), "deformed"),
+        (("flow", "windkessel", 50.0), "linear"),
+    ],
+)
+def test_one_vessel_network_is_the_single_free_boundary(ends, law):
+    kind_in, kind_out, visc = ends
+    v, f = vessel(wall_viscosity_pa_s=visc), fluid()
+    inlet = (
+        PressureEnd(quiet_start(2000.0), "inlet")
+        if kind_in == "pressure"
+        else FlowEnd(FourierPressure(1.0, 1e-4, (-1e-4,), ()), "inlet")
+    )
+    outlet = {
+        "pressure": PressureEnd(FourierPressure(1.0, 0.0, (0.0,), (0.0,)), "outlet"),
+        "windkessel": WindkesselEnd(1e7, 1e-9, 1e8, side="outlet"),
+        "resistance": ResistanceEnd(1e7),
+    }[kind_out]
+    num = Numerics(0.5, 16, 10, 0.005, 0.005, 0.25, 0.0, start="rest", radial_basis="spectral")
+    opt = replace(FB, pressure_law=law)
+    one = FreeBoundary(Problem(v, f, inlet, outlet), num, opt).run()
+    net = NetworkProblem((Segment("tube", v, None, inlet=inlet, outlet=outlet),), f)
+    res = make_network_simulation(net, num, {"tube": 16}, opt).run().vessels["tube"]
+    # the same arithmetic in another order (a sparse LU for the tridiagonal solve): round-off
+    for c, x in one.probes.items():
+        assert _rel(res.probes[c], x) < 1e-12, c
+    for name in ("vz_mid_m_s", "eta_field_m", "pressure_field_pa", "vz_field_m_s", "r_mid_m"):
+        assert _rel(getattr(res, name), getattr(one, name)) < 1e-12, name
+    for name in ("vr_mid_m_s", "vr_field_m_s"):  # difference quotients of the velocities
+        assert _rel(getattr(res, name), getattr(one, name)) < 1e-10, name
+    assert np.array_equal(res.probes["eta_inlet_m"], res.eta_zt_m[:, 0])
+
+
+@pytest.mark.parametrize("wall_viscosity", [0.0, 30.0])
+def test_mass_is_conserved_at_the_junction_to_round_off(wall_viscosity):
+    # a flow into the aorta split by the junction between two unequal iliacs (delta ~ 0.06)
+    pr = bifurcation(quiet_start(1e-5), wall_viscosity)
+    num = Numerics(0.5, 16, 10, 0.005, 0.005, 0.25, 0.0, start="rest", radial_basis="spectral")
+    sim = NetworkFreeBoundary(pr, num, {n: 16 for n in pr.names}, FB)
+    res = sim.run()
+    a, b, c = (res.vessels[n].probes for n in pr.names)
+    q = a["flow_outlet_m3_s"]
+    assert np.abs(q - b["flow_inlet_m3_s"] - c["flow_inlet_m3_s"]).max() < 1e-14 * np.abs(q).max()
+    assert res.verification["junction_mass_balance"] < 1e-14
+    # pressure continuous: every member's end shows the junction's one pressure
+    assert np.array_equal(a["pressure_outlet_pa"], b["pressure_inlet_pa"])
+    assert np.array_equal(a["pressure_outlet_pa"], c["pressure_inlet_pa"])
+    # and the members' walls their own displacement (the iliacs differ from the aorta)
+    assert _rel(b["eta_inlet_m"], a["eta_outlet_m"]) > 1e-2
+    # every vessel's volume balances its end flows over the steps to the solves' tolerance
+    assert res.verification["mass_balance"] < 1e-11
+    assert res.vessels["aorta"].regime["delta"] == pytest.approx(0.06, abs=0.02)
+    assert "grid_oscillation" in res.vessels["iliac_2"].regime
+
+
+def test_a_vessel_split_at_a_junction_is_the_unsplit_vessel():
+    v, f = vessel(wall_viscosity_pa_s=30.0), fluid()
+    inlet = PressureEnd(quiet_start(2000.0), "inlet")
+    outlet = WindkesselEnd(1e7, 1e-9, 1e8, side="outlet")
+    whole_pr = NetworkProblem((Segment("whole", v, None, inlet=inlet, outlet=outlet),), f)
+
+    def split(frac: float) -> NetworkProblem:
+        a = Vessel(**{**v.__dict__, "length_m": v.length_m * frac})
+        b = Vessel(**{**v.__dict__, "length_m": v.length_m * (1 - frac)})
+        return NetworkProblem((Segment("a", a, None, inlet=inlet), Segment("b", b, "a", outlet=outlet)), f)
+
+    def run(pr, cells, dt):
+        num = Numerics(0.4, 16, 8, dt, 0.04, 0.4, 0.0, start="rest", radial_basis="spectral")
+        return NetworkFreeBoundary(pr, num, cells, FB).run()
+
+    # at the middle on one grid: the junction's two half volumes are an interior node's volume
+    w = run(whole_pr, {"whole": 16}, 0.005).vessels["whole"]
+    parts = run(split(0.5), {"a": 8, "b": 8}, 0.005).vessels
+    joined = np.concatenate([parts["a"].eta_zt_m, parts["b"].eta_zt_m[:, 1:]], axis=1)
+    assert _rel(joined, w.eta_zt_m) < 1e-10
+    assert _rel(parts["a"].probes["pressure_outlet_pa"], w.probes["pressure_mid_pa"]) < 1e-10
+    assert _rel(parts["b"].probes["windkessel_pressure_pa"], w.probes["windkessel_pressure_pa"]) < 1e-10
+    # at a quarter, the daughter's cells twice the parent's: another discretisation of the same
+    # vessel, whose difference from the unsplit one vanishes at order two in the grid
+    diffs, ns = [], [8, 16, 32]
+    for n in ns:
+        dt = 0.04 / n
+        w = run(whole_pr, {"whole": 2 * n}, dt).vessels["whole"]
+        parts = run(split(0.25), {"a": n // 2, "b": 3 * n // 4}, dt).vessels
+        eta_w = w.eta_zt_m[:, n // 2]  # the node at a quarter of the length
+        diffs.append(_rel(parts["a"].probes["eta_outlet_m"], eta_w))
+    assert diffs[-1] < 2e-3
+    assert fit_order(ns, diffs) == pytest.approx(-2.0, abs=0.25)
+
+
+@pytest.mark.parametrize("law", ["linear", "deformed"])
+def test_a_small_forcing_reproduces_the_expansions_network(law):
+    # the expansion is the free boundary's expansion in delta (its discrete linearisation is
+    # the expansion's scheme): the zeroth order differs from it by O(delta) relative, with the
+    # delta-correction by O(delta^2), at every site of every vessel
+    num = Numerics(0.5, 16, 10, 0.005, 0.005, 0.5, 0.0, start="rest", radial_basis="spectral")
+    amps = [1.6e-5, 4e-6, 1e-6]
+    zeroth, delta = [], []
+    cols = ("pressure_mid_pa", "flow_mid_m3_s", "eta_mid_m", "pressure_outlet_pa", "flow_inlet_m3_s")
+    for amp in amps:
+        pr = bifurcation(quiet_start(amp))
+        cells = {n: 16 for n in pr.names}
+        fb = NetworkFreeBoundary(pr, num, cells, replace(FB, pressure_law=law)).run()
+        for out, corr in ((zeroth, ()), (delta, ("delta",))):
+            ex = NetworkSimulation(pr, num, cells, ModelOptions(corr, pressure_law=law)).run()
+            out.append(max(_rel(fb.vessels[n].probes[c], ex.vessels[n].probes[c]) for n in pr.names for c in cols))
+    assert fit_order(amps, zeroth) == pytest.approx(1.0, abs=0.1)
+    assert fit_order(amps, delta) == pytest.approx(2.0, abs=0.15)
+    assert delta[-1] < 1e-4
+
+
+def test_periodic_start_shoots_on_the_networks_one_period_map():
+    pr = bifurcation(FourierPressure(1.0, 5e-6, (-4e-6,), (2e-6,)), wall_viscosity=30.0)
+    num = Numerics(
+        2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral"
+    )
+    res = NetworkFreeBoundary(pr, num, {n: 8 for n in pr.names}, FB).run()
+    shot = res.periodicity["shooting"]
+    assert shot["converged"] and shot["residual"] < 1e-8 and shot["method"] == "newton-anderson"
+    assert shot["jacobian_steps"] > 0 and shot["steps_per_period"] == 100
+    # the run stepped from it repeats its cycle (the probes' change relative to their ranges)
+    assert res.periodicity["change"]["max"] < 1e-7 and res.periodicity["met"]
+    assert res.verification["junction_mass_balance"] < 1e-12
+
+
+def test_what_the_network_free_boundary_refuses():
+    pr = bifurcation(quiet_start(1e-5))
+    cells = {n: 8 for n in pr.names}
+    num = Numerics(0.1, 8, 8, 0.01, 0.01, 0.1, 0.0, start="rest", radial_basis="spectral")
+    with pytest.raises(ParameterError, match="corrections"):
+        NetworkFreeBoundary(pr, num, cells, replace(FB, corrections=("epsilon",)))
+    with pytest.raises(ParameterError, match="convective"):
+        NetworkFreeBoundary(replace(pr, junction="total-pressure"), num, cells, FB)
+    with pytest.raises(ParameterError, match="spectral"):
+        NetworkFreeBoundary(pr, replace(num, radial_basis="p1"), cells, FB)
+    with pytest.raises(ParameterError, match="periodic_tolerance"):
+        NetworkFreeBoundary(pr, replace(num, start="periodic"), cells, FB)
+    with pytest.raises(ParameterError, match="make_network_simulation"):
+        NetworkSimulation(pr, num, cells, FB)
