@@ -7,7 +7,9 @@
    radius), stepping 400 steps from rest; and the periodic solve (one sparse complex solve per
    harmonic, 200 steps per period) per tree.
 2. The imported ADAN56 (openBF's 77 segments, `pipeline import-openbf`) to its periodic state
-   (`start = "periodic"`, two cycles): whole-process time of `pipeline simulate`.
+   (`start = "periodic"`, two cycles): whole-process wall and processor time of `pipeline
+   simulate`, stepped and with `periodic_solution = "semi-discrete"` (no steps: the
+   semi-discrete periodic solution at the output times, `pipeline/model/network_orbit.py`).
 3. The same with the consistent ε-correction (`[model] corrections = ["epsilon"]`): the
    periodic start alone (the process's peak resident memory and time, `/usr/bin/time -v`) at
    the default resolution and at dt 1 ms with 17 radial nodes, and the whole `pipeline
@@ -27,8 +29,8 @@
    cycle, the largest over the vessels, relative to the probe's range): what a coarser
    default would cost. Several minutes.
 
-Run: ``python benchmarks/bench_network.py`` (``--epsilon-only``: item 3 alone; ``--stages``,
-``--accuracy``: items 4, 5 alone). Times on a shared machine vary by 10–30 %, and by much more
+Run: ``python benchmarks/bench_network.py`` (``--epsilon-only``: item 3 alone; ``--whole``,
+``--stages``, ``--accuracy``: items 2, 4, 5 alone). Times on a shared machine vary by 10–30 %, and by much more
 under load: docs/model.md gives the figures with the load they were measured at.
 """
 
@@ -149,20 +151,40 @@ def _import_adan56(tmp: str) -> Path:
 
 
 def adan56() -> None:
+    """The imported ADAN56 to its periodic state, two cycles: the whole `pipeline simulate`
+    process, stepped (the default) and ``periodic_solution = "semi-discrete"``, with its
+    processor time and the machine's load beside the wall time (on a shared machine the wall
+    stretches with the others' load; the processor time much less)."""
+    import os
+    import resource
+
     if not (SHARED / "adan56.yaml").exists():
         print("ADAN56: shared/benchmarks/openbf-models/adan56.yaml not found; skipped")
         return
     with tempfile.TemporaryDirectory() as tmp:
         cfg = _import_adan56(tmp)
-        t0 = time.perf_counter()
-        r = subprocess.run(
-            [sys.executable, "-m", "pipeline", "simulate", str(cfg), "--out", str(Path(tmp) / "run")],
-            capture_output=True,
-            text=True,
+        text = cfg.read_text()
+        variants = {"stepped": cfg, "semi-discrete": cfg.with_name("semi.toml")}
+        variants["semi-discrete"].write_text(
+            text.replace("[numerics]\n", '[numerics]\nperiodic_solution = "semi-discrete"\n', 1)
         )
-        wall = time.perf_counter() - t0
-        print(f"ADAN56 (imported), periodic start, two cycles, whole process: {wall:.2f} s")
-        print("  " + (r.stdout.strip() or r.stderr.strip()[-400:]))
+        for label, path in variants.items():
+            load0 = os.getloadavg()[0]
+            cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            r = subprocess.run(
+                [sys.executable, "-m", "pipeline", "simulate", str(path), "--out", str(Path(tmp) / label)],
+                capture_output=True,
+                text=True,
+            )
+            wall = time.perf_counter() - t0
+            cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+            print(
+                f"ADAN56 (imported), periodic start, two cycles, {label}, whole process: {wall:.2f} s wall, "
+                f"{cpu:.2f} s processor, load {load0:.1f} -> {os.getloadavg()[0]:.1f}"
+            )
+            print("  " + (r.stdout.strip() or r.stderr.strip()[-400:]))
 
 
 def adan56_stages() -> None:
@@ -365,6 +387,9 @@ def main() -> None:
         return
     if "--stages" in sys.argv:
         adan56_stages()
+        return
+    if "--whole" in sys.argv:
+        adan56()
         return
     if "--accuracy" in sys.argv:
         adan56_accuracy()

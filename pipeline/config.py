@@ -28,7 +28,7 @@ from .model.ends import END_CONDITIONS, EndCondition, ResistanceEnd
 from .model.junction import JUNCTION_LAWS
 from .model.network import NAME_PATTERN, NetworkProblem, Segment
 from .model.parameters import SegmentVessel
-from .model.problem import NETWORK_CORRECTIONS, STARTS, default_corrections
+from .model.problem import NETWORK_CORRECTIONS, PERIODIC_SOLUTIONS, STARTS, default_corrections
 from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
 from .units import UNITS, split_column, units_of_dimension
@@ -536,6 +536,9 @@ class NetworkConfig:
         ``"<vessel>.inlet"`` / ``"<vessel>.outlet"`` as given.
     reference_pressure_pa : float
     source : Path or None
+    periodic_solution : str
+        ``[numerics] periodic_solution``: "stepped" (the default) or "semi-discrete"
+        (:mod:`~pipeline.model.network_orbit`).
     """
 
     problem: NetworkProblem
@@ -545,6 +548,7 @@ class NetworkConfig:
     ends: dict[str, EndSpec]
     reference_pressure_pa: float = 0.0
     source: Path | None = None
+    periodic_solution: str = "stepped"
 
 
 def is_network(data: dict) -> bool:
@@ -599,7 +603,7 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
     _check_keys(file, "network", nw, NETWORK_KEYS)
     _check_keys(file, "fluid", ft, _FLUID_KEYS)
     _check_keys(file, "model", mt, _MODEL_KEYS)
-    _check_keys(file, "numerics", nt, set(_NUMERICS_KEYS))
+    _check_keys(file, "numerics", nt, set(_NUMERICS_KEYS) | {"periodic_solution"})
     p_ref = _num(file, "network", "reference_pressure_pa", nw.get("reference_pressure_pa", 0.0), "a pressure in Pa")
     junction = nw.get("junction", "pressure")
     if junction not in JUNCTION_LAWS:
@@ -763,7 +767,20 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             'a tolerance with formulation = "free-boundary" and start = "periodic" (its periodic state is found by '
             'shooting from the expansion\'s orbit to it), or start = "rest"',
         )
-    return NetworkConfig(problem, options, numerics, cells, ends, p_ref, Path(source) if source else None)
+    solution = nt.get("periodic_solution", "stepped")
+    if solution not in PERIODIC_SOLUTIONS:
+        raise ConfigError(file, "[numerics] periodic_solution", solution, f"one of {list(PERIODIC_SOLUTIONS)}")
+    if solution == "semi-discrete" and (numerics.start != "periodic" or options.corrections or free):
+        raise ConfigError(
+            file,
+            "[numerics] periodic_solution",
+            solution,
+            '"stepped", or start = "periodic" with [model] corrections = [] and formulation = "expansion" (the '
+            "semi-discrete periodic solution is the zeroth order's)",
+        )
+    return NetworkConfig(
+        problem, options, numerics, cells, ends, p_ref, Path(source) if source else None, periodic_solution=solution
+    )
 
 
 def _network_numerics(problem: NetworkProblem, duration: float, given: dict) -> tuple[Numerics, dict[str, int]]:
@@ -815,6 +832,7 @@ def network_sections(cfg: NetworkConfig, table_names: dict[str, str] | None = No
             "field_start_s": float(num.field_start_s),
             "start": num.start,
             "radial_basis": num.radial_basis,
+            "periodic_solution": cfg.periodic_solution,
         },
     }
     if num.periodic_tolerance is not None:

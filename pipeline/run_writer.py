@@ -357,7 +357,9 @@ def run_simulation(
     if isinstance(cfg, NetworkConfig):
         from .model import make_network_simulation  # on first use (scipy.sparse)
 
-        res = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options).run(progress=progress)
+        res = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution).run(
+            progress=progress
+        )
         write_network(res, cfg, out_dir, csv)
         return res
 

@@ -51,3 +51,28 @@ def test_non_periodic_table_must_cover_the_run():
     w.check_covers(1.0)
     with pytest.raises(ParameterError, match="duration"):
         w.check_covers(2.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_tables_interpolant_is_scipys_pchip(seed):
+    """boundary.Pchip (NumPy, so a table needs no SciPy import) is SciPy's PchipInterpolator:
+    values and slopes at random points, for samples with extrema, flat runs and both end
+    limiters, and for two samples."""
+    from scipy.interpolate import PchipInterpolator
+
+    from pipeline.model.boundary import Pchip
+
+    rng = np.random.default_rng(seed)
+    for n in (2, 3, 7, 40):
+        x = np.cumsum(rng.uniform(0.1, 1.0, n))
+        y = rng.normal(size=n)
+        if n > 5:
+            y[2:4] = y[2]  # a flat run
+            y[-3:] = [0.0, 1.0, -5.0]  # an overshooting end slope, limited
+        t = np.concatenate([rng.uniform(x[0], x[-1], 200), x])
+        ref = PchipInterpolator(x, y, extrapolate=False)
+        ours = Pchip(x, y)
+        scale = np.abs(y).max()
+        assert np.abs(ours(t) - ref(t)).max() <= 1e-13 * scale
+        assert np.abs(ours.derivative(t) - ref.derivative()(t)).max() <= 1e-12 * scale / np.diff(x).min()
+        assert np.isnan(ours(np.array([x[0] - 1.0, x[-1] + 1.0]))).all()

@@ -138,6 +138,71 @@ class FourierPressure(Waveform):
         return self.frequency_hz, amps
 
 
+class Pchip:
+    """The monotone piecewise-cubic Hermite interpolant of samples (Fritsch–Carlson slopes:
+    the weighted harmonic mean of the neighbouring secants, zero at a local extremum; the
+    ends' one-sided three-point slope, limited to keep the shape), as SciPy's
+    ``PchipInterpolator`` builds it (the same formulas, so the same values to round-off:
+    ``tests/test_boundary.py``), in NumPy: a table needs no SciPy import. NaN outside the
+    samples.
+
+    Parameters
+    ----------
+    x : ndarray (n,)
+        Strictly increasing abscissae.
+    y : ndarray (n,)
+        Samples.
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray) -> None:
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        h = np.diff(x)
+        m = np.diff(y) / h
+        d = np.zeros_like(y)
+        if y.size == 2:
+            d[:] = m[0]
+        else:
+            sm = np.sign(m)
+            flat = (sm[1:] != sm[:-1]) | (m[1:] == 0) | (m[:-1] == 0)
+            w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                mean = (w1 / m[:-1] + w2 / m[1:]) / (w1 + w2)
+                d[1:-1] = np.where(flat, 0.0, 1.0 / mean)
+            d[0] = self._end(h[0], h[1], m[0], m[1])
+            d[-1] = self._end(h[-1], h[-2], m[-1], m[-2])
+        # local power basis of each interval: ((c0 s + c1) s + d_i) s + y_i, s = t − x_i
+        self.x, self.y, self.d = x, y, d
+        self.c0 = (d[:-1] + d[1:] - 2 * m) / (h * h)
+        self.c1 = (3 * m - 2 * d[:-1] - d[1:]) / h
+
+    @staticmethod
+    def _end(h0: float, h1: float, m0: float, m1: float) -> float:
+        """The one-sided three-point slope at an end, limited (zero if it points against the
+        first secant, three times it if it overshoots where the secants change sign)."""
+        d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+        if np.sign(d) != np.sign(m0):
+            return 0.0
+        if np.sign(m0) != np.sign(m1) and abs(d) > 3.0 * abs(m0):
+            return 3.0 * m0
+        return float(d)
+
+    def _local(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        i = np.clip(np.searchsorted(self.x, t, side="right") - 1, 0, self.x.size - 2)
+        outside = (t < self.x[0]) | (t > self.x[-1]) | np.isnan(t)
+        return i, t - self.x[i], outside
+
+    def __call__(self, t) -> np.ndarray:
+        i, s, outside = self._local(t)
+        v = ((self.c0[i] * s + self.c1[i]) * s + self.d[i]) * s + self.y[i]
+        return np.where(outside, np.nan, v)
+
+    def derivative(self, t) -> np.ndarray:
+        i, s, outside = self._local(t)
+        v = (3 * self.c0[i] * s + 2 * self.c1[i]) * s + self.d[i]
+        return np.where(outside, np.nan, v)
+
+
 class TablePressure(Waveform):
     """A sampled pressure P(t_i) [Pa], interpolated monotonically (PCHIP, C¹, no overshoot).
 
@@ -174,8 +239,6 @@ class TablePressure(Waveform):
             raise ParameterError(
                 f"{source}: time_s (row {bad[0] + 2})", float(t[bad[0] + 1]), f"times increasing past {t[bad[0]]} s"
             )
-        from scipy.interpolate import PchipInterpolator  # only tables need it (an import of ~0.3 s)
-
         self.source = source
         self.column = column
         self.periodic = bool(periodic)
@@ -196,11 +259,10 @@ class TablePressure(Waveform):
             # extension is C¹ across the seam (the last sample is the first one again).
             tt = np.concatenate([t[:-1] - span, t[:-1], t + span])
             pp = np.concatenate([p[:-1], p[:-1], p])
-            self._interp = PchipInterpolator(tt, pp, extrapolate=False)
+            self._interp = Pchip(tt, pp)
         else:
             self.period_s = None
-            self._interp = PchipInterpolator(t, p, extrapolate=False)
-        self._d = self._interp.derivative()
+            self._interp = Pchip(t, p)
 
     def _wrap(self, t_s):
         t = np.asarray(t_s, dtype=float)
@@ -213,7 +275,7 @@ class TablePressure(Waveform):
         return self._interp(self._wrap(t_s))
 
     def derivative(self, t_s):
-        return self._d(self._wrap(t_s))
+        return self._interp.derivative(self._wrap(t_s))
 
     def check_covers(self, t_end_s: float) -> None:
         """Raise if a non-periodic table does not cover [0, t_end] [s]."""

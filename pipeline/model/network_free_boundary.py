@@ -878,12 +878,21 @@ class NetworkFreeBoundary:
 
 
 def make_network_simulation(
-    problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
+    problem: NetworkProblem,
+    numerics: Numerics,
+    cells: dict[str, int],
+    options: ModelOptions | None = None,
+    periodic_solution: str = "stepped",
 ) -> NetworkSimulation | NetworkFreeBoundary:
     """The simulation of a network configuration: the expansion (:class:`NetworkSimulation`)
     or the free-boundary problem (:class:`NetworkFreeBoundary`), by ``options.formulation``
     (as :func:`~pipeline.model.free_boundary.make_simulation` for one vessel); both ``run()``
-    to a :class:`~pipeline.model.network_simulation.NetworkResult`."""
+    to a :class:`~pipeline.model.network_simulation.NetworkResult`; ``periodic_solution`` is
+    the expansion's (:mod:`~pipeline.model.network_orbit`)."""
     if options is not None and options.formulation == "free-boundary":
+        if periodic_solution != "stepped":
+            raise ParameterError(
+                "numerics.periodic_solution", periodic_solution, '"stepped" with formulation = "free-boundary"'
+            )
         return NetworkFreeBoundary(problem, numerics, cells, options)
-    return NetworkSimulation(problem, numerics, cells, options)
+    return NetworkSimulation(problem, numerics, cells, options, periodic_solution=periodic_solution)

@@ -44,9 +44,10 @@ from .network_corrections import (
     junction_static_gradients,
 )
 from .network_operator import NetworkOperator, unit_basis
+from .network_orbit import NetworkOrbit
 from .network_periodic import PeriodSweep, periodic_network_state
 from .observe import PROBE_COLUMNS, WINDKESSEL_COLUMN
-from .problem import NETWORK_CORRECTIONS, ModelOptions, Numerics
+from .problem import NETWORK_CORRECTIONS, PERIODIC_SOLUTIONS, ModelOptions, Numerics
 from .simulation import PERIODICITY_COLUMNS, PROBE_FLOWS, PROBE_PRESSURES, cycle_change
 
 __all__ = ["NetworkSimulation", "NetworkResult", "VesselResult", "network_probe_columns", "END_ETA_COLUMNS"]
@@ -163,7 +164,12 @@ class NetworkSimulation:
     PERIOD_CHUNK_VALUES = 2**20
 
     def __init__(
-        self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
+        self,
+        problem: NetworkProblem,
+        numerics: Numerics,
+        cells: dict[str, int],
+        options: ModelOptions | None = None,
+        periodic_solution: str = "stepped",
     ) -> None:
         numerics.validate()
         self.options = options = options or ModelOptions(corrections=())
@@ -197,6 +203,18 @@ class NetworkSimulation:
                 numerics.periodic_tolerance,
                 'none on a network (start = "periodic" starts on the orbit)',
             )
+        if periodic_solution not in PERIODIC_SOLUTIONS:
+            raise ParameterError("numerics.periodic_solution", periodic_solution, f"one of {list(PERIODIC_SOLUTIONS)}")
+        #: the run's levels from the semi-discrete periodic solution's harmonics, no steps
+        #: (:mod:`~pipeline.model.network_orbit`)
+        self.semi_discrete = periodic_solution == "semi-discrete"
+        if self.semi_discrete and (numerics.start != "periodic" or options.corrections):
+            raise ParameterError(
+                "numerics.periodic_solution",
+                periodic_solution,
+                '"stepped", or start = "periodic" with corrections = [] (the semi-discrete periodic solution is '
+                "the zeroth order's)",
+            )
         for e in problem.ends:
             e.check_covers(numerics.duration_s)
         self.problem, self.numerics = problem, numerics
@@ -218,7 +236,7 @@ class NetworkSimulation:
         }
         self.axials = [AxialGrid(s.vessel.length_m, self.cells[s.name]) for s in problem.segments]
         self.block_steps = int(np.clip(self.BLOCK_VALUES // max(op.a.size, 1), 1, 64))
-        if numerics.start == "periodic":
+        if numerics.start == "periodic" and not self.semi_discrete:
             self.start_periodic()
 
     def start_periodic(self) -> None:
@@ -489,7 +507,7 @@ class NetworkSimulation:
                 q_out[:, v] = q[:, c1] - op.W[last] * stored[:, last]
         return p, deta, q_in, q_out
 
-    def _vr(self, v_full: np.ndarray, R_cells: np.ndarray, dz: float, deta: np.ndarray) -> np.ndarray:
+    def _vr(self, v_full: np.ndarray, R_cells: np.ndarray, dz, deta: np.ndarray) -> np.ndarray:
         """v_r of (5.5) at nodes between consecutive cells: v_full (N_r, …, m+1 cells) on the
         unit radial nodes s of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) → (N_r, …, m) [m/s].
 
@@ -499,8 +517,8 @@ class NetworkSimulation:
         the wall's value exactly; in a tapered vessel the R' term keeps v_r regular on the
         axis (without it, the taper's share of ∂v_z/∂z at fixed s is left over as 1/r)."""
         basis = self.op.basis
-        R = 0.5 * (R_cells[1:] + R_cells[:-1])
-        dR = (R_cells[1:] - R_cells[:-1]) / dz
+        R = 0.5 * (R_cells[..., 1:] + R_cells[..., :-1])
+        dR = (R_cells[..., 1:] - R_cells[..., :-1]) / dz
         dvz = (v_full[..., 1:] - v_full[..., :-1]) / dz
         V = 0.5 * (v_full[..., 1:] + v_full[..., :-1])
         shape = dvz.shape
@@ -555,7 +573,9 @@ class NetworkSimulation:
             except ParameterError:
                 whole = None
         bal_from = 0 if whole is None else max(0, n_steps - whole)
-        balance = _VesselBalance(self, bal_from, n_steps)
+        balance: _VesselBalance | _OrbitBalance
+        if not self.semi_discrete:
+            balance = _VesselBalance(self, bal_from, n_steps)
         lifted = math.pi * op.R_cell**2
 
         def record(k: int, lv: dict | None) -> None:
@@ -584,19 +604,25 @@ class NetworkSimulation:
                     )
             if k >= f_first and (k - f_first) % f_every == 0:
                 fields[k] = {name: part.copy() for name, part in lv.items()}
-            if k >= bal_from:
+            if k >= bal_from and isinstance(balance, _VesselBalance):
                 balance.add(k, lv)
             if progress is not None and k % tick == 0:
                 progress(k / n_steps)
 
-        if self.parts and self.n == 0:
-            # the first level's δ data (the schedule gives them from the second level on)
-            record(self.n, self._first_level())
-        else:
-            record(self.n, None)
-        with np.errstate(over="ignore", invalid="ignore"):
-            self.advance(n_steps, record)
         t_s = np.arange(n_out) * every * self.dt
+        if self.semi_discrete:
+            assert period is not None
+            balance = self._orbit_levels(t_s, rec["zeroth"], mid_cells, fields, f_first, f_every, n_steps)
+            if progress is not None:
+                progress(1.0)
+        else:
+            if self.parts and self.n == 0:
+                # the first level's δ data (the schedule gives them from the second level on)
+                record(self.n, self._first_level())
+            else:
+                record(self.n, None)
+            with np.errstate(over="ignore", invalid="ignore"):
+                self.advance(n_steps, record)
         rec["zeroth"]["p_dir"] = op.dirichlet_pressures(t_s)
         obs = {name: self._observe_part(name, t_s, rec[name]) for name in names}
         p = _total(o[0] for o in obs.values())
@@ -640,14 +666,27 @@ class NetworkSimulation:
         changes = {}
         fl = self.problem.fluid
 
-        def mid_profile(name: str, v: int) -> np.ndarray:
-            """The part's v_z at every radial node of the two mid cells of vessel v (N_r, L, 2)."""
-            prof = np.einsum("ri,lic->rlc", phi, rec[name]["w_mid"][:, :, 2 * v : 2 * v + 2])
-            full = np.zeros((nr, n_out, 2))
+        def mid_profiles(name: str) -> np.ndarray:
+            """The part's v_z at every radial node of every vessel's two mid cells (N_r, L, V, 2)
+            (one matrix product for all vessels)."""
+            w_mid = rec[name]["w_mid"]
+            prof = (phi @ np.moveaxis(w_mid, 1, 0).reshape(w_mid.shape[1], -1)).reshape(-1, n_out, V, 2)
+            full = np.zeros((nr, n_out, V, 2))
             full[: prof.shape[0]] = prof
             if name == "delta":
-                full += rec[name]["g"][:, mid_cells[2 * v : 2 * v + 2]][None]
+                full += rec[name]["g"][:, mid_cells].reshape(n_out, V, 2)[None]
             return full
+
+        zeroth_mids = mid_profiles("zeroth")
+        full_mids = zeroth_mids + sum(mid_profiles(n) for n in self.parts) if self.parts else zeroth_mids
+        centre = np.array([nb.node_start[v] + int(nb.cells[v]) // 2 for v in range(V)])
+        # v_r at the mid node of every vessel at once: its two mid cells, their radii and length
+        vr_mids = self._vr(
+            zeroth_mids,
+            op.R_cell[mid_cells].reshape(V, 2),
+            np.array([s.vessel.length_m / int(nb.cells[v]) for v, s in enumerate(self.problem.segments)])[:, None],
+            deta0[:, centre][:, :, None],
+        )[..., 0]
 
         def at_mid(a: np.ndarray, cs: slice, k: int) -> np.ndarray:
             return 0.5 * (a[:, cs.start + k // 2 - 1] + a[:, cs.start + k // 2])
@@ -658,11 +697,9 @@ class NetworkSimulation:
             j = ns_.start + k // 2
             dz = seg.vessel.length_m / k
             R_mid = float(op.R_node[j])
-            Rc = op.R_cell[cs.start + k // 2 - 1 : cs.start + k // 2 + 1]
-            zeroth_mid = mid_profile("zeroth", v)
-            full = zeroth_mid + sum(mid_profile(n, v) for n in self.parts) if self.parts else zeroth_mid
+            full = full_mids[:, :, v]
             vz_mid = 0.5 * (full[:, :, 0] + full[:, :, 1]).T
-            vr_mid = self._vr(zeroth_mid, Rc, dz, deta0[:, j][:, None])[:, :, 0].T
+            vr_mid = vr_mids[:, :, v].T
             zero = np.zeros(n_out)
             part_eta = {n: rec[n]["eta"][:, j] if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
             part_q = {n: at_mid(rec[n]["q"], cs, k) if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
@@ -801,18 +838,43 @@ class NetworkSimulation:
             time_s=t_s,
             vessels=vessels,
             wall_time_s=time.perf_counter() - t0,
-            steps=n_steps,
+            steps=0 if self.semi_discrete else n_steps,
             periodicity={
                 "period_s": period,
                 "cycles": None if cycles is None else round(cycles, 9),
                 "change": change,
                 "tolerance": None,
                 "met": None,
+                **(
+                    {"solution": "semi-discrete", "harmonics": int(self.orbit.K), "tail": self.orbit.tail}
+                    if self.semi_discrete
+                    else {}
+                ),
             },
             warnings=warnings,
             cells=dict(self.cells),
             verification=verification,
         )
+
+    def _orbit_levels(
+        self, t_s: np.ndarray, rec: dict, mid_cells: np.ndarray, fields: dict, f_first: int, f_every: int, n_steps: int
+    ) -> _OrbitBalance:
+        """Fill the zeroth order's recorded levels ``rec`` at the output times ``t_s`` and the
+        ``fields`` levels from the semi-discrete periodic solution (no steps); its balance."""
+        orbit = NetworkOrbit(self.op, float(self.problem.period_s))  # type: ignore[arg-type]
+        self.orbit = orbit
+        rec["eta"][:] = orbit.at(orbit.eta, t_s)
+        rec["q"][:] = orbit.at(orbit.q, t_s)
+        rec["x"][:] = orbit.at(orbit.x, t_s).real if orbit.x.size else 0.0
+        rec["w_mid"][:] = orbit.at(orbit.modes(mid_cells), t_s)
+        ks = np.arange(f_first, n_steps + 1, f_every)
+        if ks.size:
+            f_t = ks * self.dt
+            eta, x = orbit.at(orbit.eta, f_t), orbit.at(orbit.x, f_t)
+            w = orbit.modes_at(f_t)
+            for i, k in enumerate(ks):
+                fields[int(k)] = {"zeroth": PartLevel(eta[i], w[i], x[i])}
+        return _OrbitBalance(self, orbit, t_s, rec["q"])
 
     def _first_level(self) -> dict[str, PartLevel]:
         """The current level of every part with the δ data and the corrections' Dirichlet
@@ -862,6 +924,36 @@ def _worst(values) -> float | None:
     """The largest magnitude of the values that are not None (None if all are)."""
     vals = [abs(v) for v in values if v is not None]
     return max(vals) if vals else None
+
+
+class _OrbitBalance:
+    """Per vessel, the mass balance of the semi-discrete periodic solution over its last
+    cycle (:class:`_VesselBalance`'s measure): the volume moved through the vessel's first and
+    last cells over a whole period is T times their mean flows' difference (the harmonic 0),
+    the change of the interior nodes' storage that of the window's end levels."""
+
+    def __init__(self, sim: NetworkSimulation, orbit: NetworkOrbit, t_s: np.ndarray, q: np.ndarray) -> None:
+        nb, op = sim.op.num, sim.op
+        self.T = orbit.T
+        self.t_start = float(t_s[-1]) - self.T
+        window = t_s >= self.t_start - 1e-9 * max(1.0, self.T)
+        self.first, self.last = nb.cell_start[:-1], nb.cell_start[1:] - 1
+        self.moved = self.T * (orbit.q[0, self.first] - orbit.q[0, self.last]).real
+        ends = orbit.at(orbit.eta, [self.t_start, float(t_s[-1])])
+        self.stored = np.array(
+            [
+                (ends[1, i] - ends[0, i]) @ op.W[i]
+                for i in (slice(nb.node_start[v] + 1, nb.node_start[v + 1] - 1) for v in range(len(nb.cells)))
+            ]
+        )
+        self.scale = np.ptp(q[window][:, self.first], axis=0)
+
+    def mass_balance(self, v: int) -> float:
+        scale = float(self.scale[v]) or 1.0
+        return float((self.moved[v] - self.stored[v]) / (self.T * scale))
+
+    def profile_sizes(self, v: int) -> dict[str, float]:
+        return {}
 
 
 class _VesselBalance:

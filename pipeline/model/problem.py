@@ -51,6 +51,9 @@ DELTA_BOUNDARIES = ("pressure", "displacement")
 EPSILON_BOUNDARIES = ("static", "total")
 PRESSURE_LAWS = ("deformed", "linear")
 STARTS = ("rest", "periodic")
+#: how a network's run started periodic gets its levels: stepped from the discrete orbit, or
+#: the semi-discrete periodic solution at the output times (zeroth order; network_orbit)
+PERIODIC_SOLUTIONS = ("stepped", "semi-discrete")
 
 
 def default_corrections(formulation: str) -> tuple[str, ...]:

@@ -1,0 +1,218 @@
+"""The semi-discrete periodic solution of a network's zeroth order, at any times, without
+time steps (``[numerics] periodic_solution = "semi-discrete"``).
+
+The network's zeroth order discretised in space (each vessel's staggered grid, the shared
+radial basis in modes, the junctions, the end conditions) is a linear system of ordinary
+differential–algebraic equations M u' = K u + F(t). For periodic data F its periodic solution
+is, harmonic by harmonic of the data (ω_k = 2πk/T), û_k = (iω_k M − K)⁻¹ F̂_k: exact in time.
+The Crank–Nicolson step of :class:`~pipeline.model.network_operator.NetworkOperator` is the
+trapezoidal rule of every one of these equations (the modes' heat step, the wall law, the
+mass balance at the pressure unknowns, the Windkessels' capacitors; every datum enters as
+the mean of two levels), so its harmonic system at z solves the semi-discrete one at
+s = (2/Δt)(z − 1)/(z + 1) (the bilinear map): with
+
+    z_k = (1 + iω_k Δt/2)/(1 − iω_k Δt/2),    mid-step data (1 + z_k)/2 · F̂_k,
+
+:meth:`~pipeline.model.network_operator.NetworkOperator.harmonic_systems` gives the
+semi-discrete harmonic k for any Δt (the operator's; ``tests/test_network_orbit.py``
+checks that the result does not depend on it). The discrete orbit of N = T/Δt steps
+(:mod:`~pipeline.model.network_periodic`) instead takes z = e^{2πik/N}: the two differ by
+the time scheme's error, O(Δt²) (the test measures the order).
+
+The data are taken as their Fourier series, from :data:`SAMPLES` samples per period, up to
+the harmonic K beyond which the series' remaining amplitude, Σ_{k>K} |F̂_k| (a bound on the
+dropped part of the datum at any time), is at most :data:`TAIL` of the datum's largest
+harmonic, for every datum (a Fourier forcing: its own harmonics; a table: its interpolant's
+slowly decaying tail, several hundred harmonics for openBF's ADAN56 inflow). The cost is K
+tree solves over all vessels and inverse FFTs to the output times, against N/2 solves and
+N × (cycles) steps for the stepped run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import ParameterError, SimulationError
+from .network_operator import NetworkOperator
+from .resolution import TARGET
+
+__all__ = ["NetworkOrbit", "SAMPLES", "TAIL"]
+
+#: samples per period of every datum for its Fourier coefficients (the interpolant of a
+#: table is C¹: its coefficients fall as k⁻³, so aliasing from beyond this is ~1e-12)
+SAMPLES = 2**14
+#: the largest remaining amplitude of a datum's dropped harmonics, relative to its largest
+#: harmonic: the accuracy target of the default resolution (:data:`resolution.TARGET`)
+TAIL = TARGET
+#: the most harmonics the solution takes (a quarter of the samples)
+MAX_HARMONICS = SAMPLES // 4
+
+
+def level_offsets(op: NetworkOperator, t_s: np.ndarray) -> np.ndarray:
+    """The flux ends' data d at the levels ``t_s`` (L, N_f) [m³/s]: every end's offset over a
+    step is the θ-mean of level values or a constant, so its offset over a step of zero
+    length is its level value."""
+    t = np.repeat(np.asarray(t_s, dtype=float), 2)
+    out = np.zeros((t.size // 2, len(op.flux_ends)))
+    for i, (_, _, b) in enumerate(op.flux_ends):
+        out[:, i] = b.offsets(t)[::2]
+    return out
+
+
+def kept_harmonics(coefs: list[np.ndarray], tail: float | None = None) -> int:
+    """The highest harmonic K to keep of the data's one-sided coefficients ``coefs``
+    (each (n_k, columns), rfft/M): the smallest K with Σ_{k>K} 2|ĉ_k| ≤ ``tail`` times the
+    column's largest oscillating harmonic 2|ĉ_k|, over every column (module docstring)."""
+    tail = TAIL if tail is None else tail
+    K = 0
+    for c in coefs:
+        if c.size == 0:
+            continue
+        amp = 2.0 * np.abs(c[1:])  # (n_k − 1, columns)
+        top = amp.max(axis=0)
+        for j in np.nonzero(top > 0)[0]:
+            rest = np.cumsum(amp[::-1, j])[::-1]  # rest[k − 1] = Σ_{k' ≥ k} amp
+            over = np.nonzero(rest > tail * top[j])[0]
+            K = max(K, int(over[-1]) + 1 if over.size else 0)
+    return K
+
+
+class NetworkOrbit:
+    """The semi-discrete periodic solution of a network's zeroth order (module docstring):
+    its harmonics, evaluated at any times.
+
+    Parameters
+    ----------
+    op : NetworkOperator
+        The discretised network (its Δt only picks the bilinear image z of each ω).
+    period_s : float
+        The data's common period T [s].
+
+    Attributes
+    ----------
+    K : int
+        The highest harmonic kept.
+    tail : float
+        The remaining amplitude allowed beyond it (:data:`TAIL`).
+    eta, q, x, grad : ndarray (K + 1, …) complex
+        One-sided harmonics (the value at t is Re Σ_k w_k ĉ_k e^{iω_k t}, w_0 = 1, w_k = 2):
+        η of every node [m], the level flow Q = Σ q_row w of every cell [m³/s], the stateful
+        ends' states [Pa], and the mid-step pressure gradient of every cell [Pa/m] (the modal
+        velocities follow from it, :meth:`modes`).
+    """
+
+    def __init__(self, op: NetworkOperator, period_s: float) -> None:
+        self.op, self.T = op, float(period_s)
+        M = SAMPLES
+        t = np.arange(M) * (self.T / M)
+        p_c = np.fft.rfft(op.dirichlet_pressures(t), axis=0) / M
+        d_c = np.fft.rfft(level_offsets(op, t), axis=0) / M
+        self.tail = TAIL
+        K = kept_harmonics([p_c, d_c], self.tail)
+        if K > MAX_HARMONICS:
+            raise ParameterError(
+                "numerics.periodic_solution",
+                "semi-discrete",
+                f'"stepped" for this forcing (its harmonics fall too slowly: more than {MAX_HARMONICS} for a '
+                f"remaining amplitude of {TAIL:g})",
+            )
+        self.K = K
+        ks = np.arange(K + 1)
+        self.omega = 2.0 * math.pi * ks / self.T
+        self.z = (1.0 + 0.5j * self.omega * op.dt) / (1.0 - 0.5j * self.omega * op.dt)
+        num = op.num
+        na, nd = num.n_active, num.n_dirichlet
+        A, B, e, c = op.state_coefficients()
+        st_nodes = op.flux_nodes[op.stateful] if op.stateful else np.zeros(0, dtype=int)
+        st_rows = op.flux_rows[op.stateful] if op.stateful else np.zeros(0, dtype=int)
+        self.eta = np.empty((K + 1, num.n_nodes), dtype=complex)
+        self.q = np.empty((K + 1, num.n_cells), dtype=complex)
+        self.grad = np.empty((K + 1, num.n_cells), dtype=complex)
+        self.x = np.empty((K + 1, len(op.stateful)), dtype=complex)
+        self.p_dir = p_c[: K + 1]
+        for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))):
+            if chunk.size == 0:
+                continue
+            z = self.z[chunk]
+            half = (0.5 * (1.0 + z))[:, None]  # a level datum's mid-step share
+            diag, off, vals, a_z, sigma = op.harmonic_systems(z)
+            rhs = np.zeros((chunk.size, na), dtype=complex)
+            rhs[:, op.flux_rows] += half * d_c[chunk]
+            e_hat = np.where((chunk == 0)[:, None], e[None, :], 0.0)
+            if op.stateful:
+                rhs[:, st_rows] += c * e_hat / (z[:, None] - A)
+            p_mid = half * p_c[chunk]
+            rhs -= op.coupling_rhs(vals, p_mid)
+            p = np.empty((chunk.size, na + nd), dtype=complex)
+            p[:, :na] = op.tree.solve(diag, off, rhs) if op.tree is not None else rhs
+            p[:, na:] = p_mid
+            pn = p[:, num.pid]
+            grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
+            self.eta[chunk] = pn / a_z
+            self.grad[chunk] = grad
+            # Q at the level: Q^{n+1/2} = −σ G is its mid-step mean, (1 + z)/2 of it
+            self.q[chunk] = -sigma * grad / half
+            if op.stateful:
+                self.x[chunk] = (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)
+        if not all(np.all(np.isfinite(a)) for a in (self.eta, self.q, self.x)):
+            raise SimulationError("the periodic state is not finite; check the end conditions' values")
+
+    # -- harmonics to values --------------------------------------------------------------------
+    def modes(self, cells, ks=slice(None)) -> np.ndarray:
+        """The modal velocities' harmonics ``ks`` (all: K + 1) at the cells ``cells``
+        (len(ks), n_free, len(cells)) [m/s]: ŵ = −b Ĝ/(z − a), the modes' heat step at z."""
+        op = self.op
+        b, a = op.b[:, cells], op.a[:, cells]
+        return -b[None] * self.grad[ks][:, None, cells] / (self.z[ks][:, None, None] - a[None])
+
+    def modes_at(self, t_s, cells=None) -> np.ndarray:
+        """The modal velocities at the few times ``t_s`` (L,) and the cells ``cells`` (all:
+        None) (L, n_free, N) [m/s], mode by mode (never all K × n_free × cells harmonics at
+        once): w_i(t) = −b_i Re Σ_k w_k e^{iω_k t} Ĝ_k/(z_k − a_i)."""
+        op = self.op
+        cells = np.arange(op.num.n_cells) if cells is None else np.asarray(cells)
+        t = np.asarray(t_s, dtype=float)
+        weight = np.where(np.arange(self.K + 1) == 0, 1.0, 2.0)
+        E = np.exp(1j * np.outer(t, self.omega)) * weight[None]  # (L, K + 1)
+        G = self.grad[:, cells]
+        out = np.empty((t.size, op.a.shape[0], cells.size))
+        for i in range(op.a.shape[0]):
+            out[:, i] = -op.b[i, cells] * (E @ (G / (self.z[:, None] - op.a[i, cells][None]))).real
+        return out
+
+    def at(self, hat: np.ndarray, t_s) -> np.ndarray:
+        """The values at the times ``t_s`` (L,) of the harmonics ``hat`` (K + 1, …) → (L, …).
+        Times on a grid of a whole number of points per period go through an inverse real
+        FFT of that many points (times a whole factor above 2K, so nothing aliases); others
+        through the sums."""
+        t = np.asarray(t_s, dtype=float)
+        flat = hat.reshape(hat.shape[0], -1)
+        grid = self._grid(t)
+        if grid is not None:
+            n_per, idx = grid
+            m = max(1, math.ceil((2 * self.K + 2) / n_per))
+            n = n_per * m
+            spec = np.zeros((n // 2 + 1, flat.shape[1]), dtype=complex)
+            spec[: self.K + 1] = flat * n
+            vals = np.fft.irfft(spec, n=n, axis=0)[(idx * m) % n]
+        else:
+            w = np.where(np.arange(self.K + 1) == 0, 1.0, 2.0)
+            E = np.exp(1j * np.outer(t, self.omega)) * w[None]
+            vals = (E @ flat).real
+        return vals.reshape((t.size,) + hat.shape[1:])
+
+    def _grid(self, t: np.ndarray) -> tuple[int, np.ndarray] | None:
+        """(points per period, indices) when the times are whole multiples of a spacing
+        that divides the period a whole number of times, else None."""
+        if t.size < 2:
+            return None
+        h = float(t[1] - t[0])
+        if h <= 0:
+            return None
+        n_per = self.T / h
+        idx = np.rint(t / h)
+        if abs(n_per - round(n_per)) > 1e-9 * n_per or np.abs(idx * h - t).max() > 1e-9 * h:
+            return None
+        return int(round(n_per)), idx.astype(np.int64)

@@ -1,0 +1,124 @@
+"""The semi-discrete periodic solution of a network (``periodic_solution = "semi-discrete"``,
+pipeline/model/network_orbit.py): the Crank–Nicolson run from the periodic start converges
+to it at the time scheme's order, its harmonics do not depend on the step the operator was
+built with (the bilinear map is exact), the harmonics kept meet their stated tail, and its
+levels conserve mass at the junctions."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from test_bad_input import NETWORK
+from test_network import bifurcation
+
+from pipeline import cli
+from pipeline.config import ConfigError, load_any_config
+from pipeline.model import Numerics
+from pipeline.model.errors import ParameterError
+from pipeline.model.network_operator import NetworkOperator
+from pipeline.model.network_orbit import NetworkOrbit, kept_harmonics
+from pipeline.model.network_simulation import NetworkSimulation
+
+COLUMNS = ("pressure_mid_pa", "flow_mid_m3_s", "eta_mid_m", "vz_axis_mid_m_s", "flow_outlet_m3_s")
+FIELDS = ("eta_field_m", "pressure_field_pa", "vz_field_m_s")
+
+
+def _run(problem, dt, solution, nz=16):
+    num = Numerics(2.0, nz, 10, dt, 0.01, 0.25, 1.0, start="periodic", radial_basis="spectral")
+    sim = NetworkSimulation(problem, num, {n: nz for n in problem.names}, periodic_solution=solution)
+    return sim.run()
+
+
+def _difference(a, b) -> float:
+    worst = 0.0
+    for name, va in a.vessels.items():
+        vb = b.vessels[name]
+        for c in COLUMNS:
+            worst = max(worst, float(np.abs(va.probes[c] - vb.probes[c]).max() / np.ptp(vb.probes[c])))
+        for f in FIELDS:
+            x, y = getattr(va, f), getattr(vb, f)
+            worst = max(worst, float(np.abs(x - y).max() / np.ptp(y)))
+    return worst
+
+
+@pytest.mark.parametrize("wall_viscosity", [0.0, 20.0])
+def test_the_stepped_run_converges_to_the_semi_discrete_solution_at_order_two(wall_viscosity):
+    problem = bifurcation(wall_viscosity)
+    exact = _run(problem, 0.01, "semi-discrete")
+    assert exact.steps == 0 and exact.periodicity["solution"] == "semi-discrete"
+    errors = [_difference(_run(problem, dt, "stepped"), exact) for dt in (0.01, 0.005, 0.0025)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[-1] < 1e-3
+    assert np.all(np.abs(orders - 2.0) < 0.1), (errors, orders)
+
+
+def test_the_harmonics_do_not_depend_on_the_operators_step():
+    problem = bifurcation(20.0)
+    cells = {n: 16 for n in problem.names}
+    a, b = (NetworkOrbit(NetworkOperator(problem, cells, 10, "spectral", dt), 1.0) for dt in (0.01, 0.0007))
+    assert a.K == b.K == 2  # the inflow's two harmonics
+    for name in ("eta", "q", "x"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.abs(x - y).max() <= 1e-9 * np.abs(y).max(), name
+    # the modal velocities (the mid-step gradient is Δt's own, (1 + z)/2 of the level's)
+    cells_ = np.arange(0, 48, 5)
+    assert np.abs(a.modes(cells_) - b.modes(cells_)).max() <= 1e-9 * np.abs(b.modes(cells_)).max()
+
+
+def test_the_kept_harmonics_meet_their_tail():
+    k = np.arange(200)
+    c = np.zeros((200, 2), dtype=complex)
+    c[1:, 0] = 0.5 * k[1:] ** -3.0  # amplitudes 2|c_k| = k^-3: the tail beyond K is Σ_{k>K} k^-3
+    c[0, 1], c[3, 1] = 1.0, 0.25  # a mean and one harmonic: K = 3 for this column alone
+    K = kept_harmonics([c], tail=1e-4)
+    amp = k[1:] ** -3.0
+    rest = np.array([amp[j:].sum() for j in range(amp.size)])  # rest[K] = Σ_{k > K}
+    assert rest[K] <= 1e-4 < rest[K - 1]
+    assert kept_harmonics([c[:, 1:]], tail=1e-4) == 3
+    assert kept_harmonics([np.zeros((5, 1), dtype=complex)]) == 0
+
+
+def test_values_on_a_grid_are_the_sums():
+    problem = bifurcation()
+    orbit = NetworkOrbit(NetworkOperator(problem, {n: 8 for n in problem.names}, 9, "spectral", 0.01), 1.0)
+    t = np.arange(7) * 0.05 + 0.5  # 20 per period: the inverse FFT
+    by_fft = orbit.at(orbit.eta, t)
+    by_sums = orbit.at(orbit.eta, t[::-1])[::-1]  # not a grid: the sums
+    assert np.abs(by_fft - by_sums).max() <= 1e-12 * np.abs(by_sums).max()
+    w = orbit.modes_at(t[:2], [3, 4])
+    assert np.abs(w - orbit.at(orbit.modes([3, 4]), t[:2])).max() <= 1e-12 * np.abs(w).max()
+
+
+def test_the_semi_discrete_levels_conserve_mass():
+    res = _run(bifurcation(20.0), 0.01, "semi-discrete")
+    assert res.verification["junction_mass_balance"] < 1e-12
+    assert abs(res.verification["mass_balance"]) < 1e-9
+    assert res.periodicity["change"]["max"] < 1e-12  # periodic by construction (a consistency check)
+
+
+def test_the_semi_discrete_solution_is_the_zeroth_orders_started_periodic():
+    problem = bifurcation()
+    cells = {n: 16 for n in problem.names}
+    num = Numerics(1.0, 16, 10, 0.01, 0.01, 0.25, 0.0, start="rest", radial_basis="spectral")
+    with pytest.raises(ParameterError, match="periodic_solution"):
+        NetworkSimulation(problem, num, cells, periodic_solution="semi-discrete")
+    with pytest.raises(ParameterError, match="periodic_solution"):
+        NetworkSimulation(problem, num, cells, periodic_solution="exact")
+
+
+def test_a_configuration_asks_for_it_in_numerics(tmp_path):
+    path = tmp_path / "net.toml"
+    path.write_text(NETWORK.replace("[numerics]\n", '[numerics]\nperiodic_solution = "semi-discrete"\n', 1))
+    cfg = load_any_config(path)
+    assert cfg.periodic_solution == "semi-discrete"  # type: ignore[union-attr]
+    out = tmp_path / "out"
+    assert cli.main(["simulate", str(path), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["periodicity"]["solution"] == "semi-discrete" and summary["periodicity"]["harmonics"] == 1
+    assert 'periodic_solution = "semi-discrete"' in (out / "config.resolved.toml").read_text()
+    for bad, words in (('"exact"', "one of"), ('"semi-discrete"\nstart = "rest"', "start")):
+        path.write_text(NETWORK.replace("[numerics]\n", f"[numerics]\nperiodic_solution = {bad}\n", 1))
+        with pytest.raises(ConfigError, match=words):
+            load_any_config(path)
