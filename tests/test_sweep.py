@@ -161,6 +161,32 @@ def test_interrupted_sweep_resumes_without_loss_or_repetition(tmp_path):
     pd.testing.assert_frame_equal(_table(out), _table(ref))
 
 
+def test_a_batch_is_stored_in_one_file_and_a_damaged_one_is_computed_again(tmp_path, capsys):
+    """Batches of several points are stored one file each (`<first key>+<n>.json`, every
+    record with its key); a damaged batch file is removed and only its points computed
+    again, the other files untouched, the table the same as before."""
+    body = '[sweep.grid]\n"vessel.young_modulus_pa" = [' + ", ".join(f"{0.8e6 + 2e4 * i}" for i in range(32)) + "]\n"
+    s = _sweep(tmp_path, body)
+    out = tmp_path / "o"
+    argv = ["sweep", str(s), "--out", str(out), "--workers", "1", "--quiet"]
+    assert cli.main(argv) == 0
+    first = _table(out)
+    files = sorted((out / "points").glob("*.json"))
+    assert len(files) == 8 and all(f.stem.endswith("+4") for f in files)
+    doc = json.loads(files[0].read_text())
+    assert len(doc["records"]) == 4 and all(len(r["key"]) == 16 and r["status"] == "ok" for r in doc["records"])
+    before = {f.name: f.stat().st_mtime_ns for f in files[1:]}
+    files[0].write_text(files[0].read_text()[:100])  # truncated
+    capsys.readouterr()
+    assert cli.main(argv[:-1]) == 0
+    assert "1 stored point file(s) damaged" in capsys.readouterr().err
+    after = sorted((out / "points").glob("*.json"))
+    # the damaged file gone, its four points now stored one per file (a batch of one each)
+    assert files[0] not in after and len(after) == 7 + 4
+    assert all(f.stat().st_mtime_ns == before[f.name] for f in after if f.name in before)
+    pd.testing.assert_frame_equal(_table(out), first)
+
+
 def test_sobol_indices_of_known_functions():
     rng = np.random.default_rng(0)
     x = rng.uniform([0.0, 10.0], [2.0, 30.0], size=(400, 2))

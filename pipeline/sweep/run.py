@@ -1,10 +1,12 @@
-"""Running a sweep: resumable, one atomic file per finished point, results table at the end.
+"""Running a sweep: resumable, one atomic file per finished batch, results table at the end.
 
-``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/<key>.json`` holds
-each finished point, written atomically the moment its batch finishes (batches are the unit
-of work of both executors), so an interrupted sweep resumes with only the missing points;
-``DIR/results.parquet`` and ``DIR/results.csv`` are rebuilt from the point files in sweep
-order; ``DIR/sensitivity.json`` holds the Sobol indices of a sampled sweep, and
+``DIR/sweep.json`` identifies the sweep (its fingerprint); ``DIR/points/`` holds each
+finished batch (batches are the unit of work of both executors), written atomically the
+moment it finishes — ``<key>.json`` a batch of one point (its record), ``<first key>+<n>.json``
+a batch of n (``{"records": [...]}``, each record with its point's ``key``) — so an
+interrupted sweep resumes with only the missing points; ``DIR/results.parquet`` and
+``DIR/results.csv`` are built from the records in sweep order (those of this run kept in
+memory, not read back); ``DIR/sensitivity.json`` holds the Sobol indices of a sampled sweep, and
 ``DIR/report.md`` / ``DIR/index.html`` show the runs and the indices.
 """
 
@@ -73,32 +75,68 @@ def _make_folder(spec: SweepSpec, out: Path) -> None:
 _POINT_KEYS = {"status": str, "error": str, "metrics": dict}
 
 
-def _stored(f: Path) -> dict[str, Any] | None:
-    """A point's stored record, or None when it is missing or damaged (truncated, not JSON,
-    not the record a sweep writes): such a point is computed again."""
-    try:
-        rec = json.loads(f.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        return None
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
-        return None
-    if not isinstance(rec, dict) or any(not isinstance(rec.get(k), t) for k, t in _POINT_KEYS.items()):
-        return None
-    if not isinstance(rec.get("run_time_s"), (int, float)):
-        return None
-    return rec
+def _valid(rec: Any) -> bool:
+    """Whether ``rec`` is the record of a point a sweep writes."""
+    return (
+        isinstance(rec, dict)
+        and all(isinstance(rec.get(k), t) for k, t in _POINT_KEYS.items())
+        and isinstance(rec.get("run_time_s"), (int, float))
+    )
 
 
-def collect(spec: SweepSpec, out: Path) -> pd.DataFrame:
-    """The results table (one row per point, sweep order) from the stored point files."""
+def _stored(out: Path) -> tuple[dict[str, dict[str, Any]], list[Path]]:
+    """The stored records by point key, and the files that are damaged (truncated, not JSON,
+    not what a sweep writes: their points are computed again).
+
+    A file holds one point (``points/<key>.json``, the record itself) or a batch of them
+    (``points/<first key>+<n>.json``: ``{"records": [...]}``, each record with its ``key``);
+    a file is used whole or not at all."""
+    records: dict[str, dict[str, Any]] = {}
+    damaged = []
+    for f in sorted((out / "points").glob("*.json")):
+        try:
+            doc = json.loads(f.read_bytes().decode("utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+            damaged.append(f)
+            continue
+        if isinstance(doc, dict) and "records" in doc:
+            recs = doc["records"] if isinstance(doc["records"], list) else [None]
+            pairs = [(r.get("key") if isinstance(r, dict) else None, r) for r in recs]
+        else:
+            pairs = [(f.stem, doc)]
+        if not pairs or not all(isinstance(k, str) and _valid(r) for k, r in pairs):
+            damaged.append(f)
+            continue
+        records.update({k: r for k, r in pairs if isinstance(k, str) and isinstance(r, dict)})
+    return records, damaged
+
+
+def _store(out: Path, keys: list[str], records: list[dict[str, Any]]) -> None:
+    """Store a finished batch atomically in one file (one point: its record alone)."""
+    if len(records) == 1:
+        name, doc = f"{keys[0]}.json", records[0]
+    else:
+        name, doc = (
+            f"{keys[0]}+{len(keys)}.json",
+            {"records": [{**r, "key": k} for k, r in zip(keys, records, strict=True)]},
+        )
+    with atomic_file(out / "points" / name) as fh:
+        fh.write(json.dumps(doc, sort_keys=True))  # dumps: the C encoder (dump is Python's)
+
+
+def collect(spec: SweepSpec, out: Path, records: dict[str, dict[str, Any]] | None = None) -> pd.DataFrame:
+    """The results table (one row per point, sweep order) from the stored points (``records``
+    by point key, else read from ``out``)."""
+    if records is None:
+        records = _stored(out)[0]
     rows = []
+    missing: dict[str, Any] = {"status": "missing", "error": "", "metrics": {}, "run_time_s": np.nan}
     for i, pt in enumerate(spec.points):
-        f = out / "points" / f"{point_key(pt)}.json"
-        missing: dict[str, Any] = {"status": "missing", "error": "", "metrics": {}, "run_time_s": np.nan}
-        rec: dict[str, Any] = _stored(f) or missing
+        rec = records.get(point_key(pt), missing)
         metrics: dict[str, float] = rec["metrics"]
-        if spec.metrics:
-            metrics = {k: v for k, v in metrics.items() if k in spec.metrics}
+        # in name order, as a stored record holds them (the columns of a resumed sweep's
+        # table the same as of one run whole)
+        metrics = {k: metrics[k] for k in sorted(metrics) if not spec.metrics or k in spec.metrics}
         rows.append(
             {
                 "index": i,
@@ -127,14 +165,14 @@ def run_sweep(
 
 
 def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None, quiet: bool) -> pd.DataFrame:
-    stored = {point_key(pt): out / "points" / f"{point_key(pt)}.json" for pt in spec.points}
-    damaged = [f for f in stored.values() if f.exists() and _stored(f) is None]
+    stored, damaged = _stored(out) if (out / "points").is_dir() else ({}, [])
     if damaged and not quiet:
         print(
             f"sweep: {len(damaged)} stored point file(s) damaged, computed again (first: {damaged[0]})",
             file=sys.stderr,
         )
-    todo = [pt for pt in spec.points if _stored(stored[point_key(pt)]) is None]
+    keys = [point_key(pt) for pt in spec.points]
+    todo = [(k, pt) for k, pt in zip(keys, spec.points, strict=True) if k not in stored]
     bar = Progress("sweep")
     done = failed = 0
     t0 = time.monotonic()
@@ -143,12 +181,17 @@ def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None,
     if todo:
         with executor(scheduler, workers) as (ex, _desc):
             _make_folder(spec, out)  # only once the executor stands: a scheduler failure leaves nothing
+            for f in damaged:  # their points are computed again and stored anew
+                f.unlink(missing_ok=True)
             # batches are the unit of work (a task's cost shared, the base parsed once): about
             # eight per worker, so the load stays balanced and progress shows, at most 64 points
             n_workers = workers or os.cpu_count() or 1
             size = max(1, min(64, len(todo) // (8 * n_workers)))
             batches = [todo[i : i + size] for i in range(0, len(todo), size)]
-            futures = {ex.submit(run_batch, str(spec.base), spec.base_kind, b, spec.stepped): b for b in batches}
+            futures = {
+                ex.submit(run_batch, str(spec.base), spec.base_kind, [pt for _, pt in b], spec.stepped): b
+                for b in batches
+            }
             for fut in as_completed(futures):
                 try:
                     records = fut.result()
@@ -157,10 +200,12 @@ def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None,
                         f"{out}: a worker process of the sweep died (killed, or out of memory); the {done} points "
                         "finished are stored and a new run resumes from them"
                     ) from None
-                for pt, rec in zip(futures[fut], records, strict=True):
+                batch = futures[fut]
+                for (_, pt), rec in zip(batch, records, strict=True):
                     rec["point"] = pt
-                    with atomic_file(out / "points" / f"{point_key(pt)}.json") as fh:
-                        fh.write(json.dumps(rec, sort_keys=True))  # dumps: the C encoder (dump is Python's)
+                _store(out, [k for k, _ in batch], records)
+                for (k, _), rec in zip(batch, records, strict=True):
+                    stored[k] = rec
                     done += 1
                     failed += rec["status"] != "ok"
                 if bar.enabled:
@@ -173,7 +218,7 @@ def _run(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | None,
                     bar.stream.flush()
                     bar.shown = True
     bar.close()
-    table = collect(spec, out)
+    table = collect(spec, out, stored)
     with atomic_file(out / "results.csv") as fh:
         table.to_csv(fh, index=False)
     with atomic_file(out / "results.parquet", "wb") as fh:  # a pid-tagged temporary: two sweeps never collide
