@@ -116,6 +116,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .atomic import StagedDirectory, check_output_folder, folder_lock
     from .background import BackgroundRecorder
     from .datasets import dataset_roots
+    from .run_warnings import warning_lines
     from .run_writer import add_timing, stage_experiment
     from .validation import run_experiment
 
@@ -145,9 +146,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                         f"{exp.name}: {len(run.metrics)} metrics, {n_fail} over threshold ({n_gap} known gaps)"
                         f" -> {runs / exp.name}"
                     )
-                for res in run.results.values():
-                    for w in res.warnings:
-                        print(f"pipeline run: warning: {exp.name}: {w}", file=sys.stderr)
+                for line in warning_lines(exp.name, {label: res.warnings for label, res in run.results.items()}):
+                    print(f"pipeline run: warning: {line}", file=sys.stderr)
             # the report's on-the-spot verification, beside the worker's figures
             from .report.verification import verification_status
 

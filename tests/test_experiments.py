@@ -595,7 +595,9 @@ def test_expansion_regime_study_measures_the_orders_and_the_crossover(runs):
     guard = ("eta alpha/R", "the delta-correction is", "the epsilon-correction is", "U/c = ")
     assert all(w.startswith(guard) for w in outside)
     assert doc["warnings"]["delta-a15-6"] == outside
-    assert not doc["regime"]["fb-a15-6"]["outside"]  # the free-boundary formulation is not expanded
+    # the free-boundary formulation is not expanded in delta: of the guard's lines only U/c (2.0
+    # there: the reduced model's convection-free assumption fails for it too)
+    assert [w[:6] for w in doc["regime"]["fb-a15-6"]["outside"]] == ["U/c = "]
     summary = json.loads((runs / "expansion-regime" / "delta-a15-6" / "summary.json").read_text())
     assert summary["regime"]["outside"] == outside and summary["formulation"] == "expansion"
     # the recordings carry the warning: MCAP metadata and the rrd's metrics document

@@ -91,3 +91,24 @@ def test_correction_sizes_measure_mean_and_oscillating_parts():
     assert abs(s["delta"]["flow_oscillating"] - 0.02) < 1e-3
     assert abs(s["delta"]["eta"] - 0.05) < 1e-12
     assert s["delta"]["largest"] == max(s["delta"]["flow_mean"], s["delta"]["flow_oscillating"], s["delta"]["eta"])
+
+
+def test_the_regime_label_says_inside_the_measured_regime_only_where_it_was_measured():
+    # ADAN56's aortic arch (measured): delta 0.19, epsilon = R/L 0.21, nothing outside the guard's limits
+    arch = {"delta": 0.19, "epsilon": 0.21, "outside": []}
+    label = validity.regime_label(arch, "expansion")
+    assert "inside the measured regime" not in label and "0.21" in label and "no measured regime" in label
+    assert validity.regime_label({"delta": 0.05, "epsilon": 0.024, "outside": []}, "expansion").startswith(
+        "inside the measured regime"
+    )
+    assert validity.regime_label({"epsilon": 0.03, "outside": ["a", "b"]}, "expansion") == "a; b"
+    assert "free-boundary" in validity.regime_label({"epsilon": 0.03, "outside": []}, "free-boundary")
+
+
+def test_the_free_boundary_is_guarded_for_its_residuals_speed_and_epsilon_correction():
+    reg = {"epsilon": 0.03, "delta": 0.5, "mass_balance": 1e-3, "flow_end_residual": 0.1, "speed_ratio": 0.7}
+    reg["corrections"] = {"epsilon": {"flow_mean": 0.2, "largest": 0.2}}
+    lines = validity.warnings_for(reg, "free-boundary", ("epsilon-paper",))
+    assert any("mass balance" in w for w in lines) and any("flow end" in w for w in lines)
+    assert any("U/c" in w for w in lines) and any("epsilon-correction" in w for w in lines)
+    assert not any("delta =" in w for w in lines)  # not expanded in delta

@@ -28,6 +28,7 @@ import numpy as np
 __all__ = [
     "PROFILE_CROSSOVER",
     "LARGEST_DELTA_TESTED",
+    "LARGEST_EPSILON_JUDGED",
     "CORRECTION_EPSILONS",
     "CORRECTION_FRACTION",
     "LARGEST_SPEED_RATIO",
@@ -37,6 +38,7 @@ __all__ = [
     "measure",
     "correction_sizes",
     "warnings_for",
+    "regime_label",
 ]
 
 #: η α/R beyond which the δ-corrected velocity profile is worse than the zeroth order's
@@ -44,6 +46,11 @@ __all__ = [
 PROFILE_CROSSOVER = 2.5
 #: the largest δ = max|η|/R at which the expansion was judged against (4.17)
 LARGEST_DELTA_TESTED = 0.33
+#: the largest ε = R/L at which the expansion was judged against an independent solution: the
+#: bifurcation benchmark's aorta (R/L = 8.6/86 mm against the 3D solution; the carotid is at
+#: 0.024, the regime experiment's latex tube at 0.032). The guard has no limit of its own on ε:
+#: beyond this there is no measured regime to be inside of (:func:`regime_label`)
+LARGEST_EPSILON_JUDGED = 0.1
 #: a correction larger than this multiple of ε relative to the zeroth order is not the O(ε)
 #: term the expansion assumes (both corrections are O(ε) under assumption (4), δ ≤ ε)
 CORRECTION_EPSILONS = 3.0
@@ -148,13 +155,16 @@ def measure(
 def warnings_for(
     regime: dict, formulation: str, corrections: tuple[str, ...], scheme: str = "second-order"
 ) -> list[str]:
-    """One line per quantity outside the measured regime of the expansion (none for the
-    free-boundary formulation, which is not expanded): the δ-corrected profile beyond
-    :data:`PROFILE_CROSSOVER`, δ beyond :data:`LARGEST_DELTA_TESTED`, a correction larger than
-    :data:`CORRECTION_EPSILONS` ε of the zeroth order, U/c beyond
-    :data:`LARGEST_SPEED_RATIO`, and a mass balance or flow-end residual that is not round-off
-    (Crank–Nicolson; Douglas–Rachford's mass balance is its O(Δt) splitting error); and, for
-    every formulation, a wall whose grid-scale part exceeds :data:`GRID_OSCILLATION_LIMIT`."""
+    """One line per quantity outside the measured regime: of the expansion in δ only (the
+    free-boundary formulation is not expanded in δ), the δ-corrected profile beyond
+    :data:`PROFILE_CROSSOVER` and δ beyond :data:`LARGEST_DELTA_TESTED`; for every
+    formulation, a correction larger than :data:`CORRECTION_EPSILONS` ε of the zeroth order
+    (the free boundary's ε-correction is an expansion in ε too), U/c beyond
+    :data:`LARGEST_SPEED_RATIO` (the reduced model, (4.17) included, leaves the convection to
+    the ε-correction), a mass balance or flow-end residual that is not round-off
+    (Crank–Nicolson and the free boundary's midpoint scheme; Douglas–Rachford's mass balance is
+    its O(Δt) splitting error), and a wall whose grid-scale part exceeds
+    :data:`GRID_OSCILLATION_LIMIT`."""
     out = []
     osc = regime.get("grid_oscillation") or 0.0
     if osc > GRID_OSCILLATION_LIMIT:
@@ -164,17 +174,16 @@ def warnings_for(
             "front, or pressures switched on suddenly from rest); refine axial_cells, smooth the start or lower "
             "time_step_s"
         )
-    if formulation != "expansion":
-        return out
+    expansion = formulation == "expansion"
     ea = regime.get("eta_alpha_over_r")
-    if "delta" in corrections and ea is not None and ea > PROFILE_CROSSOVER:
+    if expansion and "delta" in corrections and ea is not None and ea > PROFILE_CROSSOVER:
         out.append(
             f"eta alpha/R = {ea:.3g} > {PROFILE_CROSSOVER}: the delta-correction's velocity profile is worse "
             "than the zeroth order's there (measured against the free-boundary problem, docs/model.md); "
             'use formulation = "free-boundary" or corrections without "delta" for profiles'
         )
     d = regime.get("delta") or 0.0
-    if d > LARGEST_DELTA_TESTED:
+    if expansion and d > LARGEST_DELTA_TESTED:
         out.append(
             f"delta = max|eta|/R = {d:.3g} > {LARGEST_DELTA_TESTED}, the largest amplitude at which the expansion "
             'was judged against the free-boundary problem: use formulation = "free-boundary"'
@@ -187,7 +196,8 @@ def warnings_for(
             out.append(
                 f"the {name}-correction is {size['largest']:.3g} of the zeroth order ({which.replace('_', ' ')}) > "
                 f"{limit:.3g} = {CORRECTION_EPSILONS:g} epsilon: not the small term the "
-                "expansion assumes; compare with corrections = [] (and the free-boundary formulation)"
+                "expansion assumes; compare with corrections = []"
+                + (" (and the free-boundary formulation)" if expansion else "")
             )
     ratio = regime.get("speed_ratio")
     if ratio is not None and ratio > LARGEST_SPEED_RATIO:
@@ -204,3 +214,22 @@ def warnings_for(
     if fr is not None and fr > ROUND_OFF:
         out.append(f"the total flow at a flow end misses the prescribed one by {fr:.3g} of its maximum (not round-off)")
     return out
+
+
+def regime_label(regime: dict, formulation: str) -> str:
+    """What the report says of a run's regime: its warning lines when it has any; else that no
+    limit of the guard was exceeded, and whether that is "inside the measured regime" — only
+    where ε = R/L is within :data:`LARGEST_EPSILON_JUDGED` (the guard bounds δ, the
+    corrections, U/c and the residuals, not ε itself)."""
+    outside = regime.get("outside") or []
+    if outside:
+        return "; ".join(outside)
+    eps = regime.get("epsilon") or 0.0
+    if eps > LARGEST_EPSILON_JUDGED:
+        return (
+            f"no limit of the guard exceeded, but epsilon = R/L = {eps:.3g} is beyond the largest at which the "
+            f"expansion was judged ({LARGEST_EPSILON_JUDGED:g}): no measured regime to be inside of"
+        )
+    if formulation == "free-boundary":
+        return "not expanded in delta (free-boundary); no limit of the guard exceeded"
+    return "inside the measured regime (no limit of the guard exceeded)"

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..atomic import atomic_directory
 from ..display import fmt, verdict
+from ..model import validity
 from ..runfolder import load_run, read_metrics
 from .network_figure import network_blocks
 from .plots import FIGURE_FILE, figure_for_run, has_references, judged_figure
@@ -431,11 +432,8 @@ def _blocks(
                         or "–",
                         fmt(reg["speed_ratio"]) if reg.get("speed_ratio") is not None else "–",
                         fmt(reg["mass_balance"]) if reg.get("mass_balance") is not None else "–",
-                        "; ".join(reg.get("outside") or [])
-                        or (
-                            "not expanded (free-boundary)"
-                            if doc["configurations"][label.split("/")[0]]["model"].get("formulation") == "free-boundary"
-                            else "inside the measured regime"
+                        validity.regime_label(
+                            reg, doc["configurations"][label.split("/")[0]]["model"].get("formulation", "expansion")
                         ),
                     ]
                 )
