@@ -201,3 +201,19 @@ def test_what_the_network_free_boundary_refuses():
         NetworkFreeBoundary(pr, replace(num, start="periodic"), cells, FB)
     with pytest.raises(ParameterError, match="make_network_simulation"):
         NetworkSimulation(pr, num, cells, FB)
+
+
+def test_the_schur_and_the_sparse_lu_paths_of_the_newton_solve_agree(monkeypatch):
+    # big networks (more junctions and flux ends than _ChainSolver.DENSE_MAX) factor the
+    # whole tree by SuperLU: the same system, so the same steps to round-off
+    from pipeline.model import network_free_boundary as nfb
+
+    pr = bifurcation(quiet_start(1e-5), 30.0)
+    num = Numerics(0.2, 8, 8, 0.005, 0.005, 0.2, 0.0, start="rest", radial_basis="spectral")
+    cells = {n: 8 for n in pr.names}
+    dense = NetworkFreeBoundary(pr, num, cells, FB).run()
+    monkeypatch.setattr(nfb._ChainSolver, "DENSE_MAX", 0)
+    lu = NetworkFreeBoundary(pr, num, cells, FB).run()
+    for n in pr.names:
+        for c in ("pressure_mid_pa", "flow_inlet_m3_s", "eta_outlet_m", "pressure_inlet_pa"):
+            assert _rel(lu.vessels[n].probes[c], dense.vessels[n].probes[c]) < 1e-12, (n, c)

@@ -89,6 +89,126 @@ class _State:
         self.eta, self.vel, self.ends = eta, vel, ends
 
 
+class _ChainSolver:
+    """The Newton system of a step on the network's pressure unknowns, by its tree's
+    structure: the vessels' interior nodes form chains (one tridiagonal system for all of them,
+    consecutive chains uncoupled), joined through the *boundary* unknowns (junctions and flux
+    ends, a member node or several), each chain coupled to at most its vessel's inlet and
+    outlet ones. One LAPACK tridiagonal solve with three right-hand sides (the residual, the
+    inlet and the outlet couplings) eliminates every chain; the boundary unknowns' Schur
+    complement is small and dense (about two per vessel) — SuperLU on the whole matrix where it
+    is not (over :attr:`DENSE_MAX` of them). Where the network is one vessel between Dirichlet
+    ends it is the single vessel's tridiagonal solve.
+
+    The system is given at the nodes (:meth:`solve`): every node's residual and its diagonal
+    term (dA/dp̄ and its cells' conductances, a flux end's Y), the cells' conductances; a
+    pressure unknown's row is the sum of its member nodes'.
+
+    Parameters
+    ----------
+    op : NetworkOperator
+        The numbering (and the sparse pattern of the SuperLU path).
+    """
+
+    #: boundary unknowns up to which their Schur complement is solved dense
+    DENSE_MAX = 256
+
+    def __init__(self, op: NetworkOperator) -> None:
+        self.op = op
+        nb = op.num
+        na = nb.n_active
+        # the boundary unknowns: the junctions (a flux end's one node is its chain's end)
+        is_b = np.zeros(na, dtype=bool)
+        for g, members in zip(nb.group_pid, nb.groups, strict=True):
+            is_b[int(g)] = len(members) > 1
+        chain, bnd = np.nonzero(~is_b)[0], np.nonzero(is_b)[0]
+        nch, nbd = chain.size, bnd.size
+        self.nch, self.nbd = nch, nbd
+        act = np.nonzero(nb.pid < na)[0]
+        self.act, self.act_pid = act, nb.pid[act]
+        node_of = np.empty(na, dtype=int)
+        node_of[nb.pid[act]] = act
+        self.chain_node = node_of[chain]  # a chain's unknown has one node
+        pos = np.full(na, -1)
+        pos[chain] = np.arange(nch)
+        bpos = np.full(na + nb.n_dirichlet, nbd)  # nbd: no boundary unknown (a Dirichlet end)
+        bpos[bnd] = np.arange(nbd)
+        members = act[is_b[nb.pid[act]]]
+        self.b_nodes, self.b_of = members, bpos[nb.pid[members]]
+        pl, pr = nb.pid[nb.left], nb.pid[nb.right]
+        tri = (pl < na) & (pr < na)
+        tri &= ~is_b[np.minimum(pl, na - 1)] & ~is_b[np.minimum(pr, na - 1)]
+        #: the cell between chain positions k and k + 1 (none where two vessels' chains meet)
+        tri_cell = np.full(max(nch - 1, 0), -1)
+        tri_cell[pos[pl[tri]]] = np.nonzero(tri)[0]
+        assert np.all(pos[pr[tri]] == pos[pl[tri]] + 1)
+        self.tri_at, self.tri_cell = np.nonzero(tri_cell >= 0)[0], tri_cell[tri_cell >= 0]
+        self.first_cell, self.last_cell = nb.cell_start[:-1], nb.cell_start[1:] - 1
+        b_in, b_out = bpos[nb.pid[nb.node_start[:-1]]], bpos[nb.pid[nb.node_start[1:] - 1]]
+        self.in_on, self.out_on = b_in < nbd, b_out < nbd
+        # every vessel's first and last chain position, and the vessel of every chain position
+        V = len(nb.cells)
+        node_vessel = np.repeat(np.arange(V), nb.cells + 1)
+        vessel_of = node_vessel[self.chain_node]
+        self.cf = np.array([int(np.min(np.nonzero(vessel_of == v)[0])) for v in range(V)], dtype=int)
+        self.cl = np.array([int(np.max(np.nonzero(vessel_of == v)[0])) for v in range(V)], dtype=int)
+        self.b_in_chain, self.b_out_chain = b_in[vessel_of], b_out[vessel_of]
+        self.b_in, self.b_out = b_in, b_out
+        # the Schur complement's entries of every vessel's couplings, flattened (nbd + 1)²
+        m = nbd + 1
+        self.s_idx = np.concatenate([b_in * m + b_in, b_in * m + b_out, b_out * m + b_in, b_out * m + b_out])
+        self.dense = nbd <= self.DENSE_MAX
+
+    def solve(self, res: np.ndarray, diag: np.ndarray, cond: np.ndarray, sparse_terms=None) -> np.ndarray:
+        """The Newton update at every node (the same for a pressure unknown's members, 0 at a
+        Dirichlet end) of J Δp = −res, from the nodes' residuals ``res`` and diagonal terms
+        ``diag`` and the cells' conductances ``cond``; ``sparse_terms`` (the operator's
+        sources) builds the SuperLU path's matrix."""
+        from scipy.linalg import lapack  # as the single vessel's Newton
+
+        out = np.zeros(res.size)
+        nch, nbd = self.nch, self.nbd
+        if not self.dense:
+            assert sparse_terms is not None
+            rhs = np.bincount(self.act_pid, -res[self.act], minlength=self.op.num.n_active)
+            dpu = spla.splu(self.op._active(sparse_terms), permc_spec="MMD_AT_PLUS_A").solve(rhs)
+            out[self.act] = dpu[self.act_pid]
+            return out
+        off = np.zeros(max(nch - 1, 0))
+        off[self.tri_at] = -cond[self.tri_cell]
+        cols = np.zeros((nch, 3))
+        cols[:, 0] = -res[self.chain_node]
+        a_in = np.where(self.in_on, -cond[self.first_cell], 0.0)
+        a_out = np.where(self.out_on, -cond[self.last_cell], 0.0)
+        cols[self.cf, 1] = a_in
+        cols[self.cl, 2] = a_out
+        dc = diag[self.chain_node]
+        if nch > 1:
+            _, _, _, x, info = lapack.dgtsv(off, dc, off, cols)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"singular chain (info {info})")
+        else:  # one interior node (two cells between Dirichlet ends): LAPACK refuses n = 1 here
+            x = cols / dc[:, None]
+        if not nbd:
+            out[self.chain_node] = x[:, 0]
+            return out
+        # the boundary unknowns' Schur complement (index nbd: a Dirichlet end, dropped)
+        m = nbd + 1
+        xf, xl = x[self.cf], x[self.cl]
+        w = np.concatenate([-a_in * xf[:, 1], -a_in * xf[:, 2], -a_out * xl[:, 1], -a_out * xl[:, 2]])
+        S = np.bincount(self.s_idx, w, minlength=m * m).reshape(m, m)[:nbd, :nbd]
+        S[np.arange(nbd), np.arange(nbd)] += np.bincount(self.b_of, diag[self.b_nodes], minlength=nbd)
+        rb = np.bincount(self.b_of, -res[self.b_nodes], minlength=nbd)
+        rb -= np.bincount(
+            np.concatenate([self.b_in, self.b_out]), np.concatenate([a_in * xf[:, 0], a_out * xl[:, 0]]), minlength=m
+        )[:nbd]
+        y = np.zeros(m)
+        y[:nbd] = rb / S[0, 0] if nbd == 1 else np.linalg.solve(S, rb)
+        out[self.chain_node] = x[:, 0] - x[:, 1] * y[self.b_in_chain] - x[:, 2] * y[self.b_out_chain]
+        out[self.b_nodes] = y[self.b_of]
+        return out
+
+
 class NetworkFreeBoundary:
     """The free-boundary problem (4.17) on a tree of vessels (module docstring); the
     interface of :class:`~pipeline.model.network_simulation.NetworkSimulation` (``run``).
@@ -196,7 +316,6 @@ class NetworkFreeBoundary:
         self._block_signs = {m: np.array([1.0] * (m + 1) + [-1.0])[:, None] for m in (1, 2)}
         # the pressure unknowns: the nodes that have an active one, the flux and Dirichlet ends
         self._act = np.nonzero(nb.pid < nb.n_active)[0]
-        self._pid_act = nb.pid[self._act]
         self.flux_nodes = op.flux_nodes
         self.flux_rows = op.flux_rows
         self.Y = np.array([b.Y for _, _, b in op.flux_ends], dtype=float)
@@ -204,6 +323,8 @@ class NetworkFreeBoundary:
         self._stateful = np.array(op.stateful, dtype=int)
         self._A, self._B, self._e, self._c = op.state_coefficients()
         self._stateful_nodes = self.flux_nodes[self._stateful] if self._stateful.size else self._stateful
+        self._tree = _ChainSolver(op)
+        self._no_s2 = np.zeros(nb.n_nodes)
         # the state: η, u at the free radial nodes of every cell, the stateful ends' states
         self.n = 0
         self.state0 = _State(np.zeros(nb.n_nodes), np.zeros((nf, nb.n_cells), order="F"), op.initial_states())
@@ -412,37 +533,44 @@ class NetworkFreeBoundary:
         SPD Jacobian (conductances ``jac``), from the iterate ``p`` [Pa] (updated in place),
         to the tolerance or (``passes``) that many passes (:meth:`FreeBoundary._newton`).
         Returns p̄ [Pa], Δη [m] (Dirichlet end nodes not set) and the passes."""
-        op = self.op
         f0, c0e, num, s2 = law
-        s2 = np.broadcast_to(s2, p.shape)
-        k_area, gam, act, pid = self._k_area, self.gam, self._act, self._pid_act
-        left, right = self.left, self.right
+        if np.ndim(s2) == 0:  # the linear law's
+            s2 = self._no_s2
+        k_area, gam, act = self._k_area, self.gam, self._act
+        left, right, fn = self.left, self.right, self.flux_nodes
         tol = self.tolerance * self._scale_p
         change_p = last_p = math.inf
         y = self.Y
+        # the conductances' and flux ends' part of every node's diagonal (fixed over the passes)
+        jac_node = np.zeros(p.size)
+        jac_node[left] += jac
+        jac_node[right] += jac
+        jac_node[fn] += y
+        sparse = None if self._tree.dense else self.op._sources
         for it in range(1, self.max_iterations + 1):
             den = gam - s2 * p
             de = (p * f0 - c0e) / den
             dde = num / den / den
             dq = q0 - cond * (p[right] - p[left])
             area = k_area * (two_a + de)
-            res = op._rhs_op @ np.concatenate([area * de, -dq])
+            # the residual: area change plus the flows out of each node's volume
+            res = area * de
+            res[left] += dq
+            res[right] -= dq
             if y.size:
-                res[self.flux_rows] += y * p[self.flux_nodes] - b
+                res[fn] += y * p[fn] - b
             tmp = (k_area * de + area) * dde  # dA/dp̄ of every node
-            mat = op._active(op._sources(tmp, jac, y))
             try:
-                dpu = spla.splu(mat, permc_spec="MMD_AT_PLUS_A").solve(-res)
-            except RuntimeError as exc:
+                dp = self._tree.solve(res, tmp + jac_node, jac, None if sparse is None else sparse(tmp, jac, y))
+            except (RuntimeError, np.linalg.LinAlgError) as exc:
                 raise SimulationError(
                     f"the free-boundary step's Newton matrix is singular at t = {self.t + self.dt:.6g} s ({exc})"
                 ) from None
-            dp = dpu[pid]
-            p[act] += dp
-            de[act] += dde[act] * dp
+            p += dp
+            de += dde * dp
             if it == passes:
                 break
-            change_p = float(_max(np.abs(dpu))) if dpu.size else 0.0
+            change_p = float(_max(np.abs(dp))) if dp.size else 0.0
             self._den_min = float(_min(den[act] - s2[act] * change_p)) if act.size else float(_min(gam))
             if not math.isfinite(change_p):
                 raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + self.dt:.6g} s")
