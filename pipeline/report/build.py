@@ -21,6 +21,7 @@ from ..display import fmt, verdict
 from ..model import validity
 from ..runfolder import load_run, read_metrics
 from .network_figure import network_blocks
+from .network_summary import large_networks, regime_summary_row, verification_summary
 from .plots import FIGURE_FILE, figure_for_run, has_references, judged_figure
 from .verification import verification_status
 
@@ -351,8 +352,9 @@ def _blocks(
         )
         if doc.get("calibration"):
             b.append(("p", _calibration_text(doc["calibration"])))
-        prow = []
+        prow: list[list[str]] = []
         families = _families(list(doc["configurations"]))
+        large = large_networks(doc)
         rows_of = []
         for label, sec in doc["configurations"].items():
             if label in families and not label.endswith("-0"):
@@ -367,9 +369,11 @@ def _blocks(
                     rows_of.append((f"{label}/{t['name']}", sec, v))
             else:
                 rows_of.append((families.get(label, label), sec, sec["vessel"]))
+        vessel_rows: dict[str, list] = {label: [] for label in large}  # a large network's, collapsed
         for label, sec, v in rows_of:
             f, num = sec["fluid"], sec["numerics"]
-            prow.append(
+            net = label.split("/")[0] if "/" in label and label.split("/")[0] in vessel_rows else None
+            (vessel_rows[net] if net else prow).append(
                 [
                     label,
                     sec["model"].get("formulation", "expansion")
@@ -389,37 +393,45 @@ def _blocks(
                     f"{fmt(num['duration_s'])} s",
                 ]
             )
-        b.append(
-            (
-                "table",
-                [
-                    "simulation",
-                    "model",
-                    "R [m]",
-                    "L [m]",
-                    "h [m]",
-                    "E [Pa]",
-                    "hC_v/R [Pa·s]",
-                    "ρ_F [kg/m³]",
-                    "μ_F [Pa·s]",
-                    "grid, Δt, duration",
-                ],
-                prow,
+        p_head = [
+            "simulation",
+            "model",
+            "R [m]",
+            "L [m]",
+            "h [m]",
+            "E [Pa]",
+            "hC_v/R [Pa·s]",
+            "ρ_F [kg/m³]",
+            "μ_F [Pa·s]",
+            "grid, Δt, duration",
+        ]
+        for label, rows in vessel_rows.items():  # one row per large network: the vessels' ranges
+            cols = list(zip(*rows, strict=True))
+            prow.append(
+                [f"{label} ({len(rows)} vessels)", rows[0][1]] + [_span(cols[i]) for i in range(2, 9)] + [rows[0][9]]
             )
-        )
+        if prow:
+            b.append(("table", p_head, prow))
+        for label, rows in vessel_rows.items():
+            title = f"Parameters of each of the {len(rows)} vessels of {label}"
+            b.append(("details", title, [("table", p_head, rows)]))
         regime = doc.get("regime") or {}
         if regime:
             rrow = []
             flat = {}
+            vessel_regime: dict[str, list] = {label: [] for label in large}
             for label, reg in regime.items():
                 if reg and all(isinstance(x, dict) for x in reg.values()):  # a network: per vessel
                     flat.update({f"{label}/{name}": r for name, r in reg.items()})
+                    if label in vessel_regime:
+                        rrow.append(regime_summary_row(label, reg))
                 else:
                     flat[label] = reg
             for label, reg in flat.items():
                 if label in families and not label.endswith("-0") and not reg.get("outside"):
                     continue
-                rrow.append(
+                net = label.split("/")[0] if "/" in label and label.split("/")[0] in vessel_regime else None
+                (vessel_regime[net] if net else rrow).append(
                     [
                         label,
                         fmt(reg["delta"]),
@@ -448,8 +460,27 @@ def _blocks(
                     + (" — swept families show their first run and every run outside the regime." if families else "."),
                 )
             )
+            r_head = ["simulation", "δ", "ε", "α", "η α/R", "corrections", "U/c", "mass balance", "regime"]
+            b.append(("table", r_head, rrow))
+            for label, rows in vessel_regime.items():
+                title = f"Regime of each of the {len(rows)} vessels of {label}"
+                b.append(("details", title, [("table", r_head, rows)]))
+        for label in large:
             b.append(
-                ("table", ["simulation", "δ", "ε", "α", "η α/R", "corrections", "U/c", "mass balance", "regime"], rrow)
+                (
+                    "p",
+                    f"**Verification of the network {label}, vessel by vessel**: the worst vessel of each quantity, "
+                    "its value and how many vessels meet the threshold of the metric that judges the quantity over the "
+                    "whole network (the per-vessel values are in the collapsed tables above and in the run's "
+                    "summary.json).",
+                )
+            )
+            b.append(
+                (
+                    "table",
+                    ["quantity", "what it is", "worst vessel", "value", "vessels meeting it", "threshold"],
+                    verification_summary(doc, label),
+                )
             )
         b.append(("p", "**Metrics: what each measures, what it is compared with, and why its threshold.**"))
         b.append(
@@ -649,6 +680,8 @@ def render_markdown(blocks: list[tuple]) -> str:
             out.append("\n".join(lines) + "\n")
         elif kind == "img":
             out.append(f"![{blk[2]}]({blk[1]})\n")
+        elif kind == "details":  # collapsed where Markdown renders HTML (GitHub does)
+            out.append(f"<details><summary>{html.escape(blk[1])}</summary>\n\n{render_markdown(blk[2])}\n</details>\n")
     return "\n".join(out)
 
 
@@ -661,19 +694,9 @@ def _inline(text: str) -> str:
     return t
 
 
-def render_html(blocks: list[tuple], base: Path) -> str:
-    css = (
-        "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
-        "table{border-collapse:collapse;margin:1em 0;font-size:0.85em}td,th{border:1px solid #ccc;padding:3px 6px;"
-        "text-align:left}th{background:#f0f0f0}img{max-width:100%}code,pre{background:#f6f6f6}"
-        "td.pass{color:#1a7f37}td.FAIL{color:#cf222e;font-weight:bold}ul.toc{columns:2;font-size:0.9em}"
-    )
-    out = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        "<title>Validation report</title>",
-        f"<style>{css}</style></head><body>",
-    ]
+def _html_blocks(blocks: list[tuple], base: Path) -> list[str]:
+    """The HTML of the blocks (a ``details`` block: its own blocks, collapsed)."""
+    out: list[str] = []
     for blk in blocks:
         kind = blk[0]
         if kind == "h1":
@@ -706,9 +729,42 @@ def render_html(blocks: list[tuple], base: Path) -> str:
                     cells.append(f"<td{cls}>{html.escape(str(c))}</td>")
                 out.append("<tr>" + "".join(cells) + "</tr>")
             out.append("</tbody></table>")
+        elif kind == "details":
+            out.append(f"<details><summary>{html.escape(blk[1])}</summary>")
+            out += _html_blocks(blk[2], base)
+            out.append("</details>")
         elif kind == "img":
             data = base64.b64encode((base / blk[1]).read_bytes()).decode()
             out.append(f'<p><img alt="{html.escape(blk[2])}" src="data:image/png;base64,{data}"></p>')
+    return out
+
+
+def _span(values) -> str:
+    """The range of a column of formatted numbers ("a – b"; one value when all agree)."""
+    nums = []
+    for v in values:
+        try:
+            nums.append(float(v))
+        except (TypeError, ValueError):
+            return "–"
+    lo, hi = min(nums), max(nums)
+    return fmt(lo) if lo == hi else f"{fmt(lo)} – {fmt(hi)}"
+
+
+def render_html(blocks: list[tuple], base: Path) -> str:
+    css = (
+        "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
+        "table{border-collapse:collapse;margin:1em 0;font-size:0.85em}td,th{border:1px solid #ccc;padding:3px 6px;"
+        "text-align:left}th{background:#f0f0f0}img{max-width:100%}code,pre{background:#f6f6f6}"
+        "td.pass{color:#1a7f37}td.FAIL{color:#cf222e;font-weight:bold}ul.toc{columns:2;font-size:0.9em}"
+    )
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        "<title>Validation report</title>",
+        f"<style>{css}</style></head><body>",
+    ]
+    out += _html_blocks(blocks, base)
     out.append("</body></html>")
     return "\n".join(out) + "\n"
 

@@ -1,0 +1,63 @@
+"""A large network's tables in the report (pipeline/report/network_summary.py): one summary
+row and the per-vessel rows collapsed; the verification summary's worst vessel and the count
+of vessels meeting the metric's threshold, on a hand-made metrics document."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pipeline.report.build import render_html, render_markdown
+from pipeline.report.network_summary import large_networks, regime_summary_row, verification_summary
+
+N = 14  # more than the report lists one per row
+
+
+def _doc() -> dict:
+    names = [f"v{i}" for i in range(N)]
+    vessels = [{"name": n, **({"parent": names[(i - 1) // 2]} if i else {})} for i, n in enumerate(names)]
+    change = {n: 1e-10 * (i + 1) for i, n in enumerate(names)}
+    change["v5"] = 3e-6  # one vessel over the tolerance
+    regime = {
+        n: {"delta": 0.01 * i, "epsilon": 0.1, "womersley": 5.0, "eta_alpha_over_r": 0.1, "speed_ratio": 0.1,
+            "mass_balance": -1e-14 * i, "flow_end_residual": 0.0, "outside": ["x"] if n == "v3" else []}
+        for i, n in enumerate(names)
+    }  # fmt: skip
+    return {
+        "configurations": {"net": {"vessel": vessels}, "one": {"vessel": {"name": "tube"}}},
+        "periodicity": {"net": {"change": {"max": 3e-6, "per_vessel": change}}},
+        "regime": {"net": regime},
+        "verification": {"net": {"junction_mass_balance": 2e-16, "worst_junction": "v2"}},
+        "metrics": [
+            {"id": "per", "extract": "periodicity", "simulation": "net", "compare": "less_than", "threshold": 1e-6},
+            {
+                "id": "jmb",
+                "extract": "junction_mass_balance",
+                "simulation": "net",
+                "compare": "less_than",
+                "threshold": 1e-12,
+            },
+        ],  # fmt: skip
+    }
+
+
+def test_a_large_networks_verification_is_summarised_by_its_worst_vessel():
+    doc = _doc()
+    assert large_networks(doc) == ["net"]
+    rows = {r[0]: r for r in verification_summary(doc, "net")}
+    assert rows["periodicity"][2:5] == ["v5", "3e-06", f"{N - 1} of {N}"]
+    assert rows["mass balance"][2] == f"v{N - 1}" and rows["mass balance"][4].startswith("–")
+    parents = len({v.get("parent") for v in doc["configurations"]["net"]["vessel"]} - {None})
+    assert rows["junction mass balance"][4] == f"{parents} of {parents}"
+    assert rows["regime"][2] == "v3" and rows["regime"][4] == f"{N - 1} of {N} inside"
+    doc["verification"]["net"]["junction_mass_balance"] = 1e-9
+    assert "the worst fails" in {r[0]: r for r in verification_summary(doc, "net")}["junction mass balance"][4]
+    row = regime_summary_row("net", doc["regime"]["net"])
+    assert row[1] == f"0.13 (v{N - 1})" and row[-1] == f"{N - 1} of {N} vessels inside the measured regime"
+
+
+def test_collapsed_blocks_render_in_html_and_markdown():
+    blocks = [("details", "every vessel", [("table", ["a"], [["1"], ["2"]])])]
+    page = render_html(blocks, Path("."))
+    assert "<details><summary>every vessel</summary>" in page and page.index("<td>2</td>") < page.index("</details>")
+    md = render_markdown(blocks)
+    assert md.startswith("<details><summary>every vessel</summary>") and "| 2 |" in md
