@@ -5,7 +5,8 @@
    synthetic trees of 8, 77 and 1000 vessels (each vessel 16 cells, 12 spectral radial nodes,
    Windkessel leaves, a Fourier inflow at the root; every daughter 0.8 of its parent's
    radius), stepping 400 steps from rest; and the periodic solve (one sparse complex solve per
-   harmonic, 200 steps per period) per tree.
+   harmonic, 200 steps per period) per tree, and the semi-discrete periodic solution's
+   harmonics (`network_orbit.NetworkOrbit`, the inflow's two harmonics).
 2. The imported ADAN56 (openBF's 77 segments, `pipeline import-openbf`) to its periodic state
    (`start = "periodic"`, two cycles): whole-process wall and processor time of `pipeline
    simulate`, stepped and with `periodic_solution = "semi-discrete"` (no steps: the
@@ -29,8 +30,8 @@
    cycle, the largest over the vessels, relative to the probe's range): what a coarser
    default would cost. Several minutes.
 
-Run: ``python benchmarks/bench_network.py`` (``--epsilon-only``: item 3 alone; ``--whole``,
-``--stages``, ``--accuracy``: items 2, 4, 5 alone). Times on a shared machine vary by 10–30 %, and by much more
+Run: ``python benchmarks/bench_network.py`` (``--scaling``, ``--whole``, ``--epsilon-only``,
+``--stages``, ``--accuracy``: items 1, 2, 3, 4, 5 alone). Times on a shared machine vary by 10–30 %, and by much more
 under load: docs/model.md gives the figures with the load they were measured at.
 """
 
@@ -103,8 +104,9 @@ def tree(n: int, seed: int = 1) -> NetworkProblem:
     return NetworkProblem(tuple(segs), FLUID)
 
 
-def per_cell_step(n_vessels: int, steps: int = 400) -> tuple[float, float, int]:
-    """(µs per cell-step of stepping, s of the periodic solve, cells) of a random tree."""
+def per_cell_step(n_vessels: int, steps: int = 400) -> tuple[float, float, float, int]:
+    """(µs per cell-step of stepping, s of the discrete periodic solve, s of the semi-discrete
+    periodic solution's harmonics, cells) of a random tree."""
     pr = tree(n_vessels)
     dt = 0.005
     num = Numerics(steps * dt, 16, 12, dt, steps * dt, steps * dt, steps * dt, radial_basis="spectral")
@@ -116,7 +118,12 @@ def per_cell_step(n_vessels: int, steps: int = 400) -> tuple[float, float, int]:
     t0 = time.perf_counter()
     sim.start_periodic()
     periodic = time.perf_counter() - t0
-    return step, periodic, cells
+    from pipeline.model.network_orbit import NetworkOrbit
+
+    t0 = time.perf_counter()
+    NetworkOrbit(sim.op, 1.0)
+    orbit = time.perf_counter() - t0
+    return step, periodic, orbit, cells
 
 
 def single_vessel(steps: int = 400, cells: int = 16) -> tuple[float, float]:
@@ -229,6 +236,24 @@ def adan56_stages() -> None:
     for name, sec in stages.items():
         print(f"  {name:28s} {sec:6.2f} s")
     print(f"  stepping: {(t[4] - t[3]) / (n_steps * cells) * 1e6:.3f} us/cell-step with {num.radial_nodes} nodes")
+    # the same with periodic_solution = "semi-discrete": no steps (wall and processor time)
+    from pipeline.model.network_orbit import NetworkOrbit
+
+    c0, w0 = time.process_time(), time.perf_counter()
+    orbit = NetworkOrbit(sim.op, float(cfg.problem.period_s))  # type: ignore[union-attr, arg-type]
+    c1, w1 = time.process_time(), time.perf_counter()
+    NetworkSimulation(
+        cfg.problem,  # type: ignore[union-attr]
+        num,
+        cfg.cells,  # type: ignore[union-attr]
+        cfg.options,  # type: ignore[union-attr]
+        periodic_solution="semi-discrete",
+    ).run()
+    c2, w2 = time.process_time(), time.perf_counter()
+    print(
+        f"  semi-discrete: harmonics (K = {orbit.K}) {w1 - w0:.2f} s ({c1 - c0:.2f} s processor), the whole run() "
+        f"(operator, harmonics, levels at the outputs, observation) {w2 - w1:.2f} s ({c2 - c1:.2f} s processor)"
+    )
 
 
 def adan56_accuracy() -> None:
@@ -391,9 +416,22 @@ def main() -> None:
     if "--whole" in sys.argv:
         adan56()
         return
+    if "--scaling" in sys.argv:
+        scaling()
+        return
     if "--accuracy" in sys.argv:
         adan56_accuracy()
         return
+    scaling()
+    adan56()
+    adan56_stages()
+    adan56_start({}, "default resolution")
+    adan56_start({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
+    adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
+
+
+def scaling() -> None:
+    """Item 1: the cost per cell-step against one vessel's, and the trees of 1 to 1000 vessels."""
     for cells in (16, 256, 1024):
         one, two = single_vessel(cells=cells)
         print(
@@ -401,16 +439,11 @@ def main() -> None:
             f" ratio {two / one:.2f} (goal <= 1.5)"
         )
     for n in (1, 8, 77, 1000):
-        step, periodic, cells = per_cell_step(n)
+        step, periodic, orbit, cells = per_cell_step(n)
         print(
             f"tree of {n:4d} vessels ({cells:5d} cells): {step:.3f} us/cell-step, "
-            f"periodic solve {periodic:.2f} s (200 steps/period)"
+            f"periodic solve {periodic:.2f} s (200 steps/period), semi-discrete harmonics {orbit:.3f} s"
         )
-    adan56()
-    adan56_stages()
-    adan56_start({}, "default resolution")
-    adan56_start({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
-    adan56_corrected({"time_step_s": 0.001, "radial_nodes": 17}, "dt 1 ms, 17 radial nodes")
 
 
 if __name__ == "__main__":

@@ -127,35 +127,34 @@ class NetworkOrbit:
         A, B, e, c = op.state_coefficients()
         st_nodes = op.flux_nodes[op.stateful] if op.stateful else np.zeros(0, dtype=int)
         st_rows = op.flux_rows[op.stateful] if op.stateful else np.zeros(0, dtype=int)
-        self.eta = np.empty((K + 1, num.n_nodes), dtype=complex)
-        self.q = np.empty((K + 1, num.n_cells), dtype=complex)
-        self.grad = np.empty((K + 1, num.n_cells), dtype=complex)
-        self.x = np.empty((K + 1, len(op.stateful)), dtype=complex)
         self.p_dir = p_c[: K + 1]
+        # the systems in chunks of harmonics (σ sums K × n_free × cells terms), one tree
+        # elimination for all of them (its cost is a Python loop over the tree's depth)
+        diag = np.empty((K + 1, na), dtype=complex)
+        off = np.empty((K + 1, na), dtype=complex)
+        rhs = np.zeros((K + 1, na), dtype=complex)
+        a_z = np.empty((K + 1, num.n_nodes), dtype=complex)
+        sigma = np.empty((K + 1, num.n_cells), dtype=complex)
+        half = (0.5 * (1.0 + self.z))[:, None]  # a level datum's mid-step share
+        e_hat = np.where((ks == 0)[:, None], e[None, :], 0.0)
+        p_mid = half * p_c[: K + 1]
         for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))):
             if chunk.size == 0:
                 continue
-            z = self.z[chunk]
-            half = (0.5 * (1.0 + z))[:, None]  # a level datum's mid-step share
-            diag, off, vals, a_z, sigma = op.harmonic_systems(z)
-            rhs = np.zeros((chunk.size, na), dtype=complex)
-            rhs[:, op.flux_rows] += half * d_c[chunk]
-            e_hat = np.where((chunk == 0)[:, None], e[None, :], 0.0)
-            if op.stateful:
-                rhs[:, st_rows] += c * e_hat / (z[:, None] - A)
-            p_mid = half * p_c[chunk]
-            rhs -= op.coupling_rhs(vals, p_mid)
-            p = np.empty((chunk.size, na + nd), dtype=complex)
-            p[:, :na] = op.tree.solve(diag, off, rhs) if op.tree is not None else rhs
-            p[:, na:] = p_mid
-            pn = p[:, num.pid]
-            grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
-            self.eta[chunk] = pn / a_z
-            self.grad[chunk] = grad
-            # Q at the level: Q^{n+1/2} = −σ G is its mid-step mean, (1 + z)/2 of it
-            self.q[chunk] = -sigma * grad / half
-            if op.stateful:
-                self.x[chunk] = (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)
+            diag[chunk], off[chunk], vals, a_z[chunk], sigma[chunk] = op.harmonic_systems(self.z[chunk])
+            rhs[chunk] -= op.coupling_rhs(vals, p_mid[chunk])
+        rhs[:, op.flux_rows] += half * d_c[: K + 1]
+        if op.stateful:
+            rhs[:, st_rows] += c * e_hat / (self.z[:, None] - A)
+        p = np.empty((K + 1, na + nd), dtype=complex)
+        p[:, :na] = op.tree.solve(diag, off, rhs) if op.tree is not None else rhs
+        p[:, na:] = p_mid
+        pn = p[:, num.pid]
+        self.grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
+        self.eta = pn / a_z
+        # Q at the level: Q^{n+1/2} = −σ G is its mid-step mean, (1 + z)/2 of it
+        self.q = -sigma * self.grad / half
+        self.x = (B * pn[:, st_nodes] + e_hat) / (self.z[:, None] - A) if op.stateful else np.zeros((K + 1, 0))
         if not all(np.all(np.isfinite(a)) for a in (self.eta, self.q, self.x)):
             raise SimulationError("the periodic state is not finite; check the end conditions' values")
 
