@@ -217,3 +217,39 @@ def test_the_schur_and_the_sparse_lu_paths_of_the_newton_solve_agree(monkeypatch
     for n in pr.names:
         for c in ("pressure_mid_pa", "flow_inlet_m3_s", "eta_outlet_m", "pressure_inlet_pa"):
             assert _rel(lu.vessels[n].probes[c], dense.vessels[n].probes[c]) < 1e-12, (n, c)
+
+
+@pytest.mark.parametrize("law", ["linear", "deformed"])
+def test_a_tapered_vessel_has_the_exact_steady_state_of_the_moving_domain(law):
+    """Steady flow Q through a linear taper into a resistance: Poiseuille in every section of
+    the deformed radius a(z) = R(z) + η(p(z), z), dp/dz = −8μQ/(π a⁴), p(L) = R_out Q, the wall
+    law's η at the node's own R and C0; the periodic start (shooting) reaches it."""
+    import math
+
+    from scipy.integrate import solve_ivp
+    from test_network import _taper
+
+    Q, R_out = 5e-6, 2e9
+    pr = _taper(Q, R_out)
+    seg, mu = pr.segments[0], pr.fluid.viscosity_pa_s
+    L = seg.vessel.length_m
+
+    def radius(z: float, p: float) -> float:
+        R, C0, _ = seg.at(np.array([z / L]))
+        r, c = float(R[0]), float(C0[0])
+        return r + (p / c if law == "linear" else p * r / (c * r - p))
+
+    sol = solve_ivp(lambda z, p: [-8 * mu * Q / (math.pi * radius(z, p[0]) ** 4)], (L, 0.0), [R_out * Q], rtol=1e-12)
+    exact = float(sol.y[0, -1])
+    rigid = R_out * Q + 8 * mu * Q / math.pi * L * (1 / 0.006**3 - 1 / 0.003**3) / (3 * (0.003 - 0.006))
+    errors = []
+    for nz in (8, 16, 32):
+        num = Numerics(0.1, nz, 9, 0.05, 0.05, 0.1, 0.0, start="periodic", periodic_tolerance=1e-11)
+        num = replace(num, radial_basis="spectral")
+        res = NetworkFreeBoundary(pr, num, {"taper": nz}, replace(FB, pressure_law=law)).run()
+        probes = res.vessels["taper"].probes
+        assert np.allclose(probes["flow_outlet_m3_s"], Q, rtol=1e-9)
+        errors.append(abs(probes["pressure_inlet_pa"][0] - exact) / (exact - R_out * Q))
+    # the wall's deformation matters here: the rigid taper's drop is off by far more than the error
+    assert abs(rigid - exact) / (exact - R_out * Q) > 20 * errors[-1]
+    assert errors[-1] < 1e-3 and fit_order([8, 16, 32], errors) == pytest.approx(-2.0, abs=0.1)
