@@ -94,7 +94,8 @@ class PeriodicSolve:
     vel : ndarray (n_free, N_z)  [m/s]
     ends : ndarray (2,)  end states [Pa]
     orbit : Orbit or None
-        The orbit at every level of the period (asked for with ``orbit=True``).
+        The orbit at every level of the period (asked for with ``orbit=True``; the level-0
+        state is then the orbit's level 0, the same to round-off).
     """
 
     eta: np.ndarray
@@ -323,14 +324,9 @@ def periodic_states(
     grad = np.diff(p_hat, axis=-1) / sysm.axial.dz
     if g_hat is not None:
         grad = grad + g_hat
-    # v̂ = −w_z ⊗ Ĝ, summed over the harmonics with their weights (Re of the conjugate pairs)
-    vel = -np.einsum("k,kr,kce->rce", weight, w_z, grad).real
-    if u_hat is not None:
-        vel += np.einsum("k,krce->rce", weight, u_hat).real
-    eta = (weight[:, None, None] * eta_hat).sum(axis=0).real
-    ends = (weight[:, None, None] * x_hat).sum(axis=0).real
     orbits: list[Orbit | None] = [None] * m
     if orbit:
+        # every level of the orbit by inverse real FFTs, level 0 among them
         v_hat = -w_z[:, :, None, None] * grad[:, None]
         if u_hat is not None:
             v_hat = v_hat + u_hat
@@ -341,6 +337,14 @@ def periodic_states(
             & np.isfinite(x_lv).all(axis=(0, 2))
         )
         orbits = [Orbit(eta_lv[:, j], np.moveaxis(v_lv[:, :, j], 0, 1), x_lv[:, j], bool(finite[j])) for j in range(m)]
+        eta, vel, ends = eta_lv[0], v_lv[0], x_lv[0]
+    else:
+        # v̂ = −w_z ⊗ Ĝ, summed over the harmonics with their weights (Re of the conjugate pairs)
+        vel = -np.einsum("k,kr,kce->rce", weight, w_z, grad).real
+        if u_hat is not None:
+            vel += np.einsum("k,krce->rce", weight, u_hat).real
+        eta = (weight[:, None, None] * eta_hat).sum(axis=0).real
+        ends = (weight[:, None, None] * x_hat).sum(axis=0).real
     return [PeriodicSolve(eta[j], np.asfortranarray(vel[:, j]), ends[j], orbits[j]) for j in range(m)]
 
 

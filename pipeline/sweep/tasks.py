@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import gc
+import pickle
 import time
 import tomllib
 from pathlib import Path
@@ -153,8 +154,9 @@ def run_point(
         }
 
 
-#: the points whose orbits are solved together at most (their arrays, a few MB, stay in cache)
-ORBIT_CHUNK = 32
+#: the points whose orbits are solved together at most: 8 keep their arrays (about 2 MB) in
+#: cache (measured on the latex tube, 128 points: 10.6, 9.9, 10.7, 10.7 ms each at 4, 8, 16, 32)
+ORBIT_CHUNK = 8
 
 
 def run_batch(base: str, kind: str, points: list[dict[str, float]], stepped: bool = False) -> list[dict[str, Any]]:
@@ -181,10 +183,11 @@ def run_batch(base: str, kind: str, points: list[dict[str, float]], stepped: boo
 
     records: list[dict[str, Any] | None] = [None] * len(points)
     groups: dict[tuple, list] = {}
+    blob = pickle.dumps(data)  # each point's own deep copy of the base: unpickled (C speed)
     for i, pt in enumerate(points):
         t0 = time.perf_counter()
         try:
-            cfg = _config(copy.deepcopy(_with_point(data, pt)), Path(base))
+            cfg = _config(_with_point(pickle.loads(blob), pt), Path(base))
             if not on_orbit(cfg):
                 records[i] = run_point(base, kind, pt, data)
                 continue
