@@ -52,20 +52,24 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import validity
-from .balance import flow_end_residual
 from .ends import WindkesselEnd
 from .errors import ParameterError, SimulationError
 from .free_boundary import PREDICTOR_TOLERANCE, FreeBoundary
 from .junction import level_relation
 from .network import NetworkProblem
 from .network_operator import NetworkOperator
-from .network_simulation import NetworkResult, NetworkSimulation, VesselResult, network_probe_columns
+from .network_simulation import (
+    NetworkResult,
+    NetworkSimulation,
+    VesselResult,
+    network_probe_columns,
+    vessel_regime,
+)
 from .observe import WINDKESSEL_COLUMN
 from .problem import ModelOptions, Numerics
 from .radial import radial_basis
 from .shooting import ShootingReport, shoot_periodic
-from .simulation import PERIODICITY_COLUMNS, PROBE_FLOWS, PROBE_PRESSURES, cycle_change
+from .simulation import PERIODICITY_COLUMNS, cycle_change
 
 __all__ = ["NetworkFreeBoundary", "make_network_simulation"]
 
@@ -808,7 +812,6 @@ class NetworkFreeBoundary:
         vessels: dict[str, VesselResult] = {}
         warnings: list[str] = []
         changes = {}
-        fl = self.problem.fluid
 
         def full(u: np.ndarray) -> np.ndarray:
             """Free values (…, n_free, n) → all radial nodes (…, N_r, n) (0 at the wall)."""
@@ -883,40 +886,15 @@ class NetworkFreeBoundary:
                 vz_f, vr_f = np.empty((0, nr, k)), np.empty((0, nr, k + 1))
                 eta_f = p_f = np.empty((0, k + 1))
             z = np.linspace(0.0, seg.vessel.length_m, k + 1)
-            judged = t_s >= t_s[-1] - period * (1 + 1e-9) if period and t_s[-1] >= period else slice(None)
-            regime = validity.measure(
-                eta[judged][:, ns_],
-                seg.vessel.radius_m,
-                seg.vessel.length_m,
-                1.0 / period if period else self.problem.max_frequency_hz,
-                fl.density_kg_m3,
-                fl.viscosity_pa_s,
-            )
-            osc = validity.grid_oscillation(eta[-1:, ns_])
-            regime["grid_oscillation"] = osc
-            regime["grid_oscillation_flag"] = osc > validity.GRID_OSCILLATION_LIMIT
-            seen = {c: probes[c][judged] for c in columns}
-            mass = None
+            mass = None  # the steps' midpoint flows against the interior nodes' area: exact to the Newton tolerance
             if n_steps > bal_from and bal_from in stored and n_steps in stored:
                 change = float(stored[n_steps][v] - stored[bal_from][v])
                 scale = float(np.ptp(q[:, int(first_cells[v])])) or float(np.abs(q[:, int(first_cells[v])]).max())
                 mass = (float(moved[v]) - change) / ((n_steps - bal_from) * self.dt * (scale or 1.0))
-            window = t_s >= bal_from * self.dt - 1e-9 * max(1.0, bal_from * self.dt)
-            residual = flow_end_residual(
-                (seg.inlet, seg.outlet),  # type: ignore[arg-type]
-                t_s[window],
-                {c: probes[c][window] for c in ("flow_inlet_m3_s", "flow_outlet_m3_s")},
+            regime, residual = vessel_regime(
+                seg, self.problem, self.options, t_s, eta[:, ns_], probes, mass, bal_from * self.dt, {}
             )
-            regime["corrections"] = {}
-            regime["mass_balance"] = mass
-            regime["flow_end_residual"] = residual
-            speed = max(float(np.abs(seen[c]).max()) for c in PROBE_FLOWS) / (math.pi * seg.vessel.radius_m**2)
-            c_wave = math.sqrt(seg.vessel.radius_m * seg.vessel.stiffness_pa_m / (2.0 * fl.density_kg_m3))
-            regime["speed_ratio"] = speed / c_wave
-            regime["pressure_scale_pa"] = max(float(np.abs(seen[c]).max()) for c in PROBE_PRESSURES)
-            outside = validity.warnings_for(regime, self.options.formulation, self.options.corrections)
-            regime["outside"] = outside
-            warnings.extend(f"vessel {seg.name!r}: {w}" for w in outside)
+            warnings.extend(f"vessel {seg.name!r}: {w}" for w in regime["outside"])
             vessels[seg.name] = VesselResult(
                 segment=seg,
                 time_s=t_s,

@@ -50,7 +50,14 @@ from .observe import PROBE_COLUMNS, WINDKESSEL_COLUMN
 from .problem import NETWORK_CORRECTIONS, PERIODIC_SOLUTIONS, ModelOptions, Numerics
 from .simulation import PERIODICITY_COLUMNS, PROBE_FLOWS, PROBE_PRESSURES, cycle_change
 
-__all__ = ["NetworkSimulation", "NetworkResult", "VesselResult", "network_probe_columns", "END_ETA_COLUMNS"]
+__all__ = [
+    "NetworkSimulation",
+    "NetworkResult",
+    "VesselResult",
+    "network_probe_columns",
+    "vessel_regime",
+    "END_ETA_COLUMNS",
+]
 
 #: the columns a vessel of a network adds to the single vessel's
 END_ETA_COLUMNS = ("eta_inlet_m", "eta_outlet_m")
@@ -664,7 +671,6 @@ class NetworkSimulation:
         vessels: dict[str, VesselResult] = {}
         warnings: list[str] = []
         changes = {}
-        fl = self.problem.fluid
 
         def mid_profiles(name: str) -> np.ndarray:
             """The part's v_z at every radial node of every vessel's two mid cells (N_r, L, V, 2)
@@ -752,36 +758,19 @@ class NetworkSimulation:
                 vz_f, vr_f = np.empty((0, nr, k)), np.empty((0, nr, k + 1))
                 eta_f = p_f = np.empty((0, k + 1))
             z = np.linspace(0.0, seg.vessel.length_m, k + 1)
-            judged = t_s >= t_s[-1] - period * (1 + 1e-9) if period and t_s[-1] >= period else slice(None)
-            regime = validity.measure(
-                eta_tot[judged][:, ns_],
-                seg.vessel.radius_m,
-                seg.vessel.length_m,
-                1.0 / period if period else self.problem.max_frequency_hz,
-                fl.density_kg_m3,
-                fl.viscosity_pa_s,
-            )
-            seen = {c: probes[c][judged] for c in columns}
             mass = balance.mass_balance(v)
-            ends = (seg.inlet, seg.outlet)
-            window = t_s >= balance.t_start - 1e-9 * max(1.0, balance.t_start)
-            residual = flow_end_residual(
-                ends,  # type: ignore[arg-type]
-                t_s[window],
-                {c: probes[c][window] for c in ("flow_inlet_m3_s", "flow_outlet_m3_s")},
+            regime, residual = vessel_regime(
+                seg,
+                self.problem,
+                self.options,
+                t_s,
+                eta_tot[:, ns_],
+                probes,
+                mass,
+                balance.t_start,
+                balance.profile_sizes(v),
             )
-            regime["corrections"] = validity.correction_sizes(
-                seen, slice(None), self.options.corrections, balance.profile_sizes(v)
-            )
-            regime["mass_balance"] = mass
-            regime["flow_end_residual"] = residual
-            speed = max(float(np.abs(seen[c]).max()) for c in PROBE_FLOWS) / (math.pi * seg.vessel.radius_m**2)
-            c_wave = math.sqrt(seg.vessel.radius_m * seg.vessel.stiffness_pa_m / (2.0 * fl.density_kg_m3))
-            regime["speed_ratio"] = speed / c_wave
-            regime["pressure_scale_pa"] = max(float(np.abs(seen[c]).max()) for c in PROBE_PRESSURES)
-            outside = validity.warnings_for(regime, self.options.formulation, self.options.corrections)
-            regime["outside"] = outside
-            warnings.extend(f"vessel {seg.name!r}: {w}" for w in outside)
+            warnings.extend(f"vessel {seg.name!r}: {w}" for w in regime["outside"])
             vessels[seg.name] = VesselResult(
                 segment=seg,
                 time_s=t_s,
@@ -904,6 +893,55 @@ class NetworkSimulation:
             correction=name != "zeroth",
             static_offsets=total,
         )
+
+
+def vessel_regime(
+    seg: Segment,
+    problem: NetworkProblem,
+    options: ModelOptions,
+    t_s: np.ndarray,
+    eta_zt_m: np.ndarray,
+    probes: dict[str, np.ndarray],
+    mass: float | None,
+    t_start_s: float,
+    sizes: dict,
+) -> tuple[dict, float | None]:
+    """The regime guard of one vessel of a network run (either formulation), measured on the
+    judged part (the last cycle if there is one): δ, ε, α, ηα/R of its displacement
+    ``eta_zt_m`` (L, nodes) [m], the wall's grid-scale part at the end, the corrections' sizes
+    (``sizes``: their profiles' norms), the mass balance ``mass`` and the flow-end residual from
+    ``t_start_s`` [s] on, U/c and the pressure scale at its probes, and the lines outside the
+    measured regime (``outside``). Returns the regime and the flow-end residual."""
+    period, fl = problem.period_s, problem.fluid
+    judged = t_s >= t_s[-1] - period * (1 + 1e-9) if period and t_s[-1] >= period else slice(None)
+    regime = validity.measure(
+        eta_zt_m[judged],
+        seg.vessel.radius_m,
+        seg.vessel.length_m,
+        1.0 / period if period else problem.max_frequency_hz,
+        fl.density_kg_m3,
+        fl.viscosity_pa_s,
+    )
+    # the wall's grid-scale part at the end (a start's sudden front may pass through earlier)
+    osc = validity.grid_oscillation(eta_zt_m[-1:])
+    regime["grid_oscillation"] = osc
+    regime["grid_oscillation_flag"] = osc > validity.GRID_OSCILLATION_LIMIT
+    seen = {c: a[judged] for c, a in probes.items()}
+    window = t_s >= t_start_s - 1e-9 * max(1.0, t_start_s)
+    residual = flow_end_residual(
+        (seg.inlet, seg.outlet),  # type: ignore[arg-type]
+        t_s[window],
+        {c: probes[c][window] for c in ("flow_inlet_m3_s", "flow_outlet_m3_s")},
+    )
+    regime["corrections"] = validity.correction_sizes(seen, slice(None), options.corrections, sizes)
+    regime["mass_balance"] = mass
+    regime["flow_end_residual"] = residual
+    speed = max(float(np.abs(seen[c]).max()) for c in PROBE_FLOWS) / (math.pi * seg.vessel.radius_m**2)
+    c_wave = math.sqrt(seg.vessel.radius_m * seg.vessel.stiffness_pa_m / (2.0 * fl.density_kg_m3))
+    regime["speed_ratio"] = speed / c_wave
+    regime["pressure_scale_pa"] = max(float(np.abs(seen[c]).max()) for c in PROBE_PRESSURES)
+    regime["outside"] = validity.warnings_for(regime, options.formulation, options.corrections)
+    return regime, residual
 
 
 def _levels_of(fields: dict, levels: list[int], name: str, attr: str) -> np.ndarray:
