@@ -15,8 +15,9 @@ from test_network import bifurcation
 
 from pipeline import cli
 from pipeline.config import ConfigError, load_any_config
-from pipeline.model import Numerics
+from pipeline.model import Fluid, FourierPressure, Numerics, PressureEnd, ResistanceEnd, Vessel
 from pipeline.model.errors import ParameterError
+from pipeline.model.network import NetworkProblem, Segment
 from pipeline.model.network_operator import NetworkOperator
 from pipeline.model.network_orbit import NetworkOrbit, kept_harmonics
 from pipeline.model.network_simulation import NetworkSimulation
@@ -43,9 +44,29 @@ def _difference(a, b) -> float:
     return worst
 
 
-@pytest.mark.parametrize("wall_viscosity", [0.0, 20.0])
-def test_the_stepped_run_converges_to_the_semi_discrete_solution_at_order_two(wall_viscosity):
-    problem = bifurcation(wall_viscosity)
+def _pressure_driven_taper(wall_viscosity: float) -> NetworkProblem:
+    """A tapered parent between given pressures at its inlet and (through a resistance) its two
+    daughters' outlets: the Dirichlet and resistance ends, and a taper."""
+    kw = dict(poisson_ratio=0.5, wall_viscosity_pa_s=wall_viscosity, reference_pressure_pa=1e4, prestress_term=False)
+    parent = Vessel(0.008, 0.1, 0.8e-3, 4e5, **kw)  # type: ignore[arg-type]
+    kid = Vessel(0.005, 0.08, 0.5e-3, 6e5, **kw)  # type: ignore[arg-type]
+    p_in = PressureEnd(FourierPressure(1.0, 1000.0, (-600.0, 150.0), (300.0,)), "inlet")
+    return NetworkProblem(
+        (
+            Segment("parent", parent, None, outlet_radius_m=0.006, outlet_wall_thickness_m=0.6e-3, inlet=p_in),
+            Segment("a", kid, "parent", outlet=ResistanceEnd(4e8)),
+            Segment("b", kid, "parent", outlet=PressureEnd(FourierPressure(1.0, 0.0, (100.0,), ()), "outlet")),
+        ),
+        Fluid(1060.0, 4e-3),
+    )
+
+
+@pytest.mark.parametrize(
+    "problem",
+    [bifurcation(0.0), bifurcation(20.0), _pressure_driven_taper(0.0), _pressure_driven_taper(20.0)],
+    ids=["windkessels-elastic", "windkessels-viscoelastic", "pressures-taper-elastic", "pressures-taper-viscoelastic"],
+)
+def test_the_stepped_run_converges_to_the_semi_discrete_solution_at_order_two(problem):
     exact = _run(problem, 0.01, "semi-discrete")
     assert exact.steps == 0 and exact.periodicity["solution"] == "semi-discrete"
     errors = [_difference(_run(problem, dt, "stepped"), exact) for dt in (0.01, 0.005, 0.0025)]

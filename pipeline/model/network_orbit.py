@@ -50,14 +50,30 @@ TAIL = TARGET
 MAX_HARMONICS = SAMPLES // 4
 
 
-def level_offsets(op: NetworkOperator, t_s: np.ndarray) -> np.ndarray:
-    """The flux ends' data d at the levels ``t_s`` (L, N_f) [m³/s]: every end's offset over a
-    step is the θ-mean of level values or a constant, so its offset over a step of zero
-    length is its level value."""
+def level_offsets(op: NetworkOperator, t_s: np.ndarray, ends=None) -> np.ndarray:
+    """The flux ends' data d at the levels ``t_s`` (L, len(ends)) [m³/s] (``ends``: indices
+    into ``op.flux_ends``, all by default): every end's offset over a step is the θ-mean of
+    level values or a constant, so its offset over a step of zero length is its level value."""
+    ends = range(len(op.flux_ends)) if ends is None else ends
     t = np.repeat(np.asarray(t_s, dtype=float), 2)
-    out = np.zeros((t.size // 2, len(op.flux_ends)))
-    for i, (_, _, b) in enumerate(op.flux_ends):
-        out[:, i] = b.offsets(t)[::2]
+    out = np.zeros((t.size // 2, len(ends)))
+    for j, i in enumerate(ends):
+        out[:, j] = op.flux_ends[i][2].offsets(t)[::2]
+    return out
+
+
+def _flux_coefficients(op: NetworkOperator, t: np.ndarray) -> np.ndarray:
+    """The one-sided Fourier coefficients (rfft/M) of the flux ends' data sampled at ``t``
+    (M samples of one period): the forced ends' from their samples, the others' a constant
+    (their mean alone)."""
+    M = t.size
+    out = np.zeros((M // 2 + 1, len(op.flux_ends)), dtype=complex)
+    forced = [i for i, (_, _, b) in enumerate(op.flux_ends) if b.end.forced]
+    if forced:
+        out[:, forced] = np.fft.rfft(level_offsets(op, t, forced), axis=0) / M
+    rest = [i for i in range(len(op.flux_ends)) if i not in set(forced)]
+    if rest:
+        out[0, rest] = level_offsets(op, t[:1], rest)[0]
     return out
 
 
@@ -108,7 +124,7 @@ class NetworkOrbit:
         M = SAMPLES
         t = np.arange(M) * (self.T / M)
         p_c = np.fft.rfft(op.dirichlet_pressures(t), axis=0) / M
-        d_c = np.fft.rfft(level_offsets(op, t), axis=0) / M
+        d_c = _flux_coefficients(op, t)
         self.tail = TAIL
         K = kept_harmonics([p_c, d_c], self.tail)
         if K > MAX_HARMONICS:
