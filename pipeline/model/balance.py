@@ -53,6 +53,10 @@ class CycleBalance:
         #: ‖v‖ of each part over the whole grid at the recorded levels (zeroth, δ, ε) [m/s·m]
         self.norms: dict[int, tuple[float, float, float]] = {}
         self._mass = system.radial.combination(1.0, 0.0)
+        # a dense M (the spectral basis) as Lᵀ of M = L Lᵀ: ‖v‖² = |Lᵀ v|², one product and
+        # one dot per norm (three norms at every level of the window)
+        dense = getattr(self._mass, "matrix", None)
+        self._mass_lt = None if dense is None else np.linalg.cholesky(dense).T
 
     def add(self, lv: Level) -> None:
         """Record one level (its k, total first/last cell flows [m³/s], stored volume [m³/m·m])."""
@@ -77,7 +81,10 @@ class CycleBalance:
     def _norm(self, vel: np.ndarray) -> float:
         """(Σ_cells v·M v)^½ of free radial values (n_free, N_z) (the wall value of the
         δ-correction's lifted profile is left out: a norm for sizes, not an exact integral)."""
-        return math.sqrt(max(float(np.sum(vel * self._mass.matvec(np.asfortranarray(vel)))), 0.0))
+        if self._mass_lt is None:
+            return math.sqrt(max(float(np.sum(vel * self._mass.matvec(np.asfortranarray(vel)))), 0.0))
+        w = (self._mass_lt @ vel).ravel()
+        return math.sqrt(float(w @ w))
 
     def profile_sizes(self, k_start: int, k_end: int) -> dict[str, float]:
         """max over the window's levels of ‖v_c‖ over max of ‖v⁰⁰‖, per correction [-]."""
