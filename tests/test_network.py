@@ -59,6 +59,22 @@ def net_run(problem, nz, dt, duration=1.0, start="periodic", nr=12, basis="spect
     return sim.run(), sim
 
 
+def one_vessel_ends(kind_in: str, kind_out: str):
+    """The inlet and outlet conditions of the one-vessel comparisons (a pressure or flow inlet;
+    a pressure, Windkessel or resistance outlet)."""
+    inlet = (
+        PressureEnd(quiet_start(2000.0), "inlet")
+        if kind_in == "pressure"
+        else FlowEnd(FourierPressure(1.0, 1e-4, (-1e-4,), ()), "inlet")
+    )
+    outlet = {
+        "pressure": PressureEnd(FourierPressure(1.0, 0.0, (0.0,), (0.0,)), "outlet"),
+        "windkessel": WindkesselEnd(1e7, 1e-9, 1e8, side="outlet"),
+        "resistance": ResistanceEnd(1e7),
+    }[kind_out]
+    return inlet, outlet
+
+
 @pytest.mark.parametrize("start", ["rest", "periodic"])
 @pytest.mark.parametrize(
     "ends",
@@ -71,16 +87,7 @@ def net_run(problem, nz, dt, duration=1.0, start="periodic", nr=12, basis="spect
 def test_one_vessel_network_is_the_single_vessel(start, ends):
     kind_in, kind_out, visc = ends
     v, f = vessel(wall_viscosity_pa_s=visc), fluid()
-    inlet = (
-        PressureEnd(quiet_start(2000.0), "inlet")
-        if kind_in == "pressure"
-        else FlowEnd(FourierPressure(1.0, 1e-4, (-1e-4,), ()), "inlet")
-    )
-    outlet = {
-        "pressure": PressureEnd(FourierPressure(1.0, 0.0, (0.0,), (0.0,)), "outlet"),
-        "windkessel": WindkesselEnd(1e7, 1e-9, 1e8, side="outlet"),
-        "resistance": ResistanceEnd(1e7),
-    }[kind_out]
+    inlet, outlet = one_vessel_ends(kind_in, kind_out)
     num = Numerics(2.0, 16, 10, 0.005, 0.005, 0.5, 1.0, start=start, radial_basis="spectral")
     one = Simulation(Problem(v, f, inlet, outlet), num, ModelOptions(corrections=(), pressure_law="linear")).run()
     net = NetworkProblem((Segment("tube", v, None, inlet=inlet, outlet=outlet),), f)

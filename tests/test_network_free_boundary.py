@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from helpers import fit_order, fluid, quiet_start, vessel
+from test_network import _taper, one_vessel_ends
 
 from pipeline.model import (
     FlowEnd,
@@ -25,7 +26,6 @@ from pipeline.model import (
     ParameterError,
     PressureEnd,
     Problem,
-    ResistanceEnd,
     Vessel,
     WindkesselEnd,
 )
@@ -70,16 +70,7 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 def test_one_vessel_network_is_the_single_free_boundary(ends, law):
     kind_in, kind_out, visc = ends
     v, f = vessel(wall_viscosity_pa_s=visc), fluid()
-    inlet = (
-        PressureEnd(quiet_start(2000.0), "inlet")
-        if kind_in == "pressure"
-        else FlowEnd(FourierPressure(1.0, 1e-4, (-1e-4,), ()), "inlet")
-    )
-    outlet = {
-        "pressure": PressureEnd(FourierPressure(1.0, 0.0, (0.0,), (0.0,)), "outlet"),
-        "windkessel": WindkesselEnd(1e7, 1e-9, 1e8, side="outlet"),
-        "resistance": ResistanceEnd(1e7),
-    }[kind_out]
+    inlet, outlet = one_vessel_ends(kind_in, kind_out)
     num = Numerics(0.5, 16, 10, 0.005, 0.005, 0.25, 0.0, start="rest", radial_basis="spectral")
     opt = replace(FB, pressure_law=law)
     one = FreeBoundary(Problem(v, f, inlet, outlet), num, opt).run()
@@ -175,9 +166,7 @@ def test_a_small_forcing_reproduces_the_expansions_network(law):
 
 def test_periodic_start_shoots_on_the_networks_one_period_map():
     pr = bifurcation(FourierPressure(1.0, 5e-6, (-4e-6,), (2e-6,)), wall_viscosity=30.0)
-    num = Numerics(
-        2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral"
-    )
+    num = Numerics(2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral")
     res = NetworkFreeBoundary(pr, num, {n: 8 for n in pr.names}, FB).run()
     shot = res.periodicity["shooting"]
     assert shot["converged"] and shot["residual"] < 1e-8 and shot["method"] == "newton-anderson"
@@ -227,7 +216,6 @@ def test_a_tapered_vessel_has_the_exact_steady_state_of_the_moving_domain(law):
     import math
 
     from scipy.integrate import solve_ivp
-    from test_network import _taper
 
     Q, R_out = 5e-6, 2e9
     pr = _taper(Q, R_out)
