@@ -207,7 +207,12 @@ class _ChainSolver:
             np.concatenate([self.b_in, self.b_out]), np.concatenate([a_in * xf[:, 0], a_out * xl[:, 0]]), minlength=m
         )[:nbd]
         y = np.zeros(m)
-        y[:nbd] = rb / S[0, 0] if nbd == 1 else np.linalg.solve(S, rb)
+        if nbd == 1:
+            y[0] = rb[0] / S[0, 0]
+        else:  # the Schur complement of an SPD matrix is SPD: Cholesky (LAPACK directly: small)
+            _, y[:nbd], info = lapack.dposv(S, rb)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"singular junctions' system (info {info})")
         out[self.chain_node] = x[:, 0] - x[:, 1] * y[self.b_in_chain] - x[:, 2] * y[self.b_out_chain]
         out[self.b_nodes] = y[self.b_of]
         return out
