@@ -61,3 +61,17 @@ def test_collapsed_blocks_render_in_html_and_markdown():
     assert "<details><summary>every vessel</summary>" in page and page.index("<td>2</td>") < page.index("</details>")
     md = render_markdown(blocks)
     assert md.startswith("<details><summary>every vessel</summary>") and "| 2 |" in md
+
+
+def test_the_shipped_adan56_report_summarises_its_77_vessels(main_job):
+    """The report of `pipeline run`: ADAN56's parameter and regime tables one row each, their
+    77 rows collapsed, and its verification vessel by vessel with every vessel passing."""
+    html = (main_job / "report" / "index.html").read_text()
+    assert "<details><summary>Parameters of each of the 77 vessels of zeroth</summary>" in html
+    assert "<details><summary>Regime of each of the 77 vessels of zeroth</summary>" in html
+    start = html.index("Verification of the network zeroth, vessel by vessel")
+    table = html[start : html.index("</table>", start)]
+    assert "<td>77 of 77</td>" in table and "<td>46 of 46</td>" in table
+    # a vessel's row is inside the collapsed table, not in the summary's
+    summary = html[: html.index("<details><summary>Parameters of each of the 77")]
+    assert "zeroth (77 vessels)" in summary and "zeroth/aortic_arch_i" not in summary[summary.rfind("<h2") :]
