@@ -28,7 +28,9 @@ __all__ = [
 #: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
 FIGURE_FILE = "figure.png"
 
-COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e")
+#: the simulations' colours (the aortic bifurcation draws six: none repeats before the seventh;
+#: no red, the measurements', and no black or grey, the references')
+COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#e377c2", "#bcbd22")
 MEASURED = "#d62728"
 
 
