@@ -65,6 +65,27 @@ def _load_response(sysm: CoupledSystem, n_steps: int, z: np.ndarray) -> np.ndarr
     return cache[key]
 
 
+def _load_solve(sysm: CoupledSystem, n_steps: int, z: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(z H₁ − H₀)⁻¹ rhs for every z = z_k of N = ``n_steps`` steps (rhs (n_k, n_free, cols)).
+
+    On the dense (spectral) basis by the inverses, built once per basis, N, ρ, μ and Δt and
+    shared like w_z: one product for every harmonic and column (a sweep's points stacked)
+    instead of a factorisation per harmonic at every call; on the P1 mesh its tridiagonal
+    solve."""
+    if sysm.radial.kind != "spectral":
+        return _radial_solve(sysm, z, rhs)
+    cache = _LOAD_RESPONSES.setdefault(sysm.radial, {})
+    key = ("inverse", n_steps, float(sysm.rho), float(sysm.mu), float(sysm.dt))
+    if key not in cache:
+        n = sysm.radial.n_free
+        inv = _radial_solve(sysm, z, np.broadcast_to(np.eye(n), (z.size, n, n)).astype(complex))
+        inv.setflags(write=False)
+        if len(cache) >= 16:
+            cache.clear()
+        cache[key] = inv
+    return cache[key] @ rhs
+
+
 def _harmonics(n_steps: int) -> tuple[np.ndarray, np.ndarray]:
     """k = 0..⌊N/2⌋ and z_k; the weights w_k with which their amplitudes sum to a real
     level-0 value (1 for k = 0 and the Nyquist harmonic, 2·Re for the others)."""
@@ -240,7 +261,7 @@ def periodic_states(
     sigma = w_z @ sysm._qstar_row
     # a load's response u = (z H₁ − H₀)⁻¹ f̂, (n_k, n_free, m, N_z)
     f_hat = _dft(None if data.load is None else data.load[:, :, : m * nz], n_k)
-    u_hat = None if f_hat is None else _radial_solve(sysm, z, f_hat).reshape(n_k, nf, m, nz)
+    u_hat = None if f_hat is None else _load_solve(sysm, N, z, f_hat).reshape(n_k, nf, m, nz)
     # the wall: η̂ = (p̂ − γ ŝ)/a_z on the active nodes, a_z = C + γ (z − 1)
     a_z = C[None] + gamma[None] * (zc - 1.0)
     singular = np.abs(a_z) < 1e-12 * np.maximum(np.abs(C), np.abs(gamma))[None]  # D = 0 at the Nyquist harmonic
@@ -364,7 +385,7 @@ def periodic_heat_state(sysm: CoupledSystem, heat: np.ndarray, orbit: bool = Fal
     z, weight = _harmonics(N)
     f_hat = _dft(heat, z.size)
     assert f_hat is not None
-    v_hat = _radial_solve(sysm, z, f_hat)
+    v_hat = _load_solve(sysm, N, z, f_hat)
     if orbit:
         v = np.moveaxis(_levels(v_hat, N), 0, 1)
         return Orbit(None, v, None, bool(np.isfinite(v).all()))
