@@ -1,12 +1,13 @@
 """The periodic state of the free-boundary problem by shooting, against stepping (not a test).
 
 The shipped latex tube (``texas-heart-latex-tube.toml``) with ``formulation =
-"free-boundary"`` at the default resolution, with the ε-correction (the issue's case) and
-without, started on the expansion's periodic orbit: periods stepped until the state changes by
-less than 1e-8 over one period (per block, relative to its magnitude over the first period:
-:mod:`pipeline.model.shooting`), by Newton–Anderson shooting (its cost: the periods stepped plus
-the linearisation's single steps as a fraction of a period) and by plain stepping. Goal (issue
-21): at least 10× fewer stepped periods.
+"free-boundary"`` at the default resolution, with the consistent ε-correction, with (4.26)
+("epsilon-paper", the issue's case when it was filed) and without, started on the expansion's
+periodic orbit: periods stepped until the state changes by less than 1e-8 over one period
+(per block, relative to its magnitude over the first period: :mod:`pipeline.model.shooting`),
+by Newton–Anderson shooting (its cost: the periods stepped plus the linearisation's single
+steps as a fraction of a period) and by plain stepping. Goal (issue 21): at least 10× fewer
+stepped periods.
 
 Run: ``python benchmarks/bench_shooting.py [TOL]``.
 """
@@ -37,7 +38,7 @@ def on_expansion_orbit(corrections: list[str], tol: float):
 
 
 def main(tol: float) -> None:
-    for corrections in (["epsilon"], []):
+    for corrections in (["epsilon"], ["epsilon-paper"], []):
         print(f"latex tube, free boundary, corrections = {corrections}, tolerance {tol:g} per period")
         cost = {}
         for name, solve in (("Newton-Anderson shooting", shoot_periodic), ("plain stepping", step_periods)):

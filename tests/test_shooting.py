@@ -52,8 +52,8 @@ def test_shooting_reaches_the_stepped_periodic_state_in_fewer_periods():
     plain = step_periods(ref, tol)
     assert plain.converged
     assert np.max(np.abs(shot_state - _state(ref))) < 1e-6
-    # measured: 6.7 periods' cost against 91 stepped (benchmarks/bench_shooting.py: 8.0 against
-    # 91 on the default grid)
+    # benchmarks/bench_shooting.py on the default grid: 9.46 periods' cost against 83 stepped
+    # with the consistent epsilon-correction (7.46 against 91 with (4.26), 7.46 against 79 without)
     assert shot.cost_periods * 5 <= plain.periods
 
 

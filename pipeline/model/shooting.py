@@ -13,12 +13,24 @@ such eigenvalue (22 periods for 1e-8, against 93 stepped).
 Newton's step on g(x) = Φ(x) − x is δx = (I − J)⁻¹ g with J = ∂Φ/∂x. Here J is replaced by a
 linearisation that costs about one period to build and nothing to apply:
 
-* **the zeroth order** (η, v_z, end states): J₀₀ ≈ A^N, A the Jacobian of one step at the
-  period-mean state x̄ of the orbit with the period-mean end data (a steady linearisation: its
-  waves have the orbit's mean stiffness and radius, so their phases over a period are right to
-  second order in the amplitude), by forward differences of :meth:`FreeBoundary.step` (one
-  step per unknown: ``jacobian_steps``), A^N by repeated squaring;
-* **the ε-correction** v_z¹ of (4.26) is affine in itself given the zeroth order's orbit (its
+* **the zeroth order** (η, v_z, end states): J₀₀ ≈ A₃^{N₃} A₂^{N₂} A₁^{N₁}, the period cut
+  into :data:`SEGMENTS` = 3 segments of N_k steps and A_k the Jacobian of one step at the
+  segment's mean state of the orbit with the segment's mean end data (a steady linearisation
+  per segment: its waves have that part of the orbit's stiffness and radius), by forward
+  differences of :meth:`FreeBoundary.step` (one step per unknown and segment:
+  ``jacobian_steps``), the powers by repeated squaring. One segment (the period-mean state)
+  costs a third of the steps but converges more slowly: on the latex tube without the
+  ε-correction 8 periods + 194 steps = 8.49 periods' cost, against 6 + 582 = 7.46 with three
+  (two: 8.97; four: 7.94; six: 7.91);
+* **the consistent ε-correction** (η¹, v¹ and its ends' states; its pressure couples the
+  cells, so the elimination below does not apply) is linearised with the zeroth order in the
+  same A_k at no extra step: its response to the zeroth order's unknowns (the convective source,
+  the cells' geometry) is read from the same forward-difference steps, and its own one-step map
+  is taken to be the zeroth order's block A₀₀ in its coordinates (the correction's step is the
+  zeroth order's linearised, up to the O(εδ) terms it leaves out). Forward differences of its
+  own columns too cost twice the steps for the same periods (latex tube: 8 + 1161 steps =
+  10.90 periods' cost, against 8 + 582 = 9.46);
+* **the ε-correction** v_z¹ of (4.26) ("epsilon-paper") is affine in itself given the zeroth order's orbit (its
   source is the zeroth order's convection, its cells the zeroth order's geometry; it does not
   act back), cell by cell: v_z¹(T) = T_e v_z¹(0) + f_e. T_e, the product of the steps'
   matrices (:meth:`FreeBoundary.heat_step_matrix`), is formed while the period is stepped, at
@@ -55,6 +67,8 @@ __all__ = ["ShootingReport", "shoot_periodic", "step_periods"]
 JACOBIAN_STEP = 1e-7
 #: depth of the Anderson mixing (past iterates kept)
 DEPTH = 5
+#: the period's segments, each linearised at its own mean state
+SEGMENTS = 3
 
 
 @dataclass
@@ -140,6 +154,16 @@ class _State:
         consistent ε-correction's with them."""
         return np.arange(self.offsets[0], self.offsets[-1] if self.consistent else self.offsets[3])
 
+    def mirror(self) -> tuple[np.ndarray, np.ndarray]:
+        """The consistent ε-correction's unknowns in the zeroth order's layout (η¹, v¹, its ends'
+        states, as η, v_z, the ends') and the factor from the zeroth order's scaled coordinates
+        to the correction's: its one-step map is the zeroth order's step linearised, so in its
+        own coordinates it is diag(f)⁻¹ A₀₀ diag(f), f = (correction's scale)/(zeroth's)."""
+        pairs = ((4, 0), (3, 1), (5, 2))
+        at = np.concatenate([np.arange(self.offsets[c], self.offsets[c + 1]) for c, _ in pairs])
+        f = np.concatenate([np.full(self.sizes[c], self.scales[c] / self.scales[z]) for c, z in pairs])
+        return at, f
+
     def block(self, x: np.ndarray, i: int) -> np.ndarray:
         return x[self.offsets[i] : self.offsets[i + 1]]
 
@@ -178,7 +202,7 @@ class _State:
 
 
 class _Period:
-    """One period stepped from a scaled state: the end state, the mean and the largest
+    """One period stepped from a scaled state: the end state, the segments' mean states and the largest
     magnitude of the state over the period, and (with the ε-correction) T_e of every cell."""
 
     def __init__(self, st: _State, x: np.ndarray, n: int, record: bool, memory=None) -> None:
@@ -188,8 +212,10 @@ class _Period:
         ks = np.arange(n + 1)
         ends = sim.boundary(ks)
         offs = sim.step_offsets(ks, False)
-        self.mean = np.zeros_like(x)
         self.magnitude = np.abs(x)
+        #: the segments' bounds (steps) and their mean states (the linearisation's points)
+        self.bounds = np.linspace(0, n, SEGMENTS + 1).round().astype(int)
+        self.segment_means = [np.zeros_like(x) for _ in range(SEGMENTS)]
         heat = None
         if st.eps and not st.consistent:
             nf, nc = st.shape
@@ -198,17 +224,18 @@ class _Period:
             sim.step(ends[i], ends[i + 1], offs[i])
             if record:
                 now = st.get()
-                self.mean += now
+                self.segment_means[int(np.searchsorted(self.bounds, i, side="right")) - 1] += now
                 np.maximum(self.magnitude, np.abs(now), out=self.magnitude)
             if heat is not None:
                 heat = sim.heat_step_matrix() @ heat
         self.end = st.get()
         self.memory = sim.memory()
-        self.mean /= n
+        for k in range(SEGMENTS):
+            self.segment_means[k] /= max(self.bounds[k + 1] - self.bounds[k], 1)
+        #: per segment: the mean end data, Dirichlet pressures [Pa] and flux ends' offsets [m³/s]
+        self.segment_ends = [ends[a:b].mean(axis=0) for a, b in zip(self.bounds[:-1], self.bounds[1:], strict=True)]
+        self.segment_offsets = [offs[a:b].mean(axis=0) for a, b in zip(self.bounds[:-1], self.bounds[1:], strict=True)]
         self.heat = heat
-        #: the period-mean end data: Dirichlet pressures [Pa], flux ends' offsets [m³/s]
-        self.mean_ends = ends[:-1].mean(axis=0)
-        self.mean_offsets = offs.mean(axis=0)
 
 
 def _period_steps(sim) -> int:
@@ -230,28 +257,40 @@ def _matrix_power(a: np.ndarray, n: int) -> np.ndarray:
 
 
 def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray, tuple, int]:
-    """The indices of the zeroth order's unknowns, the LU factors of I − A^N (A the Jacobian
-    of one step at the period-mean state with the period-mean end data, by forward
-    differences) and the steps taken."""
+    """The indices of the linearised unknowns, the LU factors of I − A₃^{N₃} A₂^{N₂} A₁^{N₁}
+    (A_k the Jacobian of one step at the k-th segment's mean state with its mean end data, by
+    forward differences) and the steps taken."""
     import scipy.linalg  # only a periodic start of the free boundary needs SciPy
 
     sim = st.sim
     idx = st.linearised
-    xbar = per.mean
+    zeroth = np.arange(st.offsets[0], st.offsets[3])
+    total = np.eye(idx.size)
+    steps = 0
+    for k in range(SEGMENTS):
+        xbar, e, o = per.segment_means[k], per.segment_ends[k], per.segment_offsets[k]
 
-    def one(x: np.ndarray) -> np.ndarray:
-        st.set(x)
-        sim.step(per.mean_ends, per.mean_ends, per.mean_offsets)
-        return st.get()[idx]
+        def one(x: np.ndarray, e=e, o=o) -> np.ndarray:
+            st.set(x)
+            sim.step(e, e, o)
+            return st.get()[idx]
 
-    base = one(xbar)
-    a = np.empty((idx.size, idx.size))
-    for j, i in enumerate(idx):
-        x = xbar.copy()
-        x[i] += JACOBIAN_STEP
-        a[:, j] = (one(x) - base) / JACOBIAN_STEP
-    lu = scipy.linalg.lu_factor(np.eye(idx.size) - _matrix_power(a, n))
-    return idx, lu, idx.size + 1
+        base = one(xbar)
+        # the zeroth order's columns by forward differences (with the consistent correction's
+        # response to them in the same steps); the correction's own columns are the zeroth
+        # order's block in its coordinates (module docstring)
+        a = np.zeros((idx.size, idx.size))
+        for i in zeroth:
+            x = xbar.copy()
+            x[i] += JACOBIAN_STEP
+            a[:, i] = (one(x) - base) / JACOBIAN_STEP
+        if st.consistent:
+            at, f = st.mirror()
+            a[np.ix_(at, at)] = a[np.ix_(zeroth, zeroth)] * f[None, :] / f[:, None]
+        total = _matrix_power(a, int(per.bounds[k + 1] - per.bounds[k])) @ total
+        steps += zeroth.size + 1
+    lu = scipy.linalg.lu_factor(np.eye(idx.size) - total)
+    return idx, lu, steps
 
 
 def _periodic_heat(st: _State, x: np.ndarray, per: _Period) -> tuple[np.ndarray, np.ndarray]:
@@ -272,7 +311,7 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
     expansion's orbit): Newton's method on the one-period map with the linearised Jacobian,
     Anderson-accelerated (module docstring), until the change over one period is below
     ``tol``. Leaves the simulation at step 0 in the best state found (the converged one),
-    with the memory of the steps its period started from. Should the period-mean state not
+    with the memory of the steps its period started from. Should a segment's mean state not
     be steppable (the linearisation's step fails), the iteration is Anderson on Φ alone.
 
     Parameters
@@ -290,10 +329,11 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
     x = st.get()
     per = _Period(st, x, n, record=True, memory=sim.memory())
     fac = st.rescale(per.magnitude)  # the orbit's scales
-    x, per.end, per.mean = x / fac, per.end / fac, per.mean / fac
+    x, per.end = x / fac, per.end / fac
+    per.segment_means = [m / fac for m in per.segment_means]
     try:
         idx, lu, jac_steps = _zeroth_order_jacobian(st, per, n)
-    except SimulationError:  # the mean state cannot be stepped: Anderson on Φ alone
+    except SimulationError:  # a mean state cannot be stepped: Anderson on Φ alone
         idx, lu, jac_steps = st.linearised, None, 0
     lo, hi = st.offsets[3], st.offsets[4]
     xs: list[np.ndarray] = []  # the zeroth order's iterates and preconditioned residuals (mixed)

@@ -19,6 +19,7 @@ from pathlib import Path
 from ..atomic import atomic_directory
 from ..display import fmt, verdict
 from ..model import validity
+from ..run_warnings import sweep_families
 from ..runfolder import load_run, read_metrics
 from .network_figure import network_blocks
 from .network_summary import large_networks, regime_summary_row, verification_summary
@@ -636,20 +637,8 @@ def _numbered(citations: dict[str, str]) -> list[tuple[str, tuple[int, str]]]:
 
 def _families(labels: list[str]) -> dict[str, str]:
     """Swept simulation families: every label ``name-i`` of a family of three or more, mapped
-    to the family's row label ``name-0 … name-N``."""
-    import re
-
-    groups: dict[str, list[int]] = {}
-    for lab in labels:
-        m = re.fullmatch(r"(.+)-(\d+)", lab)
-        if m:
-            groups.setdefault(m.group(1), []).append(int(m.group(2)))
-    out = {}
-    for name, idx in groups.items():
-        if len(idx) >= 3 and sorted(idx) == list(range(len(idx))):
-            for i in idx:
-                out[f"{name}-{i}"] = f"{name}-0 … {name}-{len(idx) - 1} ({len(idx)} runs)"
-    return out
+    to the family's row label ``name-0 … name-N`` (:func:`~pipeline.run_warnings.sweep_families`)."""
+    return {lab: f"{name}-0 … {name}-{n - 1} ({n} runs)" for lab, (name, n) in sweep_families(labels).items()}
 
 
 def _md_cell(s: str) -> str:
