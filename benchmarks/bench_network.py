@@ -25,10 +25,11 @@
 4. Where ADAN56's time goes at its defaults (zeroth order), in one process: the configuration
    with its per-vessel defaults, the operator, the periodic solve, the stepped cycles, the
    observation, the files (``--stages``, also part of the whole run).
-5. With ``--accuracy``: ADAN56's error against a 0.25 ms, 30-node reference for other time
-   steps and radial nodes (each vessel's mid P, Q, η and axis velocity over the judged
-   cycle, the largest over the vessels, relative to the probe's range): what a coarser
-   default would cost. Several minutes.
+5. With ``--accuracy``: the default time step's error against the semi-discrete periodic
+   solution (exact in time; at the default cut and one ten times finer), and ADAN56's error
+   against a 0.25 ms, 30-node reference for other time steps and radial nodes (each vessel's
+   mid P, Q, η and axis velocity over the judged cycle, the largest over the vessels, relative
+   to the probe's range): what a coarser default would cost. Several minutes.
 
 Run: ``python benchmarks/bench_network.py`` (``--scaling``, ``--whole``, ``--epsilon-only``,
 ``--stages``, ``--accuracy``: items 1, 2, 3, 4, 5 alone). Times on a shared machine vary by 10–30 %, and by much more
@@ -267,20 +268,36 @@ def adan56_accuracy() -> None:
         cfg = load_any_config(_import_adan56(tmp))
     cols = ("pressure_mid_pa", "flow_mid_m3_s", "eta_mid_m", "vz_axis_mid_m_s")
 
-    def run(dt: float, nr: int):
+    def run(dt: float, nr: int, solution: str = "stepped", out: float = 0.01):
         num = replace(
             cfg.numerics,
             time_step_s=dt,
             radial_nodes=nr,
-            output_interval_s=0.01,
+            output_interval_s=out,
             field_interval_s=1.0,
             field_start_s=1.0,
         )
         t0 = time.perf_counter()
-        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options).run()  # type: ignore[union-attr]
+        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options, periodic_solution=solution).run()  # type: ignore[union-attr]
         sel = res.time_s > res.time_s[-1] - 1.0 + 1e-9
         return {n: {c: v.probes[c][sel] for c in cols} for n, v in res.vessels.items()}, time.perf_counter() - t0
 
+    # the time error itself: the default Δt against the semi-discrete solution (exact in time)
+    from pipeline.model import network_orbit
+
+    dt0, nr0, out0 = cfg.numerics.time_step_s, cfg.numerics.radial_nodes, cfg.numerics.output_interval_s
+    stepped, _ = run(dt0, nr0, out=out0)
+    for tail in (network_orbit.TAIL, network_orbit.TAIL / 10):
+        network_orbit.TAIL = tail
+        exact, el = run(dt0, nr0, "semi-discrete", out0)
+        errs = [
+            max(float(np.abs(stepped[n][c] - exact[n][c]).max() / np.ptp(exact[n][c])) for n in exact) for c in cols
+        ]
+        print(
+            f"ADAN56 stepped at its default dt {dt0 * 1e3:.3f} ms against the semi-discrete solution (tail {tail:g}, "
+            f"{el:.1f} s): P {errs[0]:.1e}, Q {errs[1]:.1e}, eta {errs[2]:.1e}, v_axis {errs[3]:.1e}"
+        )
+    network_orbit.TAIL *= 10
     ref, el = run(0.00025, 30)
     print(
         f"ADAN56 accuracy against dt = 0.25 ms, 30 radial nodes ({el:.1f} s); its defaults: dt = "
