@@ -24,6 +24,7 @@ from pipeline.model.network_simulation import NetworkSimulation
 
 COLUMNS = ("pressure_mid_pa", "flow_mid_m3_s", "eta_mid_m", "vz_axis_mid_m_s", "flow_outlet_m3_s")
 FIELDS = ("eta_field_m", "pressure_field_pa", "vz_field_m_s")
+PAIRS = (("pressure_mid_pa", "pressure_pa"), ("flow_mid_m3_s", "flow_m3_s"), ("eta_mid_m", "eta_m"))
 
 
 def _run(problem, dt, solution, nz=16):
@@ -143,3 +144,26 @@ def test_a_configuration_asks_for_it_in_numerics(tmp_path):
         path.write_text(NETWORK.replace("[numerics]\n", f"[numerics]\nperiodic_solution = {bad}\n", 1))
         with pytest.raises(ConfigError, match=words):
             load_any_config(path)
+
+
+def test_the_semi_discrete_solution_has_only_the_grids_error():
+    """Against the exact periodic solution of the bifurcation (Womersley in every vessel, the
+    junction laws, the Windkessels), at one coarse time step (10 ms, the stepped run's own
+    error there is O(Δt²)): the semi-discrete solution converges at the axial grid's order 2,
+    its time error being none."""
+    from pipeline.model.exact import NetworkPeriodicSolution
+
+    problem = bifurcation(20.0)
+    exact = NetworkPeriodicSolution(problem)
+    errors = []
+    for nz in (8, 16, 32):
+        res = _run(problem, 0.01, "semi-discrete", nz=nz)
+        worst = 0.0
+        for seg in problem.segments:
+            v = res.vessels[seg.name]
+            e = exact.at(seg.name, seg.vessel.length_m / 2, v.time_s)
+            for col, key in PAIRS:
+                worst = max(worst, float(np.abs(v.probes[col] - e[key]).max() / np.abs(e[key]).max()))
+        errors.append(worst)
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - 2.0) < 0.15), (errors, orders)
