@@ -697,11 +697,25 @@ class NetworkSimulation:
         def at_mid(a: np.ndarray, cs: slice, k: int) -> np.ndarray:
             return 0.5 * (a[:, cs.start + k // 2 - 1] + a[:, cs.start + k // 2])
 
+        if f_levels:
+            # every vessel's fields at once: v_z of the parts at every cell, and v_r of the zeroth
+            # order between every two consecutive cells (the pairs across two vessels unused)
+            vz_fields = np.zeros((len(f_levels), nr, nb.n_cells))
+            for n in names:
+                part = f_parts[n][0]
+                fw = phi @ part["w"]  # (L, n_free, N_c)
+                vz_fields[:, : fw.shape[1]] += fw
+                if n == "delta":
+                    vz_fields += part["g"][:, None, :]
+            z0 = np.zeros((nr, len(f_levels), nb.n_cells))
+            z0[: phi.shape[0]] = np.moveaxis(phi @ f_parts["zeroth"][0]["w"], 1, 0)
+            owner = np.searchsorted(nb.cell_start, np.arange(nb.n_cells - 1), side="right") - 1
+            between = nb.node_start[owner] + (np.arange(nb.n_cells - 1) - nb.cell_start[owner]) + 1
+            vr_fields = np.moveaxis(self._vr(z0, op.R_cell, op.dz[:-1], f_deta0[:, between]), 0, 1)
         for v, seg in enumerate(self.problem.segments):
             ns_, cs = nb.vessel_nodes(v), nb.vessel_cells(v)
             k = int(nb.cells[v])
             j = ns_.start + k // 2
-            dz = seg.vessel.length_m / k
             R_mid = float(op.R_node[j])
             full = full_mids[:, :, v]
             vz_mid = 0.5 * (full[:, :, 0] + full[:, :, 1]).T
@@ -737,18 +751,8 @@ class NetworkSimulation:
             if not all(np.isfinite(a).all() for a in probes.values()):
                 raise SimulationError(f"vessel {seg.name!r}: the solution became non-finite")
             if f_levels:
-                vz_f = np.zeros((len(f_levels), nr, k))
-                for n in names:
-                    part = f_parts[n][0]
-                    fw = np.einsum("ri,lic->lrc", phi, part["w"][:, :, cs])
-                    vz_f[:, : fw.shape[1]] += fw
-                    if n == "delta":
-                        vz_f += part["g"][:, None, cs]
-                z0 = np.zeros((len(f_levels), nr, k))
-                fw0 = np.einsum("ri,lic->lrc", phi, f_parts["zeroth"][0]["w"][:, :, cs])
-                z0[:, : fw0.shape[1]] = fw0
-                vr_in = self._vr(np.moveaxis(z0, 1, 0), op.R_cell[cs], dz, f_deta0[:, ns_.start + 1 : ns_.stop - 1])
-                vr_in = np.moveaxis(vr_in, 0, 1)  # (L, N_r, k − 1)
+                vz_f = vz_fields[:, :, cs]
+                vr_in = vr_fields[:, :, cs.start : cs.stop - 1]  # the pairs of this vessel's cells (L, N_r, k − 1)
                 vr_f = np.empty((len(f_levels), nr, k + 1))
                 vr_f[:, :, 1:-1] = vr_in
                 vr_f[:, :, 0] = 2 * vr_in[:, :, 0] - vr_in[:, :, 1] if k > 2 else vr_in[:, :, 0]
