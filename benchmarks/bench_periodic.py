@@ -5,18 +5,20 @@
    rest, stepping until the cycle-to-cycle change of η, p and Q at mid-tube is below 1e-5
    (``periodic_tolerance``), against starting on the discrete periodic orbit (one cycle) —
    and each run's error against the exact periodic solution.
-2. 200 cycles of the same tube from rest: `pipeline simulate` on a grid that matches the
-   error of the reference-style solver of ``benchmarks/reference_chebyshev.py`` (Chebyshev in
-   r, 64 cells, 200 steps per cycle), both whole processes, wall time and peak memory.
+2. 200 cycles of the same tube from rest: `pipeline simulate` at its defaults and on a grid
+   that matches the error of the reference-style solver of ``benchmarks/reference_chebyshev.py``
+   (Chebyshev in r, 64 cells, 200 steps per cycle), all whole processes, interleaved: wall and
+   processor time, peak memory of each, their ratios to the reference.
 
-Run: ``python benchmarks/bench_periodic.py`` (``make bench``). Whole-process times on a shared
-machine vary by 10–30 %: the ratios are the figures to quote.
+Run: ``python benchmarks/bench_periodic.py [--reference]`` (``make bench``; ``--reference``:
+part 2 only). Whole-process times on a shared machine vary by 10–30 %: the ratios are the
+figures to quote.
 """
 
 from __future__ import annotations
 
+import os
 import re
-import resource
 import subprocess
 import sys
 import tempfile
@@ -27,6 +29,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from process import measure  # noqa: E402
 
 from pipeline.config import load_config  # noqa: E402
 from pipeline.model.exact import PeriodicSolution  # noqa: E402
@@ -43,16 +48,6 @@ def _config(tmp: Path, name: str, numerics: str, corrections: str = "[]") -> Pat
     path = tmp / f"{name}.toml"
     path.write_text(text)
     return path
-
-
-def _timed(cmd: list[str], repeat: int = 3) -> tuple[float, float]:
-    """Best wall time of ``repeat`` runs [s] and the children's peak RSS [MB]."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
-        best = min(best, time.perf_counter() - t0)
-    return best, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
 
 
 def _errors(cfg_path: Path, out: Path) -> dict[str, float]:
@@ -137,35 +132,47 @@ def _exact(cfg, t, column):
     return ex.at(cfg.problem.vessel.length_m / 2, t)[key]
 
 
-def reference_solver(tmp: Path) -> None:
+def reference_solver(tmp: Path, repeats: int = 3) -> None:
     print("2. 200 cycles from rest: pipeline against the reference-style solver (whole processes)")
     ref_cfg = _config(tmp, "ref200", 'start = "rest"\nduration_s = 200.0')
-    ours = _config(
+    defaults = _config(tmp, "defaults200", 'start = "rest"\nduration_s = 200.0')
+    matched = _config(
         tmp,
         "ours200",
         'start = "rest"\nduration_s = 200.0\naxial_elements = 24\nradial_nodes = 11\n'
         f"time_step_s = {1 / 300!r}\noutput_interval_s = 0.02",
     )
-    t_ref, mb_ref = _timed([sys.executable, str(ROOT / "benchmarks" / "reference_chebyshev.py"), str(ref_cfg), "200"])
-    ref_err = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "reference_chebyshev.py"), str(ref_cfg), "200"],
-        check=True, capture_output=True, text=True,
-    ).stdout.strip()  # fmt: skip
-    out = tmp / "out200"
-    t_ours, mb_ours = _timed([*PIPELINE, "simulate", str(ours), "--out", str(out), "--quiet"])
-    err = _errors(ours, out)
-    print(f"   reference (Chebyshev, 64 x 21, 200 steps/cycle): {t_ref:6.2f} s wall; error {ref_err}")
-    print(
-        f"   pipeline (spectral, 24 x 11, 300 steps/cycle):    {t_ours:6.2f} s wall; error eta {err['eta_mid_m']:.2e}"
-        f" pressure {err['pressure_mid_pa']:.2e} flow {err['flow_mid_m3_s']:.2e}"
-    )
-    print(
-        f"   ratio pipeline / reference: {t_ours / t_ref:.2f}; the largest peak RSS of the runs"
-        f" {max(mb_ours, mb_ref):.0f} MB"
-    )
+    ref_cmd = [sys.executable, str(ROOT / "benchmarks" / "reference_chebyshev.py"), str(ref_cfg), "200"]
+    ref_err = subprocess.run(ref_cmd, check=True, capture_output=True, text=True).stdout.strip()
+    cases = {"reference": (ref_cmd, None)}
+    for name, cfg in (("pipeline, defaults", defaults), ("pipeline, matched grid", matched)):
+        out = tmp / f"out-{cfg.stem}"
+        cases[name] = ([*PIPELINE, "simulate", str(cfg), "--out", str(out), "--quiet"], (cfg, out))
+    runs: dict[str, list[tuple[float, float, float]]] = {k: [] for k in cases}
+    for _ in range(repeats):  # interleaved: every process sees the same load
+        for name, (cmd, _where) in cases.items():
+            runs[name].append(measure(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT))
+    print(f"   reference (Chebyshev, 64 x 21, 200 steps/cycle): error {ref_err}")
+    ref = np.array(runs["reference"])
+    for name, (_cmd, where) in cases.items():
+        a = np.array(runs[name])
+        line = f"   {name:24s} wall {np.median(a[:, 0]):6.2f} s, processor {np.median(a[:, 1]):6.2f} s, peak RSS"
+        line += f" {a[:, 2].max():4.0f} MB"
+        if where is not None:
+            err = _errors(*where)
+            c = load_config(where[0]).numerics
+            line += (
+                f"; {c.axial_cells} x {c.radial_nodes}, {round(1 / c.time_step_s)} steps/cycle; error eta"
+                f" {err['eta_mid_m']:.2e} pressure {err['pressure_mid_pa']:.2e} flow {err['flow_mid_m3_s']:.2e};"
+                f" ratio to the reference: wall {np.median(a[:, 0] / ref[:, 0]):.2f},"
+                f" processor {np.median(a[:, 1] / ref[:, 1]):.2f}"
+            )
+        print(line)
+    print(f"   (median of {repeats} interleaved runs each; load average {os.getloadavg()[0]:.1f})")
 
 
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as d:
-        periodic_state(Path(d))
+        if "--reference" not in sys.argv:
+            periodic_state(Path(d))
         reference_solver(Path(d))
