@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 
 from pipeline.config import config_from_dict  # noqa: E402
 from pipeline.model import make_simulation  # noqa: E402
-from pipeline.model.shooting import shoot_periodic, step_periods  # noqa: E402
+from pipeline.model.shooting import SEGMENTS, shoot_periodic, step_periods  # noqa: E402
 
 
 def on_expansion_orbit(corrections: list[str], tol: float):
@@ -41,7 +41,10 @@ def main(tol: float) -> None:
     for corrections in (["epsilon"], ["epsilon-paper"], []):
         print(f"latex tube, free boundary, corrections = {corrections}, tolerance {tol:g} per period")
         cost = {}
-        for name, solve in (("Newton-Anderson shooting", shoot_periodic), ("plain stepping", step_periods)):
+        def shoot(sim, tol, max_periods):  # as a single vessel's periodic start shoots
+            return shoot_periodic(sim, tol, max_periods, segments=SEGMENTS)
+
+        for name, solve in (("Newton-Anderson shooting", shoot), ("plain stepping", step_periods)):
             sim = on_expansion_orbit(corrections, tol)
             t0 = time.perf_counter()
             rep = solve(sim, tol, max_periods=400)

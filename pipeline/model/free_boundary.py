@@ -105,7 +105,7 @@ from .errors import ParameterError, SimulationError
 from .observe import WINDKESSEL_COLUMN, Level, ProbeRow
 from .problem import FORMULATIONS, ModelOptions, Numerics, Problem
 from .radial import SpectralRadial
-from .shooting import ShootingReport, shoot_periodic
+from .shooting import SEGMENTS, ShootingReport, shoot_periodic
 from .simulation import Simulation
 
 #: the relative tolerance of a predictor pass's cell solve [-] (``FreeBoundary.step``)
@@ -293,7 +293,7 @@ class FreeBoundary(Simulation):
         assert tol is not None
         # the run then steps on from it and measures the probes' change (relative to their
         # ranges) itself, stepping further while that is above the tolerance
-        self.shooting = shoot_periodic(self, tol)
+        self.shooting = shoot_periodic(self, tol, segments=SEGMENTS)
         self.iterations.clear()
         self.corrections.clear()
 

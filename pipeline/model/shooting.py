@@ -14,14 +14,16 @@ Newton's step on g(x) = Φ(x) − x is δx = (I − J)⁻¹ g with J = ∂Φ/∂
 linearisation that costs about one period to build and nothing to apply:
 
 * **the zeroth order** (η, v_z, end states): J₀₀ ≈ A₃^{N₃} A₂^{N₂} A₁^{N₁}, the period cut
-  into :data:`SEGMENTS` = 3 segments of N_k steps and A_k the Jacobian of one step at the
-  segment's mean state of the orbit with the segment's mean end data (a steady linearisation
+  into ``segments`` segments of N_k steps and A_k the Jacobian of one step at the segment's
+  mean state of the orbit with the segment's mean end data (a steady linearisation
   per segment: its waves have that part of the orbit's stiffness and radius), by forward
   differences of :meth:`FreeBoundary.step` (one step per unknown and segment:
   ``jacobian_steps``), the powers by repeated squaring. One segment (the period-mean state)
   costs a third of the steps but converges more slowly: on the latex tube without the
   ε-correction 8 periods + 194 steps = 8.49 periods' cost, against 6 + 582 = 7.46 with three
-  (two: 8.97; four: 7.94; six: 7.91);
+  (two: 8.97; four: 7.94; six: 7.91), so a single vessel uses :data:`SEGMENTS` = 3; where one
+  segment converges quickly the extra steps are a loss (the carotid: 3.34 against 4.03; the
+  network free boundary's test bifurcation: 5.98 against 9.94), so the default is 1;
 * **the consistent ε-correction** (η¹, v¹ and its ends' states; its pressure couples the
   cells, so the elimination below does not apply) is linearised with the zeroth order in the
   same A_k at no extra step: its response to the zeroth order's unknowns (the convective source,
@@ -67,7 +69,8 @@ __all__ = ["ShootingReport", "shoot_periodic", "step_periods"]
 JACOBIAN_STEP = 1e-7
 #: depth of the Anderson mixing (past iterates kept)
 DEPTH = 5
-#: the period's segments, each linearised at its own mean state
+#: the period's segments a single vessel's free boundary linearises, each at its own mean
+#: state (:class:`~pipeline.model.free_boundary.FreeBoundary`; ``shoot_periodic``'s default is 1)
 SEGMENTS = 3
 
 
@@ -205,7 +208,7 @@ class _Period:
     """One period stepped from a scaled state: the end state, the segments' mean states and the largest
     magnitude of the state over the period, and (with the ε-correction) T_e of every cell."""
 
-    def __init__(self, st: _State, x: np.ndarray, n: int, record: bool, memory=None) -> None:
+    def __init__(self, st: _State, x: np.ndarray, n: int, record: bool, memory=None, segments: int = 1) -> None:
         sim = st.sim
         st.set(x, memory)
         self.memory_in = sim.memory()
@@ -214,8 +217,8 @@ class _Period:
         offs = sim.step_offsets(ks, False)
         self.magnitude = np.abs(x)
         #: the segments' bounds (steps) and their mean states (the linearisation's points)
-        self.bounds = np.linspace(0, n, SEGMENTS + 1).round().astype(int)
-        self.segment_means = [np.zeros_like(x) for _ in range(SEGMENTS)]
+        self.bounds = np.linspace(0, n, segments + 1).round().astype(int)
+        self.segment_means = [np.zeros_like(x) for _ in range(segments)]
         heat = None
         if st.eps and not st.consistent:
             nf, nc = st.shape
@@ -230,7 +233,7 @@ class _Period:
                 heat = sim.heat_step_matrix() @ heat
         self.end = st.get()
         self.memory = sim.memory()
-        for k in range(SEGMENTS):
+        for k in range(segments):
             self.segment_means[k] /= max(self.bounds[k + 1] - self.bounds[k], 1)
         #: per segment: the mean end data, Dirichlet pressures [Pa] and flux ends' offsets [m³/s]
         self.segment_ends = [ends[a:b].mean(axis=0) for a, b in zip(self.bounds[:-1], self.bounds[1:], strict=True)]
@@ -267,7 +270,7 @@ def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray
     zeroth = np.arange(st.offsets[0], st.offsets[3])
     total = np.eye(idx.size)
     steps = 0
-    for k in range(SEGMENTS):
+    for k in range(len(per.segment_means)):
         xbar, e, o = per.segment_means[k], per.segment_ends[k], per.segment_offsets[k]
 
         def one(x: np.ndarray, e=e, o=o) -> np.ndarray:
@@ -306,7 +309,7 @@ def _periodic_heat(st: _State, x: np.ndarray, per: _Period) -> tuple[np.ndarray,
     return vs[:, :, 0].T.ravel(), left[:, :, 0].T.ravel()
 
 
-def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
+def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1) -> ShootingReport:
     """The periodic state of a free-boundary simulation from its current state (the
     expansion's orbit): Newton's method on the one-period map with the linearised Jacobian,
     Anderson-accelerated (module docstring), until the change over one period is below
@@ -321,13 +324,15 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40) -> ShootingReport:
         Largest change over one period of any block relative to its scale [-].
     max_periods : int
         Periods stepped at most.
+    segments : int
+        The period's segments linearised, each at its own mean state (module docstring).
     """
     import scipy.linalg
 
     n = _period_steps(sim)
     st = _State(sim)
     x = st.get()
-    per = _Period(st, x, n, record=True, memory=sim.memory())
+    per = _Period(st, x, n, record=True, memory=sim.memory(), segments=segments)
     fac = st.rescale(per.magnitude)  # the orbit's scales
     x, per.end = x / fac, per.end / fac
     per.segment_means = [m / fac for m in per.segment_means]
