@@ -4,7 +4,8 @@
 A recording and an experiment's report figure need only the finished run folder, and the
 machine has more than one core: so ``pipeline run`` hands each folder to a worker and goes on
 with the next experiment (and, at the end, with the report's on-the-spot verification) while
-the worker writes ``recording.rrd``, ``recording.mcap`` and ``figure.png``. The worker starts,
+the worker writes ``recording.rrd``, ``recording.mcap`` and the report's figures (``figure.png``,
+``judged.png``, ``network-<label>.png``). The worker starts,
 and imports the Rerun SDK and matplotlib, as soon as the run starts, so that this too overlaps
 the first simulation. What the worker still adds to the job is the time the caller waits for
 it in :meth:`BackgroundRecorder.finish`, measured per folder.
@@ -35,10 +36,14 @@ def _record(folder: str) -> dict:
 
 
 def _figure(folder: str) -> dict:
+    from .report.network_figure import network_figures_for_run
     from .report.plots import figure_for_run
+    from .runfolder import load_run
 
     t0 = time.perf_counter()
-    figure_for_run(folder)
+    content = load_run(Path(folder))
+    figure_for_run(folder, content)
+    network_figures_for_run(Path(folder), content.simulations, bool(content.metrics.get("transient")))
     return {"figure_s": time.perf_counter() - t0}
 
 

@@ -112,6 +112,8 @@ class SimulationConfig:
     inlet, outlet : EndSpec
     source : Path or None
         The file it was read from.
+    notes : tuple of str
+        Warnings the configuration owes its user (:func:`start_note`), added to the run's.
     """
 
     problem: Problem
@@ -120,6 +122,24 @@ class SimulationConfig:
     inlet: EndSpec
     outlet: EndSpec
     source: Path | None = None
+    notes: tuple[str, ...] = ()
+
+
+def start_note(
+    period_s: float | None, periodic: bool, viscous: bool, numerics: Numerics, given: dict
+) -> tuple[str, ...]:
+    """The warning a run owes its user when it starts from rest only because the given time
+    step does not divide the forcing's period (the periodic start needs whole steps; the
+    default step is chosen so that it does): empty otherwise."""
+    if "start" in given or numerics.start != "rest" or not (periodic and viscous and period_s):
+        return ()
+    dt = numerics.time_step_s
+    n = max(1, round(period_s / dt))
+    return (
+        f"starts from rest, not on its periodic state: the period T = {period_s:.6g} s is "
+        f"{period_s / dt:.6g} time steps of time_step_s = {dt:.6g} s, not a whole number; set time_step_s "
+        f'= T/N (e.g. {period_s / n:.6g} s) for the periodic start, or [numerics] start = "rest" to choose it',
+    )
 
 
 def _num(file, section, key, value, expected="a number"):
@@ -429,7 +449,10 @@ def config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str 
             f, fld = name.split(": ", 1)
             raise ConfigError(f, fld, exc.value, exc.expected) from None
         raise ConfigError(file, f"[numerics] {name}", exc.value, exc.expected) from None
-    return SimulationConfig(problem, options, numerics, inlet, outlet, Path(source) if source else None)
+    notes: tuple[str, ...] = ()
+    if options.scheme == "second-order":
+        notes = start_note(problem.period_s, problem.periodic, fluid.viscosity_pa_s > 0, numerics, given)
+    return SimulationConfig(problem, options, numerics, inlet, outlet, Path(source) if source else None, notes)
 
 
 def load_config(path: str | Path) -> SimulationConfig:
@@ -539,6 +562,8 @@ class NetworkConfig:
     periodic_solution : str
         ``[numerics] periodic_solution``: "stepped" (the default) or "semi-discrete"
         (:mod:`~pipeline.model.network_orbit`).
+    notes : tuple of str
+        Warnings the configuration owes its user (:func:`start_note`).
     """
 
     problem: NetworkProblem
@@ -549,6 +574,7 @@ class NetworkConfig:
     reference_pressure_pa: float = 0.0
     source: Path | None = None
     periodic_solution: str = "stepped"
+    notes: tuple[str, ...] = ()
 
 
 def is_network(data: dict) -> bool:
@@ -778,8 +804,17 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             '"stepped", or start = "periodic" with [model] corrections = [] and formulation = "expansion" (the '
             "semi-discrete periodic solution is the zeroth order's)",
         )
+    notes = start_note(problem.period_s, problem.periodic, problem.fluid.viscosity_pa_s > 0, numerics, given)
     return NetworkConfig(
-        problem, options, numerics, cells, ends, p_ref, Path(source) if source else None, periodic_solution=solution
+        problem,
+        options,
+        numerics,
+        cells,
+        ends,
+        p_ref,
+        Path(source) if source else None,
+        periodic_solution=solution,
+        notes=notes,
     )
 
 

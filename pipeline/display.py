@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["fmt", "verdict"]
+__all__ = ["fmt", "verdict", "judged_ratio", "verdict_colour"]
 
 
 def fmt(x) -> str:
@@ -23,3 +23,26 @@ def verdict(m: dict) -> str:
     if m["passed"] is False and m.get("known_gap"):
         return "**FAIL** (known gap)"
     return {True: "pass", False: "**FAIL**", None: "not judged"}[m["passed"]]
+
+
+def judged_ratio(m: dict) -> float | None:
+    """How far a judged metric is from its threshold, as one number ≤ 1 when it passes: the
+    score over the threshold (an upper bound), the threshold over the score (a lower bound),
+    or the distance from the interval's middle over its half-width (an interval). None for a
+    metric shown only."""
+    score, thr, comp = m.get("score"), m.get("threshold"), m.get("compare")
+    if comp == "none" or score is None or thr is None:
+        return None
+    score = float(score)
+    if comp in ("within", "ratio_within"):
+        lo, hi = float(thr[0]), float(thr[1])
+        return abs(score - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
+    if comp == "greater_than":
+        return float(thr) / score if score > 0 else float("inf")
+    return abs(score) / float(thr) if float(thr) > 0 else (0.0 if score == 0 else float("inf"))
+
+
+def verdict_colour(m: dict) -> str:
+    """The colour of a judged metric's verdict (hex): green passes, orange fails as a declared
+    known gap, red fails."""
+    return "#1a7f37" if m["passed"] else ("#ff7f0e" if m.get("known_gap") else "#cf222e")

@@ -360,6 +360,7 @@ def run_simulation(
         res = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution).run(
             progress=progress
         )
+        res.warnings[:0] = cfg.notes
         write_network(res, cfg, out_dir, csv)
         return res
 
@@ -367,6 +368,7 @@ def run_simulation(
     with atomic_directory(out) as tmp:
         sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
         result = sim.run(progress=progress, output=FolderOutput(tmp))
+        result.warnings[:0] = cfg.notes
         _write_metadata(result, cfg, tmp)
         if csv:
             export_tables(tmp)

@@ -114,7 +114,12 @@ def read_table(path: Path, columns: list[str] | None = None) -> dict[str, np.nda
     table."""
     import pyarrow.parquet as pq
 
-    table = pq.read_table(path, columns=columns)
+    # one file, read as a file: pq.read_table would import pyarrow.dataset (about 0.4 s)
+    with pq.ParquetFile(path) as f:
+        missing = [c for c in columns or () if c not in f.schema_arrow.names]
+        if missing:
+            raise ValueError(f"{path}: no column {missing[0]!r}")
+        table = f.read(columns=columns)
     return {name: np.array(table.column(name).to_numpy(), dtype=float) for name in table.column_names}
 
 

@@ -718,6 +718,7 @@ def run_experiment(
             results[label] = sim.run(progress=progress)
         else:
             results[label] = make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)
+        results[label].warnings[:0] = cfg.notes
     timings["simulate_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     ctx = Context(results, calibration, datasets)

@@ -1,35 +1,89 @@
-import fcntl
 import os
+import signal
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+ROOT = Path(__file__).resolve().parent.parent
 
-# One verification cache for the session and every command it starts (computed once, by the
-# first command that needs it), apart from the user's own cache.
-_CACHE = tempfile.TemporaryDirectory(prefix="pipeline-cache-")
-os.environ["PIPELINE_CACHE_DIR"] = _CACHE.name
+# One verification cache for the session, every pytest-xdist worker and every command they
+# start (computed once, by the first that needs it), apart from the user's own cache. The
+# controller makes it; the workers it starts inherit its environment.
+if os.environ.get("PYTEST_XDIST_WORKER") and os.environ.get("PIPELINE_TEST_CACHE"):
+    os.environ["PIPELINE_CACHE_DIR"] = os.environ["PIPELINE_TEST_CACHE"]
+else:
+    _CACHE = tempfile.TemporaryDirectory(prefix="pipeline-cache-")
+    os.environ["PIPELINE_CACHE_DIR"] = os.environ["PIPELINE_TEST_CACHE"] = _CACHE.name
+
+#: how long a test waits for the session's `pipeline run` of every shipped experiment [s]
+MAIN_JOB_TIMEOUT_S = 1800
+
+
+def _shared(config) -> Path:
+    """The folder every worker of this session shares (the session's base temporary folder;
+    a worker's own is inside it)."""
+    base = config._tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@pytest.hookimpl(trylast=True)  # after -k/-m deselection
+def pytest_collection_modifyitems(session, config, items):
+    """The tests that read the shipped experiments' runs go last, and that run (``pipeline
+    run`` of every shipped experiment, the expensive fixture of the suite) starts now in the
+    background, once for all workers: the other tests run beside it instead of waiting."""
+    users = [it for it in items if "main_job" in getattr(it, "fixturenames", ())]
+    if not users:
+        return
+    items[:] = [it for it in items if it not in users] + users
+    shared = _shared(config)
+    out, rc, log = shared / "main-job-runs", shared / "main-job.rc", shared / "main-job.log"
+    try:  # the first worker to get here starts it; the others find it started
+        fd = os.open(shared / "main-job.started", os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return
+    wrapper = (
+        "import subprocess, sys, os\n"
+        f"r = subprocess.call([sys.executable, '-m', 'pipeline', 'run', '--runs', {str(out)!r}, '--quiet'],"
+        f" stdout=open({str(log)!r}, 'w'), stderr=subprocess.STDOUT, cwd={str(ROOT)!r})\n"
+        f"open({str(rc)!r} + '.tmp', 'w').write(str(r)); os.replace({str(rc)!r} + '.tmp', {str(rc)!r})\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", wrapper], start_new_session=True, cwd=ROOT)
+    os.write(fd, str(proc.pid).encode())
+    os.close(fd)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """The controller (or a run without workers) ends a background job still running."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    started = _shared(session.config) / "main-job.started"
+    try:
+        pid = int(started.read_text())
+        os.killpg(pid, signal.SIGTERM)
+    except (OSError, ValueError):
+        pass  # never started, or finished
 
 
 @pytest.fixture(scope="session")
-def main_job(tmp_path_factory):
+def main_job(request):
     """`pipeline run` once for the whole session: every shipped experiment, its recordings
-    and the report, into a temporary runs folder. With pytest-xdist (``-n``) the workers share
-    one: the first to need it runs it under a file lock, the others wait for it and read it."""
-    from pipeline import cli
-
-    if not os.environ.get("PYTEST_XDIST_WORKER"):
-        out = tmp_path_factory.mktemp("runs")
-        assert cli.main(["run", "--runs", str(out), "--quiet"]) == 0
-        return out
-    shared = tmp_path_factory.getbasetemp().parent  # the same for every worker of this session
-    out, done = shared / "main-job-runs", shared / "main-job.done"
-    with open(shared / "main-job.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if not done.exists():
-            assert cli.main(["run", "--runs", str(out), "--quiet"]) == 0
-            done.touch()
+    and the report, into a temporary runs folder (started in the background at collection,
+    :func:`pytest_collection_modifyitems`; with pytest-xdist the workers share it)."""
+    shared = _shared(request.config)
+    out, rc, log = shared / "main-job-runs", shared / "main-job.rc", shared / "main-job.log"
+    if not (shared / "main-job.started").exists():
+        pytest.fail("the session's pipeline run was not started at collection")
+    t0 = time.monotonic()
+    while not rc.exists():
+        if time.monotonic() - t0 > MAIN_JOB_TIMEOUT_S:
+            pytest.fail(f"the session's pipeline run did not finish in {MAIN_JOB_TIMEOUT_S} s")
+        time.sleep(0.2)
+    code = rc.read_text().strip()
+    if code != "0":
+        pytest.fail(f"the session's pipeline run exited {code}:\n{log.read_text()[-3000:]}")
     return out

@@ -4,8 +4,11 @@ Table 4.1's (Canic et al. 2006); none of it is a measurement."""
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import math
 import os
 import subprocess
+import textwrap
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -104,3 +107,101 @@ def small_disk(where: Path, size: str) -> Iterator[Path]:
         yield where
     finally:
         subprocess.run(["umount", "-l", str(where)], check=False)
+
+
+#: a small tube of a user's own (synthetic), with a reference pressure (the catheter's series is gauge)
+USER_SIM = textwrap.dedent("""
+    [vessel]
+    radius_m = 0.011
+    length_m = 0.34
+    wall_thickness_m = 0.0009
+    young_modulus_pa = 1.0587e6
+    wall_viscosity_pa_s = 1000.0
+    reference_pressure_pa = 10654.7
+    [inlet]
+    kind = "fourier"
+    frequency_hz = 1.0
+    mean_pa = 2000.0
+    cos_pa = [-2000.0]
+    [outlet]
+    kind = "fourier"
+    frequency_hz = 1.0
+    mean_pa = 1000.0
+    cos_pa = [-1000.0]
+    [model]
+    corrections = []
+    [numerics]
+    duration_s = 2.0
+    axial_elements = 8
+    radial_nodes = 8
+    time_step_s = 0.01
+""")
+
+
+_SERIES = 'dataset = "my-catheter", file = "cath.csv", series_column = "pressure_mid_pa", '
+
+
+def user_experiment(name: str, metric: str = "range_rms") -> str:
+    return textwrap.dedent(f"""
+        [experiment]
+        title = "{name}: a user's bench"
+        question = "is my catheter's pressure the model's?"
+        paper = "none"
+        datasets = ["my-catheter"]
+        periodic_tolerance = 1e-6
+
+        [[simulations]]
+        label = "tube"
+        config = "simulations/tube.toml"
+
+        [[metrics]]
+        id = "pressure_shape"
+        description = "RMS error of the mid-tube pressure over its pulsatile range"
+        role = "consistency"
+        extract = "series_error"
+        simulation = "tube"
+        args = {{ column = "pressure_mid_pa", {_SERIES}metric = "{metric}" }}
+        compare = "none"
+        """)
+
+
+def user_project(proj: Path) -> Path:
+    """A user's folder ``proj`` with experiments/ (bench-a, bench-b: one small tube each) and
+    datasets/ (my-catheter) of its own, outside the checkout (synthetic numbers, marked so)."""
+    (proj / "experiments" / "simulations").mkdir(parents=True)
+    (proj / "experiments" / "simulations" / "tube.toml").write_text(USER_SIM)
+    (proj / "experiments" / "bench-a.toml").write_text(user_experiment("bench-a"))
+    (proj / "experiments" / "bench-b.toml").write_text(user_experiment("bench-b", "amplitude"))
+    ds = proj / "datasets" / "my-catheter"
+    ds.mkdir(parents=True)
+    rows = ["# SYNTHETIC (a test): not a measurement", "time_s,p_mmhg"]
+    rows += [f"{i / 20},{80 + 15 * (1 - math.cos(2 * math.pi * i / 20)):.6f}" for i in range(20)]
+    (ds / "cath.csv").write_text("\n".join(rows) + "\n")
+    sha = hashlib.sha256((ds / "cath.csv").read_bytes()).hexdigest()
+    (ds / "manifest.toml").write_text(
+        textwrap.dedent(f"""
+        [dataset]
+        name = "my-catheter"
+        citation = "none: synthetic numbers of the test suite"
+        description = "a synthetic catheter pressure (gauge), for the tests"
+
+        [[files]]
+        path = "cath.csv"
+        sha256 = "{sha}"
+
+        [files.columns.time_s]
+        quantity = "time"
+        kind = "reconstructed"
+        recipe = "synthetic"
+        source = "tests/helpers.py"
+
+        [files.columns.p_mmhg]
+        quantity = "mid-tube pressure against atmosphere"
+        kind = "reconstructed"
+        recipe = "synthetic"
+        source = "tests/helpers.py"
+        canonical = "pressure_mid_pa"
+        datum = "gauge"
+        """)
+    )
+    return proj

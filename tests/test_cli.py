@@ -379,3 +379,30 @@ def test_screenshot_without_a_vulkan_driver_names_the_package(tmp_path, monkeypa
     assert cli.main(["screenshot", str(tmp_path)]) != 0
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "mesa-vulkan-drivers" in err and "Vulkan" in err, err
+
+
+def test_a_step_that_does_not_divide_the_period_warns_that_the_run_starts_from_rest(tmp_path, capsys):
+    """The periodic start needs the period to be whole steps: a given step that is not says
+    so (once, naming the step and one that would do) instead of silently starting from rest;
+    a start from rest the file asks for says nothing."""
+    from helpers import USER_SIM
+
+    from pipeline.config import load_config
+
+    odd = USER_SIM.replace("duration_s = 2.0", "duration_s = 2.6").replace("time_step_s = 0.01", "time_step_s = 0.0026")
+    cfg = tmp_path / "odd.toml"
+    cfg.write_text(odd)
+    loaded = load_config(cfg)
+    assert loaded.numerics.start == "rest" and len(loaded.notes) == 1
+    capsys.readouterr()
+    assert cli.main(["simulate", str(cfg), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    err = [line for line in capsys.readouterr().err.splitlines() if "starts from rest" in line]
+    assert len(err) == 1 and "0.0026" in err[0] and "time_step_s" in err[0], err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert any("starts from rest" in w for w in summary["warnings"])
+    chosen = odd.replace("[numerics]\n", '[numerics]\nstart = "rest"\n')
+    cfg.write_text(chosen)
+    assert load_config(cfg).notes == ()
+    whole = USER_SIM
+    cfg.write_text(whole)
+    assert load_config(cfg).numerics.start == "periodic" and load_config(cfg).notes == ()

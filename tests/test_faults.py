@@ -15,14 +15,17 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import small_disk
+from helpers import small_disk, user_project
 
 from pipeline import cli
 from pipeline.atomic import MARKER, folder_lock
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
-TWO = ["armentano-human-femoral", "texas-heart-latex-tube"]
+#: two small experiments of a user's folder (tests/helpers.user_project): every stage of a
+#: `pipeline run` (simulation, recordings, figure, folder swap, report) at a fraction of the
+#: shipped experiments' cost
+TWO = ["bench-a", "bench-b"]
 COMPLETE = (
     "metrics.json",
     "run.json",
@@ -49,12 +52,26 @@ def _small_config(tmp_path: Path, duration: float = 1.0) -> Path:
     return cfg
 
 
+@pytest.fixture(scope="module")
+def project(tmp_path_factory) -> Path:
+    """A user's folder with the experiments TWO."""
+    return user_project(tmp_path_factory.mktemp("project") / "mine")
+
+
+@pytest.fixture(scope="module")
+def finished(project, tmp_path_factory) -> Path:
+    """A runs folder where TWO have run (once for the module)."""
+    runs = tmp_path_factory.mktemp("finished") / "runs"
+    assert cli.main(["run", *TWO, "--root", str(project), "--runs", str(runs), "--quiet"]) == 0
+    return runs
+
+
 @pytest.fixture
-def earlier_runs(main_job, tmp_path):
+def earlier_runs(finished, tmp_path):
     """A runs folder holding two complete, earlier experiment folders."""
     runs = tmp_path / "runs"
     for name in TWO:
-        shutil.copytree(main_job / name, runs / name, ignore=shutil.ignore_patterns("screenshot.png"))
+        shutil.copytree(finished / name, runs / name)
     return runs
 
 
@@ -77,11 +94,22 @@ MOMENTS = [
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals as on Linux")
-def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(earlier_runs):
+def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(earlier_runs, project):
     """Interrupts at several moments of a `pipeline run` over two finished experiments: every
     folder is the earlier one byte for byte, or complete and new; the line says which."""
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
-    cmd = [sys.executable, "-m", "pipeline", "run", *TWO, "--runs", str(earlier_runs), "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pipeline",
+        "run",
+        *TWO,
+        "--root",
+        str(project),
+        "--runs",
+        str(earlier_runs),
+        "--quiet",
+    ]
     t0 = time.monotonic()
     full = subprocess.run(cmd, capture_output=True, cwd=ROOT, timeout=600)
     assert full.returncode == 0, full.stderr.decode()
@@ -136,28 +164,28 @@ def test_a_users_files_in_an_output_folder_are_kept(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
 
 
-def test_a_run_keeps_the_users_files_in_an_experiment_folder(earlier_runs):
+def test_a_run_keeps_the_users_files_in_an_experiment_folder(earlier_runs, project):
     name = TWO[0]
     folder = earlier_runs / name
     sim = next(p for p in folder.iterdir() if p.is_dir() and (p / "summary.json").exists())
     (folder / "notes.txt").write_text("reviewed")
     (folder / "screenshot.png").write_bytes(b"\x89PNG picture the user took")
     (sim / "mine.csv").write_text("a,b\n1,2\n")
-    assert cli.main(["run", name, "--runs", str(earlier_runs), "--quiet"]) == 0
+    assert cli.main(["run", name, "--root", str(project), "--runs", str(earlier_runs), "--quiet"]) == 0
     assert (folder / "notes.txt").read_text() == "reviewed"
     assert (folder / "screenshot.png").read_bytes() == b"\x89PNG picture the user took"
     assert (sim / "mine.csv").read_text() == "a,b\n1,2\n"
     assert all((folder / f).exists() for f in COMPLETE)
 
 
-def test_a_user_folder_at_a_later_experiments_name_is_refused_before_anything_runs(earlier_runs, capsys):
+def test_a_user_folder_at_a_later_experiments_name_is_refused_before_anything_runs(earlier_runs, project, capsys):
     user = earlier_runs / TWO[1]
     shutil.rmtree(user)
     user.mkdir()
     (user / "thesis.tex").write_text("\\chapter{}")
     before = _snapshot(earlier_runs)
     capsys.readouterr()
-    assert cli.main(["run", *TWO, "--runs", str(earlier_runs), "--quiet"]) == 2
+    assert cli.main(["run", *TWO, "--root", str(project), "--runs", str(earlier_runs), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and str(user) in err, err
     assert _snapshot(earlier_runs) == before

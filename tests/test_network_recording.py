@@ -17,8 +17,10 @@ from rerun.chunk import RrdReader
 
 from pipeline.network_layout import SITES, load_network
 from pipeline.recording import record_run
+from pipeline.recording.content import DISPLAY
 from pipeline.recording.network_view import colour_scale
 from pipeline.tables import read_table, write_table
+from pipeline.units import MMHG_PA
 
 VESSELS = [("aorta", None, 0.086, 0.0086), ("iliac_1", "aorta", 0.085, 0.006), ("iliac_2", "aorta", 0.085, 0.006)]
 LABEL = "zeroth"
@@ -79,7 +81,8 @@ def test_vessel_series_in_the_rrd(network_run):
             v = np.concatenate([np.array([r[0] for r in b.column("Scalars:scalars").to_pylist()]) for b in batches])
             order = np.argsort(t, kind="stable")
             assert np.allclose(t[order], frame["time_s"], rtol=0, atol=2e-9)
-            assert np.array_equal(v[order], frame[col].to_numpy())
+            # in the units of the other time series (mmHg, ml/s, mm); the MCAP keeps SI
+            assert np.allclose(v[order], frame[col].to_numpy() * DISPLAY[qty][1], rtol=1e-15, atol=0)
 
 
 def test_tree_coloured_on_the_scale(network_run):
@@ -102,7 +105,9 @@ def test_tree_coloured_on_the_scale(network_run):
     assert packed[0] == ((253 << 24) | (231 << 16) | (37 << 8) | 255)  # viridis(1), the scale's top
     ticks = _chunks(folder / "recording.rrd", f"/network/{LABEL}/pressure/scale/ticks")
     labels = [x for b in ticks for x in b.column("Points2D:labels").to_pylist()[0]]
-    assert "pressure [kPa]" in labels and any(float(x) == pytest.approx(10.0) for x in labels[:-1])
+    ticks_mmhg = [float(x) for x in labels[:-1]]  # the scale in mmHg, as every other view
+    assert "pressure [mmHg]" in labels and len(ticks_mmhg) >= 3
+    assert all(lo / MMHG_PA - 1e-9 <= x <= hi / MMHG_PA + 1e-9 for x in ticks_mmhg), (ticks_mmhg, lo, hi)
 
 
 def test_vessel_topics_in_the_mcap(network_run):

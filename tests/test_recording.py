@@ -243,6 +243,34 @@ def test_every_judged_reference_is_drawn_in_both_recordings(main_job):
         assert plotted <= topics and any(t.startswith("/simulated/") for t in plotted)
 
 
+def test_the_judged_bars_are_each_metrics_score_over_its_threshold(main_job):
+    """/judged_bars of the bifurcation: one bar per judged metric, from the threshold line to
+    log10(score / threshold) on the frame's scale, in its verdict's colour."""
+    from pipeline.display import judged_ratio, verdict_colour
+
+    folder = main_job / "boileau-aortic-bifurcation"
+    doc = json.loads((folder / "metrics.json").read_text())
+    judged = [(m, judged_ratio(m)) for m in doc["metrics"] if judged_ratio(m) is not None]
+    assert len(judged) > 10 and any(m["passed"] is False for m, _ in judged)
+    rb = next(
+        ch.to_record_batch()
+        for ch in RrdReader(folder / "recording.rrd").store().stream()
+        if ch.entity_path == "/judged_bars/bars"
+    )
+    strips = rb.column("LineStrips2D:strips").to_pylist()[0]
+    colours = rb.column("LineStrips2D:colors").to_pylist()[0]
+    assert len(strips) == len(colours) == len(judged)
+    x = np.log10(np.clip([r for _, r in judged], 1e-3, 1e3))
+    starts = np.array([s[0][0] for s in strips])
+    ends = np.array([s[1][0] for s in strips])
+    assert np.ptp(starts) < 1e-6  # every bar starts on the threshold line
+    scale = (ends - starts)[np.abs(x) > 1e-2] / x[np.abs(x) > 1e-2]
+    assert np.allclose(scale, scale[0], rtol=1e-5) and scale[0] > 0  # lengths in proportion to the log ratio
+    for (m, _), c in zip(judged, colours, strict=True):
+        hexc = verdict_colour(m)
+        assert c == (int(hexc[1:3], 16) << 24) | (int(hexc[3:5], 16) << 16) | (int(hexc[5:7], 16) << 8) | 255
+
+
 def _viewer_runs() -> str | None:
     """Why the headless viewer cannot run here (None when it can)."""
     from pipeline.screenshot import viewer

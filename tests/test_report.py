@@ -69,6 +69,28 @@ def test_two_reports_of_the_same_runs_are_identical_but_for_the_marked_line(main
         assert (main_job / "report" / png).read_bytes() == (again / png).read_bytes()
 
 
+def test_the_figures_the_report_takes_from_a_run_folder_are_drawn_afresh_byte_for_byte(main_job, tmp_path):
+    """The report copies the figures the worker of `pipeline run` drew into the experiment
+    folder (judged.png, network-<label>.png, as figure.png before them): drawn again here from
+    the folder, each is the report's picture byte for byte (the figures are deterministic, and
+    the copies are of this run)."""
+    from pipeline.network_layout import load_networks
+    from pipeline.report.network_figure import network_figure
+    from pipeline.report.plots import judged_figure
+    from pipeline.runfolder import load_run
+
+    name = "boileau-aortic-bifurcation"
+    folder, img = main_job / name, main_job / "report" / "img"
+    content = load_run(folder)
+    assert judged_figure(content, tmp_path / "judged.png")
+    assert (tmp_path / "judged.png").read_bytes() == (img / f"{name}-judged.png").read_bytes()
+    nets = load_networks(folder, content.simulations)
+    assert all((folder / f"network-{label}.png").exists() for label in nets) and nets
+    label, net = next(iter(nets.items()))  # one of them drawn again (each costs a second)
+    network_figure(net, tmp_path / "net.png", net.last_cycle())
+    assert (tmp_path / "net.png").read_bytes() == (img / f"{name}-network-{label}.png").read_bytes()
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
 def test_headless_chromium_renders_the_page(main_job, tmp_path):
     shot = tmp_path / "page.png"

@@ -8,8 +8,9 @@ for profiles) are applied by the writers and named in their paths.
 from __future__ import annotations
 
 from ..runfolder import MeasuredSeries, Reference, RunContent, SimulatedRun, load_run
+from ..units import MMHG_PA
 
-__all__ = ["SimulatedRun", "Reference", "MeasuredSeries", "RunContent", "load_run", "PROBES_RECORDED"]
+__all__ = ["SimulatedRun", "Reference", "MeasuredSeries", "RunContent", "load_run", "PROBES_RECORDED", "DISPLAY"]
 
 #: probe columns recorded as time series: (column, quantity group)
 PROBES_RECORDED = (
@@ -24,3 +25,14 @@ PROBES_RECORDED = (
     ("flow_outlet_m3_s", "flow"),
     ("vz_axis_mid_m_s", "axial_velocity"),
 )
+
+#: the units a reader uses, per quantity: (unit, factor from SI). The Rerun views show these;
+#: the MCAP file keeps SI (its channels name their unit)
+DISPLAY = {
+    "pressure": ("mmHg", 1.0 / MMHG_PA),
+    "pressure_drop": ("mmHg", 1.0 / MMHG_PA),
+    "diameter": ("mm", 1e3),
+    "displacement": ("mm", 1e3),
+    "flow": ("ml/s", 1e6),
+    "axial_velocity": ("m/s", 1.0),
+}

@@ -3,13 +3,14 @@
 For every simulation of the run that is a network (``summary.json`` has a ``network``
 section, :func:`pipeline.network_layout.load_network`):
 
-* Rerun: ``/network/<label>/<quantity>`` (quantity ``pressure`` [kPa] or ``flow`` [ml/s]): the
+* Rerun: ``/network/<label>/<quantity>`` (quantity ``pressure`` [mmHg] or ``flow`` [ml/s]): the
   tree drawn from its topology (:func:`pipeline.network_layout.tree_layout`), each vessel a line
   of three pieces (inlet, mid, outlet probes) as wide as the vessel's radius, coloured by the
   quantity at the current time of the ``time`` and ``cycle`` timelines on one scale over the
   judged cycle (viridis), the scale drawn beside it with its ticks; grey connectors from a
   parent's end to its children. ``/vessels/<name>/<quantity>/<label>/<site>``: the vessel's
-  series (pressure [Pa], flow [m³/s], displacement η [m]) at inlet, mid and outlet.
+  series at inlet, mid and outlet in the units of the other time series (:data:`DISPLAY`:
+  pressure [mmHg], flow [ml/s], displacement η [mm]; the MCAP keeps SI).
 * MCAP: ``/vessels/<name>/<label>/<column>`` for the same series (the columns
   ``{pressure,flow,eta}_{inlet,mid,outlet}_*`` of the vessel's probes table) and a leaf's
   Windkessel pressure, and a metadata record ``network/<label>`` (each vessel's parent and
@@ -25,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..network_layout import SITES, NetworkRun, VesselSeries, load_networks
-from .content import RunContent
+from .content import DISPLAY, RunContent
 
 __all__ = [
     "networks_of",
@@ -38,7 +39,7 @@ __all__ = [
 ]
 
 #: the quantities the tree is coloured by: (probe quantity, display factor, display unit)
-QUANTITIES = {"pressure": ("pressure", 1e-3, "kPa"), "flow": ("flow", 1e6, "ml/s")}
+QUANTITIES = {q: (q, DISPLAY[q][1], DISPLAY[q][0]) for q in ("pressure", "flow")}
 #: the per-vessel series: (quantity in the path, probe quantity)
 SERIES = (("pressure", "pressure"), ("flow", "flow"), ("displacement", "eta"))
 #: a leaf's Windkessel capacitor pressure in its probes (the column the model writes)
@@ -106,7 +107,7 @@ def log_networks_rrd(rec, content: RunContent, networks: dict[str, NetworkRun], 
                         continue
                     ent = f"/vessels/{name}/{qty}/{label}/{site}"
                     rec.log(ent, rr.SeriesLines(names=[f"{label}: {name} {site}"], widths=[1.5]), static=True)
-                    series(rec, content, net, ent, net.time_s, v.site(probe, site))
+                    series(rec, content, net, ent, net.time_s, v.site(probe, site) * DISPLAY[qty][1])
         strips, widths, labels = _pieces(net)
         seg = net.layout()
         connectors = [np.array(s.connector) for s in seg.values() if s.connector is not None]
@@ -196,8 +197,9 @@ def network_views(networks: dict[str, NetworkRun]) -> list:
         root = next(n for n, v in net.vessels.items() if v.parent is None)
         parents = {v.parent for v in net.vessels.values()}
         leaf = next(n for n in reversed(net.vessels) if n not in parents)
-        for name, (qty, probe), unit in ((root, SERIES[0], "Pa"), (root, SERIES[1], "m³/s"), (leaf, SERIES[0], "Pa")):
-            vals = np.concatenate([net.vessels[name].site(probe, s) for s in SITES])
+        for name, (qty, probe) in ((root, SERIES[0]), (root, SERIES[1]), (leaf, SERIES[0])):
+            unit, factor = DISPLAY[qty]
+            vals = np.concatenate([net.vessels[name].site(probe, s) for s in SITES]) * factor
             lo, hi = float(vals.min()), float(vals.max())
             pad = 0.05 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1e-300)
             views.append(

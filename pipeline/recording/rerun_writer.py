@@ -13,6 +13,8 @@ titles name them; the MCAP file keeps SI):
 * ``/<quantity>/measured/<name>``            dataset series and reported values, points;
 * ``/<quantity>/reference/<name>``           results of another model (a benchmark's 3D
   solution, a 1D scheme) placed as compared beside a simulation's last cycle, lines;
+* ``/judged_bars``  every judged metric's score over its threshold, a bar each on a log scale
+  (green passes, red fails, orange fails as a declared known gap), named beside it;
 * ``/judged/<metric>/{simulated,reference}`` every other judged number with a reference, over
   its reference (a reported modulus, a lag, a calibrated E): the reference at 1, a threshold
   band where the comparison is relative;
@@ -39,9 +41,10 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..display import judged_ratio, verdict_colour
 from ..metrics import stress_strain_8_1
-from ..units import MMHG_PA, unit_of_column
-from .content import PROBES_RECORDED, RunContent, SimulatedRun
+from ..units import unit_of_column
+from .content import DISPLAY, PROBES_RECORDED, RunContent, SimulatedRun
 from .field_maps import FIELD_MAPS, field_map
 from .network_view import log_networks_rrd, network_views, networks_of
 from .text import metrics_markdown, provenance_markdown
@@ -56,16 +59,6 @@ MEASURED = (214, 39, 40)
 REFERENCE = ((240, 240, 240), (150, 150, 150), (200, 170, 120))
 QUANTITIES = ("pressure", "pressure_drop", "diameter", "displacement", "flow", "axial_velocity")
 UNITS = {q: unit_of_column(next(c for c, g in PROBES_RECORDED if g == q)) for q in QUANTITIES}
-#: the units a reader uses, per quantity: (unit, factor from SI). The Rerun views show these;
-#: the MCAP file keeps SI (its channels name their unit)
-DISPLAY = {
-    "pressure": ("mmHg", 1.0 / MMHG_PA),
-    "pressure_drop": ("mmHg", 1.0 / MMHG_PA),
-    "diameter": ("mm", 1e3),
-    "displacement": ("mm", 1e3),
-    "flow": ("ml/s", 1e6),
-    "axial_velocity": ("m/s", 1.0),
-}
 #: the quantity of a data column that no probe has, by its SI unit
 BY_UNIT = {"Pa": "pressure", "m^3/s": "flow", "m/s": "axial_velocity"}
 
@@ -127,16 +120,28 @@ class _Frame:
     """A 2D view's mapping from physical values (display units) to a box of about unit size,
     with the axes drawn as labelled ticks — spatial views have no axes of their own."""
 
-    def __init__(self, x_lo, x_hi, y_lo, y_hi, x_title: str, y_title: str, x_zero: bool = False) -> None:
+    def __init__(
+        self,
+        x_lo,
+        x_hi,
+        y_lo,
+        y_hi,
+        x_title: str,
+        y_title: str,
+        x_zero: bool = False,
+        y_ticks: bool = True,
+        aspect: float = 1.0,
+    ) -> None:
         pad_x = 0.04 * (x_hi - x_lo or 1.0)
         pad_y = 0.04 * (y_hi - y_lo or 1.0)
         self.x0, self.x1 = x_lo - pad_x, x_hi + pad_x
         self.y0, self.y1 = y_lo - pad_y, y_hi + pad_y
-        self.x_title, self.y_title, self.x_zero = x_title, y_title, x_zero
+        self.x_title, self.y_title, self.x_zero, self.y_ticks = x_title, y_title, x_zero, y_ticks
+        self.aspect = aspect  # the box's width over its height (2D views keep their aspect)
 
     def map(self, x, y) -> np.ndarray:
         """Points in the view (y up: 2D views draw y downwards)."""
-        u = (np.asarray(x, float) - self.x0) / (self.x1 - self.x0)
+        u = self.aspect * (np.asarray(x, float) - self.x0) / (self.x1 - self.x0)
         v = (np.asarray(y, float) - self.y0) / (self.y1 - self.y0)
         return np.stack([u, -v], axis=-1)
 
@@ -146,7 +151,8 @@ class _Frame:
     def log(self, rec: rr.RecordingStream, path: str) -> None:
         corner = self.map([self.x0, self.x0, self.x1], [self.y1, self.y0, self.y0])
         strips = [corner]
-        xt, yt = _nice_ticks(self.x0, self.x1), _nice_ticks(self.y0, self.y1)
+        xt = _nice_ticks(self.x0, self.x1)
+        yt = _nice_ticks(self.y0, self.y1) if self.y_ticks else np.array([])
         tick = 0.015
         for x in xt:
             p = self.map([x, x], [self.y0, self.y0])[:, :]
@@ -332,6 +338,58 @@ def _in_full(content: RunContent) -> list[str]:
     return out
 
 
+def _rgb(hex_colour: str) -> tuple[int, int, int]:
+    return tuple(int(hex_colour[k : k + 2], 16) for k in (1, 3, 5))  # type: ignore[return-value]
+
+
+#: the bars' view: the frame of unit size and room right of it for the metrics' names
+BARS_BOUNDS = rrb.VisualBounds2D(x_range=[-0.12, 3.3], y_range=[-1.32, 0.12])
+
+
+def _judged_bars(content: RunContent, rec: rr.RecordingStream) -> bool:
+    """``/judged_bars``: every judged metric's distance from its threshold as a bar on a log
+    scale (the report's error panel, :func:`pipeline.display.judged_ratio`): right of the line
+    at 0 fails; green passes, red fails, orange fails as a declared known gap; each bar named
+    with its metric and number. False when the experiment judges nothing."""
+    rows = [(m, judged_ratio(m)) for m in content.metrics["metrics"]]
+    judged = [(m, float(r)) for m, r in rows if r is not None]
+    if not judged:
+        return False
+    x = np.log10(np.clip([r for _, r in judged], 1e-3, 1e3))
+    lo, hi = min(-1.0, math.floor(x.min())), max(1.0, math.ceil(x.max()))
+    n = len(judged)
+    frame = _Frame(lo, hi, -0.6, n - 0.4, "log₁₀(score / threshold): ≤ 0 passes", "", y_ticks=False, aspect=2.2)
+    frame.log(rec, "/judged_bars/axes")
+    ys = np.arange(n)[::-1].astype(float)
+    rec.log(
+        "/judged_bars/bars",
+        rr.LineStrips2D(
+            [frame.map([0.0, xi if xi != 0 else 1e-3], [y, y]) for xi, y in zip(x, ys, strict=True)],
+            colors=[_rgb(verdict_colour(m)) for m, _ in judged],
+            radii=[0.3 / (frame.y1 - frame.y0)],
+        ),
+        static=True,
+    )
+    rec.log(
+        "/judged_bars/threshold",
+        rr.LineStrips2D([frame.map([0.0, 0.0], [frame.y0, frame.y1])], colors=[(240, 240, 240)], radii=[0.002]),
+        static=True,
+    )
+    names = [
+        f"{m['id']}: {r:.3g}" + (" (known gap)" if not m["passed"] and m.get("known_gap") else "") for m, r in judged
+    ]
+    at = np.array([frame.map(frame.x1, y) + [0.02 + 0.0045 * len(t), 0.0] for t, y in zip(names, ys, strict=True)])
+    rec.log(
+        "/judged_bars/names",
+        # named beside each bar where they fit; of more, each name shows on hover
+        rr.Points2D(
+            at, labels=names, colors=[_rgb(verdict_colour(m)) for m, _ in judged], radii=[0.0], show_labels=n <= 10
+        ),
+        static=True,
+    )
+    return True
+
+
 def _judged_numbers(content: RunContent, rec: rr.RecordingStream) -> None:
     rows = content.judged_rows()
     if not rows:
@@ -436,6 +494,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         )
         _series(rec, content, sim, ent, t, [ref.value * _scale(qty)] * 2)
     _judged_numbers(content, rec)
+    _judged_bars(content, rec)
     log_networks_rrd(rec, content, networks, _series)
     models = sorted({m.model or "" for m in content.measured if m.group == "reference"})
     for ms in content.measured:
@@ -507,7 +566,7 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
             for c, q in PROBES_RECORDED
             if "_inlet_" in c or "_outlet_" in c
         ]
-    series = []
+    series: list = []
     for q in QUANTITIES:
         if q not in present:
             continue
@@ -525,8 +584,14 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
                 plot_legend=rrb.PlotLegend(corner="RightBottom", visible=shown <= 6),
             )
         )
-    if content.judged_rows():
-        series.append(rrb.TimeSeriesView(origin="/judged", name="judged numbers over their references [-]"))
+    if any(judged_ratio(m) is not None for m in content.metrics["metrics"]):
+        # every judged metric against its threshold, readable at a glance (the numbers over their
+        # references stay under /judged, one view away)
+        series.append(
+            rrb.Spatial2DView(
+                origin="/judged_bars", name="judged metrics: score / threshold (log)", visual_bounds=BARS_BOUNDS
+            )
+        )
     labels = _in_full(content)
     fields = []
     for label in labels[:2]:  # the first two simulations' fields (the views are large)
@@ -567,7 +632,9 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
                 rrb.TextDocumentView(origin="/provenance", name="provenance"),
             ),
             *([rrb.Horizontal(*network_views(networks))] if networks else []),
-            row_shares=[4, 3, 3] + ([3] if networks else []),
+            # the time series' two rows tall enough for the y axis to label its values (a plot
+            # labels only ticks it has room for: at ~110 px a diameter's 12-18 mm showed none)
+            row_shares=[6, 3, 3] + ([3] if networks else []),
         ),
         # opens on the judged part (timeline "cycle"), where the comparison is made
         rrb.TimePanel(state="collapsed", timeline="cycle", play_state="paused"),

@@ -23,7 +23,7 @@ from ..run_warnings import sweep_families
 from ..runfolder import load_run, read_metrics
 from .network_figure import network_blocks
 from .network_summary import large_networks, regime_summary_row, verification_summary
-from .plots import FIGURE_FILE, figure_for_run, has_references, judged_figure
+from .plots import FIGURE_FILE, JUDGED_FILE, figure_for_run, has_references, is_fresh, judged_figure
 from .verification import verification_status
 
 __all__ = ["write_report", "render_markdown", "render_html", "TIMESTAMP_MARK"]
@@ -516,7 +516,7 @@ def _blocks(
         drawn = runs_dir / n / FIGURE_FILE
         # the worker of `pipeline run` drew it after the run; draw it here when it is missing
         # or older than the run's metrics
-        if not (drawn.exists() and drawn.stat().st_mtime >= (runs_dir / n / "metrics.json").stat().st_mtime):
+        if not is_fresh(drawn, runs_dir / n):
             figure_for_run(runs_dir / n, content)
         shutil.copyfile(drawn, png)
         figure_no += 1
@@ -535,7 +535,13 @@ def _blocks(
             )
         b.append(("img", f"img/{n}.png", f"Figure {figure_no}. {doc['title']}: {caption}."))
         b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
-        if judged_figure(content, img_dir / f"{n}-judged.png"):
+        judged_png = runs_dir / n / JUDGED_FILE  # drawn beside figure.png, else drawn here
+        if is_fresh(judged_png, runs_dir / n):
+            shutil.copyfile(judged_png, img_dir / f"{n}-judged.png")
+            has_judged = True
+        else:
+            has_judged = judged_figure(content, img_dir / f"{n}-judged.png")
+        if has_judged:
             figure_no += 1
             caption = (
                 "every judged metric's distance from its threshold (score over threshold, log scale; the black line "

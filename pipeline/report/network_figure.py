@@ -5,6 +5,8 @@ bar each; and a table of the vessels for a small network."""
 
 from __future__ import annotations
 
+import functools
+import shutil
 from pathlib import Path
 
 import matplotlib
@@ -16,8 +18,9 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
 from ..network_layout import SITES, NetworkRun, load_networks  # noqa: E402
+from .plots import drawn_png, is_fresh  # noqa: E402
 
-__all__ = ["network_figure", "network_blocks"]
+__all__ = ["network_figure", "network_blocks", "network_figures_for_run", "network_file"]
 
 #: vessels listed one per row in the report up to this many (ADAN56's 77 are in the figure)
 TABLE_MAX = 12
@@ -72,14 +75,42 @@ def network_figure(net: NetworkRun, path: Path, judged: np.ndarray | None = None
     plt.close(fig)
 
 
+def network_file(label: str) -> str:
+    """The name of a network simulation's figure in its experiment folder."""
+    return f"network-{label}.png"
+
+
+def _judged(net: NetworkRun, transient: bool) -> np.ndarray:
+    return np.ones(net.time_s.size, dtype=bool) if transient else net.last_cycle()
+
+
+def _draw_network(net: NetworkRun, transient: bool, tmp: Path) -> None:
+    network_figure(net, tmp, _judged(net, transient))
+
+
+def network_figures_for_run(run_folder: Path, labels, transient: bool) -> list[Path]:
+    """Draw every network simulation's figure into the experiment folder
+    (:func:`network_file`; by the worker of `pipeline run`, beside figure.png)."""
+    out = []
+    for label, net in load_networks(run_folder, labels).items():
+        final = Path(run_folder) / network_file(label)
+        drawn_png(functools.partial(_draw_network, net, transient), final)
+        out.append(final)
+    return out
+
+
 def network_blocks(run_folder: Path, labels, transient: bool, img_dir: Path, name: str, figure_no: int):
     """The report's blocks for the networks of one experiment folder (none for single vessels)
-    and the figure count after them."""
+    and the figure count after them (each figure as the worker drew it, else drawn here)."""
     blocks: list[tuple] = []
     for label, net in load_networks(run_folder, labels).items():
-        judged = np.ones(net.time_s.size, dtype=bool) if transient else net.last_cycle()
+        judged = _judged(net, transient)
         png = img_dir / f"{name}-network-{label}.png"
-        network_figure(net, png, judged)
+        drawn = Path(run_folder) / network_file(label)
+        if is_fresh(drawn, Path(run_folder)):
+            shutil.copyfile(drawn, png)
+        else:
+            network_figure(net, png, judged)
         figure_no += 1
         caption = (
             f"the network of simulation {label} ({len(net.vessels)} vessels), drawn from its topology: each "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -11,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..display import judged_ratio, verdict_colour  # noqa: E402
 from ..metrics import stress_strain_8_1  # noqa: E402
 from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
@@ -19,14 +21,18 @@ __all__ = [
     "experiment_figure",
     "benchmark_figure",
     "judged_figure",
-    "judged_ratio",
     "has_references",
     "figure_for_run",
+    "drawn_png",
+    "is_fresh",
     "FIGURE_FILE",
+    "JUDGED_FILE",
 ]
 
 #: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
 FIGURE_FILE = "figure.png"
+#: the error panel of the judged metrics, drawn beside figure.png (:func:`judged_figure`)
+JUDGED_FILE = "judged.png"
 
 #: the simulations' colours (the aortic bifurcation draws six: none repeats before the seventh;
 #: no red, the measurements', and no black or grey, the references')
@@ -345,47 +351,51 @@ def sweep_figure(content: RunContent, path: Path) -> None:
 FIGURES = {"amplitude-sweep": sweep_figure}
 
 
-def figure_for_run(folder, content: RunContent | None = None) -> Path:
-    """Draw the report figure of a finished run folder into ``folder/figure.png`` (written
-    to a temporary name and renamed, so a half-written figure never stands there)."""
+def drawn_png(draw: Callable[[Path], object], final: Path) -> bool:
+    """Run ``draw(tmp)`` on a temporary name beside ``final`` and rename it into place, so a
+    half-written picture never stands there; False (and no file) when ``draw`` returns False."""
     import os
     import tempfile
 
-    from ..runfolder import load_run
-
-    folder = Path(folder)
-    content = content if content is not None else load_run(folder)
-    fd, tmp = tempfile.mkstemp(prefix=f".{FIGURE_FILE}.tmp-{os.getpid()}-", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent)
     os.close(fd)
     try:
-        chosen = FIGURES.get(content.metrics.get("figure") or "")
-        if chosen is None:
-            chosen = benchmark_figure if has_references(content) else experiment_figure
-        chosen(content, Path(tmp))
+        if draw(Path(tmp)) is False:
+            os.unlink(tmp)
+            return False
         os.chmod(tmp, 0o644)
-        os.replace(tmp, folder / FIGURE_FILE)
+        os.replace(tmp, final)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    return True
+
+
+def is_fresh(drawn: Path, folder: Path) -> bool:
+    """Whether a picture in a run folder was drawn after the run's metrics (by the worker of
+    `pipeline run`), so the report can take it as it is."""
+    try:
+        return drawn.stat().st_mtime >= (folder / "metrics.json").stat().st_mtime
+    except OSError:
+        return False
+
+
+def figure_for_run(folder, content: RunContent | None = None) -> Path:
+    """Draw the report figures of a finished run folder: ``figure.png`` and, when the
+    experiment judges anything, ``judged.png`` (:func:`judged_figure`), each written to a
+    temporary name and renamed. Returns the path of ``figure.png``."""
+    from ..runfolder import load_run
+
+    folder = Path(folder)
+    content = content if content is not None else load_run(folder)
+    chosen = FIGURES.get(content.metrics.get("figure") or "")
+    if chosen is None:
+        chosen = benchmark_figure if has_references(content) else experiment_figure
+    drawn_png(lambda tmp: chosen(content, tmp), folder / FIGURE_FILE)
+    if not drawn_png(lambda tmp: judged_figure(content, tmp), folder / JUDGED_FILE):
+        (folder / JUDGED_FILE).unlink(missing_ok=True)  # an earlier one no longer says anything
     return folder / FIGURE_FILE
-
-
-def judged_ratio(m: dict) -> float | None:
-    """How far a judged metric is from its threshold, as one number ≤ 1 when it passes: the
-    score over the threshold (an upper bound), the threshold over the score (a lower bound),
-    or the distance from the interval's middle over its half-width (an interval). None for a
-    metric shown only."""
-    score, thr, comp = m.get("score"), m.get("threshold"), m.get("compare")
-    if comp == "none" or score is None or thr is None:
-        return None
-    score = float(score)
-    if comp in ("within", "ratio_within"):
-        lo, hi = float(thr[0]), float(thr[1])
-        return abs(score - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
-    if comp == "greater_than":
-        return float(thr) / score if score > 0 else float("inf")
-    return abs(score) / float(thr) if float(thr) > 0 else (0.0 if score == 0 else float("inf"))
 
 
 def judged_figure(content: RunContent, path: Path) -> bool:
@@ -401,7 +411,7 @@ def judged_figure(content: RunContent, path: Path) -> bool:
     fig, ax = plt.subplots(figsize=(9, height), dpi=80)
     y = np.arange(len(judged))[::-1]
     vals = np.array([min(max(float(r), 1e-6), 1e6) for _, r, _ in judged if r is not None])
-    colors = ["#1a7f37" if m["passed"] else ("#ff7f0e" if m.get("known_gap") else "#cf222e") for _, _, m in judged]
+    colors = [verdict_colour(m) for _, _, m in judged]
     ax.barh(y, vals, color=colors, height=0.7)
     ax.axvline(1.0, color="#000000", lw=1.0)
     ax.set_xscale("log")

@@ -9,6 +9,7 @@ ignored (recomputed, not an error)."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import functools
 import hashlib
@@ -16,6 +17,11 @@ import json
 import math
 import os
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock, each process computes its own
+    fcntl = None  # type: ignore[assignment]
 
 import numpy as np
 
@@ -106,25 +112,46 @@ def cache_file(key: str | None = None) -> Path:
     return Path(base) / f"verification-{(key or code_key())[:32]}.json"
 
 
-@functools.cache
-def _verification_status() -> dict:
-    key = code_key()  # reads every model source once
-    path = cache_file(key)
+def _cached(path: Path, key: str) -> dict | None:
     try:
         doc = json.loads(path.read_text())
         if isinstance(doc, dict) and doc.get("key") == key and isinstance(doc.get("status"), dict):
             return doc["status"]
     except (OSError, ValueError):
-        pass  # no cache yet, or not readable: computed below
-    status = compute_status()
+        pass  # no cache yet, or not readable
+    return None
+
+
+@functools.cache
+def _verification_status() -> dict:
+    key = code_key()  # reads every model source once
+    path = cache_file(key)
+    status = _cached(path, key)
+    if status is not None:
+        return status
+    with contextlib.ExitStack() as stack:
+        try:  # processes that start together compute it once: the others wait and read it
+            path.parent.mkdir(parents=True, exist_ok=True)
+            lock = stack.enter_context(open(path.with_name(path.name + ".lock"), "w"))
+            if fcntl is not None:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+        except OSError:
+            pass  # no lock where the cache folder cannot be written: each computes its own
+        status = _cached(path, key)
+        if status is not None:
+            return status
+        status = compute_status()
+        _store(path, key, status)
+    return status
+
+
+def _store(path: Path, key: str, status: dict) -> None:
     try:  # a cache: written whole by a rename, and nothing lost if it cannot be
-        path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         tmp.write_text(json.dumps({"key": key, "status": status}, indent=1))
         os.replace(tmp, path)
     except OSError:
         pass
-    return status
 
 
 def compute_status() -> dict:
