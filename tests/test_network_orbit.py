@@ -7,6 +7,7 @@ levels conserve mass at the junctions."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -128,6 +129,14 @@ def test_the_semi_discrete_solution_is_the_zeroth_orders_started_periodic():
         NetworkSimulation(problem, num, cells, periodic_solution="semi-discrete")
     with pytest.raises(ParameterError, match="periodic_solution"):
         NetworkSimulation(problem, num, cells, periodic_solution="exact")
+    # a forcing without a period (a table that is not periodic) has no periodic solution
+    from pipeline.model import FlowEnd, TablePressure
+
+    root = problem.segments[0]
+    table = FlowEnd(TablePressure([0.0, 2.0], [1e-5, 2e-5], periodic=False), "inlet")
+    once = NetworkProblem((replace(root, inlet=table),) + problem.segments[1:], problem.fluid)
+    with pytest.raises(ParameterError, match="periodic forcing"):
+        NetworkSimulation(once, replace(num, start="periodic"), cells, periodic_solution="semi-discrete")
 
 
 def test_a_configuration_asks_for_it_in_numerics(tmp_path):

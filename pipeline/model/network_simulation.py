@@ -245,11 +245,12 @@ class NetworkSimulation:
         self.block_steps = int(np.clip(self.BLOCK_VALUES // max(op.a.size, 1), 1, 64))
         if numerics.start == "periodic" and not self.semi_discrete:
             self.start_periodic()
+        elif self.semi_discrete:
+            self._periodic_forcing()
 
-    def start_periodic(self) -> None:
-        """Put the network on its discrete periodic orbit at t = 0: the zeroth order from its
-        forcing, then every correction from the data of the zeroth order's orbit over one
-        period (:mod:`~pipeline.model.network_periodic`)."""
+    def _periodic_forcing(self) -> float:
+        """The forcing's period [s]; raise unless a periodic state is defined (periodic forcing
+        at every end, a viscous fluid)."""
         period = self.problem.period_s
         if period is None or not self.problem.periodic:
             raise ParameterError("start", "periodic", "periodic forcing at every end (or start = rest)")
@@ -257,6 +258,13 @@ class NetworkSimulation:
             raise ParameterError(
                 "start", "periodic", "a viscous fluid (an inviscid mean flow is undetermined), or start = rest"
             )
+        return float(period)
+
+    def start_periodic(self) -> None:
+        """Put the network on its discrete periodic orbit at t = 0: the zeroth order from its
+        forcing, then every correction from the data of the zeroth order's orbit over one
+        period (:mod:`~pipeline.model.network_periodic`)."""
+        period = self._periodic_forcing()
         n_period = self.numerics.steps(period, "the period of the forcing (for start = periodic)")
         op = self.op
         with np.errstate(all="ignore"):
@@ -618,7 +626,6 @@ class NetworkSimulation:
 
         t_s = np.arange(n_out) * every * self.dt
         if self.semi_discrete:
-            assert period is not None
             balance = self._orbit_levels(t_s, rec["zeroth"], mid_cells, fields, f_first, f_every, n_steps)
             if progress is not None:
                 progress(1.0)
@@ -854,7 +861,7 @@ class NetworkSimulation:
     ) -> _OrbitBalance:
         """Fill the zeroth order's recorded levels ``rec`` at the output times ``t_s`` and the
         ``fields`` levels from the semi-discrete periodic solution (no steps); its balance."""
-        orbit = NetworkOrbit(self.op, float(self.problem.period_s))  # type: ignore[arg-type]
+        orbit = NetworkOrbit(self.op, self._periodic_forcing())
         self.orbit = orbit
         rec["eta"][:] = orbit.at(orbit.eta, t_s)
         rec["q"][:] = orbit.at(orbit.q, t_s)
