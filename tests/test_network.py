@@ -340,3 +340,26 @@ def test_the_periodic_solve_skips_only_the_harmonics_no_datum_forces(monkeypatch
     assert sum(solved) == 3 + 100  # all but the Nyquist harmonic
     for a, b in zip(few, every, strict=True):
         assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_tree_elimination_is_the_dense_solve(seed):
+    """linalg.TreeSolver on a random tree (chains and junctions of up to four daughters), many
+    complex systems at once, against numpy's dense solve of each."""
+    from pipeline.model.linalg import TreeSolver
+
+    rng = np.random.default_rng(seed)
+    n = 60
+    parent = np.full(n, -1)
+    for i in range(1, n):
+        parent[i] = i - 1 if rng.random() < 0.6 else int(rng.integers(0, i))
+    K = 5
+    off = rng.normal(size=(K, n)) + 1j * rng.normal(size=(K, n))
+    diag = 8.0 + rng.normal(size=(K, n)) + 1j * rng.normal(size=(K, n))
+    rhs = rng.normal(size=(K, n)) + 1j * rng.normal(size=(K, n))
+    x = TreeSolver(parent).solve(diag, off, rhs)
+    for k in range(K):
+        A = np.diag(diag[k])
+        for i in range(1, n):
+            A[i, parent[i]] = A[parent[i], i] = off[k, i]
+        assert np.abs(x[k] - np.linalg.solve(A, rhs[k])).max() <= 1e-12 * np.abs(x[k]).max()

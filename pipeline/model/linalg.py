@@ -225,6 +225,9 @@ class TreeSolver:
             raise ValueError("the parents do not form one tree")
         self.parent = parent
         self.levels = [np.nonzero(depth == d)[0] for d in range(int(depth.max()) + 1)]
+        #: per level below the root, whether its nodes' parents are all different (a chain's
+        #: level: the elimination subtracts by plain indexing, not the slow unbuffered add)
+        self.distinct = [np.unique(parent[lv]).size == lv.size for lv in self.levels[1:]]
 
     def solve(self, diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """x with A x = rhs for every leading index: ``diag`` (…, n) the diagonal, ``off``
@@ -232,10 +235,15 @@ class TreeSolver:
         d = np.array(diag, dtype=np.result_type(diag, off, rhs), copy=True)
         b = np.array(rhs, dtype=d.dtype, copy=True)
         par = self.parent
-        for lv in reversed(self.levels[1:]):  # the deepest first: each node's subtree is eliminated
+        for lv, distinct in zip(reversed(self.levels[1:]), reversed(self.distinct), strict=True):
+            # the deepest first: each node's subtree is eliminated
             f = off[..., lv] / d[..., lv]
             p = par[lv]
-            # several nodes of a level may share a parent (a junction): accumulate
+            if distinct:
+                d[..., p] -= f * off[..., lv]
+                b[..., p] -= f * b[..., lv]
+                continue
+            # several nodes of a level share a parent (a junction): accumulate
             at: tuple = (slice(None),) * (d.ndim - 1) + (p,)
             np.add.at(d, at, -f * off[..., lv])
             np.add.at(b, at, -f * b[..., lv])
