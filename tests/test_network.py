@@ -61,7 +61,7 @@ def net_run(problem, nz, dt, duration=1.0, start="periodic", nr=12, basis="spect
 
 def one_vessel_ends(kind_in: str, kind_out: str):
     """The inlet and outlet conditions of the one-vessel comparisons (a pressure or flow inlet;
-    a pressure, Windkessel or resistance outlet)."""
+    a pressure, Windkessel, resistance or flow outlet)."""
     inlet = (
         PressureEnd(quiet_start(2000.0), "inlet")
         if kind_in == "pressure"
@@ -71,6 +71,7 @@ def one_vessel_ends(kind_in: str, kind_out: str):
         "pressure": PressureEnd(FourierPressure(1.0, 0.0, (0.0,), (0.0,)), "outlet"),
         "windkessel": WindkesselEnd(1e7, 1e-9, 1e8, side="outlet"),
         "resistance": ResistanceEnd(1e7),
+        "flow": FlowEnd(FourierPressure(1.0, 1e-5, (-1e-5,), ()), "outlet"),
     }[kind_out]
     return inlet, outlet
 

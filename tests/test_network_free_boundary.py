@@ -1,11 +1,13 @@
 """The free-boundary problem (4.17) on a network (pipeline.model.network_free_boundary): the
 one-vessel network is the single vessel's free boundary to round-off for every end
-condition, mass is conserved at a junction to round-off, a vessel split at a junction is the
-unsplit vessel (to round-off on one grid, at order two where the two grids differ), a small
-forcing reproduces the expansion's network (the zeroth order to O(amplitude) relative, with
-the δ-correction to O(amplitude²)), and the periodic start shoots on the whole network's
-one-period map to its tolerance. Every parameter set is synthetic (the bifurcation borrows
-benchmark 4's sizes, one iliac narrowed so that the junction is asymmetric)."""
+condition (pressure, flow, resistance, Windkessel), mass is conserved at a junction to
+round-off, a vessel split at a junction is the unsplit vessel (to round-off on one grid, at
+order two where the two grids differ), a small forcing reproduces the expansion's network (the
+zeroth order to O(amplitude) relative, with the δ-correction to O(amplitude²)), a taper's
+steady state is the moving domain's Poiseuille at order two, and the periodic start shoots on
+the whole network's one-period map to its tolerance. Every parameter set is synthetic (the
+bifurcation borrows benchmark 4's sizes, one iliac narrowed so that the junction is
+asymmetric)."""
 
 from __future__ import annotations
 
@@ -64,6 +66,7 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
         (("pressure", "pressure", 0.0), "deformed"),
         (("flow", "windkessel", 50.0), "deformed"),
         (("pressure", "resistance", 0.0), "deformed"),
+        (("pressure", "flow", 50.0), "deformed"),
         (("flow", "windkessel", 50.0), "linear"),
     ],
 )
