@@ -195,6 +195,10 @@ class PeriodSweep:
         )
 
 
+#: harmonics × pressure unknowns one tree elimination takes at most (three complex arrays of
+#: this many values: a few tens of MB)
+TREE_VALUES = 2**20
+
 #: a harmonic whose data are below this fraction of the data's largest harmonic is round-off
 #: of the DFT (a Fourier forcing's absent harmonics): its share of the orbit is not computed
 ROUND_OFF = 1e-15
@@ -256,50 +260,72 @@ def periodic_network_state(
         ks = ks[ks != N // 2]
     if data is None:  # the zeroth order: only the harmonics its data force (a correction's load forces all)
         ks = ks[_forced(ks, [p_hat, d_hat])]
-    for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))):
-        if chunk.size == 0:
-            continue
-        weight = np.where((chunk == 0) | (2 * chunk == N), 1.0, 2.0)
-        z = np.exp(2j * np.pi * chunk / N)
-        diag, off, vals, a_z, sigma = op.harmonic_systems(z)
-        rhs = np.zeros((chunk.size, na), dtype=complex)
-        rhs[:, op.flux_rows] += d_hat[chunk]
-        e_hat = np.where((chunk == 0)[:, None], e[None, :], 0.0)
-        if op.stateful:
-            rhs[:, st_rows] += c * e_hat / (z[:, None] - A)
-        rhs -= op.coupling_rhs(vals, p_hat[chunk])
-        # the sources' flows and storage (module docstring)
-        extra = None
-        if e_hat_c is not None:
-            extra = -sigma * e_hat_c[chunk]
-        if f_hat is not None:
-            extra = f_hat[chunk] if extra is None else extra + f_hat[chunk]
-        if y_hat is not None and load_coef is not None:
-            # λ̂ = F̂_v + Σ_i (q_row_i/2)(1 + a_i) z v_i^N / (N (z − a_i)) (module docstring)
-            zz = z[:, None, None]
-            part = y_hat[chunk] + np.einsum("ic,kic->kc", load_coef, zz / (zz - op.a[None]))
-            extra = part if extra is None else extra + part
-        if extra is not None:
-            rhs += (op.divergence @ extra.T).T
-        node = None
-        if q_hat is not None:
-            node = op.W[None] * (z[:, None] - 1.0) * q_hat[chunk] / (a_z * op.dt)
-        if s_hat is not None:
-            node = op.W[None] * s_hat[chunk] if node is None else node + op.W[None] * s_hat[chunk]
-        if node is not None:
-            rhs += (op.gather @ node.T).T
-        p = np.empty((chunk.size, na + num.n_dirichlet), dtype=complex)
-        p[:, :na] = op.tree.solve(diag, off, rhs) if op.tree is not None else rhs
-        p[:, na:] = p_hat[chunk]
-        pn = p[:, num.pid]
-        grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
-        if e_hat_c is not None:
-            grad = grad + e_hat_c[chunk]
-        eta += np.einsum("k,kn->n", weight, (pn if q_hat is None else pn - q_hat[chunk]) / a_z).real
-        w_hat = -op.b[None] * grad[:, None, :] / (z[:, None, None] - op.a[None])
-        w += np.einsum("k,kic->ic", weight, w_hat).real
-        if op.stateful:
-            x += np.einsum("k,ks->s", weight, (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)).real
+    chunks = [ch for ch in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))) if ch.size]
+    # one tree elimination serves many chunks (its cost is a Python loop over the tree's depth,
+    # whatever the number of harmonics it carries): up to TREE_VALUES harmonics × unknowns
+    groups: list[list[np.ndarray]] = []
+    for ch in chunks:
+        if not groups or sum(g.size for g in groups[-1]) + ch.size > max(1, TREE_VALUES // max(1, na)):
+            groups.append([])
+        groups[-1].append(ch)
+    for group in groups:
+        systems = []
+        for chunk in group:
+            z = np.exp(2j * np.pi * chunk / N)
+            diag, off, vals, a_z, sigma = op.harmonic_systems(z)
+            rhs = np.zeros((chunk.size, na), dtype=complex)
+            rhs[:, op.flux_rows] += d_hat[chunk]
+            e_hat = np.where((chunk == 0)[:, None], e[None, :], 0.0)
+            if op.stateful:
+                rhs[:, st_rows] += c * e_hat / (z[:, None] - A)
+            rhs -= op.coupling_rhs(vals, p_hat[chunk])
+            # the sources' flows and storage (module docstring)
+            extra = None
+            if e_hat_c is not None:
+                extra = -sigma * e_hat_c[chunk]
+            if f_hat is not None:
+                extra = f_hat[chunk] if extra is None else extra + f_hat[chunk]
+            if y_hat is not None and load_coef is not None:
+                # λ̂ = F̂_v + Σ_i (q_row_i/2)(1 + a_i) z v_i^N / (N (z − a_i)) (module docstring)
+                zz = z[:, None, None]
+                part = y_hat[chunk] + np.einsum("ic,kic->kc", load_coef, zz / (zz - op.a[None]))
+                extra = part if extra is None else extra + part
+            if extra is not None:
+                rhs += (op.divergence @ extra.T).T
+            node = None
+            if q_hat is not None:
+                node = op.W[None] * (z[:, None] - 1.0) * q_hat[chunk] / (a_z * op.dt)
+            if s_hat is not None:
+                node = op.W[None] * s_hat[chunk] if node is None else node + op.W[None] * s_hat[chunk]
+            if node is not None:
+                rhs += (op.gather @ node.T).T
+            systems.append((diag, off, rhs))
+        rhs_all = np.concatenate([sy[2] for sy in systems])
+        if op.tree is not None:
+            solved = op.tree.solve(
+                np.concatenate([sy[0] for sy in systems]), np.concatenate([sy[1] for sy in systems]), rhs_all
+            )
+        else:
+            solved = rhs_all
+        first = 0
+        for chunk in group:
+            weight = np.where((chunk == 0) | (2 * chunk == N), 1.0, 2.0)
+            z = np.exp(2j * np.pi * chunk / N)
+            a_z = op.C[None] + op.gamma[None] * (z[:, None] - 1.0)  # as harmonic_systems
+            e_hat = np.where((chunk == 0)[:, None], e[None, :], 0.0)
+            p = np.empty((chunk.size, na + num.n_dirichlet), dtype=complex)
+            p[:, :na] = solved[first : first + chunk.size]
+            first += chunk.size
+            p[:, na:] = p_hat[chunk]
+            pn = p[:, num.pid]
+            grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
+            if e_hat_c is not None:
+                grad = grad + e_hat_c[chunk]
+            eta += np.einsum("k,kn->n", weight, (pn if q_hat is None else pn - q_hat[chunk]) / a_z).real
+            w_hat = -op.b[None] * grad[:, None, :] / (z[:, None, None] - op.a[None])
+            w += np.einsum("k,kic->ic", weight, w_hat).real
+            if op.stateful:
+                x += np.einsum("k,ks->s", weight, (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)).real
     if v_end is not None:
         # the load's part of ŵ at level 0: its response's periodic value u⁰, less the Nyquist
         # harmonic where that is left out
