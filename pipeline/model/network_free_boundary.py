@@ -63,7 +63,9 @@ from .network_simulation import (
     NetworkSimulation,
     VesselResult,
     network_probe_columns,
+    network_verification,
     vessel_regime,
+    worst_change,
 )
 from .observe import WINDKESSEL_COLUMN
 from .problem import ModelOptions, Numerics
@@ -931,10 +933,7 @@ class NetworkFreeBoundary:
         the mass balance at every junction and the worst of the vessels' verification."""
         period = self.problem.period_s
         tol = self.numerics.periodic_tolerance
-        change = None
-        if changes:
-            worst = max(changes, key=changes.__getitem__)
-            change = {"max": changes[worst], "vessel": worst, "per_vessel": changes}
+        change = worst_change(changes)
         cycles = n_steps * self.dt / period if period else None
         periodicity = {
             "period_s": period,
@@ -950,29 +949,7 @@ class NetworkFreeBoundary:
                     f"the periodic start's shooting did not reach {tol:g} in {self.shooting.periods} periods "
                     f"(residual {self.shooting.residual:.3g}): the run stepped on from its best state"
                 )
-        mass_worst, where = 0.0, None
-        index = {s.name: i for i, s in enumerate(self.problem.segments)}
-        for seg in self.problem.segments:
-            kids = self.problem.children[seg.name]
-            if kids:
-                qo = qout[:, index[seg.name]]
-                miss = qo - sum(qin[:, index[k]] for k in kids)
-                rel = float(np.abs(miss).max() / max(float(np.abs(qo).max()), 1e-300))
-                if rel >= mass_worst:
-                    mass_worst, where = rel, seg.name
-        per_vessel = [vs.verification for vs in vessels.values()]
-
-        def worst_of(key: str) -> float | None:
-            vals = [abs(d[key]) for d in per_vessel if d[key] is not None]
-            return max(vals) if vals else None
-
-        verification = {
-            "junction_mass_balance": mass_worst if where else None,
-            "worst_junction": where,
-            "mass_balance": worst_of("mass_balance"),
-            "flow_end_residual": worst_of("flow_end_residual"),
-            "window_s": [bal_from * self.dt, n_steps * self.dt],
-        }
+        verification = network_verification(self.problem, vessels, qin, qout, [bal_from * self.dt, n_steps * self.dt])
         return NetworkResult(
             problem=self.problem,
             numerics=self.numerics,

@@ -56,6 +56,8 @@ __all__ = [
     "VesselResult",
     "network_probe_columns",
     "vessel_regime",
+    "network_verification",
+    "worst_change",
     "END_ETA_COLUMNS",
 ]
 
@@ -806,31 +808,9 @@ class NetworkSimulation:
                 ch = cycle_change(t_s, {c: probes[c] for c in PERIODICITY_COLUMNS}, period)
                 if ch is not None:
                     changes[seg.name] = ch["max"]
-        change = None
-        if changes:
-            worst = max(changes, key=changes.__getitem__)
-            change = {"max": changes[worst], "vessel": worst, "per_vessel": changes}
+        change = worst_change(changes)
         cycles = n_steps * self.dt / period if period else None
-        # verification: mass at every junction, the parent's outlet flow less its daughters'
-        # inlet flows at every output level, relative to the largest flow through the junction
-        mass_worst, where = 0.0, None
-        index = {s.name: i for i, s in enumerate(self.problem.segments)}
-        for seg in self.problem.segments:
-            kids = self.problem.children[seg.name]
-            if kids:
-                q = qout[:, index[seg.name]]
-                miss = q - sum(qin[:, index[k]] for k in kids)
-                rel = float(np.abs(miss).max() / max(float(np.abs(q).max()), 1e-300))
-                if rel >= mass_worst:
-                    mass_worst, where = rel, seg.name
-        per_vessel = [vs.verification for vs in vessels.values()]
-        verification = {
-            "junction_mass_balance": mass_worst if where else None,
-            "worst_junction": where,
-            "mass_balance": _worst(d["mass_balance"] for d in per_vessel),
-            "flow_end_residual": _worst(d["flow_end_residual"] for d in per_vessel),
-            "window_s": [balance.t_start, n_steps * self.dt],
-        }
+        verification = network_verification(self.problem, vessels, qin, qout, [balance.t_start, n_steps * self.dt])
         return NetworkResult(
             problem=self.problem,
             numerics=num_,
@@ -953,6 +933,42 @@ def vessel_regime(
     regime["pressure_scale_pa"] = max(float(np.abs(seen[c]).max()) for c in PROBE_PRESSURES)
     regime["outside"] = validity.warnings_for(regime, options.formulation, options.corrections)
     return regime, residual
+
+
+def worst_change(changes: dict[str, float]) -> dict | None:
+    """The periodicity's ``change`` of a network run from every vessel's cycle change: the
+    largest, its vessel and all of them (None without any)."""
+    if not changes:
+        return None
+    worst = max(changes, key=changes.__getitem__)
+    return {"max": changes[worst], "vessel": worst, "per_vessel": changes}
+
+
+def network_verification(
+    problem: NetworkProblem, vessels: dict[str, VesselResult], qin: np.ndarray, qout: np.ndarray, window_s: list
+) -> dict:
+    """The verification of a network run: mass at every junction (the parent's outlet flow less
+    its daughters' inlet flows at every output level, relative to the largest flow through the
+    junction; ``qin``/``qout`` (L, V) [m³/s]), the worst junction, and the worst of the vessels'
+    mass balance and flow-end residual over ``window_s`` [s]."""
+    mass_worst, where = 0.0, None
+    index = {s.name: i for i, s in enumerate(problem.segments)}
+    for seg in problem.segments:
+        kids = problem.children[seg.name]
+        if kids:
+            q = qout[:, index[seg.name]]
+            miss = q - sum(qin[:, index[k]] for k in kids)
+            rel = float(np.abs(miss).max() / max(float(np.abs(q).max()), 1e-300))
+            if rel >= mass_worst:
+                mass_worst, where = rel, seg.name
+    per_vessel = [vs.verification for vs in vessels.values()]
+    return {
+        "junction_mass_balance": mass_worst if where else None,
+        "worst_junction": where,
+        "mass_balance": _worst(d["mass_balance"] for d in per_vessel),
+        "flow_end_residual": _worst(d["flow_end_residual"] for d in per_vessel),
+        "window_s": window_s,
+    }
 
 
 def _levels_of(fields: dict, levels: list[int], name: str, attr: str) -> np.ndarray:
