@@ -1049,6 +1049,7 @@ class _VesselBalance:
         self.R2 = op.R_cell**2
         self.rows: dict[int, np.ndarray] = {}
         self.norms: dict[int, np.ndarray] = {}
+        self._stacked: np.ndarray | None = None
 
     def add(self, k: int, lv: dict) -> None:
         sim = self.sim
@@ -1061,7 +1062,8 @@ class _VesselBalance:
         for name in ("zeroth", "delta", "epsilon"):
             part = lv.get(name)
             if part is None:
-                norms.append(np.zeros(len(self.first)))
+                if sim.parts:
+                    norms.append(np.zeros(len(self.first)))
                 continue
             qc = sim.flows(part.w)
             w = part.w
@@ -1071,15 +1073,19 @@ class _VesselBalance:
                 sq = self.store_sq @ lv["zeroth"].eta ** 2
             q += qc
             eta += part.eta
-            norms.append(np.sqrt(self.cell_of @ (self.R2 * np.sum(w * w, axis=0))))
+            if sim.parts:  # the profiles' sizes measure the corrections against the zeroth order
+                norms.append(np.sqrt(self.cell_of @ (self.R2 * np.sum(w * w, axis=0))))
         self.rows[k] = np.column_stack([q[self.first], q[self.last], self.store_eta @ eta + sq])
-        self.norms[k] = np.column_stack(norms)
+        if norms:
+            self.norms[k] = np.column_stack(norms)
 
     def mass_balance(self, v: int) -> float | None:
         ks = range(self.k_start, self.k_end + 1)
         if self.k_end <= self.k_start or any(k not in self.rows for k in ks):
             return None
-        rows = np.array([self.rows[k][v] for k in ks])
+        if self._stacked is None or len(self._stacked) != len(ks):
+            self._stacked = np.array([self.rows[k] for k in ks])  # (levels, vessels, 3), once for all vessels
+        rows = self._stacked[:, v]
         dt = self.sim.dt
         net = rows[:, 0] - rows[:, 1]
         moved = dt * float(np.sum(0.5 * (net[:-1] + net[1:])))
