@@ -17,7 +17,7 @@ import math
 from dataclasses import MISSING as NO_DEFAULT
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,13 +25,14 @@ from .errors import MISSING, ConfigError, read_toml, read_user_text
 from .model import Fluid, FourierPressure, ModelOptions, Numerics, ParameterError, Problem, TablePressure, Vessel
 from .model.boundary import DelayedWaveform, Waveform
 from .model.ends import END_CONDITIONS, EndCondition, ResistanceEnd
-from .model.junction import JUNCTION_LAWS
-from .model.network import NAME_PATTERN, NetworkProblem, Segment
 from .model.parameters import SegmentVessel
 from .model.problem import NETWORK_CORRECTIONS, PERIODIC_SOLUTIONS, STARTS, default_corrections
 from .model.radial import RADIAL_BASES
 from .model.resolution import default_numerics
 from .units import UNITS, split_column, units_of_dimension
+
+if TYPE_CHECKING:
+    from .model.network import NetworkProblem
 
 __all__ = [
     "SimulationConfig",
@@ -599,6 +600,10 @@ def _vessel_end(file, base: Path, name: str, side: str, table: Any) -> EndSpec:
 def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Path | str | None = None) -> NetworkConfig:
     """Build a :class:`NetworkConfig` from parsed TOML with ``[network]`` and ``[[vessel]]``
     (README.md, "A network of vessels"); every error names the file, the vessel and the key."""
+    # here, not at the top: a single vessel's run does not import the network's problem
+    from .model.junction import JUNCTION_LAWS
+    from .model.network import NAME_PATTERN, NetworkProblem, Segment
+
     file = source if source is not None else "<config>"
     base = Path(base_dir)
     for sec in data:

@@ -200,7 +200,9 @@ def test_tridiagonal_solve_through_dense_factors_is_lapacks_to_round_off_and_col
 
 def test_a_single_vessel_run_imports_neither_scipy_nor_pandas():
     """`pipeline simulate` of the default (spectral) latex tube: SciPy (half the startup and
-    a fifth of the memory) and pandas stay out of the process."""
+    a fifth of the memory) and pandas stay out of the process, and so do the modules the
+    expansion's run of one vessel does not use (the free boundary, its shooting, the network's
+    problem: startup, issue 21)."""
     import subprocess
     import sys
 
@@ -208,7 +210,8 @@ def test_a_single_vessel_run_imports_neither_scipy_nor_pandas():
     probe = (
         "import sys; from pipeline import cli; "
         f"cli.main(['simulate', {str(cfg)!r}, '--out', sys.argv[1], '--quiet']); "
-        "print(sorted(m for m in ('scipy', 'pandas') if m in sys.modules))"
+        "print(sorted(m for m in ('scipy', 'pandas', 'pipeline.model.free_boundary', 'pipeline.model.shooting',"
+        " 'pipeline.model.network', 'pipeline.model.junction') if m in sys.modules))"
     )
     with tempfile.TemporaryDirectory() as tmp:
         out = subprocess.run([sys.executable, "-c", probe, str(Path(tmp) / "o")], capture_output=True, text=True)

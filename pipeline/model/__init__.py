@@ -7,20 +7,25 @@ from .boundary import FourierPressure, TablePressure, Waveform
 from .ends import END_CONDITIONS, EndCondition, FlowEnd, PressureEnd, ResistanceEnd, WindkesselEnd
 from .errors import ModelError, ParameterError, SimulationError
 from .exact import NetworkPeriodicSolution, PeriodicSolution
-from .free_boundary import FreeBoundary, make_simulation  # noqa: E402  (after Simulation)
-from .network import NetworkProblem, Segment
+from .formulation import make_simulation
 from .observe import Level
 from .parameters import Fluid, Vessel
 from .problem import ModelOptions, Numerics, Problem
 from .simulation import Simulation, SimulationResult
 
 if TYPE_CHECKING:
+    from .free_boundary import FreeBoundary
+    from .network import NetworkProblem, Segment
     from .network_free_boundary import make_network_simulation
     from .network_simulation import NetworkResult, NetworkSimulation, VesselResult
 
 #: names imported on first use: the network's simulation needs scipy.sparse, whose import
-#: (with SciPy's own) a single vessel's run does not pay
+#: (with SciPy's own) a single vessel's run does not pay; the expansion's run of one vessel
+#: does not import the free boundary (and its shooting) nor the network's problem either
 _LAZY = {
+    "FreeBoundary": "free_boundary",
+    "NetworkProblem": "network",
+    "Segment": "network",
     "NetworkResult": "network_simulation",
     "NetworkSimulation": "network_simulation",
     "VesselResult": "network_simulation",

@@ -115,7 +115,7 @@ PREDICTOR_TOLERANCE = 1e-8
 # the reduction on the short vectors of a step
 _min, _max = np.minimum.reduce, np.maximum.reduce
 
-__all__ = ["FreeBoundary", "FORMULATIONS", "make_simulation"]
+__all__ = ["FreeBoundary", "FORMULATIONS"]
 
 
 class _Cells(NamedTuple):
@@ -1141,12 +1141,3 @@ class FreeBoundary(Simulation):
         rate = (s["eta_new_m"] - s["eta_old_m"])[sl] / self.dt
         wall = 2.0 * math.pi * self.R * self.D0 * float(np.sum(self.axial.volume[sl] * rate**2))
         return {"work": float(p[0] * q[0] - p[-1] * q[1]), "viscous": visc, "wall": wall}
-
-
-def make_simulation(problem: Problem, numerics: Numerics, options: ModelOptions | None = None) -> Simulation:
-    """The simulation of a configuration: the expansion (5.1)–(5.6) or the free-boundary
-    problem (4.17), by ``options.formulation``."""
-    options = options or ModelOptions()
-    if options.formulation == "free-boundary":
-        return FreeBoundary(problem, numerics, options)
-    return Simulation(problem, numerics, options)

@@ -974,7 +974,7 @@ def make_network_simulation(
 ) -> NetworkSimulation | NetworkFreeBoundary:
     """The simulation of a network configuration: the expansion (:class:`NetworkSimulation`)
     or the free-boundary problem (:class:`NetworkFreeBoundary`), by ``options.formulation``
-    (as :func:`~pipeline.model.free_boundary.make_simulation` for one vessel); both ``run()``
+    (as :func:`~pipeline.model.formulation.make_simulation` for one vessel); both ``run()``
     to a :class:`~pipeline.model.network_simulation.NetworkResult`; ``periodic_solution`` is
     the expansion's (:mod:`~pipeline.model.network_orbit`)."""
     if options is not None and options.formulation == "free-boundary":
