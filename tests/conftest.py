@@ -87,3 +87,25 @@ def main_job(request):
     if code != "0":
         pytest.fail(f"the session's pipeline run exited {code}:\n{log.read_text()[-3000:]}")
     return out
+
+
+#: where to append each test's processor time (``PIPELINE_TEST_CPU_LOG=path``): on a shared
+#: machine the wall time of a test stretches with the others' load, its CPU time does not
+_CPU_LOG = os.environ.get("PIPELINE_TEST_CPU_LOG")
+
+
+if _CPU_LOG:
+    import resource
+
+    def _cpu() -> float:
+        own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(item, nextitem):
+        """Each test's processor time (setup, call and teardown; its own process and the
+        children it waited for) as a line ``<cpu s>\\t<wall s>\\t<node id>`` in the log."""
+        c0, w0 = _cpu(), time.monotonic()
+        yield
+        with open(_CPU_LOG, "a") as fh:
+            fh.write(f"{_cpu() - c0:.3f}\t{time.monotonic() - w0:.3f}\t{item.nodeid}\n")
