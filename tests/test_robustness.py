@@ -73,9 +73,16 @@ def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path, s
     assert not [p for p in left if p.parent == runs or p.parent.name == "armentano-human-femoral"], left
 
 
+
+#: a sweep that runs for some seconds (each point stepped over 20 cycles: a point on its periodic
+#: orbit takes milliseconds, and these tests need the sweep still running when they act on it)
+SLOW_SWEEP = (
+    'stepped = true\n[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n'
+    '"numerics.duration_s" = [20.0]\n'
+)
 @pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
 def test_a_killed_sweep_leaves_no_process(tmp_path):
-    body = '[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n"numerics.duration_s" = [20.0]\n'
+    body = SLOW_SWEEP
     s = tmp_path / "s.toml"
     s.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
     for sig in (signal.SIGTERM, signal.SIGKILL):
@@ -173,7 +180,7 @@ def test_a_rename_that_fails_keeps_the_earlier_result(tmp_path, capsys, monkeypa
 
 @pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
 def test_a_killed_sweep_worker_is_one_line_and_the_finished_points_stay(tmp_path):
-    body = '[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n"numerics.duration_s" = [20.0]\n'
+    body = SLOW_SWEEP
     s = tmp_path / "s.toml"
     s.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
     out = tmp_path / "o"
@@ -252,7 +259,7 @@ def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, cap
 
 
 def test_two_sweeps_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
-    body = '[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n"numerics.duration_s" = [20.0]\n'
+    body = SLOW_SWEEP
     s = tmp_path / "s.toml"
     s.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
     out = tmp_path / "o"
