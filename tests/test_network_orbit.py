@@ -110,6 +110,10 @@ def test_values_on_a_grid_are_the_sums():
     by_fft = orbit.at(orbit.eta, t)
     by_sums = orbit.at(orbit.eta, t[::-1])[::-1]  # not a grid: the sums
     assert np.abs(by_fft - by_sums).max() <= 1e-12 * np.abs(by_sums).max()
+    uneven = np.array([0.0, 0.03, 0.06, 0.33])  # no grid of their own (1/0.03 is not whole): the step's
+    assert orbit._grid(uneven) is None and orbit._grid(uneven, 0.01) is not None
+    on_steps = orbit.at(orbit.q, uneven, 0.01)
+    assert np.abs(on_steps - orbit.at(orbit.q, uneven)).max() <= 1e-12 * np.abs(on_steps).max()
     w = orbit.modes_at(t[:2], [3, 4])
     assert np.abs(w - orbit.at(orbit.modes([3, 4]), t[:2])).max() <= 1e-12 * np.abs(w).max()
 

@@ -197,14 +197,17 @@ class NetworkOrbit:
             out[:, i] = -op.b[i, cells] * (E @ (G / (self.z[:, None] - op.a[i, cells][None]))).real
         return out
 
-    def at(self, hat: np.ndarray, t_s) -> np.ndarray:
+    def at(self, hat: np.ndarray, t_s, step: float | None = None) -> np.ndarray:
         """The values at the times ``t_s`` (L,) of the harmonics ``hat`` (K + 1, …) → (L, …).
-        Times on a grid of a whole number of points per period go through an inverse real
-        FFT of that many points (times a whole factor above 2K, so nothing aliases); others
-        through the sums."""
+        Times on a grid of a whole number of points per period (their own spacing, else
+        ``step`` [s] when given: a run's output times are whole steps) go through an inverse
+        real FFT of that many points (times a whole factor above 2K, so nothing aliases);
+        others through the sums."""
         t = np.asarray(t_s, dtype=float)
         flat = hat.reshape(hat.shape[0], -1)
-        grid = self._grid(t)
+        grid = self._grid(t)  # the coarsest grid first: the times' own spacing
+        if grid is None and step is not None:
+            grid = self._grid(t, step)
         if grid is not None:
             n_per, idx = grid
             m = max(1, math.ceil((2 * self.K + 2) / n_per))
@@ -218,12 +221,12 @@ class NetworkOrbit:
             vals = (E @ flat).real
         return vals.reshape((t.size,) + hat.shape[1:])
 
-    def _grid(self, t: np.ndarray) -> tuple[int, np.ndarray] | None:
-        """(points per period, indices) when the times are whole multiples of a spacing
-        that divides the period a whole number of times, else None."""
-        if t.size < 2:
+    def _grid(self, t: np.ndarray, step: float | None = None) -> tuple[int, np.ndarray] | None:
+        """(points per period, indices) when the times are whole multiples of a spacing (their
+        own, or ``step``) that divides the period a whole number of times, else None."""
+        if step is None and t.size < 2:
             return None
-        h = float(t[1] - t[0])
+        h = float(t[1] - t[0]) if step is None else float(step)
         if h <= 0:
             return None
         n_per = self.T / h

@@ -843,14 +843,15 @@ class NetworkSimulation:
         ``fields`` levels from the semi-discrete periodic solution (no steps); its balance."""
         orbit = NetworkOrbit(self.op, self._periodic_forcing())
         self.orbit = orbit
-        rec["eta"][:] = orbit.at(orbit.eta, t_s)
-        rec["q"][:] = orbit.at(orbit.q, t_s)
-        rec["x"][:] = orbit.at(orbit.x, t_s).real if orbit.x.size else 0.0
-        rec["w_mid"][:] = orbit.at(orbit.modes(mid_cells), t_s)
+        dt = self.dt  # the output times are whole steps: a grid even when their spacing is not
+        rec["eta"][:] = orbit.at(orbit.eta, t_s, dt)
+        rec["q"][:] = orbit.at(orbit.q, t_s, dt)
+        rec["x"][:] = orbit.at(orbit.x, t_s, dt) if orbit.x.size else 0.0
+        rec["w_mid"][:] = orbit.at(orbit.modes(mid_cells), t_s, dt)
         ks = np.arange(f_first, n_steps + 1, f_every)
         if ks.size:
             f_t = ks * self.dt
-            eta, x = orbit.at(orbit.eta, f_t), orbit.at(orbit.x, f_t)
+            eta, x = orbit.at(orbit.eta, f_t, dt), orbit.at(orbit.x, f_t, dt)
             w = orbit.modes_at(f_t)
             for i, k in enumerate(ks):
                 fields[int(k)] = {"zeroth": PartLevel(eta[i], w[i], x[i])}
