@@ -6,7 +6,8 @@ The shipped latex tube (``texas-heart-latex-tube.toml``) with ``formulation =
 periodic orbit: periods stepped until the state changes by less than 1e-8 over one period
 (per block, relative to its magnitude over the first period: :mod:`pipeline.model.shooting`),
 by Newton–Anderson shooting (its cost: the periods stepped plus the linearisation's single
-steps as a fraction of a period) and by plain stepping. Goal (issue 21): at least 10× fewer
+steps as a fraction of a period) and by plain stepping, and how far apart the two states are
+(tests/test_shooting.py checks only the contraction towards the shot state). Goal (issue 21): at least 10× fewer
 stepped periods.
 
 Run: ``python benchmarks/bench_shooting.py [TOL]``.
@@ -18,6 +19,8 @@ import sys
 import time
 import tomllib
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -37,10 +40,18 @@ def on_expansion_orbit(corrections: list[str], tol: float):
     return sim
 
 
+def state_vector(sim) -> np.ndarray:
+    """η, v_z (and v_z¹ with an ε-correction), each scaled by its largest absolute value."""
+    parts = [sim.state0.eta / np.abs(sim.state0.eta).max(), sim.state0.vel.ravel() / np.abs(sim.state0.vel).max()]
+    if sim.epsilon:
+        parts.append(sim.v10.ravel() / np.abs(sim.v10).max())
+    return np.concatenate(parts)
+
+
 def main(tol: float) -> None:
     for corrections in (["epsilon"], ["epsilon-paper"], []):
         print(f"latex tube, free boundary, corrections = {corrections}, tolerance {tol:g} per period")
-        cost = {}
+        cost, states = {}, {}
         def shoot(sim, tol, max_periods):  # as a single vessel's periodic start shoots
             return shoot_periodic(sim, tol, max_periods, segments=SEGMENTS)
 
@@ -51,6 +62,7 @@ def main(tol: float) -> None:
             spent = time.perf_counter() - t0
             check = step_periods(sim, tol, max_periods=1).residual  # one more period from the state returned
             cost[name] = rep.cost_periods
+            states[name] = state_vector(sim)
             print(
                 f"  {name:26s}: {rep.periods:4d} periods + {rep.jacobian_steps:4d} steps of the linearisation "
                 f"= {rep.cost_periods:6.2f} periods; residual {rep.residual:.2e} "
@@ -59,6 +71,9 @@ def main(tol: float) -> None:
             )
         a, b = cost.values()
         print(f"  stepped periods, stepping / shooting: {b / a:.1f} (goal >= 10)")
+        x, y = states.values()
+        diff = np.max(np.abs(x - y))
+        print(f"  states, shooting against stepping: largest difference {diff:.2e} (each block scaled)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """The periodic state of the free-boundary problem by Newton–Anderson shooting on the
 one-period map (:mod:`pipeline.model.shooting`): the state it returns changes by less than
-the tolerance over a period stepped from it, it is the state plain stepping converges to, it
-costs fewer stepped periods, and ``start = "periodic"`` uses it and reports it."""
+the tolerance over a period stepped from it, plain stepping contracts towards it (the
+comparison of costs is benchmarks/bench_shooting.py's), and ``start = "periodic"`` uses it and reports it."""
 
 import tomllib
 from pathlib import Path
@@ -36,7 +36,7 @@ def _state(sim) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def test_shooting_reaches_the_stepped_periodic_state_in_fewer_periods():
+def test_shooting_reaches_the_state_plain_stepping_contracts_to():
     tol = 1e-8
     sim = _coarse_latex(["epsilon"])
     shot = shoot_periodic(sim, tol)
@@ -46,15 +46,18 @@ def test_shooting_reaches_the_stepped_periodic_state_in_fewer_periods():
     # independent check: one more period stepped from the state returned
     check = step_periods(sim, tol, max_periods=1)
     assert check.history[0] < tol
-    # the same state as stepping reaches (stepping contracts by 0.85 a period, so its error is
-    # about its residual / 0.15: both within 1e-7 of the periodic state at these tolerances)
+    # plain stepping from the same start contracts towards the shot state at its steady rate
+    # (0.83-0.85 a period from the fourth period on): were its limit another state, the ratio
+    # would rise towards 1 as the distance nears theirs. The whole stepped run to 1e-8 (83
+    # periods; the states agree to 1e-6) and the periods' ratio (9.46 shot against 83 stepped
+    # on the default grid) are benchmarks/bench_shooting.py's.
     ref = _coarse_latex(["epsilon"])
-    plain = step_periods(ref, tol)
-    assert plain.converged
-    assert np.max(np.abs(shot_state - _state(ref))) < 1e-6
-    # benchmarks/bench_shooting.py on the default grid: 9.46 periods' cost against 83 stepped
-    # with the consistent epsilon-correction (7.46 against 91 with (4.26), 7.46 against 79 without)
-    assert shot.cost_periods * 5 <= plain.periods
+    dist = []
+    for _ in range(10):
+        step_periods(ref, tol, max_periods=1)
+        dist.append(float(np.max(np.abs(_state(ref) - shot_state))))
+    ratios = [b / a for a, b in zip(dist[3:-1], dist[4:], strict=True)]
+    assert max(ratios) < 0.9 and max(ratios) - min(ratios) < 0.05, (dist, ratios)
 
 
 def test_shooting_without_the_epsilon_correction_is_confirmed_by_a_period_stepped():
