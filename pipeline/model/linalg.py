@@ -7,6 +7,8 @@ nothing of the model.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 __all__ = ["SymTridiagonal", "TridiagonalSPD", "DenseSymmetric", "DenseSPD", "thomas", "TreeSolver"]
@@ -127,6 +129,31 @@ class TridiagonalSPD(SymTridiagonal):
         if info != 0:  # pragma: no cover - only on malformed input
             raise np.linalg.LinAlgError(f"pttrs info {info}")
         return x
+
+    def kept_solver(self, columns: int) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
+        """A right-hand-side buffer b (n, columns) and ``solve()`` → x of A x = b, for a
+        time loop that solves once per step: the arithmetic of :meth:`solve` (bit for bit),
+        without its per-call checks and allocations. x is a view of a buffer that the next
+        call overwrites.
+        """
+        n = self.diag.size
+        if n == 1 or n > DENSE_MAX or columns > DENSE_COLUMNS:
+            b = np.zeros((n, columns), order="F")
+            return b, lambda: self.solve(b)
+        linv, linv_t, dinv = self._dense_factors()
+        wide = max(2, columns)
+        two = np.zeros((n, wide), order="F")  # the columns past ``columns`` stay zero
+        y, x = np.empty((n, wide)), np.empty((n, wide))
+        scale, matmul, multiply = dinv[:, None], np.matmul, np.multiply
+        out = x[:, :columns]
+
+        def solve() -> np.ndarray:
+            matmul(linv, two, out=y)
+            multiply(y, scale, out=y)
+            matmul(linv_t, y, out=x)
+            return out
+
+        return two[:, :columns], solve
 
 
 class DenseSymmetric:

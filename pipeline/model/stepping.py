@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .coupled import CoupledState, CoupledSystem, StepReport, StepSources
+from .linalg import DenseSPD, DenseSymmetric
 
 __all__ = [
     "BlockData",
@@ -351,7 +352,6 @@ def step_block(
     qrow, w, C = sysm._qstar_row, sysm.w, sysm.C
     vol_gdt = sysm._vol_gdt[:, None]
     inv_gamma, inv_2pir, inv_dz = 1.0 / sysm.gamma, sysm._inv_2pir, sysm._inv_dz
-    solve_p = sysm.pressure_op.solve
     lo, hi = sysm.lo, sysm.hi
     dir_in, dir_out = lo == 1, hi == nz
     # stateful ends: b += c x before the solve, x' = A x + B p_end + e after it
@@ -372,50 +372,98 @@ def step_block(
     sync = trace is not None or keep is not None or report is not None
     p = np.empty((nz + 1, m), order="F")
     act = eta[lo:hi]
+    # every step's arrays are kept buffers written with out= (the same operations, in the
+    # same order and memory layouts as plain expressions, so the same bits): at a few hundred
+    # unknowns a step is some twenty NumPy calls, and their allocations are a good part of it
+    rhs, solve_p = sysm.pressure_op.kept_solver(m)
+    dense = False
+    if isinstance(heat_op, DenseSPD) and isinstance(heat_rhs, DenseSymmetric):
+        # the spectral basis: hr = M v^n, v^{n+1} = A⁻¹ hr (products into kept buffers)
+        dense, hmat, hinv = True, heat_rhs.matrix, heat_op._inv
+        hr = np.empty(vel.shape)
+        new = np.empty(vel.shape)
+    qflat = np.empty(mnz)
+    qs = qflat.reshape(m, nz).T  # Q* of cell j of system c at qs[j, c]
+    base = np.empty((hi - lo, m), order="F")
+    grad = np.empty((nz, m), order="F")
+    gflat = grad.ravel(order="F")  # a view: system c's cells in gflat[c·nz:(c+1)·nz]
+    wg = np.empty((w.size, mnz))
+    dp = np.empty((hi - lo, m), order="F")
+    p_act = p[lo:hi]
+    rhs_gain, qs_gain, rhs_loss, qs_loss = rhs[gain_rows], qs[gain_cells], rhs[loss_rows], qs[loss_cells]
+    n_heat = vel.shape[1] - mnz
+    kept_levels = [False] * data.steps if keep is None else np.asarray(keep, dtype=bool).tolist()
+    matmul, multiply, subtract, w_col = np.matmul, np.multiply, np.subtract, w[:, None]
+    eta0, eta1 = eta[0], eta[-1]
     for i in range(data.steps):
-        hr = heat_rhs.matvec(vel)
+        vel_c = vel if n_heat == 0 else vel[:, :mnz]
+        if dense:
+            matmul(hmat, vel, out=hr)
+        else:
+            hr = heat_rhs.matvec(vel)
         if heat is not None:
             hr[:, mnz:] += heat[i]
         if load is not None:
             hr[:, :mnz] += load[i]
         # Q* = π(m + B A⁻¹ m)·v^n of every cell (see CoupledSystem), (N_z, m)
-        qs = (qrow @ vel[:, :mnz]).reshape(m, nz).T
-        new = heat_op.solve(hr)
+        matmul(qrow, vel_c, out=qflat)
+        if dense:
+            matmul(hinv, hr, out=new)
+        else:
+            new = heat_op.solve(hr)
         # the active pressures at t^{n+1/2}: one tridiagonal solve for all m systems
-        base = C * act
-        rhs = vol_gdt * base
-        qs *= inv_2pir
-        rhs[gain_rows] += qs[gain_cells]
-        rhs[loss_rows] -= qs[loss_cells]
+        multiply(C, act, out=base)
+        multiply(vol_gdt, base, out=rhs)
+        qflat *= inv_2pir
+        rhs_gain += qs_gain
+        rhs_loss -= qs_loss
         rhs += rhs_x[i]
-        for xc, (row, _, _, cc, _) in zip(x1, cst, strict=True):
-            for c in range(m):
-                rhs[row, c] += cc * xc[c]
-        p[lo:hi] = solve_p(rhs)
+        if cst:
+            for xc, (row, _, _, cc, _) in zip(x1, cst, strict=True):
+                for c in range(m):
+                    rhs[row, c] += cc * xc[c]
+        p_act[...] = solve_p()
         if dir_in:
             p[0] = p_ends[i, 0]
         if dir_out:
             p[-1] = p_ends[i, 1]
-        grad = (p[1:] - p[:-1]) * inv_dz
+        subtract(p[1:], p[:-1], out=grad)
+        grad *= inv_dz
         if report is not None:
             report.append(_step_report(sysm, qs / inv_2pir, grad, p, data, i, xs, stateful))
         if grad_x is not None:
             grad += grad_x[i]
-        new[:, :mnz] -= np.multiply.outer(w, grad.ravel(order="F"))
-        act += (p[lo:hi] - base) * inv_gamma
+        new_c = new if n_heat == 0 else new[:, :mnz]
+        multiply(w_col, gflat, out=wg)  # w ⊗ ∇p, as np.multiply.outer, cheaper
+        subtract(new_c, wg, out=new_c)
+        subtract(p_act, base, out=dp)
+        dp *= inv_gamma
+        act += dp
         if shift is not None:
             act -= shift[i]
         if dir_in:
-            eta[0] = eta_ends[i, 0]
+            eta0[...] = eta_ends[i, 0]
         if dir_out:
-            eta[-1] = eta_ends[i, 1]
-        for xc, (row, a_, b_, _, e_), (side, _, _) in zip(x1, cst, stateful, strict=True):
-            for c in range(m):
-                xc[c] = a_ * xc[c] + b_ * p[row, c] + e_[c]
-                if sync:
-                    xs[side, c] = xc[c]
-        vel = new
-        done(i, vel)
+            eta1[...] = eta_ends[i, 1]
+        if cst:
+            for xc, (row, a_, b_, _, e_), (side, _, _) in zip(x1, cst, stateful, strict=True):
+                for c in range(m):
+                    xc[c] = a_ * xc[c] + b_ * p[row, c] + e_[c]
+                    if sync:
+                        xs[side, c] = xc[c]
+        if dense:  # v^{n+1} into the buffer of v^n (whose last use was above)
+            if i == 0:
+                vel = np.empty(vel.shape)
+            vel, new = new, vel
+        else:
+            vel = new
+        if trace is not None:
+            trace[0][i + 1] = eta[:, 0]
+            trace[1][:, i + 1] = vel[:, :nz]
+            if len(trace) > 2 and states is not None:
+                trace[2][i + 1] = states[:, 0]
+        if kept_levels[i]:
+            kept.append((i + 1, eta.copy(order="F"), vel.copy(order="F"), None if states is None else states.copy()))
     for xc, (side, _, _) in zip(x1, stateful, strict=True):
         xs[side] = xc
     return vel, kept
