@@ -198,6 +198,22 @@ def test_tridiagonal_solve_through_dense_factors_is_lapacks_to_round_off_and_col
         TridiagonalSPD(np.array([1.0, 1.0]), np.array([2.0]))
 
 
+@pytest.mark.parametrize("n", [1, 15, 80])
+def test_the_kept_solver_of_a_time_loop_is_solve_bit_for_bit(n):
+    """TridiagonalSPD.kept_solver (step_block's pressure solve into kept buffers): after any
+    earlier solve, its x is exactly solve(b) for the b written into its buffer, for 1 to 3
+    columns through dense factors, on one unknown and through LAPACK beyond DENSE_MAX."""
+    rng = np.random.default_rng(5)
+    a = TridiagonalSPD(4.0 + rng.random(n), -rng.random(n - 1))
+    for m in (1, 2, 3):
+        b, solve = a.kept_solver(m)
+        assert b.shape == (n, m)
+        for _ in range(3):
+            data = rng.normal(size=(n, m))
+            b[...] = data
+            np.testing.assert_array_equal(solve(), a.solve(data))
+
+
 def test_a_single_vessel_run_imports_neither_scipy_nor_pandas():
     """`pipeline simulate` of the default (spectral) latex tube: SciPy (half the startup and
     a fifth of the memory) and pandas stay out of the process, and so do the modules the
