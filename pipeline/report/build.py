@@ -21,9 +21,9 @@ from ..display import fmt, verdict
 from ..model import validity
 from ..run_warnings import sweep_families
 from ..runfolder import load_run, read_metrics
+from .figure_files import FIGURE_FILE, JUDGED_FILE, has_references, is_fresh
 from .network_figure import network_blocks
 from .network_summary import large_networks, regime_summary_row, verification_summary
-from .plots import FIGURE_FILE, JUDGED_FILE, figure_for_run, has_references, is_fresh, judged_figure
 from .verification import verification_status
 
 __all__ = ["write_report", "render_markdown", "render_html", "TIMESTAMP_MARK"]
@@ -517,6 +517,8 @@ def _blocks(
         # the worker of `pipeline run` drew it after the run; draw it here when it is missing
         # or older than the run's metrics
         if not is_fresh(drawn, runs_dir / n):
+            from .plots import figure_for_run  # matplotlib, only where a figure must be drawn
+
             figure_for_run(runs_dir / n, content)
         shutil.copyfile(drawn, png)
         figure_no += 1
@@ -540,6 +542,8 @@ def _blocks(
             shutil.copyfile(judged_png, img_dir / f"{n}-judged.png")
             has_judged = True
         else:
+            from .plots import judged_figure
+
             has_judged = judged_figure(content, img_dir / f"{n}-judged.png")
         if has_judged:
             figure_no += 1

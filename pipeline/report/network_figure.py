@@ -9,16 +9,10 @@ import functools
 import shutil
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.ticker import ScalarFormatter  # noqa: E402
-
-from ..network_layout import SITES, NetworkRun, load_networks  # noqa: E402
-from .plots import drawn_png, is_fresh  # noqa: E402
+from ..network_layout import SITES, NetworkRun, load_networks
+from .figure_files import drawn_png, is_fresh, network_file
 
 __all__ = ["network_figure", "network_blocks", "network_figures_for_run", "network_file"]
 
@@ -38,6 +32,13 @@ def _per_vessel(net: NetworkRun, judged: np.ndarray) -> dict[str, dict[str, floa
 def network_figure(net: NetworkRun, path: Path, judged: np.ndarray | None = None) -> None:
     """Draw ``net`` into ``path`` (PNG): left coloured by the systolic (largest) pressure along
     each vessel over the judged cycle [kPa], right by its mean mid-vessel flow [ml/s]."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.ticker import ScalarFormatter
+
     judged = net.last_cycle() if judged is None else judged
     seg = net.layout()
     stats = _per_vessel(net, judged)
@@ -73,11 +74,6 @@ def network_figure(net: NetworkRun, path: Path, judged: np.ndarray | None = None
     fig.tight_layout()
     fig.savefig(path, format="png", metadata={"Software": None})
     plt.close(fig)
-
-
-def network_file(label: str) -> str:
-    """The name of a network simulation's figure in its experiment folder."""
-    return f"network-{label}.png"
 
 
 def _judged(net: NetworkRun, transient: bool) -> np.ndarray:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -16,6 +15,7 @@ from ..display import judged_ratio, verdict_colour  # noqa: E402
 from ..metrics import stress_strain_8_1  # noqa: E402
 from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
+from .figure_files import FIGURE_FILE, JUDGED_FILE, drawn_png, has_references, is_fresh  # noqa: E402, F401
 
 __all__ = [
     "experiment_figure",
@@ -29,10 +29,6 @@ __all__ = [
     "JUDGED_FILE",
 ]
 
-#: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
-FIGURE_FILE = "figure.png"
-#: the error panel of the judged metrics, drawn beside figure.png (:func:`judged_figure`)
-JUDGED_FILE = "judged.png"
 
 #: the simulations' colours (the aortic bifurcation draws six: none repeats before the seventh;
 #: no red, the measurements', and no black or grey, the references')
@@ -162,11 +158,6 @@ def experiment_figure(content: RunContent, path: Path) -> None:
 
 
 REFERENCE_STYLES = (("#000000", "-"), ("#7f7f7f", "--"), ("#8c564b", ":"))
-
-
-def has_references(content: RunContent) -> bool:
-    """Whether the run compared its simulations with another model's results."""
-    return any(ms.group == "reference" for ms in content.measured)
 
 
 def _benchmark_rows(content: RunContent) -> list[tuple[str, list[tuple[str, str]], str | None]]:
@@ -349,36 +340,6 @@ def sweep_figure(content: RunContent, path: Path) -> None:
 
 #: figures an experiment can ask for by ``[experiment] figure``
 FIGURES = {"amplitude-sweep": sweep_figure}
-
-
-def drawn_png(draw: Callable[[Path], object], final: Path) -> bool:
-    """Run ``draw(tmp)`` on a temporary name beside ``final`` and rename it into place, so a
-    half-written picture never stands there; False (and no file) when ``draw`` returns False."""
-    import os
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent)
-    os.close(fd)
-    try:
-        if draw(Path(tmp)) is False:
-            os.unlink(tmp)
-            return False
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, final)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return True
-
-
-def is_fresh(drawn: Path, folder: Path) -> bool:
-    """Whether a picture in a run folder was drawn after the run's metrics (by the worker of
-    `pipeline run`), so the report can take it as it is."""
-    try:
-        return drawn.stat().st_mtime >= (folder / "metrics.json").stat().st_mtime
-    except OSError:
-        return False
 
 
 def figure_for_run(folder, content: RunContent | None = None) -> Path:

@@ -1,0 +1,59 @@
+"""The report's figure files of an experiment folder and the rules for taking them as drawn,
+without matplotlib: the report and ``pipeline run`` import this, and import the drawing
+(:mod:`pipeline.report.plots`, :mod:`pipeline.report.network_figure`, about 1.5 s of
+matplotlib) only when a figure must be drawn."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from ..runfolder import RunContent
+
+__all__ = ["FIGURE_FILE", "JUDGED_FILE", "network_file", "drawn_png", "is_fresh", "has_references"]
+
+#: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
+FIGURE_FILE = "figure.png"
+#: the error panel of the judged metrics, drawn beside figure.png
+#: (:func:`pipeline.report.plots.judged_figure`)
+JUDGED_FILE = "judged.png"
+
+
+def network_file(label: str) -> str:
+    """The name of a network simulation's figure in its experiment folder."""
+    return f"network-{label}.png"
+
+
+def drawn_png(draw: Callable[[Path], object], final: Path) -> bool:
+    """Run ``draw(tmp)`` on a temporary name beside ``final`` and rename it into place, so a
+    half-written picture never stands there; False (and no file) when ``draw`` returns False."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent)
+    os.close(fd)
+    try:
+        if draw(Path(tmp)) is False:
+            os.unlink(tmp)
+            return False
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, final)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return True
+
+
+def is_fresh(drawn: Path, folder: Path) -> bool:
+    """Whether a picture in a run folder was drawn after the run's metrics (by the worker of
+    `pipeline run`), so the report can take it as it is."""
+    try:
+        return drawn.stat().st_mtime >= (folder / "metrics.json").stat().st_mtime
+    except OSError:
+        return False
+
+
+def has_references(content: RunContent) -> bool:
+    """Whether the run compared its simulations with another model's results."""
+    return any(ms.group == "reference" for ms in content.measured)
