@@ -214,9 +214,8 @@ def test_fluid_memory_metric_is_converged_on_the_shipped_grid():
         res = {}
         for label, c in cfgs.items():
             n = c.numerics
-            num = dataclasses.replace(
-                n, axial_cells=n.axial_cells * refine, time_step_s=n.time_step_s / refine, radial_nodes=17
-            )
+            # the shipped radial nodes (3 inviscid, 12 viscous, spectral), as the experiment runs
+            num = dataclasses.replace(n, axial_cells=n.axial_cells * refine, time_step_s=n.time_step_s / refine)
             res[label] = Simulation(c.problem, num, c.options).run()
         ratios.append(EXTRACTORS["roughness_ratio"](Context(res), "viscous", "inviscid")[0])
     assert abs(ratios[0] - ratios[1]) < 0.01 * ratios[1], ratios
