@@ -394,7 +394,12 @@ def step_block(
     n_heat = vel.shape[1] - mnz
     kept_levels = [False] * data.steps if keep is None else np.asarray(keep, dtype=bool).tolist()
     matmul, multiply, subtract, w_col = np.matmul, np.multiply, np.subtract, w[:, None]
-    eta0, eta1 = eta[0], eta[-1]
+    # the Dirichlet ends' rows: both at once (rows 0 and N_z) where both ends are Dirichlet
+    both = dir_in and dir_out
+    p_rows, eta_rows = (p[::nz], eta[::nz]) if both else (p[0] if dir_in else p[-1], eta[0] if dir_in else eta[-1])
+    end_side = slice(None) if both else (0 if dir_in else 1)
+    p_ends_x, eta_ends_x = p_ends[:, end_side], eta_ends[:, end_side]
+    any_dir = dir_in or dir_out
     for i in range(data.steps):
         vel_c = vel if n_heat == 0 else vel[:, :mnz]
         if dense:
@@ -423,10 +428,8 @@ def step_block(
                 for c in range(m):
                     rhs[row, c] += cc * xc[c]
         p_act[...] = solve_p()
-        if dir_in:
-            p[0] = p_ends[i, 0]
-        if dir_out:
-            p[-1] = p_ends[i, 1]
+        if any_dir:
+            p_rows[...] = p_ends_x[i]
         subtract(p[1:], p[:-1], out=grad)
         grad *= inv_dz
         if report is not None:
@@ -441,10 +444,8 @@ def step_block(
         act += dp
         if shift is not None:
             act -= shift[i]
-        if dir_in:
-            eta0[...] = eta_ends[i, 0]
-        if dir_out:
-            eta1[...] = eta_ends[i, 1]
+        if any_dir:
+            eta_rows[...] = eta_ends_x[i]
         if cst:
             for xc, (row, a_, b_, _, e_), (side, _, _) in zip(x1, cst, stateful, strict=True):
                 for c in range(m):
