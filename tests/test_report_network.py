@@ -52,7 +52,7 @@ def test_a_large_networks_verification_is_summarised_by_its_worst_vessel():
     doc["verification"]["net"]["junction_mass_balance"] = 1e-9
     assert "the worst fails" in {r[0]: r for r in verification_summary(doc, "net")}["junction mass balance"][4]
     row = regime_summary_row("net", doc["regime"]["net"])
-    assert row[1] == f"0.13 (v{N - 1})" and row[-1] == f"{N - 1} of {N} vessels inside the measured regime"
+    assert row[1] == f"0.13 (v{N - 1})" and row[-1] == f"{N - 1} of {N} vessels inside the measured regime, 1 warned"
 
 
 def test_collapsed_blocks_render_in_html_and_markdown():
@@ -75,3 +75,15 @@ def test_the_shipped_adan56_report_summarises_its_77_vessels(main_job):
     # a vessel's row is inside the collapsed table, not in the summary's
     summary = html[: html.index("<details><summary>Parameters of each of the 77")]
     assert "zeroth (77 vessels)" in summary and "zeroth/aortic_arch_i" not in summary[summary.rfind("<h2") :]
+
+
+def test_a_vessel_beyond_the_judged_epsilon_is_not_counted_inside_the_regime():
+    """A vessel where no limit is exceeded but ε = R/L is beyond the largest the expansion was
+    judged at is said so, as its own row says, not counted "inside the measured regime"."""
+    doc = _doc()
+    doc["regime"]["net"]["v7"]["epsilon"] = 2.3
+    row = regime_summary_row("net", doc["regime"]["net"])
+    assert row[-1].startswith(f"{N - 2} of {N} vessels inside the measured regime, 1 with no limit exceeded")
+    assert row[-1].endswith("1 warned")
+    rows = {r[0]: r for r in verification_summary(doc, "net")}
+    assert rows["regime"][4] == f"{N - 2} of {N} inside, 1 beyond the judged ε"

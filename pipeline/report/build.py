@@ -425,7 +425,8 @@ def _blocks(
                 if reg and all(isinstance(x, dict) for x in reg.values()):  # a network: per vessel
                     flat.update({f"{label}/{name}": r for name, r in reg.items()})
                     if label in vessel_regime:
-                        rrow.append(regime_summary_row(label, reg))
+                        formulation = doc["configurations"][label]["model"].get("formulation", "expansion")
+                        rrow.append(regime_summary_row(label, reg, formulation))
                 else:
                     flat[label] = reg
             for label, reg in flat.items():

@@ -9,6 +9,7 @@ per-vessel rows follow, collapsed (``("details", summary, blocks)``)."""
 from __future__ import annotations
 
 from ..display import fmt
+from ..model.validity import regime_label
 from .network_figure import TABLE_MAX
 
 __all__ = ["large_networks", "verification_summary", "regime_summary_row"]
@@ -91,24 +92,51 @@ def verification_summary(doc: dict, label: str) -> list[list[str]]:
         )
     regime = (doc.get("regime") or {}).get(label) or {}
     if regime:
-        inside = [n for n, r in regime.items() if isinstance(r, dict) and not r.get("outside")]
-        outside = sorted(set(regime) - set(inside))
+        formulation = doc["configurations"][label].get("model", {}).get("formulation")
+        inside, beyond, warned = _regime_counts(regime, formulation or "expansion")
+        outside = sorted(warned)
         rows.append(
             [
                 "regime",
                 "the expansion's regime guard per vessel (δ, ε, η α/R, corrections' sizes)",
                 ", ".join(outside[:3]) + (" …" if len(outside) > 3 else "") if outside else "–",
                 "–",
-                f"{len(inside)} of {n_vessels} inside",
+                f"{len(inside)} of {n_vessels} inside" + (f", {len(beyond)} beyond the judged ε" if beyond else ""),
                 "the guard's measured limits",
             ]
         )
     return rows
 
 
-def regime_summary_row(label: str, reg: dict) -> list[str]:
+def _regime_counts(reg: dict, formulation: str) -> tuple[list[str], list[str], list[str]]:
+    """The vessels inside the measured regime, those where no limit of the guard is exceeded
+    but ε = R/L is beyond the largest at which the expansion was judged, and those warned
+    (:func:`pipeline.model.validity.regime_label`'s three answers)."""
+    inside: list[str] = []
+    beyond: list[str] = []
+    warned: list[str] = []
+    for name, r in reg.items():
+        if not isinstance(r, dict):
+            continue
+        text = regime_label(r, formulation)
+        (warned if r.get("outside") else inside if text.startswith("inside") else beyond).append(name)
+    return inside, beyond, warned
+
+
+def _regime_text(reg: dict, formulation: str, n: int) -> str:
+    inside, beyond, warned = _regime_counts(reg, formulation)
+    text = f"{len(inside)} of {n} vessels inside the measured regime"
+    if beyond:
+        text += f", {len(beyond)} with no limit exceeded but ε = R/L beyond the largest judged (no measured regime)"
+    if warned:
+        text += f", {len(warned)} warned"
+    return text
+
+
+def regime_summary_row(label: str, reg: dict, formulation: str = "expansion") -> list[str]:
     """One row of the regime table for a whole network (its vessels' ``reg``): the largest
-    value of each column and the vessel it is in, and how many vessels are inside the regime."""
+    value of each column and the vessel it is in, and how many vessels are inside the measured
+    regime, beyond the ε it was judged at, and warned (:func:`_regime_counts`)."""
 
     def top(key: str) -> str:
         vals = {n: r[key] for n, r in reg.items() if isinstance(r, dict) and r.get(key) is not None}
@@ -117,7 +145,6 @@ def regime_summary_row(label: str, reg: dict) -> list[str]:
         n = max(vals, key=lambda k: abs(vals[k]))
         return f"{fmt(vals[n])} ({n})"
 
-    inside = sum(1 for r in reg.values() if isinstance(r, dict) and not r.get("outside"))
     return [
         f"{label} ({len(reg)} vessels, largest)",
         top("delta"),
@@ -127,5 +154,5 @@ def regime_summary_row(label: str, reg: dict) -> list[str]:
         "–",
         top("speed_ratio"),
         top("mass_balance"),
-        f"{inside} of {len(reg)} vessels inside the measured regime",
+        _regime_text(reg, formulation, len(reg)),
     ]
