@@ -47,7 +47,10 @@ EXPECTED = {("second-order", "t"): 2.0, ("douglas-rachford", "t"): 1.0}
 def test_observed_order(scheme, direction, wall):
     levels, build = STUDIES[direction]
     if (scheme, direction) == ("douglas-rachford", "t"):
-        levels = [lv / 4 for lv in levels]  # first order is asymptotic only below ~1 ms here
+        # first order is asymptotic only below ~1 ms here; three levels (1 to 0.25 ms) fit
+        # 0.929 (no wall viscosity) and 0.991 (1e3 Pa s), the fourth (0.125 ms, half the cost)
+        # would make them 0.946 and 0.993
+        levels = [lv / 4 for lv in levels[:-1]]
     pr = _problem(wall)
     out = []
     for lv in levels:
