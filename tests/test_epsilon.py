@@ -94,7 +94,7 @@ def test_mass_balance_holds_from_rest_and_converges_with_douglas_rachford():
             Simulation(pr, _num(dt=dt, duration=1.0, start="rest"), ModelOptions(corr, "douglas-rachford"))
             .run()
             .verification["mass_balance"]
-            for dt in (2.5e-3, 1.25e-3)
+            for dt in (5e-3, 2.5e-3)  # ratios 0.496 and 1.89 (0.498 and 1.22 at 2.5 and 1.25 ms)
         ]
         assert (abs(mb[1] / mb[0] - 0.5) < 0.05) == converges, (corr, mb)
 
