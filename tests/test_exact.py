@@ -1,10 +1,12 @@
 """The exact periodic solution of (5.1)-(5.2), and the solver against it.
 
-The solver starts from rest and runs until the start-up transient has decayed; the
+The solver starts from rest and runs until the start-up transient has decayed (long waves), or
+starts on its discrete periodic state (short waves, whose transient needs 25 cycles); the
 comparison is over the last cycle at mid-tube, relative to the largest exact value.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -71,41 +73,50 @@ def test_exact_solution_satisfies_the_equations(wall):
 
 
 CASES = {
-    # (parameters, numerics or None for the defaults, duration, tolerance on eta/p/Q/vz)
-    "long-elastic": (dict(viscosity_pa_s=3.5e-2), None, 12.0, 1e-3),
-    "long-viscoelastic": (dict(viscosity_pa_s=3.5e-2, wall_viscosity_pa_s=1.0e3), None, 12.0, 1e-3),
-    # short waves: a soft wall (E = 2e4 Pa) at 10 Hz puts three wavelengths in the tube; the
-    # tolerance is that of the stated grid (a refinement lowers it, see test_convergence)
-    "short-elastic": (
-        dict(viscosity_pa_s=0.1, young_modulus_pa=2.0e4, f_hz=10.0, a_in=400.0, a_out=200.0),
-        (512, 33, 2e-4),
-        2.5,
-        4e-3,
-    ),
-    "short-viscoelastic": (
-        dict(viscosity_pa_s=0.1, young_modulus_pa=2.0e4, wall_viscosity_pa_s=20.0, f_hz=10.0, a_in=400.0, a_out=200.0),
-        (512, 33, 2e-4),
-        2.5,
-        4e-3,
-    ),
+    # (parameters, duration, tolerance on eta/p/Q/vz), at the default numerics
+    "long-elastic": (dict(viscosity_pa_s=3.5e-2), 12.0, 1e-3),
+    "long-viscoelastic": (dict(viscosity_pa_s=3.5e-2, wall_viscosity_pa_s=1.0e3), 12.0, 1e-3),
 }
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_solver_started_from_rest_reaches_the_exact_periodic_solution(name):
-    params, grid, duration, tol = CASES[name]
+    params, duration, tol = CASES[name]
     pr = _problem(**dict(params))
     ex = exact_for(pr)
-    if name.startswith("short"):
-        assert pr.vessel.length_m / ex.wavelength_m() > 3  # several wavelengths in the tube
-    else:
-        assert pr.vessel.length_m / ex.wavelength_m() < 0.1
-    num = defaults(pr, duration) if grid is None else numerics(duration, *grid, out=1e-3)
-    res, _ = run(pr, num)
+    assert pr.vessel.length_m / ex.wavelength_m() < 0.1
+    res, _ = run(pr, defaults(pr, duration))
     err = last_cycle_errors(res, ex, pr.inlet.period_s)
     for key in ("eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s", "vz"):
         assert err[key] < tol, (name, err)
     assert err["vr"] < 5 * tol, (name, err)
+
+
+SHORT = {
+    # short waves: a soft wall (E = 2e4 Pa) at 10 Hz puts three wavelengths in the tube
+    "short-elastic": dict(viscosity_pa_s=0.1, young_modulus_pa=2.0e4, f_hz=10.0, a_in=400.0, a_out=200.0),
+    "short-viscoelastic": dict(
+        viscosity_pa_s=0.1, young_modulus_pa=2.0e4, wall_viscosity_pa_s=20.0, f_hz=10.0, a_in=400.0, a_out=200.0
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(SHORT))
+def test_the_periodic_state_with_short_waves_is_the_exact_one_to_the_grids_error(name):
+    """The solver's periodic limit, where the waves are short: the discrete periodic state
+    (``start = "periodic"``, the state a run from rest tends to; from rest the transient needs
+    25 cycles here: 2.84e-3 (elastic) after 2.5 s against 2.74e-3 on the orbit) meets the exact
+    one to 4e-3 on 512 x 33 cells, 2e-4 s; on a quarter of the cells it misses that bound by 3x
+    (the tolerance is that of the grid: a refinement lowers it, see test_convergence)."""
+    pr = _problem(**dict(SHORT[name]))
+    ex = exact_for(pr)
+    assert pr.vessel.length_m / ex.wavelength_m() > 3  # several wavelengths in the tube
+    tol = 4e-3
+    for nz, meets in ((512, True), (128, False)):
+        res, _ = run(pr, replace(numerics(0.2, nz, 33, 2e-4, out=1e-3), start="periodic"))
+        err = last_cycle_errors(res, ex, pr.inlet.period_s)
+        worst = max(err[key] for key in ("eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s", "vz"))
+        assert (worst < tol) == meets and (err["vr"] < 5 * tol or not meets), (name, nz, err)
 
 
 def test_latex_tube_with_water_from_rest_long_run():
