@@ -274,7 +274,8 @@ def test_the_corrections_periodic_start_does_not_depend_on_its_chunks(monkeypatc
     """The period swept one step at a time, in chunks of 7 and in one chunk gives the same
     periodic start of both corrections (and of the total-pressure junction's ε) to round-off."""
     base = bifurcation(wall_viscosity)
-    num = Numerics(1.0, 16, 12, 0.005, 0.005, 1.0, 0.0, start="periodic", radial_basis="spectral")
+    # 50 steps a period: chunks of 7 leave a last chunk of 1 (as 200 steps left one of 4)
+    num = Numerics(1.0, 16, 12, 0.02, 0.02, 1.0, 0.0, start="periodic", radial_basis="spectral")
     cases = [
         (base, ModelOptions(corrections=("delta", "epsilon"), pressure_law="deformed", epsilon_boundary="total")),
         (NetworkProblem(base.segments, base.fluid, "total-pressure"), ModelOptions(corrections=("epsilon",))),
