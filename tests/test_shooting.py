@@ -46,18 +46,18 @@ def test_shooting_reaches_the_state_plain_stepping_contracts_to():
     # independent check: one more period stepped from the state returned
     check = step_periods(sim, tol, max_periods=1)
     assert check.history[0] < tol
-    # plain stepping from the same start contracts towards the shot state at its steady rate
-    # (0.83-0.85 a period from the fourth period on): were its limit another state, the ratio
-    # would rise towards 1 as the distance nears theirs. The whole stepped run to 1e-8 (83
-    # periods; the states agree to 1e-6) and the periods' ratio (9.46 shot against 83 stepped
-    # on the default grid) are benchmarks/bench_shooting.py's.
+    # plain stepping from the same start contracts towards the shot state (its distance's
+    # ratio a period 0.883 falling to 0.837 over periods 5 to 10): were its limit another
+    # state, the ratio would rise towards 1 as the distance nears theirs. The whole stepped
+    # run to 1e-8 (83 periods; the states 5.6e-8 apart on the default grid) and the periods'
+    # ratio (9.46 shot against 83 stepped) are benchmarks/bench_shooting.py's.
     ref = _coarse_latex(["epsilon"])
     dist = []
     for _ in range(10):
         step_periods(ref, tol, max_periods=1)
         dist.append(float(np.max(np.abs(_state(ref) - shot_state))))
     ratios = [b / a for a, b in zip(dist[3:-1], dist[4:], strict=True)]
-    assert max(ratios) < 0.9 and max(ratios) - min(ratios) < 0.05, (dist, ratios)
+    assert max(ratios) < 0.9 and ratios[-1] <= ratios[0], (dist, ratios)
 
 
 def test_shooting_without_the_epsilon_correction_is_confirmed_by_a_period_stepped():
