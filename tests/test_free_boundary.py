@@ -104,7 +104,7 @@ def _differences(results, column):
 def test_observed_order_two_in_time_and_space_and_spectral_in_r():
     pr = Problem(vessel(), fluid(), quiet_start(4000.0), quiet_start(2000.0))
     in_t = [_run(pr, 16, 10, dt) for dt in (4e-3, 2e-3, 1e-3)]
-    in_z = [_run(pr, nz, 10, 2e-3) for nz in (8, 16, 32)]
+    in_z = [_run(pr, 8, 10, 2e-3), in_t[1], _run(pr, 32, 10, 2e-3)]  # in_t[1]: 16 cells, 2e-3 s
     for column in ("eta_mid_m", "flow_mid_m3_s", "pressure_mid_pa"):
         d = _differences(in_t, column)
         assert np.log2(d[0] / d[1]) == pytest.approx(2.0, abs=0.15), column
