@@ -60,12 +60,25 @@ def test_blocked_path_equals_the_step_by_step_scheme(wall, corrections, bc):
         assert np.allclose(oa[key], ob[key], rtol=1e-11, atol=1e-11 * np.abs(ob[key]).max()), key
 
 
-@pytest.mark.parametrize("block", [1, 7, 64, 1000])
-def test_block_length_does_not_change_the_solution(block):
+def _block_case(per_step: bool, block: int | None = None):
     pr = Problem(vessel(wall_viscosity_pa_s=500.0), fluid(), sine(4000.0), sine(2000.0))
-    num = Numerics(0.2, 8, 9, 2e-3, 4e-3, 0.2, 0.0)
-    (a, _), (b, _) = _pair(pr, num, ("delta", "epsilon"), block=block, start_exact=True)
-    assert _worst(a, b) < 1e-11
+    sim = Simulation(pr, Numerics(0.2, 8, 9, 2e-3, 4e-3, 0.2, 0.0), ModelOptions(("delta", "epsilon")))
+    sim.per_step = per_step
+    if block:
+        sim.block_steps = block
+    start_from_exact(sim, exact_for(pr))
+    return sim.run()
+
+
+@pytest.fixture(scope="module")
+def step_by_step():
+    """The step-by-step run the block lengths are compared with (it has no block length)."""
+    return _block_case(per_step=True)
+
+
+@pytest.mark.parametrize("block", [1, 7, 64, 1000])
+def test_block_length_does_not_change_the_solution(block, step_by_step):
+    assert _worst(_block_case(per_step=False, block=block), step_by_step) < 1e-11
 
 
 def test_end_recurrence_is_the_crank_nicolson_end_update():
