@@ -58,12 +58,24 @@ def project(tmp_path_factory) -> Path:
     return user_project(tmp_path_factory.mktemp("project") / "mine")
 
 
+def _run_command(project: Path, runs: Path) -> list[str]:
+    return [sys.executable, "-m", "pipeline", "run", *TWO, "--root", str(project), "--runs", str(runs), "--quiet"]
+
+
 @pytest.fixture(scope="module")
-def finished(project, tmp_path_factory) -> Path:
-    """A runs folder where TWO have run (once for the module)."""
+def finished_run(project, tmp_path_factory) -> tuple[Path, float]:
+    """A runs folder where TWO have run (once for the module, as a user runs it: a process of
+    its own) and how long that run took [s] (the interrupts are placed as fractions of it)."""
     runs = tmp_path_factory.mktemp("finished") / "runs"
-    assert cli.main(["run", *TWO, "--root", str(project), "--runs", str(runs), "--quiet"]) == 0
-    return runs
+    t0 = time.monotonic()
+    proc = subprocess.run(_run_command(project, runs), capture_output=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr.decode()
+    return runs, time.monotonic() - t0
+
+
+@pytest.fixture(scope="module")
+def finished(finished_run) -> Path:
+    return finished_run[0]
 
 
 @pytest.fixture
@@ -93,50 +105,44 @@ MOMENTS = [
 ]
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals as on Linux")
-def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(earlier_runs, project):
-    """Interrupts at several moments of a `pipeline run` over two finished experiments: every
-    folder is the earlier one byte for byte, or complete and new; the line says which."""
+def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new(earlier_runs, project):
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
-    cmd = [
-        sys.executable,
-        "-m",
-        "pipeline",
-        "run",
-        *TWO,
-        "--root",
-        str(project),
-        "--runs",
-        str(earlier_runs),
-        "--quiet",
-    ]
-    t0 = time.monotonic()
-    full = subprocess.run(cmd, capture_output=True, cwd=ROOT, timeout=600)
+    full = subprocess.run(_run_command(project, earlier_runs), capture_output=True, cwd=ROOT, timeout=600)
     assert full.returncode == 0, full.stderr.decode()
-    whole = time.monotonic() - t0
-    for n in TWO:  # the uninterrupted run replaced both, complete
+    for n in TWO:
         assert _complete_and_new(earlier_runs / n, before[n])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals as on Linux")
+@pytest.mark.parametrize("sig,fraction", MOMENTS, ids=[f"{s.name}-{f}" for s, f in MOMENTS])
+def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(
+    earlier_runs, project, finished_run, sig, fraction
+):
+    """An interrupt at one moment of a `pipeline run` over two finished experiments (each
+    moment its own test, so that they run side by side): every folder is the earlier one byte
+    for byte, or complete and new; the line says which."""
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
-    for sig, fraction in MOMENTS:
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
-        time.sleep(fraction * whole)
-        proc.send_signal(sig)
-        # a hang fails here; how fast it answers is a speed figure (benchmarks), not a test
-        _, err = proc.communicate(timeout=120)
-        text = err.decode().strip()
-        if sig != signal.SIGKILL and proc.returncode != 0:
-            # one line for the interruption (besides the runs' regime warnings, printed as they finish)
-            lines = [line for line in text.splitlines() if ": warning: " not in line]
-            assert len(lines) == 1 and "left untouched" in text, (sig, fraction, proc.returncode, text)
-            assert proc.returncode == 128 + sig
-        for n in TWO:
-            now = _snapshot(earlier_runs / n)
-            assert now == before[n] or _complete_and_new(earlier_runs / n, before[n]), (sig, fraction, n)
-            if sig != signal.SIGKILL and now != before[n] and proc.returncode != 0:
-                assert n in text, "the line names the experiments finished and kept"
-            before[n] = now
-        if sig != signal.SIGKILL:
-            assert not [p for p in earlier_runs.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+    whole = finished_run[1]
+    proc = subprocess.Popen(
+        _run_command(project, earlier_runs), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT
+    )
+    time.sleep(fraction * whole)
+    proc.send_signal(sig)
+    # a hang fails here; how fast it answers is a speed figure (benchmarks), not a test
+    _, err = proc.communicate(timeout=120)
+    text = err.decode().strip()
+    if sig != signal.SIGKILL and proc.returncode != 0:
+        # one line for the interruption (besides the runs' regime warnings, printed as they finish)
+        lines = [line for line in text.splitlines() if ": warning: " not in line]
+        assert len(lines) == 1 and "left untouched" in text, (sig, fraction, proc.returncode, text)
+        assert proc.returncode == 128 + sig
+    for n in TWO:
+        now = _snapshot(earlier_runs / n)
+        assert now == before[n] or _complete_and_new(earlier_runs / n, before[n]), (sig, fraction, n)
+        if sig != signal.SIGKILL and now != before[n] and proc.returncode != 0:
+            assert n in text, "the line names the experiments finished and kept"
+    if sig != signal.SIGKILL:
+        assert not [p for p in earlier_runs.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
 
 
 def test_a_users_files_in_an_output_folder_are_kept(tmp_path, capsys):
