@@ -109,15 +109,15 @@ def small_disk(where: Path, size: str) -> Iterator[Path]:
         subprocess.run(["umount", "-l", str(where)], check=False)
 
 
-#: a small tube of a user's own (synthetic), with a reference pressure (the catheter's series is gauge)
-USER_SIM = textwrap.dedent("""
+#: a small synthetic tube (the latex tube's wall, driven by two pressure ends): the bad-input
+#: corpus' simulation and, with a reference pressure, the user folder's
+SMALL_TUBE = textwrap.dedent("""
     [vessel]
     radius_m = 0.011
     length_m = 0.34
     wall_thickness_m = 0.0009
     young_modulus_pa = 1.0587e6
     wall_viscosity_pa_s = 1000.0
-    reference_pressure_pa = 10654.7
     [inlet]
     kind = "fourier"
     frequency_hz = 1.0
@@ -136,6 +136,10 @@ USER_SIM = textwrap.dedent("""
     radial_nodes = 8
     time_step_s = 0.01
 """)
+#: the small tube of a user's own, with a reference pressure (the catheter's series is gauge)
+USER_SIM = SMALL_TUBE.replace(
+    "wall_viscosity_pa_s = 1000.0", "wall_viscosity_pa_s = 1000.0\nreference_pressure_pa = 10654.7"
+)
 
 
 _SERIES = 'dataset = "my-catheter", file = "cath.csv", series_column = "pressure_mid_pa", '

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import SMALL_TUBE
 from test_cli import BASE, TABLE
 
 from pipeline import cli
@@ -198,31 +199,7 @@ def test_output_below_a_regular_file(tmp_path, capsys):
 
 
 # -- 3. experiment files (pipeline run) ----------------------------------------------------------
-SIM = textwrap.dedent("""
-    [vessel]
-    radius_m = 0.011
-    length_m = 0.34
-    wall_thickness_m = 0.0009
-    young_modulus_pa = 1.0587e6
-    wall_viscosity_pa_s = 1000.0
-    [inlet]
-    kind = "fourier"
-    frequency_hz = 1.0
-    mean_pa = 2000.0
-    cos_pa = [-2000.0]
-    [outlet]
-    kind = "fourier"
-    frequency_hz = 1.0
-    mean_pa = 1000.0
-    cos_pa = [-1000.0]
-    [model]
-    corrections = []
-    [numerics]
-    duration_s = 2.0
-    axial_elements = 8
-    radial_nodes = 8
-    time_step_s = 0.01
-""")
+SIM = SMALL_TUBE
 
 EXPERIMENT = textwrap.dedent("""
     [experiment]
