@@ -312,10 +312,13 @@ def _loopback_server(reply: bytes | None):
 @pytest.mark.parametrize(
     "reply", [None, b"HTTP/1.1 200 OK\r\nContent-Length: 2\r\n\r\nok" + b"\xff" * 64], ids=["silent", "not-dask"]
 )
-def test_a_peer_that_is_not_a_dask_scheduler_is_refused_in_bounded_time(tmp_path, capsys, reply):
+def test_a_peer_that_is_not_a_dask_scheduler_is_refused_in_bounded_time(tmp_path, capsys, monkeypatch, reply):
     pytest.importorskip("distributed")
-    from pipeline.sweep.executors import PROBE_TIMEOUT_S
+    from pipeline.sweep import executors
 
+    if reply is None:  # a peer that never answers costs the whole bound: a short one proves it as well
+        monkeypatch.setattr(executors, "PROBE_TIMEOUT_S", 4)
+    PROBE_TIMEOUT_S = executors.PROBE_TIMEOUT_S
     s = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [1.0]\n')
     address, close = _loopback_server(reply)
     try:
