@@ -432,54 +432,14 @@ class FreeBoundary(Simulation):
         # the relative tolerance is on the largest pressure met so far: near p = 0 a relative
         # change of p itself is below the rounding of the terms that make it
         self._scale_p = max(self._scale_p, float(_max(np.abs(p))))
-        # the predictor: one Newton pass with the last step's cells at ā extrapolated
-        # (at a start, the cells at the geometry of the level, c = 0)
-        prev = self._prev_cells
-        if prev is None:
-            prev = self._cells(a_n, a_n, hat[:, :1], PREDICTOR_TOLERANCE)
-        abar = a_n if self._a_before is None else 1.5 * a_n - 0.5 * self._a_before
-        # μ̂ᵀŵ^{n+1} at a zero gradient through the last step's adjoint: zᵀ((ρ/Δt − lb) ŵⁿ + κ Ŝ ŵⁿ)
-        # = yᵀŵⁿ with y = (ρ/Δt − lb) z − κ Ŝ z (Ŝ skew), μ̂ added
-        q0 = (math.pi * abar) * np.add.reduce(prev.pred * what_n, 0)
-        p, de, its = self._newton(p, two_a, law, q0, abar * abar * prev.s, b, prev.jac, 1)
-        eta_x = eta_n + de
-        for node, value in end_eta:
-            eta_x[node] = value
-        # the step at the predicted geometry (and the ε-correction's cells with it)
+        # the ε-correction's source at the midpoint by Adams–Bashforth (explicit: it needs η^{n+1})
         load = None
         if self.epsilon:
             loads = self._eps_loads
             if not loads:
                 loads = [self._convective_load(eta_n, a_n, st.vel)]
-            # the source at the midpoint by Adams–Bashforth (it is explicit: it needs η^{n+1})
             load = 1.5 * loads[-1] - 0.5 * loads[-2] if len(loads) == 2 else loads[-1]
-        # the corrector, again from the geometry it produced while that is off the one it used by
-        # more than geometry_tolerance of the largest step change of η met (only in steps whose
-        # geometry the predictor misses: large, fast changes of the radius; it then tends to the
-        # implicit midpoint's geometry)
-        for corrections in range(1, self.max_geometry_passes + 1):  # noqa: B007
-            a_x = self.cell_radius(eta_x)
-            cells = self._cells(a_n, a_x, hat, self.tolerance, load)
-            p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b, cells.jac)
-            its += passes
-            eta_new = eta_n + de
-            for node, value in end_eta:
-                eta_new[node] = value
-            gap = float(_max(np.abs(eta_new - eta_x)))
-            if corrections == 1:  # the scale: the largest change of η over a step so far
-                self._scale_deta = max(self._scale_deta, float(_max(np.abs(de))))
-            if gap <= self.geometry_tolerance * self._scale_deta:
-                break
-            eta_x = eta_new
-        else:
-            raise SimulationError(
-                f"the free-boundary step's geometry did not settle in {self.max_geometry_passes} corrector passes at "
-                f"t = {self.t + self.dt:.6g} s (the radius it produced differs by {gap:.3g} m from the one its cells "
-                "used); try a smaller time_step_s"
-            )
-        self.iterations.append(its)
-        self.corrections.append(corrections)
-        self._prev_cells = cells
+        p, de, eta_new, cells = self._geometry_passes(p, a_n, eta_n, hat, two_a, law, b, end_eta, load)
         # the level n+1
         if self.deformed and self._den_min <= 0.0:
             j = int(np.argmin(self.gam - p / (2.0 * self.R)))
@@ -663,6 +623,53 @@ class FreeBoundary(Simulation):
         if self.epsilon:
             hat[:, 1] = self.VTM @ (self.v10 * a)
         return a, hat
+
+    def _geometry_passes(self, p, a_n, eta_n, hat, two_a, law, b, end_eta, load=None):
+        """The predictor and the corrector of a step (the single vessel's and, bound to it, a
+        network's, :class:`~pipeline.model.network_free_boundary.NetworkFreeBoundary`): from
+        the first iterate ``p`` of p̄, the Newton passes at the predicted geometry and again at
+        the geometry each produced until it settles. Returns (p̄, Δη, η^{n+1}, the cells)."""
+        what_n = hat[:, 0]
+        # the predictor: one Newton pass with the last step's cells at ā extrapolated
+        # (at a start, the cells at the geometry of the level, c = 0)
+        prev = self._prev_cells
+        if prev is None:
+            prev = self._cells(a_n, a_n, hat[:, :1], PREDICTOR_TOLERANCE)
+        abar = a_n if self._a_before is None else 1.5 * a_n - 0.5 * self._a_before
+        # μ̂ᵀŵ^{n+1} at a zero gradient through the last step's adjoint: zᵀ((ρ/Δt − lb) ŵⁿ + κ Ŝ ŵⁿ)
+        # = yᵀŵⁿ with y = (ρ/Δt − lb) z − κ Ŝ z (Ŝ skew), μ̂ added
+        q0 = (math.pi * abar) * np.add.reduce(prev.pred * what_n, 0)
+        p, de, its = self._newton(p, two_a, law, q0, abar * abar * prev.s, b, prev.jac, 1)
+        eta_x = eta_n + de
+        for node, value in end_eta:
+            eta_x[node] = value
+        # the corrector, again from the geometry it produced while that is off the one it used by
+        # more than geometry_tolerance of the largest step change of η met (only in steps whose
+        # geometry the predictor misses: large, fast changes of the radius; it then tends to the
+        # implicit midpoint's geometry)
+        for corrections in range(1, self.max_geometry_passes + 1):  # noqa: B007
+            cells = self._cells(a_n, self.cell_radius(eta_x), hat, self.tolerance, load)
+            p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b, cells.jac)
+            its += passes
+            eta_new = eta_n + de
+            for node, value in end_eta:
+                eta_new[node] = value
+            gap = float(_max(np.abs(eta_new - eta_x)))
+            if corrections == 1:  # the scale: the largest change of η over a step so far
+                self._scale_deta = max(self._scale_deta, float(_max(np.abs(de))))
+            if gap <= self.geometry_tolerance * self._scale_deta:
+                break
+            eta_x = eta_new
+        else:
+            raise SimulationError(
+                f"the free-boundary step's geometry did not settle in {self.max_geometry_passes} corrector passes at "
+                f"t = {self.t + self.dt:.6g} s (the radius it produced differs by {gap:.3g} m from the one its cells "
+                "used); try a smaller time_step_s"
+            )
+        self.iterations.append(its)
+        self.corrections.append(corrections)
+        self._prev_cells = cells
+        return p, de, eta_new, cells
 
     def _end_eta(self, p_mid: float, p_new: float, eta_n: float) -> float:
         """η^{n+1} at a Dirichlet end [m]: from the law at t^{n+1} on an elastic wall (no

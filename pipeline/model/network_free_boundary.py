@@ -54,7 +54,7 @@ import scipy.sparse.linalg as spla
 
 from .ends import WindkesselEnd
 from .errors import ParameterError, SimulationError
-from .free_boundary import PREDICTOR_TOLERANCE, FreeBoundary
+from .free_boundary import FreeBoundary
 from .junction import level_relation
 from .network import NetworkProblem
 from .network_operator import NetworkOperator
@@ -247,6 +247,7 @@ class NetworkFreeBoundary:
     _cells: Any = FreeBoundary._cells
     _cell_solve: Any = FreeBoundary._cell_solve
     _law_constants: Any = FreeBoundary._law_constants
+    _geometry_passes: Any = FreeBoundary._geometry_passes
 
     def __init__(
         self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
@@ -464,7 +465,6 @@ class NetworkFreeBoundary:
         st = self.state0
         eta_n = st.eta
         a_n, hat = self._level_geometry()
-        what_n = hat[:, 0]
         law = self._law_constants(eta_n)
         two_a = 2.0 * self.R + 2.0 * eta_n
         b = np.array(d, dtype=float)
@@ -477,37 +477,7 @@ class NetworkFreeBoundary:
             p[node] = pm = 0.5 * (float(p_old[i]) + float(p_new[i]))
             end_eta.append((node, self._end_eta(node, pm, float(p_new[i]), float(eta_n[node]))))
         self._scale_p = max(self._scale_p, float(_max(np.abs(p))))
-        prev = self._prev_cells
-        if prev is None:
-            prev = self._cells(a_n, a_n, hat, PREDICTOR_TOLERANCE)
-        abar = a_n if self._a_before is None else 1.5 * a_n - 0.5 * self._a_before
-        q0 = (math.pi * abar) * np.add.reduce(prev.pred * what_n, 0)
-        p, de, its = self._newton(p, two_a, law, q0, abar * abar * prev.s, b, prev.jac, 1)
-        eta_x = eta_n + de
-        for node, value in end_eta:
-            eta_x[node] = value
-        for corrections in range(1, self.max_geometry_passes + 1):  # noqa: B007
-            cells = self._cells(a_n, self.cell_radius(eta_x), hat, self.tolerance)
-            p, de, passes = self._newton(p, two_a, law, cells.q0, cells.cond, b, cells.jac)
-            its += passes
-            eta_new = eta_n + de
-            for node, value in end_eta:
-                eta_new[node] = value
-            gap = float(_max(np.abs(eta_new - eta_x)))
-            if corrections == 1:
-                self._scale_deta = max(self._scale_deta, float(_max(np.abs(de))))
-            if gap <= self.geometry_tolerance * self._scale_deta:
-                break
-            eta_x = eta_new
-        else:
-            raise SimulationError(
-                f"the free-boundary step's geometry did not settle in {self.max_geometry_passes} corrector passes at "
-                f"t = {self.t + self.dt:.6g} s (the radius it produced differs by {gap:.3g} m from the one its cells "
-                "used); try a smaller time_step_s"
-            )
-        self.iterations.append(its)
-        self.corrections.append(corrections)
-        self._prev_cells = cells
+        p, de, eta_new, cells = self._geometry_passes(p, a_n, eta_n, hat, two_a, law, b, end_eta)
         if self.deformed and self._den_min <= 0.0:
             j = int(np.argmin(self.gam - p / (2.0 * self.R)))
             raise self._no_displacement(float(p[j]), f"at node {j}")
