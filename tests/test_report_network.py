@@ -87,3 +87,11 @@ def test_a_vessel_beyond_the_judged_epsilon_is_not_counted_inside_the_regime():
     assert row[-1].endswith("1 warned")
     rows = {r[0]: r for r in verification_summary(doc, "net")}
     assert rows["regime"][4] == f"{N - 2} of {N} inside, 1 beyond the judged ε"
+
+
+def test_a_free_boundary_networks_vessels_are_not_expanded_not_inside_or_beyond():
+    """On the free boundary a vessel within the judged ε is "not expanded", as its own row
+    says: it is counted neither inside the expansion's regime nor beyond its ε."""
+    doc = _doc()
+    row = regime_summary_row("net", doc["regime"]["net"], "free-boundary")
+    assert row[-1] == f"{N - 1} of {N} vessels not expanded (free boundary), no limit of the guard exceeded, 1 warned"

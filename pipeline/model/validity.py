@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "regime_kind",
     "PROFILE_CROSSOVER",
     "LARGEST_DELTA_TESTED",
     "LARGEST_EPSILON_JUDGED",
@@ -221,15 +222,27 @@ def regime_label(regime: dict, formulation: str) -> str:
     limit of the guard was exceeded, and whether that is "inside the measured regime" — only
     where ε = R/L is within :data:`LARGEST_EPSILON_JUDGED` (the guard bounds δ, the
     corrections, U/c and the residuals, not ε itself)."""
-    outside = regime.get("outside") or []
-    if outside:
-        return "; ".join(outside)
+    kind = regime_kind(regime, formulation)
+    if kind == "warned":
+        return "; ".join(regime["outside"])
     eps = regime.get("epsilon") or 0.0
-    if eps > LARGEST_EPSILON_JUDGED:
+    if kind == "beyond":
         return (
             f"no limit of the guard exceeded, but epsilon = R/L = {eps:.3g} is beyond the largest at which the "
             f"expansion was judged ({LARGEST_EPSILON_JUDGED:g}): no measured regime to be inside of"
         )
-    if formulation == "free-boundary":
+    if kind == "not-expanded":
         return "not expanded in delta (free-boundary); no limit of the guard exceeded"
     return "inside the measured regime (no limit of the guard exceeded)"
+
+
+def regime_kind(regime: dict, formulation: str) -> str:
+    """Which of :func:`regime_label`'s answers a run's regime gets: "warned" (a limit of the
+    guard exceeded), "beyond" (none exceeded, but ε = R/L beyond
+    :data:`LARGEST_EPSILON_JUDGED`), "not-expanded" (the free boundary, ε within it) or
+    "inside" (the measured regime)."""
+    if regime.get("outside"):
+        return "warned"
+    if (regime.get("epsilon") or 0.0) > LARGEST_EPSILON_JUDGED:
+        return "beyond"
+    return "not-expanded" if formulation == "free-boundary" else "inside"

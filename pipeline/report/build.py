@@ -21,7 +21,7 @@ from ..display import fmt, verdict
 from ..model import validity
 from ..run_warnings import sweep_families
 from ..runfolder import load_run, read_metrics
-from .figure_files import FIGURE_FILE, JUDGED_FILE, has_references, is_fresh
+from .figure_files import FIGURE_FILE, JUDGED_FILE, has_references, is_fresh, taken_or_drawn
 from .network_figure import network_blocks
 from .network_summary import large_networks, regime_summary_row, verification_summary
 from .verification import verification_status
@@ -538,15 +538,13 @@ def _blocks(
             )
         b.append(("img", f"img/{n}.png", f"Figure {figure_no}. {doc['title']}: {caption}."))
         b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
-        judged_png = runs_dir / n / JUDGED_FILE  # drawn beside figure.png, else drawn here
-        if is_fresh(judged_png, runs_dir / n):
-            shutil.copyfile(judged_png, img_dir / f"{n}-judged.png")
-            has_judged = True
-        else:
-            from .plots import judged_figure
 
-            has_judged = judged_figure(content, img_dir / f"{n}-judged.png")
-        if has_judged:
+        def draw_judged(target: Path, content=content) -> bool:
+            from .plots import judged_figure  # matplotlib, only where a figure must be drawn
+
+            return judged_figure(content, target)
+
+        if taken_or_drawn(runs_dir / n / JUDGED_FILE, runs_dir / n, img_dir / f"{n}-judged.png", draw_judged):
             figure_no += 1
             caption = (
                 "every judged metric's distance from its threshold (score over threshold, log scale; the black line "

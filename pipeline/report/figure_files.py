@@ -5,12 +5,13 @@ matplotlib) only when a figure must be drawn."""
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
 from ..runfolder import RunContent
 
-__all__ = ["FIGURE_FILE", "JUDGED_FILE", "network_file", "drawn_png", "is_fresh", "has_references"]
+__all__ = ["FIGURE_FILE", "JUDGED_FILE", "network_file", "drawn_png", "is_fresh", "taken_or_drawn", "has_references"]
 
 #: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
 FIGURE_FILE = "figure.png"
@@ -52,6 +53,16 @@ def is_fresh(drawn: Path, folder: Path) -> bool:
         return drawn.stat().st_mtime >= (folder / "metrics.json").stat().st_mtime
     except OSError:
         return False
+
+
+def taken_or_drawn(drawn: Path, folder: Path, target: Path, draw: Callable[[Path], object]) -> bool:
+    """The report's copy ``target`` of a picture of the run folder ``folder``: ``drawn`` as
+    the worker drew it while it is fresh (:func:`is_fresh`), else ``draw(target)``; False when
+    ``draw`` returns False (nothing to draw)."""
+    if is_fresh(drawn, folder):
+        shutil.copyfile(drawn, target)
+        return True
+    return draw(target) is not False
 
 
 def has_references(content: RunContent) -> bool:

@@ -6,13 +6,12 @@ bar each; and a table of the vessels for a small network."""
 from __future__ import annotations
 
 import functools
-import shutil
 from pathlib import Path
 
 import numpy as np
 
 from ..network_layout import SITES, NetworkRun, load_networks
-from .figure_files import drawn_png, is_fresh, network_file
+from .figure_files import drawn_png, network_file, taken_or_drawn
 
 __all__ = ["network_figure", "network_blocks", "network_figures_for_run", "network_file"]
 
@@ -102,11 +101,12 @@ def network_blocks(run_folder: Path, labels, transient: bool, img_dir: Path, nam
     for label, net in load_networks(run_folder, labels).items():
         judged = _judged(net, transient)
         png = img_dir / f"{name}-network-{label}.png"
-        drawn = Path(run_folder) / network_file(label)
-        if is_fresh(drawn, Path(run_folder)):
-            shutil.copyfile(drawn, png)
-        else:
-            network_figure(net, png, judged)
+        taken_or_drawn(
+            Path(run_folder) / network_file(label),
+            Path(run_folder),
+            png,
+            functools.partial(_draw_network, net, transient),
+        )
         figure_no += 1
         caption = (
             f"the network of simulation {label} ({len(net.vessels)} vessels), drawn from its topology: each "

@@ -9,7 +9,7 @@ per-vessel rows follow, collapsed (``("details", summary, blocks)``)."""
 from __future__ import annotations
 
 from ..display import fmt
-from ..model.validity import regime_label
+from ..model.validity import regime_kind
 from .network_figure import TABLE_MAX
 
 __all__ = ["large_networks", "verification_summary", "regime_summary_row"]
@@ -93,8 +93,8 @@ def verification_summary(doc: dict, label: str) -> list[list[str]]:
     regime = (doc.get("regime") or {}).get(label) or {}
     if regime:
         formulation = doc["configurations"][label].get("model", {}).get("formulation")
-        inside, beyond, warned = _regime_counts(regime, formulation or "expansion")
-        outside = sorted(warned)
+        kinds = _regime_counts(regime, formulation or "expansion")
+        inside, beyond, outside = kinds["inside"] + kinds["not-expanded"], kinds["beyond"], sorted(kinds["warned"])
         rows.append(
             [
                 "regime",
@@ -108,28 +108,30 @@ def verification_summary(doc: dict, label: str) -> list[list[str]]:
     return rows
 
 
-def _regime_counts(reg: dict, formulation: str) -> tuple[list[str], list[str], list[str]]:
-    """The vessels inside the measured regime, those where no limit of the guard is exceeded
-    but ε = R/L is beyond the largest at which the expansion was judged, and those warned
-    (:func:`pipeline.model.validity.regime_label`'s three answers)."""
-    inside: list[str] = []
-    beyond: list[str] = []
-    warned: list[str] = []
+def _regime_counts(reg: dict, formulation: str) -> dict[str, list[str]]:
+    """The vessels of each of :func:`pipeline.model.validity.regime_kind`'s answers: "inside"
+    the measured regime, "beyond" the ε at which the expansion was judged (no limit of the
+    guard exceeded), "warned", and a free boundary's "not-expanded"."""
+    out: dict[str, list[str]] = {"inside": [], "beyond": [], "warned": [], "not-expanded": []}
     for name, r in reg.items():
-        if not isinstance(r, dict):
-            continue
-        text = regime_label(r, formulation)
-        (warned if r.get("outside") else inside if text.startswith("inside") else beyond).append(name)
-    return inside, beyond, warned
+        if isinstance(r, dict):
+            out[regime_kind(r, formulation)].append(name)
+    return out
 
 
 def _regime_text(reg: dict, formulation: str, n: int) -> str:
-    inside, beyond, warned = _regime_counts(reg, formulation)
-    text = f"{len(inside)} of {n} vessels inside the measured regime"
-    if beyond:
-        text += f", {len(beyond)} with no limit exceeded but ε = R/L beyond the largest judged (no measured regime)"
-    if warned:
-        text += f", {len(warned)} warned"
+    kinds = _regime_counts(reg, formulation)
+    if kinds["not-expanded"]:
+        text = (
+            f"{len(kinds['not-expanded'])} of {n} vessels not expanded (free boundary), no limit of the guard exceeded"
+        )
+    else:
+        text = f"{len(kinds['inside'])} of {n} vessels inside the measured regime"
+    if kinds["beyond"]:
+        beyond = len(kinds["beyond"])
+        text += f", {beyond} with no limit exceeded but ε = R/L beyond the largest judged (no measured regime)"
+    if kinds["warned"]:
+        text += f", {len(kinds['warned'])} warned"
     return text
 
 

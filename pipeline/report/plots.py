@@ -15,18 +15,13 @@ from ..display import judged_ratio, verdict_colour  # noqa: E402
 from ..metrics import stress_strain_8_1  # noqa: E402
 from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
-from .figure_files import FIGURE_FILE, JUDGED_FILE, drawn_png, has_references, is_fresh  # noqa: E402, F401
+from .figure_files import FIGURE_FILE, JUDGED_FILE, drawn_png, has_references  # noqa: E402
 
 __all__ = [
     "experiment_figure",
     "benchmark_figure",
     "judged_figure",
-    "has_references",
     "figure_for_run",
-    "drawn_png",
-    "is_fresh",
-    "FIGURE_FILE",
-    "JUDGED_FILE",
 ]
 
 
