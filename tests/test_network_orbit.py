@@ -180,3 +180,54 @@ def test_the_semi_discrete_solution_has_only_the_grids_error():
         errors.append(worst)
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(np.abs(orders - 2.0) < 0.15), (errors, orders)
+
+
+def test_the_modal_sums_are_the_crank_nicolson_forms_without_their_cancellation():
+    """σ and the modal harmonics in the semi-discrete form (no z) equal the Crank–Nicolson heat
+    step's harmonic at the bilinear image z of each ω (exact algebra); in extended precision the
+    new form is the more accurate at the mean (z − a of a slow mode is a small difference there)."""
+    from pipeline.model.network_orbit import modal_rates, modal_sums
+
+    problem = bifurcation(20.0)
+    op = NetworkOperator(problem, {n: 16 for n in problem.names}, 10, "spectral", 0.01)
+    orbit = NetworkOrbit(op, 1.0)
+    sigma = modal_sums(op, modal_rates(op), op.rho * orbit.omega)
+    by_z = op.harmonic_systems(orbit.z)[4]
+    assert np.abs(sigma - by_z).max() <= 1e-12 * np.abs(sigma).max()
+    cells = np.arange(0, 48, 5)
+    w_z = -op.b[:, cells][None] * orbit.grad[:, None, cells] / (orbit.z[:, None, None] - op.a[:, cells][None])
+    assert np.abs(orbit.modes(cells) - w_z).max() <= 1e-12 * np.abs(w_z).max()
+    # the semi-discrete law itself: (ν + iρω) ŵ = −m̂ Ĝ at the level
+    w = orbit.modes(cells)
+    lhs = (modal_rates(op)[:, cells][None] + 1j * op.rho * orbit.omega[:, None, None]) * w
+    rhs = -op.mhat[None, :, None] * orbit.g_level[:, None, cells]
+    assert np.abs(lhs - rhs).max() <= 1e-13 * np.abs(rhs).max()
+    # the mean against extended precision: the same sum with long doubles
+    L = np.longdouble
+    nu = L(op.mu) * op.lam.astype(L)[:, None] / op.R_cell.astype(L)[None, :] ** 2
+    exact0 = (2 * L(np.pi) * op.R_cell.astype(L)[None, :] ** 2 * op.mhat.astype(L)[:, None] ** 2 / nu).sum(axis=0)
+    err_new = float(np.abs(sigma[0] - exact0).max() / np.abs(exact0).max())
+    err_z = float(np.abs(by_z[0] - exact0).max() / np.abs(exact0).max())
+    assert err_new <= 4e-16 * op.lam.size and err_new <= err_z
+
+
+def test_the_modes_at_a_few_times_are_the_sums_over_every_cell(monkeypatch):
+    """modes_at (chunks of cells, real arithmetic) and σ against the harmonics of every cell
+    summed by at() and σ in one chunk: the same numbers to round-off, whatever the chunking."""
+    from pipeline.model import network_orbit
+
+    problem = _pressure_driven_taper(20.0)
+    orbit = NetworkOrbit(NetworkOperator(problem, {n: 8 for n in problem.names}, 9, "spectral", 0.01), 1.0)
+    t = np.array([0.013, 0.5, 0.77])
+    every = np.arange(orbit.op.num.n_cells)
+    by_sums = orbit.at(orbit.modes(every), t)
+    whole = orbit.modes_at(t)
+    sigma = network_orbit.modal_sums(orbit.op, orbit.nu, orbit.op.rho * orbit.omega)
+    assert np.abs(whole - by_sums).max() <= 1e-13 * np.abs(by_sums).max()
+    per_cell = (orbit.K + 1) * max(orbit.op.lam.size, 2 * t.size)
+    monkeypatch.setattr(network_orbit, "CHUNK_VALUES", 5 * per_cell)  # five cells a chunk, a short last one
+    assert len(network_orbit._cell_chunks(every.size, per_cell)) == -(-every.size // 5) > 1 and every.size % 5
+    assert np.abs(orbit.modes_at(t) - by_sums).max() <= 1e-13 * np.abs(by_sums).max()
+    assert np.abs(orbit.modes_at(t, every[5:]) - by_sums[:, :, 5:]).max() <= 1e-13 * np.abs(by_sums).max()
+    chunked = network_orbit.modal_sums(orbit.op, orbit.nu, orbit.op.rho * orbit.omega)
+    assert np.abs(chunked - sigma).max() <= 1e-14 * np.abs(sigma).max()

@@ -383,16 +383,18 @@ class NetworkOperator:
         return self._state_cache1
 
     # -- the periodic solve's systems -------------------------------------------------------
-    def harmonic_systems(self, z: np.ndarray):
+    def harmonic_systems(self, z: np.ndarray, sigma: np.ndarray | None = None):
         """The periodic solve's systems at the harmonics ``z`` (K,) at once, as a tree:
         the diagonal (K, N_a), each unknown's entry towards its tree parent (K, N_a), the
         couplings to the Dirichlet unknowns (K, N_a, N_d) applied by :meth:`coupling_rhs`,
-        and a_z (K, N_n), σ (K, N_c)."""
+        and a_z (K, N_n), σ (K, N_c) (``sigma``: the caller's own, when it has them,
+        :func:`~pipeline.model.network_orbit.modal_sums`)."""
         z = np.asarray(z, dtype=complex)[:, None]
         a_z = self.C[None] + self.gamma[None] * (z - 1.0)
-        sigma = np.einsum(
-            "ic,kic->kc", 0.5 * self.q_row * self.b, (1.0 + z[:, :, None]) / (z[:, :, None] - self.a[None])
-        )
+        if sigma is None:
+            sigma = np.einsum(
+                "ic,kic->kc", 0.5 * self.q_row * self.b, (1.0 + z[:, :, None]) / (z[:, :, None] - self.a[None])
+            )
         ends = np.broadcast_to(
             np.array([b.Y for _, _, b in self.flux_ends], dtype=complex), (z.shape[0], len(self.flux_ends))
         ).copy()

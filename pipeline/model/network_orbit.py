@@ -15,7 +15,11 @@ s = (2/Δt)(z − 1)/(z + 1) (the bilinear map): with
 
 :meth:`~pipeline.model.network_operator.NetworkOperator.harmonic_systems` gives the
 semi-discrete harmonic k for any Δt (the operator's; ``tests/test_network_orbit.py``
-checks that the result does not depend on it). The discrete orbit of N = T/Δt steps
+checks that the result does not depend on it). The modes enter in their semi-discrete form
+without z, ρ w_i' = −ν_i w_i − m̂_i G (ν_i = μλ_i/R², :func:`modal_rates`): the cells' modal sums
+σ (:func:`modal_sums`) and the modal velocities (:meth:`NetworkOrbit.modes`,
+:meth:`NetworkOrbit.modes_at`) in real arithmetic through 1/(ν² + ρ²ω²), the same numbers as
+the step's −b/(z − a) without its cancellation at low harmonics. The discrete orbit of N = T/Δt steps
 (:mod:`~pipeline.model.network_periodic`) instead takes z = e^{2πik/N}: the two differ by
 the time scheme's error, O(Δt²) (the test measures the order).
 
@@ -38,7 +42,7 @@ from .errors import ParameterError, SimulationError
 from .network_operator import NetworkOperator
 from .resolution import TARGET
 
-__all__ = ["NetworkOrbit", "SAMPLES", "TAIL"]
+__all__ = ["NetworkOrbit", "SAMPLES", "TAIL", "modal_rates", "modal_sums"]
 
 #: samples per period of every datum for its Fourier coefficients (the interpolant of a
 #: table is C¹: its coefficients fall as k⁻³, so aliasing from beyond this is ~1e-12)
@@ -48,6 +52,8 @@ SAMPLES = 2**14
 TAIL = TARGET
 #: the most harmonics the solution takes (a quarter of the samples)
 MAX_HARMONICS = SAMPLES // 4
+#: the values (harmonics × modes) of the per-cell modal work held at once (16 MB of doubles)
+CHUNK_VALUES = 2**21
 
 
 def level_offsets(op: NetworkOperator, t_s: np.ndarray, ends=None) -> np.ndarray:
@@ -93,6 +99,43 @@ def kept_harmonics(coefs: list[np.ndarray], tail: float | None = None) -> int:
             over = np.nonzero(rest > tail * top[j])[0]
             K = max(K, int(over[-1]) + 1 if over.size else 0)
     return K
+
+
+def modal_rates(op: NetworkOperator) -> np.ndarray:
+    """ν = μ λ_i / R_c² of every mode and cell (n_free, N_c) [Pa s/m²]: the modes' semi-discrete
+    law ρ w_i' = −ν_i w_i − m̂_i G of the cell's radial problem in its eigenbasis (the
+    Crank–Nicolson heat step of :class:`~pipeline.model.network_operator.NetworkOperator`, a, b,
+    is its trapezoidal rule)."""
+    return op.mu * op.lam[:, None] / op.R_cell[None, :] ** 2
+
+
+def _cell_chunks(n_cells: int, per_cell: int):
+    """Slices of the cells, each of at most :data:`CHUNK_VALUES` values, ``per_cell`` a cell."""
+    step = max(1, CHUNK_VALUES // max(1, per_cell))
+    return [slice(i, min(i + step, n_cells)) for i in range(0, n_cells, step)]
+
+
+def _reciprocal_squares(nu: np.ndarray, rw: np.ndarray) -> np.ndarray:
+    """r = 1/(ν² + (ρω)²) (c, K + 1, n) of the rates ``nu`` (c, n) and ``rw`` = ρω (K + 1,)."""
+    r = (nu * nu)[:, None, :] + (rw * rw)[None, :, None]
+    return np.reciprocal(r, out=r)
+
+
+def modal_sums(op: NetworkOperator, nu: np.ndarray, rw: np.ndarray) -> np.ndarray:
+    """σ_k of every cell (K + 1, N_c) [m⁴ s/kg]: Q̂ = −σ Ĝ_mid, the modes' flow answer to the
+    mid-step gradient, σ = Σ_i q_i m̂_i/(ν_i + iρω_k) (q_i = 2πR² m̂_i the flow of mode i), the
+    Crank–Nicolson form Σ_i ½ q_i b_i (1 + z)/(z − a_i) of
+    :meth:`~pipeline.model.network_operator.NetworkOperator.harmonic_systems` without z: in real
+    arithmetic and without its cancellation (z − a of a slow mode at a low harmonic is a small
+    difference of numbers near 1). ``nu``: :func:`modal_rates`; ``rw``: ρω_k [kg/(m³ s)]."""
+    g = (op.q_row * op.mhat[:, None]).T  # (N_c, n)
+    out = np.empty((rw.size, op.num.n_cells), dtype=complex)
+    for part in _cell_chunks(op.num.n_cells, rw.size * op.lam.size):
+        nut, gc = nu[:, part].T, g[part]
+        both = np.stack([gc * nut, gc], axis=2)  # (c, n, 2)
+        S = _reciprocal_squares(nut, rw) @ both  # (c, K + 1, 2)
+        out[:, part] = (S[:, :, 0] - 1j * rw[None, :] * S[:, :, 1]).T
+    return out
 
 
 class NetworkOrbit:
@@ -144,20 +187,22 @@ class NetworkOrbit:
         st_nodes = op.flux_nodes[op.stateful] if op.stateful else np.zeros(0, dtype=int)
         st_rows = op.flux_rows[op.stateful] if op.stateful else np.zeros(0, dtype=int)
         self.p_dir = p_c[: K + 1]
-        # the systems in chunks of harmonics (σ sums K × n_free × cells terms), one tree
-        # elimination for all of them (its cost is a Python loop over the tree's depth)
+        # the cells' modal sums σ without z (:func:`modal_sums`), then the systems in chunks of
+        # harmonics (one tree elimination for all of them: its cost is a Python loop over the
+        # tree's depth)
+        self.nu = modal_rates(op)
+        sigma = modal_sums(op, self.nu, op.rho * self.omega)
         diag = np.empty((K + 1, na), dtype=complex)
         off = np.empty((K + 1, na), dtype=complex)
         rhs = np.zeros((K + 1, na), dtype=complex)
         a_z = np.empty((K + 1, num.n_nodes), dtype=complex)
-        sigma = np.empty((K + 1, num.n_cells), dtype=complex)
         half = (0.5 * (1.0 + self.z))[:, None]  # a level datum's mid-step share
         e_hat = np.where((ks == 0)[:, None], e[None, :], 0.0)
         p_mid = half * p_c[: K + 1]
-        for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.a.size / 2**21)))):
+        for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.num.n_cells / 2**18)))):
             if chunk.size == 0:
                 continue
-            diag[chunk], off[chunk], vals, a_z[chunk], sigma[chunk] = op.harmonic_systems(self.z[chunk])
+            diag[chunk], off[chunk], vals, a_z[chunk], _ = op.harmonic_systems(self.z[chunk], sigma[chunk])
             rhs[chunk] -= op.coupling_rhs(vals, p_mid[chunk])
         rhs[:, op.flux_rows] += half * d_c[: K + 1]
         if op.stateful:
@@ -170,6 +215,7 @@ class NetworkOrbit:
         self.eta = pn / a_z
         # Q at the level: Q^{n+1/2} = −σ G is its mid-step mean, (1 + z)/2 of it
         self.q = -sigma * self.grad / half
+        self.g_level = self.grad / half  # the level's gradient: the modes' semi-discrete forcing
         self.x = (B * pn[:, st_nodes] + e_hat) / (self.z[:, None] - A) if op.stateful else np.zeros((K + 1, 0))
         if not all(np.all(np.isfinite(a)) for a in (self.eta, self.q, self.x)):
             raise SimulationError("the periodic state is not finite; check the end conditions' values")
@@ -177,24 +223,35 @@ class NetworkOrbit:
     # -- harmonics to values --------------------------------------------------------------------
     def modes(self, cells, ks=slice(None)) -> np.ndarray:
         """The modal velocities' harmonics ``ks`` (all: K + 1) at the cells ``cells``
-        (len(ks), n_free, len(cells)) [m/s]: ŵ = −b Ĝ/(z − a), the modes' heat step at z."""
-        op = self.op
-        b, a = op.b[:, cells], op.a[:, cells]
-        return -b[None] * self.grad[ks][:, None, cells] / (self.z[ks][:, None, None] - a[None])
+        (len(ks), n_free, len(cells)) [m/s]: the modes' semi-discrete law
+        ρ w' = −ν w − m̂ G (:func:`modal_rates`) at iω, ŵ = −m̂ Ĝ/(ν + iρω), with Ĝ the level's
+        gradient (the Crank–Nicolson heat step's harmonic at z, −b Ĝ_mid/(z − a), is the same)."""
+        op, cells = self.op, np.asarray(cells)
+        nu = self.nu[:, cells]
+        den = nu[None] + 1j * op.rho * self.omega[ks][:, None, None]
+        return -op.mhat[None, :, None] * self.g_level[ks][:, None, cells] / den
 
     def modes_at(self, t_s, cells=None) -> np.ndarray:
         """The modal velocities at the few times ``t_s`` (L,) and the cells ``cells`` (all:
-        None) (L, n_free, N) [m/s], mode by mode (never all K × n_free × cells harmonics at
-        once): w_i(t) = −b_i Re Σ_k w_k e^{iω_k t} Ĝ_k/(z_k − a_i)."""
+        None) (L, n_free, N) [m/s], a chunk of cells at a time (never all K × n_free × cells
+        harmonics at once), in real arithmetic: with H_k = w_k e^{iω_k t} Ĝ_k (w_0 = 1, w_k = 2)
+        and r_k = 1/(ν² + ρ²ω_k²), w_i(t) = −m̂_i (ν_i Σ_k Re H_k r_k + Σ_k ρω_k Im H_k r_k),
+        two real matrix products per cell (:meth:`modes`)."""
         op = self.op
         cells = np.arange(op.num.n_cells) if cells is None else np.asarray(cells)
         t = np.asarray(t_s, dtype=float)
+        L, n = t.size, op.lam.size
         weight = np.where(np.arange(self.K + 1) == 0, 1.0, 2.0)
         E = np.exp(1j * np.outer(t, self.omega)) * weight[None]  # (L, K + 1)
-        G = self.grad[:, cells]
-        out = np.empty((t.size, op.a.shape[0], cells.size))
-        for i in range(op.a.shape[0]):
-            out[:, i] = -op.b[i, cells] * (E @ (G / (self.z[:, None] - op.a[i, cells][None]))).real
+        rw = op.rho * self.omega
+        out = np.empty((L, n, cells.size))
+        for part in _cell_chunks(cells.size, (self.K + 1) * max(n, 2 * L)):
+            cs = cells[part]
+            H = E[None] * self.g_level[:, cs].T[:, None, :]  # (c, L, K + 1)
+            A = np.concatenate([H.real, H.imag * rw[None, None]], axis=1)  # (c, 2L, K + 1)
+            nu = self.nu[:, cs].T  # (c, n)
+            Y = A @ _reciprocal_squares(nu, rw)  # (c, 2L, n)
+            out[:, :, part] = np.moveaxis(-op.mhat[None, :] * (nu[:, None] * Y[:, :L] + Y[:, L:]), 0, 2)
         return out
 
     def at(self, hat: np.ndarray, t_s, step: float | None = None) -> np.ndarray:
