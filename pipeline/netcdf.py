@@ -9,7 +9,9 @@ records of the one unlimited dimension, with every size in the header; a run lea
 sizes only at its end. So each variable's rows go, as they come, to a spill file of
 big-endian doubles beside the final one, and :meth:`NetCDFStream.close` writes the header
 and copies the spills in order, a chunk at a time. Readers of the final file only ever see
-it complete (it is written inside the run's temporary folder).
+it complete (it is written inside the run's temporary folder). A result already in memory
+(a network's vessels) keeps its rows in memory instead (``spill=False``): the same bytes,
+without a spill file per variable.
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ class _Var:
     rows: int = 0
     spill: Path | None = None
     fh: object = None
+    held: list = field(default_factory=list, repr=False)  # the rows, big-endian, without a spill
     keep: np.ndarray | None = field(default=None, repr=False)
 
 
@@ -76,13 +79,19 @@ class NetCDFStream:
         The unlimited dimension.
     attrs : dict
         Global attributes.
+    spill : bool
+        Rows go to spill files as they come (memory flat in the run's length; the default), or
+        stay in memory until :meth:`close` (a result already in memory).
     """
 
-    def __init__(self, path: Path, dims: dict[str, int | None], record: str | None = None, attrs=None) -> None:
+    def __init__(
+        self, path: Path, dims: dict[str, int | None], record: str | None = None, attrs=None, spill: bool = True
+    ) -> None:
         self.path = Path(path)
         self.dims = dict(dims)
         self.record = record
         self.attrs = dict(attrs or {})
+        self.spill = spill
         self.vars: dict[str, _Var] = {}
         if record is not None and dims.get(record, 0) is not None:
             raise ValueError(f"the record dimension {record!r} must grow (length None)")
@@ -103,13 +112,16 @@ class NetCDFStream:
     def append(self, name: str, rows: np.ndarray) -> None:
         """Append rows (first axis) to a variable."""
         var = self.vars[name]
-        if var.fh is None:
-            var.spill = self.path.parent / f".{self.path.name}.{name}.spill-{os.getpid()}"
-            var.fh = open(var.spill, "wb")
         data = np.ascontiguousarray(rows, dtype=">f8")
         if data.ndim == 0 or data.size != data.shape[0] * var.row_values:
-            raise ValueError(f"{name}: rows of {var.row_values} values expected, got shape {rows.shape}")
-        var.fh.write(data.tobytes())  # type: ignore[attr-defined]
+            raise ValueError(f"{name}: rows of {var.row_values} values expected, got shape {np.shape(rows)}")
+        if not self.spill:
+            var.held.append(data.reshape(data.shape[0], var.row_values))
+        else:
+            if var.fh is None:
+                var.spill = self.path.parent / f".{self.path.name}.{name}.spill-{os.getpid()}"
+                var.fh = open(var.spill, "wb")
+            var.fh.write(data.tobytes())  # type: ignore[attr-defined]
         var.rows += data.shape[0]
 
     def keep_rows(self, name: str, index: np.ndarray) -> None:
@@ -143,6 +155,7 @@ class NetCDFStream:
                 v.fh.close()  # type: ignore[attr-defined]
             if v.spill is not None and v.spill.exists():
                 v.spill.unlink()
+            v.held.clear()
 
     def _write(self) -> None:
         lengths = {d: self._length(d) for d in self.dims}
@@ -187,6 +200,11 @@ class NetCDFStream:
 
     @staticmethod
     def _copy(v: _Var, out) -> None:
+        if v.held:
+            rows = np.concatenate(v.held) if len(v.held) > 1 else v.held[0]
+            # (concatenate returns native byte order: back to big-endian)
+            out.write((rows if v.keep is None else rows[v.keep]).astype(">f8", copy=False).tobytes())
+            return
         if v.spill is None:
             return
         row = 8 * v.row_values
@@ -202,6 +220,10 @@ class NetCDFStream:
     @staticmethod
     def _interleave(records: list[_Var], n_rec: int, out) -> None:
         """Records are stored record by record: each variable's row in turn."""
+        if any(v.held for v in records):
+            held = [np.concatenate(v.held) if len(v.held) > 1 else v.held[0] for v in records]
+            out.write(np.concatenate(held, axis=1).astype(">f8").tobytes())
+            return
         per = max(1, _CHUNK_BYTES // (8 * sum(v.row_values for v in records)))
         handles = [open(v.spill, "rb") if v.spill is not None else None for v in records]
         try:

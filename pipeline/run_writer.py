@@ -102,10 +102,14 @@ class FolderOutput:
     ----------
     folder : Path
         The folder (a temporary one: :func:`run_simulation` renames it when complete).
+    in_memory : bool
+        The run is already in memory (a finished result): ``fields.nc`` is written from its
+        rows without spill files.
     """
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, in_memory: bool = False) -> None:
         self.folder = Path(folder)
+        self.in_memory = in_memory
         self.field_steps: list[int] = []
 
     def begin(self, layout) -> None:
@@ -113,7 +117,8 @@ class FolderOutput:
         from .tables import TableStream
 
         self.probes = TableStream(self.folder / PROBES_FILE, layout.columns)
-        self.profiles = TableStream(self.folder / PROFILES_FILE, PROFILE_COLUMNS)
+        # the velocities' doubles barely compress (7 %): stored plain, at half the writing time
+        self.profiles = TableStream(self.folder / PROFILES_FILE, PROFILE_COLUMNS, uncompressed=PROFILE_COLUMNS[2:])
         nz = layout.zc_m.size
         nc = NetCDFStream(
             self.folder / FIELDS_FILE,
@@ -124,6 +129,7 @@ class FolderOutput:
                 "source": f"pipeline {__version__}",
                 "Conventions": "CF-1.8",
             },
+            spill=not self.in_memory,
         )
         m, s, pa, ms = "m", "s", "Pa", "m s-1"
         for name, dims, unit, long, data in (
@@ -178,7 +184,7 @@ def _write_result(result: SimulationResult, tmp: Path) -> None:
     """The arrays of a finished (in-memory) result through :class:`FolderOutput`."""
     from .model.outputs import OutputBlock, OutputLayout
 
-    out = FolderOutput(tmp)
+    out = FolderOutput(tmp, in_memory=True)
     columns = tuple(result.probes)
     out.begin(OutputLayout(columns, result.r_m, result.z_m, result.zc_m))
     nt = result.time_s.size

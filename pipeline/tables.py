@@ -7,7 +7,9 @@ network): rows arrive in blocks and leave in row groups of about :data:`ROW_GROU
 holds one row group whatever the length of the run. Each column's unit is also in
 the file, as the field metadata ``unit`` (:func:`pipeline.units.unit_of_column`). Parquet is
 read by pandas, polars, pyarrow, DuckDB, R's arrow, MATLAB's ``parquetread`` and Spark; the
-doubles are stored as they are (no rounding), compressed with zstd.
+doubles are stored as they are (no rounding), compressed with zstd, except the columns a
+table names as not worth it (a velocity profile's doubles shrink by 7 % for twice the
+writing time: they are stored plain).
 """
 
 from __future__ import annotations
@@ -35,9 +37,11 @@ class TableStream:
     rows_per_group : int, optional
         Rows buffered before a row group is written (default: :data:`ROW_GROUP_BYTES` of
         them, at least 1024).
+    uncompressed : sequence of str, optional
+        Columns stored without compression (the others with zstd).
     """
 
-    def __init__(self, path: Path, columns, rows_per_group: int | None = None) -> None:
+    def __init__(self, path: Path, columns, rows_per_group: int | None = None, uncompressed=()) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -57,11 +61,12 @@ class TableStream:
             [pa.field(c, pa.float64(), nullable=False, metadata={"unit": unit(c)}) for c in self.columns]
         )
         self._pa = pa
+        plain = set(uncompressed)
         self._writer = pq.ParquetWriter(
             self.path,
             self.schema,
-            compression="zstd",
-            compression_level=1,
+            compression={c: "none" if c in plain else "zstd" for c in self.columns},
+            compression_level={c: 1 for c in self.columns if c not in plain},
             use_dictionary=False,
             write_statistics=False,
         )

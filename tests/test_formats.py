@@ -11,11 +11,12 @@ from pipeline.netcdf import NetCDFStream
 from pipeline.tables import TableStream, export_csv, read_csv, read_table
 
 
-def _stream(path, n_rec=1000, n_fields=4, block=7):
+def _stream(path, n_rec=1000, n_fields=4, block=7, spill=True):
     rng = np.random.default_rng(1)
     eta = rng.normal(size=(n_rec, 5))
     vz = rng.normal(size=(n_fields, 3, 5))
-    s = NetCDFStream(path, {"time_s": None, "z_m": 5, "r_m": 3, "field_time_s": None}, "time_s", {"title": "t"})
+    dims = {"time_s": None, "z_m": 5, "r_m": 3, "field_time_s": None}
+    s = NetCDFStream(path, dims, "time_s", {"title": "t"}, spill=spill)
     s.variable("z_m", ("z_m",), {"units": "m"}, data=np.linspace(0, 1, 5))
     s.variable("r_m", ("r_m",), {"units": "m"}, data=np.array([0.0, 0.5, 1.0]))
     s.variable("time_s", ("time_s",), {"units": "s"})
@@ -50,6 +51,21 @@ def test_netcdf_stream_reads_back_exactly_in_scipy_and_xarray(tmp_path):
     assert np.array_equal(ds["eta_zt_m"].sel(z_m=0.5).values, eta[:, 2])
 
 
+def test_netcdf_held_in_memory_is_the_spilled_file_byte_for_byte(tmp_path):
+    """A result already in memory (spill=False: no spill files) writes the same bytes, rows
+    kept and appended in many blocks included."""
+    files = []
+    for spill in (True, False):
+        s, _, _ = _stream(tmp_path / f"{spill}.nc", spill=spill)
+        if not spill:
+            assert not [p for p in tmp_path.iterdir() if "spill" in p.name]
+        s.keep_rows("field_time_s", [3, 1])
+        s.keep_rows("vz_m_s", [3, 1])
+        files.append(s.close().read_bytes())
+    assert files[0] == files[1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["False.nc", "True.nc"]
+
+
 def test_netcdf_without_field_times_leaves_their_variables_out(tmp_path):
     s, eta, _ = _stream(tmp_path / "f.nc", n_fields=0)
     s.close()
@@ -78,6 +94,18 @@ def test_parquet_table_in_row_groups_reads_back_exactly_with_units(tmp_path):
     assert f.schema_arrow.field("pressure_mid_pa").metadata == {b"unit": b"Pa"}
     back = read_table(tmp_path / "t.parquet")
     assert all(np.array_equal(back[c], data[:, i]) for i, c in enumerate(back))
+
+
+def test_parquet_columns_named_plain_are_stored_uncompressed_and_read_back_exactly(tmp_path):
+    rng = np.random.default_rng(3)
+    data = np.column_stack([np.repeat(np.arange(50.0), 4), rng.normal(size=200)])
+    t = TableStream(tmp_path / "t.parquet", ["time_s", "vz_m_s"], uncompressed=("vz_m_s",))
+    t.append(data)
+    t.close()
+    meta = pq.ParquetFile(tmp_path / "t.parquet").metadata.row_group(0)
+    assert [meta.column(i).compression for i in range(2)] == ["ZSTD", "UNCOMPRESSED"]
+    back = read_table(tmp_path / "t.parquet")
+    assert np.array_equal(back["time_s"], data[:, 0]) and np.array_equal(back["vz_m_s"], data[:, 1])
     export_csv(tmp_path / "t.parquet", tmp_path / "t.csv")
     csv = read_csv(tmp_path / "t.csv")
     assert all(np.array_equal(csv[c], data[:, i]) for i, c in enumerate(csv))
