@@ -730,12 +730,13 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
     options = _model_options(file, mt, list(default_corrections(formulation)))
     corr, formulation = list(options.corrections), options.formulation
     free = formulation == "free-boundary"
-    if free and corr:
+    if free and corr not in ([], ["epsilon"]):
         raise ConfigError(
             file,
             "[model] corrections",
             corr,
-            '[] with formulation = "free-boundary" on a network (its epsilon-correction is stepped on one vessel only)',
+            '[] or ["epsilon"] with formulation = "free-boundary" on a network ("epsilon-paper", (4.26), has no '
+            "correction pressure, so its flow cannot be conserved at a junction)",
         )
     if free and junction != "pressure":
         raise ConfigError(

@@ -761,8 +761,8 @@ NETWORK_EDITS = [
         "[network] root",
     ),
     (
-        "free-boundary-epsilon",
-        lambda t: _edit(t, "corrections = []", 'corrections = ["epsilon"]\nformulation = "free-boundary"'),
+        "free-boundary-epsilon-paper",
+        lambda t: _edit(t, "corrections = []", 'corrections = ["epsilon-paper"]\nformulation = "free-boundary"'),
         "[model] corrections",
     ),
     (

@@ -61,24 +61,35 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 
 
 @pytest.mark.parametrize(
-    "ends, law",
+    "ends, law, corrections",
     [
-        (("pressure", "pressure", 0.0), "deformed"),
-        (("flow", "windkessel", 50.0), "deformed"),
-        (("pressure", "resistance", 0.0), "deformed"),
-        (("pressure", "flow", 50.0), "deformed"),
-        (("flow", "windkessel", 50.0), "linear"),
+        (("pressure", "pressure", 0.0), "deformed", ()),
+        (("flow", "windkessel", 50.0), "deformed", ()),
+        (("pressure", "resistance", 0.0), "deformed", ()),
+        (("pressure", "flow", 50.0), "deformed", ()),
+        (("flow", "windkessel", 50.0), "linear", ()),
+        (("pressure", "pressure", 0.0), "deformed", ("epsilon",)),
+        (("flow", "windkessel", 50.0), "deformed", ("epsilon",)),
+        (("pressure", "resistance", 0.0), "deformed", ("epsilon",)),
+        (("pressure", "flow", 50.0), "deformed", ("epsilon",)),
+        (("flow", "windkessel", 50.0), "linear", ("epsilon",)),
+        (("pressure", "pressure", 0.0), "deformed", ("epsilon", "total")),
     ],
 )
-def test_one_vessel_network_is_the_single_free_boundary(ends, law):
+def test_one_vessel_network_is_the_single_free_boundary(ends, law, corrections):
+    # with ["epsilon"] the consistent correction too: its convective load, its pressure's
+    # solve, its ends without forcing and its level relations (and epsilon_boundary = "total")
     kind_in, kind_out, visc = ends
     v, f = vessel(wall_viscosity_pa_s=visc), fluid()
     inlet, outlet = one_vessel_ends(kind_in, kind_out)
     num = Numerics(0.5, 16, 10, 0.005, 0.005, 0.25, 0.0, start="rest", radial_basis="spectral")
-    opt = replace(FB, pressure_law=law)
+    opt = replace(FB, pressure_law=law, corrections=corrections[:1])
+    if "total" in corrections:
+        opt = replace(opt, epsilon_boundary="total")
     one = FreeBoundary(Problem(v, f, inlet, outlet), num, opt).run()
     net = NetworkProblem((Segment("tube", v, None, inlet=inlet, outlet=outlet),), f)
-    res = make_network_simulation(net, num, {"tube": 16}, opt).run().vessels["tube"]
+    net_run = make_network_simulation(net, num, {"tube": 16}, opt).run()
+    res = net_run.vessels["tube"]
     # the same arithmetic in another order (a sparse LU for the tridiagonal solve): round-off
     for c, x in one.probes.items():
         assert _rel(res.probes[c], x) < 1e-12, c
@@ -87,14 +98,22 @@ def test_one_vessel_network_is_the_single_free_boundary(ends, law):
     for name in ("vr_mid_m_s", "vr_field_m_s"):  # difference quotients of the velocities
         assert _rel(getattr(res, name), getattr(one, name)) < 1e-10, name
     assert np.array_equal(res.probes["eta_inlet_m"], res.eta_zt_m[:, 0])
+    if corrections:  # the correction is there and what the single vessel verifies holds
+        assert np.abs(one.probes["eta10_mid_m"]).max() > 1e-4 * np.abs(one.probes["eta00_mid_m"]).max()
+        assert abs(net_run.verification["mass_balance"]) < 1e-12
+        if "flow" in (kind_in, kind_out):
+            assert net_run.verification["flow_end_residual"] == 0.0
 
 
-@pytest.mark.parametrize("wall_viscosity", [0.0, 30.0])
-def test_mass_is_conserved_at_the_junction_to_round_off(wall_viscosity):
-    # a flow into the aorta split by the junction between two unequal iliacs (delta ~ 0.06)
+@pytest.mark.parametrize(
+    "wall_viscosity, corrections", [(0.0, ()), (30.0, ()), (0.0, ("epsilon",)), (30.0, ("epsilon",))]
+)
+def test_mass_is_conserved_at_the_junction_to_round_off(wall_viscosity, corrections):
+    # a flow into the aorta split by the junction between two unequal iliacs (delta ~ 0.06);
+    # with ["epsilon"] every check is on the total (zeroth order + consistent correction)
     pr = bifurcation(quiet_start(1e-5), wall_viscosity)
     num = Numerics(0.5, 16, 10, 0.005, 0.005, 0.25, 0.0, start="rest", radial_basis="spectral")
-    sim = NetworkFreeBoundary(pr, num, {n: 16 for n in pr.names}, FB)
+    sim = NetworkFreeBoundary(pr, num, {n: 16 for n in pr.names}, replace(FB, corrections=corrections))
     res = sim.run()
     a, b, c = (res.vessels[n].probes for n in pr.names)
     q = a["flow_outlet_m3_s"]
@@ -109,6 +128,10 @@ def test_mass_is_conserved_at_the_junction_to_round_off(wall_viscosity):
     assert res.verification["mass_balance"] < 1e-11
     assert res.vessels["aorta"].regime["delta"] == pytest.approx(0.06, abs=0.02)
     assert "grid_oscillation" in res.vessels["iliac_2"].regime
+    assert res.verification["flow_end_residual"] == 0.0  # the aorta's flow inlet, by its law
+    if corrections:  # the correction is there (its size measured), and is what moved the checks
+        assert np.abs(a["eta10_mid_m"]).max() > 1e-3 * np.abs(a["eta00_mid_m"]).max()
+        assert res.vessels["aorta"].regime["corrections"]["epsilon"]["profile"] > 0.01
 
 
 def test_a_vessel_split_at_a_junction_is_the_unsplit_vessel():
@@ -146,6 +169,57 @@ def test_a_vessel_split_at_a_junction_is_the_unsplit_vessel():
     assert fit_order(ns, diffs) == pytest.approx(-2.0, abs=0.25)
 
 
+def test_a_vessel_split_at_its_middle_is_the_unsplit_one_with_the_epsilon_correction():
+    # the zeroth order to round-off (the correction does not act back); the correction to the
+    # truncation error of its one-sided dv/dz at the junction's two cells (within each vessel,
+    # as the expansion's network: the profile is not continuous where a junction's section
+    # changes), which falls at order three: measured 1.3e-6 and 1.7e-7 with eta10 1.4 % of eta
+    v, f = vessel(wall_viscosity_pa_s=30.0), fluid()
+    inlet = PressureEnd(quiet_start(2000.0), "inlet")
+    outlet = WindkesselEnd(1e7, 1e-9, 1e8, side="outlet")
+    half = Vessel(**{**v.__dict__, "length_m": v.length_m / 2})
+    opts = replace(FB, corrections=("epsilon",))
+    errors = []
+    for n in (16, 32):
+        num = Numerics(0.4, 16, 8, 0.08 / n, 0.04, 0.4, 0.0, start="rest", radial_basis="spectral")
+        whole = NetworkProblem((Segment("whole", v, None, inlet=inlet, outlet=outlet),), f)
+        w = NetworkFreeBoundary(whole, num, {"whole": n}, opts).run().vessels["whole"]
+        split = NetworkProblem((Segment("a", half, None, inlet=inlet), Segment("b", half, "a", outlet=outlet)), f)
+        parts = NetworkFreeBoundary(split, num, {"a": n // 2, "b": n // 2}, opts).run().vessels
+        a, b = parts["a"].probes, parts["b"].probes
+        joined = np.concatenate([parts["a"].eta_zt_m, parts["b"].eta_zt_m[:, 1:]], axis=1)
+        errors.append(max(_rel(joined, w.eta_zt_m), _rel(a["pressure_outlet_pa"], w.probes["pressure_mid_pa"])))
+        assert _rel(b["windkessel_pressure_pa"], w.probes["windkessel_pressure_pa"]) < 1e-10  # the zeroth order's
+        assert np.abs(w.probes["eta10_mid_m"]).max() > 1e-2 * np.abs(w.probes["eta_mid_m"]).max()
+    assert errors[0] < 3e-6 and np.log2(errors[0] / errors[1]) > 2.5, errors
+
+
+def test_the_networks_epsilon_correction_is_the_expansions_to_o_delta_and_quadratic_in_the_forcing():
+    # the free boundary's consistent correction is linearised about its own moving domain, the
+    # expansion's about the radius R: they differ by O(delta) relative (measured on the
+    # bifurcation at delta = 0.10 / 0.05: 0.85 / 0.49 delta in Q10, 5.3 / 5.7 delta in eta10), and
+    # each is the convection's response, quadratic in the forcing's amplitude
+    num = Numerics(0.5, 16, 10, 0.005, 0.005, 0.5, 0.0, start="rest", radial_basis="spectral")
+    amps, diffs, sizes, deltas = [1.6e-5, 8e-6], [], [], []
+    for amp in amps:
+        pr = bifurcation(quiet_start(amp), 30.0)
+        cells = {n: 16 for n in pr.names}
+        fb = NetworkFreeBoundary(pr, num, cells, replace(FB, corrections=("epsilon",))).run()
+        ex = NetworkSimulation(pr, num, cells, ModelOptions(("epsilon",))).run()
+        diffs.append(
+            [
+                max(_rel(fb.vessels[n].probes[c], ex.vessels[n].probes[c]) for n in pr.names)
+                for c in ("flow10_mid_m3_s", "eta10_mid_m")
+            ]
+        )
+        sizes.append(max(np.abs(fb.vessels[n].probes["eta10_mid_m"]).max() for n in pr.names))
+        deltas.append(fb.vessels["aorta"].regime["delta"])
+    for k in range(2):  # O(delta): halving the amplitude (and delta) about halves the difference
+        assert fit_order(amps, [d[k] for d in diffs]) == pytest.approx(1.0, abs=0.25)
+        assert diffs[-1][k] < 7 * deltas[-1]
+    assert fit_order(amps, sizes) == pytest.approx(2.0, abs=0.1)
+
+
 @pytest.mark.parametrize("law", ["linear", "deformed"])
 def test_a_small_forcing_reproduces_the_expansions_network(law):
     # the expansion is the free boundary's expansion in delta (its discrete linearisation is
@@ -179,12 +253,26 @@ def test_periodic_start_shoots_on_the_networks_one_period_map():
     assert res.verification["junction_mass_balance"] < 1e-12
 
 
+def test_periodic_start_with_the_epsilon_correction_shoots_it_with_the_zeroth_order():
+    # the shooting linearises the correction's eta1, v1 and ends with the zeroth order (measured
+    # 5 periods + 198 steps to 1e-8 from the expansion's corrected orbit); the total repeats its cycle
+    pr = bifurcation(FourierPressure(1.0, 5e-6, (-4e-6,), (2e-6,)), wall_viscosity=30.0)
+    num = Numerics(2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral")
+    sim = NetworkFreeBoundary(pr, num, {n: 8 for n in pr.names}, replace(FB, corrections=("epsilon",)))
+    assert sim.shooting is not None and sim.shooting.converged
+    assert np.abs(sim.state10.eta).max() > 0 and np.abs(sim.v10).max() > 0
+    res = sim.run()
+    assert res.periodicity["change"]["max"] < 1e-7 and res.periodicity["met"]
+    assert res.verification["junction_mass_balance"] < 1e-12 and abs(res.verification["mass_balance"]) < 1e-12
+    assert np.abs(res.vessels["aorta"].probes["flow10_mid_m3_s"]).max() > 0
+
+
 def test_what_the_network_free_boundary_refuses():
     pr = bifurcation(quiet_start(1e-5))
     cells = {n: 8 for n in pr.names}
     num = Numerics(0.1, 8, 8, 0.01, 0.01, 0.1, 0.0, start="rest", radial_basis="spectral")
-    with pytest.raises(ParameterError, match="corrections"):
-        NetworkFreeBoundary(pr, num, cells, replace(FB, corrections=("epsilon",)))
+    with pytest.raises(ParameterError, match="junction"):  # (4.26): no pressure, no junction law
+        NetworkFreeBoundary(pr, num, cells, replace(FB, corrections=("epsilon-paper",)))
     with pytest.raises(ParameterError, match="convective"):
         NetworkFreeBoundary(replace(pr, junction="total-pressure"), num, cells, FB)
     with pytest.raises(ParameterError, match="spectral"):

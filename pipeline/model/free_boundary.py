@@ -888,13 +888,20 @@ class FreeBoundary(Simulation):
         rows), v_r from the axis, −(1/r)∫₀ʳ s ∂_z v ds, in the mapped coordinate; ``a`` the
         cells' radius [m]. v vanishes at the wall node, so only the free rows enter products
         with it; ∂_z v at fixed r = ∂_z u − ξ (a_z/a) ∂_ξ u."""
-        nf = u_free.shape[0]
         ratio = eta[1:] - eta[:-1]
         ratio /= a * self.axial.dz  # a_z / a
+        u_z = u_free @ self._dz_cells if self._dz_cells is not None else self.axial.cell_derivative(u_free)
+        return self._convective_source(a, ratio, u_free, u_z)
+
+    def _convective_source(self, a: np.ndarray, ratio: np.ndarray, u_free: np.ndarray, u_z: np.ndarray) -> np.ndarray:
+        """:meth:`_convective_load` from the cells' a_z/a [1/m] and ∂_z u at fixed ξ [1/s]
+        (the single vessel's and, bound to it, a network's, whose ∂_z stays within each
+        vessel: :class:`~pipeline.model.network_free_boundary.NetworkFreeBoundary`) [Pa m]."""
+        nf = u_free.shape[0]
         u_xi = self._grad_free @ u_free
         dvz = self._minus_xi_col * ratio
         dvz *= u_xi
-        dvz[:nf] += u_free @ self._dz_cells if self._dz_cells is not None else self.axial.cell_derivative(u_free)
+        dvz[:nf] += u_z
         # v_r / a = −(1/ξ) ∫₀^ξ s ∂_z v ds (zero on the axis): the cumulative integral over ξ
         f = (self._cumulative_over_xi @ dvz) * u_xi
         f[:nf] -= u_free * dvz[:nf]

@@ -52,6 +52,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .axial import AxialGrid
 from .ends import WindkesselEnd
 from .errors import ParameterError, SimulationError
 from .free_boundary import FreeBoundary
@@ -248,6 +249,7 @@ class NetworkFreeBoundary:
     _cell_solve: Any = FreeBoundary._cell_solve
     _law_constants: Any = FreeBoundary._law_constants
     _geometry_passes: Any = FreeBoundary._geometry_passes
+    _convective_source: Any = FreeBoundary._convective_source
 
     def __init__(
         self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
@@ -256,12 +258,12 @@ class NetworkFreeBoundary:
         options = options or ModelOptions(corrections=(), formulation="free-boundary")
         if options.formulation != "free-boundary":
             raise ParameterError("model.formulation", options.formulation, '"free-boundary" for this class')
-        if options.corrections:
+        if options.corrections not in ((), ("epsilon",)):
             raise ParameterError(
                 "model.corrections",
                 list(options.corrections),
-                '[] with formulation = "free-boundary" on a network (its epsilon-correction is stepped on one '
-                "vessel only)",
+                '[] or ["epsilon"] with formulation = "free-boundary" on a network ("epsilon-paper", (4.26), has no '
+                "correction pressure, so its flow cannot be conserved at a junction)",
             )
         if options.scheme != "second-order":
             raise ParameterError("model.scheme", options.scheme, '"second-order" (the free boundary\'s midpoint)')
@@ -310,7 +312,7 @@ class NetworkFreeBoundary:
         # the unit radial basis and the cells' eigenbasis (as on one vessel)
         self.unit = unit = radial_basis("spectral", 1.0, numerics.radial_nodes, True).rescaled(1.0)
         nf = unit.n_free
-        Mh = unit.mass_full_matrix[:nf, :nf]
+        self.Mh = Mh = unit.mass_full_matrix[:nf, :nf]
         Kh = unit.stiff_full_matrix[:nf, :nf]
         self.mh = unit.load.copy()
         Sh = Mh + unit.transport_full_matrix()[:nf, :nf]
@@ -325,6 +327,7 @@ class NetworkFreeBoundary:
         self.shat_norm = float(np.linalg.norm(self.Shat, 2))
         self.lam_col, self.mu_col = self.lam[:, None], self.mu_hat[:, None]
         self.xi = unit.r.copy()
+        self._correction_operators(unit, nb)
         self._block_signs = {m: np.array([1.0] * (m + 1) + [-1.0])[:, None] for m in (1, 2)}
         # the pressure unknowns: the nodes that have an active one, the flux and Dirichlet ends
         self._act = np.nonzero(nb.pid < nb.n_active)[0]
@@ -342,11 +345,17 @@ class NetworkFreeBoundary:
         self.state0 = _State(np.zeros(nb.n_nodes), np.zeros((nf, nb.n_cells), order="F"), op.initial_states())
         #: what the shooting reads of the ends: every entry of ``state0.ends`` is a state
         self.system = SimpleNamespace(state_coef=(True,) * len(op.stateful))
-        self.epsilon = False
-        self.v10 = None
+        #: the consistent ε-correction (η¹, p¹, v¹ on the zeroth order's domain; "epsilon")
+        self.epsilon = self.consistent = options.corrections == ("epsilon",)
+        #: v_z¹ at the free radial nodes of every cell [m/s] (None without the correction)
+        self.v10: Any = np.zeros((nf, nb.n_cells), order="F") if self.epsilon else None
+        self.state10 = _State(np.zeros(nb.n_nodes), np.zeros(0), op.initial_states(True))  # η¹, (v¹: v10), x¹
+        self._A1, self._B1, self._e1, self._c1 = op.state_coefficients(True)
+        #: Vᵀ (a · convective load) of the ε-correction at the last two levels
+        self._eps_loads: list[np.ndarray] = []
         self._p_steps: list[np.ndarray] = []
         self._a_before: np.ndarray | None = None
-        self._what: tuple = (None, None, None, None)
+        self._what: tuple = (None, None, None, None, None)
         self._prev_cells: Any = None
         self._scale_p = 1e-9 * float(np.max(self.C0 * self.R))
         self._den_min = math.inf
@@ -357,6 +366,53 @@ class NetworkFreeBoundary:
         self.shooting: ShootingReport | None = None
         if numerics.start == "periodic":
             self.start_periodic()
+
+    def _correction_operators(self, unit, nb) -> None:
+        """What the ε-correction's convective load needs (:meth:`FreeBoundary.__init__`'s):
+        ∂_ξ from the free values, (1/ξ)∫₀^ξ (zero on the axis), ρ Vᵀ M of a load at all nodes;
+        ∂/∂z at the cells within each vessel (:meth:`~pipeline.model.axial.AxialGrid.cell_derivative`,
+        one-sided at its two end cells, as the expansion's network: the profile is not
+        continuous through a junction, where the section changes), as the transpose of the
+        block-diagonal matrix D of u ↦ u D; the cells' ΔR of a taper [m] (a_z = (Δη + ΔR)/Δz);
+        every Dirichlet end's two nearest cells (its dynamic pressure)."""
+        nf = unit.n_free
+        eye = np.eye(unit.n_nodes)
+        self._grad_free = np.ascontiguousarray(unit.gradient_nodes(eye)[:, :nf])
+        self.xi_col = self.xi[:, None]
+        self._minus_xi_col = -self.xi_col
+        cum = unit.cumulative_r_integral(eye)
+        cum[1:] /= self.xi[1:, None]
+        cum[0] = 0.0
+        self._cumulative_over_xi = cum
+        self._rho_vtmf = self.rho * (self.VT @ unit.mass_full_matrix[:nf, :])
+        blocks = [
+            AxialGrid(s.vessel.length_m, int(k)).cell_derivative(np.eye(int(k)))
+            for s, k in zip(self.problem.segments, nb.cells, strict=True)
+        ]
+        self._dz_t = sp.csr_matrix(sp.block_diag(blocks).T)
+        self._dR_cell = self.R[self.right] - self.R[self.left]
+        near = []
+        for node in self.op.dir_nodes.tolist():
+            v = int(np.searchsorted(nb.node_start, node, side="right")) - 1
+            cs = nb.vessel_cells(v)
+            near.append((cs.start, cs.start + 1) if node == nb.node_start[v] else (cs.stop - 1, cs.stop - 2))
+        self._dir_cells = np.array(near, dtype=int).reshape(-1, 2).T
+
+    def _convective_load(self, eta: np.ndarray, a: np.ndarray, u_free: np.ndarray) -> np.ndarray:
+        """Vᵀ of a ∫ ξ f φ_i dξ, f = −ρ (v_r ∂_r v + v ∂_z v), at every cell [Pa m] (free rows;
+        :meth:`FreeBoundary._convective_load`), ``a`` the cells' radius [m], ∂_z within each vessel."""
+        ratio = eta[self.right] - eta[self.left]
+        ratio += self._dR_cell
+        ratio /= a * self.axial.dz  # a_z / a
+        return self._convective_source(a, ratio, u_free, (self._dz_t @ u_free.T).T)
+
+    def _dynamic_end_pressure(self, u: np.ndarray) -> np.ndarray:
+        """−ρ⟨v_z²⟩/2 at every Dirichlet end [Pa] (N_d,) of the free values ``u`` (n_free, N_c)
+        (:meth:`FreeBoundary._dynamic_end_pressure`: the profile extrapolated to the end node
+        from its vessel's two nearest cells)."""
+        c0, c1 = self._dir_cells
+        ends = 1.5 * u[:, c0] - 0.5 * u[:, c1]
+        return -self.rho * np.sum(ends * (self.Mh @ ends), axis=0)
 
     # -- geometry, law, ends -------------------------------------------------------------------
     @property
@@ -430,23 +486,33 @@ class NetworkFreeBoundary:
             st.ends = np.array(end_states, dtype=float)
         self._p_steps = [self._level_pressures(st.eta[None], st.vel[None], st.ends[None], self.n)[0]]
         self._a_before = None
-        self._what = (None, None, None, None)
+        self._what = (None, None, None, None, None)
         self._prev_cells = None
+        self._eps_loads = []
         if memory is not None:
-            self._p_steps, self._a_before, self._prev_cells, _ = memory
+            self._p_steps, self._a_before, self._prev_cells, before = memory
+            if self.epsilon and before is not None:  # Adams–Bashforth's source at the level before
+                self._eps_loads = [before, self._convective_load(st.eta, self.cell_radius(st.eta), st.vel)]
 
     def memory(self) -> tuple:
         """What the last steps leave for the next (:meth:`set_state`)."""
-        return (list(self._p_steps), self._a_before, self._prev_cells, None)
+        before = self._eps_loads[-2] if len(self._eps_loads) == 2 else None
+        return (list(self._p_steps), self._a_before, self._prev_cells, before)
 
     def _level_geometry(self) -> tuple[np.ndarray, np.ndarray]:
-        """The cells' radius [m] and the coordinates Vᵀ M (a u) of the current level (n_free, 1, N_c)."""
-        hat, vel, a, eta = self._what
+        """The cells' radius [m] and the coordinates Vᵀ M (a u) of u (and of v_z¹ with the
+        ε-correction) of the current level (n_free, 1 or 2, N_c)."""
+        hat, vel, a, eta, v10 = self._what
         st = self.state0
-        if hat is not None and vel is st.vel and eta is st.eta:
+        if hat is not None and vel is st.vel and eta is st.eta and v10 is self.v10:
             return a, hat
         a = self.cell_radius(st.eta)
-        return a, (self.VTM @ (st.vel * a))[:, None, :]
+        if not self.epsilon:
+            return a, (self.VTM @ (st.vel * a))[:, None, :]
+        hat = np.empty((self.unit.n_free, 2, a.size))
+        hat[:, 0] = self.VTM @ (st.vel * a)
+        hat[:, 1] = self.VTM @ (self.v10 * a)
+        return a, hat
 
     # -- one step ------------------------------------------------------------------------------
     def step(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
@@ -477,7 +543,12 @@ class NetworkFreeBoundary:
             p[node] = pm = 0.5 * (float(p_old[i]) + float(p_new[i]))
             end_eta.append((node, self._end_eta(node, pm, float(p_new[i]), float(eta_n[node]))))
         self._scale_p = max(self._scale_p, float(_max(np.abs(p))))
-        p, de, eta_new, cells = self._geometry_passes(p, a_n, eta_n, hat, two_a, law, b, end_eta)
+        # the ε-correction's source at the midpoint by Adams–Bashforth (explicit: it needs η^{n+1})
+        load = None
+        if self.epsilon:
+            loads = self._eps_loads or [self._convective_load(eta_n, a_n, st.vel)]
+            load = 1.5 * loads[-1] - 0.5 * loads[-2] if len(loads) == 2 else loads[-1]
+        p, de, eta_new, cells = self._geometry_passes(p, a_n, eta_n, hat, two_a, law, b, end_eta, load)
         if self.deformed and self._den_min <= 0.0:
             j = int(np.argmin(self.gam - p / (2.0 * self.R)))
             raise self._no_displacement(float(p[j]), f"at node {j}")
@@ -489,23 +560,100 @@ class NetworkFreeBoundary:
                 f"t = {self.t + self.dt:.6g} s"
             )
         dp = p[self.right] - p[self.left]
-        hat_new = cells.x[:, :1].copy()
+        hat_new = cells.x[:, : hat.shape[1]].copy()  # X0 and the ε-correction's ŵ¹
         hat_new[:, 0] -= (dp / self.axial.dz) * cells.x1
         self.last_step = {"p_mid_pa": p, "cells": cells, "dp": dp, "offsets_m3_s": b}
         u_new = np.asfortranarray(self.V @ hat_new[:, 0]) / a_new
+        if self.epsilon:  # its pressure and displacement at the zeroth order's cells and law
+            p1, eta1_new = self._correction_step(cells, hat, p, eta_n, eta_new, a_new, u_new, p_new)
+            hat_new[:, 1] -= ((p1[self.right] - p1[self.left]) / self.axial.dz) * cells.x1
+            self.v10 = np.asfortranarray(self.V @ hat_new[:, 1]) / a_new
+            self._eps_loads = [*self._eps_loads[-1:], self._convective_load(eta_new, a_new, u_new)]
+            if self._stateful.size:  # the correction's ends, unforced
+                e10 = self.state10
+                e10.ends = self._A1 * e10.ends + self._B1 * p1[self._stateful_nodes] + self._e1
+            self.state10.eta = eta1_new
         if self._stateful.size:
             st.ends = self._A * st.ends + self._B * p[self._stateful_nodes] + self._e
         st.eta = eta_new
         st.vel = u_new
-        self._what = (hat_new, u_new, a_new, eta_new)
+        self._what = (hat_new, u_new, a_new, eta_new, self.v10)
         self._a_before = a_n
         self._p_steps = [*self._p_steps[-1:], p]
         self.n += 1
 
     def step_mid_flows(self) -> np.ndarray:
-        """The cells' flows Q̄ at the midpoint of the last step [m³/s] (N_c,)."""
+        """The cells' flows Q̄ at the midpoint of the last step [m³/s] (N_c,) (the zeroth order's)."""
         s = self.last_step
         return s["cells"].q0 - s["cells"].cond * s["dp"]
+
+    def _correction_step(self, cells, hat, p0, eta_n, eta_new, a_new, u_new, p_new) -> tuple[np.ndarray, np.ndarray]:
+        """p̄¹ [Pa] at the midpoint and η¹ⁿ⁺¹ [m] of the consistent ε-correction over the step
+        the zeroth order just took, at every node (:meth:`FreeBoundary._correction_step` on the
+        network, ``docs/model.md``): the zeroth order's step linearised in (η¹, p¹, v¹) at its
+        own cells and law,
+
+            Δη¹ = (p̄¹ f̄ + η¹ⁿ (p̄⁰/R − C0))/den,      (every node's midpoint law, linearised)
+            Σ_members k (2 a^{n+1} Δη¹ + 2 η¹ⁿ Δη⁰) + Q̄¹_out − Q̄¹_in = 0,   Q̄¹_e = q¹_e − cond_e Δp̄¹_e,
+
+        summed over a pressure unknown's member nodes as the zeroth order's Newton rows: one p̄¹
+        at a junction (pressure continuous) and its members' half volumes its control volume
+        (flow conserved), the flux ends' outflow Y p̄¹ − c x¹ (no data: Q¹ = 0 at a flow end),
+        p̄¹ = 0 at a Dirichlet end (−ρ⟨v⁰²⟩/2 with ``epsilon_boundary = "total"``). It is
+        linear: one solve of the zeroth order's tree matrix (:class:`_ChainSolver`), no iteration."""
+        R, c0, d0 = self.R, self.C0, self.D0
+        k = self._k_area
+        e1 = self.state10.eta
+        de0 = eta_new - eta_n
+        if self.deformed:
+            den = self.gam - p0 / (2.0 * R)
+            fbar = 1.0 + (eta_n + 0.5 * de0) / R
+            c1 = p0 / R - c0
+        else:
+            den, fbar, c1 = self.gam, np.ones_like(p0), -c0
+        grow = 2.0 * k * (R + eta_new)  # ∂(area change)/∂Δη¹ = 2k a^{n+1}
+        q1 = (math.pi * cells.abar) * (self.mu_hat @ (hat[:, 1] + cells.x[:, 1]))
+        y, fn, left, right = self.Y, self.flux_nodes, self.left, self.right
+        b1 = np.zeros(y.size)  # the homogeneous ends' offsets: only a Windkessel's state
+        if self._stateful.size:
+            b1[self._stateful] = self._c1 * self.state10.ends
+        p1 = np.zeros_like(p0)
+        dyn_mid = dyn_new = None
+        if self.dir_nodes.size and self.options.epsilon_boundary == "total":
+            dyn_old, dyn_new = self._dynamic_end_pressure(self.state0.vel), self._dynamic_end_pressure(u_new)
+            dyn_mid = 0.5 * (dyn_old + dyn_new)
+            p1[self.dir_nodes] = dyn_mid
+        cond = cells.cond
+        res = grow * (p1 * fbar + e1 * c1) / den + 2.0 * k * e1 * de0
+        dq = q1 - cond * (p1[right] - p1[left])
+        res[left] += dq
+        res[right] -= dq
+        if y.size:
+            res[fn] += y * p1[fn] - b1
+        store = grow * fbar / den  # the area change's part of the diagonal
+        diag = store.copy()
+        diag[left] += cond
+        diag[right] += cond
+        diag[fn] += y
+        sparse = None if self._tree.dense else self.op._sources(store, cond, y)
+        try:
+            p1 += self._tree.solve(res, diag, cond, sparse)
+        except (RuntimeError, np.linalg.LinAlgError) as exc:
+            raise SimulationError(
+                f"the epsilon-correction's matrix is singular at t = {self.t + self.dt:.6g} s ({exc})"
+            ) from None
+        eta1 = e1 + (p1 * fbar + e1 * c1) / den
+        for i, node in enumerate(self.dir_nodes.tolist()):
+            if d0[node] == 0.0:  # the law at t^{n+1}, as the zeroth order's end (``_end_eta``)
+                p1_new = 0.0 if dyn_new is None else float(dyn_new[i])
+                if self.deformed:
+                    eta1[node] = p1_new * (1.0 + eta_new[node] / R[node]) / (c0[node] - float(p_new[i]) / R[node])
+                else:
+                    eta1[node] = p1_new / c0[node]
+        self.last_step["p1_mid_pa"] = p1
+        self.last_step["q1_mid_m3_s"] = q1 - cond * (p1[right] - p1[left])
+        self.last_step["offsets1_m3_s"] = b1
+        return p1, eta1
 
     def _newton(self, p, two_a, law, q0, cond, b, jac, passes=None):
         """p̄ at the nodes from the nodal relations at the cells' geometry (the law solved for
@@ -588,12 +736,13 @@ class NetworkFreeBoundary:
     def start_on_expansion_orbit(self) -> None:
         """Put the state on the expansion's periodic network orbit at t = 0 (zeroth order +
         δ-correction), mapped to the moving domain as on one vessel
-        (:meth:`FreeBoundary.start_on_expansion_orbit`): u(ξ) = v⁰⁰(Rξ) + η ξ ∂_r v⁰⁰(Rξ) + v⁰¹(Rξ)."""
+        (:meth:`FreeBoundary.start_on_expansion_orbit`): u(ξ) = v⁰⁰(Rξ) + η ξ ∂_r v⁰⁰(Rξ) + v⁰¹(Rξ);
+        the consistent ε-correction from the expansion's (v¹⁰ at ξ = r/R, η¹⁰, its ends' states)."""
         lin = NetworkSimulation(
             self.problem,
             replace(self.numerics, start="periodic", periodic_tolerance=None),
             self.cells,
-            replace(self.options, formulation="expansion", corrections=("delta",)),
+            replace(self.options, formulation="expansion", corrections=("delta",) + self.options.corrections),
         )
         lv = lin.current()
         first = lin._first_level()
@@ -607,6 +756,11 @@ class NetworkFreeBoundary:
         u = v00[:nf] + self.xi[:nf, None] * (eta_c / self.R_cell)[None] * dv00[:nf] + phi @ d.w + d.g[None]
         self.n = 0
         self.set_state(z.eta + d.eta, u, z.x + d.x)
+        if self.epsilon:
+            e = lv["epsilon"]
+            self.v10 = np.asfortranarray(phi @ e.w)
+            self.state10.eta = e.eta.copy()
+            self.state10.ends = np.array(e.x, dtype=float)
 
     def start_periodic(self) -> None:
         """Start on the periodic state to ``periodic_tolerance``, found by shooting on the
@@ -639,26 +793,64 @@ class NetworkFreeBoundary:
         and p from the law; at a junction or flux end the members' laws with one pressure
         and their summed balance (:func:`~pipeline.model.junction.level_relation`), so the
         end sections' flows balance at every level to round-off."""
-        op, nb = self.op, self.op.num
-        L = eta.shape[0]
         net = (self._node_div() @ q.T).T
         weight = 2.0 * math.pi * (self.R + eta) * self.vol  # the nodes' dA/dη V [m²]
         deta = net / weight
         p = self.level_pressure(eta, deta)
         f = 1.0 + eta / self.R if self.deformed else np.ones_like(eta)
         t_s = np.asarray(ks, dtype=float) * self.dt
+        out = self._merged_nodes(t_s, weight, self.C0 / f, self.D0 / f, eta, net, x, p, deta, False)
+        p[:, self.dir_nodes] = self.op.dirichlet_pressures(t_s)
+        q_in, q_out = self._section_flows(q, weight * deta, out)
+        return p, deta, q_in, q_out
+
+    def correction_levels(self, ks, eta, p0, deta0, eta1, q1, x1, p1_dir):
+        """The consistent ε-correction at L levels (:meth:`FreeBoundary._correction_levels` on
+        the network): p¹ [Pa] and ∂η¹/∂t [m/s] at every node and its flows through every
+        vessel's inlet and outlet sections [m³/s], from the zeroth order's η, p⁰, ∂η⁰/∂t
+        (L, N_n), the correction's η¹ (L, N_n), cells' flows Q¹ (L, N_c), ends' states x¹
+        and Dirichlet pressures p¹ (L, N_d). The linearised law p¹ f + p⁰ η¹/R = C0 η¹ +
+        D0 ∂η¹/∂t (f = 1 + η⁰/R; f = 1 and no p⁰ term with the linear law), ∂η¹/∂t from the
+        linearised balance of each node's volume, 2π V (a ∂η¹/∂t + η¹ ∂η⁰/∂t) = net Q¹ in, at a
+        junction or flux end summed over the members with one p¹ (and the flux end's own law
+        without forcing): the zeroth order's relations (:meth:`levels`) with the stiffness
+        C0 − p⁰/R and the storage's extra term, so the total's end sections balance at every
+        level to round-off."""
+        net = (self._node_div() @ q1.T).T
+        net -= (2.0 * math.pi * self.vol) * eta1 * deta0  # the storage's η¹ ∂η⁰/∂t part, moved to the inflow
+        weight = 2.0 * math.pi * (self.R + eta) * self.vol
+        deta1 = net / weight
+        f = 1.0 + eta / self.R if self.deformed else np.ones_like(eta)
+        stiff = self.C0 - p0 / self.R if self.deformed else np.broadcast_to(self.C0, eta.shape)
+        p1 = (stiff * eta1 + self.D0 * deta1) / f
+        t_s = np.asarray(ks, dtype=float) * self.dt
+        out = self._merged_nodes(t_s, weight, stiff / f, self.D0 / f, eta1, net, x1, p1, deta1, True)
+        p1[:, self.dir_nodes] = p1_dir
+        q_in, q_out = self._section_flows(q1, weight * deta1 + (2.0 * math.pi * self.vol) * eta1 * deta0, out)
+        return p1, deta1, q_in, q_out
+
+    def _merged_nodes(self, t_s, weight, stiff, damp, eta, net, x, p, deta, correction: bool) -> dict:
+        """p and ∂η/∂t at every junction and flux end (a pressure unknown with its member nodes)
+        at the levels, written into ``p`` and ``deta`` (:func:`~pipeline.model.junction.level_relation`:
+        the members' laws p = stiff η + damp ∂η/∂t with one p and their summed balance against
+        the net inflow ``net`` less the flux end's outflow, of the zeroth order's end or the
+        correction's, unforced). Returns every flux end node's outward flow Y p − b [m³/s] (L,)
+        (the end's own law: exactly the given flow at a flow end)."""
+        op, nb = self.op, self.op.num
+        L = eta.shape[0]
+        outflow = {}
         for g, members in zip(nb.group_pid, nb.groups, strict=True):
-            y0, b0 = 0.0, np.zeros(L)
-            for i, (_, pid, bnd) in enumerate(op.flux_ends):
+            y0, b0, flux_node = 0.0, np.zeros(L), None
+            for i, (node, pid, bnd) in enumerate(op.bound_flux_ends(correction)):
                 if pid == g:
                     y0 = bnd.end.level_admittance()
                     state = x[:, op.stateful.index(i)] if i in op.stateful else np.zeros(L)
                     b0 = bnd.end.level_offset(t_s, state)
-            fm = f[:, members]
+                    flux_node = int(node)
             pg, dg = level_relation(
                 weight[:, members],
-                self.C0[members] / fm,
-                self.D0[members] / fm,
+                stiff[:, members],
+                damp[:, members],
                 eta[:, members],
                 net[:, members].sum(axis=1),
                 y0,
@@ -666,24 +858,36 @@ class NetworkFreeBoundary:
             )
             p[:, members] = pg[:, None]
             deta[:, members] = dg
-        pd = op.dirichlet_pressures(t_s)
-        for i, node in enumerate(self.dir_nodes.tolist()):
-            p[:, node] = pd[:, i]
-        V = len(self.problem.segments)
+            if flux_node is not None:
+                outflow[flux_node] = y0 * pg - b0
+        return outflow
+
+    def _section_flows(self, q: np.ndarray, storage: np.ndarray, outflow: dict) -> tuple[np.ndarray, np.ndarray]:
+        """The flows through every vessel's inlet and outlet sections [m³/s] (L, V) from the
+        cells' flows (L, N_c) and every node's storage rate (L, N_n) [m³/s]: the end cell's
+        flow less its half volume's storage (at a junction); at a flux end its law's outward
+        flow ``outflow`` (node → (L,), equal to the former by the balance, to round-off); at a
+        Dirichlet end extrapolated from the cells."""
+        nb = self.op.num
+        L, V = q.shape[0], len(self.problem.segments)
         q_in, q_out = np.empty((L, V)), np.empty((L, V))
         dirs = set(self.dir_nodes.tolist())
         for v in range(V):
             first, last = int(nb.node_start[v]), int(nb.node_start[v + 1]) - 1
             c0, c1 = int(nb.cell_start[v]), int(nb.cell_start[v + 1]) - 1
-            if first in dirs:
+            if first in outflow:
+                q_in[:, v] = -outflow[first]
+            elif first in dirs:
                 q_in[:, v] = 1.5 * q[:, c0] - 0.5 * q[:, c0 + 1]
             else:
-                q_in[:, v] = q[:, c0] + weight[:, first] * deta[:, first]
-            if last in dirs:
+                q_in[:, v] = q[:, c0] + storage[:, first]
+            if last in outflow:
+                q_out[:, v] = outflow[last]
+            elif last in dirs:
                 q_out[:, v] = 1.5 * q[:, c1] - 0.5 * q[:, c1 - 1]
             else:
-                q_out[:, v] = q[:, c1] - weight[:, last] * deta[:, last]
-        return p, deta, q_in, q_out
+                q_out[:, v] = q[:, c1] - storage[:, last]
+        return q_in, q_out
 
     def _level_pressures(self, eta: np.ndarray, vel: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
         """p at every node at L levels from η, u, x (the first level at step index k) [Pa]."""
@@ -730,6 +934,16 @@ class NetworkFreeBoundary:
             "x": np.empty((n_out, len(op.stateful))),
             "u_mid": np.empty((n_out, nf, mid_cells.size)),
         }
+        eps = self.epsilon
+        if eps:  # the correction's, and the Dirichlet ends' cells of the zeroth order (its dynamic pressure)
+            rec |= {
+                "eta1": np.empty((n_out, nn)),
+                "q1": np.empty((n_out, nc)),
+                "x1": np.empty((n_out, len(op.stateful))),
+                "v1_mid": np.empty((n_out, nf, mid_cells.size)),
+                "p1_dir": np.zeros((n_out, self.dir_nodes.size)),
+            }
+        total_end = eps and self.options.epsilon_boundary == "total"
         fields: dict[int, tuple] = {}
         period = self.problem.period_s
         whole = None
@@ -745,6 +959,9 @@ class NetworkFreeBoundary:
             interior[v, nb.node_start[v] + 1 : nb.node_start[v + 1] - 1] = math.pi * self.vol[nb.node_start[v] + 1]
         moved = np.zeros(V)
         stored: dict[int, np.ndarray] = {}
+        # the profiles' norms ‖a v‖ over every vessel's cells on the judged part (the correction's size)
+        cell_vessel = np.repeat(np.arange(V), nb.cells)
+        norms = np.zeros((2, V))
         tick = max(1, n_steps // 100)
         t0 = time.perf_counter()
 
@@ -757,15 +974,34 @@ class NetworkFreeBoundary:
                 rec["q"][i] = self.flow(st.eta, st.vel)
                 rec["x"][i] = st.ends
                 rec["u_mid"][i] = st.vel[:, mid_cells]
-                if not np.isfinite(rec["q"][i]).all():
+                if eps:
+                    rec["eta1"][i] = self.state10.eta
+                    rec["q1"][i] = self.flow(st.eta, self.v10)
+                    rec["x1"][i] = self.state10.ends
+                    rec["v1_mid"][i] = self.v10[:, mid_cells]
+                    if total_end:
+                        rec["p1_dir"][i] = self._dynamic_end_pressure(st.vel)
+                if not np.isfinite(rec["q"][i]).all() or (eps and not np.isfinite(rec["q1"][i]).all()):
                     raise SimulationError(f"the solution became non-finite at t = {k * self.dt:.6g} s")
             if i_step >= f_first and (i_step - f_first) % f_every == 0:
-                fields[i_step] = (st.eta.copy(), np.array(st.vel), st.ends.copy())
+                fields[i_step] = (st.eta.copy(), np.array(st.vel), st.ends.copy()) + (
+                    (self.state10.eta.copy(), np.array(self.v10), self.state10.ends.copy()) if eps else ()
+                )
             if i_step > bal_from:  # the exact discrete balance: the midpoint flows of the step
                 qbar = self.step_mid_flows()
+                if eps:
+                    qbar = qbar + self.last_step["q1_mid_m3_s"]
                 moved[:] += self.dt * (qbar[first_cells] - qbar[last_cells])
             if i_step >= bal_from and i_step in (bal_from, n_steps):
-                stored[i_step] = interior @ (self.R + st.eta) ** 2
+                a_n = self.R + st.eta
+                stored[i_step] = interior @ (a_n * a_n + (2.0 * a_n * self.state10.eta if eps else 0.0))
+            if eps and i_step >= bal_from:
+                a_c = self.cell_radius(st.eta)
+                for row, u in enumerate((st.vel, self.v10)):
+                    w = u * a_c
+                    np.maximum(
+                        norms[row], np.bincount(cell_vessel, np.sum(w * (self.Mh @ w), axis=0), V), out=norms[row]
+                    )
             if progress is not None and i_step % tick == 0:
                 progress(i_step / n_steps)
 
@@ -776,6 +1012,12 @@ class NetworkFreeBoundary:
         ks = k0 + np.arange(n_out) * every
         eta, q, x = rec["eta"], rec["q"], rec["x"]
         p, deta, qin, qout = self.levels(ks, eta, q, x)
+        # the totals: the zeroth order and the consistent ε-correction (its η¹, p¹, Q¹, v¹)
+        eta_t, p_t, qin_t, qout_t, q1 = eta, p, qin, qout, np.zeros_like(q)
+        if eps:
+            q1 = rec["q1"]
+            p1, _, q1in, q1out = self.correction_levels(ks, eta, p, deta, rec["eta1"], q1, rec["x1"], rec["p1_dir"])
+            eta_t, p_t, qin_t, qout_t = eta + rec["eta1"], p + p1, qin + q1in, qout + q1out
         f_levels = sorted(fields)
         f_t = np.array(f_levels, dtype=float) * self.dt
         if f_levels:
@@ -783,7 +1025,18 @@ class NetworkFreeBoundary:
             f_vel = np.stack([fields[k][1] for k in f_levels])
             f_x = np.stack([fields[k][2] for k in f_levels])
             f_q = self.flow(f_eta, f_vel)
-            f_p = self.levels(k0 + np.array(f_levels), f_eta, f_q, f_x)[0]
+            f_ks = k0 + np.array(f_levels)
+            f_p, f_deta = self.levels(f_ks, f_eta, f_q, f_x)[:2]
+            f_eta_t, f_vel_t = f_eta, f_vel
+            if eps:
+                f_eta1 = np.stack([fields[k][3] for k in f_levels])
+                f_v1 = np.stack([fields[k][4] for k in f_levels])
+                f_x1 = np.stack([fields[k][5] for k in f_levels])
+                f_dir = np.zeros((len(f_levels), self.dir_nodes.size))
+                if total_end:
+                    f_dir = np.array([self._dynamic_end_pressure(u) for u in f_vel])
+                f_p1 = self.correction_levels(f_ks, f_eta, f_p, f_deta, f_eta1, self.flow(f_eta, f_v1), f_x1, f_dir)[0]
+                f_p, f_eta_t, f_vel_t = f_p + f_p1, f_eta + f_eta1, f_vel + f_v1
         unit = self.unit
         nr = unit.n_nodes
         vessels: dict[str, VesselResult] = {}
@@ -808,28 +1061,31 @@ class NetworkFreeBoundary:
             vr_mid = self._vr(
                 a_j, a_c[:, :1], a_c[:, 1:], u2[:, :, :1], u2[:, :, 1:], q[:, [cl]], q[:, [cr]], self.vol[j], dz
             )[:, :, 0]
+            if eps:  # v_r is the zeroth order's (as on one vessel), v_z the total
+                u2 = u2 + full(rec["v1_mid"][:, :, 2 * v : 2 * v + 2])
             vz_mid = 0.5 * (u2[:, :, 0] + u2[:, :, 1])
             zero = np.zeros(n_out)
             q_mid = 0.5 * (q[:, cl] + q[:, cr])
+            q1_mid = 0.5 * (q1[:, cl] + q1[:, cr])
             cols = {
                 "time_s": t_s,
-                "eta_mid_m": eta[:, j],
-                "diameter_mid_m": 2.0 * (self.R[j] + eta[:, j]),
-                "pressure_inlet_pa": p[:, ns_.start],
-                "pressure_mid_pa": p[:, j],
-                "pressure_outlet_pa": p[:, ns_.stop - 1],
-                "flow_inlet_m3_s": qin[:, v],
-                "flow_mid_m3_s": q_mid,
-                "flow_outlet_m3_s": qout[:, v],
+                "eta_mid_m": eta_t[:, j],
+                "diameter_mid_m": 2.0 * (self.R[j] + eta_t[:, j]),
+                "pressure_inlet_pa": p_t[:, ns_.start],
+                "pressure_mid_pa": p_t[:, j],
+                "pressure_outlet_pa": p_t[:, ns_.stop - 1],
+                "flow_inlet_m3_s": qin_t[:, v],
+                "flow_mid_m3_s": q_mid + q1_mid if eps else q_mid,
+                "flow_outlet_m3_s": qout_t[:, v],
                 "vz_axis_mid_m_s": vz_mid[:, 0],
                 "eta00_mid_m": eta[:, j],
                 "eta01_mid_m": zero,
                 "flow00_mid_m3_s": q_mid,
                 "flow01_mid_m3_s": zero,
-                "flow10_mid_m3_s": zero,
-                "eta10_mid_m": zero,
-                "eta_inlet_m": eta[:, ns_.start],
-                "eta_outlet_m": eta[:, ns_.stop - 1],
+                "flow10_mid_m3_s": q1_mid,
+                "eta10_mid_m": rec["eta1"][:, j] if eps else zero,
+                "eta_inlet_m": eta_t[:, ns_.start],
+                "eta_outlet_m": eta_t[:, ns_.stop - 1],
             }
             if isinstance(seg.outlet, WindkesselEnd):
                 i = next(i for i, (node, _, _) in enumerate(op.flux_ends) if node == ns_.stop - 1)
@@ -839,7 +1095,7 @@ class NetworkFreeBoundary:
             if not all(np.isfinite(a).all() for a in probes.values()):
                 raise SimulationError(f"vessel {seg.name!r}: the solution became non-finite")
             if f_levels:
-                vz_f = full(f_vel[:, :, cs])
+                vz_f = full(f_vel[:, :, cs])  # the zeroth order's (v_r), then the total's
                 a_f = self.cell_radius(f_eta)[:, cs]
                 inner = np.arange(ns_.start + 1, ns_.stop - 1)
                 qv = f_q[:, cs]
@@ -858,7 +1114,9 @@ class NetworkFreeBoundary:
                 vr_f[:, :, 1:-1] = vr_in
                 vr_f[:, :, 0] = 2 * vr_in[:, :, 0] - vr_in[:, :, 1] if k > 2 else vr_in[:, :, 0]
                 vr_f[:, :, -1] = 2 * vr_in[:, :, -1] - vr_in[:, :, -2] if k > 2 else vr_in[:, :, -1]
-                eta_f, p_f = f_eta[:, ns_], f_p[:, ns_]
+                eta_f, p_f = f_eta_t[:, ns_], f_p[:, ns_]
+                if eps:
+                    vz_f = full(f_vel_t[:, :, cs])
             else:
                 vz_f, vr_f = np.empty((0, nr, k)), np.empty((0, nr, k + 1))
                 eta_f = p_f = np.empty((0, k + 1))
@@ -866,10 +1124,13 @@ class NetworkFreeBoundary:
             mass = None  # the steps' midpoint flows against the interior nodes' area: exact to the Newton tolerance
             if n_steps > bal_from and bal_from in stored and n_steps in stored:
                 change = float(stored[n_steps][v] - stored[bal_from][v])
-                scale = float(np.ptp(q[:, int(first_cells[v])])) or float(np.abs(q[:, int(first_cells[v])]).max())
+                qf = q[:, int(first_cells[v])] + q1[:, int(first_cells[v])]
+                scale = float(np.ptp(qf)) or float(np.abs(qf).max())
                 mass = (float(moved[v]) - change) / ((n_steps - bal_from) * self.dt * (scale or 1.0))
+            # the correction's size: max ‖a v¹‖ over max ‖a v⁰‖ on the vessel's cells (judged part)
+            sizes = {"epsilon": math.sqrt(norms[1, v] / norms[0, v])} if eps and norms[0, v] > 0 else {}
             regime, residual = vessel_regime(
-                seg, self.problem, self.options, t_s, eta[:, ns_], probes, mass, bal_from * self.dt, {}
+                seg, self.problem, self.options, t_s, eta_t[:, ns_], probes, mass, bal_from * self.dt, sizes
             )
             warnings.extend(f"vessel {seg.name!r}: {w}" for w in regime["outside"])
             vessels[seg.name] = VesselResult(
@@ -881,7 +1142,7 @@ class NetworkFreeBoundary:
                 zc_m=0.5 * (z[:-1] + z[1:]),
                 vz_mid_m_s=vz_mid,
                 vr_mid_m_s=vr_mid,
-                eta_zt_m=eta[:, ns_].copy(),
+                eta_zt_m=eta_t[:, ns_].copy(),
                 field_time_s=f_t,
                 eta_field_m=eta_f,
                 pressure_field_pa=p_f,
@@ -889,14 +1150,14 @@ class NetworkFreeBoundary:
                 vr_field_m_s=vr_f,
                 cells=k,
                 regime=regime,
-                r_mid_m=self.xi[None, :] * (self.R[j] + eta[:, j])[:, None],
+                r_mid_m=self.xi[None, :] * (self.R[j] + eta_t[:, j])[:, None],
                 verification={"mass_balance": mass, "flow_end_residual": residual},
             )
             if period:
                 ch = cycle_change(t_s, {c: probes[c] for c in PERIODICITY_COLUMNS}, period)
                 if ch is not None:
                     changes[seg.name] = ch["max"]
-        return self._result(t_s, n_steps, vessels, warnings, changes, qin, qout, bal_from, t0)
+        return self._result(t_s, n_steps, vessels, warnings, changes, qin_t, qout_t, bal_from, t0)
 
     def _result(self, t_s, n_steps, vessels, warnings, changes, qin, qout, bal_from, t0) -> NetworkResult:
         """The :class:`NetworkResult` of a run: periodicity (with the shooting's report),
