@@ -561,8 +561,9 @@ class NetworkConfig:
     reference_pressure_pa : float
     source : Path or None
     periodic_solution : str
-        ``[numerics] periodic_solution``: "stepped" (the default) or "semi-discrete"
-        (:mod:`~pipeline.model.network_orbit`).
+        ``[numerics] periodic_solution``: "semi-discrete" (:mod:`~pipeline.model.network_orbit`;
+        the default for the zeroth order started periodic, formulation "expansion") or
+        "stepped" (the default otherwise, the only one with corrections or from rest).
     notes : tuple of str
         Warnings the configuration owes its user (:func:`start_note`).
     """
@@ -799,7 +800,10 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             'a tolerance with formulation = "free-boundary" and start = "periodic" (its periodic state is found by '
             'shooting from the expansion\'s orbit to it), or start = "rest"',
         )
-    solution = nt.get("periodic_solution", "stepped")
+    # the default: the zeroth order started periodic has its periodic solution exact in time
+    # (docs/model.md, "Semi-discrete periodic solution"); everything else steps
+    exact_in_time = numerics.start == "periodic" and not options.corrections and not free
+    solution = nt.get("periodic_solution", "semi-discrete" if exact_in_time else "stepped")
     if solution not in PERIODIC_SOLUTIONS:
         raise ConfigError(file, "[numerics] periodic_solution", solution, f"one of {list(PERIODIC_SOLUTIONS)}")
     if solution == "semi-discrete" and (numerics.start != "periodic" or options.corrections or free):

@@ -159,6 +159,27 @@ def test_a_configuration_asks_for_it_in_numerics(tmp_path):
             load_any_config(path)
 
 
+def test_it_is_the_default_of_the_zeroth_order_started_periodic_only(tmp_path):
+    """The zeroth order started periodic takes the semi-discrete solution unless the
+    configuration says "stepped"; corrections, a start from rest and the free boundary step."""
+    path = tmp_path / "net.toml"
+    cases = (
+        ("", "semi-discrete"),
+        ('periodic_solution = "stepped"\n', "stepped"),
+        ('start = "rest"\n', "stepped"),
+    )
+    for numerics, solution in cases:
+        path.write_text(NETWORK.replace("[numerics]\n", "[numerics]\n" + numerics, 1))
+        assert load_any_config(path).periodic_solution == solution, numerics  # type: ignore[union-attr]
+    path.write_text(NETWORK.replace("corrections = []", 'corrections = ["epsilon"]'))
+    assert load_any_config(path).periodic_solution == "stepped"  # type: ignore[union-attr]
+    free = 'corrections = []\nformulation = "free-boundary"'
+    path.write_text(
+        NETWORK.replace("corrections = []", free).replace("[numerics]\n", "[numerics]\nperiodic_tolerance = 1e-8\n")
+    )
+    assert load_any_config(path).periodic_solution == "stepped"  # type: ignore[union-attr]
+
+
 def test_the_semi_discrete_solution_has_only_the_grids_error():
     """Against the exact periodic solution of the bifurcation (Womersley in every vessel, the
     junction laws, the Windkessels), at one coarse time step (10 ms, the stepped run's own

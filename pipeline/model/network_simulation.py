@@ -570,7 +570,8 @@ class NetworkSimulation:
                 "eta": np.empty((n_out, nn)),
                 "q": np.empty((n_out, nc)),
                 "x": np.empty((n_out, ns)),
-                "w_mid": np.empty((n_out,) + (op.a.shape[0], mid_cells.size)),
+                # the semi-discrete run's mid profiles come from their harmonics (_orbit_mid_profiles)
+                "w_mid": np.empty((0 if self.semi_discrete else n_out, op.a.shape[0], mid_cells.size)),
                 "p_dir": np.zeros((n_out, nd)),
             }
             for name in names
@@ -692,16 +693,18 @@ class NetworkSimulation:
                 full += rec[name]["g"][:, mid_cells].reshape(n_out, V, 2)[None]
             return full
 
-        zeroth_mids = mid_profiles("zeroth")
-        full_mids = zeroth_mids + sum(mid_profiles(n) for n in self.parts) if self.parts else zeroth_mids
         centre = np.array([nb.node_start[v] + int(nb.cells[v]) // 2 for v in range(V)])
-        # v_r at the mid node of every vessel at once: its two mid cells, their radii and length
-        vr_mids = self._vr(
-            zeroth_mids,
-            op.R_cell[mid_cells].reshape(V, 2),
-            np.array([s.vessel.length_m / int(nb.cells[v]) for v, s in enumerate(self.problem.segments)])[:, None],
-            deta0[:, centre][:, :, None],
-        )[..., 0]
+        mid_dz = np.array([s.vessel.length_m / int(nb.cells[v]) for v, s in enumerate(self.problem.segments)])
+        if self.semi_discrete:
+            vz_mids, vr_mids = self._orbit_mid_profiles(t_s, mid_cells, centre, mid_dz)
+        else:
+            zeroth_mids = mid_profiles("zeroth")
+            full_mids = zeroth_mids + sum(mid_profiles(n) for n in self.parts) if self.parts else zeroth_mids
+            vz_mids = 0.5 * (full_mids[..., 0] + full_mids[..., 1])  # (N_r, L, V): the mid node's
+            # v_r at the mid node of every vessel at once: its two mid cells, their radii and length
+            vr_mids = self._vr(
+                zeroth_mids, op.R_cell[mid_cells].reshape(V, 2), mid_dz[:, None], deta0[:, centre][:, :, None]
+            )[..., 0]
 
         def at_mid(a: np.ndarray, cs: slice, k: int) -> np.ndarray:
             return 0.5 * (a[:, cs.start + k // 2 - 1] + a[:, cs.start + k // 2])
@@ -726,8 +729,7 @@ class NetworkSimulation:
             k = int(nb.cells[v])
             j = ns_.start + k // 2
             R_mid = float(op.R_node[j])
-            full = full_mids[:, :, v]
-            vz_mid = 0.5 * (full[:, :, 0] + full[:, :, 1]).T
+            vz_mid = vz_mids[:, :, v].T
             vr_mid = vr_mids[:, :, v].T
             zero = np.zeros(n_out)
             part_eta = {n: rec[n]["eta"][:, j] if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
@@ -847,7 +849,6 @@ class NetworkSimulation:
         rec["eta"][:] = orbit.at(orbit.eta, t_s, dt)
         rec["q"][:] = orbit.at(orbit.q, t_s, dt)
         rec["x"][:] = orbit.at(orbit.x, t_s, dt) if orbit.x.size else 0.0
-        rec["w_mid"][:] = orbit.at(orbit.modes(mid_cells), t_s, dt)
         ks = np.arange(f_first, n_steps + 1, f_every)
         if ks.size:
             f_t = ks * self.dt
@@ -856,6 +857,26 @@ class NetworkSimulation:
             for i, k in enumerate(ks):
                 fields[int(k)] = {"zeroth": PartLevel(eta[i], w[i], x[i])}
         return _OrbitBalance(self, orbit, t_s, rec["q"])
+
+    def _orbit_mid_profiles(
+        self, t_s: np.ndarray, mid_cells: np.ndarray, centre: np.ndarray, mid_dz: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """v_z and v_r of the semi-discrete solution at every vessel's mid node at the output
+        times ``t_s`` ((N_r, L, V) each) [m/s]: the two mid cells' profiles and :meth:`_vr`
+        (with ∂η/∂t = net inflow/W at the mid node, as :meth:`levels`) are linear in the
+        solution, so they are taken harmonic by harmonic (K + 1 of them) and summed at the
+        times once, as the stepped run takes them level by level."""
+        orbit, op = self.orbit, self.op
+        V, K1, nr = centre.size, orbit.K + 1, op.basis.n_nodes
+        prof = op.phi @ orbit.modes(mid_cells)  # (K + 1, free rows, 2V)
+        full = np.zeros((nr, K1, V, 2), dtype=complex)
+        full[: prof.shape[1]] = np.moveaxis(prof, 1, 0).reshape(prof.shape[1], K1, V, 2)
+        q = orbit.q[:, mid_cells].reshape(K1, V, 2)
+        deta = (q[..., 0] - q[..., 1]) / op.W[centre]  # (K + 1, V): the mid node's net inflow/W
+        vr = self._vr(full, op.R_cell[mid_cells].reshape(V, 2), mid_dz[:, None], deta[:, :, None])[..., 0]
+        hat = np.stack([0.5 * (full[..., 0] + full[..., 1]), vr], axis=2)  # (N_r, K + 1, 2, V)
+        vals = orbit.at(np.moveaxis(hat, 1, 0), t_s, self.dt)  # (L, N_r, 2, V)
+        return np.moveaxis(vals[:, :, 0], 0, 1), np.moveaxis(vals[:, :, 1], 0, 1)
 
     def _first_level(self) -> dict[str, PartLevel]:
         """The current level of every part with the δ data and the corrections' Dirichlet
