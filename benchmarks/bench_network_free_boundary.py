@@ -11,9 +11,19 @@ vessel's free boundary, and the periodic start's cost on the aortic bifurcation 
    (``experiments/simulations/boileau-aortic-bifurcation.toml`` with formulation
    "free-boundary", periodic_tolerance 1e-8, its defaults): the periodic start (shooting's
    periods, linearisation steps, residual, time) and the two stepped cycles.
+4. ``--periodic``: the periodic start's methods on the bifurcation's free boundary, [] and
+   ["epsilon"], to 1e-8 from the expansion's orbit: the dense linearisation
+   ("newton-anderson"), the matrix-free iteration ("anderson") and plain stepping (periods,
+   linearisation steps, processor time); with ``--from-rest`` plain stepping from rest too
+   (a few minutes).
+5. ``--adan56 CONFIG``: the matrix-free periodic start of ADAN56's free boundary (CONFIG: the
+   ``pipeline import-openbf`` configuration with ``formulation = "free-boundary"``) to
+   ``--tolerance`` (default 1e-6), every period's residual and processor time (about 100 s of
+   processor time a period at n_free = 29: a long run).
 
-Run: ``python benchmarks/bench_network_free_boundary.py``. On a shared machine times vary by
-10–30 %, and by much more under load: docs/model.md gives the figures with the load.
+Run: ``python benchmarks/bench_network_free_boundary.py [--periodic [--from-rest]] [--adan56 CONFIG]``.
+On a shared machine times vary by 10–30 %, and by much more under load: docs/model.md gives
+the figures with the load.
 """
 
 from __future__ import annotations
@@ -42,6 +52,7 @@ from pipeline.model import (  # noqa: E402
     Segment,
     Vessel,
     WindkesselEnd,
+    shooting,  # noqa: E402
 )
 from pipeline.model.network_free_boundary import NetworkFreeBoundary  # noqa: E402
 
@@ -118,8 +129,71 @@ def bifurcation() -> None:
     )
 
 
+def _shot(sim, method: str, tol: float) -> tuple[shooting.ShootingReport, float]:
+    """A periodic solve from the simulation's state: (report, processor time [s])."""
+    t0 = time.process_time()
+    if method == "stepping":
+        rep = shooting.step_periods(sim, tol, max_periods=400)
+    else:
+        rep = shooting.shoot_periodic(sim, tol, method=method)
+    return rep, time.process_time() - t0
+
+
+def periodic_starts(from_rest: bool, tol: float = 1e-8) -> None:
+    """The periodic start's methods on the bifurcation's free boundary (item 4 above)."""
+    cfg = load_any_config(ROOT / "experiments" / "simulations" / "boileau-aortic-bifurcation.toml")
+    num = replace(cfg.numerics, start="rest")
+    for corrections in ((), ("epsilon",)):
+        opts = replace(cfg.options, formulation="free-boundary", corrections=corrections)
+        for method in ("newton-anderson", "anderson", "stepping") + (("from rest",) if from_rest else ()):
+            sim = NetworkFreeBoundary(cfg.problem, num, cfg.cells, opts)
+            if method != "from rest":
+                sim.start_on_expansion_orbit()
+            rep, cpu = _shot(sim, "stepping" if method == "from rest" else method, tol)
+            n = shooting._State(sim).linearised.size
+            print(
+                f"bifurcation free boundary {list(corrections)} ({n} unknowns), {method}: {rep.periods} periods + "
+                f"{rep.jacobian_steps} linearisation steps = {rep.cost_periods:.2f} periods, residual "
+                f"{rep.residual:.2g} ({'met' if rep.converged else 'NOT met'}), {cpu:.1f} s processor time"
+            )
+
+
+def adan56(config: str, tol: float) -> None:
+    """The matrix-free periodic start of ADAN56's free boundary (item 5 above)."""
+    cfg = load_any_config(config)
+    sim = NetworkFreeBoundary(cfg.problem, replace(cfg.numerics, start="rest"), cfg.cells, cfg.options)
+    t0 = time.process_time()
+    sim.start_on_expansion_orbit()
+    print(f"ADAN56 free boundary: the expansion's orbit {time.process_time() - t0:.1f} s processor time", flush=True)
+    residual = shooting._State.residual
+
+    def reported(self, g):  # every period's residual as it is reached
+        r = residual(self, g)
+        print(f"  period: residual {r:.3g}, {time.process_time() - t0:.0f} s processor time so far", flush=True)
+        return r
+
+    shooting._State.residual = reported  # type: ignore[method-assign]
+    try:
+        rep, cpu = _shot(sim, "auto", tol)
+    finally:
+        shooting._State.residual = residual  # type: ignore[method-assign]
+    n = shooting._State(sim).linearised.size
+    print(
+        f"ADAN56 free boundary ({n} unknowns, {rep.steps_per_period} steps a period): {rep.method}, {rep.periods} "
+        f"periods, residual {rep.residual:.2g} ({'met' if rep.converged else 'NOT met'}), {cpu:.0f} s processor time"
+    )
+
+
 def main() -> None:
+    args = sys.argv[1:]
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
+    if "--adan56" in args:
+        tol = float(args[args.index("--tolerance") + 1]) if "--tolerance" in args else 1e-6
+        adan56(args[args.index("--adan56") + 1], tol)
+        return
+    if "--periodic" in args:
+        periodic_starts("--from-rest" in args)
+        return
     for cells in (16, 64, 256):
         one, two = single(cells)
         ratio = two / one

@@ -253,6 +253,32 @@ def test_periodic_start_shoots_on_the_networks_one_period_map():
     assert res.verification["junction_mass_balance"] < 1e-12
 
 
+def test_the_matrix_free_shooting_reaches_the_dense_shootings_periodic_state(monkeypatch):
+    # beyond DENSE_UNKNOWNS the periodic start iterates on the period map alone (Anderson, no
+    # linearisation steps): on a small network forced to it, the state it returns is the dense
+    # shooting's to the tolerance (both are within residual/(1 - 0.64) of the fixed point, the
+    # slowest mode 0.64 a period; measured 6e-9 to 1e-8 relative per block; with the
+    # epsilon-correction, not run here, 12 periods and 2.6e-8)
+    from pipeline.model import shooting
+
+    pr = bifurcation(FourierPressure(1.0, 5e-6, (-4e-6,), (2e-6,)), wall_viscosity=30.0)
+    num = Numerics(2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral")
+    cells = {n: 8 for n in pr.names}
+    dense = NetworkFreeBoundary(pr, num, cells, FB)
+    monkeypatch.setattr(shooting, "DENSE_UNKNOWNS", 10)
+    free = NetworkFreeBoundary(pr, num, cells, FB)
+    assert dense.shooting is not None and dense.shooting.method == "newton-anderson"
+    assert free.shooting is not None and free.shooting.method == "anderson" and free.shooting.converged
+    assert free.shooting.jacobian_steps == 0 and free.shooting.residual < 1e-8
+    assert free.shooting.summary(1e-8)["method"] == "anderson"
+    a, b = shooting._State(dense), shooting._State(free)
+    xa, xb = a.get(), b.get()
+    for i, n in enumerate(a.sizes):
+        if n:
+            block = a.block(xa, i)
+            assert np.abs(b.block(xb, i) - block).max() < 1e-7 * np.abs(block).max(), i
+
+
 def test_periodic_start_with_the_epsilon_correction_shoots_it_with_the_zeroth_order():
     # the shooting linearises the correction's eta1, v1 and ends with the zeroth order (measured
     # 5 periods + 198 steps to 1e-8 from the expansion's corrected orbit); the total repeats its cycle
@@ -332,3 +358,24 @@ def test_a_tapered_vessel_has_the_exact_steady_state_of_the_moving_domain(law):
     # the wall's deformation matters here: the rigid taper's drop is off by far more than the error
     assert abs(rigid - exact) / (exact - R_out * Q) > 20 * errors[-1]
     assert errors[-1] < 1e-3 and fit_order([8, 16, 32], errors) == pytest.approx(-2.0, abs=0.1)
+
+
+def test_the_steps_run_with_one_blas_thread_and_restore_the_count():
+    # the network free boundary's steps are small matrices into many cells: OpenBLAS's threads
+    # cost more than they give there (ADAN56: 2.16 -> 0.47 s for 20 steps), so a step runs with
+    # one and puts the count back (a no-op where NumPy's OpenBLAS is not found)
+    from pipeline.model import threads
+
+    lib = threads._openblas()
+    if not lib:
+        pytest.skip("no OpenBLAS thread setter in this NumPy")
+    setter, getter = lib
+    before = getter()
+    setter(2)
+    try:
+        seen = []
+        with threads.one_blas_thread():
+            seen.append(getter())
+        assert seen == [1] and getter() == 2
+    finally:
+        setter(before)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pipeline.config import config_from_dict
-from pipeline.model import make_simulation
+from pipeline.model import ParameterError, make_simulation
 from pipeline.model.shooting import shoot_periodic, step_periods
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -79,3 +79,8 @@ def test_periodic_start_of_the_free_boundary_shoots_and_reports_it():
     # the run steps on from it and meets the tolerance on its probes in the two cycles it needs
     assert res.periodicity["met"] and res.periodicity["cycles"] == pytest.approx(2.0)
     assert res.periodicity["change"]["max"] < tol
+
+
+def test_an_unknown_shooting_method_is_one_clear_error():
+    with pytest.raises(ParameterError, match="newton-anderson"):
+        shoot_periodic(None, 1e-8, method="dense")

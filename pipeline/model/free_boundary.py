@@ -293,7 +293,9 @@ class FreeBoundary(Simulation):
         assert tol is not None
         # the run then steps on from it and measures the probes' change (relative to their
         # ranges) itself, stepping further while that is above the tolerance
-        self.shooting = shoot_periodic(self, tol, segments=SEGMENTS)
+        # one vessel's few hundred unknowns: the dense linearisation, whichever their number
+        # (the matrix-free iteration is the large networks', ``shooting.DENSE_UNKNOWNS``)
+        self.shooting = shoot_periodic(self, tol, segments=SEGMENTS, method="newton-anderson")
         self.iterations.clear()
         self.corrections.clear()
 

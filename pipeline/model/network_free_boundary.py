@@ -73,6 +73,7 @@ from .problem import ModelOptions, Numerics
 from .radial import radial_basis
 from .shooting import ShootingReport, shoot_periodic
 from .simulation import PERIODICITY_COLUMNS, cycle_change
+from .threads import one_blas_thread
 
 __all__ = ["NetworkFreeBoundary", "make_network_simulation"]
 
@@ -519,7 +520,9 @@ class NetworkFreeBoundary:
         """One step n → n+1 of every vessel, coupled at the junctions (the single vessel's
         :meth:`FreeBoundary.step`: a predictor pass with the last step's cells, the cells at
         the predicted geometry and Newton's method on the network's pressure unknowns,
-        repeated from the geometry that produced while the predicted one was off it).
+        repeated from the geometry that produced while the predicted one was off it), with
+        one BLAS thread (:mod:`~pipeline.model.threads`: its products are small matrices into
+        many cells, where OpenBLAS's threads cost more than they give).
 
         Parameters
         ----------
@@ -528,6 +531,11 @@ class NetworkFreeBoundary:
         d : ndarray (N_f,)
             The data part of the flux ends' outflow offsets over the step [m³/s].
         """
+        with one_blas_thread():
+            self._step(p_old, p_new, d)
+
+    def _step(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
+        """:meth:`step` itself."""
         st = self.state0
         eta_n = st.eta
         a_n, hat = self._level_geometry()

@@ -47,6 +47,22 @@ preconditioned map x ↦ x + P g(x), depth 5: the linearisation's error leaves a
 the mixing removes. One stepped period per iteration; the cost reported is the periods
 stepped plus the linearisation's steps as a fraction of a period.
 
+*Large networks.* The dense linearisation costs one step per unknown and segment, the
+matrix power n³ log N and n² memory: on the aortic bifurcation's 821 unknowns 822 steps and
+5.9 s of processor time to 1e-8 in 4 periods, with its consistent ε-correction's 1642 16.2 s in
+6 periods; ADAN56's 64,908 (n_free = 29) would need 65,000 steps and 34 GB a matrix. Beyond
+:data:`DENSE_UNKNOWNS` (``method = "auto"``) the iteration is matrix-free: Anderson
+acceleration of Φ itself (P = I), one period an iteration and DEPTH state vectors of memory.
+On the linearised map it is GMRES on (I − J) x = g with one Jacobian–vector product per period
+(Walker & Ni, above: Anderson(m) and GMRES(m) have the same iterates for linear maps), i.e. a
+Jacobian-free Newton–Krylov method without the outer iteration's extra periods; it needs about
+one period per eigenvalue of J above the tolerance's reach. Measured on the bifurcation to
+1e-8 (``benchmarks/bench_network_free_boundary.py``): 10 periods, 4.6 s against the dense
+5.9 s; with ε 14 periods, 10.4 s against 16.2 s; plain stepping from the same start 20 periods
+(8.2 s), the spectrum of J being 0.64, 0.41, 0.34, … (11 eigenvalues above 0.3, 39 above 0.1).
+The dense path stays where its fewer periods are cheap, the single vessel's (a few hundred
+unknowns) and networks up to :data:`DENSE_UNKNOWNS`.
+
 The residual of a state is the largest change over one period of each block (η, v_z, end
 states, v_z¹) relative to that block's largest magnitude over the first period stepped (the
 orbit's scale, like the run's ``periodic_tolerance`` relative to each probe's range); for the
@@ -72,6 +88,11 @@ DEPTH = 5
 #: the period's segments a single vessel's free boundary linearises, each at its own mean
 #: state (:class:`~pipeline.model.free_boundary.FreeBoundary`; ``shoot_periodic``'s default is 1)
 SEGMENTS = 3
+#: the linearised unknowns up to which ``method = "auto"`` builds the dense linearisation;
+#: beyond, the iteration is matrix-free (module docstring, *Large networks*)
+DENSE_UNKNOWNS = 1000
+#: the methods of :func:`shoot_periodic`
+METHODS = ("auto", "newton-anderson", "anderson")
 
 
 @dataclass
@@ -93,7 +114,8 @@ class ShootingReport:
     steps_per_period : int
         N, the steps of one period.
     method : str
-        "newton-anderson" or "stepping".
+        "newton-anderson" (the dense linearisation as preconditioner), "anderson"
+        (matrix-free) or "stepping".
     """
 
     periods: int
@@ -309,13 +331,14 @@ def _periodic_heat(st: _State, x: np.ndarray, per: _Period) -> tuple[np.ndarray,
     return vs[:, :, 0].T.ravel(), left[:, :, 0].T.ravel()
 
 
-def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1) -> ShootingReport:
+def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1, method: str = "auto") -> ShootingReport:
     """The periodic state of a free-boundary simulation from its current state (the
     expansion's orbit): Newton's method on the one-period map with the linearised Jacobian,
     Anderson-accelerated (module docstring), until the change over one period is below
     ``tol``. Leaves the simulation at step 0 in the best state found (the converged one),
     with the memory of the steps its period started from. Should a segment's mean state not
-    be steppable (the linearisation's step fails), the iteration is Anderson on Φ alone.
+    be steppable (the linearisation's step fails), the iteration is Anderson on Φ alone, as it
+    is by choice beyond :data:`DENSE_UNKNOWNS` (``method``).
 
     Parameters
     ----------
@@ -326,8 +349,15 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1) ->
         Periods stepped at most.
     segments : int
         The period's segments linearised, each at its own mean state (module docstring).
+    method : str
+        "newton-anderson" (the dense linearisation), "anderson" (matrix-free: Anderson
+        acceleration of Φ itself, one period an iteration, memory DEPTH state vectors) or
+        "auto" (the dense one up to :data:`DENSE_UNKNOWNS` linearised unknowns).
     """
     import scipy.linalg
+
+    if method not in METHODS:
+        raise ParameterError("shooting method", method, " or ".join(f'"{m}"' for m in METHODS))
 
     n = _period_steps(sim)
     st = _State(sim)
@@ -336,10 +366,13 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1) ->
     fac = st.rescale(per.magnitude)  # the orbit's scales
     x, per.end = x / fac, per.end / fac
     per.segment_means = [m / fac for m in per.segment_means]
-    try:
-        idx, lu, jac_steps = _zeroth_order_jacobian(st, per, n)
-    except SimulationError:  # a mean state cannot be stepped: Anderson on Φ alone
-        idx, lu, jac_steps = st.linearised, None, 0
+    dense = method == "newton-anderson" or (method == "auto" and st.linearised.size <= DENSE_UNKNOWNS)
+    idx, lu, jac_steps = st.linearised, None, 0
+    if dense:
+        try:
+            idx, lu, jac_steps = _zeroth_order_jacobian(st, per, n)
+        except SimulationError:  # a mean state cannot be stepped: Anderson on Φ alone
+            pass
     lo, hi = st.offsets[3], st.offsets[4]
     xs: list[np.ndarray] = []  # the zeroth order's iterates and preconditioned residuals (mixed)
     pgs: list[np.ndarray] = []
@@ -390,7 +423,9 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1) ->
     # with the memory its period started from: a period stepped from it repeats that period's
     # zeroth order, and v_z¹* is periodic for exactly that
     st.set(best[1], best[2])
-    return ShootingReport(periods, best[0], best[0] < tol, hist, jac_steps, n)
+    return ShootingReport(
+        periods, best[0], best[0] < tol, hist, jac_steps, n, "newton-anderson" if lu is not None else "anderson"
+    )
 
 
 def step_periods(sim, tol: float, max_periods: int = 400) -> ShootingReport:
