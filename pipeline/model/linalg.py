@@ -258,25 +258,29 @@ class TreeSolver:
 
     def solve(self, diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """x with A x = rhs for every leading index: ``diag`` (…, n) the diagonal, ``off``
-        (…, n) the entry A[i, parent(i)] = A[parent(i), i] (ignored at the root)."""
-        d = np.array(diag, dtype=np.result_type(diag, off, rhs), copy=True)
-        b = np.array(rhs, dtype=d.dtype, copy=True)
+        (…, n) the entry A[i, parent(i)] = A[parent(i), i] (ignored at the root). The unknowns
+        are worked on as the first axis (each level's rows contiguous: the same operations in
+        the same order as along the last, at half the cost for many systems); the result is
+        (…, n) again (a view)."""
+        dtype = np.result_type(diag, off, rhs)
+        d = np.array(np.moveaxis(np.asarray(diag), -1, 0), dtype=dtype, order="C", copy=True)
+        b = np.array(np.moveaxis(np.asarray(rhs), -1, 0), dtype=dtype, order="C", copy=True)
+        o = np.ascontiguousarray(np.moveaxis(np.asarray(off), -1, 0))
         par = self.parent
         for lv, distinct in zip(reversed(self.levels[1:]), reversed(self.distinct), strict=True):
             # the deepest first: each node's subtree is eliminated
-            f = off[..., lv] / d[..., lv]
+            f = o[lv] / d[lv]
             p = par[lv]
             if distinct:
-                d[..., p] -= f * off[..., lv]
-                b[..., p] -= f * b[..., lv]
+                d[p] -= f * o[lv]
+                b[p] -= f * b[lv]
                 continue
             # several nodes of a level share a parent (a junction): accumulate
-            at: tuple = (slice(None),) * (d.ndim - 1) + (p,)
-            np.add.at(d, at, -f * off[..., lv])
-            np.add.at(b, at, -f * b[..., lv])
+            np.add.at(d, p, -f * o[lv])
+            np.add.at(b, p, -f * b[lv])
         x = np.empty_like(b)
         r = self.levels[0]
-        x[..., r] = b[..., r] / d[..., r]
+        x[r] = b[r] / d[r]
         for lv in self.levels[1:]:
-            x[..., lv] = (b[..., lv] - off[..., lv] * x[..., par[lv]]) / d[..., lv]
-        return x
+            x[lv] = (b[lv] - o[lv] * x[par[lv]]) / d[lv]
+        return np.moveaxis(x, 0, -1)

@@ -268,10 +268,8 @@ class NetworkOrbit:
         if grid is not None:
             n_per, idx = grid
             m = max(1, math.ceil((2 * self.K + 2) / n_per))
-            n = n_per * m
-            spec = np.zeros((n // 2 + 1, flat.shape[1]), dtype=complex)
-            spec[: self.K + 1] = flat * n
-            vals = np.fft.irfft(spec, n=n, axis=0)[(idx * m) % n]
+            n = n_per * m  # (irfft pads the harmonics above K with zeros)
+            vals = np.take(np.fft.irfft(flat * n, n=n, axis=0), (idx * m) % n, axis=0)
         else:
             w = np.where(np.arange(self.K + 1) == 0, 1.0, 2.0)
             E = np.exp(1j * np.outer(t, self.omega)) * w[None]

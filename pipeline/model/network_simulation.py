@@ -873,7 +873,12 @@ class NetworkSimulation:
         full[: prof.shape[1]] = np.moveaxis(prof, 1, 0).reshape(prof.shape[1], K1, V, 2)
         q = orbit.q[:, mid_cells].reshape(K1, V, 2)
         deta = (q[..., 0] - q[..., 1]) / op.W[centre]  # (K + 1, V): the mid node's net inflow/W
-        vr = self._vr(full, op.R_cell[mid_cells].reshape(V, 2), mid_dz[:, None], deta[:, :, None])[..., 0]
+        # v_r has real coefficients: the real and imaginary parts as one real batch (half the work)
+        parts = np.stack([full.real, full.imag], axis=1)  # (N_r, 2, K + 1, V, 2)
+        vr_parts = self._vr(
+            parts, op.R_cell[mid_cells].reshape(V, 2), mid_dz[:, None], np.stack([deta.real, deta.imag])[..., None]
+        )[..., 0]
+        vr = vr_parts[:, 0] + 1j * vr_parts[:, 1]
         hat = np.stack([0.5 * (full[..., 0] + full[..., 1]), vr], axis=2)  # (N_r, K + 1, 2, V)
         vals = orbit.at(np.moveaxis(hat, 1, 0), t_s, self.dt)  # (L, N_r, 2, V)
         return np.moveaxis(vals[:, :, 0], 0, 1), np.moveaxis(vals[:, :, 1], 0, 1)
@@ -999,10 +1004,11 @@ def _levels_of(fields: dict, levels: list[int], name: str, attr: str) -> np.ndar
 
 
 def _total(arrays) -> np.ndarray:
-    """The sum of the parts' arrays (the total solution)."""
+    """The sum of the parts' arrays (the total solution; the zeroth order's own array, not a
+    copy, when it is the only part: read only)."""
     out: np.ndarray | None = None
     for a in arrays:
-        out = np.array(a, dtype=float) if out is None else out + a
+        out = np.asarray(a, dtype=float) if out is None else out + a
     assert out is not None
     return out
 
