@@ -4,6 +4,8 @@ traceback, and nothing left on disk that looks complete. The inputs are syntheti
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import shutil
@@ -299,10 +301,13 @@ def _project(tmp: Path, experiment: str) -> Path:
     return proj
 
 
-def test_the_corpus_experiment_runs(tmp_path, capsys):
-    proj = _project(tmp_path, EXPERIMENT)
-    rc, err = _cli(["run", "mine", "--root", proj, "--runs", tmp_path / "runs", "--quiet"], capsys)
-    assert rc == 0, err
+def test_the_corpus_experiment_runs(finished):
+    """The corpus' experiment as written runs (the run of the `finished` fixture, which each
+    edit below starts from): what refuses an edit is the edit."""
+    proj, runs = finished
+    doc = json.loads((runs / "mine" / "metrics.json").read_text())
+    eta_max = [m for m in doc["metrics"] if m["id"] == "eta_max"]
+    assert len(eta_max) == 1 and eta_max[0]["passed"] is True, doc["metrics"]
 
 
 @pytest.mark.parametrize("array", ["simulations", "metrics"])
@@ -339,7 +344,10 @@ def test_experiment_files(finished, tmp_path, capsys, name):
 def finished(tmp_path_factory):
     out = tmp_path_factory.mktemp("finished")
     proj = _project(out, EXPERIMENT)
-    assert cli.main(["run", "mine", "--root", str(proj), "--runs", str(out / "runs"), "--quiet"]) == 0
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = cli.main(["run", "mine", "--root", str(proj), "--runs", str(out / "runs"), "--quiet"])
+    assert rc == 0, err.getvalue()
     return proj, out / "runs"
 
 

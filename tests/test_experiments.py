@@ -78,9 +78,15 @@ def test_every_metric_is_documented_and_judged(runs):
 
 
 def test_results_are_deterministic(runs, tmp_path):
+    """The same experiments run again (here in this process, through the stages of `pipeline
+    run` that make metrics.json: its recordings and report do not enter it) give metrics.json
+    byte for byte."""
+    from pipeline.datasets import dataset_roots
+
     again = tmp_path / "again"
     names = ["armentano-human-femoral", "elastic-vs-viscoelastic"]
-    assert cli.main(["run", *names, "--runs", str(again), "--quiet"]) == 0
+    for exp in cli._experiments(ROOT, names):
+        run_experiment(exp, again, dataset_roots(ROOT))
     for name in names:
         assert (again / name / METRICS_FILE).read_bytes() == (runs / name / METRICS_FILE).read_bytes()
 

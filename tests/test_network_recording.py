@@ -23,7 +23,9 @@ from pipeline.tables import read_table, write_table
 from pipeline.units import MMHG_PA
 
 VESSELS = [("aorta", None, 0.086, 0.0086), ("iliac_1", "aorta", 0.085, 0.006), ("iliac_2", "aorta", 0.085, 0.006)]
-LABEL = "zeroth"
+#: the finished run the synthetic network is added to: the smallest shipped one (one
+#: simulation, labelled so), whose recordings are quick to write and to read back
+HOST, LABEL = "armentano-human-femoral", "femoral"
 
 
 def synthetic_network(sim_folder, period_s: float) -> dict[str, pd.DataFrame]:
@@ -51,8 +53,8 @@ def synthetic_network(sim_folder, period_s: float) -> dict[str, pd.DataFrame]:
 
 @pytest.fixture(scope="module")
 def network_run(main_job, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("netrec") / "boileau-common-carotid"
-    shutil.copytree(main_job / "boileau-common-carotid", folder)
+    folder = tmp_path_factory.mktemp("netrec") / HOST
+    shutil.copytree(main_job / HOST, folder, ignore=shutil.ignore_patterns("*.rrd", "*.mcap"))
     period = json.loads((folder / LABEL / "summary.json").read_text())["periodicity"]["period_s"]
     frames = synthetic_network(folder / LABEL, period)
     record_run(folder)
@@ -117,10 +119,10 @@ def test_vessel_topics_in_the_mcap(network_run):
     with open(folder / "recording.mcap", "rb") as fh:
         reader = make_reader(fh, validate_crcs=True)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
-        for _, channel, message in reader.iter_messages():
-            if channel.topic.startswith("/vessels/"):
-                counts[channel.topic] = counts.get(channel.topic, 0) + 1
-                values.setdefault(channel.topic, []).append(json.loads(message.data)["value"])
+        vessels = [c.topic for c in reader.get_summary().channels.values() if c.topic.startswith("/vessels/")]
+        for _, channel, message in reader.iter_messages(topics=vessels):
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            values.setdefault(channel.topic, []).append(json.loads(message.data)["value"])
     for name, frame in frames.items():
         for col in frame.columns[1:]:
             topic = f"/vessels/{name}/{LABEL}/{col}"

@@ -36,42 +36,79 @@ def _start(cmd: list[str]) -> subprocess.Popen:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
 
 
-def _wait_for_children(proc: subprocess.Popen, n: int, timeout: float = 60.0) -> list[int]:
+def _armed_workers(proc: subprocess.Popen, n: int, timeout: float = 60.0) -> list[int]:
+    """Wait until ``proc`` has ``n`` pool workers (spawned) that have run their initialiser
+    (:func:`pipeline.children.worker_init`: it asks to die with the parent, then points the
+    worker's stderr at /dev/null, which is what is watched here); their pids."""
     deadline = time.monotonic() + timeout
-    kids: list[int] = []
-    while time.monotonic() < deadline:
-        kids = _children(proc.pid)
-        if len(kids) >= n:
-            return kids
-        time.sleep(0.05)
-    return kids
+    workers: list[int] = []
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(workers) < n:  # the workers are started
+            workers = [k for k in _children(proc.pid) if "spawn_main" in _cmdline(k)]
+            time.sleep(0.05)
+            continue
+        try:  # and initialised
+            if all(os.readlink(f"/proc/{k}/fd/2") == os.devnull for k in workers):
+                return workers
+        except OSError:
+            workers = []
+        time.sleep(0.01)
+    return workers
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def _staged(runs: Path, name: str, proc: subprocess.Popen, timeout: float = 120.0) -> list[Path]:
+    """Wait until the run ``proc`` has staged the folder of experiment ``name`` beside its
+    final place (its workers then record it and draw its figures); the staged folder(s)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        found = sorted(runs.glob(f".{name}.tmp-{proc.pid}-*"))
+        if found:
+            return found
+        time.sleep(0.02)
+    return []
 
 
 @pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
-def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path, sig):
+def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
+    """`pipeline run` killed by SIGKILL, then (in the same runs folder) by SIGTERM, each while
+    its two workers record the experiment it has staged: the caller's pipes close, no worker
+    outlives it, SIGTERM ends with one line and exit 143 and removes what it staged; what
+    the SIGKILL left is removed by the next run, and a run after both finishes."""
     runs = tmp_path / "runs"
-    proc = _start([sys.executable, "-m", "pipeline", "run", "--runs", str(runs), "--quiet"])
-    kids = _wait_for_children(proc, 2)
-    assert len(kids) >= 2, "the run should have started its two workers"
-    time.sleep(0.3)
-    proc.send_signal(sig)
-    t0 = time.monotonic()
-    _, err = proc.communicate(timeout=20)  # the pipes close: no orphan holds them
-    assert time.monotonic() - t0 < 10
-    deadline = time.monotonic() + 5
-    while any(_alive(k) for k in kids) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not any(_alive(k) for k in kids), kids
-    if sig == signal.SIGTERM:
-        assert proc.returncode == 143
-        lines = err.decode().strip().splitlines()
-        assert lines == ["pipeline run: SIGTERM; earlier results left untouched"], lines
-    # a killed run's temporary files are removed by the next run (here: one experiment)
-    assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs), "--quiet"]) == 0
+    name = "armentano-human-femoral"
+    for sig in (signal.SIGKILL, signal.SIGTERM):
+        proc = _start([sys.executable, "-m", "pipeline", "run", name, "--runs", str(runs), "--quiet"])
+        staged = _staged(runs, name, proc)
+        kids = _children(proc.pid)
+        assert staged and len(kids) >= 2, ("the run should have staged its folder and started its two workers", kids)
+        if sig == signal.SIGTERM:  # the run after the SIGKILL removed what that one left
+            assert [p.name for p in runs.iterdir() if ".tmp-" in p.name] == [staged[0].name]
+        proc.send_signal(sig)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=20)  # the pipes close: no orphan holds them
+        assert time.monotonic() - t0 < 10
+        deadline = time.monotonic() + 5
+        while any(_alive(k) for k in kids) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(_alive(k) for k in kids), kids
+        if sig == signal.SIGKILL:
+            assert all(p.exists() for p in staged)  # nothing could clean up after a SIGKILL
+        else:
+            assert proc.returncode == 143
+            lines = err.decode().strip().splitlines()
+            assert lines == ["pipeline run: SIGTERM; earlier results left untouched"], lines
+            assert not any(p.exists() for p in staged)
+    # a killed run's temporary files are removed by the next run, which finishes
+    assert cli.main(["run", name, "--runs", str(runs), "--quiet"]) == 0
     left = [p for p in runs.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
-    assert not [p for p in left if p.parent == runs or p.parent.name == "armentano-human-femoral"], left
-
+    assert not [p for p in left if p.parent == runs or p.parent.name == name], left
 
 
 #: a sweep that runs for some seconds (each point stepped over 20 cycles: a point on its periodic
@@ -89,8 +126,8 @@ def test_a_killed_sweep_leaves_no_process(tmp_path):
         out = tmp_path / f"o{sig}"
         cmd = [sys.executable, "-m", "pipeline", "sweep", str(s), "--out", str(out), "--workers", "2", "--quiet"]
         proc = _start(cmd)
-        kids = _wait_for_children(proc, 2)
-        time.sleep(1.0)
+        assert len(_armed_workers(proc, 2)) == 2
+        kids = _children(proc.pid)  # the workers, and the pool's resource tracker
         proc.send_signal(sig)
         proc.communicate(timeout=30)
         grandkids = [g for k in kids for g in _children(k)]
@@ -185,10 +222,8 @@ def test_a_killed_sweep_worker_is_one_line_and_the_finished_points_stay(tmp_path
     s.write_text(f'[sweep]\nbase = "{BASE}"\n' + body)
     out = tmp_path / "o"
     proc = _start([sys.executable, "-m", "pipeline", "sweep", str(s), "--out", str(out), "--workers", "2", "--quiet"])
-    kids = _wait_for_children(proc, 2)
-    time.sleep(1.5)
-    workers = [k for k in kids if "spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")]
-    assert workers, kids
+    workers = _armed_workers(proc, 2)
+    assert len(workers) == 2, workers
     os.kill(workers[0], signal.SIGKILL)
     _, err = proc.communicate(timeout=60)
     lines = err.decode().strip().splitlines()

@@ -249,13 +249,19 @@ def test_folder_of_another_sweep_is_refused(tmp_path, capsys):
     assert "different sweep" in capsys.readouterr().err
 
 
-def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
+def test_unreachable_scheduler_fails_fast(tmp_path, capsys, monkeypatch):
+    """A refused connection is retried until the connect timeout, then one line: a timeout of
+    1 s (instead of the default 10 s) takes the same path."""
     pytest.importorskip("distributed")
+    from pipeline.sweep import executors
+
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT_S", 1)
     s = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [1.0]\n')
     t0 = time.monotonic()
     assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert time.monotonic() - t0 < 60
-    assert "no Dask scheduler answered" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "no Dask scheduler answered within 1 s" in err and "connect" in err, err
 
 
 def test_calibration_by_simulation_recovers_a_known_modulus(tmp_path):
@@ -317,7 +323,7 @@ def test_a_peer_that_is_not_a_dask_scheduler_is_refused_in_bounded_time(tmp_path
     from pipeline.sweep import executors
 
     if reply is None:  # a peer that never answers costs the whole bound: a short one proves it as well
-        monkeypatch.setattr(executors, "PROBE_TIMEOUT_S", 4)
+        monkeypatch.setattr(executors, "PROBE_TIMEOUT_S", 2)
     PROBE_TIMEOUT_S = executors.PROBE_TIMEOUT_S
     s = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [1.0]\n')
     address, close = _loopback_server(reply)
