@@ -9,8 +9,9 @@
    harmonics (`network_orbit.NetworkOrbit`, the inflow's two harmonics).
 2. The imported ADAN56 (openBF's 77 segments, `pipeline import-openbf`) to its periodic state
    (`start = "periodic"`, two cycles): whole-process wall and processor time of `pipeline
-   simulate`, stepped and with `periodic_solution = "semi-discrete"` (no steps: the
-   semi-discrete periodic solution at the output times, `pipeline/model/network_orbit.py`).
+   simulate`, as imported (its default `periodic_solution = "semi-discrete"`: no steps, the
+   semi-discrete periodic solution at the output times, `pipeline/model/network_orbit.py`)
+   and with `periodic_solution = "stepped"`.
 3. The same with the consistent ε-correction (`[model] corrections = ["epsilon"]`): the
    periodic start alone (the process's peak resident memory and time, `/usr/bin/time -v`) at
    the default resolution and at dt 1 ms with 17 radial nodes, and the whole `pipeline
@@ -160,7 +161,7 @@ def _import_adan56(tmp: str) -> Path:
 
 def adan56() -> None:
     """The imported ADAN56 to its periodic state, two cycles: the whole `pipeline simulate`
-    process, stepped (the default) and ``periodic_solution = "semi-discrete"``, with its
+    process, as imported (``periodic_solution`` "semi-discrete", the default) and stepped, with its
     processor time and the machine's load beside the wall time (on a shared machine the wall
     stretches with the others' load; the processor time much less)."""
     import os
@@ -172,10 +173,9 @@ def adan56() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = _import_adan56(tmp)
         text = cfg.read_text()
-        variants = {"stepped": cfg, "semi-discrete": cfg.with_name("semi.toml")}
-        variants["semi-discrete"].write_text(
-            text.replace("[numerics]\n", '[numerics]\nperiodic_solution = "semi-discrete"\n', 1)
-        )
+        # the import as written (the zeroth order started periodic: semi-discrete by default)
+        variants = {"semi-discrete (default)": cfg, "stepped": cfg.with_name("stepped.toml")}
+        variants["stepped"].write_text(text.replace("[numerics]\n", '[numerics]\nperiodic_solution = "stepped"\n', 1))
         for label, path in variants.items():
             load0 = os.getloadavg()[0]
             cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)

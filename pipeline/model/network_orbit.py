@@ -52,8 +52,9 @@ SAMPLES = 2**14
 TAIL = TARGET
 #: the most harmonics the solution takes (a quarter of the samples)
 MAX_HARMONICS = SAMPLES // 4
-#: the values (harmonics × modes) of the per-cell modal work held at once (16 MB of doubles)
-CHUNK_VALUES = 2**21
+#: the values (harmonics × modes) of the per-cell modal work held at once (2 MB of doubles:
+#: a chunk stays in cache between its making and its product; 16 MB took 1.4 times as long)
+CHUNK_VALUES = 2**18
 
 
 def level_offsets(op: NetworkOperator, t_s: np.ndarray, ends=None) -> np.ndarray:

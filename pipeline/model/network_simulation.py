@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from . import validity
 from .axial import AxialGrid
@@ -474,16 +473,14 @@ class NetworkSimulation:
         law is C η + D ∂η/∂t = p_J − q_k, and each member shows p_J − q_k."""
         op, num = self.op, self.op.num
         L = eta.shape[0]
-        if not hasattr(self, "_node_div"):
-            nc = num.n_cells
-            self._node_div = sp.csr_matrix(
-                (
-                    np.concatenate([np.ones(nc), -np.ones(nc)]),
-                    (np.concatenate([num.right, num.left]), np.concatenate([np.arange(nc)] * 2)),
-                ),
-                shape=(num.n_nodes, nc),
-            )
-        net = (self._node_div @ q.T).T
+        # the net inflow of every node, vessel by vessel: the cell on its left in, the one on
+        # its right out (the ends have one of them)
+        net = np.empty((L, num.n_nodes))
+        for v in range(len(self.problem.segments)):
+            n0, n1, c0, c1 = num.node_start[v], num.node_start[v + 1], num.cell_start[v], num.cell_start[v + 1]
+            np.subtract(q[:, c0 : c1 - 1], q[:, c0 + 1 : c1], out=net[:, n0 + 1 : n1 - 1])
+            net[:, n0] = -q[:, c0]
+            net[:, n1 - 1] = q[:, c1 - 1]
         deta = net / op.W if s is None else net / op.W + s
         p = op.C * eta + op.D * deta
         if q_off is not None:
