@@ -523,16 +523,7 @@ class FreeBoundary(Simulation):
         R, c0 = self.R, self.C0
         k = self._k_area
         e1 = self.state10.eta
-        de0 = eta_new - eta_n
-        if self.deformed:
-            den = self.gam - p0 / (2.0 * R)
-            fbar = 1.0 + (eta_n + 0.5 * de0) / R
-            c1 = p0 / R - c0
-        else:
-            den = np.full_like(p0, self.gam)
-            fbar = np.ones_like(p0)
-            c1 = np.full_like(p0, -c0)
-        grow = 2.0 * k * (R + eta_new)  # ∂(area change)/∂Δη¹ = 2k a^{n+1}
+        den, fbar, c1, de0, grow = self._linearised_law(p0, eta_n, eta_new)
         q1 = (math.pi * cells.abar) * (self.mu_hat @ (hat[:, 1] + cells.x[:, 1]))
         b1 = [0.0, 0.0]  # the homogeneous ends' data part is zero: only a Windkessel's state
         for side, coef in enumerate(self.system.state_coef):
@@ -582,6 +573,25 @@ class FreeBoundary(Simulation):
         self.last_step["q1_mid_m3_s"] = q1 - cells.cond * (p1[1:] - p1[:-1])
         self.last_step["offsets1_m3_s"] = b1
         return p1, eta1
+
+    def _linearised_law(self, p0: np.ndarray, eta_n: np.ndarray, eta_new: np.ndarray) -> tuple:
+        """The zeroth order's step linearised at every node for the consistent correction
+        (:meth:`_correction_step`; the single vessel's and, bound to it, a network's with R, C0,
+        D0 per node): den = C0/2 + D0/Δt − p̄⁰/(2R) [Pa/m], f̄ = 1 + η̄⁰/R, the coefficient
+        p̄⁰/R − C0 of η¹ⁿ [Pa/m] (γ, 1 and −C0 with the linear law), Δη⁰ [m] and the area
+        change's 2k a^{n+1} [m²/s]."""
+        R, c0 = self.R, self.C0
+        de0 = eta_new - eta_n
+        if self.deformed:
+            den = self.gam - p0 / (2.0 * R)
+            fbar = 1.0 + (eta_n + 0.5 * de0) / R
+            c1 = p0 / R - c0
+        else:
+            den = np.full_like(p0, self.gam)
+            fbar = np.ones_like(p0)
+            c1 = np.full_like(p0, -c0)
+        grow = 2.0 * self._k_area * (R + eta_new)  # ∂(area change)/∂Δη¹ = 2k a^{n+1}
+        return den, fbar, c1, de0, grow
 
     def _dynamic_end_pressure(self, u: np.ndarray) -> np.ndarray:
         """−ρ⟨v_z²⟩/2 at the two end nodes [Pa] (2,) of the free values ``u`` (n_free, N_z) of a

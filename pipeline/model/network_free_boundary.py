@@ -251,6 +251,7 @@ class NetworkFreeBoundary:
     _law_constants: Any = FreeBoundary._law_constants
     _geometry_passes: Any = FreeBoundary._geometry_passes
     _convective_source: Any = FreeBoundary._convective_source
+    _linearised_law: Any = FreeBoundary._linearised_law
 
     def __init__(
         self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
@@ -612,14 +613,7 @@ class NetworkFreeBoundary:
         R, c0, d0 = self.R, self.C0, self.D0
         k = self._k_area
         e1 = self.state10.eta
-        de0 = eta_new - eta_n
-        if self.deformed:
-            den = self.gam - p0 / (2.0 * R)
-            fbar = 1.0 + (eta_n + 0.5 * de0) / R
-            c1 = p0 / R - c0
-        else:
-            den, fbar, c1 = self.gam, np.ones_like(p0), -c0
-        grow = 2.0 * k * (R + eta_new)  # ∂(area change)/∂Δη¹ = 2k a^{n+1}
+        den, fbar, c1, de0, grow = self._linearised_law(p0, eta_n, eta_new)
         q1 = (math.pi * cells.abar) * (self.mu_hat @ (hat[:, 1] + cells.x[:, 1]))
         y, fn, left, right = self.Y, self.flux_nodes, self.left, self.right
         b1 = np.zeros(y.size)  # the homogeneous ends' offsets: only a Windkessel's state
