@@ -3,6 +3,7 @@
 import csv
 import io
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -48,10 +49,24 @@ def _write(tmp_path: Path, text: str = BASE, table: str = TABLE) -> Path:
     return cfg
 
 
-def test_simulate_writes_the_contract_files(tmp_path):
-    cfg = _write(tmp_path)
-    out = tmp_path / "out"
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory) -> tuple[Path, Path]:
+    """(configuration, output folder) of one ``pipeline simulate`` of BASE, shared by the
+    tests that only read it (a test that writes into it works on a copy)."""
+    tmp = tmp_path_factory.mktemp("simulated")
+    cfg = _write(tmp)
+    out = tmp / "out"
     assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    return cfg, out
+
+
+def _copy(folder: Path, to: Path) -> Path:
+    shutil.copytree(folder, to)
+    return to
+
+
+def test_simulate_writes_the_contract_files(simulated):
+    _, out = simulated
     probes = read_table(out / "probes.parquet")
     for col in ("time_s", "eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s"):
         assert col in probes
@@ -76,19 +91,19 @@ def test_simulate_writes_the_contract_files(tmp_path):
     assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [".pipeline-output"]
 
 
-def test_streamed_files_equal_the_in_memory_result(tmp_path):
+def test_streamed_files_equal_the_in_memory_result(simulated, tmp_path):
     """The run written as it goes holds exactly the arrays of the in-memory run."""
     from pipeline.config import load_config
     from pipeline.runs import simulate
 
-    cfg = load_config(_write(tmp_path))
+    path, o = simulated
+    cfg = load_config(path)
     res = simulate(cfg)
-    assert cli.main(["simulate", str(tmp_path / "sim.toml"), "--out", str(tmp_path / "o"), "--quiet"]) == 0
-    probes = read_table(tmp_path / "o" / "probes.parquet")
+    probes = read_table(o / "probes.parquet")
     assert all(np.array_equal(probes[c], res.arrays.probes[c]) for c in res.arrays.probes)
-    prof = read_table(tmp_path / "o" / "profiles_mid.parquet")
+    prof = read_table(o / "profiles_mid.parquet")
     assert np.array_equal(prof["vz_m_s"], res.vz_mid_m_s.ravel()) and np.array_equal(prof["r_m"], res.r_mid_m.ravel())
-    ds = open_fields(tmp_path / "o")
+    ds = open_fields(o)
     assert np.array_equal(ds["eta_zt_m"].values, res.eta_zt_m)
     assert np.array_equal(ds["field_time_s"].values, res.field_time_s)
     for nc, arr in (("eta_m", "eta_field_m"), ("pressure_pa", "pressure_field_pa"), ("vz_m_s", "vz_field_m_s")):
@@ -97,14 +112,13 @@ def test_streamed_files_equal_the_in_memory_result(tmp_path):
     # and the in-memory result written afterwards gives the same tables, byte for byte
     write_result(res, cfg, tmp_path / "m")
     for name in ("probes.parquet", "profiles_mid.parquet", "fields.nc"):
-        assert (tmp_path / "m" / name).read_bytes() == (tmp_path / "o" / name).read_bytes(), name
+        assert (tmp_path / "m" / name).read_bytes() == (o / name).read_bytes(), name
 
 
-def test_csv_export_is_exact(tmp_path):
-    cfg = _write(tmp_path)
-    a, b = tmp_path / "a", tmp_path / "b"
+def test_csv_export_is_exact(simulated, tmp_path):
+    cfg, out = simulated
+    a, b = tmp_path / "a", _copy(out, tmp_path / "b")  # b: a run without --csv, exported after
     assert cli.main(["simulate", str(cfg), "--out", str(a), "--quiet", "--csv"]) == 0
-    assert cli.main(["simulate", str(cfg), "--out", str(b), "--quiet"]) == 0
     assert cli.main(["export", str(b), "--quiet"]) == 0
     for name, table in (("probes.csv", "probes.parquet"), ("profiles_mid.csv", "profiles_mid.parquet")):
         assert (a / name).read_bytes() == (b / name).read_bytes()
@@ -123,10 +137,9 @@ def test_old_csv_layout_is_refused_with_how_to_redo_it(tmp_path, capsys):
     assert "\n" not in err and "probes.parquet" in err and "pipeline simulate" in err, err
 
 
-def test_resolved_configuration_repeats_the_run(tmp_path):
-    cfg = _write(tmp_path)
-    a, b = tmp_path / "a", tmp_path / "b"
-    assert cli.main(["simulate", str(cfg), "--out", str(a), "--quiet"]) == 0
+def test_resolved_configuration_repeats_the_run(simulated, tmp_path):
+    _, a = simulated
+    b = tmp_path / "b"
     assert cli.main(["simulate", str(a / "config.resolved.toml"), "--out", str(b), "--quiet"]) == 0
     for name in ("probes.parquet", "profiles_mid.parquet", "fields.nc"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
@@ -189,10 +202,8 @@ def test_non_periodic_table_too_short_for_the_run(tmp_path, capsys):
     assert "duration" in capsys.readouterr().err
 
 
-def test_failed_run_keeps_the_earlier_result(tmp_path, capsys):
-    cfg = _write(tmp_path)
-    out = tmp_path / "out"
-    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+def test_failed_run_keeps_the_earlier_result(simulated, tmp_path, capsys):
+    out = _copy(simulated[1], tmp_path / "out")  # an earlier result of the pipeline
     before = (out / "probes.parquet").read_bytes()
     # a solution that turns non-finite: pressures so large that eta00^2 overflows
     huge = "time_s,pressure_pa\n0.0,0\n0.5,1e200\n1.0,0\n"
@@ -249,7 +260,7 @@ def test_module_entry_point_runs_and_stays_quiet_off_a_terminal(tmp_path):
     assert "steps" in proc.stdout
 
 
-def test_out_folder_of_the_users_own_is_refused_not_emptied(tmp_path, capsys):
+def test_out_folder_of_the_users_own_is_refused_not_emptied(simulated, tmp_path, capsys):
     cfg = _write(tmp_path)
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -258,8 +269,7 @@ def test_out_folder_of_the_users_own_is_refused_not_emptied(tmp_path, capsys):
     assert "not written by the pipeline" in capsys.readouterr().err
     assert (mine / "thesis.tex").read_text() == "precious"
     # an earlier output of the pipeline is replaced
-    out = tmp_path / "out"
-    assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    out = _copy(simulated[1], tmp_path / "out")
     assert cli.main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
 
 

@@ -25,6 +25,12 @@ def run_dir(main_job):
     return main_job / "elastic-vs-viscoelastic"
 
 
+@pytest.fixture(scope="module")
+def small_run_dir(main_job):
+    """The smallest shipped run (one simulation): for the tests that record a copy again."""
+    return main_job / "armentano-human-femoral"
+
+
 def _rrd_series(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """entity -> (times [s], scalars) of every temporal scalar entity."""
     parts: dict[str, list] = {}
@@ -148,7 +154,8 @@ def test_independent_reader_reads_the_same_file(run_dir):
     assert "provenance" in js["metadata"]
 
 
-def test_recording_twice_is_identical(run_dir, tmp_path):
+def test_recording_twice_is_identical(small_run_dir, tmp_path):
+    run_dir = small_run_dir
     copy = tmp_path / "copy"
     shutil.copytree(run_dir, copy)
     assert cli.main(["record", str(copy), "--quiet"]) == 0
@@ -166,7 +173,8 @@ def test_recording_twice_is_identical(run_dir, tmp_path):
     assert messages(run_dir / "recording.mcap") == messages(copy / "recording.mcap")
 
 
-def test_failed_recording_keeps_the_good_one(run_dir, tmp_path, monkeypatch):
+def test_failed_recording_keeps_the_good_one(small_run_dir, tmp_path, monkeypatch):
+    run_dir = small_run_dir
     copy = tmp_path / "copy"
     shutil.copytree(run_dir, copy)
     good = (copy / "recording.mcap").read_bytes()

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import small_disk
+from helpers import small_disk, user_project
 
 from pipeline import cli
 
@@ -80,11 +80,12 @@ def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
     """`pipeline run` killed by SIGKILL, then (in the same runs folder) by SIGTERM, each while
     its two workers record the experiment it has staged: the caller's pipes close, no worker
     outlives it, SIGTERM ends with one line and exit 143 and removes what it staged; what
-    the SIGKILL left is removed by the next run, and a run after both finishes."""
-    runs = tmp_path / "runs"
-    name = "armentano-human-femoral"
+    the SIGKILL left is removed by the next run, and a run after both finishes. (The run is of
+    a user's small experiment, helpers.user_project: the steps are those of every run.)"""
+    runs, name = tmp_path / "runs", "bench-a"
+    argv = ["run", name, "--root", str(user_project(tmp_path / "mine")), "--runs", str(runs), "--quiet"]
     for sig in (signal.SIGKILL, signal.SIGTERM):
-        proc = _start([sys.executable, "-m", "pipeline", "run", name, "--runs", str(runs), "--quiet"])
+        proc = _start([sys.executable, "-m", "pipeline", *argv])
         staged = _staged(runs, name, proc)
         kids = _children(proc.pid)
         assert staged and len(kids) >= 2, ("the run should have staged its folder and started its two workers", kids)
@@ -106,7 +107,7 @@ def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
             assert lines == ["pipeline run: SIGTERM; earlier results left untouched"], lines
             assert not any(p.exists() for p in staged)
     # a killed run's temporary files are removed by the next run, which finishes
-    assert cli.main(["run", name, "--runs", str(runs), "--quiet"]) == 0
+    assert cli.main(argv) == 0
     left = [p for p in runs.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
     assert not [p for p in left if p.parent == runs or p.parent.name == name], left
 
@@ -140,14 +141,17 @@ def test_a_killed_sweep_leaves_no_process(tmp_path):
 
 
 def test_two_runs_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
+    """A run on a folder another holds is refused (one line naming the holder); once it is
+    let go, the run goes (a user's small experiment, helpers.user_project)."""
     from pipeline.atomic import folder_lock
 
     runs = tmp_path / "runs"
+    argv = ["run", "bench-a", "--root", str(user_project(tmp_path / "mine")), "--runs", str(runs)]
     with folder_lock(runs, "a test"):
-        assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs)]) == 2
+        assert cli.main(argv) == 2
         err = capsys.readouterr().err
         assert "is writing here" in err and str(os.getpid()) in err
-    assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs), "--quiet"]) == 0
+    assert cli.main([*argv, "--quiet"]) == 0
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")

@@ -40,9 +40,12 @@ def _table(folder: Path) -> pd.DataFrame:
 
 
 def test_local_pool_and_dask_give_identical_results(tmp_path):
+    """The same table from the local pool (one worker) and from Dask (a LocalCluster of two:
+    the points spread over workers; the pool's two-worker table is the resumed sweep's
+    reference below)."""
     pytest.importorskip("distributed")
     s = _sweep(tmp_path, GRID)
-    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "pool"), "--workers", "2", "--quiet"]) == 0
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "pool"), "--workers", "1", "--quiet"]) == 0
     assert (
         cli.main(
             ["sweep", str(s), "--out", str(tmp_path / "dask"), "--scheduler", "local", "--workers", "2", "--quiet"]
