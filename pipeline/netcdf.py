@@ -168,20 +168,22 @@ class NetCDFStream:
         records = [v for v in variables if v.dims[0] == self.record]
         n_rec = lengths[self.record] if self.record else 0
 
+        # every part but the variables' begins, once (the header is made twice: its length first)
+        top = [b"CDF\x02", struct.pack(">i", n_rec), struct.pack(">ii", _DIMENSION, len(dims))]
+        top += [_name(d) + struct.pack(">i", 0 if d == self.record else lengths[d]) for d in dims]
+        top += [_attributes(self.attrs), struct.pack(">ii", _VARIABLE, len(variables))]
+        heads = [
+            _name(v.name)
+            + struct.pack(">i", len(v.dims))
+            + b"".join(struct.pack(">i", dim_id[d]) for d in v.dims)
+            + _attributes(v.attrs)
+            + struct.pack(">ii", _NC_DOUBLE, 8 * v.row_values * (1 if v.dims[0] == self.record else lengths[v.dims[0]]))
+            for v in variables
+        ]
+
         def header(begins: dict[str, int]) -> bytes:
-            out = [b"CDF\x02", struct.pack(">i", n_rec)]
-            out.append(struct.pack(">ii", _DIMENSION, len(dims)))
-            for d in dims:
-                out.append(_name(d) + struct.pack(">i", 0 if d == self.record else lengths[d]))
-            out.append(_attributes(self.attrs))
-            out.append(struct.pack(">ii", _VARIABLE, len(variables)))
-            for v in variables:
-                out.append(_name(v.name) + struct.pack(">i", len(v.dims)))
-                out.append(b"".join(struct.pack(">i", dim_id[d]) for d in v.dims))
-                out.append(_attributes(v.attrs))
-                vsize = 8 * v.row_values * (1 if v.dims[0] == self.record else lengths[v.dims[0]])
-                out.append(struct.pack(">iiq", _NC_DOUBLE, vsize, begins.get(v.name, 0)))
-            return b"".join(out)
+            tail = [h + struct.pack(">q", begins.get(v.name, 0)) for h, v in zip(heads, variables, strict=True)]
+            return b"".join(top + tail)
 
         begins: dict[str, int] = {}
         pos = len(header({}))

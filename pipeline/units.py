@@ -6,6 +6,8 @@ table does not hold is never guessed.
 
 from __future__ import annotations
 
+import functools
+
 __all__ = [
     "UNITS",
     "to_si",
@@ -102,6 +104,7 @@ NAME_UNITS = (
 )
 
 
+@functools.lru_cache(maxsize=4096)
 def split_column(column: str) -> tuple[str, str | None]:
     """(the name without its unit, the unit of :data:`UNITS`) of a column whose name ends
     with a unit (``pressure_mmhg`` → ("pressure", "mmHg")); (column, None) otherwise."""

@@ -843,9 +843,10 @@ class NetworkSimulation:
         orbit = NetworkOrbit(self.op, self._periodic_forcing())
         self.orbit = orbit
         dt = self.dt  # the output times are whole steps: a grid even when their spacing is not
-        rec["eta"][:] = orbit.at(orbit.eta, t_s, dt)
-        rec["q"][:] = orbit.at(orbit.q, t_s, dt)
-        rec["x"][:] = orbit.at(orbit.x, t_s, dt) if orbit.x.size else 0.0
+        # the values themselves, not copied into the records' arrays (the same shapes)
+        rec["eta"] = orbit.at(orbit.eta, t_s, dt)
+        rec["q"] = orbit.at(orbit.q, t_s, dt)
+        rec["x"] = orbit.at(orbit.x, t_s, dt) if orbit.x.size else np.zeros((t_s.size, 0))
         ks = np.arange(f_first, n_steps + 1, f_every)
         if ks.size:
             f_t = ks * self.dt
