@@ -247,6 +247,8 @@ class NetworkFreeBoundary:
     # solve at a geometry (with Δz per cell) and the midpoint law's constants (R, C0, D0 per node)
     # (typed Any: they are FreeBoundary's functions, called with this class's instances)
     _cells: Any = FreeBoundary._cells
+    #: the single vessel's cells' solve (all columns to the largest q's terms, or direct at q ≥ 1/2)
+    _whole_series_solve: Any = FreeBoundary._cell_solve
     _law_constants: Any = FreeBoundary._law_constants
     _geometry_passes: Any = FreeBoundary._geometry_passes
     _convective_source: Any = FreeBoundary._convective_source
@@ -379,7 +381,7 @@ class NetworkFreeBoundary:
         q_col = np.abs(kap.ravel()) * ((self.dt / self.rho) * self.shat_norm)  # (B N_c,), block-major
         q = float(_max(q_col)) if q_col.size else 0.0
         if q == 0.0 or q >= 0.5:
-            return FreeBoundary._cell_solve(self, rhs, kap, dinv, tol)
+            return self._whole_series_solve(rhs, kap, dinv, tol)
         nf, nb, nc = rhs.shape
         # the terms each column needs: its tail after k terms is at most q^(k+1)/(1 − q) of |D rhs|,
         # here below 1e-4 of the tolerance (a column of the ε-correction's block is small against
