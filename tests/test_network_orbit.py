@@ -252,3 +252,33 @@ def test_the_modes_at_a_few_times_are_the_sums_over_every_cell(monkeypatch):
     assert np.abs(orbit.modes_at(t, every[5:]) - by_sums[:, :, 5:]).max() <= 1e-13 * np.abs(by_sums).max()
     chunked = network_orbit.modal_sums(orbit.op, orbit.nu, orbit.op.rho * orbit.omega)
     assert np.abs(chunked - sigma).max() <= 1e-14 * np.abs(sigma).max()
+
+
+def test_the_mid_profiles_from_harmonics_are_the_profiles_of_the_levels():
+    """The semi-discrete run takes v_z and v_r at every vessel's mid node harmonic by harmonic
+    and sums them at the output times once; the same from the modal velocities at the output
+    times (the stepped run's order: levels first, then profiles and v_r) to round-off."""
+    problem = _pressure_driven_taper(20.0)
+    num = Numerics(1.0, 8, 9, 0.01, 0.01, 0.25, 0.0, start="periodic", radial_basis="spectral")
+    sim = NetworkSimulation(problem, num, {n: 8 for n in problem.names}, periodic_solution="semi-discrete")
+    res = sim.run()
+    op, nb, orbit = sim.op, sim.op.num, sim.orbit
+    V = len(problem.segments)
+    mids = np.array([[nb.cell_start[v] + nb.cells[v] // 2 - 1, nb.cell_start[v] + nb.cells[v] // 2] for v in range(V)])
+    t = res.time_s
+    w = orbit.at(orbit.modes(mids.ravel()), t)  # (L, n_free, 2V)
+    full = np.zeros((op.basis.n_nodes, t.size, V, 2))
+    full[: op.phi.shape[0]] = np.einsum("ri,lic->rlc", op.phi, w).reshape(-1, t.size, V, 2)
+    q = orbit.at(orbit.q[:, mids.ravel()], t).reshape(t.size, V, 2)
+    centre = np.array([nb.node_start[v] + nb.cells[v] // 2 for v in range(V)])
+    deta = (q[..., 0] - q[..., 1]) / op.W[centre]
+    dz = np.array([s.vessel.length_m / nb.cells[v] for v, s in enumerate(problem.segments)])[:, None]
+    vr = sim._vr(full, op.R_cell[mids.ravel()].reshape(V, 2), dz, deta[..., None])[..., 0]
+    for v, name in enumerate(problem.names):
+        vz = 0.5 * (full[:, :, v, 0] + full[:, :, v, 1]).T
+        got = res.vessels[name]
+        assert np.abs(got.vz_mid_m_s - vz).max() <= 1e-13 * np.abs(vz).max()
+        # v_r is a difference of the axial velocity's integrals, each of size R |v_z|/Δz: round-off
+        # relative to that
+        scale = problem.segments[v].vessel.radius_m / dz[v, 0] * np.abs(vz).max()
+        assert np.abs(got.vr_mid_m_s - vr[:, :, v].T).max() <= 1e-13 * scale
