@@ -148,17 +148,23 @@ class FolderOutput:
         self.fields = nc
 
     def rows(self, block) -> None:
-        self.probes.append(block.probes)
-        t = block.probes[:, 0]
-        nt, nr = block.vz_mid_m_s.shape
-        long = np.empty((nt * nr, 4))
-        long[:, 0] = np.repeat(t, nr)
-        long[:, 1] = block.r_mid_m.ravel()
-        long[:, 2] = block.vz_mid_m_s.ravel()
-        long[:, 3] = block.vr_mid_m_s.ravel()
-        self.profiles.append(long)
+        self.rows_of_columns(
+            [block.probes[:, i] for i in range(block.probes.shape[1])],
+            block.vz_mid_m_s,
+            block.vr_mid_m_s,
+            block.r_mid_m,
+            block.eta_zt_m,
+        )
+
+    def rows_of_columns(self, probes: list, vz_mid_m_s, vr_mid_m_s, r_mid_m, eta_zt_m) -> None:
+        """:meth:`rows` of a block whose probes are given as their columns (``time_s`` first)."""
+        self.probes.append_columns(probes)
+        t = np.asarray(probes[0], dtype=float)
+        nr = vz_mid_m_s.shape[1]
+        # the profiles' long form (a time's radii in turn), by column
+        self.profiles.append_columns([np.repeat(t, nr), r_mid_m, vz_mid_m_s, vr_mid_m_s])
         self.fields.append("time_s", t)
-        self.fields.append("eta_zt_m", block.eta_zt_m)
+        self.fields.append("eta_zt_m", eta_zt_m)
 
     def field(self, k: int, t_s: float, fields: dict[str, np.ndarray]) -> None:
         self.field_steps.append(k)
@@ -182,15 +188,16 @@ class FolderOutput:
 
 def _write_result(result: SimulationResult, tmp: Path) -> None:
     """The arrays of a finished (in-memory) result through :class:`FolderOutput`."""
-    from .model.outputs import OutputBlock, OutputLayout
+    from .model.outputs import OutputLayout
 
     out = FolderOutput(tmp, in_memory=True)
     columns = tuple(result.probes)
     out.begin(OutputLayout(columns, result.r_m, result.z_m, result.zc_m))
     nt = result.time_s.size
     r_mid = np.broadcast_to(result.r_m, (nt, result.r_m.size)) if result.r_mid_m is None else result.r_mid_m
-    probes = np.column_stack([result.probes[c] for c in columns])
-    out.rows(OutputBlock(probes, result.vz_mid_m_s, result.vr_mid_m_s, r_mid, result.eta_zt_m))
+    out.rows_of_columns(
+        [result.probes[c] for c in columns], result.vz_mid_m_s, result.vr_mid_m_s, r_mid, result.eta_zt_m
+    )
     for i, t in enumerate(result.field_time_s):
         out.field(
             i,

@@ -70,7 +70,7 @@ class TableStream:
             use_dictionary=False,
             write_statistics=False,
         )
-        self._buffer: list[np.ndarray] = []
+        self._buffer: list[list[np.ndarray]] = []  # blocks of rows, each as its columns
         self._buffered = 0
         self.rows = 0
 
@@ -79,24 +79,39 @@ class TableStream:
         block = np.asarray(block, dtype=float)
         if block.ndim != 2 or block.shape[1] != len(self.columns):
             raise ValueError(f"{self.path.name}: rows of {len(self.columns)} columns expected, got {block.shape}")
-        self._buffer.append(block)
-        self._buffered += block.shape[0]
-        self.rows += block.shape[0]
+        self._add([block[:, i] for i in range(block.shape[1])], block.shape[0])
+
+    def append_columns(self, columns) -> None:
+        """Append rows given as their columns (n_columns arrays of n values each): a table
+        already held by column is not interleaved into rows and split again."""
+        cols = [np.asarray(c, dtype=float).ravel() for c in columns]
+        n = cols[0].size if cols else 0
+        if len(cols) != len(self.columns) or any(c.size != n for c in cols):
+            raise ValueError(
+                f"{self.path.name}: {len(self.columns)} columns of one length expected, got {[c.size for c in cols]}"
+            )
+        self._add(cols, n)
+
+    def _add(self, cols: list[np.ndarray], n: int) -> None:
+        self._buffer.append(cols)
+        self._buffered += n
+        self.rows += n
         if self._buffered >= self.rows_per_group:
             self._flush()
 
     def _flush(self) -> None:
         if not self._buffer:
             return
-        data = np.concatenate(self._buffer) if len(self._buffer) > 1 else self._buffer[0]
-        self._buffer, self._buffered = [], 0
-        pa, n = self._pa, data.shape[0]
-        # from the buffers: pa.array() would import pandas (to ask whether this is a Series)
-        arrays = [
-            pa.Array.from_buffers(pa.float64(), n, [None, pa.py_buffer(np.ascontiguousarray(data[:, i]))])
-            for i in range(data.shape[1])
+        blocks, self._buffer, self._buffered = self._buffer, [], 0
+        pa = self._pa
+        cols = [
+            np.concatenate([b[i] for b in blocks]) if len(blocks) > 1 else blocks[0][i]
+            for i in range(len(self.columns))
         ]
-        self._writer.write_table(self._pa.Table.from_arrays(arrays, schema=self.schema), row_group_size=data.shape[0])
+        n = cols[0].size
+        # from the buffers: pa.array() would import pandas (to ask whether this is a Series)
+        arrays = [pa.Array.from_buffers(pa.float64(), n, [None, pa.py_buffer(np.ascontiguousarray(c))]) for c in cols]
+        self._writer.write_table(self._pa.Table.from_arrays(arrays, schema=self.schema), row_group_size=n)
 
     def close(self) -> Path:
         """Write the last row group and the footer."""
@@ -109,7 +124,8 @@ def write_table(path: Path, columns: dict[str, np.ndarray]) -> Path:
     """A whole table at once (:class:`TableStream` with one block)."""
     names = list(columns)
     t = TableStream(path, names)
-    t.append(np.column_stack([np.asarray(columns[c], dtype=float) for c in names]) if names else np.zeros((0, 0)))
+    if names:
+        t.append_columns([columns[c] for c in names])
     return t.close()
 
 

@@ -109,3 +109,25 @@ def test_parquet_columns_named_plain_are_stored_uncompressed_and_read_back_exact
     export_csv(tmp_path / "t.parquet", tmp_path / "t.csv")
     csv = read_csv(tmp_path / "t.csv")
     assert all(np.array_equal(csv[c], data[:, i]) for i, c in enumerate(csv))
+
+
+def test_parquet_rows_given_by_column_are_the_rows_given_by_row(tmp_path):
+    """append_columns (a table held by column) writes the same table, row groups included, as
+    append of its rows; columns of unequal length are refused."""
+    rng = np.random.default_rng(4)
+    data = rng.normal(size=(700, 3))
+    names = ["time_s", "eta_mid_m", "pressure_mid_pa"]
+    by_row = TableStream(tmp_path / "rows.parquet", names, rows_per_group=256)
+    by_col = TableStream(tmp_path / "cols.parquet", names, rows_per_group=256)
+    for i in range(0, 700, 100):
+        by_row.append(data[i : i + 100])
+        by_col.append_columns([data[i : i + 100, j] for j in range(3)])
+    by_row.close(), by_col.close()
+    a, b = (pq.ParquetFile(tmp_path / f) for f in ("rows.parquet", "cols.parquet"))
+    assert a.num_row_groups == b.num_row_groups == 3
+    assert [a.metadata.row_group(g).num_rows for g in range(3)] == [b.metadata.row_group(g).num_rows for g in range(3)]
+    assert read_table(tmp_path / "rows.parquet").keys() == read_table(tmp_path / "cols.parquet").keys()
+    assert all(np.array_equal(read_table(tmp_path / "cols.parquet")[c], data[:, j]) for j, c in enumerate(names))
+    t = TableStream(tmp_path / "bad.parquet", names)
+    with pytest.raises(ValueError, match="3 columns of one length"):
+        t.append_columns([data[:5, 0], data[:5, 1], data[:4, 2]])

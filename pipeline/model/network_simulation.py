@@ -482,7 +482,9 @@ class NetworkSimulation:
             net[:, n0] = -q[:, c0]
             net[:, n1 - 1] = q[:, c1 - 1]
         deta = net / op.W if s is None else net / op.W + s
-        p = op.C * eta + op.D * deta
+        p = op.C * eta
+        if op.D.any():  # (an elastic network's D ∂η/∂t is zero: not computed)
+            p += op.D * deta
         if q_off is not None:
             p += q_off
         eta_eff = eta if q_off is None else eta + q_off / op.C
