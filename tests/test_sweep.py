@@ -39,20 +39,29 @@ def _table(folder: Path) -> pd.DataFrame:
     return pd.read_parquet(folder / "results.parquet").drop(columns=["run_time_s"])
 
 
-def test_local_pool_and_dask_give_identical_results(tmp_path):
+@pytest.fixture(scope="module")
+def grid_sweep(tmp_path_factory) -> tuple[Path, Path]:
+    """(sweep file, results folder) of GRID at its defaults (each point on its periodic orbit)
+    on the local pool with one worker; the tests only read the folder."""
+    tmp = tmp_path_factory.mktemp("grid")
+    s = _sweep(tmp, GRID)
+    assert cli.main(["sweep", str(s), "--out", str(tmp / "pool"), "--workers", "1", "--quiet"]) == 0
+    return s, tmp / "pool"
+
+
+def test_local_pool_and_dask_give_identical_results(grid_sweep, tmp_path):
     """The same table from the local pool (one worker) and from Dask (a LocalCluster of two:
     the points spread over workers; the pool's two-worker table is the resumed sweep's
     reference below)."""
     pytest.importorskip("distributed")
-    s = _sweep(tmp_path, GRID)
-    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "pool"), "--workers", "1", "--quiet"]) == 0
+    s, pool = grid_sweep
     assert (
         cli.main(
             ["sweep", str(s), "--out", str(tmp_path / "dask"), "--scheduler", "local", "--workers", "2", "--quiet"]
         )
         == 0
     )
-    a, b = _table(tmp_path / "pool"), _table(tmp_path / "dask")
+    a, b = _table(pool), _table(tmp_path / "dask")
     assert len(a) == 4 and (a["status"] == "ok").all()
     pd.testing.assert_frame_equal(a, b)
     # the bare-simulation metrics: min, max, mean over the last cycle of every probe column
@@ -60,10 +69,10 @@ def test_local_pool_and_dask_give_identical_results(tmp_path):
         assert col in a.columns
     stiff = a.sort_values("vessel.young_modulus_pa")
     assert stiff["eta_mid_m.max"].iloc[0] > stiff["eta_mid_m.max"].iloc[-1]  # softer wall, larger displacement
-    assert (tmp_path / "pool" / "results.csv").exists()
+    assert (pool / "results.csv").exists()
 
 
-def test_batched_sweep_numbers_equal_pipeline_simulate_point_by_point(tmp_path):
+def test_batched_sweep_numbers_equal_pipeline_simulate_point_by_point(grid_sweep, tmp_path):
     """A sweep runs its points in batches; each point's numbers are those of `pipeline
     simulate` of the same configuration: exactly when stepped (keeping only the last two
     periods), to round-off from the periodic orbit without steps (the default of a periodic
@@ -73,9 +82,7 @@ def test_batched_sweep_numbers_equal_pipeline_simulate_point_by_point(tmp_path):
     s = _sweep(tmp_path, "stepped = true\n" + GRID)
     assert cli.main(["sweep", str(s), "--out", str(tmp_path / "sw"), "--workers", "1", "--quiet"]) == 0
     table = _table(tmp_path / "sw")
-    orbit = _sweep(tmp_path, GRID, "orbit.toml")
-    assert cli.main(["sweep", str(orbit), "--out", str(tmp_path / "orbit"), "--workers", "1", "--quiet"]) == 0
-    fast = _table(tmp_path / "orbit")
+    fast = _table(grid_sweep[1])  # the same grid on its periodic orbits
     stats = [c for c in table.columns if c.endswith((".min", ".max", ".mean"))]
     assert len(stats) == 45 and (fast["status"] == "ok").all()
     for col in stats:
