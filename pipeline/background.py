@@ -43,7 +43,12 @@ def _figure(folder: str) -> dict:
     t0 = time.perf_counter()
     content = load_run(Path(folder))
     figure_for_run(folder, content)
-    network_figures_for_run(Path(folder), content.simulations, bool(content.metrics.get("transient")))
+    network_figures_for_run(
+        Path(folder),
+        content.simulations,
+        bool(content.metrics.get("transient")),
+        content.metrics.get("configurations") or {},
+    )
     return {"figure_s": time.perf_counter() - t0}
 
 

@@ -28,7 +28,7 @@ An *experiment folder* (``runs/<experiment>/``): ``metrics.json`` (deterministic
 ``run.json`` (the run id naming its recordings, and the series under ``measured/`` that the
 metrics compared with), ``timing.json``, one simulation folder per simulation, and what the
 later stages add: ``recording.rrd``, ``recording.mcap``, ``figure.png``, ``judged.png``,
-``network-<label>.png``.
+``network-<label>.png`` (the first network simulation of each tree).
 
 Recordings, the report and ``pipeline check`` read a run folder only through
 :func:`load_run` and :func:`read_metrics`. A simulation folder of the CSV layout written

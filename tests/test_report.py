@@ -75,7 +75,7 @@ def test_the_figures_the_report_takes_from_a_run_folder_are_drawn_afresh_byte_fo
     the folder, each is the report's picture byte for byte (the figures are deterministic, and
     the copies are of this run)."""
     from pipeline.network_layout import load_networks
-    from pipeline.report.network_figure import network_figure
+    from pipeline.report.network_figure import network_figure, pictured
     from pipeline.report.plots import judged_figure
     from pipeline.runfolder import load_run
 
@@ -85,8 +85,12 @@ def test_the_figures_the_report_takes_from_a_run_folder_are_drawn_afresh_byte_fo
     assert judged_figure(content, tmp_path / "judged.png")
     assert (tmp_path / "judged.png").read_bytes() == (img / f"{name}-judged.png").read_bytes()
     nets = load_networks(folder, content.simulations)
-    assert all((folder / f"network-{label}.png").exists() for label in nets) and nets
-    label, net = next(iter(nets.items()))  # one of them drawn again (each costs a second)
+    drawn = pictured(nets, content.metrics["configurations"])
+    # one figure for the bifurcation's one tree, its zeroth order's; the other five not drawn
+    assert list(drawn) == ["zeroth"] and sorted(drawn["zeroth"]) == sorted(nets) and len(nets) == 6
+    assert sorted(p.name for p in folder.glob("network-*.png")) == [f"network-{label}.png" for label in drawn]
+    label = next(iter(drawn))
+    net = nets[label]
     network_figure(net, tmp_path / "net.png", net.last_cycle())
     assert (tmp_path / "net.png").read_bytes() == (img / f"{name}-network-{label}.png").read_bytes()
 

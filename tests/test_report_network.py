@@ -95,3 +95,26 @@ def test_a_free_boundary_networks_vessels_are_not_expanded_not_inside_or_beyond(
     doc = _doc()
     row = regime_summary_row("net", doc["regime"]["net"], "free-boundary")
     assert row[-1] == f"{N - 1} of {N} vessels not expanded (free boundary), no limit of the guard exceeded, 1 warned"
+
+
+def test_one_network_figure_per_tree_drawn_from_its_simplest_model():
+    """The report draws each tree once (a figure costs about half a second): the simulation
+    with the fewest corrections, the expansion before the free boundary; a second tree gets
+    its own figure."""
+    from types import SimpleNamespace
+
+    from pipeline.report.network_figure import pictured
+
+    def net(*parents):
+        return SimpleNamespace(vessels={f"v{i}": SimpleNamespace(parent=p) for i, p in enumerate(parents)})
+
+    y, line = net(None, "v0", "v0"), net(None, "v0")
+    nets = {"a_delta": y, "b_fb": y, "c_zeroth": y, "d_other_tree": line}
+    model = {
+        "a_delta": {"corrections": ["delta"], "formulation": "expansion"},
+        "b_fb": {"corrections": [], "formulation": "free-boundary"},
+        "c_zeroth": {"corrections": [], "formulation": "expansion"},
+        "d_other_tree": {"corrections": ["epsilon"], "formulation": "expansion"},
+    }
+    drawn = pictured(nets, {k: {"model": m} for k, m in model.items()})
+    assert drawn == {"c_zeroth": ["c_zeroth", "b_fb", "a_delta"], "d_other_tree": ["d_other_tree"]}

@@ -111,13 +111,14 @@ def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
     left = [p for p in runs.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
     assert not [p for p in left if p.parent == runs or p.parent.name == name], left
 
-
 #: a sweep that runs for some seconds (each point stepped over 20 cycles: a point on its periodic
 #: orbit takes milliseconds, and these tests need the sweep still running when they act on it)
 SLOW_SWEEP = (
     'stepped = true\n[sweep.grid]\n"vessel.young_modulus_pa" = [0.8e6, 0.9e6, 1.0e6, 1.1e6]\n'
     '"numerics.duration_s" = [20.0]\n'
 )
+
+
 @pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
 def test_a_killed_sweep_leaves_no_process(tmp_path):
     body = SLOW_SWEEP

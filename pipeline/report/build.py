@@ -553,7 +553,13 @@ def _blocks(
             b.append(("img", f"img/{n}-judged.png", f"Figure {figure_no}. {doc['title']}: {caption}."))
             b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
         net_blocks, figure_no = network_blocks(
-            runs_dir / n, content.simulations, bool(doc.get("transient")), img_dir, n, figure_no
+            runs_dir / n,
+            content.simulations,
+            bool(doc.get("transient")),
+            doc.get("configurations") or {},
+            img_dir,
+            n,
+            figure_no,
         )
         b += net_blocks
     b.append(("h2", "All metrics"))

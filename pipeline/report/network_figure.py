@@ -1,7 +1,12 @@
 """The network of a run in the report (issue 19): the tree drawn from its topology
 (:func:`pipeline.network_layout.tree_layout`), each vessel a line as wide as its radius,
 coloured by its systolic pressure and by its mean flow over the judged cycle, with a colour
-bar each; and a table of the vessels for a small network."""
+bar each; and a table of the vessels for a small network.
+
+One figure per topology of an experiment: its first network simulation, in the experiment's
+order, is drawn; the others on the same tree (the bifurcation's correction sets) give their
+numbers per vessel in their tables (a figure costs about half a second of processor time, and
+six of one tree read alike)."""
 
 from __future__ import annotations
 
@@ -13,7 +18,7 @@ import numpy as np
 from ..network_layout import SITES, NetworkRun, load_networks
 from .figure_files import drawn_png, network_file, taken_or_drawn
 
-__all__ = ["network_figure", "network_blocks", "network_figures_for_run", "network_file"]
+__all__ = ["network_figure", "network_blocks", "network_figures_for_run", "network_file", "pictured"]
 
 #: vessels listed one per row in the report up to this many (ADAN56's 77 are in the figure)
 TABLE_MAX = 12
@@ -75,6 +80,31 @@ def network_figure(net: NetworkRun, path: Path, judged: np.ndarray | None = None
     plt.close(fig)
 
 
+_TABLE_HEADER = [
+    "vessel",
+    "parent",
+    "length [mm]",
+    "radius [mm]",
+    "pressure − p_ref min / max [kPa]",
+    "mean flow [ml/s]",
+]
+
+
+def _table_rows(net: NetworkRun, stats: dict[str, dict[str, float]]) -> list[list[str]]:
+    """One row per vessel of a small network (:data:`_TABLE_HEADER`)."""
+    return [
+        [
+            n,
+            v.parent or "(inlet)",
+            f"{1e3 * v.length_m:.4g}",
+            f"{1e3 * v.radius_m:.4g}",
+            f"{1e-3 * stats[n]['p_min']:.4g} / {1e-3 * stats[n]['p_max']:.4g}",
+            f"{1e6 * stats[n]['q_mean']:.4g}",
+        ]
+        for n, v in net.vessels.items()
+    ]
+
+
 def _judged(net: NetworkRun, transient: bool) -> np.ndarray:
     return np.ones(net.time_s.size, dtype=bool) if transient else net.last_cycle()
 
@@ -83,23 +113,53 @@ def _draw_network(net: NetworkRun, transient: bool, tmp: Path) -> None:
     network_figure(net, tmp, _judged(net, transient))
 
 
-def network_figures_for_run(run_folder: Path, labels, transient: bool) -> list[Path]:
-    """Draw every network simulation's figure into the experiment folder
-    (:func:`network_file`; by the worker of `pipeline run`, beside figure.png)."""
+def pictured(nets: dict[str, NetworkRun], configurations: dict[str, dict]) -> dict[str, list[str]]:
+    """The simulation drawn for each topology (vessels and parents) among ``nets``, with every
+    simulation of its tree (itself first): the simplest model on that tree — the fewest
+    corrections, the expansion before the free boundary, then by label — so that the
+    bifurcation's figure is its zeroth order's.
+
+    Parameters
+    ----------
+    nets : dict
+        The network simulations by label (:func:`pipeline.network_layout.load_networks`).
+    configurations : dict
+        The resolved configuration of each simulation by label (``metrics.json``).
+    """
+
+    def simplest(label: str) -> tuple:
+        model = (configurations.get(label) or {}).get("model") or {}
+        return len(model.get("corrections") or ()), model.get("formulation") != "expansion", label
+
+    groups: dict[tuple, list[str]] = {}
+    for label in sorted(nets, key=simplest):
+        tree = tuple((n, v.parent) for n, v in nets[label].vessels.items())
+        groups.setdefault(tree, []).append(label)
+    return {same[0]: same for same in groups.values()}
+
+
+def network_figures_for_run(run_folder: Path, labels, transient: bool, configurations: dict) -> list[Path]:
+    """Draw each topology's network figure into the experiment folder (:func:`pictured`,
+    :func:`network_file`; by the worker of `pipeline run`, beside figure.png)."""
     out = []
-    for label, net in load_networks(run_folder, labels).items():
+    nets = load_networks(run_folder, labels)
+    for label in pictured(nets, configurations):
+        net = nets[label]
         final = Path(run_folder) / network_file(label)
         drawn_png(functools.partial(_draw_network, net, transient), final)
         out.append(final)
     return out
 
 
-def network_blocks(run_folder: Path, labels, transient: bool, img_dir: Path, name: str, figure_no: int):
+def network_blocks(
+    run_folder: Path, labels, transient: bool, configurations: dict, img_dir: Path, name: str, figure_no: int
+):
     """The report's blocks for the networks of one experiment folder (none for single vessels)
     and the figure count after them (each figure as the worker drew it, else drawn here)."""
     blocks: list[tuple] = []
-    for label, net in load_networks(run_folder, labels).items():
-        judged = _judged(net, transient)
+    nets = load_networks(run_folder, labels)
+    for label, same in pictured(nets, configurations).items():
+        net = nets[label]
         png = img_dir / f"{name}-network-{label}.png"
         taken_or_drawn(
             Path(run_folder) / network_file(label),
@@ -114,28 +174,18 @@ def network_blocks(run_folder: Path, labels, transient: bool, img_dir: Path, nam
             "long as the vessel and as wide as its radius; coloured by the largest pressure along it (left) and "
             "its mean flow (right) over the judged cycle"
         )
+        if len(same) > 1:
+            small = len(net.vessels) <= TABLE_MAX
+            caption += f". Simulations {', '.join(same[1:])} run on the same tree and are not drawn again" + (
+                ": each one's numbers per vessel are in its table below" if small else ""
+            )
         blocks.append(("img", f"img/{png.name}", f"Figure {figure_no}. {caption}."))
         blocks.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
-        stats = _per_vessel(net, judged)
-        if len(net.vessels) <= TABLE_MAX:
-            rows = [
-                [
-                    n,
-                    v.parent or "(inlet)",
-                    f"{1e3 * v.length_m:.4g}",
-                    f"{1e3 * v.radius_m:.4g}",
-                    f"{1e-3 * stats[n]['p_min']:.4g} / {1e-3 * stats[n]['p_max']:.4g}",
-                    f"{1e6 * stats[n]['q_mean']:.4g}",
-                ]
-                for n, v in net.vessels.items()
-            ]
-            header = [
-                "vessel",
-                "parent",
-                "length [mm]",
-                "radius [mm]",
-                "pressure − p_ref min / max [kPa]",
-                "mean flow [ml/s]",
-            ]
-            blocks.append(("table", header, rows))
+        if len(net.vessels) > TABLE_MAX:
+            continue
+        for each in same:
+            stats = _per_vessel(nets[each], _judged(nets[each], transient))
+            if len(same) > 1:
+                blocks.append(("p", f"Vessels of simulation {each}:"))
+            blocks.append(("table", _TABLE_HEADER, _table_rows(nets[each], stats)))
     return blocks, figure_no
