@@ -34,8 +34,10 @@ system-deps:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers >/dev/null) \
 	  || echo "warning: could not install mesa-vulkan-drivers; the screenshot test will be skipped"; fi
 
+# one OpenBLAS thread in every test process, as the `pipeline` command runs (pipeline/__init__.py):
+# the test workers already fill the cores, and BLAS threads on top of them only wait
 test: lint tools/mcap-js/node_modules/.installed system-deps   ## the linters and the whole test suite
-	$(BIN)/python -m pytest -q -n auto --maxprocesses 4
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --maxprocesses 4
 
 lint: $(BIN)/.installed
 	$(BIN)/ruff check pipeline tests benchmarks

@@ -29,6 +29,34 @@ def _quiet_interrupt_while_starting() -> None:
 
 _quiet_interrupt_while_starting()
 
+
+#: the variables OpenBLAS reads for its thread count, in its order of precedence
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def _one_blas_thread_for_the_command() -> None:
+    """The ``pipeline`` command runs NumPy's OpenBLAS on one thread unless the user set one of
+    :data:`BLAS_THREAD_VARIABLES` (before NumPy is imported: OpenBLAS reads them once).
+
+    Why: the command already keeps the cores busy with processes of its own (the simulations
+    beside two recording workers; a sweep's pool), and the model's matrices are small
+    (tridiagonal and banded solves, blocks of a few radial nodes), where OpenBLAS's threads
+    mostly wait for one another. Measured on the 2-core development machine under load:
+    `pipeline run` of the bifurcation and the carotid at 0.93× the processor time and 0.93×
+    the wall time of two threads (medians of three pairs); the carotid's six simulations alone
+    14.8 → 11.5 s of processor time; ADAN56's free boundary 14× faster per step
+    (docs/model.md). A program that imports the package keeps its own setting."""
+    import os
+    import sys
+
+    if os.path.basename(sys.argv[0] if sys.argv else "") not in ("pipeline", "-m"):
+        return
+    if not any(os.environ.get(v) for v in BLAS_THREAD_VARIABLES):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
+_one_blas_thread_for_the_command()
+
 #: the public names and the modules that hold them, imported on first use (PEP 562): the
 #: command line imports only what its command needs (``pipeline simulate`` starts in a few
 #: tenths of a second without pandas, matplotlib or the Rerun SDK)

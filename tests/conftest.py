@@ -31,6 +31,33 @@ def _shared(config) -> Path:
     return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
 
 
+@pytest.fixture(scope="session")
+def shared_once(request):
+    """``shared_once(name, make)``: the folder ``<session>/<name>`` made by ``make(folder)``
+    once for the whole session, by the first pytest-xdist worker that asks (the others wait
+    for it, then read it): a module-scoped fixture would be made again on every worker that
+    runs one of the module's tests. Readers must not change it (copy what they change)."""
+    import fcntl
+
+    shared = _shared(request.config)
+
+    def once(name: str, make) -> Path:
+        folder = shared / name
+        with open(shared / f"{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not (shared / f"{name}.done").exists():
+                if folder.exists():  # a worker that failed while making it
+                    import shutil
+
+                    shutil.rmtree(folder)
+                folder.mkdir()
+                make(folder)
+                (shared / f"{name}.done").touch()
+        return folder
+
+    return once
+
+
 @pytest.hookimpl(trylast=True)  # after -k/-m deselection
 def pytest_collection_modifyitems(session, config, items):
     """The tests that read the shipped experiments' runs go last, and that run (``pipeline

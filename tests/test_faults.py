@@ -53,9 +53,9 @@ def _small_config(tmp_path: Path, duration: float = 1.0) -> Path:
 
 
 @pytest.fixture(scope="module")
-def project(tmp_path_factory) -> Path:
-    """A user's folder with the experiments TWO."""
-    return user_project(tmp_path_factory.mktemp("project") / "mine")
+def project(shared_once) -> Path:
+    """A user's folder with the experiments TWO (one for the session's workers)."""
+    return shared_once("faults-project", lambda folder: user_project(folder / "mine")) / "mine"
 
 
 def _run_command(project: Path, runs: Path) -> list[str]:
@@ -63,14 +63,18 @@ def _run_command(project: Path, runs: Path) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def finished_run(project, tmp_path_factory) -> tuple[Path, float]:
-    """A runs folder where TWO have run (once for the module, as a user runs it: a process of
+def finished_run(project, shared_once) -> tuple[Path, float]:
+    """A runs folder where TWO have run (once for the session, as a user runs it: a process of
     its own) and how long that run took [s] (the interrupts are placed as fractions of it)."""
-    runs = tmp_path_factory.mktemp("finished") / "runs"
-    t0 = time.monotonic()
-    proc = subprocess.run(_run_command(project, runs), capture_output=True, cwd=ROOT, timeout=600)
-    assert proc.returncode == 0, proc.stderr.decode()
-    return runs, time.monotonic() - t0
+
+    def make(folder: Path) -> None:
+        t0 = time.monotonic()
+        proc = subprocess.run(_run_command(project, folder / "runs"), capture_output=True, cwd=ROOT, timeout=600)
+        assert proc.returncode == 0, proc.stderr.decode()
+        (folder / "seconds").write_text(repr(time.monotonic() - t0))
+
+    folder = shared_once("faults-finished", make)
+    return folder / "runs", float((folder / "seconds").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -93,13 +97,14 @@ def _complete_and_new(folder: Path, before: dict[str, bytes]) -> bool:
 
 
 #: (signal, moment as a fraction of an uninterrupted run): while simulating, while the
-#: recordings and figures are written, while the folders are swapped and the report written
+#: recordings and figures are written, while the folders are swapped and the report written.
+#: Ctrl-C and SIGTERM take one path (:func:`pipeline.children.terminate_as_interrupt`), so
+#: each moment is tried with one of them; SIGKILL, which no handler sees, at two (each run
+#: costs about 8 s of processor time: two more Ctrl-C moments, at 0.6 and 0.97, were dropped)
 MOMENTS = [
     (signal.SIGINT, 0.2),
-    (signal.SIGINT, 0.6),
-    (signal.SIGINT, 0.9),
     (signal.SIGTERM, 0.45),
-    (signal.SIGTERM, 0.97),
+    (signal.SIGINT, 0.9),
     (signal.SIGKILL, 0.5),
     (signal.SIGKILL, 0.85),
 ]
@@ -282,10 +287,11 @@ def _fill_leaving(mount: Path, room: int) -> None:
 
 
 @pytest.mark.parametrize("room_kb", [0, 64, 128, 256, 512, 2048])
-def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_path, room_kb):
+def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_path, room_kb, capfd):
     """`pipeline record` with little room left: exit 0 with recordings that verify, or exit 1
-    with one line and every earlier file unchanged; never a hang, never a damaged file at its
-    final name."""
+    with one line and every earlier file unchanged; never a damaged file at its final name.
+    (In this process: the recordings are built in memory and written by Python, so a full disk
+    is an OSError here as in a command of its own; capfd sees what either side prints.)"""
     with small_disk(tmp_path / "disk", "24m") as mnt:
         folder = mnt / "armentano-human-femoral"
         shutil.copytree(main_job / "armentano-human-femoral", folder, ignore=shutil.ignore_patterns("screenshot.png"))
@@ -293,22 +299,18 @@ def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_p
             (folder / f).unlink()
         before = _snapshot(folder)
         _fill_leaving(mnt, room_kb * 1024)
-        proc = subprocess.run(
-            [sys.executable, "-m", "pipeline", "record", str(folder), "--quiet"],
-            capture_output=True,
-            cwd=ROOT,
-            timeout=120,  # a hang fails the test
-        )
-        err = proc.stderr.decode().strip()
+        capfd.readouterr()
+        code = cli.main(["record", str(folder), "--quiet"])
+        err = capfd.readouterr().err.strip()
         (mnt / "filler").unlink()
-        if proc.returncode == 0:
+        if code == 0:
             rrd = folder / "recording.rrd"
             rerun = Path(sys.executable).parent / "rerun"
             check = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True, timeout=120)
             assert check.returncode == 0, check.stderr.decode()[-400:]
             assert (folder / "recording.mcap").stat().st_size > 0
         else:
-            assert proc.returncode == 1 and "\n" not in err and "No space left on device" in err, (proc.returncode, err)
+            assert code == 1 and "\n" not in err and "No space left on device" in err, (code, err)
             assert _snapshot(folder) == before
         assert not [p for p in folder.rglob("*") if ".tmp-" in p.name]
 

@@ -125,3 +125,26 @@ def test_the_run_folder_reader_and_the_recorder_stand_apart_from_the_model():
 
 def test_the_closure_follows_imports_through_other_modules():
     assert _closure({"a": {"b"}, "b": {"c"}, "c": set()}, "a") == {"b", "c"}
+
+
+def test_the_command_runs_openblas_on_one_thread_unless_the_user_chose(monkeypatch):
+    """`pipeline` (the command, not a program importing the package) sets
+    OPENBLAS_NUM_THREADS=1 before NumPy loads, and leaves any thread variable a user set."""
+    import os
+
+    import pipeline
+
+    for v in pipeline.BLAS_THREAD_VARIABLES:
+        monkeypatch.delenv(v, raising=False)
+    monkeypatch.setattr(sys, "argv", ["/usr/bin/python3", "script.py"])
+    pipeline._one_blas_thread_for_the_command()
+    assert "OPENBLAS_NUM_THREADS" not in os.environ  # a program of the user's: untouched
+    for argv0 in ("/venv/bin/pipeline", "-m"):
+        monkeypatch.setattr(sys, "argv", [argv0, "run"])
+        monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+        pipeline._one_blas_thread_for_the_command()
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS")
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    pipeline._one_blas_thread_for_the_command()
+    assert "OPENBLAS_NUM_THREADS" not in os.environ  # the user's OMP_NUM_THREADS holds
