@@ -110,12 +110,25 @@ MOMENTS = [
 ]
 
 
-def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new(earlier_runs, project):
+def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_keeps_the_users_files(
+    earlier_runs, project
+):
+    """Every earlier folder is replaced, complete and new; the files a user put into an
+    experiment folder and into a simulation folder of it stay as they were (one run for both:
+    each costs about 8 s of processor time)."""
+    folder = earlier_runs / TWO[0]
+    sim = next(p for p in folder.iterdir() if p.is_dir() and (p / "summary.json").exists())
+    (folder / "notes.txt").write_text("reviewed")
+    (folder / "screenshot.png").write_bytes(b"\x89PNG picture the user took")
+    (sim / "mine.csv").write_text("a,b\n1,2\n")
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
     full = subprocess.run(_run_command(project, earlier_runs), capture_output=True, cwd=ROOT, timeout=600)
     assert full.returncode == 0, full.stderr.decode()
     for n in TWO:
         assert _complete_and_new(earlier_runs / n, before[n])
+    assert (folder / "notes.txt").read_text() == "reviewed"
+    assert (folder / "screenshot.png").read_bytes() == b"\x89PNG picture the user took"
+    assert (sim / "mine.csv").read_text() == "a,b\n1,2\n"
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals as on Linux")
@@ -173,20 +186,6 @@ def test_a_users_files_in_an_output_folder_are_kept(tmp_path, capsys):
     assert "\n" not in err and "summary.json" in err and "move it away" in err, err
     assert _snapshot(out) == snap
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
-
-
-def test_a_run_keeps_the_users_files_in_an_experiment_folder(earlier_runs, project):
-    name = TWO[0]
-    folder = earlier_runs / name
-    sim = next(p for p in folder.iterdir() if p.is_dir() and (p / "summary.json").exists())
-    (folder / "notes.txt").write_text("reviewed")
-    (folder / "screenshot.png").write_bytes(b"\x89PNG picture the user took")
-    (sim / "mine.csv").write_text("a,b\n1,2\n")
-    assert cli.main(["run", name, "--root", str(project), "--runs", str(earlier_runs), "--quiet"]) == 0
-    assert (folder / "notes.txt").read_text() == "reviewed"
-    assert (folder / "screenshot.png").read_bytes() == b"\x89PNG picture the user took"
-    assert (sim / "mine.csv").read_text() == "a,b\n1,2\n"
-    assert all((folder / f).exists() for f in COMPLETE)
 
 
 def test_a_user_folder_at_a_later_experiments_name_is_refused_before_anything_runs(earlier_runs, project, capsys):

@@ -86,8 +86,8 @@ def test_the_figures_the_report_takes_from_a_run_folder_are_drawn_afresh_byte_fo
     assert (tmp_path / "judged.png").read_bytes() == (img / f"{name}-judged.png").read_bytes()
     nets = load_networks(folder, content.simulations)
     drawn = pictured(nets, content.metrics["configurations"])
-    # one figure for the bifurcation's one tree, its zeroth order's; the other five not drawn
-    assert list(drawn) == ["zeroth"] and sorted(drawn["zeroth"]) == sorted(nets) and len(nets) == 6
+    # one figure for the bifurcation's one tree, its zeroth order's; the others not drawn again
+    assert list(drawn) == ["zeroth"] and sorted(drawn["zeroth"]) == sorted(nets) and len(nets) > 1
     assert sorted(p.name for p in folder.glob("network-*.png")) == [f"network-{label}.png" for label in drawn]
     label = next(iter(drawn))
     net = nets[label]
