@@ -148,6 +148,14 @@ def test_named_run_rebuilds_the_report_from_every_finished_run(main_job, tmp_pat
     for name in SHIPPED:  # every finished run, not only the one just made
         assert f"img/{name}.png" in md
     assert f"pipeline run --runs {runs}" in md  # every experiment, into this runs folder
+
+
+def test_a_named_run_into_a_fresh_folder_is_named_in_the_report(tmp_path):
+    """A named run into a fresh runs folder: the report's line to rebuild the page names that
+    experiment and that folder (apart from the test above, which waits for the session's run
+    of every experiment)."""
+    from pipeline import cli
+
     sub = tmp_path / "sub"
     assert cli.main(["run", "armentano-human-femoral", "--runs", str(sub), "--quiet"]) == 0
     md = (sub / "report" / "report.md").read_text()

@@ -252,40 +252,42 @@ def _fill(mount: Path) -> None:
         os.close(fd)
 
 
-@pytest.mark.parametrize("writer", ["record", "report", "dataset-checksums", "sweep"])
-def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, capsys, writer):
-    """Each writer on a disk that fills (a tmpfs filled to the last byte after the earlier
-    files were put there): one line, exit 1, every file at a final name the earlier one."""
+def _earlier_files(mnt: Path, tmp_path: Path, writer: str, main_job: Path | None) -> tuple[Path, list[str]]:
+    """Put the earlier files of ``writer`` on the disk ``mnt``; (their folder, the command
+    that writes there again)."""
     import shutil
 
+    if writer == "sweep":
+        spec = tmp_path / "s.toml"
+        spec.write_text(
+            f'[sweep]\nbase = "{BASE}"\n[sweep.grid]\n"vessel.young_modulus_pa" = [0.9e6, 1.1e6]\n'
+            '"numerics.duration_s" = [1.0]\n'
+        )
+        folder = mnt / "sweep"
+        argv = ["sweep", str(spec), "--out", str(folder), "--workers", "1", "--quiet"]
+        assert cli.main(argv) == 0  # the earlier, finished sweep; its rerun rewrites the tables
+        return folder, argv
+    if writer == "dataset-checksums":
+        shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", mnt / "data" / "texas-heart-mock-loop")
+        manifest = mnt / "data" / "texas-heart-mock-loop" / "manifest.toml"
+        manifest.write_text(manifest.read_text().replace('sha256 = "1', 'sha256 = "0', 1))  # an edit to record
+        folder = mnt / "data"
+        return folder, ["dataset-checksums", "texas-heart-mock-loop", "--root", str(folder)]
+    assert main_job is not None
+    runs = mnt / "runs"
+    shutil.copytree(
+        main_job / "armentano-human-femoral",
+        runs / "armentano-human-femoral",
+        ignore=shutil.ignore_patterns("*.rrd", "*.mcap", "screenshot.png"),
+    )
+    if writer == "record":
+        return runs, ["record", str(runs / "armentano-human-femoral"), "--quiet"]
+    return runs, ["report", "armentano-human-femoral", "--runs", str(runs), "--quiet"]
+
+
+def _write_on_a_full_disk(tmp_path: Path, capsys, writer: str, main_job: Path | None = None) -> None:
     with small_disk(tmp_path / "disk", "16m") as mnt:
-        if writer == "sweep":
-            spec = tmp_path / "s.toml"
-            spec.write_text(
-                f'[sweep]\nbase = "{BASE}"\n[sweep.grid]\n"vessel.young_modulus_pa" = [0.9e6, 1.1e6]\n'
-                '"numerics.duration_s" = [1.0]\n'
-            )
-            folder = mnt / "sweep"
-            argv = ["sweep", str(spec), "--out", str(folder), "--workers", "1", "--quiet"]
-            assert cli.main(argv) == 0  # the earlier, finished sweep; its rerun rewrites the tables
-        elif writer == "dataset-checksums":
-            shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", mnt / "data" / "texas-heart-mock-loop")
-            manifest = mnt / "data" / "texas-heart-mock-loop" / "manifest.toml"
-            manifest.write_text(manifest.read_text().replace('sha256 = "1', 'sha256 = "0', 1))  # an edit to record
-            folder = mnt / "data"
-            argv = ["dataset-checksums", "texas-heart-mock-loop", "--root", str(folder)]
-        else:
-            runs = mnt / "runs"
-            shutil.copytree(
-                main_job / "armentano-human-femoral",
-                runs / "armentano-human-femoral",
-                ignore=shutil.ignore_patterns("*.rrd", "*.mcap", "screenshot.png"),
-            )
-            folder = runs
-            if writer == "record":
-                argv = ["record", str(runs / "armentano-human-femoral"), "--quiet"]
-            else:
-                argv = ["report", "armentano-human-femoral", "--runs", str(runs), "--quiet"]
+        folder, argv = _earlier_files(mnt, tmp_path, writer, main_job)
         before = {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
         _fill(mnt)
         capsys.readouterr()
@@ -296,6 +298,20 @@ def test_a_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, cap
         after = {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
         assert after == before
         assert not [p for p in mnt.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
+
+
+@pytest.mark.parametrize("writer", ["dataset-checksums", "sweep"])
+def test_a_write_on_a_full_disk_keeps_every_earlier_file(tmp_path, capsys, writer):
+    """Each writer on a disk that fills (a tmpfs filled to the last byte after the earlier
+    files were put there): one line, exit 1, every file at a final name the earlier one."""
+    _write_on_a_full_disk(tmp_path, capsys, writer)
+
+
+@pytest.mark.parametrize("writer", ["record", "report"])
+def test_a_run_folders_write_on_a_full_disk_keeps_every_earlier_file(main_job, tmp_path, capsys, writer):
+    """The same for the writers of a finished run folder (a copy of the session's run of
+    armentano-human-femoral; apart from the others, which need not wait for that run)."""
+    _write_on_a_full_disk(tmp_path, capsys, writer, main_job)
 
 
 def test_two_sweeps_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
