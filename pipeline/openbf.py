@@ -41,7 +41,8 @@ The inflow (openBF: a two-column file, time [s] and Q [m³/s], one cardiac cycle
 ``inlet_file`` or ``<project_name>_inlet.dat`` beside the YAML) becomes ``inflow.csv``
 (``time_s, flow_m3_s``, every number as read), a periodic flow table at the root's inlet.
 The run is set to two cycles from the periodic state (``start = "periodic"``), the zeroth
-order (``corrections = []``).
+order (``corrections = []``): its default is then the semi-discrete periodic solution
+(``periodic_solution``, :mod:`pipeline.model.network_orbit`), no time steps.
 """
 
 from __future__ import annotations
