@@ -90,12 +90,10 @@ def test_one_vessel_network_is_the_single_free_boundary(ends, law, corrections):
     net = NetworkProblem((Segment("tube", v, None, inlet=inlet, outlet=outlet),), f)
     net_run = make_network_simulation(net, num, {"tube": 16}, opt).run()
     res = net_run.vessels["tube"]
-    # the same arithmetic in another order (a sparse LU for the tridiagonal solve; the cells'
-    # series summed per column to its own terms, each tail below 1e-16 of the column): round-off;
-    # the correction's own columns, 1e-3 of the zeroth order's and made of its differences, to
-    # their larger relative round-off (measured 8.8e-13 with the single vessel's series, 1.1e-12)
+    # the same arithmetic in another order (a sparse LU for the tridiagonal solve): round-off
+    # (the correction's own columns, 1e-3 of the zeroth order's, measured 8.8e-13)
     for c, x in one.probes.items():
-        assert _rel(res.probes[c], x) < (3e-12 if c in ("eta10_mid_m", "flow10_mid_m3_s") else 1e-12), c
+        assert _rel(res.probes[c], x) < 1e-12, c
     for name in ("vz_mid_m_s", "eta_field_m", "pressure_field_pa", "vz_field_m_s", "r_mid_m"):
         assert _rel(getattr(res, name), getattr(one, name)) < 1e-12, name
     for name in ("vr_mid_m_s", "vr_field_m_s"):  # difference quotients of the velocities

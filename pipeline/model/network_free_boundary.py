@@ -247,8 +247,7 @@ class NetworkFreeBoundary:
     # solve at a geometry (with Δz per cell) and the midpoint law's constants (R, C0, D0 per node)
     # (typed Any: they are FreeBoundary's functions, called with this class's instances)
     _cells: Any = FreeBoundary._cells
-    #: the single vessel's cells' solve (all columns to the largest q's terms, or direct at q ≥ 1/2)
-    _whole_series_solve: Any = FreeBoundary._cell_solve
+    _cell_solve: Any = FreeBoundary._cell_solve
     _law_constants: Any = FreeBoundary._law_constants
     _geometry_passes: Any = FreeBoundary._geometry_passes
     _convective_source: Any = FreeBoundary._convective_source
@@ -369,41 +368,6 @@ class NetworkFreeBoundary:
         self.shooting: ShootingReport | None = None
         if numerics.start == "periodic":
             self.start_periodic()
-
-    def _cell_solve(self, rhs: np.ndarray, kap: np.ndarray, dinv: np.ndarray, tol: float) -> np.ndarray:
-        """X of (D⁻¹ − κ Ŝ) X = rhs for every block and cell (:meth:`FreeBoundary._cell_solve`),
-        the Neumann series summed for each column (a block of a cell: the columns are
-        independent) to its own number of terms, by its own bound q = |κ| Δt/ρ ‖Ŝ‖₂: on a large
-        tree most cells' walls move slowly (ADAN56 from rest: median q 0.005, largest 0.058:
-        4.9 terms a column on average against the largest's 9), so the columns are ordered by
-        their terms and each sweep multiplies only those still summing. Direct solves where
-        the largest q ≥ 1/2, as on one vessel."""
-        q_col = np.abs(kap.ravel()) * ((self.dt / self.rho) * self.shat_norm)  # (B N_c,), block-major
-        q = float(_max(q_col)) if q_col.size else 0.0
-        if q == 0.0 or q >= 0.5:
-            return self._whole_series_solve(rhs, kap, dinv, tol)
-        nf, nb, nc = rhs.shape
-        # the terms each column needs: its tail after k terms is at most q^(k+1)/(1 − q) of |D rhs|,
-        # here below 1e-4 of the tolerance (a column of the ε-correction's block is small against
-        # the zeroth order's, whose size sets the step's relative tolerance: with 1e-2 the
-        # one-vessel network's η¹ differed from the single vessel's, whose series sums every
-        # column to the largest q's terms, by 1.5e-12, with 1e-4 by its round-off, 1.1e-12; a
-        # term or two more a column)
-        with np.errstate(divide="ignore"):
-            terms = np.ceil(np.log(1e-4 * tol * (1.0 - q_col)) / np.log(q_col)) - 1.0
-        terms = np.where(q_col > 0.0, np.maximum(terms, 1.0), 0.0).astype(int)
-        order = np.argsort(-terms, kind="stable")
-        d3 = dinv[:, None, :]
-        dr = (d3 * rhs).reshape(nf, nb * nc)[:, order]
-        dk = (d3 * kap).reshape(nf, nb * nc)[:, order]
-        active = np.searchsorted(-terms[order], -np.arange(1, int(terms.max()) + 1), side="right")
-        x = dr.copy()
-        shat = self.Shat
-        for m in active.tolist():  # the columns still summing at this sweep: a prefix
-            x[:, :m] = dr[:, :m] + dk[:, :m] * (shat @ x[:, :m])
-        out = np.empty_like(x)
-        out[:, order] = x
-        return out.reshape(nf, nb, nc)
 
     def _correction_operators(self, unit, nb) -> None:
         """What the ε-correction's convective load needs (:meth:`FreeBoundary.__init__`'s):
