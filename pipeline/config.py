@@ -745,7 +745,8 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             "[network] junction",
             junction,
             '"pressure" with formulation = "free-boundary" (its momentum equation (4.17) carries no convective '
-            "inertia, so no dynamic pressure: its junction pressure is the static one)",
+            "inertia, so no dynamic pressure: its junction pressure is the static one; its epsilon-correction's "
+            "total-pressure junction is not built)",
         )
     if any(c not in NETWORK_CORRECTIONS for c in corr):
         raise ConfigError(

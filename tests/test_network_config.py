@@ -97,3 +97,16 @@ def _reruns_to_the_same_numbers(out, again) -> None:
         a = read_table(out / "vessels" / name / "probes.parquet")
         b = read_table(again / "vessels" / name / "probes.parquet")
         assert all(np.array_equal(a[c], b[c]) for c in a)
+
+
+def test_a_networks_free_boundary_takes_its_consistent_epsilon_correction(tmp_path):
+    # ["epsilon"] is the free boundary's consistent correction on the network; "epsilon-paper"
+    # is refused (test_bad_input: no correction pressure, no junction law)
+    cfg = tmp_path / "net.toml"
+    cfg.write_text(
+        NETWORK.replace("corrections = []", 'corrections = ["epsilon"]\nformulation = "free-boundary"').replace(
+            "radial_nodes = 6", "radial_nodes = 6\nperiodic_tolerance = 1e-6"
+        )
+    )
+    loaded = load_any_config(cfg)
+    assert loaded.options.formulation == "free-boundary" and loaded.options.corrections == ("epsilon",)

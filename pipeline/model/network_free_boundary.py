@@ -280,7 +280,8 @@ class NetworkFreeBoundary:
                 "network.junction",
                 problem.junction,
                 '"pressure" with formulation = "free-boundary" (its momentum equation (4.17) carries no convective '
-                "inertia, so no dynamic pressure: its junction pressure is the static one)",
+                "inertia, so no dynamic pressure: its junction pressure is the static one; its epsilon-correction's "
+                "total-pressure junction is not built)",
             )
         if numerics.start == "periodic" and numerics.periodic_tolerance is None:
             raise ParameterError(
