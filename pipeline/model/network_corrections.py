@@ -23,9 +23,10 @@ end's law without forcing. The sum of the orders then meets both laws to round-o
 ``junction = "total-pressure"`` the ε-correction's law there is p¹⁰_k + ρ⟨v⁰⁰_k²⟩/2 = p¹⁰_J
 (:func:`junction_dynamic_offsets`, :func:`junction_static_gradients`; ``docs/model.md``).
 
-The radial arithmetic is the zeroth order's, in the shared unit basis: for a cell of radius
-R, M_R = R² M₁ and m_R = R² m₁, so v_r ∂_r v is R-free on the unit nodes and a load is
-R² times its unit load (:meth:`NetworkOperator.modal_load` turns it into modes).
+The radial arithmetic is the zeroth order's, in each vessel's unit basis (the vessels of a
+:class:`~pipeline.model.network_operator.RadialGroup` share one): for a cell of radius R,
+M_R = R² M₁ and m_R = R² m₁, so v_r ∂_r v is R-free on the unit nodes and a load is R² times
+its unit load (:meth:`NetworkOperator.modal_load` turns it into modes).
 """
 
 from __future__ import annotations
@@ -78,13 +79,20 @@ class NetworkCorrectionData:
 
 def full_profiles(op: NetworkOperator, w: np.ndarray) -> np.ndarray:
     """v_z at all radial nodes of every cell [m/s] from modal velocities (…, n_free, N_c)
-    → (…, N_r, N_c) (zero at the wall with no-slip)."""
-    v = np.einsum("ri,...ic->...rc", op.phi, w)
-    nr = op.basis.n_nodes
-    if v.shape[-2] == nr:
-        return v
-    out = np.zeros(v.shape[:-2] + (nr, v.shape[-1]))
-    out[..., : v.shape[-2], :] = v
+    → (…, N_r, N_c) (zero at the wall with no-slip), N_r the most nodes of any vessel: a
+    cell's column holds its values at its own vessel's unit nodes, zeros beyond them."""
+    if op.uniform:
+        v = np.einsum("ri,...ic->...rc", op.phi, w)
+        nr = op.basis.n_nodes
+        if v.shape[-2] == nr:
+            return v
+        out = np.zeros(v.shape[:-2] + (nr, v.shape[-1]))
+        out[..., : v.shape[-2], :] = v
+        return out
+    out = np.zeros(w.shape[:-2] + (max(g.n_nodes for g in op.groups), w.shape[-1]))
+    for g in op.groups:
+        nf, c = g.n_free, g.cells
+        out[..., :nf, c] = np.einsum("ri,...ic->...rc", g.phi, w[..., :nf, c])
     return out
 
 
@@ -133,19 +141,23 @@ def convective_modal_loads(op: NetworkOperator, axials: list[AxialGrid], w0: np.
     """The ε-correction's convective load of the K steps between L levels of v⁰⁰ (L, n_free,
     N_c), as modal increments (K, n_free, N_c) [m/s] (the single vessel's
     :func:`~pipeline.model.corrections.convective_loads`: the mean of the two levels' loads)."""
-    basis, num = op.basis, op.num
+    num = op.num
     L = w0.shape[0]
     v = np.moveaxis(full_profiles(op, w0), 0, 1)  # (N_r, L, N_c)
     dz = np.empty_like(v)
     for k, ax in enumerate(axials):
         cs = num.vessel_cells(k)
         dz[:, :, cs] = ax.cell_derivative(v[:, :, cs])
-    nr = v.shape[0]
-    flat_v, flat_dz = v.reshape(nr, -1), dz.reshape(nr, -1)
-    # on the unit nodes: v_r/R and R ∂_r, whose product is the physical v_r ∂_r v
-    vr = radial_velocity_cells(basis, flat_dz)
-    f = -op.rho * (vr * basis.gradient_nodes(flat_v) + flat_v * flat_dz)
-    load = basis.full_mass_matvec(f).reshape(basis.n_free, L, -1) * op.R_cell**2
+    load = np.zeros((op.a.shape[0], L, num.n_cells))
+    for g in op.groups:  # each group on its own unit nodes
+        basis, c = g.basis, g.cells
+        nr = basis.n_nodes
+        gv, gdz = v[:nr, :, c], dz[:nr, :, c]
+        flat_v, flat_dz = gv.reshape(nr, -1), gdz.reshape(nr, -1)
+        # on the unit nodes: v_r/R and R ∂_r, whose product is the physical v_r ∂_r v
+        vr = radial_velocity_cells(basis, flat_dz)
+        f = -op.rho * (vr * basis.gradient_nodes(flat_v) + flat_v * flat_dz)
+        load[: basis.n_free, :, c] = basis.full_mass_matvec(f).reshape(basis.n_free, L, -1) * op.R_cell[c] ** 2
     mid = 0.5 * (load[:, :-1] + load[:, 1:])
     return op.modal_load(np.moveaxis(mid, 1, 0))
 

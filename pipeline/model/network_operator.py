@@ -2,8 +2,10 @@
 assembled over the whole tree: the Crank–Nicolson step (:meth:`NetworkOperator.step`) and
 the systems of the periodic solve (:meth:`NetworkOperator.harmonic_systems`).
 
-Radial: the vessels share one radial basis of the unit radius (spectral or P1, the free
-nodes' mass M₁, stiffness K₁ and load m₁), which is exact for every radius since
+Radial: every vessel has its own number of radial nodes (by default from its own Womersley
+number, :func:`~pipeline.model.resolution.default_numerics`); the vessels with the same
+number share one radial basis of the unit radius (a :class:`RadialGroup`: spectral or P1,
+the free nodes' mass M₁, stiffness K₁ and load m₁), which is exact for every radius since
 M_R = R² M₁, m_R = R² m₁ and K does not depend on R (both bases are maps of [0, 1]).
 In the generalised eigenbasis K₁ Φ = M₁ Φ Λ, Φᵀ M₁ Φ = I, the profile v = Φ w of every cell
 decouples into modes: the Crank–Nicolson heat step of a cell of radius R is
@@ -12,7 +14,11 @@ decouples into modes: the Crank–Nicolson heat step of a cell of radius R is
 
 i.e. w^{n+1} = a w^n − b G elementwise over the whole network, and Q = 2πR² m̂·w. The same
 arithmetic as one vessel's radial solves in another basis (equal to round-off,
-``tests/test_network.py``).
+``tests/test_network.py``). The modal arrays are (n_free, N_c) with n_free the largest
+vessel's: a cell of a vessel with fewer modes has a = b = m̂ = 0 beyond its own, so those
+stay zero and the step stays elementwise; what sums over the modes of every harmonic (the
+periodic solve's σ and ŵ, :meth:`NetworkOperator.modal_sum`) runs group by group over the
+group's own modes only, so its cost is the total number of modes, not N_c × n_free.
 
 Axial and mass: each vessel's staggered grid; node k of vessel v has the lumped length V_k
 and W_k = 2πR_k V_k (so W_k ∂η_k/∂t is its volume change). Over a step the mass balance of a
@@ -29,6 +35,8 @@ which eliminates a tree without fill: cost linear in the cells).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -40,7 +48,7 @@ from .linalg import TreeSolver
 from .network import NetworkProblem, Numbering
 from .radial import radial_basis
 
-__all__ = ["NetworkOperator", "unit_basis"]
+__all__ = ["NetworkOperator", "RadialGroup", "unit_basis", "vessel_radial_nodes"]
 
 
 def unit_basis(kind: str, n_nodes: int, no_slip: bool):
@@ -55,6 +63,36 @@ def unit_basis(kind: str, n_nodes: int, no_slip: bool):
     return basis, np.asarray(M, dtype=float)[:nf, :nf], np.asarray(K, dtype=float)[:nf, :nf], basis.load.copy()
 
 
+def vessel_radial_nodes(problem: NetworkProblem, radial_nodes: int | dict[str, int]) -> dict[str, int]:
+    """Every vessel's radial nodes from one count for all or a count per vessel name."""
+    if isinstance(radial_nodes, dict):
+        return {s.name: int(radial_nodes[s.name]) for s in problem.segments}
+    return {s.name: int(radial_nodes) for s in problem.segments}
+
+
+@dataclass
+class RadialGroup:
+    """The vessels of a network with the same number of radial nodes: their unit basis
+    (free nodes' M₁, K₁, m₁), its eigenbasis K₁ Φ = M₁ Φ Λ, m̂ = Φᵀ m₁, and their cells
+    (``cells``: an index array into the network's cells, or ``slice(None)`` when the group is
+    the whole network, so that a uniform network's arithmetic is the one basis's)."""
+
+    n_nodes: int
+    basis: Any
+    M1: np.ndarray
+    K1: np.ndarray
+    m1: np.ndarray
+    lam: np.ndarray
+    phi: np.ndarray
+    mhat: np.ndarray
+    vessels: tuple[int, ...]
+    cells: Any
+
+    @property
+    def n_free(self) -> int:
+        return int(self.lam.size)
+
+
 class NetworkOperator:
     """The discrete zeroth-order operator of a network (module docstring).
 
@@ -63,7 +101,8 @@ class NetworkOperator:
     problem : NetworkProblem
     cells : dict of str -> int
         Axial cells per vessel (even).
-    radial_nodes : int
+    radial_nodes : int or dict of str -> int
+        Radial nodes of every vessel, or per vessel name.
     radial_kind : str
         "spectral" or "p1".
     dt_s : float
@@ -71,17 +110,43 @@ class NetworkOperator:
     """
 
     def __init__(
-        self, problem: NetworkProblem, cells: dict[str, int], radial_nodes: int, radial_kind: str, dt_s: float
+        self,
+        problem: NetworkProblem,
+        cells: dict[str, int],
+        radial_nodes: int | dict[str, int],
+        radial_kind: str,
+        dt_s: float,
     ) -> None:
         self.problem = problem
         self.dt = dt = float(dt_s)
         fl = problem.fluid
         self.rho, self.mu = rho, mu = fl.density_kg_m3, fl.viscosity_pa_s
         self.num = num = Numbering.of(problem, cells)
-        self.basis, M1, K1, m1 = unit_basis(radial_kind, radial_nodes, mu > 0)
-        lam, phi = scipy.linalg.eigh(K1, M1)
-        self.lam, self.phi = lam, phi
-        self.mhat = phi.T @ m1
+        #: radial nodes per vessel name
+        self.radial_nodes = nodes = vessel_radial_nodes(problem, radial_nodes)
+        counts = sorted(set(nodes.values()))
+        self.groups: list[RadialGroup] = []
+        #: the group of every vessel (index into ``groups``)
+        self.vessel_group = np.zeros(len(problem.segments), dtype=int)
+        for n in counts:
+            basis, M1, K1, m1 = unit_basis(radial_kind, n, mu > 0)
+            lam, phi = scipy.linalg.eigh(K1, M1)
+            vs = tuple(v for v, s in enumerate(problem.segments) if nodes[s.name] == n)
+            self.vessel_group[list(vs)] = len(self.groups)
+            sel = (
+                slice(None)
+                if len(counts) == 1
+                else np.concatenate([np.arange(num.cell_start[v], num.cell_start[v + 1]) for v in vs])
+            )
+            self.groups.append(RadialGroup(n, basis, M1, K1, m1, lam, phi, phi.T @ m1, vs, sel))
+        n_free = max(g.n_free for g in self.groups)
+        # per cell and mode: λ and m̂ of the cell's own basis, zero beyond its modes
+        lam, mhat = (np.zeros((n_free, num.n_cells)) for _ in range(2))
+        has = np.zeros((n_free, num.n_cells), dtype=bool)
+        for g in self.groups:
+            lam[: g.n_free, g.cells] = g.lam[:, None]
+            mhat[: g.n_free, g.cells] = g.mhat[:, None]
+            has[: g.n_free, g.cells] = True
         # nodes and cells of every vessel
         R_n, C_n, D_n, V_n, R_c, dz_c = [], [], [], [], [], []
         for s, k in zip(problem.segments, num.cells, strict=True):
@@ -100,12 +165,13 @@ class NetworkOperator:
         self.R_cell, self.dz = np.concatenate(R_c), np.concatenate(dz_c)
         self.W = 2.0 * math.pi * self.R_node * self.vol
         self.gamma = 0.5 * self.C + self.D / dt
-        # the modal heat step of every cell: w' = a w − b G, Q = 2πR² m̂·w
+        # the modal heat step of every cell: w' = a w − b G, Q = 2πR² m̂·w (a = b = 0 on the
+        # modes a cell does not have: they stay zero, and the periodic solve's 1/(z − a) is finite)
         R2 = self.R_cell**2
-        den = rho * R2[None, :] / dt + 0.5 * mu * lam[:, None]
-        self.a = (rho * R2[None, :] / dt - 0.5 * mu * lam[:, None]) / den
-        self.b = R2[None, :] * self.mhat[:, None] / den
-        self.q_row = 2.0 * math.pi * R2[None, :] * self.mhat[:, None]  # Q = Σ_i q_row_i w_i
+        den = rho * R2[None, :] / dt + 0.5 * mu * lam
+        self.a = np.where(has, (rho * R2[None, :] / dt - 0.5 * mu * lam) / den, 0.0)
+        self.b = R2[None, :] * mhat / den
+        self.q_row = 2.0 * math.pi * R2[None, :] * mhat  # Q = Σ_i q_row_i w_i
         self.qstar = 0.5 * self.q_row * (1.0 + self.a)  # Q* = π R² Σ m̂ (1 + a) w
         self.S = 0.5 * (self.q_row * self.b).sum(axis=0)
         # the ends bound to the step, and as the corrections see them (the same laws
@@ -116,12 +182,45 @@ class NetworkOperator:
         self.stateful = [i for i, (_, _, b) in enumerate(self.flux_ends) if b.stateful]
         # the wall shear of a cell's profile (the single vessel's consistent reaction of the
         # wall node, CoupledSystem.wall_shear_rate, in the unit basis): with ψ₁ = M₁⁻¹m₁,
-        # R ∂v/∂r|_R = −(K₁ψ₁)·v + G R²(1/2 − m₁·ψ₁)/μ; in modes v = Φ w
-        psi = np.linalg.solve(M1, m1)
-        self.shear_row = (K1 @ psi) @ phi  # (n_free,): (K₁ψ₁)·Φ
-        self.shear_g = 0.5 - float(m1 @ psi)
-        self.den = rho * R2[None, :] / dt + 0.5 * mu * lam[:, None]  # a load's modal divisor
+        # R ∂v/∂r|_R = −(K₁ψ₁)·v + G R²(1/2 − m₁·ψ₁)/μ; in modes v = Φ w; per group
+        self._shear = []
+        for g in self.groups:
+            psi = np.linalg.solve(g.M1, g.m1)
+            self._shear.append(((g.K1 @ psi) @ g.phi, 0.5 - float(g.m1 @ psi)))  # (K₁ψ₁)·Φ, 1/2 − m₁·ψ₁
+        self.den = np.where(has, den, 1.0)  # a load's modal divisor (1 where a cell has no mode: its load is 0)
         self._assemble()
+
+    # -- the radial groups ------------------------------------------------------------------
+    @property
+    def uniform(self) -> bool:
+        """Whether every vessel has the same radial nodes (one group)."""
+        return len(self.groups) == 1
+
+    def _one_group(self) -> RadialGroup:
+        if not self.uniform:
+            raise ValueError("the vessels have different radial nodes: use the operator's groups")
+        return self.groups[0]
+
+    @property
+    def basis(self):
+        """The unit radial basis of a network whose vessels share one (else ValueError)."""
+        return self._one_group().basis
+
+    @property
+    def phi(self) -> np.ndarray:
+        """Φ of a network whose vessels share one radial basis (else ValueError)."""
+        return self._one_group().phi
+
+    def modal_sum(self, coef: np.ndarray, top: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Σ_i coef_ic top_k/(z_k − a_ic) over every cell's own modes at the harmonics z
+        (K,), (K, N_c) complex: group by group, so the cost is K times the network's modes."""
+        z = np.asarray(z, dtype=complex)[:, None, None]
+        top = np.asarray(top, dtype=complex)[:, None, None]
+        out = np.empty((z.shape[0], self.num.n_cells), dtype=complex)
+        for g in self.groups:
+            a = self.a[: g.n_free, g.cells]
+            out[:, g.cells] = np.einsum("ic,kic->kc", coef[: g.n_free, g.cells], top / (z - a[None]))
+        return out
 
     # -- assembly ---------------------------------------------------------------------------
     def _terms(self):
@@ -273,12 +372,26 @@ class NetworkOperator:
         if self.mu == 0:
             return np.zeros_like(grad)
         R = self.R_cell
-        return (-np.einsum("i,...ic->...c", self.shear_row, w) + grad * R * R * self.shear_g / self.mu) / R
+        out = np.empty(np.broadcast_shapes(w.shape[:-2] + w.shape[-1:], grad.shape))
+        for g, (row, gg) in zip(self.groups, self._shear, strict=True):
+            c = g.cells
+            Rc = R[c]
+            out[..., c] = (
+                -np.einsum("i,...ic->...c", row, w[..., : g.n_free, c]) + grad[..., c] * Rc * Rc * gg / self.mu
+            ) / Rc
+        return out
 
     def modal_load(self, load: np.ndarray) -> np.ndarray:
         """A momentum source's load at the free radial nodes (…, n_free, N_c) [Pa·m] as the
-        modal increment of a Crank–Nicolson step, Φᵀ load / (ρR²/Δt + μλ/2) [m/s]."""
-        return np.einsum("ri,...rc->...ic", self.phi, load) / self.den
+        modal increment of a Crank–Nicolson step, Φᵀ load / (ρR²/Δt + μλ/2) [m/s] (each cell
+        in its own basis; zero on the modes it does not have)."""
+        if self.uniform:
+            return np.einsum("ri,...rc->...ic", self.phi, load) / self.den
+        out = np.zeros(load.shape[:-2] + self.a.shape)
+        for g in self.groups:
+            nf, c = g.n_free, g.cells
+            out[..., :nf, c] = np.einsum("ri,...rc->...ic", g.phi, load[..., :nf, c]) / self.den[:nf, c]
+        return out
 
     # -- one step -------------------------------------------------------------------------------
     def step(
@@ -392,9 +505,7 @@ class NetworkOperator:
         z = np.asarray(z, dtype=complex)[:, None]
         a_z = self.C[None] + self.gamma[None] * (z - 1.0)
         if sigma is None:
-            sigma = np.einsum(
-                "ic,kic->kc", 0.5 * self.q_row * self.b, (1.0 + z[:, :, None]) / (z[:, :, None] - self.a[None])
-            )
+            sigma = self.modal_sum(0.5 * self.q_row * self.b, 1.0 + z[:, 0], z[:, 0])
         ends = np.broadcast_to(
             np.array([b.Y for _, _, b in self.flux_ends], dtype=complex), (z.shape[0], len(self.flux_ends))
         ).copy()

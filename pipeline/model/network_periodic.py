@@ -287,8 +287,7 @@ def periodic_network_state(
                 extra = f_hat[chunk] if extra is None else extra + f_hat[chunk]
             if y_hat is not None and load_coef is not None:
                 # λ̂ = F̂_v + Σ_i (q_row_i/2)(1 + a_i) z v_i^N / (N (z − a_i)) (module docstring)
-                zz = z[:, None, None]
-                part = y_hat[chunk] + np.einsum("ic,kic->kc", load_coef, zz / (zz - op.a[None]))
+                part = y_hat[chunk] + op.modal_sum(load_coef, z, z)
                 extra = part if extra is None else extra + part
             if extra is not None:
                 rhs += (op.divergence @ extra.T).T
@@ -322,8 +321,10 @@ def periodic_network_state(
             if e_hat_c is not None:
                 grad = grad + e_hat_c[chunk]
             eta += np.einsum("k,kn->n", weight, (pn if q_hat is None else pn - q_hat[chunk]) / a_z).real
-            w_hat = -op.b[None] * grad[:, None, :] / (z[:, None, None] - op.a[None])
-            w += np.einsum("k,kic->ic", weight, w_hat).real
+            for g in op.groups:  # every cell's own modes only (a cell's others stay zero)
+                nf, c = g.n_free, g.cells
+                w_hat = -op.b[None, :nf, c] * grad[:, None, c] / (z[:, None, None] - op.a[None, :nf, c])
+                w[:nf, c] += np.einsum("k,kic->ic", weight, w_hat).real
             if op.stateful:
                 x += np.einsum("k,ks->s", weight, (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)).real
     if v_end is not None:

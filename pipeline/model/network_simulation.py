@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -42,7 +42,7 @@ from .network_corrections import (
     junction_dynamic_offsets,
     junction_static_gradients,
 )
-from .network_operator import NetworkOperator, unit_basis
+from .network_operator import NetworkOperator, vessel_radial_nodes
 from .network_orbit import NetworkOrbit
 from .network_periodic import PeriodSweep, periodic_network_state
 from .observe import PROBE_COLUMNS, WINDKESSEL_COLUMN
@@ -146,13 +146,20 @@ class NetworkSimulation:
     ----------
     problem : NetworkProblem
     numerics : Numerics
-        Time step, durations, radial basis and nodes (shared by every vessel), start;
-        ``axial_cells`` is not used (``cells`` gives them per vessel).
+        Time step, durations, radial basis and nodes (every vessel's unless
+        ``radial_nodes`` gives them per vessel), start; ``axial_cells`` is not used (``cells``
+        gives them per vessel).
     cells : dict of str -> int
         Axial cells of every vessel (even).
     options : ModelOptions, optional
         The expansion with Crank–Nicolson and any of :data:`NETWORK_CORRECTIONS` (default:
         none).
+    periodic_solution : str
+        "stepped" or "semi-discrete" (:mod:`~pipeline.model.network_orbit`).
+    radial_nodes : dict of str -> int, optional
+        Radial nodes of every vessel (default: ``numerics.radial_nodes`` for all); the
+        vessels with the same count share one unit basis
+        (:class:`~pipeline.model.network_operator.RadialGroup`).
 
     Notes
     -----
@@ -178,8 +185,15 @@ class NetworkSimulation:
         cells: dict[str, int],
         options: ModelOptions | None = None,
         periodic_solution: str = "stepped",
+        radial_nodes: dict[str, int] | None = None,
     ) -> None:
         numerics.validate()
+        nodes = vessel_radial_nodes(problem, numerics.radial_nodes if radial_nodes is None else radial_nodes)
+        for name, n in nodes.items():
+            try:
+                replace(numerics, radial_nodes=n).validate()
+            except ParameterError as exc:
+                raise ParameterError(f"vessel {name}: radial_nodes", exc.value, exc.expected) from None
         self.options = options = options or ModelOptions(corrections=())
         if options.formulation != "expansion":
             raise ParameterError(
@@ -227,9 +241,7 @@ class NetworkSimulation:
             e.check_covers(numerics.duration_s)
         self.problem, self.numerics = problem, numerics
         self.cells = {s.name: int(cells[s.name]) for s in problem.segments}
-        self.op = NetworkOperator(
-            problem, self.cells, numerics.radial_nodes, numerics.radial_basis, numerics.time_step_s
-        )
+        self.op = NetworkOperator(problem, self.cells, nodes, numerics.radial_basis, numerics.time_step_s)
         self.dt = self.op.dt
         op = self.op
         self.eta = np.zeros(op.num.n_nodes)
@@ -523,16 +535,17 @@ class NetworkSimulation:
                 q_out[:, v] = q[:, c1] - op.W[last] * stored[:, last]
         return p, deta, q_in, q_out
 
-    def _vr(self, v_full: np.ndarray, R_cells: np.ndarray, dz, deta: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _vr(basis, v_full: np.ndarray, R_cells: np.ndarray, dz, deta: np.ndarray) -> np.ndarray:
         """v_r of (5.5) at nodes between consecutive cells: v_full (N_r, …, m+1 cells) on the
-        unit radial nodes s of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) → (N_r, …, m) [m/s].
+        unit radial nodes s of ``basis`` of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) →
+        (N_r, …, m) [m/s].
 
         Continuity at fixed r, with v_z = V(s, z) and s = r/R(z): ∂v_z/∂z|_r = V_z − s (R'/R) V_s,
         so r v_r = −R² ∫₀^s ξ V_z dξ + R R' (s² V − 2 ∫₀^s ξ V dξ) =: −I(s). The wall's
         r v_r = R ∂η/∂t = −I(1) is mass conservation, and v_r = (R ∂η/∂t + I(1) − I(s))/r holds
         the wall's value exactly; in a tapered vessel the R' term keeps v_r regular on the
         axis (without it, the taper's share of ∂v_z/∂z at fixed s is left over as 1/r)."""
-        basis = self.op.basis
         R = 0.5 * (R_cells[..., 1:] + R_cells[..., :-1])
         dR = (R_cells[..., 1:] - R_cells[..., :-1]) / dz
         dvz = (v_full[..., 1:] - v_full[..., :-1]) / dz
@@ -674,36 +687,50 @@ class NetworkSimulation:
             f_eta = _total(f_parts[n][0]["eta"] for n in names)
             f_p = _total(f_parts[n][1] for n in names)
             f_deta0 = f_parts["zeroth"][2]
-        phi = op.phi
-        basis = op.basis
-        nr = basis.n_nodes
+        # the radial nodes: N_r the most of any vessel; a vessel's arrays hold its own nodes'
+        # values in their first rows (zeros beyond), and its results only those rows
+        groups = op.groups
+        nr = max(grp.n_nodes for grp in groups)
+        g_vessels = [np.array(grp.vessels, dtype=int) for grp in groups]
         vessels: dict[str, VesselResult] = {}
         warnings: list[str] = []
         changes = {}
 
         def mid_profiles(name: str) -> np.ndarray:
             """The part's v_z at every radial node of every vessel's two mid cells (N_r, L, V, 2)
-            (one matrix product for all vessels)."""
-            w_mid = rec[name]["w_mid"]
-            prof = (phi @ np.moveaxis(w_mid, 1, 0).reshape(w_mid.shape[1], -1)).reshape(-1, n_out, V, 2)
+            (one matrix product per radial group)."""
+            w_mid = rec[name]["w_mid"].reshape(n_out, -1, V, 2)
             full = np.zeros((nr, n_out, V, 2))
-            full[: prof.shape[0]] = prof
+            for grp, vs in zip(groups, g_vessels, strict=True):
+                part = w_mid[:, : grp.n_free, vs] if len(groups) > 1 else w_mid
+                prof = (grp.phi @ np.moveaxis(part, 1, 0).reshape(grp.n_free, -1)).reshape(-1, n_out, vs.size, 2)
+                full[: prof.shape[0], :, vs] = prof
             if name == "delta":
                 full += rec[name]["g"][:, mid_cells].reshape(n_out, V, 2)[None]
+                for grp, vs in zip(groups, g_vessels, strict=True):
+                    full[grp.n_nodes :, :, vs] = 0.0  # beyond the vessel's own nodes
             return full
 
         centre = np.array([nb.node_start[v] + int(nb.cells[v]) // 2 for v in range(V)])
         mid_dz = np.array([s.vessel.length_m / int(nb.cells[v]) for v, s in enumerate(self.problem.segments)])
+        mid_R = op.R_cell[mid_cells].reshape(V, 2)
         if self.semi_discrete:
             vz_mids, vr_mids = self._orbit_mid_profiles(t_s, mid_cells, centre, mid_dz)
         else:
             zeroth_mids = mid_profiles("zeroth")
             full_mids = zeroth_mids + sum(mid_profiles(n) for n in self.parts) if self.parts else zeroth_mids
             vz_mids = 0.5 * (full_mids[..., 0] + full_mids[..., 1])  # (N_r, L, V): the mid node's
-            # v_r at the mid node of every vessel at once: its two mid cells, their radii and length
-            vr_mids = self._vr(
-                zeroth_mids, op.R_cell[mid_cells].reshape(V, 2), mid_dz[:, None], deta0[:, centre][:, :, None]
-            )[..., 0]
+            # v_r at the mid node of every vessel at once per radial group: its two mid cells,
+            # their radii and length
+            vr_mids = np.zeros((nr, n_out, V))
+            for grp, vs in zip(groups, g_vessels, strict=True):
+                vr_mids[: grp.n_nodes, :, vs] = self._vr(
+                    grp.basis,
+                    zeroth_mids[: grp.n_nodes, :, vs],
+                    mid_R[vs],
+                    mid_dz[vs, None],
+                    deta0[:, centre[vs]][:, :, None],
+                )[..., 0]
 
         def at_mid(a: np.ndarray, cs: slice, k: int) -> np.ndarray:
             return 0.5 * (a[:, cs.start + k // 2 - 1] + a[:, cs.start + k // 2])
@@ -712,24 +739,33 @@ class NetworkSimulation:
             # every vessel's fields at once: v_z of the parts at every cell, and v_r of the zeroth
             # order between every two consecutive cells (the pairs across two vessels unused)
             vz_fields = np.zeros((len(f_levels), nr, nb.n_cells))
-            for n in names:
-                part = f_parts[n][0]
-                fw = phi @ part["w"]  # (L, n_free, N_c)
-                vz_fields[:, : fw.shape[1]] += fw
-                if n == "delta":
-                    vz_fields += part["g"][:, None, :]
-            z0 = np.zeros((nr, len(f_levels), nb.n_cells))
-            z0[: phi.shape[0]] = np.moveaxis(phi @ f_parts["zeroth"][0]["w"], 1, 0)
+            vr_fields = np.zeros((len(f_levels), nr, max(nb.n_cells - 1, 0)))
             owner = np.searchsorted(nb.cell_start, np.arange(nb.n_cells - 1), side="right") - 1
             between = nb.node_start[owner] + (np.arange(nb.n_cells - 1) - nb.cell_start[owner]) + 1
-            vr_fields = np.moveaxis(self._vr(z0, op.R_cell, op.dz[:-1], f_deta0[:, between]), 0, 1)
+            for grp in groups:
+                nf, gn, c = grp.n_free, grp.n_nodes, grp.cells
+                for n in names:
+                    part = f_parts[n][0]
+                    vz_fields[:, :nf, c] += grp.phi @ part["w"][:, :nf, c]  # (L, n_free, cells)
+                    if n == "delta":
+                        vz_fields[:, :gn, c] += part["g"][:, None, c]
+                # v_r between consecutive cells of the group (those within one vessel are used)
+                idx = np.arange(nb.n_cells)[c]
+                z0 = np.zeros((gn, len(f_levels), idx.size))
+                z0[:nf] = np.moveaxis(grp.phi @ f_parts["zeroth"][0]["w"][:, :nf, c], 1, 0)
+                pairs = idx[:-1]
+                vr_fields[:, :gn, pairs] = np.moveaxis(
+                    self._vr(grp.basis, z0, op.R_cell[idx], op.dz[pairs], f_deta0[:, between[pairs]]), 0, 1
+                )
         for v, seg in enumerate(self.problem.segments):
             ns_, cs = nb.vessel_nodes(v), nb.vessel_cells(v)
             k = int(nb.cells[v])
             j = ns_.start + k // 2
             R_mid = float(op.R_node[j])
-            vz_mid = vz_mids[:, :, v].T
-            vr_mid = vr_mids[:, :, v].T
+            nr_v = groups[op.vessel_group[v]].n_nodes
+            basis = groups[op.vessel_group[v]].basis
+            vz_mid = vz_mids[:nr_v, :, v].T
+            vr_mid = vr_mids[:nr_v, :, v].T
             zero = np.zeros(n_out)
             part_eta = {n: rec[n]["eta"][:, j] if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
             part_q = {n: at_mid(rec[n]["q"], cs, k) if n in rec else zero for n in ("zeroth", "delta", "epsilon")}
@@ -761,15 +797,15 @@ class NetworkSimulation:
             if not all(np.isfinite(a).all() for a in probes.values()):
                 raise SimulationError(f"vessel {seg.name!r}: the solution became non-finite")
             if f_levels:
-                vz_f = vz_fields[:, :, cs]
-                vr_in = vr_fields[:, :, cs.start : cs.stop - 1]  # the pairs of this vessel's cells (L, N_r, k − 1)
-                vr_f = np.empty((len(f_levels), nr, k + 1))
+                vz_f = vz_fields[:, :nr_v, cs]
+                vr_in = vr_fields[:, :nr_v, cs.start : cs.stop - 1]  # the pairs of this vessel's cells (L, N_r, k − 1)
+                vr_f = np.empty((len(f_levels), nr_v, k + 1))
                 vr_f[:, :, 1:-1] = vr_in
                 vr_f[:, :, 0] = 2 * vr_in[:, :, 0] - vr_in[:, :, 1] if k > 2 else vr_in[:, :, 0]
                 vr_f[:, :, -1] = 2 * vr_in[:, :, -1] - vr_in[:, :, -2] if k > 2 else vr_in[:, :, -1]
                 eta_f, p_f = f_eta[:, ns_], f_p[:, ns_]
             else:
-                vz_f, vr_f = np.empty((0, nr, k)), np.empty((0, nr, k + 1))
+                vz_f, vr_f = np.empty((0, nr_v, k)), np.empty((0, nr_v, k + 1))
                 eta_f = p_f = np.empty((0, k + 1))
             z = np.linspace(0.0, seg.vessel.length_m, k + 1)
             mass = balance.mass_balance(v)
@@ -802,7 +838,7 @@ class NetworkSimulation:
                 vr_field_m_s=vr_f,
                 cells=k,
                 regime=regime,
-                r_mid_m=np.broadcast_to(R_mid * basis.r, (n_out, nr)).copy(),
+                r_mid_m=np.broadcast_to(R_mid * basis.r, (n_out, nr_v)).copy(),
                 verification={"mass_balance": mass, "flow_end_residual": residual},
             )
             if period:
@@ -867,17 +903,25 @@ class NetworkSimulation:
         solution, so they are taken harmonic by harmonic (K + 1 of them) and summed at the
         times once, as the stepped run takes them level by level."""
         orbit, op = self.orbit, self.op
-        V, K1, nr = centre.size, orbit.K + 1, op.basis.n_nodes
-        prof = op.phi @ orbit.modes(mid_cells)  # (K + 1, free rows, 2V)
+        V, K1 = centre.size, orbit.K + 1
+        nr = max(grp.n_nodes for grp in op.groups)  # a vessel's own nodes in the first rows
+        modes = orbit.modes(mid_cells)  # (K + 1, n_free, 2V)
         full = np.zeros((nr, K1, V, 2), dtype=complex)
-        full[: prof.shape[1]] = np.moveaxis(prof, 1, 0).reshape(prof.shape[1], K1, V, 2)
         q = orbit.q[:, mid_cells].reshape(K1, V, 2)
         deta = (q[..., 0] - q[..., 1]) / op.W[centre]  # (K + 1, V): the mid node's net inflow/W
         # v_r has real coefficients: the real and imaginary parts as one real batch (half the work)
-        parts = np.stack([full.real, full.imag], axis=1)  # (N_r, 2, K + 1, V, 2)
-        vr_parts = self._vr(
-            parts, op.R_cell[mid_cells].reshape(V, 2), mid_dz[:, None], np.stack([deta.real, deta.imag])[..., None]
-        )[..., 0]
+        vr_parts = np.zeros((nr, 2, K1, V))
+        mid_R, deta_parts = op.R_cell[mid_cells].reshape(V, 2), np.stack([deta.real, deta.imag])
+        for grp in op.groups:  # each radial group in its own basis
+            vs = np.array(grp.vessels, dtype=int)
+            cols = (2 * vs[:, None] + np.arange(2)[None]).ravel()  # the group's vessels' two mid cells
+            prof = grp.phi @ modes[:, : grp.n_free, cols]  # (K + 1, free rows, 2 |vs|)
+            full[: prof.shape[1], :, vs] = np.moveaxis(prof, 1, 0).reshape(prof.shape[1], K1, vs.size, 2)
+            gn = grp.n_nodes
+            parts = np.stack([full[:gn, :, vs].real, full[:gn, :, vs].imag], axis=1)  # (N_r, 2, K + 1, |vs|, 2)
+            vr_parts[:gn, :, :, vs] = self._vr(
+                grp.basis, parts, mid_R[vs], mid_dz[vs, None], deta_parts[:, :, vs][..., None]
+            )[..., 0]
         vr = vr_parts[:, 0] + 1j * vr_parts[:, 1]
         hat = np.stack([0.5 * (full[..., 0] + full[..., 1]), vr], axis=2)  # (N_r, K + 1, 2, V)
         vals = orbit.at(np.moveaxis(hat, 1, 0), t_s, self.dt)  # (L, N_r, 2, V)
@@ -1070,10 +1114,15 @@ class _VesselBalance:
         self.cell_of = np.zeros((V, nb.n_cells))
         for v in range(V):
             self.cell_of[v, nb.vessel_cells(v)] = 1.0
-        # ‖Φw + g‖² in M_R = R²M₁: R²|w + g Φᵀ M₁ 1|² (the wall value left out, as one vessel's)
-        num_ = sim.numerics
-        _, M1, _, _ = unit_basis(num_.radial_basis, num_.radial_nodes, sim.problem.fluid.viscosity_pa_s > 0)
-        self.ones = op.phi.T @ M1 @ np.ones(M1.shape[0])
+        # ‖Φw + g‖² in M_R = R²M₁: R²|w + g Φᵀ M₁ 1|² (the wall value left out, as one vessel's),
+        # each cell in its own group's basis (zero on the modes it does not have)
+        if op.uniform:
+            g0 = op.groups[0]
+            self.ones = (g0.phi.T @ g0.M1 @ np.ones(g0.M1.shape[0]))[:, None]
+        else:
+            self.ones = np.zeros(op.a.shape)
+            for g in op.groups:
+                self.ones[: g.n_free, g.cells] = (g.phi.T @ g.M1 @ np.ones(g.M1.shape[0]))[:, None]
         self.R2 = op.R_cell**2
         self.rows: dict[int, np.ndarray] = {}
         self.norms: dict[int, np.ndarray] = {}
@@ -1097,7 +1146,7 @@ class _VesselBalance:
             w = part.w
             if name == "delta" and part.g is not None:
                 qc = qc + lifted * part.g
-                w = w + part.g[None] * self.ones[:, None]
+                w = w + part.g[None] * self.ones
                 sq = self.store_sq @ lv["zeroth"].eta ** 2
             q += qc
             eta += part.eta
