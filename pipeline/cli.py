@@ -19,6 +19,12 @@ __all__ = ["main"]
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
+def _node_range(nodes: dict[str, int]) -> str:
+    """The vessels' radial nodes as "12" or "9-30"."""
+    lo, hi = min(nodes.values()), max(nodes.values())
+    return f"{lo}" if lo == hi else f"{lo}-{hi}"
+
+
 def _simulate(config: Path, out: Path, quiet: bool, csv: bool = False) -> Path:
     from .atomic import check_output_folder, refuse_if_locked
     from .config import NetworkConfig, load_any_config
@@ -37,7 +43,7 @@ def _simulate(config: Path, out: Path, quiet: bool, csv: bool = False) -> Path:
     if not quiet and isinstance(cfg, NetworkConfig):
         print(
             f"{config}: {result.steps} steps ({len(cfg.cells)} vessels, {sum(cfg.cells.values())} cells x "
-            f"{cfg.numerics.radial_nodes} radial nodes, dt = {cfg.numerics.time_step_s:.4g} s) in "
+            f"{_node_range(cfg.radial_nodes)} radial nodes, dt = {cfg.numerics.time_step_s:.4g} s) in "
             f"{result.wall_time_s:.2f} s -> {out}"
         )
     elif not quiet:

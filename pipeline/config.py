@@ -15,7 +15,7 @@ import csv
 import hashlib
 import math
 from dataclasses import MISSING as NO_DEFAULT
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -537,6 +537,7 @@ NETWORK_VESSEL_KEYS = (_VESSEL_KEYS - {"reference_pressure_pa"}) | {
     "outlet_radius_m",
     "inlet_wall_thickness_m",
     "outlet_wall_thickness_m",
+    "radial_nodes",
     "inlet",
     "outlet",
 }
@@ -553,7 +554,8 @@ class NetworkConfig:
     problem : NetworkProblem
     options : ModelOptions
     numerics : Numerics
-        Shared numerics (``axial_cells`` is the largest vessel's; ``cells`` has them all).
+        Shared numerics (``axial_cells`` and ``radial_nodes`` are the largest vessel's;
+        ``cells`` and ``radial`` have them all).
     cells : dict of str -> int
         Axial cells per vessel.
     ends : dict of str -> EndSpec
@@ -566,6 +568,8 @@ class NetworkConfig:
         "stepped" (the default otherwise, the only one with corrections or from rest).
     notes : tuple of str
         Warnings the configuration owes its user (:func:`start_note`).
+    radial : dict of str -> int
+        Radial nodes per vessel (empty: ``numerics.radial_nodes`` for every vessel).
     """
 
     problem: NetworkProblem
@@ -577,6 +581,12 @@ class NetworkConfig:
     source: Path | None = None
     periodic_solution: str = "stepped"
     notes: tuple[str, ...] = ()
+    radial: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def radial_nodes(self) -> dict[str, int]:
+        """Radial nodes of every vessel."""
+        return {s.name: int(self.radial.get(s.name, self.numerics.radial_nodes)) for s in self.problem.segments}
 
 
 def is_network(data: dict) -> bool:
@@ -648,6 +658,7 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
     except ParameterError as exc:
         raise ConfigError(file, f"[fluid] {exc.name}", exc.value, exc.expected) from None
     segments, ends = [], {}
+    own_nodes: dict[str, int] = {}  # [[vessel]] radial_nodes
     seen: set[str] = set()
     for i, vt in enumerate(vessels):
         if not isinstance(vt, dict):
@@ -665,6 +676,11 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
         parent = vt.get("parent")
         if parent is not None and not isinstance(parent, str):
             raise ConfigError(file, f"{label}: parent", parent, "the name of another vessel")
+        if "radial_nodes" in vt:
+            nr = vt["radial_nodes"]
+            if isinstance(nr, bool) or not isinstance(nr, int):
+                raise ConfigError(file, f"{label}: radial_nodes", nr, "an integer")
+            own_nodes[name] = nr
         params = {k: v for k, v in vt.items() if k in _VESSEL_KEYS}
         taper = {}
         for key in ("radius_m", "wall_thickness_m"):
@@ -779,8 +795,13 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             'none on a network with the expansion (start = "periodic" starts on the orbit)',
         )
     try:
-        numerics, cells = _network_numerics(problem, duration, given)
+        numerics, cells, radial = _network_numerics(problem, duration, given, own_nodes)
         numerics.validate()
+        for name, n in own_nodes.items():
+            try:
+                replace(numerics, radial_nodes=n).validate()
+            except ParameterError as exc:
+                raise ConfigError(file, f"[[vessel]] {name!r}: radial_nodes", exc.value, exc.expected) from None
         for spec in ends.values():
             spec.end.check_covers(duration)
     except ParameterError as exc:
@@ -789,6 +810,17 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
             f, fld = name.split(": ", 1)
             raise ConfigError(f, fld, exc.value, exc.expected) from None
         raise ConfigError(file, f"[numerics] {name}", exc.value, exc.expected) from None
+    if free and own_nodes:
+        name = next(iter(own_nodes))
+        raise ConfigError(
+            file,
+            f"[[vessel]] {name!r}: radial_nodes",
+            own_nodes[name],
+            'no radial_nodes per vessel with formulation = "free-boundary" (its vessels share one radial basis: '
+            "[numerics] radial_nodes, by default the most any vessel needs)",
+        )
+    if free:
+        radial = dict.fromkeys(radial, int(numerics.radial_nodes))
     if free and numerics.radial_basis != "spectral":
         raise ConfigError(
             file, "[numerics] radial_basis", numerics.radial_basis, '"spectral" with formulation = "free-boundary"'
@@ -826,21 +858,30 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
         Path(source) if source else None,
         periodic_solution=solution,
         notes=notes,
+        radial=radial,
     )
 
 
-def _network_numerics(problem: NetworkProblem, duration: float, given: dict) -> tuple[Numerics, dict[str, int]]:
-    """The shared numerics (the finest time step and radial basis any vessel needs by
-    :func:`~pipeline.model.resolution.default_numerics`) and each vessel's own axial cells."""
+def _network_numerics(
+    problem: NetworkProblem, duration: float, given: dict, own_nodes: dict[str, int] | None = None
+) -> tuple[Numerics, dict[str, int], dict[str, int]]:
+    """The shared numerics (the finest time step any vessel needs by
+    :func:`~pipeline.model.resolution.default_numerics`, and the most radial nodes), each
+    vessel's own axial cells and its own radial nodes: ``own_nodes`` (its [[vessel]]
+    radial_nodes), else [numerics] radial_nodes, else its own physics' (its Womersley numbers
+    at the root's forcing); with formulation = "free-boundary" the caller refuses differing
+    counts given per vessel, and a shared count is the largest of them."""
     root_inlet = problem.root.inlet
     assert root_inlet is not None
+    own_nodes = own_nodes or {}
     per = {}
     for s in problem.segments:
         single = Problem(s.vessel, problem.fluid, root_inlet, ResistanceEnd(1.0))
         per[s.name] = default_numerics(single, duration, "second-order", **given)
+    radial = {name: int(own_nodes.get(name, n.radial_nodes)) for name, n in per.items()}
     shared = dict(given)
     shared.setdefault("time_step_s", min(n.time_step_s for n in per.values()))
-    shared.setdefault("radial_nodes", max(n.radial_nodes for n in per.values()))
+    shared["radial_nodes"] = max(radial.values())
     root = Problem(problem.root.vessel, problem.fluid, root_inlet, ResistanceEnd(1.0))
     cells = {name: int(n.axial_cells) for name, n in per.items()}
     shared["axial_cells"] = max(cells.values())
@@ -850,7 +891,7 @@ def _network_numerics(problem: NetworkProblem, duration: float, given: dict) -> 
         whole = abs(k - round(k)) < 1e-6 * max(1.0, k) and round(k) >= 1
         start = "periodic" if problem.periodic and whole and problem.fluid.viscosity_pa_s > 0 else "rest"
         num = replace(num, start=start)
-    return num, cells
+    return num, cells, radial
 
 
 def network_sections(cfg: NetworkConfig, table_names: dict[str, str] | None = None) -> dict[str, Any]:
@@ -881,6 +922,10 @@ def network_sections(cfg: NetworkConfig, table_names: dict[str, str] | None = No
             "periodic_solution": cfg.periodic_solution,
         },
     }
+    radial = cfg.radial_nodes
+    shared_nodes = len(set(radial.values())) == 1
+    if not shared_nodes:  # each vessel's own, in its [[vessel]] table
+        del out["numerics"]["radial_nodes"]
     if num.periodic_tolerance is not None:
         out["numerics"]["periodic_tolerance"] = float(num.periodic_tolerance)
     if len(set(cfg.cells.values())) == 1:
@@ -897,6 +942,8 @@ def network_sections(cfg: NetworkConfig, table_names: dict[str, str] | None = No
             for key, out_v in (("radius_m", s.radius_out_m), ("wall_thickness_m", s.thickness_out_m)):
                 t[f"inlet_{key}"] = t.pop(key)
                 t[f"outlet_{key}"] = float(out_v)
+        if not shared_nodes:
+            t["radial_nodes"] = int(radial[s.name])
         t = dict(sorted(t.items(), key=lambda kv: (kv[0] != "name", kv[0] != "parent", kv[0])))
         for side in ("inlet", "outlet"):
             spec = cfg.ends.get(f"{s.name}.{side}")

@@ -269,7 +269,8 @@ def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path
     ``eta_inlet_m`` and ``eta_outlet_m`` besides the single vessel's columns, profiles and
     fields; their CSV export with ``csv``), and at the top the resolved configuration, its
     tables and summary.json with the network's description (``network``: the junction law and
-    every vessel's parent, children, cells, length, radii, end conditions and regime)."""
+    every vessel's parent, children, cells, radial nodes, length, radii, end conditions and
+    regime)."""
     out = Path(out_dir)
     with atomic_directory(out) as tmp:
         for name, vr in result.vessels.items():
@@ -290,6 +291,7 @@ def write_network(result: NetworkResult, cfg: NetworkConfig, out_dir: str | Path
                     "parent": s.parent,
                     "children": list(pr.children[s.name]),
                     "cells": int(cfg.cells[s.name]),
+                    "radial_nodes": int(cfg.radial_nodes[s.name]),
                     "length_m": s.vessel.length_m,
                     "inlet_radius_m": s.vessel.radius_m,
                     "outlet_radius_m": s.radius_out_m,
@@ -370,9 +372,9 @@ def run_simulation(
     if isinstance(cfg, NetworkConfig):
         from .model import make_network_simulation  # on first use (scipy.sparse)
 
-        res = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution).run(
-            progress=progress
-        )
+        res = make_network_simulation(
+            cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution, cfg.radial_nodes
+        ).run(progress=progress)
         res.warnings[:0] = cfg.notes
         write_network(res, cfg, out_dir, csv)
         return res

@@ -142,7 +142,9 @@ def simulate(config, progress=None) -> Result | NetworkRun:
     """
     cfg = _as_config(config)
     if isinstance(cfg, NetworkConfig):
-        sim = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution)
+        sim = make_network_simulation(
+            cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution, cfg.radial_nodes
+        )
         return NetworkRun(sim.run(progress=progress), cfg)
     return Result(make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress), cfg)
 

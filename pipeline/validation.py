@@ -714,7 +714,9 @@ def run_experiment(
     results: dict[str, Any] = {}
     for label, cfg in configs.items():
         if isinstance(cfg, NetworkConfig):
-            sim = make_network_simulation(cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution)
+            sim = make_network_simulation(
+                cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution, cfg.radial_nodes
+            )
             results[label] = sim.run(progress=progress)
         else:
             results[label] = make_simulation(cfg.problem, cfg.numerics, cfg.options).run(progress=progress)

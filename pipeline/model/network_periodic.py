@@ -321,10 +321,10 @@ def periodic_network_state(
             if e_hat_c is not None:
                 grad = grad + e_hat_c[chunk]
             eta += np.einsum("k,kn->n", weight, (pn if q_hat is None else pn - q_hat[chunk]) / a_z).real
-            for g in op.groups:  # every cell's own modes only (a cell's others stay zero)
-                nf, c = g.n_free, g.cells
-                w_hat = -op.b[None, :nf, c] * grad[:, None, c] / (z[:, None, None] - op.a[None, :nf, c])
-                w[:nf, c] += np.einsum("k,kic->ic", weight, w_hat).real
+            for grp in op.groups:  # every cell's own modes only (a cell's others stay zero)
+                nf, gc = grp.n_free, grp.cells
+                w_hat = -op.b[None, :nf, gc] * grad[:, None, gc] / (z[:, None, None] - op.a[None, :nf, gc])
+                w[:nf, gc] += np.einsum("k,kic->ic", weight, w_hat).real
             if op.stateful:
                 x += np.einsum("k,ks->s", weight, (B * pn[:, st_nodes] + e_hat) / (z[:, None] - A)).real
     if v_end is not None:

@@ -390,7 +390,8 @@ def _blocks(
                     fmt(v["wall_viscosity_pa_s"]),
                     fmt(f["density_kg_m3"]),
                     fmt(f["viscosity_pa_s"]),
-                    f"{num.get('axial_elements', 'per vessel')} x {num['radial_nodes']}, {fmt(num['time_step_s'])} s, "
+                    f"{num.get('axial_elements', 'per vessel')} x {num.get('radial_nodes', v.get('radial_nodes'))}, "
+                    f"{fmt(num['time_step_s'])} s, "
                     f"{fmt(num['duration_s'])} s",
                 ]
             )
