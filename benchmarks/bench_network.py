@@ -209,21 +209,24 @@ def adan56_stages() -> None:
         cfg = load_any_config(path)
         t.append(time.perf_counter())
         num = cfg.numerics
-        sim = NetworkSimulation(cfg.problem, replace(num, start="rest"), cfg.cells, cfg.options)  # type: ignore[union-attr]
+        nodes = cfg.radial_nodes  # type: ignore[union-attr]
+        sim = NetworkSimulation(cfg.problem, replace(num, start="rest"), cfg.cells, cfg.options, radial_nodes=nodes)  # type: ignore[union-attr]
         t.append(time.perf_counter())
         sim.start_periodic()
         t.append(time.perf_counter())
         n_steps = num.steps(num.duration_s, "duration_s")
         sim.advance(n_steps)
         t.append(time.perf_counter())
-        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options).run()  # type: ignore[union-attr]
+        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options, radial_nodes=nodes).run()  # type: ignore[union-attr]
         t.append(time.perf_counter())
         write_network(res, cfg, Path(tmp) / "run")  # type: ignore[arg-type]
         t.append(time.perf_counter())
     cells = sum(cfg.cells.values())  # type: ignore[union-attr]
+    modes = sum(cfg.cells[n] * k for n, k in nodes.items())  # type: ignore[union-attr]
     print(
         f"ADAN56 at its defaults, stage by stage: dt = {num.time_step_s * 1e3:.3f} ms ({n_steps} steps), "
-        f"{cells} cells x {num.radial_nodes} radial nodes"
+        f"{cells} cells x {min(nodes.values())}-{max(nodes.values())} radial nodes (per vessel: "
+        f"sum cells x nodes {modes}, against {cells * max(nodes.values())} at the most everywhere)"
     )
     stages = {
         "configuration and defaults": t[1] - t[0],
@@ -236,7 +239,7 @@ def adan56_stages() -> None:
     }
     for name, sec in stages.items():
         print(f"  {name:28s} {sec:6.2f} s")
-    print(f"  stepping: {(t[4] - t[3]) / (n_steps * cells) * 1e6:.3f} us/cell-step with {num.radial_nodes} nodes")
+    print(f"  stepping: {(t[4] - t[3]) / (n_steps * cells) * 1e6:.3f} us/cell-step")
     # the same with periodic_solution = "semi-discrete": no steps (wall and processor time)
     from pipeline.model.network_orbit import NetworkOrbit
 
@@ -249,6 +252,7 @@ def adan56_stages() -> None:
         cfg.cells,  # type: ignore[union-attr]
         cfg.options,  # type: ignore[union-attr]
         periodic_solution="semi-discrete",
+        radial_nodes=nodes,
     ).run()
     c2, w2 = time.process_time(), time.perf_counter()
     print(
@@ -268,28 +272,30 @@ def adan56_accuracy() -> None:
         cfg = load_any_config(_import_adan56(tmp))
     cols = ("pressure_mid_pa", "flow_mid_m3_s", "eta_mid_m", "vz_axis_mid_m_s")
 
-    def run(dt: float, nr: int, solution: str = "stepped", out: float = 0.01):
+    def run(dt: float, nr: int | None, solution: str = "stepped", out: float = 0.01):
+        """Probes over the judged cycle and the seconds: nr nodes in every vessel (None: each its own)."""
         num = replace(
             cfg.numerics,
             time_step_s=dt,
-            radial_nodes=nr,
+            radial_nodes=nr or cfg.numerics.radial_nodes,
             output_interval_s=out,
             field_interval_s=1.0,
             field_start_s=1.0,
         )
         t0 = time.perf_counter()
-        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options, periodic_solution=solution).run()  # type: ignore[union-attr]
+        nodes = cfg.radial_nodes if nr is None else None  # type: ignore[union-attr]
+        res = NetworkSimulation(cfg.problem, num, cfg.cells, cfg.options, solution, nodes).run()  # type: ignore[union-attr]
         sel = res.time_s > res.time_s[-1] - 1.0 + 1e-9
         return {n: {c: v.probes[c][sel] for c in cols} for n, v in res.vessels.items()}, time.perf_counter() - t0
 
     # the time error itself: the default Δt against the semi-discrete solution (exact in time)
     from pipeline.model import network_orbit
 
-    dt0, nr0, out0 = cfg.numerics.time_step_s, cfg.numerics.radial_nodes, cfg.numerics.output_interval_s
-    stepped, _ = run(dt0, nr0, out=out0)
+    dt0, out0 = cfg.numerics.time_step_s, cfg.numerics.output_interval_s
+    stepped, _ = run(dt0, None, out=out0)
     for tail in (network_orbit.TAIL, network_orbit.TAIL / 10):
         network_orbit.TAIL = tail
-        exact, el = run(dt0, nr0, "semi-discrete", out0)
+        exact, el = run(dt0, None, "semi-discrete", out0)
         errs = [
             max(float(np.abs(stepped[n][c] - exact[n][c]).max() / np.ptp(exact[n][c])) for n in exact) for c in cols
         ]
@@ -298,10 +304,20 @@ def adan56_accuracy() -> None:
             f"{el:.1f} s): P {errs[0]:.1e}, Q {errs[1]:.1e}, eta {errs[2]:.1e}, v_axis {errs[3]:.1e}"
         )
     network_orbit.TAIL *= 10
+    # each vessel's own radial nodes (the default) against the most everywhere, at the default dt
+    nodes = cfg.radial_nodes  # type: ignore[union-attr]
+    most, el_most = run(dt0, max(nodes.values()), out=out0)
+    own, el_own = run(dt0, None, out=out0)
+    errs = [max(float(np.abs(own[n][c] - most[n][c]).max() / np.ptp(most[n][c])) for n in most) for c in cols]
+    print(
+        f"ADAN56 at its default dt, each vessel's own radial nodes ({min(nodes.values())}-{max(nodes.values())}, "
+        f"{el_own:.1f} s) against {max(nodes.values())} everywhere ({el_most:.1f} s): P {errs[0]:.1e}, "
+        f"Q {errs[1]:.1e}, eta {errs[2]:.1e}, v_axis {errs[3]:.1e}"
+    )
     ref, el = run(0.00025, 30)
     print(
         f"ADAN56 accuracy against dt = 0.25 ms, 30 radial nodes ({el:.1f} s); its defaults: dt = "
-        f"{cfg.numerics.time_step_s * 1e3:.3f} ms, {cfg.numerics.radial_nodes} nodes"
+        f"{cfg.numerics.time_step_s * 1e3:.3f} ms, {min(nodes.values())}-{max(nodes.values())} nodes per vessel"
     )
     for dt, nr in ((0.001, 30), (0.002, 30), (0.005, 30), (0.00025, 17), (0.00025, 12), (0.001, 17)):
         r, el = run(dt, nr)

@@ -796,12 +796,13 @@ def network_config_from_dict(data: dict, base_dir: Path | str = ".", source: Pat
         )
     try:
         numerics, cells, radial = _network_numerics(problem, duration, given, own_nodes)
-        numerics.validate()
-        for name, n in own_nodes.items():
+        for name, n in own_nodes.items():  # before the shared numerics, whose count is the largest
             try:
                 replace(numerics, radial_nodes=n).validate()
             except ParameterError as exc:
-                raise ConfigError(file, f"[[vessel]] {name!r}: radial_nodes", exc.value, exc.expected) from None
+                if exc.name == "radial_nodes":
+                    raise ConfigError(file, f"[[vessel]] {name!r}: radial_nodes", exc.value, exc.expected) from None
+        numerics.validate()
         for spec in ends.values():
             spec.end.check_covers(duration)
     except ParameterError as exc:

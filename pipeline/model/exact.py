@@ -413,20 +413,29 @@ class NetworkPeriodicSolution:
             self.constants.append((w, sol[0::2], sol[1::2], kap))
             self._g.append(g)
 
-    def at(self, name: str, z_m: float, t_s) -> dict[str, np.ndarray]:
-        """η [m], p − p_ref [Pa] and Q [m³/s] of vessel ``name`` at z [m] and the times t [s]."""
+    def at(self, name: str, z_m: float, t_s, r_m=None) -> dict[str, np.ndarray]:
+        """η [m], p − p_ref [Pa] and Q [m³/s] of vessel ``name`` at z [m] and the times t [s]
+        (n_t,), and with ``r_m`` the axial velocity ``vz_m_s`` (n_t, n_r) [m/s] at those radii:
+        the Womersley profile v̂ = −p̂'(1 − J₀(kr)/J₀(kR))/(iωρ), k = i^{3/2} α/R (the mean:
+        Poiseuille, −p̄'(R² − r²)/(4μ))."""
         i = self.problem.names.index(name)
         v = self.problem.segments[i].vessel
+        fl = self.problem.fluid
+        R = v.radius_m
         t = np.asarray(t_s, dtype=float)
         p = np.zeros(t.shape)
         q = np.zeros(t.shape)
         eta = np.zeros(t.shape)
+        r = None if r_m is None else np.asarray(r_m, dtype=float)
+        vz = None if r is None else np.zeros((t.size, r.size))
         for j, ((w, A, B, kap), g) in enumerate(zip(self.constants, self._g, strict=True)):
             if j == 0:
                 pm = (A[i] + B[i] * z_m).real
                 p += pm
                 q += (-g[i] * B[i]).real
                 eta += pm / v.stiffness_pa_m
+                if vz is not None and r is not None:
+                    vz += (-B[i] * (R * R - r * r) / (4.0 * fl.viscosity_pa_s)).real[None]
                 continue
             k = kap[i]
             ph = A[i] * np.cos(k * z_m) + B[i] * np.sin(k * z_m)
@@ -435,4 +444,12 @@ class NetworkPeriodicSolution:
             p += (ph * e).real  # P(t) = Re Σ P̂_n e^{iωt} (FourierPressure.harmonics)
             q += (qh * e).real
             eta += (ph / (v.stiffness_pa_m + 1j * w * v.damping_pa_s_m) * e).real
-        return {"eta_m": eta, "pressure_pa": p, "flow_m3_s": q}
+            if vz is not None and r is not None:
+                dp = k * (B[i] * np.cos(k * z_m) - A[i] * np.sin(k * z_m))  # p̂'(z)
+                kw = _I32 * math.sqrt(w * fl.density_kg_m3 / fl.viscosity_pa_s)  # k = i^{3/2} α/R [1/m]
+                prof = -dp / (1j * w * fl.density_kg_m3) * (1.0 - _bessel_ratio(0, kw, r, R))
+                vz += np.multiply.outer(e, prof).real
+        out: dict[str, np.ndarray] = {"eta_m": eta, "pressure_pa": p, "flow_m3_s": q}
+        if vz is not None:
+            out["vz_m_s"] = vz
+        return out

@@ -187,6 +187,10 @@ class NetworkOperator:
         for g in self.groups:
             psi = np.linalg.solve(g.M1, g.m1)
             self._shear.append(((g.K1 @ psi) @ g.phi, 0.5 - float(g.m1 @ psi)))  # (K₁ψ₁)·Φ, 1/2 − m₁·ψ₁
+        #: which modes every cell has (n_free, N_c), their λ and m̂ (zero beyond a cell's own),
+        #: and every cell's group (N_c,)
+        self.has, self.lam_cell, self.mhat_cell = has, lam, mhat
+        self.cell_group = np.repeat(self.vessel_group, num.cells)
         self.den = np.where(has, den, 1.0)  # a load's modal divisor (1 where a cell has no mode: its load is 0)
         self._assemble()
 
@@ -210,6 +214,16 @@ class NetworkOperator:
     def phi(self) -> np.ndarray:
         """Φ of a network whose vessels share one radial basis (else ValueError)."""
         return self._one_group().phi
+
+    @property
+    def lam(self) -> np.ndarray:
+        """Λ (n_free,) of a network whose vessels share one radial basis (else ValueError)."""
+        return self._one_group().lam
+
+    @property
+    def mhat(self) -> np.ndarray:
+        """m̂ = Φᵀ m₁ (n_free,) of a network whose vessels share one radial basis (else ValueError)."""
+        return self._one_group().mhat
 
     def modal_sum(self, coef: np.ndarray, top: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Σ_i coef_ic top_k/(z_k − a_ic) over every cell's own modes at the harmonics z

@@ -106,8 +106,11 @@ def modal_rates(op: NetworkOperator) -> np.ndarray:
     """ν = μ λ_i / R_c² of every mode and cell (n_free, N_c) [Pa s/m²]: the modes' semi-discrete
     law ρ w_i' = −ν_i w_i − m̂_i G of the cell's radial problem in its eigenbasis (the
     Crank–Nicolson heat step of :class:`~pipeline.model.network_operator.NetworkOperator`, a, b,
-    is its trapezoidal rule)."""
-    return op.mu * op.lam[:, None] / op.R_cell[None, :] ** 2
+    is its trapezoidal rule). Beyond a cell's own modes (a vessel with fewer radial nodes) the
+    cell's first mode's rate: any rate > 0 keeps 1/(ν² + ρ²ω²) finite at ω = 0, and those
+    modes carry no flow (m̂ = 0)."""
+    nu = op.mu * op.lam_cell / op.R_cell[None, :] ** 2
+    return nu if op.uniform else np.where(op.has, nu, nu[:1])
 
 
 def _cell_chunks(n_cells: int, per_cell: int):
@@ -129,13 +132,17 @@ def modal_sums(op: NetworkOperator, nu: np.ndarray, rw: np.ndarray) -> np.ndarra
     :meth:`~pipeline.model.network_operator.NetworkOperator.harmonic_systems` without z: in real
     arithmetic and without its cancellation (z − a of a slow mode at a low harmonic is a small
     difference of numbers near 1). ``nu``: :func:`modal_rates`; ``rw``: ρω_k [kg/(m³ s)]."""
-    g = (op.q_row * op.mhat[:, None]).T  # (N_c, n)
     out = np.empty((rw.size, op.num.n_cells), dtype=complex)
-    for part in _cell_chunks(op.num.n_cells, rw.size * op.lam.size):
-        nut, gc = nu[:, part].T, g[part]
-        both = np.stack([gc * nut, gc], axis=2)  # (c, n, 2)
-        S = _reciprocal_squares(nut, rw) @ both  # (c, K + 1, 2)
-        out[:, part] = (S[:, :, 0] - 1j * rw[None, :] * S[:, :, 1]).T
+    for grp in op.groups:  # each group's cells over their own modes only
+        n = grp.n_free
+        g = (op.q_row[:n] * op.mhat_cell[:n]).T  # (N_c, n)
+        cells = np.arange(op.num.n_cells)[grp.cells]
+        for part in _cell_chunks(cells.size, rw.size * n):
+            idx = part if isinstance(grp.cells, slice) else cells[part]
+            nut, gc = nu[:n, idx].T, g[idx]
+            both = np.stack([gc * nut, gc], axis=2)  # (c, n, 2)
+            S = _reciprocal_squares(nut, rw) @ both  # (c, K + 1, 2)
+            out[:, idx] = (S[:, :, 0] - 1j * rw[None, :] * S[:, :, 1]).T
     return out
 
 
@@ -230,29 +237,35 @@ class NetworkOrbit:
         op, cells = self.op, np.asarray(cells)
         nu = self.nu[:, cells]
         den = nu[None] + 1j * op.rho * self.omega[ks][:, None, None]
-        return -op.mhat[None, :, None] * self.g_level[ks][:, None, cells] / den
+        return -op.mhat_cell[:, cells][None] * self.g_level[ks][:, None, cells] / den
 
     def modes_at(self, t_s, cells=None) -> np.ndarray:
         """The modal velocities at the few times ``t_s`` (L,) and the cells ``cells`` (all:
         None) (L, n_free, N) [m/s], a chunk of cells at a time (never all K × n_free × cells
         harmonics at once), in real arithmetic: with H_k = w_k e^{iω_k t} Ĝ_k (w_0 = 1, w_k = 2)
         and r_k = 1/(ν² + ρ²ω_k²), w_i(t) = −m̂_i (ν_i Σ_k Re H_k r_k + Σ_k ρω_k Im H_k r_k),
-        two real matrix products per cell (:meth:`modes`)."""
+        two real matrix products per cell (:meth:`modes`); each radial group's cells over their
+        own modes only (zero beyond them)."""
         op = self.op
         cells = np.arange(op.num.n_cells) if cells is None else np.asarray(cells)
         t = np.asarray(t_s, dtype=float)
-        L, n = t.size, op.lam.size
+        L = t.size
         weight = np.where(np.arange(self.K + 1) == 0, 1.0, 2.0)
         E = np.exp(1j * np.outer(t, self.omega)) * weight[None]  # (L, K + 1)
         rw = op.rho * self.omega
-        out = np.empty((L, n, cells.size))
-        for part in _cell_chunks(cells.size, (self.K + 1) * max(n, 2 * L)):
-            cs = cells[part]
-            H = E[None] * self.g_level[:, cs].T[:, None, :]  # (c, L, K + 1)
-            A = np.concatenate([H.real, H.imag * rw[None, None]], axis=1)  # (c, 2L, K + 1)
-            nu = self.nu[:, cs].T  # (c, n)
-            Y = A @ _reciprocal_squares(nu, rw)  # (c, 2L, n)
-            out[:, :, part] = np.moveaxis(-op.mhat[None, :] * (nu[:, None] * Y[:, :L] + Y[:, L:]), 0, 2)
+        out = np.zeros((L, op.a.shape[0], cells.size))
+        for gi, grp in enumerate(op.groups):
+            n = grp.n_free
+            pos = np.arange(cells.size) if op.uniform else np.nonzero(op.cell_group[cells] == gi)[0]
+            for part in _cell_chunks(pos.size, (self.K + 1) * max(n, 2 * L)):
+                at = pos[part]
+                cs = cells[at]
+                H = E[None] * self.g_level[:, cs].T[:, None, :]  # (c, L, K + 1)
+                A = np.concatenate([H.real, H.imag * rw[None, None]], axis=1)  # (c, 2L, K + 1)
+                nu = self.nu[:n, cs].T  # (c, n)
+                Y = A @ _reciprocal_squares(nu, rw)  # (c, 2L, n)
+                mh = op.mhat_cell[:n, cs].T  # (c, n)
+                out[:, :n, at] = np.moveaxis(-mh[:, None] * (nu[:, None] * Y[:, :L] + Y[:, L:]), 0, 2)
         return out
 
     def at(self, hat: np.ndarray, t_s, step: float | None = None) -> np.ndarray:
