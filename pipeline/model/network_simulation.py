@@ -535,17 +535,17 @@ class NetworkSimulation:
                 q_out[:, v] = q[:, c1] - op.W[last] * stored[:, last]
         return p, deta, q_in, q_out
 
-    @staticmethod
-    def _vr(basis, v_full: np.ndarray, R_cells: np.ndarray, dz, deta: np.ndarray) -> np.ndarray:
+    def _vr(self, v_full: np.ndarray, R_cells: np.ndarray, dz, deta: np.ndarray, basis=None) -> np.ndarray:
         """v_r of (5.5) at nodes between consecutive cells: v_full (N_r, …, m+1 cells) on the
-        unit radial nodes s of ``basis`` of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) →
-        (N_r, …, m) [m/s].
+        unit radial nodes s of ``basis`` (default: the network's one, when its vessels share it)
+        of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) → (N_r, …, m) [m/s].
 
         Continuity at fixed r, with v_z = V(s, z) and s = r/R(z): ∂v_z/∂z|_r = V_z − s (R'/R) V_s,
         so r v_r = −R² ∫₀^s ξ V_z dξ + R R' (s² V − 2 ∫₀^s ξ V dξ) =: −I(s). The wall's
         r v_r = R ∂η/∂t = −I(1) is mass conservation, and v_r = (R ∂η/∂t + I(1) − I(s))/r holds
         the wall's value exactly; in a tapered vessel the R' term keeps v_r regular on the
         axis (without it, the taper's share of ∂v_z/∂z at fixed s is left over as 1/r)."""
+        basis = self.op.basis if basis is None else basis
         R = 0.5 * (R_cells[..., 1:] + R_cells[..., :-1])
         dR = (R_cells[..., 1:] - R_cells[..., :-1]) / dz
         dvz = (v_full[..., 1:] - v_full[..., :-1]) / dz
@@ -725,11 +725,11 @@ class NetworkSimulation:
             vr_mids = np.zeros((nr, n_out, V))
             for grp, vs in zip(groups, g_vessels, strict=True):
                 vr_mids[: grp.n_nodes, :, vs] = self._vr(
-                    grp.basis,
                     zeroth_mids[: grp.n_nodes, :, vs],
                     mid_R[vs],
                     mid_dz[vs, None],
                     deta0[:, centre[vs]][:, :, None],
+                    grp.basis,
                 )[..., 0]
 
         def at_mid(a: np.ndarray, cs: slice, k: int) -> np.ndarray:
@@ -755,7 +755,7 @@ class NetworkSimulation:
                 z0[:nf] = np.moveaxis(grp.phi @ f_parts["zeroth"][0]["w"][:, :nf, c], 1, 0)
                 pairs = idx[:-1]
                 vr_fields[:, :gn, pairs] = np.moveaxis(
-                    self._vr(grp.basis, z0, op.R_cell[idx], op.dz[pairs], f_deta0[:, between[pairs]]), 0, 1
+                    self._vr(z0, op.R_cell[idx], op.dz[pairs], f_deta0[:, between[pairs]], grp.basis), 0, 1
                 )
         for v, seg in enumerate(self.problem.segments):
             ns_, cs = nb.vessel_nodes(v), nb.vessel_cells(v)
@@ -920,7 +920,7 @@ class NetworkSimulation:
             gn = grp.n_nodes
             parts = np.stack([full[:gn, :, vs].real, full[:gn, :, vs].imag], axis=1)  # (N_r, 2, K + 1, |vs|, 2)
             vr_parts[:gn, :, :, vs] = self._vr(
-                grp.basis, parts, mid_R[vs], mid_dz[vs, None], deta_parts[:, :, vs][..., None]
+                parts, mid_R[vs], mid_dz[vs, None], deta_parts[:, :, vs][..., None], grp.basis
             )[..., 0]
         vr = vr_parts[:, 0] + 1j * vr_parts[:, 1]
         hat = np.stack([0.5 * (full[..., 0] + full[..., 1]), vr], axis=2)  # (N_r, K + 1, 2, V)
