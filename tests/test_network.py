@@ -137,22 +137,26 @@ def test_mass_is_conserved_at_the_junction_to_round_off():
     scale = np.abs(a["flow_outlet_m3_s"]).max()
     assert np.abs(a["flow_outlet_m3_s"] - i1["flow_inlet_m3_s"] - i2["flow_inlet_m3_s"]).max() < 1e-12 * scale
     assert res.verification["junction_mass_balance"] < 1e-12 and res.verification["worst_junction"] == "aorta"
-    # and over every step: the junction's volume change is the parent's last cell's mid-step
-    # flow less the daughters' first cells'
+    eta = steps_conserve_the_junction(sim, 40, scale)
+    assert np.allclose(eta, sim.eta, rtol=0, atol=1e-15 * np.abs(eta).max())
+
+
+def steps_conserve_the_junction(sim, n_steps: int, scale: float) -> np.ndarray:
+    """Step a bifurcation (vessels 0, 1, 2) ``n_steps`` steps, checking at every step that the
+    junction's volume change is the parent's last cell's mid-step flow less the daughters'
+    first cells' to round-off of ``scale``; the displacement the steps' pressures give."""
     op, num = sim.op, sim.op.num
     members = num.groups[list(num.group_pid).index(num.pid[num.node_start[1]])]
     report: list = []
-    before = sim.eta.copy()
-    sim.advance(40, report=report)
-    _ = before
-    eta = before.copy()
+    eta = sim.eta.copy()
+    sim.advance(n_steps, report=report)
     for p, q_mid, _ in report:
         new = eta + (p[num.pid] - op.C * eta) / op.gamma
         stored = (op.W[members] * (new[members] - eta[members])).sum() / op.dt
         net = q_mid[num.cell_start[1] - 1] - q_mid[num.cell_start[1]] - q_mid[num.cell_start[2]]
         assert abs(stored - net) < 1e-12 * scale
         eta = new
-    assert np.allclose(eta, sim.eta, rtol=0, atol=1e-15 * np.abs(eta).max())
+    return eta
 
 
 def test_a_vessel_split_at_a_junction_is_the_unsplit_vessel():

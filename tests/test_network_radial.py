@@ -15,7 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from test_bad_input import NETWORK
-from test_network import bifurcation
+from test_network import bifurcation, steps_conserve_the_junction
 from test_network_config import _reruns_to_the_same_numbers
 
 from pipeline import cli
@@ -163,19 +163,8 @@ def test_mass_is_conserved_at_the_junction_with_differing_nodes(corrections):
     assert np.abs(a["flow_outlet_m3_s"] - i1["flow_inlet_m3_s"] - i2["flow_inlet_m3_s"]).max() < 1e-12 * scale
     assert res.verification["junction_mass_balance"] < 1e-12
     assert abs(res.verification["mass_balance"]) < 1e-9
-    # and over every step: the junction's volume change is the parent's last cell's mid-step
-    # flow less the daughters' first cells' (their cells in two different radial bases)
-    op, num = sim.op, sim.op.num
-    members = num.groups[list(num.group_pid).index(num.pid[num.node_start[1]])]
-    report: list = []
-    eta = sim.eta.copy()
-    sim.advance(8, report=report)
-    for p, q_mid, _ in report:
-        new = eta + (p[num.pid] - op.C * eta) / op.gamma
-        stored = (op.W[members] * (new[members] - eta[members])).sum() / op.dt
-        net = q_mid[num.cell_start[1] - 1] - q_mid[num.cell_start[1]] - q_mid[num.cell_start[2]]
-        assert abs(stored - net) < 1e-12 * scale
-        eta = new
+    # and over every step (the parent's and daughters' cells in different radial bases)
+    steps_conserve_the_junction(sim, 8, scale)
 
 
 @pytest.mark.parametrize("corrections", [(), ("delta", "epsilon")])
