@@ -198,3 +198,22 @@ def test_one_count_per_vessel_is_one_count_for_all():
         for c, x in a.vessels[name].probes.items():
             assert np.array_equal(x, b.vessels[name].probes[c]), (name, c)
         assert np.array_equal(a.vessels[name].vz_field_m_s, b.vessels[name].vz_field_m_s)
+
+
+@pytest.mark.parametrize(
+    "corrections, solution", [((), "semi-discrete"), ((), "stepped"), (("delta", "epsilon"), "stepped")]
+)
+def test_the_fields_at_the_mid_node_are_the_mid_profiles_with_differing_nodes(corrections, solution):
+    # two paths to the same numbers (every cell's fields, the mid cells' profiles), each per
+    # radial group: at the field times, v_z of the two mid cells averaged and v_r at the mid node
+    # (measured: v_z 4e-16, v_r 3e-13 semi-discrete (its mid profiles from their harmonics), 9e-16 stepped)
+    res, _ = _run(bifurcation(20.0), OWN, corrections, "periodic", 0.5, solution)
+    for name, v in res.vessels.items():
+        k = v.cells
+        at = np.searchsorted(v.time_s, v.field_time_s)
+        assert np.abs(v.time_s[at] - v.field_time_s).max() < 1e-12 and v.field_time_s.size > 1
+        vz = 0.5 * (v.vz_field_m_s[:, :, k // 2 - 1] + v.vz_field_m_s[:, :, k // 2])
+        assert vz.shape[1] == OWN[name]
+        assert np.abs(vz - v.vz_mid_m_s[at]).max() < 1e-12 * np.abs(v.vz_mid_m_s).max(), name
+        vr = v.vr_field_m_s[:, :, k // 2]
+        assert np.abs(vr - v.vr_mid_m_s[at]).max() < 1e-11 * np.abs(v.vr_mid_m_s).max(), name
