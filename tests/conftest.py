@@ -20,6 +20,14 @@ else:
     _CACHE = tempfile.TemporaryDirectory(prefix="pipeline-cache-")
     os.environ["PIPELINE_CACHE_DIR"] = os.environ["PIPELINE_TEST_CACHE"] = _CACHE.name
 
+# The forked recording and figure workers of a `pipeline run` in a test's process
+# (pipeline.background: fork) start with that process's imports: loading the Rerun SDK and
+# matplotlib here once a test process spares every such run its own (about 2 s of processor
+# time a run; the suite runs a dozen). Not in the controller, which runs no test.
+if os.environ.get("PYTEST_XDIST_WORKER") or "-n" not in sys.argv:
+    import pipeline.recording.record  # noqa: F401
+    import pipeline.report.plots  # noqa: F401
+
 #: how long a test waits for the session's `pipeline run` of every shipped experiment [s]
 MAIN_JOB_TIMEOUT_S = 1800
 
