@@ -122,8 +122,9 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
     (folder / "screenshot.png").write_bytes(b"\x89PNG picture the user took")
     (sim / "mine.csv").write_text("a,b\n1,2\n")
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
-    full = subprocess.run(_run_command(project, earlier_runs), capture_output=True, cwd=ROOT, timeout=600)
-    assert full.returncode == 0, full.stderr.decode()
+    # in this process (its forked workers inherit the imports): the interrupted runs below
+    # are the ones that need a process of their own
+    assert cli.main(_run_command(project, earlier_runs)[3:]) == 0
     for n in TWO:
         assert _complete_and_new(earlier_runs / n, before[n])
     assert (folder / "notes.txt").read_text() == "reviewed"
