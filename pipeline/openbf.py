@@ -29,9 +29,14 @@ openBF's own (github INSIGNEO/openBF, docs "Configuration"; the source cited bel
   linear reflection, R = (ρc0/A0)(1 + Rt)/(1 − Rt), to Pext. The Windkessel's outflow
   pressure ``Pout`` (default 0, absolute) is ``venous_pressure_pa`` = Pout − Pext.
   c0 = √(2 E h0/(3 ρ R0)) at the outlet.
+* **Output density.** ``solver.jump``, the number of time points openBF writes per cardiac
+  cycle (default 100; openBF's docs/src/man/config.md, github INSIGNEO/openBF), is the run's
+  output interval: ``[numerics] output_interval_s`` = period / jump (the probes, profiles and
+  everything computed from them at the times the model's own tool would write).
 * **Ignored, said once.** ``gamma_profile`` (openBF's assumed velocity profile: the profile is
-  resolved here), ``M`` (the resolution defaults per vessel from its physics), the ``solver``
-  keys, ``write_results``, ``to_save``, ``initial_pressure``, ``initial_flow``.
+  resolved here), ``M`` (the resolution defaults per vessel from its physics), the other
+  ``solver`` keys (``Ccfl``, ``cycles``, ``convergence_tolerance``: the run starts on its
+  periodic state), ``write_results``, ``to_save``, ``initial_pressure``, ``initial_flow``.
 * **Refused, one line naming the file and key** (exit 2, nothing written): malformed YAML, a
   missing key, an unknown key or outlet type, a non-number, ``visco-elastic: true`` (openBF's
   viscoelastic law is not this model's), Pext differing between vessels, |Rt| ≥ 1, a leaf with
@@ -73,6 +78,8 @@ POISSON = 0.5
 
 _TOP = {"project_name", "inlet_file", "write_results", "output_directory", "blood", "solver", "network"}
 _SOLVER = {"Ccfl", "cycles", "jump", "convergence_tolerance"}
+#: openBF's default ``solver.jump``: time points written per cardiac cycle
+OPENBF_JUMP = 100
 _IGNORED_VESSEL = {"M", "to_save", "initial_pressure", "initial_flow", "gamma_profile", "gamma profile"}
 _VESSEL = {
     "label", "sn", "tn", "L", "E", "R0", "Rp", "Rd", "h0", "Pext", "visco-elastic",
@@ -268,10 +275,13 @@ def import_openbf(path: str | Path, inflow: str | Path | None = None) -> Importe
     for k in solver:
         if k not in _SOLVER:
             raise ConfigError(file, f"solver.{k}", solver[k], f"one of openBF's solver keys {sorted(_SOLVER)}")
-    if solver or "write_results" in data:
+    jump = solver.get("jump", OPENBF_JUMP)
+    if isinstance(jump, bool) or not isinstance(jump, int) or jump < 1:
+        raise ConfigError(file, "solver.jump", jump, "a whole number of time points per cycle >= 1")
+    if set(solver) - {"jump"} or "write_results" in data:
         notes.append(
-            "openBF's solver keys (Ccfl, cycles, jump, convergence_tolerance) and write_results are not carried "
-            "over: the run starts on its periodic state and writes every vessel's probes"
+            "openBF's solver keys Ccfl, cycles and convergence_tolerance and write_results are not carried over: "
+            "the run starts on its periodic state and writes every vessel's probes"
         )
     network = data.get("network", MISSING)
     if not isinstance(network, list) or not network:
@@ -430,7 +440,8 @@ def import_openbf(path: str | Path, inflow: str | Path | None = None) -> Importe
         "fluid": {"density_kg_m3": rho, "viscosity_pa_s": mu},
         "network": {"reference_pressure_pa": p_ext},
         "model": {"corrections": [], "prestress_term": False, "pressure_law": "linear"},
-        "numerics": {"start": "periodic", "duration_s": 2.0 * period},
+        # openBF's jump points a cycle, as openBF would write them
+        "numerics": {"start": "periodic", "duration_s": 2.0 * period, "output_interval_s": period / jump},
     }
     labels = {v["name"]: r[1] for v, r in zip(vessels, raw, strict=True)}
     return ImportedNetwork(name, sections, vessels, labels, rows, period, notes)

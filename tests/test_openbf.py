@@ -116,7 +116,8 @@ def test_adan56_hand_computed_values(tmp_path):
     assert leaf["outlet"]["proximal_resistance_pa_s_m3"] == 1810426462.5
     assert leaf["outlet"]["distal_resistance_pa_s_m3"] == 7241705849.9
     assert leaf["outlet"]["compliance_m3_pa"] == 3.128659004e-11
-    assert doc["numerics"] == {"start": "periodic", "duration_s": 2.0}  # two cycles of T = 1 s
+    # two cycles of T = 1 s, written at openBF's jump = 100 points a cycle (adan56.yaml's solver)
+    assert doc["numerics"] == {"start": "periodic", "duration_s": 2.0, "output_interval_s": 0.01}
 
 
 def test_two_element_outlet_as_openbf_source_builds_it():
@@ -252,6 +253,8 @@ BAD = [
         "(B).sn",
     ),
     ("unknown top-level key", None, "cycles: 3\n" + BIF.replace("OUTLET", "Rt: 0.0"), "cycles"),
+    ("jump not whole", None, "solver: {jump: 2.5}\n" + BIF.replace("OUTLET", "Rt: 0.0"), "solver.jump"),
+    ("jump zero", None, "solver: {jump: 0}\n" + BIF.replace("OUTLET", "Rt: 0.0"), "solver.jump"),
 ]
 
 
@@ -389,3 +392,16 @@ def test_the_adan56_experiment_is_the_import(tmp_path):
     shipped = Path(__file__).resolve().parent.parent / "experiments" / "simulations" / "adan56-openbf"
     assert (shipped / "adan56.toml").read_text() == toml.read_text()
     assert (shipped / "inflow.csv").read_text() == (toml.parent / "inflow.csv").read_text()
+
+
+@pytest.mark.parametrize("solver,points", [("", 100), ("solver: {jump: 40, Ccfl: 0.9}\n", 40)])
+def test_the_output_interval_is_openbfs_jump_points_a_cycle(tmp_path, solver, points, capsys):
+    """openBF writes `jump` time points a cardiac cycle (default 100): the import's output
+    interval is period / jump (INLET: T = 1 s)."""
+    model = _synthetic(tmp_path, "Rt: 0.0", solver + BIF.replace("OUTLET", "Rt: 0.0"))
+    out = tmp_path / "out"
+    assert cli.main(["import-openbf", str(model), "--out", str(out), "--quiet"]) == 0
+    doc = tomllib.loads((out / "syn.toml").read_text())
+    assert doc["numerics"]["output_interval_s"] == 1.0 / points
+    notes = capsys.readouterr().err
+    assert ("Ccfl, cycles and convergence_tolerance" in notes) == bool(solver)
