@@ -33,10 +33,15 @@ def _series(res):
 
 
 STUDIES = {
-    # direction: (levels, builder(level) -> (nz, nr, dt))
-    "z": ([8, 16, 32, 64], lambda n: (n, 33, 1e-3)),
-    "r": ([9, 17, 33, 65], lambda n: (32, n, 1e-3)),
-    "t": ([4e-3, 2e-3, 1e-3, 5e-4], lambda dt: (32, 33, dt)),
+    # direction: (levels, builder(level) -> (nz, nr, dt)); three levels (two differences) fit
+    # within 0.03 of the expected order in every study but Douglas-Rachford's t (measured,
+    # second-order / Douglas-Rachford, no wall viscosity and 1e3 Pa s: z 2.006 2.001 / 2.011
+    # 2.001, r 2.029 1.981 / 2.028 1.981, t 1.999 2.001); a fourth, finer level (64 cells, 65
+    # nodes, 0.5 ms) moved them by at most 0.02 (to 2.004 2.001 / 2.006 2.001, 2.012 1.989 /
+    # 2.011 1.989, 2.000 2.001)
+    "z": ([8, 16, 32], lambda n: (n, 33, 1e-3)),
+    "r": ([9, 17, 33], lambda n: (32, n, 1e-3)),
+    "t": ([4e-3, 2e-3, 1e-3], lambda dt: (32, 33, dt)),
 }
 EXPECTED = {("second-order", "t"): 2.0, ("douglas-rachford", "t"): 1.0}
 
@@ -50,7 +55,7 @@ def test_observed_order(scheme, direction, wall):
         # first order is asymptotic only below ~1 ms here; three levels (1 to 0.25 ms) fit
         # 0.929 (no wall viscosity) and 0.991 (1e3 Pa s), the fourth (0.125 ms, half the cost)
         # would make them 0.946 and 0.993
-        levels = [lv / 4 for lv in levels[:-1]]
+        levels = [lv / 4 for lv in levels]
     pr = _problem(wall)
     out = []
     for lv in levels:

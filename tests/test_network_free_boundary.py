@@ -242,10 +242,27 @@ def test_a_small_forcing_reproduces_the_expansions_network(law):
     assert delta[-1] < 1e-4
 
 
-def test_periodic_start_shoots_on_the_networks_one_period_map():
+def _periodic_case():
     pr = bifurcation(FourierPressure(1.0, 5e-6, (-4e-6,), (2e-6,)), wall_viscosity=30.0)
     num = Numerics(2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral")
-    res = NetworkFreeBoundary(pr, num, {n: 8 for n in pr.names}, FB).run()
+    return pr, num, {n: 8 for n in pr.names}
+
+
+@pytest.fixture(scope="module")
+def dense_shooting():
+    """The bifurcation's periodic start by the dense shooting (its state vector taken before
+    the run steps on from it) and its run: one shooting for the two tests that read it."""
+    from pipeline.model import shooting
+
+    pr, num, cells = _periodic_case()
+    sim = NetworkFreeBoundary(pr, num, cells, FB)
+    state = shooting._State(sim)
+    start = state.get().copy()
+    return sim, state, start, sim.run()
+
+
+def test_periodic_start_shoots_on_the_networks_one_period_map(dense_shooting):
+    res = dense_shooting[-1]
     shot = res.periodicity["shooting"]
     assert shot["converged"] and shot["residual"] < 1e-8 and shot["method"] == "newton-anderson"
     assert shot["jacobian_steps"] > 0 and shot["steps_per_period"] == 100
@@ -254,7 +271,7 @@ def test_periodic_start_shoots_on_the_networks_one_period_map():
     assert res.verification["junction_mass_balance"] < 1e-12
 
 
-def test_the_matrix_free_shooting_reaches_the_dense_shootings_periodic_state(monkeypatch):
+def test_the_matrix_free_shooting_reaches_the_dense_shootings_periodic_state(monkeypatch, dense_shooting):
     # beyond DENSE_UNKNOWNS the periodic start iterates on the period map alone (Anderson, no
     # linearisation steps): on a small network forced to it, the state it returns is the dense
     # shooting's to the tolerance (both are within residual/(1 - 0.64) of the fixed point, the
@@ -262,18 +279,16 @@ def test_the_matrix_free_shooting_reaches_the_dense_shootings_periodic_state(mon
     # epsilon-correction, not run here, 12 periods and 2.6e-8)
     from pipeline.model import shooting
 
-    pr = bifurcation(FourierPressure(1.0, 5e-6, (-4e-6,), (2e-6,)), wall_viscosity=30.0)
-    num = Numerics(2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral")
-    cells = {n: 8 for n in pr.names}
-    dense = NetworkFreeBoundary(pr, num, cells, FB)
+    pr, num, cells = _periodic_case()
+    dense, a, xa, _ = dense_shooting
     monkeypatch.setattr(shooting, "DENSE_UNKNOWNS", 10)
     free = NetworkFreeBoundary(pr, num, cells, FB)
     assert dense.shooting is not None and dense.shooting.method == "newton-anderson"
     assert free.shooting is not None and free.shooting.method == "anderson" and free.shooting.converged
     assert free.shooting.jacobian_steps == 0 and free.shooting.residual < 1e-8
     assert free.shooting.summary(1e-8)["method"] == "anderson"
-    a, b = shooting._State(dense), shooting._State(free)
-    xa, xb = a.get(), b.get()
+    b = shooting._State(free)
+    xb = b.get()
     for i, n in enumerate(a.sizes):
         if n:
             block = a.block(xa, i)
@@ -283,9 +298,8 @@ def test_the_matrix_free_shooting_reaches_the_dense_shootings_periodic_state(mon
 def test_periodic_start_with_the_epsilon_correction_shoots_it_with_the_zeroth_order():
     # the shooting linearises the correction's eta1, v1 and ends with the zeroth order (measured
     # 5 periods + 198 steps to 1e-8 from the expansion's corrected orbit); the total repeats its cycle
-    pr = bifurcation(FourierPressure(1.0, 5e-6, (-4e-6,), (2e-6,)), wall_viscosity=30.0)
-    num = Numerics(2.0, 8, 8, 0.01, 0.01, 1.0, 0.0, start="periodic", periodic_tolerance=1e-8, radial_basis="spectral")
-    sim = NetworkFreeBoundary(pr, num, {n: 8 for n in pr.names}, replace(FB, corrections=("epsilon",)))
+    pr, num, cells = _periodic_case()
+    sim = NetworkFreeBoundary(pr, num, cells, replace(FB, corrections=("epsilon",)))
     assert sim.shooting is not None and sim.shooting.converged
     assert np.abs(sim.state10.eta).max() > 0 and np.abs(sim.v10).max() > 0
     res = sim.run()
@@ -349,8 +363,10 @@ def test_a_tapered_vessel_has_the_exact_steady_state_of_the_moving_domain(law):
     exact = float(sol.y[0, -1])
     rigid = R_out * Q + 8 * mu * Q / math.pi * L * (1 / 0.006**3 - 1 / 0.003**3) / (3 * (0.003 - 0.006))
     errors = []
+    # 5 radial nodes: Poiseuille's parabola is in the spectral basis, so the error is the axial
+    # grid's alone (measured 8.5e-3, 2.2e-3, 5.4e-4 with 5 nodes as with 9, to 3e-8 relative)
     for nz in (8, 16, 32):
-        num = Numerics(0.1, nz, 9, 0.05, 0.05, 0.1, 0.0, start="periodic", periodic_tolerance=1e-11)
+        num = Numerics(0.1, nz, 5, 0.05, 0.05, 0.1, 0.0, start="periodic", periodic_tolerance=1e-11)
         num = replace(num, radial_basis="spectral")
         res = NetworkFreeBoundary(pr, num, {"taper": nz}, replace(FB, pressure_law=law)).run()
         probes = res.vessels["taper"].probes
