@@ -1,6 +1,7 @@
 """The delta- and epsilon-corrections do what they claim."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,10 +17,16 @@ from pipeline.model.radial import RadialMesh
 def _steady(amp, scheme, bc):
     # the exact steady solution of the nonlinear free-boundary problem (4.17) is the reference;
     # a viscous fluid (0.5 Pa s, synthetic) makes the steady state quick to reach: after 1 s
-    # from rest the errors below are those of 2 s to 0.03 % (fitted orders within 2e-4)
+    # from rest the errors below are those of 2 s to 0.03 % (fitted orders within 2e-4). The
+    # second-order scheme starts on its steady state (the periodic start of a constant forcing)
+    # and steps 0.1 s on it: its errors are those of 1 s from rest to 0.03 % (fitted orders
+    # within 2e-4: 1.008 2.013 1.822 with the pressure end condition, 1.016 with eta01 = 0);
+    # Douglas-Rachford (no periodic start) comes from rest, which keeps the transient tested
     v, f = vessel(), fluid(viscosity_pa_s=0.5)
     pr = Problem(v, f, FourierPressure(1.0, amp), FourierPressure(1.0, amp / 2))
-    res, _ = run(pr, numerics(1.0, 32, 17, 2e-3, out=0.5), ("delta",), scheme, delta_boundary=bc)
+    start, duration = ("periodic", 0.1) if scheme == "second-order" else ("rest", 1.0)
+    num = replace(numerics(duration, 32, 17, 2e-3, out=min(0.5, duration)), start=start)
+    res, _ = run(pr, num, ("delta",), scheme, delta_boundary=bc)
     ex = steady_nonlinear(v, f, amp, amp / 2, v.length_m / 2)
     e0 = abs(res.probes["eta00_mid_m"][-1] - ex["eta_m"]) / ex["eta_m"]
     e1 = abs(res.probes["eta_mid_m"][-1] - ex["eta_m"]) / ex["eta_m"]
@@ -146,9 +153,10 @@ def test_delta_correction_with_a_flow_inlet_and_a_resistance_outlet_is_second_or
         pr = Problem(v, f, FlowEnd(FourierPressure(1.0, q), "inlet"), ResistanceEnd(r_out))
         start = "periodic" if scheme == "second-order" else "rest"
         # 65 radial nodes: P1 error 4e-5. The periodic start is the steady state to round-off
-        # (1 s as 2 s); from rest (Douglas-Rachford) the outlet meets p = R Q to 1e-9 after 2 s.
-        end = 1.0 if start == "periodic" else 2.0
-        num = Numerics(end, 16, 65, 2e-3, 0.5, end, end, start=start)
+        # (0.1 s as 1 s and 2 s, errors equal to 1e-13); from rest (Douglas-Rachford) the outlet
+        # meets p = R Q to 1e-9 after 2 s.
+        end = 0.1 if start == "periodic" else 2.0
+        num = Numerics(end, 16, 65, 2e-3, min(0.5, end), end, end, start=start)
         for corr, errs in (((), e0), (("delta",), e1)):
             res = Simulation(pr, num, ModelOptions(corr, scheme)).run()
             errs.append(abs(res.probes["pressure_inlet_pa"][-1] - p_in) / (p_in - p_out))
