@@ -12,7 +12,10 @@ thousand unknowns) does gain from the threads, so the limit is set around the st
 NumPy has no interface to its BLAS threads; the library it loaded exports OpenBLAS's own
 ``openblas_set_num_threads`` (as ``scipy_openblas_set_num_threads64_`` in the wheels'
 scipy-openblas build), called here through :mod:`ctypes` (what ``threadpoolctl`` does, without
-the dependency). Where no such library or symbol is found the limit is a no-op.
+the dependency). Where no such library or symbol is found the limit is a no-op. The
+``pipeline`` command and the test processes already run OpenBLAS on one thread unless the user
+set a thread variable (``pipeline/__init__.py``); this limit serves the model used as a library
+(scripts, benchmarks), where it is a no-op when the count is already one.
 """
 
 from __future__ import annotations
