@@ -34,13 +34,16 @@ def spectral(duration_s, nz, nr, dt, out=None) -> object:
 
 def test_steady_solution_of_the_nonlinear_problem_is_reached_at_second_order_in_z():
     # exact: every section a Poiseuille flow of radius a = C R^2/(C R - p) (exact.steady_nonlinear);
-    # a viscous fluid (0.5 Pa s, synthetic) makes the steady state quick to reach; delta = 0.07
+    # a viscous fluid (0.5 Pa s, synthetic) makes the steady state quick to reach; delta = 0.07.
+    # After 3 s from rest the transient left is 6e-5 of the 32 cells' error (3.04595e-8 against
+    # 3.04576e-8 after 4 s; fitted orders -1.99373 / -1.99378); after 2 s it is not (6.4e-8).
+    # The step stays 4 ms: with 10 ms the 32 cells' stiff modes are not damped by 4 s (3.4e-4)
     v, f = vessel(), fluid(viscosity_pa_s=0.5)
     amp = 16000.0
     pr = Problem(v, f, FourierPressure(1.0, amp), FourierPressure(1.0, amp / 2))
     errs, flows = [], []
     for nz in (8, 16, 32):
-        sim = FreeBoundary(pr, spectral(4.0, nz, 7, 4e-3, out=0.5), FB)
+        sim = FreeBoundary(pr, spectral(3.0, nz, 7, 4e-3, out=0.5), FB)
         res = sim.run()
         ex = steady_nonlinear(v, f, amp, amp / 2, sim.axial.z)
         errs.append(np.abs(res.eta_field_m[-1] - ex["eta_m"]).max() / ex["eta_m"].max())
