@@ -151,7 +151,9 @@ def test_a_vessel_split_at_a_junction_is_the_unsplit_vessel():
         return NetworkFreeBoundary(pr, num, cells, FB).run()
 
     # at the middle on one grid: the junction's two half volumes are an interior node's volume
+    # (the unsplit run is the quarter study's first level: 16 cells, 5 ms)
     w = run(whole_pr, {"whole": 16}, 0.005).vessels["whole"]
+    unsplit = {8: w}
     parts = run(split(0.5), {"a": 8, "b": 8}, 0.005).vessels
     joined = np.concatenate([parts["a"].eta_zt_m, parts["b"].eta_zt_m[:, 1:]], axis=1)
     assert _rel(joined, w.eta_zt_m) < 1e-10
@@ -162,7 +164,7 @@ def test_a_vessel_split_at_a_junction_is_the_unsplit_vessel():
     diffs, ns = [], [8, 16, 32]
     for n in ns:
         dt = 0.04 / n
-        w = run(whole_pr, {"whole": 2 * n}, dt).vessels["whole"]
+        w = unsplit[n] if n in unsplit else run(whole_pr, {"whole": 2 * n}, dt).vessels["whole"]
         parts = run(split(0.25), {"a": n // 2, "b": 3 * n // 4}, dt).vessels
         eta_w = w.eta_zt_m[:, n // 2]  # the node at a quarter of the length
         diffs.append(_rel(parts["a"].probes["eta_outlet_m"], eta_w))
