@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["fmt", "verdict", "judged_ratio", "verdict_colour"]
+__all__ = ["fmt", "verdict", "judged_ratio", "verdict_colour", "simplest_first"]
 
 
 def fmt(x) -> str:
@@ -46,3 +46,25 @@ def verdict_colour(m: dict) -> str:
     """The colour of a judged metric's verdict (hex): green passes, orange fails as a declared
     known gap, red fails."""
     return "#1a7f37" if m["passed"] else ("#ff7f0e" if m.get("known_gap") else "#cf222e")
+
+
+def simplest_first(labels, configurations: dict) -> list[str]:
+    """The simulation labels in the order a reader meets them where only some are drawn (the
+    report's network figure, the recording's pictured fields and network views): the simplest
+    model first — the fewest corrections, the expansion before the free boundary — then by
+    label; the bifurcation's and the carotid's zeroth order leads.
+
+    Parameters
+    ----------
+    labels : iterable of str
+        Simulation labels, or a network's ``<label>/<vessel>`` keys (ordered by their label's
+        model, then as text).
+    configurations : dict
+        The resolved configuration of each simulation by label (``metrics.json``).
+    """
+
+    def key(label: str) -> tuple:
+        model = (configurations.get(label.split("/")[0]) or {}).get("model") or {}
+        return len(model.get("corrections") or ()), model.get("formulation", "expansion") != "expansion", label
+
+    return sorted((str(k) for k in labels), key=key)

@@ -118,3 +118,19 @@ def test_one_network_figure_per_tree_drawn_from_its_simplest_model():
     }
     drawn = pictured(nets, {k: {"model": m} for k, m in model.items()})
     assert drawn == {"c_zeroth": ["c_zeroth", "b_fb", "a_delta"], "d_other_tree": ["d_other_tree"]}
+
+
+def test_the_simplest_model_leads_where_only_some_simulations_are_drawn():
+    """The recording's pictured fields and network views and the report's network figure
+    take the first simulations in this order: fewest corrections, the expansion before the
+    free boundary, then by label; a network's vessel keys follow their simulation's model."""
+    from pipeline.display import simplest_first
+
+    configs = {
+        "delta": {"model": {"corrections": ["delta"], "formulation": "expansion"}},
+        "fb": {"model": {"corrections": [], "formulation": "free-boundary"}},
+        "zeroth": {"model": {"corrections": [], "formulation": "expansion"}},
+    }
+    keys = ["delta/aorta", "delta/iliac", "fb/aorta", "zeroth/iliac", "zeroth/aorta"]
+    assert simplest_first(keys, configs) == ["zeroth/aorta", "zeroth/iliac", "fb/aorta", "delta/aorta", "delta/iliac"]
+    assert simplest_first(["b", "a"], {}) == ["a", "b"]  # nothing known of the models: by label

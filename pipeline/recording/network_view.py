@@ -25,6 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..display import simplest_first
 from ..network_layout import SITES, NetworkRun, VesselSeries, load_networks
 from .content import DISPLAY, RunContent
 
@@ -49,8 +50,11 @@ TEXT = (200, 200, 200)
 
 
 def networks_of(content: RunContent) -> dict[str, NetworkRun]:
-    """The network simulations of a run by label (none for a run of single vessels)."""
-    return load_networks(content.folder, content.simulations)
+    """The network simulations of a run by label, simplest model first
+    (:func:`pipeline.display.simplest_first`: the views of the first two show the zeroth
+    order); none for a run of single vessels."""
+    nets = load_networks(content.folder, content.simulations)
+    return {k: nets[k] for k in simplest_first(nets, content.metrics.get("configurations") or {})}
 
 
 def colour_scale(values: np.ndarray, lo: float, hi: float) -> np.ndarray:

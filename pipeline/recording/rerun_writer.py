@@ -41,7 +41,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..display import judged_ratio, verdict_colour
+from ..display import judged_ratio, simplest_first, verdict_colour
 from ..metrics import stress_strain_8_1
 from ..units import unit_of_column
 from .content import DISPLAY, PROBES_RECORDED, RunContent, SimulatedRun
@@ -324,13 +324,15 @@ def _profiles(content: RunContent, rec: rr.RecordingStream) -> None:
 
 
 def _in_full(content: RunContent) -> list[str]:
-    """The simulations drawn with profiles, loops and fields: all, but of a swept family
-    (``name-0``, ``name-1``, … of three or more) only its first — a sweep's comparison is in its
-    series and the report's figure, and forty profile strips would bury the view."""
+    """The simulations drawn with profiles, loops and fields, simplest model first
+    (:func:`pipeline.display.simplest_first`): all, but of a swept family (``name-0``,
+    ``name-1``, … of three or more) only its first — a sweep's comparison is in its series and
+    the report's figure, and forty profile strips would bury the view."""
     import re
 
     out = []
-    for label in sorted(content.simulations):
+    # the simplest model first: the views that show only the first two show the zeroth order
+    for label in simplest_first(content.simulations, content.metrics.get("configurations") or {}):
         m = re.fullmatch(r"(.+)-(\d+)", label)
         family = m is not None and sum(k.startswith(m.group(1) + "-") for k in content.simulations) >= 3
         if not family or m.group(2) == "0":  # type: ignore[union-attr]

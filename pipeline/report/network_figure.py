@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..display import simplest_first
 from ..network_layout import SITES, NetworkRun, load_networks
 from .figure_files import drawn_png, network_file, taken_or_drawn
 
@@ -115,9 +116,9 @@ def _draw_network(net: NetworkRun, transient: bool, tmp: Path) -> None:
 
 def pictured(nets: dict[str, NetworkRun], configurations: dict[str, dict]) -> dict[str, list[str]]:
     """The simulation drawn for each topology (vessels and parents) among ``nets``, with every
-    simulation of its tree (itself first): the simplest model on that tree — the fewest
-    corrections, the expansion before the free boundary, then by label — so that the
-    bifurcation's figure is its zeroth order's.
+    simulation of its tree (itself first): the simplest model on that tree
+    (:func:`pipeline.display.simplest_first`), so that the bifurcation's figure is its zeroth
+    order's.
 
     Parameters
     ----------
@@ -127,12 +128,8 @@ def pictured(nets: dict[str, NetworkRun], configurations: dict[str, dict]) -> di
         The resolved configuration of each simulation by label (``metrics.json``).
     """
 
-    def simplest(label: str) -> tuple:
-        model = (configurations.get(label) or {}).get("model") or {}
-        return len(model.get("corrections") or ()), model.get("formulation") != "expansion", label
-
     groups: dict[tuple, list[str]] = {}
-    for label in sorted(nets, key=simplest):
+    for label in simplest_first(nets, configurations):
         tree = tuple((n, v.parent) for n, v in nets[label].vessels.items())
         groups.setdefault(tree, []).append(label)
     return {same[0]: same for same in groups.values()}
