@@ -100,7 +100,7 @@ def _complete_and_new(folder: Path, before: dict[str, bytes]) -> bool:
 #: recordings and figures are written, while the folders are swapped and the report written.
 #: Ctrl-C and SIGTERM take one path (:func:`pipeline.children.terminate_as_interrupt`), so
 #: each moment is tried with one of them; SIGKILL, which no handler sees, at two (each run
-#: costs about 8 s of processor time: two more Ctrl-C moments, at 0.6 and 0.97, were dropped)
+#: costs about 8 s of processor time: a Ctrl-C moment at 0.6 and a SIGTERM one at 0.97 were dropped)
 MOMENTS = [
     (signal.SIGINT, 0.2),
     (signal.SIGTERM, 0.45),
