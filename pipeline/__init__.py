@@ -7,6 +7,15 @@ configuration and returns its arrays (SI units).
 __version__ = "0.1.0"
 
 
+def _is_the_command() -> bool:
+    """Whether this process is the ``pipeline`` command (its script or ``python -m
+    pipeline``), not a program that imports the package."""
+    import os
+    import sys
+
+    return os.path.basename(sys.argv[0] if sys.argv else "") in ("pipeline", "-m")
+
+
 def _quiet_interrupt_while_starting() -> None:
     """A Ctrl-C or SIGTERM while the command line is still importing (numpy, pandas: about half
     a second) ends it with one line, not an import traceback; :func:`pipeline.cli.main`
@@ -14,9 +23,8 @@ def _quiet_interrupt_while_starting() -> None:
     for a program that imports the package."""
     import os
     import signal
-    import sys
 
-    if os.path.basename(sys.argv[0] if sys.argv else "") not in ("pipeline", "-m"):
+    if not _is_the_command():
         return
 
     def stop(signum, frame):  # pragma: no cover - exercised in a subprocess
@@ -47,9 +55,8 @@ def _one_blas_thread_for_the_command() -> None:
     14.8 → 11.5 s of processor time; ADAN56's free boundary 14× faster per step
     (docs/model.md). A program that imports the package keeps its own setting."""
     import os
-    import sys
 
-    if os.path.basename(sys.argv[0] if sys.argv else "") not in ("pipeline", "-m"):
+    if not _is_the_command():
         return
     if not any(os.environ.get(v) for v in BLAS_THREAD_VARIABLES):
         os.environ["OPENBLAS_NUM_THREADS"] = "1"
