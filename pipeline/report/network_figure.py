@@ -3,10 +3,10 @@
 coloured by its systolic pressure and by its mean flow over the judged cycle, with a colour
 bar each; and a table of the vessels for a small network.
 
-One figure per topology of an experiment: its first network simulation, in the experiment's
-order, is drawn; the others on the same tree (the bifurcation's correction sets) give their
-numbers per vessel in their tables (a figure costs about half a second of processor time, and
-six of one tree read alike)."""
+One figure per topology of an experiment: its simplest model's (:func:`pictured`); the others
+on the same tree (the bifurcation's correction sets) give their numbers per vessel in their
+tables (a figure costs about half a second of processor time, and six of one tree read
+alike)."""
 
 from __future__ import annotations
 
@@ -91,8 +91,9 @@ _TABLE_HEADER = [
 ]
 
 
-def _table_rows(net: NetworkRun, stats: dict[str, dict[str, float]]) -> list[list[str]]:
-    """One row per vessel of a small network (:data:`_TABLE_HEADER`)."""
+def _table_rows(net: NetworkRun, judged: np.ndarray) -> list[list[str]]:
+    """One row per vessel of a small network over the judged outputs (:data:`_TABLE_HEADER`)."""
+    stats = _per_vessel(net, judged)
     return [
         [
             n,
@@ -127,7 +128,6 @@ def pictured(nets: dict[str, NetworkRun], configurations: dict[str, dict]) -> di
     configurations : dict
         The resolved configuration of each simulation by label (``metrics.json``).
     """
-
     groups: dict[tuple, list[str]] = {}
     for label in simplest_first(nets, configurations):
         tree = tuple((n, v.parent) for n, v in nets[label].vessels.items())
@@ -181,8 +181,7 @@ def network_blocks(
         if len(net.vessels) > TABLE_MAX:
             continue
         for each in same:
-            stats = _per_vessel(nets[each], _judged(nets[each], transient))
             if len(same) > 1:
                 blocks.append(("p", f"Vessels of simulation {each}:"))
-            blocks.append(("table", _TABLE_HEADER, _table_rows(nets[each], stats)))
+            blocks.append(("table", _TABLE_HEADER, _table_rows(nets[each], _judged(nets[each], transient))))
     return blocks, figure_no
