@@ -58,8 +58,13 @@ def project(shared_once) -> Path:
     return shared_once("faults-project", lambda folder: user_project(folder / "mine")) / "mine"
 
 
+def _run_args(project: Path, runs: Path) -> list[str]:
+    """`pipeline run` of TWO from the user's folder ``project`` into ``runs``."""
+    return ["run", *TWO, "--root", str(project), "--runs", str(runs), "--quiet"]
+
+
 def _run_command(project: Path, runs: Path) -> list[str]:
-    return [sys.executable, "-m", "pipeline", "run", *TWO, "--root", str(project), "--runs", str(runs), "--quiet"]
+    return [sys.executable, "-m", "pipeline", *_run_args(project, runs)]
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +129,7 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
     # in this process (its forked workers inherit the imports): the interrupted runs below
     # are the ones that need a process of their own
-    assert cli.main(_run_command(project, earlier_runs)[3:]) == 0
+    assert cli.main(_run_args(project, earlier_runs)) == 0
     for n in TWO:
         assert _complete_and_new(earlier_runs / n, before[n])
     assert (folder / "notes.txt").read_text() == "reviewed"

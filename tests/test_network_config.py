@@ -70,13 +70,20 @@ def test_res_vessels_gives_the_single_vessel_dataframe(tmp_path):
     )
 
 
-def test_a_network_runs_the_free_boundary_from_its_configuration(tmp_path):
+def _free_boundary_network(tmp_path, corrections: str, tolerance: float):
+    """NETWORK as the free-boundary formulation with ``corrections`` (TOML) and a periodic
+    tolerance, written to ``tmp_path/net.toml``."""
     cfg = tmp_path / "net.toml"
     cfg.write_text(
-        NETWORK.replace("corrections = []", 'corrections = []\nformulation = "free-boundary"').replace(
-            "radial_nodes = 6", "radial_nodes = 6\nperiodic_tolerance = 1e-8"
+        NETWORK.replace("corrections = []", f'corrections = {corrections}\nformulation = "free-boundary"').replace(
+            "radial_nodes = 6", f"radial_nodes = 6\nperiodic_tolerance = {tolerance!r}"
         )
     )
+    return cfg
+
+
+def test_a_network_runs_the_free_boundary_from_its_configuration(tmp_path):
+    cfg = _free_boundary_network(tmp_path, "[]", 1e-8)
     loaded = load_any_config(cfg)
     assert loaded.options.formulation == "free-boundary" and loaded.numerics.periodic_tolerance == 1e-8
     out = tmp_path / "out"
@@ -102,11 +109,6 @@ def _reruns_to_the_same_numbers(out, again) -> None:
 def test_a_networks_free_boundary_takes_its_consistent_epsilon_correction(tmp_path):
     # ["epsilon"] is the free boundary's consistent correction on the network; "epsilon-paper"
     # is refused (test_bad_input: no correction pressure, no junction law)
-    cfg = tmp_path / "net.toml"
-    cfg.write_text(
-        NETWORK.replace("corrections = []", 'corrections = ["epsilon"]\nformulation = "free-boundary"').replace(
-            "radial_nodes = 6", "radial_nodes = 6\nperiodic_tolerance = 1e-6"
-        )
-    )
+    cfg = _free_boundary_network(tmp_path, '["epsilon"]', 1e-6)
     loaded = load_any_config(cfg)
     assert loaded.options.formulation == "free-boundary" and loaded.options.corrections == ("epsilon",)
