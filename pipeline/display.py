@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["fmt", "verdict", "judged_ratio", "verdict_colour", "simplest_first"]
+__all__ = ["fmt", "verdict", "judged_ratio", "judges_any", "verdict_colour", "simplest_first"]
 
 
 def fmt(x) -> str:
@@ -40,6 +40,12 @@ def judged_ratio(m: dict) -> float | None:
     if comp == "greater_than":
         return float(thr) / score if score > 0 else float("inf")
     return abs(score) / float(thr) if float(thr) > 0 else (0.0 if score == 0 else float("inf"))
+
+
+def judges_any(metrics: list[dict]) -> bool:
+    """Whether any of an experiment's metrics (``metrics.json``'s ``metrics``) is judged
+    against a threshold (:func:`judged_ratio`): the runs whose error panel is drawn."""
+    return any(judged_ratio(m) is not None for m in metrics)
 
 
 def verdict_colour(m: dict) -> str:

@@ -41,7 +41,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..display import judged_ratio, simplest_first, verdict_colour
+from ..display import judged_ratio, judges_any, simplest_first, verdict_colour
 from ..metrics import stress_strain_8_1
 from ..units import unit_of_column
 from .content import DISPLAY, PROBES_RECORDED, RunContent, SimulatedRun
@@ -586,7 +586,7 @@ def blueprint(content: RunContent, networks: dict | None = None) -> rrb.Blueprin
                 plot_legend=rrb.PlotLegend(corner="RightBottom", visible=shown <= 6),
             )
         )
-    if any(judged_ratio(m) is not None for m in content.metrics["metrics"]):
+    if judges_any(content.metrics["metrics"]):
         # every judged metric against its threshold, readable at a glance (the numbers over their
         # references stay under /judged, one view away)
         series.append(

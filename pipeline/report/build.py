@@ -17,7 +17,7 @@ import shutil
 from pathlib import Path
 
 from ..atomic import atomic_directory
-from ..display import fmt, judged_ratio, verdict
+from ..display import fmt, judges_any, verdict
 from ..model import validity
 from ..run_warnings import sweep_families
 from ..runfolder import load_run, read_metrics
@@ -541,7 +541,7 @@ def _blocks(
         b.append(("p", f"*Figure {figure_no}.* {caption[0].upper() + caption[1:]}."))
 
         def draw_judged(target: Path, content=content) -> bool:
-            if all(judged_ratio(m) is None for m in content.metrics["metrics"]):
+            if not judges_any(content.metrics["metrics"]):
                 return False  # nothing judged, nothing drawn: no reason to import matplotlib
             from .plots import judged_figure  # matplotlib, only where a figure must be drawn
 
