@@ -35,9 +35,12 @@ system-deps:
 	  || echo "warning: could not install mesa-vulkan-drivers; the screenshot test will be skipped"; fi
 
 # one OpenBLAS thread in every test process, as the `pipeline` command runs (pipeline/__init__.py):
-# the test workers already fill the cores, and BLAS threads on top of them only wait
+# the test workers already fill the cores, and BLAS threads on top of them only wait. Bytecode is
+# cached even where the environment says not to (PYTHONDONTWRITEBYTECODE): otherwise each of the
+# suite's `pipeline` processes compiles the package again (~0.3 s of its import) and pytest
+# rewrites every test module again in each worker; __pycache__/ is ignored by git
 test: lint tools/mcap-js/node_modules/.installed system-deps   ## the linters and the whole test suite
-	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --maxprocesses 4
+	PYTHONDONTWRITEBYTECODE= OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --maxprocesses 4
 
 lint: $(BIN)/.installed
 	$(BIN)/ruff check pipeline tests benchmarks
