@@ -116,6 +116,14 @@ def test_values_on_a_grid_are_the_sums():
     assert np.abs(on_steps - orbit.at(orbit.q, uneven)).max() <= 1e-12 * np.abs(on_steps).max()
     w = orbit.modes_at(t[:2], [3, 4])
     assert np.abs(w - orbit.at(orbit.modes([3, 4]), t[:2])).max() <= 1e-12 * np.abs(w).max()
+    # more harmonics than the grid has points per period (K = 40 on 20 points, and on 8): the
+    # harmonics above half the grid alias onto the lower ones at the grid's points, exactly
+    orbit.K, orbit.omega = 40, 2.0 * np.pi * np.arange(41) / orbit.T
+    hat = np.random.default_rng(3).standard_normal((41, 3, 2)) @ np.array([1.0, 1j])
+    for times in (t, np.arange(11) * 0.125):
+        assert orbit._grid(times) is not None
+        by_sums = orbit.at(hat, times[::-1])[::-1]
+        assert np.abs(orbit.at(hat, times) - by_sums).max() <= 1e-12 * np.abs(by_sums).max()
 
 
 def test_the_semi_discrete_levels_conserve_mass():
@@ -255,9 +263,10 @@ def test_the_modes_at_a_few_times_are_the_sums_over_every_cell(monkeypatch):
 
 
 def test_the_mid_profiles_from_harmonics_are_the_profiles_of_the_levels():
-    """The semi-discrete run takes v_z and v_r at every vessel's mid node harmonic by harmonic
-    and sums them at the output times once; the same from the modal velocities at the output
-    times (the stepped run's order: levels first, then profiles and v_r) to round-off."""
+    """The semi-discrete run takes the sum and the difference of every vessel's two mid cells'
+    modal velocities (and the mid node's net inflow) to the output times from their harmonics,
+    then v_z and v_r; the same from the modal velocities at the output times (the stepped run's
+    order: levels first, then profiles and v_r) to round-off."""
     problem = _pressure_driven_taper(20.0)
     num = Numerics(1.0, 8, 9, 0.01, 0.01, 0.25, 0.0, start="periodic", radial_basis="spectral")
     sim = NetworkSimulation(problem, num, {n: 8 for n in problem.names}, periodic_solution="semi-discrete")

@@ -270,10 +270,13 @@ class NetworkOrbit:
 
     def at(self, hat: np.ndarray, t_s, step: float | None = None) -> np.ndarray:
         """The values at the times ``t_s`` (L,) of the harmonics ``hat`` (K + 1, …) → (L, …).
-        Times on a grid of a whole number of points per period (their own spacing, else
-        ``step`` [s] when given: a run's output times are whole steps) go through an inverse
-        real FFT of that many points (times a whole factor above 2K, so nothing aliases);
-        others through the sums."""
+        Times on a grid of a whole number N of points per period (their own spacing, else
+        ``step`` [s] when given: a run's output times are whole steps) go through one inverse
+        FFT of N points: at t_j = jT/N, e^{iω_k t_j} depends on k mod N only, so the weighted
+        harmonics are first summed by k mod N (exact: at the grid's own points the harmonics
+        above N/2 alias onto the lower ones, not as an error; an FFT of more than 2K points
+        needs no sum but is ten times the work for ADAN56's outputs, 100 a period against 493
+        harmonics); other times through the sums."""
         t = np.asarray(t_s, dtype=float)
         flat = hat.reshape(hat.shape[0], -1)
         grid = self._grid(t)  # the coarsest grid first: the times' own spacing
@@ -281,9 +284,12 @@ class NetworkOrbit:
             grid = self._grid(t, step)
         if grid is not None:
             n_per, idx = grid
-            m = max(1, math.ceil((2 * self.K + 2) / n_per))
-            n = n_per * m  # (irfft pads the harmonics above K with zeros)
-            vals = np.take(np.fft.irfft(flat * n, n=n, axis=0), (idx * m) % n, axis=0)
+            blocks = math.ceil(flat.shape[0] / n_per)
+            folded = np.zeros((blocks * n_per, flat.shape[1]), dtype=complex)
+            folded[: flat.shape[0]] = flat
+            folded[1 : flat.shape[0]] *= 2.0  # the one-sided weights w_k = 2 (k > 0)
+            folded = folded.reshape(blocks, n_per, flat.shape[1]).sum(axis=0)
+            vals = np.fft.ifft(folded, axis=0, norm="forward").real[idx % n_per]  # Σ_m C_m e^{2πi mj/N}
         else:
             w = np.where(np.arange(self.K + 1) == 0, 1.0, 2.0)
             E = np.exp(1j * np.outer(t, self.omega)) * w[None]

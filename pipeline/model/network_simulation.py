@@ -538,7 +538,15 @@ class NetworkSimulation:
     def _vr(self, v_full: np.ndarray, R_cells: np.ndarray, dz, deta: np.ndarray, basis=None) -> np.ndarray:
         """v_r of (5.5) at nodes between consecutive cells: v_full (N_r, …, m+1 cells) on the
         unit radial nodes s of ``basis`` (default: the network's one, when its vessels share it)
-        of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) → (N_r, …, m) [m/s].
+        of cells of radii ``R_cells`` (m+1,), ∂η/∂t (…, m) → (N_r, …, m) [m/s]
+        (:meth:`_vr_of`, with the mean and the difference of every two consecutive cells)."""
+        dvz = (v_full[..., 1:] - v_full[..., :-1]) / dz
+        V = 0.5 * (v_full[..., 1:] + v_full[..., :-1])
+        return self._vr_of(V, dvz, R_cells, dz, deta, basis)
+
+    def _vr_of(self, V: np.ndarray, dvz: np.ndarray, R_cells: np.ndarray, dz, deta: np.ndarray, basis=None):
+        """v_r of (5.5) at nodes between consecutive cells from v_z = V there and ∂v_z/∂z = dvz
+        at fixed s (N_r, …, m) each, the cells' radii ``R_cells`` (m+1,) and ∂η/∂t (…, m).
 
         Continuity at fixed r, with v_z = V(s, z) and s = r/R(z): ∂v_z/∂z|_r = V_z − s (R'/R) V_s,
         so r v_r = −R² ∫₀^s ξ V_z dξ + R R' (s² V − 2 ∫₀^s ξ V dξ) =: −I(s). The wall's
@@ -548,8 +556,6 @@ class NetworkSimulation:
         basis = self.op.basis if basis is None else basis
         R = 0.5 * (R_cells[..., 1:] + R_cells[..., :-1])
         dR = (R_cells[..., 1:] - R_cells[..., :-1]) / dz
-        dvz = (v_full[..., 1:] - v_full[..., :-1]) / dz
-        V = 0.5 * (v_full[..., 1:] + v_full[..., :-1])
         shape = dvz.shape
         s = basis.r
         col = (-1,) + (1,) * (len(shape) - 1)
@@ -898,34 +904,46 @@ class NetworkSimulation:
         self, t_s: np.ndarray, mid_cells: np.ndarray, centre: np.ndarray, mid_dz: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """v_z and v_r of the semi-discrete solution at every vessel's mid node at the output
-        times ``t_s`` ((N_r, L, V) each) [m/s]: the two mid cells' profiles and :meth:`_vr`
-        (with ∂η/∂t = net inflow/W at the mid node, as :meth:`levels`) are linear in the
-        solution, so they are taken harmonic by harmonic (K + 1 of them) and summed at the
-        times once, as the stepped run takes them level by level."""
+        times ``t_s`` ((N_r, L, V) each) [m/s]: the two mid cells' modal velocities, their sum
+        and difference, and the mid node's net inflow (∂η/∂t = net inflow/W there, as
+        :meth:`levels`) are taken to the times from their harmonics; the profiles and
+        :meth:`_vr_of` follow in real arithmetic at the times. The differences of the two cells
+        are taken harmonic by harmonic, before the sum over the harmonics: at the times they
+        would be small differences of large values (v_r to 1e-11 of its range instead of 5e-13
+        for ADAN56's aorta, against an extended-precision evaluation)."""
         orbit, op = self.orbit, self.op
         V, K1 = centre.size, orbit.K + 1
+        nf = op.a.shape[0]
         nr = max(grp.n_nodes for grp in op.groups)  # a vessel's own nodes in the first rows
-        modes = orbit.modes(mid_cells)  # (K + 1, n_free, 2V)
-        full = np.zeros((nr, K1, V, 2), dtype=complex)
+        modes = orbit.modes(mid_cells).reshape(K1, nf, V, 2)
         q = orbit.q[:, mid_cells].reshape(K1, V, 2)
-        deta = (q[..., 0] - q[..., 1]) / op.W[centre]  # (K + 1, V): the mid node's net inflow/W
-        # v_r has real coefficients: the real and imaginary parts as one real batch (half the work)
-        vr_parts = np.zeros((nr, 2, K1, V))
-        mid_R, deta_parts = op.R_cell[mid_cells].reshape(V, 2), np.stack([deta.real, deta.imag])
+        hat = np.concatenate(
+            [
+                (modes[..., 0] + modes[..., 1]).reshape(K1, -1),
+                (modes[..., 1] - modes[..., 0]).reshape(K1, -1),
+                (q[..., 0] - q[..., 1]) / op.W[centre],  # ∂η/∂t at the mid node (K + 1, V)
+            ],
+            axis=1,
+        )
+        vals = orbit.at(hat, t_s, self.dt)  # (L, …)
+        L = vals.shape[0]
+        w_sum = vals[:, : nf * V].reshape(L, nf, V)
+        w_dif = vals[:, nf * V : 2 * nf * V].reshape(L, nf, V)
+        deta = vals[:, 2 * nf * V :]  # (L, V)
+        vz, vr = np.zeros((nr, L, V)), np.zeros((nr, L, V))
+        mid_R = op.R_cell[mid_cells].reshape(V, 2)
         for grp in op.groups:  # each radial group in its own basis
             vs = np.array(grp.vessels, dtype=int)
-            cols = (2 * vs[:, None] + np.arange(2)[None]).ravel()  # the group's vessels' two mid cells
-            prof = grp.phi @ modes[:, : grp.n_free, cols]  # (K + 1, free rows, 2 |vs|)
-            full[: prof.shape[1], :, vs] = np.moveaxis(prof, 1, 0).reshape(prof.shape[1], K1, vs.size, 2)
-            gn = grp.n_nodes
-            parts = np.stack([full[:gn, :, vs].real, full[:gn, :, vs].imag], axis=1)  # (N_r, 2, K + 1, |vs|, 2)
-            vr_parts[:gn, :, :, vs] = self._vr(
-                parts, mid_R[vs], mid_dz[vs, None], deta_parts[:, :, vs][..., None], grp.basis
+            n, gn = grp.n_free, grp.n_nodes
+            mean, dvz = np.zeros((gn, L, vs.size)), np.zeros((gn, L, vs.size))
+            mean[:n] = 0.5 * (grp.phi @ np.moveaxis(w_sum[:, :n, vs], 1, 0).reshape(n, -1)).reshape(n, L, vs.size)
+            dvz[:n] = (grp.phi @ np.moveaxis(w_dif[:, :n, vs], 1, 0).reshape(n, -1)).reshape(n, L, vs.size)
+            dvz /= mid_dz[vs]
+            vz[:gn, :, vs] = mean
+            vr[:gn, :, vs] = self._vr_of(
+                mean[..., None], dvz[..., None], mid_R[vs], mid_dz[vs, None], deta[:, vs][..., None], grp.basis
             )[..., 0]
-        vr = vr_parts[:, 0] + 1j * vr_parts[:, 1]
-        hat = np.stack([0.5 * (full[..., 0] + full[..., 1]), vr], axis=2)  # (N_r, K + 1, 2, V)
-        vals = orbit.at(np.moveaxis(hat, 1, 0), t_s, self.dt)  # (L, N_r, 2, V)
-        return np.moveaxis(vals[:, :, 0], 0, 1), np.moveaxis(vals[:, :, 1], 0, 1)
+        return vz, vr
 
     def _first_level(self) -> dict[str, PartLevel]:
         """The current level of every part with the δ data and the corrections' Dirichlet
