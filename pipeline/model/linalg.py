@@ -259,13 +259,19 @@ class TreeSolver:
     def solve(self, diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """x with A x = rhs for every leading index: ``diag`` (…, n) the diagonal, ``off``
         (…, n) the entry A[i, parent(i)] = A[parent(i), i] (ignored at the root). The unknowns
-        are worked on as the first axis (each level's rows contiguous: the same operations in
-        the same order as along the last, at half the cost for many systems); the result is
-        (…, n) again (a view)."""
+        are worked on as the first axis (:meth:`solve_rows`: each level's rows contiguous, the
+        same operations in the same order as along the last, at half the cost for many
+        systems); the result is (…, n) again (a view)."""
         dtype = np.result_type(diag, off, rhs)
         d = np.array(np.moveaxis(np.asarray(diag), -1, 0), dtype=dtype, order="C", copy=True)
         b = np.array(np.moveaxis(np.asarray(rhs), -1, 0), dtype=dtype, order="C", copy=True)
         o = np.ascontiguousarray(np.moveaxis(np.asarray(off), -1, 0))
+        return np.moveaxis(self.solve_rows(d, o, b), 0, -1)
+
+    def solve_rows(self, d: np.ndarray, o: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """:meth:`solve` with the unknowns as the first axis: ``d``, ``o``, ``b`` (n, …),
+        C-ordered, of the result's type; ``d`` and ``b`` are overwritten (the elimination works
+        in them). Returns x (n, …)."""
         par = self.parent
         for lv, distinct in zip(reversed(self.levels[1:]), reversed(self.distinct), strict=True):
             # the deepest first: each node's subtree is eliminated
@@ -283,4 +289,4 @@ class TreeSolver:
         x[r] = b[r] / d[r]
         for lv in self.levels[1:]:
             x[lv] = (b[lv] - o[lv] * x[par[lv]]) / d[lv]
-        return np.moveaxis(x, 0, -1)
+        return x

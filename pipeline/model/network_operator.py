@@ -515,29 +515,42 @@ class NetworkOperator:
         the diagonal (K, N_a), each unknown's entry towards its tree parent (K, N_a), the
         couplings to the Dirichlet unknowns (K, N_a, N_d) applied by :meth:`coupling_rhs`,
         and a_z (K, N_n), σ (K, N_c) (``sigma``: the caller's own, when it has them,
-        :func:`~pipeline.model.network_orbit.modal_sums`)."""
-        z = np.asarray(z, dtype=complex)[:, None]
-        a_z = self.C[None] + self.gamma[None] * (z - 1.0)
+        :func:`~pipeline.model.network_orbit.modal_sums`): :meth:`harmonic_rows`, each
+        array as a (K, …) view."""
+        diag, off, vals, a_z, sigma = self.harmonic_rows(z, None if sigma is None else np.asarray(sigma).T)
+        return diag.T, off.T, vals.T, a_z.T, sigma.T
+
+    def harmonic_rows(self, z: np.ndarray, sigma: np.ndarray | None = None):
+        """:meth:`harmonic_systems` with the unknowns as the first axis (the tree's elimination
+        works along it, :meth:`~pipeline.model.linalg.TreeSolver.solve_rows`): the diagonal
+        and the entries towards the parents (N_a, K), the source values (n_src, K), a_z
+        (N_n, K) and σ (N_c, K) (``sigma``: the caller's own, (N_c, K))."""
+        z = np.asarray(z, dtype=complex)
+        a_z = self.C[:, None] + self.gamma[:, None] * (z[None] - 1.0)
         if sigma is None:
-            sigma = self.modal_sum(0.5 * self.q_row * self.b, 1.0 + z[:, 0], z[:, 0])
+            sigma = self.modal_sum(0.5 * self.q_row * self.b, 1.0 + z, z).T
         ends = np.broadcast_to(
-            np.array([b.Y for _, _, b in self.flux_ends], dtype=complex), (z.shape[0], len(self.flux_ends))
+            np.array([b.Y for _, _, b in self.flux_ends], dtype=complex)[:, None], (len(self.flux_ends), z.size)
         ).copy()
         for i in self.stateful:
             bnd = self.flux_ends[i][2]
-            ends[:, i] -= bnd.c * bnd.B / (z[:, 0] - bnd.A)
-        node = self.W[None] * (z - 1.0) / (a_z * self.dt)
-        cell = sigma / self.dz[None]
-        vals = np.concatenate([node, cell, ends], axis=1)  # (K, n_src)
-        diag = (self._to_diag @ vals.T).T
-        off = -cell[:, self.tree_cell]
+            ends[i] -= bnd.c * bnd.B / (z - bnd.A)
+        node = self.W[:, None] * (z[None] - 1.0) / (a_z * self.dt)
+        cell = sigma / self.dz[:, None]
+        vals = np.concatenate([node, cell, ends], axis=0)  # (n_src, K)
+        diag = self._to_diag @ vals
+        off = -cell[self.tree_cell]
         return diag, off, vals, a_z, sigma
 
     def coupling_rhs(self, vals: np.ndarray, p_dir: np.ndarray) -> np.ndarray:
         """Σ_d A[:, d] P̂_d of the Dirichlet unknowns at K harmonics ((K, n_src), (K, N_d)) → (K, N_a)."""
-        out = np.zeros((vals.shape[0], self.num.n_active), dtype=complex)
+        return self.coupling_rows(np.asarray(vals).T, np.asarray(p_dir).T).T
+
+    def coupling_rows(self, vals: np.ndarray, p_dir: np.ndarray) -> np.ndarray:
+        """:meth:`coupling_rhs` with the unknowns as the first axis ((n_src, K), (N_d, K)) → (N_a, K)."""
+        out = np.zeros((self.num.n_active, vals.shape[1]), dtype=complex)
         if not self.num.n_dirichlet:
             return out
-        coef = (self._to_coupling @ vals.T).T  # (K, n_coupling_terms)
-        np.add.at(out, (slice(None), self._coup_rows), coef * p_dir[:, self._coup_cols])  # type: ignore[arg-type]
+        coef = self._to_coupling @ vals  # (n_coupling_terms, K)
+        np.add.at(out, self._coup_rows, coef * p_dir[self._coup_cols])
         return out

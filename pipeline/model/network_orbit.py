@@ -132,7 +132,7 @@ def modal_sums(op: NetworkOperator, nu: np.ndarray, rw: np.ndarray) -> np.ndarra
     :meth:`~pipeline.model.network_operator.NetworkOperator.harmonic_systems` without z: in real
     arithmetic and without its cancellation (z − a of a slow mode at a low harmonic is a small
     difference of numbers near 1). ``nu``: :func:`modal_rates`; ``rw``: ρω_k [kg/(m³ s)]."""
-    out = np.empty((rw.size, op.num.n_cells), dtype=complex)
+    out = np.empty((op.num.n_cells, rw.size), dtype=complex)  # the cells first (a (K + 1, N_c) view)
     for grp in op.groups:  # each group's cells over their own modes only
         n = grp.n_free
         g = (op.q_row[:n] * op.mhat_cell[:n]).T  # (N_c, n)
@@ -142,8 +142,8 @@ def modal_sums(op: NetworkOperator, nu: np.ndarray, rw: np.ndarray) -> np.ndarra
             nut, gc = nu[:n, idx].T, g[idx]
             both = np.stack([gc * nut, gc], axis=2)  # (c, n, 2)
             S = _reciprocal_squares(nut, rw) @ both  # (c, K + 1, 2)
-            out[:, idx] = (S[:, :, 0] - 1j * rw[None, :] * S[:, :, 1]).T
-    return out
+            out[idx] = S[:, :, 0] - 1j * rw[None, :] * S[:, :, 1]
+    return out.T
 
 
 class NetworkOrbit:
@@ -195,36 +195,32 @@ class NetworkOrbit:
         st_nodes = op.flux_nodes[op.stateful] if op.stateful else np.zeros(0, dtype=int)
         st_rows = op.flux_rows[op.stateful] if op.stateful else np.zeros(0, dtype=int)
         self.p_dir = p_c[: K + 1]
-        # the cells' modal sums σ without z (:func:`modal_sums`), then the systems in chunks of
-        # harmonics (one tree elimination for all of them: its cost is a Python loop over the
-        # tree's depth)
+        # the cells' modal sums σ without z (:func:`modal_sums`), then the systems of all the
+        # harmonics at once with the unknowns as the first axis (one tree elimination along it:
+        # its cost is a Python loop over the tree's depth), so every array below is (unknowns,
+        # K + 1); the attributes are their (K + 1, unknowns) views
         self.nu = modal_rates(op)
-        sigma = modal_sums(op, self.nu, op.rho * self.omega)
-        diag = np.empty((K + 1, na), dtype=complex)
-        off = np.empty((K + 1, na), dtype=complex)
-        rhs = np.zeros((K + 1, na), dtype=complex)
-        a_z = np.empty((K + 1, num.n_nodes), dtype=complex)
-        half = (0.5 * (1.0 + self.z))[:, None]  # a level datum's mid-step share
+        sigma = modal_sums(op, self.nu, op.rho * self.omega).T  # (N_c, K + 1)
+        half = 0.5 * (1.0 + self.z)  # a level datum's mid-step share
         e_hat = np.where((ks == 0)[:, None], e[None, :], 0.0)
-        p_mid = half * p_c[: K + 1]
-        for chunk in np.array_split(ks, max(1, int(np.ceil(ks.size * op.num.n_cells / 2**18)))):
-            if chunk.size == 0:
-                continue
-            diag[chunk], off[chunk], vals, a_z[chunk], _ = op.harmonic_systems(self.z[chunk], sigma[chunk])
-            rhs[chunk] -= op.coupling_rhs(vals, p_mid[chunk])
-        rhs[:, op.flux_rows] += half * d_c[: K + 1]
+        p_mid = (half[:, None] * p_c[: K + 1]).T  # (N_d, K + 1)
+        diag, off, vals, a_z, _ = op.harmonic_rows(self.z, sigma)
+        rhs = np.zeros((na, K + 1), dtype=complex)
+        rhs -= op.coupling_rows(vals, p_mid)
+        rhs[op.flux_rows] += (half[:, None] * d_c[: K + 1]).T
         if op.stateful:
-            rhs[:, st_rows] += c * e_hat / (self.z[:, None] - A)
-        p = np.empty((K + 1, na + nd), dtype=complex)
-        p[:, :na] = op.tree.solve(diag, off, rhs) if op.tree is not None else rhs
-        p[:, na:] = p_mid
-        pn = p[:, num.pid]
-        self.grad = (pn[:, num.right] - pn[:, num.left]) / op.dz
-        self.eta = pn / a_z
+            rhs[st_rows] += (c * e_hat / (self.z[:, None] - A)).T
+        p = np.empty((na + nd, K + 1), dtype=complex)
+        p[:na] = op.tree.solve_rows(diag, off, rhs) if op.tree is not None else rhs
+        p[na:] = p_mid
+        pn = p[num.pid]
+        grad = (pn[num.right] - pn[num.left]) / op.dz[:, None]
+        self.grad = grad.T
+        self.eta = (pn / a_z).T
         # Q at the level: Q^{n+1/2} = −σ G is its mid-step mean, (1 + z)/2 of it
-        self.q = -sigma * self.grad / half
-        self.g_level = self.grad / half  # the level's gradient: the modes' semi-discrete forcing
-        self.x = (B * pn[:, st_nodes] + e_hat) / (self.z[:, None] - A) if op.stateful else np.zeros((K + 1, 0))
+        self.q = (-sigma * grad / half).T
+        self.g_level = (grad / half).T  # the level's gradient: the modes' semi-discrete forcing
+        self.x = (B * pn[st_nodes].T + e_hat) / (self.z[:, None] - A) if op.stateful else np.zeros((K + 1, 0))
         if not all(np.all(np.isfinite(a)) for a in (self.eta, self.q, self.x)):
             raise SimulationError("the periodic state is not finite; check the end conditions' values")
 
@@ -284,12 +280,20 @@ class NetworkOrbit:
             grid = self._grid(t, step)
         if grid is not None:
             n_per, idx = grid
-            blocks = math.ceil(flat.shape[0] / n_per)
-            folded = np.zeros((blocks * n_per, flat.shape[1]), dtype=complex)
-            folded[: flat.shape[0]] = flat
-            folded[1 : flat.shape[0]] *= 2.0  # the one-sided weights w_k = 2 (k > 0)
-            folded = folded.reshape(blocks, n_per, flat.shape[1]).sum(axis=0)
-            vals = np.fft.ifft(folded, axis=0, norm="forward").real[idx % n_per]  # Σ_m C_m e^{2πi mj/N}
+            n_k, cols = flat.shape
+            blocks = math.ceil(n_k / n_per)
+            if flat.flags.f_contiguous and not flat.flags.c_contiguous:  # the harmonics along the last axis
+                folded = np.zeros((cols, blocks * n_per), dtype=complex)
+                folded[:, :n_k] = flat.T
+                folded[:, 1:n_k] *= 2.0  # the one-sided weights w_k = 2 (k > 0)
+                folded = folded.reshape(cols, blocks, n_per).sum(axis=1)
+                vals = np.fft.ifft(folded, axis=1, norm="forward").real[:, idx % n_per].T
+            else:
+                folded = np.zeros((blocks * n_per, cols), dtype=complex)
+                folded[:n_k] = flat
+                folded[1:n_k] *= 2.0
+                folded = folded.reshape(blocks, n_per, cols).sum(axis=0)
+                vals = np.fft.ifft(folded, axis=0, norm="forward").real[idx % n_per]  # Σ_m C_m e^{2πi mj/N}
         else:
             w = np.where(np.arange(self.K + 1) == 0, 1.0, 2.0)
             E = np.exp(1j * np.outer(t, self.omega)) * w[None]
