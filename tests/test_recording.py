@@ -95,6 +95,31 @@ def test_a_field_map_draws_the_field_it_is_given(run_dir):
     assert (flat[:, :40] < 200).any()  # the y axis' labels at the left margin
 
 
+def test_a_field_map_on_the_reused_figure_is_as_on_a_new_one(run_dir):
+    """The pictures of a process are drawn on one figure (field_maps._canvas): each picture
+    is the one a new figure draws, whatever was drawn on it before (other limits, other
+    field, other colour range)."""
+    import dataclasses
+
+    from pipeline.recording import field_maps
+    from pipeline.runfolder import load_run
+
+    sim = next(iter(load_run(run_dir).simulations.values()))
+    judged = sim.last_cycle()
+    other = dataclasses.replace(sim, eta_zt_m=-3.0 * sim.eta_zt_m, z_m=2.0 * sim.z_m, time_s=0.5 * sim.time_s)
+
+    def new_figure(s, name):
+        field_maps._canvas.cache_clear()
+        return field_maps.field_map(s, judged, name)
+
+    first, second = new_figure(sim, "eta_zt"), new_figure(other, "eta_zt")
+    assert not np.array_equal(first, second)
+    field_maps._canvas.cache_clear()
+    for s, name in ((sim, "vz_rt"), (sim, "eta_zt"), (other, "eta_zt"), (sim, "eta_zt")):
+        drawn = field_maps.field_map(s, judged, name)
+        assert np.array_equal(drawn, new_figure(s, name) if name == "vz_rt" else first if s is sim else second)
+
+
 def test_rerun_cli_verifies_the_file(run_dir):
     proc = subprocess.run([RERUN, "rrd", "verify", str(run_dir / "recording.rrd")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr

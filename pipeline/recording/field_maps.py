@@ -9,6 +9,8 @@ the recording keeps the tensors (``/fields/...``) for that and adds these pictur
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..runfolder import SimulatedRun
@@ -43,11 +45,6 @@ def field_map(
     -------
     ndarray of uint8, shape (height_px, width_px, 3)
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     title, bar, factor, ylabel = FIELD_MAPS[name]
     t = sim.time_s[judged]
     t = t - t[0]
@@ -55,18 +52,35 @@ def field_map(
         values, y = sim.eta_zt_m[judged] * factor, sim.z_m * 1e3
     else:
         values, y = sim.vz_mid_m_s[judged] * factor, sim.r_m * 1e3
+    canvas, ax, colorbar = _canvas(width_px, height_px)
+    for old in list(ax.collections):
+        old.remove()
+    ax.ignore_existing_data_limits = True  # the limits of this field only, as on a new figure
+    # rows of the picture: y (z or r) up; columns: time across, as the time series
+    mesh = ax.pcolormesh(t, y, values.T, shading="nearest", cmap="viridis")
+    colorbar.update_normal(mesh)
+    colorbar.set_label(bar)
+    ax.set_xlabel("time in the judged cycle [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"{sim.label}: {title}", fontsize=10)
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    return np.array(rgba[..., :3])  # a copy: the next picture draws into the same buffer
+
+
+@functools.cache
+def _canvas(width_px: int, height_px: int):
+    """One figure of this size for every picture of the process, as (canvas, axes, colour
+    bar): its axes, colour bar and tick artists are made once and each picture replaces only
+    the field and the texts (about half the processor time of a new figure; the picture is
+    the same, tests/test_recording.py)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     dpi = 100
-    fig, ax = plt.subplots(figsize=(width_px / dpi, height_px / dpi), dpi=dpi)
-    try:
-        # rows of the picture: y (z or r) up; columns: time across, as the time series
-        mesh = ax.pcolormesh(t, y, values.T, shading="nearest", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label=bar, pad=0.02)
-        ax.set_xlabel("time in the judged cycle [s]")
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"{sim.label}: {title}", fontsize=10)
-        fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.9)
-        fig.canvas.draw()
-        rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-        return np.ascontiguousarray(rgba[..., :3])
-    finally:
-        plt.close(fig)
+    fig = Figure(figsize=(width_px / dpi, height_px / dpi), dpi=dpi)
+    ax = fig.subplots()
+    first = ax.pcolormesh([0.0, 1.0], [0.0, 1.0], np.zeros((2, 2)), shading="nearest", cmap="viridis")
+    colorbar = fig.colorbar(first, ax=ax, pad=0.02)
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.9)
+    return FigureCanvasAgg(fig), ax, colorbar

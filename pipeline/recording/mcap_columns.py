@@ -57,6 +57,62 @@ class _Channel:
     payloads: list[list[bytes]] = field(default_factory=list)
 
 
+#: a MessageIndex record's fixed part: opcode, record length, channel, length of its pairs
+_INDEX_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("n", "<u4")])
+#: an entry of a ChunkIndex's map of message index offsets: channel, offset
+_INDEX_OFFSET = np.dtype([("ch", "<u2"), ("off", "<u8")])
+
+
+def _message_indexes(out: bytearray, cc: np.ndarray, tt: np.ndarray, offsets: np.ndarray) -> dict[int, int]:
+    """Append a chunk's MessageIndex records to ``out``, one per channel in channel order,
+    each listing (log time, offset in the chunk) of its messages in written order; return
+    each channel's record offset in ``out``. All records are framed at once with NumPy (a
+    chunk can hold hundreds of channels)."""
+    # the chunk's messages grouped by channel, each group in written order (a stable sort)
+    by_channel = np.argsort(cc, kind="stable")
+    cids, first, counts = np.unique(cc[by_channel], return_index=True, return_counts=True)
+    pairs = np.zeros(by_channel.size, dtype=_PAIR)
+    pairs["t"], pairs["off"] = tt[by_channel], offsets[by_channel]
+    body = pairs.tobytes()
+    heads = np.zeros(cids.size, dtype=_INDEX_HEAD)
+    heads["op"], heads["ch"], heads["n"] = int(Opcode.MESSAGE_INDEX), cids, _PAIR.itemsize * counts
+    heads["len"] = 6 + heads["n"].astype(np.uint64)  # channel (2) and pairs' length (4), then the pairs
+    sizes = _INDEX_HEAD.itemsize + _PAIR.itemsize * counts
+    at = len(out) + np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    edges = (_PAIR.itemsize * np.append(first, by_channel.size)).tolist()
+    parts: list[bytes] = [b""] * (2 * cids.size)
+    parts[0::2] = heads.view(f"V{_INDEX_HEAD.itemsize}").tolist()
+    parts[1::2] = [body[a:b] for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    out += b"".join(parts)
+    return dict(zip(cids.tolist(), at.tolist(), strict=True))
+
+
+class _ChunkIndex(ChunkIndex):
+    """The ``mcap`` package's ChunkIndex, its map of message index offsets packed by NumPy
+    (the package writes it entry by entry: hundreds per chunk)."""
+
+    def write(self, stream: RecordBuilder) -> None:
+        entries = np.zeros(len(self.message_index_offsets), dtype=_INDEX_OFFSET)
+        entries["ch"] = list(self.message_index_offsets)
+        entries["off"] = list(self.message_index_offsets.values())
+        stream.start_record(Opcode.CHUNK_INDEX)
+        stream.write(
+            struct.pack(
+                "<QQQQI",
+                self.message_start_time,
+                self.message_end_time,
+                self.chunk_start_offset,
+                self.chunk_length,
+                entries.nbytes,
+            )
+        )
+        stream.write(entries.tobytes())
+        stream.write8(self.message_index_length)
+        stream.write_prefixed_string(self.compression)
+        stream.write(struct.pack("<QQ", self.compressed_size, self.uncompressed_size))
+        stream.finish_record()
+
+
 class ColumnarMcapWriter:
     """Collect schemas, channels, whole message series and metadata; write them in
     :meth:`finish`.
@@ -114,21 +170,24 @@ class ColumnarMcapWriter:
         c = np.concatenate(chans) if chans else np.zeros(0, np.uint16)
         order = np.argsort(t, kind="stable")  # the concatenation is in (channel, insertion) order
         t, c = t[order], c[order]
+        # sequence numbers: each message's rank among its channel's, in one stable sort (a
+        # pass per channel costs channels x messages)
+        by_channel = np.argsort(c, kind="stable")
+        first = np.searchsorted(c[by_channel], c[by_channel], side="left")
         s = np.empty(t.size, dtype=np.uint32)
-        for cid in np.unique(c).tolist():
-            sel = c == cid
-            s[sel] = np.arange(1, int(sel.sum()) + 1)
-        return t, c, s, [payloads[i] for i in order.tolist()]
+        s[by_channel] = np.arange(1, t.size + 1) - first
+        ordered = np.empty(len(payloads), dtype=object)
+        ordered[:] = payloads
+        return t, c, s, ordered[order].tolist()
 
     def finish(self, fh) -> dict[str, int]:
         """Write the whole file to the binary stream ``fh``; return messages per topic."""
         t, c, s, payloads = self._messages()
         n = t.size
-        sizes = np.fromiter((len(p) for p in payloads), dtype=np.int64, count=n)
+        sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
         head = np.zeros(n, dtype=_MESSAGE_HEAD)
         head["op"], head["len"], head["ch"], head["seq"] = int(Opcode.MESSAGE), 22 + sizes, c, s
         head["log"] = head["pub"] = t
-        head_bytes = head.tobytes()
         hs = _MESSAGE_HEAD.itemsize
         record_sizes = hs + sizes
 
@@ -141,20 +200,21 @@ class ColumnarMcapWriter:
             ch.record.write(rb)
         out += rb.end()
 
-        # the chunks' records
+        # the chunks' records: every message's fixed part and its payload, interleaved (one
+        # list, joined per chunk: no Python loop over the messages)
+        framed: list[bytes] = [b""] * (2 * n)
+        framed[0::2] = head.view(f"V{hs}").tolist()  # a void scalar's item is its bytes
+        framed[1::2] = payloads
         bounds, blobs = [], []
         ends = np.cumsum(record_sizes)  # end offset of every record in one long stream
         start = 0
         while start < n:
             before = int(ends[start - 1]) if start else 0
             stop = max(start + 1, int(np.searchsorted(ends, before + self.chunk_bytes, side="right")))
-            parts = []
-            for i in range(start, stop):
-                parts.append(head_bytes[i * hs : (i + 1) * hs])
-                parts.append(payloads[i])
             bounds.append((start, stop))
-            blobs.append(b"".join(parts))
+            blobs.append(b"".join(framed[2 * start : 2 * stop]))
             start = stop
+        del framed
         # level 1: for this JSON of doubles both faster and smaller than the default 3
         compressor = zstandard.ZstdCompressor(level=1)
         compressed = [compressor.compress(b) for b in blobs]
@@ -174,20 +234,9 @@ class ColumnarMcapWriter:
             out += rb.end()
             chunk_length = len(out) - chunk_start
             index_start = len(out)
-            index_offsets = {}
-            cc, tt = c[start:stop], t[start:stop]
-            # the chunk's messages grouped by channel, each group in written order (a stable
-            # sort: one pass, however many channels the chunk holds)
-            by_channel = np.argsort(cc, kind="stable")
-            cids, first = np.unique(cc[by_channel], return_index=True)
-            for cid, sel in zip(cids.tolist(), np.split(by_channel, first[1:]), strict=True):
-                pairs = np.zeros(sel.size, dtype=_PAIR)
-                pairs["t"], pairs["off"] = tt[sel], offsets[sel]
-                body = struct.pack("<HI", cid, pairs.nbytes) + pairs.tobytes()
-                index_offsets[cid] = len(out)
-                out += struct.pack("<BQ", int(Opcode.MESSAGE_INDEX), len(body)) + body
+            index_offsets = _message_indexes(out, c[start:stop], t[start:stop], offsets)
             chunk_indexes.append(
-                ChunkIndex(
+                _ChunkIndex(
                     message_start_time=chunk.message_start_time,
                     message_end_time=chunk.message_end_time,
                     chunk_start_offset=chunk_start,

@@ -101,10 +101,18 @@ def _ns(t: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(t) * 1e9).astype(np.int64)
 
 
+def _items(a) -> list[bytes]:
+    """The JSON text of each element of a 1-D array of numbers (one encoding, split)."""
+    a = np.asarray(a)
+    if not a.size:
+        return []
+    return orjson.dumps(np.ascontiguousarray(a), option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+
+
 def _stamps(ns: np.ndarray) -> list[bytes]:
     """The JSON timestamps ``{"sec": s, "nsec": n}`` of times [ns]."""
     sec, nsec = np.divmod(np.asarray(ns, dtype=np.int64), 1_000_000_000)
-    return [b'{"sec":%d,"nsec":%d}' % (a, b) for a, b in zip(sec.tolist(), nsec.tolist(), strict=True)]
+    return list(map(b'{"sec":%s,"nsec":%s}'.__mod__, zip(_items(sec), _items(nsec), strict=True)))
 
 
 def _floats(a) -> bytes:
@@ -112,16 +120,29 @@ def _floats(a) -> bytes:
     return orjson.dumps(np.ascontiguousarray(a, dtype=float), option=orjson.OPT_SERIALIZE_NUMPY)
 
 
+def _rows(a) -> list[bytes]:
+    """The JSON array of each row of a 2-D array of doubles (one encoding, split)."""
+    a = np.ascontiguousarray(a, dtype=float)
+    if not a.shape[0]:
+        return []
+    if not a.shape[1]:
+        return [b"[]"] * a.shape[0]
+    return [b"[%s]" % row for row in _floats(a)[2:-2].split(b"],[")]
+
+
 def _scalar_payloads(stamps: list[bytes], values) -> list[bytes]:
     """``{"timestamp": {...}, "value": v}`` for every (timestamp, value) pair."""
     if not stamps:
         return []
-    vals = _floats(values)[1:-1].split(b",")
-    return [b'{"timestamp":%s,"value":%s}' % (st, v) for st, v in zip(stamps, vals, strict=True)]
+    vals = _items(np.asarray(values, dtype=float))
+    return list(map(b'{"timestamp":%s,"value":%s}'.__mod__, zip(stamps, vals, strict=True)))
 
 
-def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) -> dict[str, int]:
-    """Write ``path``; return the number of messages per topic."""
+def write_mcap(
+    content: RunContent, path, provenance_extra: dict | None = None, networks: dict | None = None
+) -> dict[str, int]:
+    """Write ``path``; return the number of messages per topic. ``networks`` are the run's
+    network simulations (:func:`.network_view.networks_of`, read here when not given)."""
     w = ColumnarMcapWriter(library="arterial-fsi-pipeline")
     schema_ids: dict[str, int] = {}
 
@@ -149,17 +170,10 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
             schema("pipeline.Profile", SCHEMAS["pipeline.Profile"]),
             {"kind": "simulated"},
         )
-        rs = [_floats(row) for row in sim.r_mid_m]  # the physical radius (it moves in the free-boundary formulation)
-        vz = [_floats(row) for row in sim.vz_mid_m_s]
-        vr = [_floats(row) for row in sim.vr_mid_m_s]
-        w.add_messages(
-            cid,
-            ns,
-            [
-                b'{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}' % (st, r, a, b)
-                for st, r, a, b in zip(stamps, rs, vz, vr, strict=True)
-            ],
-        )
+        rs = _rows(sim.r_mid_m)  # the physical radius (it moves in the free-boundary formulation)
+        vz, vr = _rows(sim.vz_mid_m_s), _rows(sim.vr_mid_m_s)
+        profile = b'{"timestamp":%s,"r_m":%s,"vz_m_s":%s,"vr_m_s":%s}'
+        w.add_messages(cid, ns, list(map(profile.__mod__, zip(stamps, rs, vz, vr, strict=True))))
         cid = w.register_channel(
             f"/simulated/{label}/loop_pressure_diameter",
             "json",
@@ -222,7 +236,8 @@ def write_mcap(content: RunContent, path, provenance_extra: dict | None = None) 
         ns = _ns(t)
         w.add_messages(cid, ns, _scalar_payloads(_stamps(ns), values))
 
-    write_networks_mcap(networks_of(content), scalar_channel, w.add_metadata)
+    nets = networks_of(content) if networks is None else networks
+    write_networks_mcap(nets, scalar_channel, w.add_metadata)
     doc = content.metrics
     for m in doc["metrics"]:
         ref = m["reference"]

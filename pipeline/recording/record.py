@@ -11,6 +11,7 @@ from pathlib import Path
 from .content import load_run
 from .foxglove_layout import write_layout
 from .mcap_writer import write_mcap
+from .network_view import networks_of
 from .rerun_writer import write_rrd
 
 __all__ = ["record_run"]
@@ -52,6 +53,7 @@ def record_run(folder: str | Path) -> dict:
     remove_stale(folder)
     t0 = time.perf_counter()
     content = load_run(folder)
+    networks = networks_of(content)  # read once for both recordings
     extra = {"rerun_sdk": rerun.__version__}
     finals = [folder / "recording.rrd", folder / "recording.mcap", folder / "foxglove-layout.json"]
     temps: list[str] = []
@@ -59,9 +61,9 @@ def record_run(folder: str | Path) -> dict:
         for final in finals:
             temps.append(_temporary(final))
         t1 = time.perf_counter()
-        _written(finals[0], temps[0], lambda p: write_rrd(content, p, extra))
+        _written(finals[0], temps[0], lambda p: write_rrd(content, p, extra, networks))
         t2 = time.perf_counter()
-        counts = _written(finals[1], temps[1], lambda p: write_mcap(content, p, extra))
+        counts = _written(finals[1], temps[1], lambda p: write_mcap(content, p, extra, networks))
         _written(finals[2], temps[2], lambda p: write_layout(content, p))
         t3 = time.perf_counter()
         for tmp, final in zip(temps, finals, strict=True):

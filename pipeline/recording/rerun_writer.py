@@ -433,8 +433,9 @@ def _judged_numbers(content: RunContent, rec: rr.RecordingStream) -> None:
                 _series(rec, content, sim, base + "/" + edge, t, [v, v])
 
 
-def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -> None:
-    """Write ``path`` (the caller renames it into place).
+def write_rrd(content: RunContent, path, provenance_extra: dict | None = None, networks: dict | None = None) -> None:
+    """Write ``path`` (the caller renames it into place); ``networks`` are the run's network
+    simulations (:func:`.network_view.networks_of`, read here when not given).
 
     The recording is encoded in memory and written by this process, not by the SDK's file
     sink: that sink logs an OS failure (a full disk) instead of raising it, and can block on
@@ -448,7 +449,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None) -
         batcher_config=rr.ChunkBatcherConfig.NEVER(),
     )
     stream = rr.binary_stream(recording=rec)
-    networks = networks_of(content)
+    networks = networks_of(content) if networks is None else networks
     rec.send_blueprint(blueprint(content, networks), make_active=False, make_default=True)
     drawn = _in_full(content)
     full, pictured = set(drawn), drawn[:2]  # pictured: the fields the blueprint shows as pictures

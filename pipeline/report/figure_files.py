@@ -11,7 +11,16 @@ from pathlib import Path
 
 from ..runfolder import RunContent
 
-__all__ = ["FIGURE_FILE", "JUDGED_FILE", "network_file", "drawn_png", "is_fresh", "taken_or_drawn", "has_references"]
+__all__ = [
+    "FIGURE_FILE",
+    "JUDGED_FILE",
+    "network_file",
+    "save_png",
+    "drawn_png",
+    "is_fresh",
+    "taken_or_drawn",
+    "has_references",
+]
 
 #: the report figure of a run, drawn into its folder (by the worker of ``pipeline run``)
 FIGURE_FILE = "figure.png"
@@ -23,6 +32,13 @@ JUDGED_FILE = "judged.png"
 def network_file(label: str) -> str:
     """The name of a network simulation's figure in its experiment folder."""
     return f"network-{label}.png"
+
+
+def save_png(fig, path: Path) -> None:
+    """Write a matplotlib figure as PNG: without the software tag (a figure's bytes do not
+    depend on the matplotlib version's name), at zlib level 3 (the default 6 takes about 1.7
+    times as long to encode for files 1-3 % smaller; the pixels are the same)."""
+    fig.savefig(path, format="png", metadata={"Software": None}, pil_kwargs={"compress_level": 3})
 
 
 def drawn_png(draw: Callable[[Path], object], final: Path) -> bool:

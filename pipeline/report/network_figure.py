@@ -17,7 +17,7 @@ import numpy as np
 
 from ..display import simplest_first
 from ..network_layout import SITES, NetworkRun, load_networks
-from .figure_files import drawn_png, network_file, taken_or_drawn
+from .figure_files import drawn_png, network_file, save_png, taken_or_drawn
 
 __all__ = ["network_figure", "network_blocks", "network_figures_for_run", "network_file", "pictured"]
 
@@ -77,7 +77,7 @@ def network_figure(net: NetworkRun, path: Path, judged: np.ndarray | None = None
         ax.set_title(f"{net.label}: {title.split(' [')[0]}")
         ax.margins(0.05, 0.12)
     fig.tight_layout()
-    fig.savefig(path, format="png", metadata={"Software": None})
+    save_png(fig, path)
     plt.close(fig)
 
 

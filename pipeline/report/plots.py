@@ -15,7 +15,7 @@ from ..display import judged_ratio, verdict_colour  # noqa: E402
 from ..metrics import stress_strain_8_1  # noqa: E402
 from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
-from .figure_files import FIGURE_FILE, JUDGED_FILE, drawn_png, has_references  # noqa: E402
+from .figure_files import FIGURE_FILE, JUDGED_FILE, drawn_png, has_references, save_png  # noqa: E402
 
 __all__ = [
     "experiment_figure",
@@ -148,7 +148,7 @@ def experiment_figure(content: RunContent, path: Path) -> None:
         a.grid(alpha=0.3)
     # fixed margins: tight_layout would draw the figure once more only to measure it
     fig.subplots_adjust(left=0.05, right=0.96, bottom=0.07, top=0.95, wspace=0.32, hspace=0.32)
-    fig.savefig(path, format="png", metadata={"Software": None})
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -250,7 +250,7 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
         axes[0][1].legend(fontsize=9, loc="upper right")  # the flow's diastole leaves the upper right free
     bottom = (0.13 if not network else 0.13 + 0.05 * math.ceil(len(labels) / 3)) / len(rows)
     fig.subplots_adjust(left=0.05, right=0.99, bottom=bottom, top=1 - 0.06 / len(rows), wspace=0.28, hspace=0.35)
-    fig.savefig(path, format="png", metadata={"Software": None})
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -329,7 +329,7 @@ def sweep_figure(content: RunContent, path: Path) -> None:
         a.grid(alpha=0.3, which="both")
     ax[0, 0].legend(fontsize=9, loc="lower right")
     fig.subplots_adjust(left=0.05, right=0.98, bottom=0.13, top=0.91, wspace=0.3)
-    fig.savefig(path, format="png", metadata={"Software": None})
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -378,6 +378,6 @@ def judged_figure(content: RunContent, path: Path) -> bool:
     )
     ax.grid(alpha=0.3, axis="x", which="both")
     fig.subplots_adjust(left=0.3, right=0.98, bottom=0.75 / height, top=1 - 0.35 / height)
-    fig.savefig(path, format="png", metadata={"Software": None})
+    save_png(fig, path)
     plt.close(fig)
     return True
