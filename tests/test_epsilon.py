@@ -138,3 +138,27 @@ def test_options_refuse_both_epsilon_kinds_and_an_unknown_end_condition():
         ModelOptions(("epsilon", "epsilon-paper"))
     with pytest.raises(ParameterError, match="epsilon_boundary"):
         ModelOptions(("epsilon",), epsilon_boundary="dynamic")
+
+
+def test_the_mass_balance_taken_in_batches_is_the_level_by_level_one(monkeypatch):
+    """The balance's flows, volumes and norms are computed for a batch of levels at once
+    (:meth:`CycleBalance.flush`): batches of one level, of seven (a batch boundary inside every
+    window), and of the default size give the same mass balance and profile sizes, also where
+    a periodic run forgets the levels older than its last two cycles."""
+    from pipeline.model.balance import CycleBalance
+
+    pr = _flow_windkessel(wall=1e3)
+    runs = {}
+    for batch in (1, 7, CycleBalance.BATCH_LEVELS):
+        monkeypatch.setattr(CycleBalance, "BATCH_LEVELS", batch)
+        num = Numerics(3.0, 16, 13, 5e-3, 5e-3, 0.1, 0.0, start="rest", periodic_tolerance=1e-3)
+        runs[batch] = Simulation(pr, num, ModelOptions(("delta", "epsilon"))).run()
+    one = runs[1]
+    assert one.verification["mass_balance"] is not None and abs(one.verification["mass_balance"]) < 1e-12
+    assert one.regime["corrections"]["epsilon"]["profile"] > 0
+    for res in runs.values():
+        assert res.verification["mass_balance"] == pytest.approx(one.verification["mass_balance"], abs=1e-15)
+        for part in ("delta", "epsilon"):
+            assert res.regime["corrections"][part]["profile"] == pytest.approx(
+                one.regime["corrections"][part]["profile"], rel=1e-13
+            )

@@ -44,6 +44,11 @@ class CycleBalance:
         The expansion's operator (its grid, radius and time step).
     """
 
+    #: levels held before their flows, volumes and norms are computed together, one array
+    #: operation for the batch instead of some twenty small ones per level (which cost as much
+    #: as the step); a bound on the floats held keeps a fine grid's memory small
+    BATCH_LEVELS, BATCH_FLOATS = 256, 1 << 21
+
     def __init__(self, system: CoupledSystem) -> None:
         self.sysm, self.dt = system, system.dt
         R = system.R
@@ -52,6 +57,7 @@ class CycleBalance:
         self.levels: dict[int, tuple[float, float, float]] = {}
         #: ‖v‖ of each part over the whole grid at the recorded levels (zeroth, δ, ε) [m/s·m]
         self.norms: dict[int, tuple[float, float, float]] = {}
+        self._pending: list[Level] = []
         self._mass = system.radial.combination(1.0, 0.0)
         # a dense M (the spectral basis) as Lᵀ of M = L Lᵀ: ‖v‖² = |Lᵀ v|², one product and
         # one dot per norm (three norms at every level of the window)
@@ -59,35 +65,72 @@ class CycleBalance:
         self._mass_lt = None if dense is None else np.linalg.cholesky(dense).T
 
     def add(self, lv: Level) -> None:
-        """Record one level (its k, total first/last cell flows [m³/s], stored volume [m³/m·m])."""
-        sysm = self.sysm
-        flow = sysm.flow(lv.vel0[:, [0, -1]])
-        eta = lv.eta0[1:-1].copy()
-        store = 0.0
-        n1 = n10 = 0.0
-        if lv.vel1 is not None and lv.eta1 is not None and lv.g is not None:
-            flow = flow + sysm.flow(lv.vel1[:, [0, -1]]) + self._pi_r2 * lv.g[[0, -1]]
-            eta += lv.eta1[1:-1]
-            store = math.pi * float(self._vol @ lv.eta0[1:-1] ** 2)
-            n1 = self._norm(lv.vel1 + lv.g[None, :])
-        if lv.v10 is not None:
-            flow = flow + sysm.flow(lv.v10[:, [0, -1]])
-            n10 = self._norm(lv.v10)
-        self.norms[lv.k] = (self._norm(lv.vel0), n1, n10)
-        if lv.eta10 is not None:
-            eta += lv.eta10[1:-1]
-        self.levels[lv.k] = (float(flow[0]), float(flow[1]), self._two_pi_r * float(self._vol @ eta) + store)
+        """Record one level: its k, total first/last cell flows [m³/s] and stored volume
+        [m³/m·m], computed with the next ones (:meth:`flush`); its arrays must not change
+        afterwards (the schedules yield copies)."""
+        self._pending.append(lv)
+        if len(self._pending) * lv.vel0.size * 3 >= self.BATCH_FLOATS or len(self._pending) >= self.BATCH_LEVELS:
+            self.flush()
 
-    def _norm(self, vel: np.ndarray) -> float:
-        """(Σ_cells v·M v)^½ of free radial values (n_free, N_z) (the wall value of the
-        δ-correction's lifted profile is left out: a norm for sizes, not an exact integral)."""
+    def forget(self, k: int) -> None:
+        """Drop level k (older than any window the run will judge)."""
+        if self._pending and self._pending[0].k <= k:
+            self.flush()
+        self.levels.pop(k, None)
+        self.norms.pop(k, None)
+
+    def flush(self) -> None:
+        """The flows, volumes and norms of the levels added since the last flush, together."""
+        lvs, self._pending = self._pending, []
+        if not lvs:
+            return
+        first = lvs[0]
+
+        def stack(part: str, inner: bool = False) -> np.ndarray:  # (L, ...) of one part
+            return np.stack([getattr(lv, part)[1:-1] if inner else getattr(lv, part) for lv in lvs])
+
+        vel0, eta0 = stack("vel0"), stack("eta0", inner=True)  # (L, n_free, N_z), (L, interior nodes)
+        flow = self._end_flows(vel0)  # (L, 2)
+        eta = eta0.copy()
+        zero = np.zeros(len(lvs))
+        store, n1, n10 = zero, zero, zero
+        if first.vel1 is not None and first.eta1 is not None and first.g is not None:
+            vel1, g = stack("vel1"), stack("g")
+            flow = flow + self._end_flows(vel1) + self._pi_r2 * g[:, [0, -1]]
+            eta += stack("eta1", inner=True)
+            store = math.pi * ((eta0**2) @ self._vol)
+            n1 = self._norms(vel1 + g[:, None, :])
+        if first.v10 is not None:
+            v10 = stack("v10")
+            flow = flow + self._end_flows(v10)
+            n10 = self._norms(v10)
+        n0 = self._norms(vel0)
+        if first.eta10 is not None:
+            eta += stack("eta10", inner=True)
+        volume = self._two_pi_r * (eta @ self._vol) + store
+        for i, lv in enumerate(lvs):
+            self.norms[lv.k] = (float(n0[i]), float(n1[i]), float(n10[i]))
+            self.levels[lv.k] = (float(flow[i, 0]), float(flow[i, 1]), float(volume[i]))
+
+    def _end_flows(self, vel: np.ndarray) -> np.ndarray:
+        """Q of the first and last cells at L levels (L, 2) [m³/s] from (L, n_free, N_z)."""
+        return np.einsum("f,lfe->le", self.sysm.m2pi, vel[:, :, [0, -1]])
+
+    def _norms(self, vel: np.ndarray) -> np.ndarray:
+        """(Σ_cells v·M v)^½ of free radial values at L levels (L, n_free, N_z) → (L,) (the wall
+        value of the δ-correction's lifted profile is left out: a norm for sizes, not an exact
+        integral)."""
         if self._mass_lt is None:
-            return math.sqrt(max(float(np.sum(vel * self._mass.matvec(np.asfortranarray(vel)))), 0.0))
-        w = (self._mass_lt @ vel).ravel()
-        return math.sqrt(float(w @ w))
+            n_l, n_f, n_z = vel.shape
+            cols = np.asfortranarray(vel.transpose(1, 0, 2).reshape(n_f, n_l * n_z))
+            sq = (cols * self._mass.matvec(cols)).reshape(n_f, n_l, n_z).sum(axis=(0, 2))
+            return np.sqrt(np.maximum(sq, 0.0))
+        w = np.matmul(self._mass_lt, vel)
+        return np.sqrt(np.einsum("lfc,lfc->l", w, w))
 
     def profile_sizes(self, k_start: int, k_end: int) -> dict[str, float]:
         """max over the window's levels of ‖v_c‖ over max of ‖v⁰⁰‖, per correction [-]."""
+        self.flush()
         rows = np.array([self.norms[k] for k in range(k_start, k_end + 1) if k in self.norms])
         if not rows.size or rows[:, 0].max() == 0:
             return {}
@@ -98,6 +141,7 @@ class CycleBalance:
         """(∫(Q_first − Q_last) dt − ΔV) over the steps k_start … k_end, divided by the window's
         duration and the amplitude of Q_first (its range, or its largest magnitude for a
         steady flow) [-]; None when a level of the window was not recorded."""
+        self.flush()
         ks = range(k_start, k_end + 1)
         if k_end <= k_start or any(k not in self.levels for k in ks):
             return None
@@ -131,6 +175,7 @@ class MovingBalance(CycleBalance):
         self._mass = sim.Mh
         self.levels = {}
         self.norms = {}
+        self._pending = []  # every level is taken as it is added (it reads the step just made)
 
     def add(self, lv: Level) -> None:
         sim = self.sim

@@ -549,8 +549,7 @@ class Simulation:
             if balance is not None and k >= bal_from:
                 balance.add(lv)
                 if tol is not None and whole_cycle is not None:  # only the last two cycles are needed
-                    balance.levels.pop(k - 2 * whole_cycle - 1, None)
-                    balance.norms.pop(k - 2 * whole_cycle - 1, None)
+                    balance.forget(k - 2 * whole_cycle - 1)
             if k % every == 0:
                 batch.append(lv)  # the schedules yield copies, so levels can wait in a batch
                 if len(batch) >= 256:
