@@ -398,3 +398,55 @@ def test_the_steps_run_with_one_blas_thread_and_restore_the_count():
         assert seen == [1] and getter() == 2
     finally:
         setter(before)
+
+
+@pytest.mark.parametrize("tree", ["one", "bifurcation", "two-junctions", "three-in-a-row", "dirichlet"])
+def test_the_chain_solver_is_the_sparse_solve_of_the_tree_matrix(tree):
+    # _ChainSolver eliminates the vessels' chains and solves the junctions' Schur complement
+    # (a scalar for one junction; Cholesky for more, with vessels joining two): against
+    # SuperLU on the assembled matrix of the network's pressure unknowns
+    from scipy.sparse.linalg import spsolve
+
+    from pipeline.model.network_free_boundary import _ChainSolver
+    from pipeline.model.network_operator import NetworkOperator
+
+    ves = vessel()
+    wk = WindkesselEnd(6.8123e7, 3.6664e-10, 3.1013e9)
+    inlet, outlet = FlowEnd(FourierPressure(1.0), "inlet"), PressureEnd(FourierPressure(1.0), "outlet")
+    parents = {
+        "one": {"a": None},
+        "bifurcation": {"a": None, "b": "a", "c": "a"},
+        "two-junctions": {"a": None, "b": "a", "c": "a", "d": "b", "e": "b"},
+        "three-in-a-row": {"a": None, "b": "a", "c": "b", "d": "c"},
+        "dirichlet": {"a": None, "b": "a", "c": "a"},
+    }[tree]
+    leaves = [n for n in parents if n not in parents.values()]
+    segs = tuple(
+        Segment(
+            n,
+            ves,
+            par,
+            inlet=(PressureEnd(FourierPressure(1.0)) if tree == "dirichlet" else inlet) if par is None else None,
+            outlet=(outlet if tree == "dirichlet" and n == leaves[0] else wk) if n in leaves else None,
+        )
+        for n, par in parents.items()
+    )
+    cells = {n: 2 * (i % 3) + 2 for i, n in enumerate(parents)}
+    op = NetworkOperator(NetworkProblem(segs, fluid()), cells, 6, "spectral", 1e-3)
+    nb, solver = op.num, _ChainSolver(op)
+    rng = np.random.default_rng(len(tree))
+    y = np.array([b.Y for _, _, b in op.flux_ends], dtype=float)
+    for _ in range(5):
+        cond = rng.uniform(0.5, 2.0, nb.n_cells)
+        store = rng.uniform(0.1, 1.0, nb.n_nodes)
+        res = rng.normal(size=nb.n_nodes)
+        diag = store.copy()
+        diag[nb.left] += cond
+        diag[nb.right] += cond
+        diag[op.flux_nodes] += y
+        out = solver.solve(res, diag, cond)
+        act = np.nonzero(nb.pid < nb.n_active)[0]
+        rhs = np.bincount(nb.pid[act], -res[act], minlength=nb.n_active)
+        ref = spsolve(op._active(op._sources(store, cond, y)), rhs)
+        assert np.abs(out[act] - ref[nb.pid[act]]).max() <= 1e-12 * np.abs(ref).max()
+        assert np.all(out[op.dir_nodes] == 0.0)

@@ -11,7 +11,7 @@ import pytest
 
 from pipeline.config import config_from_dict
 from pipeline.model import ParameterError, make_simulation
-from pipeline.model.shooting import shoot_periodic, step_periods
+from pipeline.model.shooting import _matrix_power, shoot_periodic, step_periods
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -84,3 +84,14 @@ def test_periodic_start_of_the_free_boundary_shoots_and_reports_it():
 def test_an_unknown_shooting_method_is_one_clear_error():
     with pytest.raises(ParameterError, match="newton-anderson"):
         shoot_periodic(None, 1e-8, method="dense")
+
+
+def test_the_matrix_power_is_the_repeated_product():
+    # the linearisation's A^N by squaring, without products by the identity or a square past
+    # the last bit: equal to the N-fold product to round-off, the identity for N = 0
+    a = np.random.default_rng(3).standard_normal((6, 6)) / 3.0
+    prod = np.eye(6)
+    for n in range(40):
+        assert np.allclose(_matrix_power(a, n), prod, rtol=1e-12, atol=1e-14 * np.abs(prod).max())
+        prod = prod @ a
+    assert np.array_equal(_matrix_power(a, 1), a)

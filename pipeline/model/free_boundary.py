@@ -342,12 +342,12 @@ class FreeBoundary(Simulation):
         if end_states is not None:
             self.state0.ends[:] = end_states
         self.forget_current(None)
-        self._p_steps = [self._level_pressures([self.current()])[0]]
-        self._a_before = None
         self._what = (None, None, None, None, None)
         self._eps_loads = []
-        self._prev_cells = None
-        if memory is not None:
+        if memory is None:  # the first iterate of p̄: the level's pressure
+            self._p_steps = [self._level_pressures([self.current()])[0]]
+            self._a_before = self._prev_cells = None
+        else:
             self._p_steps, self._a_before, self._prev_cells, before = memory
             if self.epsilon and before is not None:  # Adams–Bashforth's source at the level before
                 a = self.cell_radius(self.state0.eta)
@@ -357,6 +357,14 @@ class FreeBoundary(Simulation):
         """What the last steps leave for the next (:meth:`set_state`)."""
         before = self._eps_loads[-2] if len(self._eps_loads) == 2 else None
         return (list(self._p_steps), self._a_before, self._prev_cells, before)
+
+    def level_pressures(self, eta: np.ndarray, vel: np.ndarray, ends: np.ndarray, k: int) -> np.ndarray:
+        """p − p_ref at every node [Pa] (L, N_z+1) of L states at the step index k, η (L, N_z+1)
+        [m], v_z at the free radial nodes (L, n_free, N_z) [m/s] and end states (L, 2): what
+        :meth:`set_state` takes as the first iterate of p̄ without ``memory``, for many states
+        at once (the shooting's linearisation)."""
+        now = self.boundary([k])[0]
+        return self._level_pressures([Level(k, now, e, v, x0=x) for e, v, x in zip(eta, vel, ends, strict=True)])
 
     # -- time stepping -----------------------------------------------------------------------
     def current(self) -> Level:

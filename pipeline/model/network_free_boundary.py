@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg import lapack
 
 from .axial import AxialGrid
 from .ends import WindkesselEnd
@@ -161,10 +162,26 @@ class _ChainSolver:
         self.cf = np.array([int(np.min(np.nonzero(vessel_of == v)[0])) for v in range(V)], dtype=int)
         self.cl = np.array([int(np.max(np.nonzero(vessel_of == v)[0])) for v in range(V)], dtype=int)
         self.b_in_chain, self.b_out_chain = b_in[vessel_of], b_out[vessel_of]
-        self.b_in, self.b_out = b_in, b_out
-        # the Schur complement's entries of every vessel's couplings, flattened (nbd + 1)²
-        m = nbd + 1
-        self.s_idx = np.concatenate([b_in * m + b_in, b_in * m + b_out, b_out * m + b_in, b_out * m + b_out])
+        # only the vessels whose inlet (outlet) is a boundary unknown couple to one: their end
+        # cells, end chain positions and unknowns; the couplings of vessels with both
+        self.v_in, self.v_out = np.nonzero(self.in_on)[0], np.nonzero(self.out_on)[0]
+        self.in_cell, self.out_cell = self.first_cell[self.v_in], self.last_cell[self.v_out]
+        self.cf_in, self.cl_out = self.cf[self.v_in], self.cl[self.v_out]
+        both = self.in_on & self.out_on
+        self.both_in, self.both_out = both[self.v_in], both[self.v_out]  # of v_in's and v_out's rows
+        self.any_both = bool(np.any(both))
+        bi, bo = b_in[self.v_in], b_out[self.v_out]
+        # the Schur complement's entries (flattened nbd²) of the couplings: inlet–inlet, inlet–outlet
+        # and outlet–inlet of the vessels with both, outlet–outlet; the residual's of the inlets, outlets
+        cross = [(b_in * nbd + b_out)[both], (b_out * nbd + b_in)[both]]
+        self.s_idx = np.concatenate([bi * nbd + bi, *cross, bo * nbd + bo])
+        self.r_idx = np.concatenate([bi, bo])
+        # the tridiagonal system's off-diagonal: −cond of the cell between chain positions k and
+        # k + 1, 0 (the slot after the cells) where two vessels' chains meet
+        self.off_cell = np.full(max(nch - 1, 0), nb.n_cells)
+        self.off_cell[self.tri_at] = self.tri_cell
+        self._neg = np.zeros(nb.n_cells + 1)  # −cond and that 0
+        self._cols = np.zeros((nch, 3), order="F")  # the right-hand sides (columns 1, 2 zero off the end cells)
         self.dense = nbd <= self.DENSE_MAX
 
     def solve(self, res: np.ndarray, diag: np.ndarray, cond: np.ndarray, sparse_terms=None) -> np.ndarray:
@@ -172,8 +189,6 @@ class _ChainSolver:
         Dirichlet end) of J Δp = −res, from the nodes' residuals ``res`` and diagonal terms
         ``diag`` and the cells' conductances ``cond``; ``sparse_terms`` (the operator's
         sources) builds the SuperLU path's matrix."""
-        from scipy.linalg import lapack  # as the single vessel's Newton
-
         out = np.zeros(res.size)
         nch, nbd = self.nch, self.nbd
         if not self.dense:
@@ -182,16 +197,15 @@ class _ChainSolver:
             dpu = spla.splu(self.op._active(sparse_terms), permc_spec="MMD_AT_PLUS_A").solve(rhs)
             out[self.act] = dpu[self.act_pid]
             return out
-        off = np.zeros(max(nch - 1, 0))
-        off[self.tri_at] = -cond[self.tri_cell]
-        cols = np.zeros((nch, 3))
-        cols[:, 0] = -res[self.chain_node]
-        a_in = np.where(self.in_on, -cond[self.first_cell], 0.0)
-        a_out = np.where(self.out_on, -cond[self.last_cell], 0.0)
-        cols[self.cf, 1] = a_in
-        cols[self.cl, 2] = a_out
+        neg = self._neg
+        np.negative(cond, out=neg[:-1])
+        cols = self._cols
+        np.negative(res[self.chain_node], out=cols[:, 0])
+        cols[self.cf_in, 1] = neg[self.in_cell]
+        cols[self.cl_out, 2] = neg[self.out_cell]
         dc = diag[self.chain_node]
         if nch > 1:
+            off = neg[self.off_cell]
             _, _, _, x, info = lapack.dgtsv(off, dc, off, cols)
             if info != 0:
                 raise np.linalg.LinAlgError(f"singular chain (info {info})")
@@ -200,17 +214,23 @@ class _ChainSolver:
         if not nbd:
             out[self.chain_node] = x[:, 0]
             return out
-        # the boundary unknowns' Schur complement (index nbd: a Dirichlet end, dropped)
-        m = nbd + 1
-        xf, xl = x[self.cf], x[self.cl]
-        w = np.concatenate([-a_in * xf[:, 1], -a_in * xf[:, 2], -a_out * xl[:, 1], -a_out * xl[:, 2]])
-        S = np.bincount(self.s_idx, w, minlength=m * m).reshape(m, m)[:nbd, :nbd]
-        S[np.arange(nbd), np.arange(nbd)] += np.bincount(self.b_of, diag[self.b_nodes], minlength=nbd)
+        if nbd == 1:  # one junction: its Schur complement and residual are scalars
+            y = np.array((self._one_junction(x, res, diag, cond), 0.0))
+            out[self.chain_node] = x[:, 0] - x[:, 1] * y[self.b_in_chain] - x[:, 2] * y[self.b_out_chain]
+            out[self.b_nodes] = y[0]
+            return out
+        # the boundary unknowns' Schur complement
+        xf, xl = x[self.cf_in], x[self.cl_out]
+        c_in, c_out = cond[self.in_cell], cond[self.out_cell]
+        w_in, w_out = c_in[:, None] * xf, c_out[:, None] * xl
+        blocks = [w_in[:, 1], w_out[:, 2]]
+        if self.any_both:
+            blocks[1:1] = [w_in[self.both_in, 2], w_out[self.both_out, 1]]
+        S = np.bincount(self.s_idx, np.concatenate(blocks), minlength=nbd * nbd).reshape(nbd, nbd)
+        S.flat[:: nbd + 1] += np.bincount(self.b_of, diag[self.b_nodes], minlength=nbd)
         rb = np.bincount(self.b_of, -res[self.b_nodes], minlength=nbd)
-        rb -= np.bincount(
-            np.concatenate([self.b_in, self.b_out]), np.concatenate([a_in * xf[:, 0], a_out * xl[:, 0]]), minlength=m
-        )[:nbd]
-        y = np.zeros(m)
+        rb += np.bincount(self.r_idx, np.concatenate([w_in[:, 0], w_out[:, 0]]), minlength=nbd)
+        y = np.zeros(nbd + 1)  # index nbd: no boundary unknown (a Dirichlet end or none), 0
         if nbd == 1:
             y[0] = rb[0] / S[0, 0]
         else:  # the Schur complement of an SPD matrix is SPD: Cholesky (LAPACK directly: small)
@@ -220,6 +240,26 @@ class _ChainSolver:
         out[self.chain_node] = x[:, 0] - x[:, 1] * y[self.b_in_chain] - x[:, 2] * y[self.b_out_chain]
         out[self.b_nodes] = y[self.b_of]
         return out
+
+    def _one_junction(self, x: np.ndarray, res: np.ndarray, diag: np.ndarray, cond: np.ndarray) -> float:
+        """The update of the one boundary unknown (:meth:`solve`'s Schur complement, a scalar),
+        summed in the order of its general path (no vessel has both ends at one junction)."""
+        xf, xl = x[self.cf_in].tolist(), x[self.cl_out].tolist()
+        c_in, c_out = cond[self.in_cell].tolist(), cond[self.out_cell].tolist()
+        s = r = d = t = 0.0
+        for c, row in zip(c_in, xf, strict=True):
+            s += c * row[1]
+        for c, row in zip(c_out, xl, strict=True):
+            s += c * row[2]
+        for v in diag[self.b_nodes].tolist():
+            d += v
+        for v in res[self.b_nodes].tolist():
+            r -= v
+        for c, row in zip(c_in, xf, strict=True):
+            t += c * row[0]
+        for c, row in zip(c_out, xl, strict=True):
+            t += c * row[0]
+        return (r + t) / (s + d)
 
 
 class NetworkFreeBoundary:
@@ -342,7 +382,6 @@ class NetworkFreeBoundary:
         self._A, self._B, self._e, self._c = op.state_coefficients()
         self._stateful_nodes = self.flux_nodes[self._stateful] if self._stateful.size else self._stateful
         self._tree = _ChainSolver(op)
-        self._no_s2 = np.zeros(nb.n_nodes)
         # the state: η, u at the free radial nodes of every cell, the stateful ends' states
         self.n = 0
         self.state0 = _State(np.zeros(nb.n_nodes), np.zeros((nf, nb.n_cells), order="F"), op.initial_states())
@@ -444,10 +483,15 @@ class NetworkFreeBoundary:
         """d of the flux ends' outflow offsets between the levels ``ks`` [m³/s] (len(ks) − 1, N_f)."""
         return self.op.flux_offsets(np.asarray(ks) * self.dt, correction)
 
-    def _conductances(self, cond: np.ndarray) -> np.ndarray:
+    def _conductances(self, cond: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The flows' part of the Newton matrix: the cells' conductances themselves (the tree's
-        matrix is assembled from them, :meth:`_newton`)."""
-        return cond
+        matrix is assembled from them, :meth:`_newton`) and their and the flux ends' part of
+        every node's diagonal."""
+        jac_node = np.zeros(self.op.num.n_nodes)
+        jac_node[self.left] += cond
+        jac_node[self.right] += cond
+        jac_node[self.flux_nodes] += self.Y
+        return cond, jac_node
 
     def _end_eta(self, node: int, p_mid: float, p_new: float, eta_n: float) -> float:
         """η^{n+1} at a Dirichlet end node [m] (:meth:`FreeBoundary._end_eta` with the node's wall)."""
@@ -487,12 +531,12 @@ class NetworkFreeBoundary:
         st.vel = np.asfortranarray(np.asarray(vz_cells_m_s, dtype=float)[:nf].copy())
         if end_states is not None:
             st.ends = np.array(end_states, dtype=float)
-        self._p_steps = [self._level_pressures(st.eta[None], st.vel[None], st.ends[None], self.n)[0]]
-        self._a_before = None
         self._what = (None, None, None, None, None)
-        self._prev_cells = None
         self._eps_loads = []
-        if memory is not None:
+        if memory is None:  # the first iterate of p̄: the level's pressure
+            self._p_steps = [self._level_pressures(st.eta[None], st.vel[None], st.ends[None], self.n)[0]]
+            self._a_before = self._prev_cells = None
+        else:
             self._p_steps, self._a_before, self._prev_cells, before = memory
             if self.epsilon and before is not None:  # Adams–Bashforth's source at the level before
                 self._eps_loads = [before, self._convective_load(st.eta, self.cell_radius(st.eta), st.vel)]
@@ -501,6 +545,13 @@ class NetworkFreeBoundary:
         """What the last steps leave for the next (:meth:`set_state`)."""
         before = self._eps_loads[-2] if len(self._eps_loads) == 2 else None
         return (list(self._p_steps), self._a_before, self._prev_cells, before)
+
+    def level_pressures(self, eta: np.ndarray, vel: np.ndarray, ends: np.ndarray, k: int) -> np.ndarray:
+        """p at every node [Pa] (L, N_n) of L states at the step index k, η (L, N_n) [m], u at
+        the free radial nodes (L, n_free, N_c) [m/s] and end states (L, N_s) [Pa]: what
+        :meth:`set_state` takes as the first iterate of p̄ without ``memory``, for many states
+        at once (:meth:`FreeBoundary.level_pressures`)."""
+        return self.levels(np.full(len(eta), k), eta, self.flow(eta, vel), ends)[0]
 
     def _level_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """The cells' radius [m] and the coordinates Vᵀ M (a u) of u (and of v_z¹ with the
@@ -666,23 +717,25 @@ class NetworkFreeBoundary:
         to the tolerance or (``passes``) that many passes (:meth:`FreeBoundary._newton`).
         Returns p̄ [Pa], Δη [m] (Dirichlet end nodes not set) and the passes."""
         f0, c0e, num, s2 = law
-        if np.ndim(s2) == 0:  # the linear law's
-            s2 = self._no_s2
         k_area, gam, act = self._k_area, self.gam, self._act
         left, right, fn = self.left, self.right, self.flux_nodes
         tol = self.tolerance * self._scale_p
         change_p = last_p = math.inf
         y = self.Y
-        # the conductances' and flux ends' part of every node's diagonal (fixed over the passes)
-        jac_node = np.zeros(p.size)
-        jac_node[left] += jac
-        jac_node[right] += jac
-        jac_node[fn] += y
+        jac, jac_node = jac  # the conductances and their (and the flux ends') part of every node's diagonal
         sparse = None if self._tree.dense else self.op._sources
-        for it in range(1, self.max_iterations + 1):
-            den = gam - s2 * p
-            de = (p * f0 - c0e) / den
+        linear = not self.deformed
+        if linear:  # den = γ and dΔη/dp̄ fixed over the passes: so is the curvature bound's (s2 = 0)
+            den = gam
             dde = num / den / den
+            curv_max = float(_max((2.0 * k_area * dde * dde)[act])) if act.size else 0.0
+        for it in range(1, self.max_iterations + 1):
+            if linear:
+                de = (p - c0e) / den  # f0 = 1
+            else:
+                den = gam - s2 * p
+                de = (p * f0 - c0e) / den
+                dde = num / den / den
             dq = q0 - cond * (p[right] - p[left])
             area = k_area * (two_a + de)
             # the residual: area change plus the flows out of each node's volume
@@ -703,13 +756,15 @@ class NetworkFreeBoundary:
             if it == passes:
                 break
             change_p = float(_max(np.abs(dp))) if dp.size else 0.0
-            self._den_min = float(_min(den[act] - s2[act] * change_p)) if act.size else float(_min(gam))
             if not math.isfinite(change_p):
                 raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + self.dt:.6g} s")
+            if not linear:  # the deformed law's check (``_step``)
+                self._den_min = float(_min(den[act] - s2[act] * change_p)) if act.size else float(_min(gam))
             if change_p <= tol:
                 break
-            curv = 2.0 * k_area * dde * dde + tmp * (2.0 * s2) / den
-            if float(_max(curv[act])) * change_p * change_p <= tol * float(_min(tmp[act])):
+            if not linear:
+                curv_max = float(_max((2.0 * k_area * dde * dde + tmp * (2.0 * s2) / den)[act]))
+            if curv_max * change_p * change_p <= tol * float(_min(tmp[act])):
                 break
             if it >= 3 and change_p <= 100 * tol and change_p >= 0.5 * last_p:
                 break

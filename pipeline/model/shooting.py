@@ -221,6 +221,18 @@ class _State:
             s.state10.eta = eta10.copy()
             s.state10.ends[self.stateful] = ends10
 
+    def levels_at_rest(self, xs: np.ndarray) -> list[tuple]:
+        """The memory (:meth:`set`) of L scaled states ``xs`` (L, n) at step 0 with no step
+        before: the first iterate of p̄ only, every state's pressure (what the simulation's
+        ``set_state`` computes without memory), for all of them at once."""
+        s = self.sim
+        o, sc, n = self.offsets, self.scales, xs.shape[0]
+        ends = np.tile(np.asarray(s.state0.ends, float), (n, 1))
+        ends[:, self.stateful] = xs[:, o[2] : o[3]] * sc[2]
+        vel = (xs[:, o[1] : o[2]] * sc[1]).reshape(n, *self.shape)
+        p = s.level_pressures(xs[:, o[0] : o[1]] * sc[0], vel, ends, 0)
+        return [([row], None, None, None) for row in p]
+
     def residual(self, g: np.ndarray) -> float:
         """The largest change of any block relative to its scale (g is scaled already)."""
         return max((float(np.max(np.abs(self.block(g, i)))) for i, n in enumerate(self.sizes) if n), default=0.0)
@@ -271,14 +283,19 @@ def _period_steps(sim) -> int:
 
 
 def _matrix_power(a: np.ndarray, n: int) -> np.ndarray:
-    """a^n by repeated squaring."""
-    out = np.eye(a.shape[0])
-    while n:
+    """a^n by repeated squaring (no product by the identity, no square beyond the last bit:
+    each product costs n³, on a network most of the linearisation's arithmetic)."""
+    if n == 0:
+        return np.eye(a.shape[0])
+    out: np.ndarray | None = None
+    while True:
         if n & 1:
-            out = out @ a
-        a = a @ a
+            out = a if out is None else out @ a
         n >>= 1
-    return out
+        if not n:
+            assert out is not None
+            return out
+        a = a @ a
 
 
 def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray, tuple, int]:
@@ -290,30 +307,34 @@ def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray
     sim = st.sim
     idx = st.linearised
     zeroth = np.arange(st.offsets[0], st.offsets[3])
-    total = np.eye(idx.size)
+    total: np.ndarray | None = None
     steps = 0
     for k in range(len(per.segment_means)):
         xbar, e, o = per.segment_means[k], per.segment_ends[k], per.segment_offsets[k]
 
-        def one(x: np.ndarray, e=e, o=o) -> np.ndarray:
-            st.set(x)
+        def one(x: np.ndarray, memory, e=e, o=o) -> np.ndarray:
+            st.set(x, memory)
             sim.step(e, e, o)
             return st.get()[idx]
 
-        base = one(xbar)
+        # the mean state and its perturbations, their first iterates of p̄ in one batch
+        xs = np.repeat(xbar[None], zeroth.size + 1, axis=0)
+        xs[1 + np.arange(zeroth.size), zeroth] += JACOBIAN_STEP
+        memories = st.levels_at_rest(xs)
+        base = one(xbar, memories[0])
         # the zeroth order's columns by forward differences (with the consistent correction's
         # response to them in the same steps); the correction's own columns are the zeroth
         # order's block in its coordinates (module docstring)
         a = np.zeros((idx.size, idx.size))
-        for i in zeroth:
-            x = xbar.copy()
-            x[i] += JACOBIAN_STEP
-            a[:, i] = (one(x) - base) / JACOBIAN_STEP
+        for j, i in enumerate(zeroth, start=1):
+            a[:, i] = (one(xs[j], memories[j]) - base) / JACOBIAN_STEP
         if st.consistent:
             at, f = st.mirror()
             a[np.ix_(at, at)] = a[np.ix_(zeroth, zeroth)] * f[None, :] / f[:, None]
-        total = _matrix_power(a, int(per.bounds[k + 1] - per.bounds[k])) @ total
+        power = _matrix_power(a, int(per.bounds[k + 1] - per.bounds[k]))
+        total = power if total is None else power @ total
         steps += zeroth.size + 1
+    assert total is not None
     lu = scipy.linalg.lu_factor(np.eye(idx.size) - total)
     return idx, lu, steps
 
