@@ -4,6 +4,7 @@ Table 4.1's (Canic et al. 2006); none of it is a measurement."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import math
 import os
@@ -209,3 +210,35 @@ def user_project(proj: Path) -> Path:
         """)
     )
     return proj
+
+
+def _arrays(obj, key="", out=None) -> dict:
+    """Every array and number of a result (dataclass, dicts, lists), by path."""
+    out = {} if out is None else out
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        for f in dataclasses.fields(obj):
+            if f.name not in ("wall_time_s", "problem", "numerics", "options", "segment"):
+                _arrays(getattr(obj, f.name), f"{key}.{f.name}", out)
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            _arrays(v, f"{key}.{k}", out)
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            _arrays(v, f"{key}[{i}]", out)
+    elif isinstance(obj, (np.ndarray, float, int, str, bool)) or obj is None:
+        out[key] = obj
+    return out
+
+
+def assert_identical(a, b) -> None:
+    """Two runs' results equal in every array and number (NaN where NaN)."""
+    xa, xb = _arrays(a), _arrays(b)
+    assert xa.keys() == xb.keys()
+    for k, v in xa.items():
+        if isinstance(v, np.ndarray):
+            assert np.array_equal(v, xb[k], equal_nan=v.dtype.kind == "f"), k
+        elif isinstance(v, float) and np.isnan(v):
+            assert np.isnan(xb[k]), k
+        else:
+            assert v == xb[k], k
+

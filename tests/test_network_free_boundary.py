@@ -15,7 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import fit_order, fluid, quiet_start, vessel
+from helpers import assert_identical, fit_order, fluid, quiet_start, vessel
 from test_network import _taper, one_vessel_ends
 
 from pipeline.model import (
@@ -253,14 +253,16 @@ def _periodic_case():
 @pytest.fixture(scope="module")
 def dense_shooting():
     """The bifurcation's periodic start by the dense shooting (its state vector taken before
-    the run steps on from it) and its run: one shooting for the two tests that read it."""
+    the run steps on from it, the levels kept for the run to replay) and its run: one shooting
+    for the tests that read it."""
     from pipeline.model import shooting
 
     pr, num, cells = _periodic_case()
     sim = NetworkFreeBoundary(pr, num, cells, FB)
     state = shooting._State(sim)
     start = state.get().copy()
-    return sim, state, start, sim.run()
+    kept = len(sim._replay or [])
+    return sim, state, start, kept, sim.run()
 
 
 def test_periodic_start_shoots_on_the_networks_one_period_map(dense_shooting):
@@ -282,7 +284,7 @@ def test_the_matrix_free_shooting_reaches_the_dense_shootings_periodic_state(mon
     from pipeline.model import shooting
 
     pr, num, cells = _periodic_case()
-    dense, a, xa, _ = dense_shooting
+    dense, a, xa, _, _ = dense_shooting
     monkeypatch.setattr(shooting, "DENSE_UNKNOWNS", 10)
     free = NetworkFreeBoundary(pr, num, cells, FB)
     assert dense.shooting is not None and dense.shooting.method == "newton-anderson"
@@ -450,3 +452,15 @@ def test_the_chain_solver_is_the_sparse_solve_of_the_tree_matrix(tree):
         ref = spsolve(op._active(op._sources(store, cond, y)), rhs)
         assert np.abs(out[act] - ref[nb.pid[act]]).max() <= 1e-12 * np.abs(ref).max()
         assert np.all(out[op.dir_nodes] == 0.0)
+
+
+def test_the_runs_first_period_replays_the_shootings_last_as_stepping_it_again_would(monkeypatch, dense_shooting):
+    # as on one vessel (tests/test_shooting.py): the run's first period restores the levels of
+    # the shooting's last period, so the run is the one that steps them again, exactly
+    from pipeline.model import shooting
+
+    pr, num, cells = _periodic_case()
+    monkeypatch.setattr(shooting, "REPLAY_BYTES", 0)
+    stepped = NetworkFreeBoundary(pr, num, cells, FB)
+    assert stepped._replay is None and dense_shooting[3] == 100
+    assert_identical(dense_shooting[-1], stepped.run())

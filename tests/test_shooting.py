@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import assert_identical
 
 from pipeline.config import config_from_dict
 from pipeline.model import ParameterError, make_simulation
@@ -16,11 +17,11 @@ from pipeline.model.shooting import _matrix_power, shoot_periodic, step_periods
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _coarse_latex(corrections, start="rest", tol=1e-8):
+def _coarse_latex(corrections, start="rest", tol=1e-8, duration_s=4.0):
     d = tomllib.loads((ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml").read_text())
     d["model"] = {"formulation": "free-boundary", "corrections": corrections}
     d["numerics"].update(
-        periodic_tolerance=tol, axial_elements=8, radial_nodes=8, time_step_s=0.01, start=start, duration_s=4.0
+        periodic_tolerance=tol, axial_elements=8, radial_nodes=8, time_step_s=0.01, start=start, duration_s=duration_s
     )
     cfg = config_from_dict(d)
     sim = make_simulation(cfg.problem, cfg.numerics, cfg.options)
@@ -95,3 +96,27 @@ def test_the_matrix_power_is_the_repeated_product():
         assert np.allclose(_matrix_power(a, n), prod, rtol=1e-12, atol=1e-14 * np.abs(prod).max())
         prod = prod @ a
     assert np.array_equal(_matrix_power(a, 1), a)
+
+
+@pytest.mark.parametrize("corrections", [[], ["epsilon"], ["epsilon-paper"]])
+def test_the_runs_first_period_replays_the_shootings_last_as_stepping_it_again_would(monkeypatch, corrections):
+    # the periodic start keeps the levels of the period the shooting stepped last from the
+    # state it returns, and the run's first period restores them instead of stepping them
+    # again: the same steps from the same level and memory, so every output of the run is the
+    # stepped one's exactly ((4.26)'s v_z¹ is set to its periodic state after that period:
+    # nothing to replay)
+    from pipeline.model import shooting
+
+    # a shooting of two or three periods (the first period's levels are not replayed), a run
+    # of the replayed period and half a stepped one
+    replayed = _coarse_latex(corrections, start="periodic", tol=1e-4, duration_s=1.5)
+    assert replayed.shooting is not None and replayed.shooting.periods >= 2
+    kept = len(replayed._replay or [])
+    assert kept == (0 if corrections == ["epsilon-paper"] else replayed.shooting.steps_per_period)
+    if not kept:
+        return
+    a = replayed.run()
+    monkeypatch.setattr(shooting, "REPLAY_BYTES", 0)
+    stepped = _coarse_latex(corrections, start="periodic", tol=1e-4, duration_s=1.5)
+    assert stepped._replay is None
+    assert_identical(a, stepped.run())

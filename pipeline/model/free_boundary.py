@@ -108,6 +108,18 @@ from .radial import SpectralRadial
 from .shooting import SEGMENTS, ShootingReport, shoot_periodic
 from .simulation import Simulation
 
+_LAPACK: list = []
+
+
+def _lapack():
+    """SciPy's LAPACK wrappers, imported at the first step (only the free boundary's steps need SciPy)."""
+    if not _LAPACK:
+        from scipy.linalg import lapack
+
+        _LAPACK.append(lapack)
+    return _LAPACK[0]
+
+
 #: the relative tolerance of a predictor pass's cell solve [-] (``FreeBoundary.step``)
 PREDICTOR_TOLERANCE = 1e-8
 
@@ -234,8 +246,9 @@ class FreeBoundary(Simulation):
         self._k_area = self.axial.volume * (math.pi / self.dt)
         n_nodes = self.axial.n_cells + 1
         #: work arrays of the Newton passes (``_newton``)
-        self._nodal = {k: np.empty(n_nodes) for k in ("den", "de", "dde", "area", "tmp", "diag")}
-        self._nodal["dq"] = np.empty(n_nodes - 1)
+        self._nodal = tuple(np.empty(n_nodes) for _ in range(6)) + (np.empty(n_nodes - 1),)
+        #: the linear law's constants of every level (``_law_constants``): 1 and γ at the nodes
+        self._linear_law = (np.ones(n_nodes), np.full(n_nodes, self.gam))
         #: ∂/∂z at the cells as a matrix (u @ D), on grids small enough that one product beats
         #: the stencil's slices
         nc = self.axial.n_cells
@@ -261,6 +274,9 @@ class FreeBoundary(Simulation):
         self.corrections: list[int] = []
         #: what the periodic start's shooting cost and reached (``start = "periodic"``)
         self.shooting: ShootingReport | None = None
+        #: the levels (:meth:`snapshot`) the next steps of :meth:`advance` take from the
+        #: shooting's last period instead of stepping it again (:meth:`replay`), last first
+        self._replay: list | None = None
         self._ready = True
         if numerics.start == "periodic":
             self.start_periodic()
@@ -336,6 +352,7 @@ class FreeBoundary(Simulation):
         :meth:`memory`) carries what the steps before a level left (the predictor's last cells
         and radius, the ε-correction's source at the level before), so that a periodic state
         set at t = 0 with the memory of t = T steps on exactly as the run that reached it."""
+        self._replay = None
         self.state0.eta = np.array(eta_m, dtype=float)  # a new array: yielded levels share the old
         nf = self.unit.n_free
         self.state0.vel = np.asfortranarray(np.asarray(vz_cells_m_s, dtype=float)[:nf].copy())
@@ -357,6 +374,60 @@ class FreeBoundary(Simulation):
         """What the last steps leave for the next (:meth:`set_state`)."""
         before = self._eps_loads[-2] if len(self._eps_loads) == 2 else None
         return (list(self._p_steps), self._a_before, self._prev_cells, before)
+
+    #: what a step replaces (:meth:`snapshot`): the level's index and ε-correction, the step's
+    #: midpoint values, the stepping memory, the running scales of the tolerances, the caches
+    #: of the level
+    _stepped = (
+        "n",
+        "v10",
+        "last_step",
+        "_eps_loads",
+        "_what",
+        "_a_before",
+        "_p_steps",
+        "_prev_cells",
+        "_scale_p",
+        "_scale_deta",
+        "_den_min",
+        "_ends_now",
+        "_gq",
+        "_eps_src",
+    )
+
+    def snapshot(self) -> tuple:
+        """The level a step left and everything the next steps read of it (:meth:`restore`;
+        a step replaces these arrays, never writes into them, but for the end states: copied)."""
+        st, s10 = self.state0, self.state10
+        arrays = (st.eta, st.vel, np.array(st.ends, dtype=float), s10.eta, np.array(s10.ends, dtype=float))
+        return (tuple(getattr(self, k) for k in self._stepped), arrays, self.iterations[-1], self.corrections[-1])
+
+    def restore(self, snap: tuple) -> None:
+        """Put the simulation at the level of a :meth:`snapshot`, as the step that made it left it."""
+        values, (eta, vel, ends, eta10, ends10), its, corrections = snap
+        for k, v in zip(self._stepped, values, strict=True):
+            setattr(self, k, v)
+        st, s10 = self.state0, self.state10
+        st.eta, st.vel, s10.eta = eta, vel, eta10
+        st.ends[...] = ends
+        s10.ends[...] = ends10
+        self.iterations.append(its)
+        self.corrections.append(corrections)
+
+    def replay(self, levels: list) -> None:
+        """Let the next steps of :meth:`advance` restore the snapshots ``levels`` (of the steps
+        from the current level, in order) instead of stepping again what they hold: the
+        periodic start's run repeats the period its shooting stepped last from the state it
+        returned (:func:`~pipeline.model.shooting.shoot_periodic`), the same steps from the
+        same level and memory. Setting a state or taking a step forgets them."""
+        self._replay = levels[::-1]
+
+    def _next_level(self, p_old: np.ndarray, p_new: np.ndarray, d: np.ndarray) -> None:
+        """:meth:`step`, or the next level of a :meth:`replay`."""
+        if self._replay and self._replay[-1][0][0] == self.n + 1:
+            self.restore(self._replay.pop())
+        else:
+            self.step(p_old, p_new, d)
 
     def level_pressures(self, eta: np.ndarray, vel: np.ndarray, ends: np.ndarray, k: int) -> np.ndarray:
         """p − p_ref at every node [Pa] (L, N_z+1) of L states at the step index k, η (L, N_z+1)
@@ -390,7 +461,7 @@ class FreeBoundary(Simulation):
             offs = self.step_offsets(ks, False)
             mask = None if keep is None else keep(ks[1:])
             for i in range(len(ks) - 1):
-                self.step(ends[i], ends[i + 1], offs[i])
+                self._next_level(ends[i], ends[i + 1], offs[i])
                 if mask is not None and mask[i]:
                     # a step replaces η, v_z and v_z¹ by new arrays, never writes into them:
                     # only the end arrays, which it updates in place, are copied
@@ -420,6 +491,7 @@ class FreeBoundary(Simulation):
         d : ndarray (2,)
             Data part of the outflow offsets of flux ends over the step [m³/s].
         """
+        self._replay = None
         st = self.state0
         eta_n = st.eta
         a_n, hat = self._level_geometry()
@@ -559,9 +631,7 @@ class FreeBoundary(Simulation):
         lo, hi = self.lo, self.hi
         diag = (grow * fbar / den + flows)[lo:hi]
         if hi - lo > 1:
-            from scipy.linalg import lapack
-
-            _, _, _, dp, info = lapack.dgtsv(off, diag, off, -res[lo:hi])
+            _, _, _, dp, info = _lapack().dgtsv(off, diag, off, -res[lo:hi])
             if info != 0:
                 raise SimulationError(
                     f"the epsilon-correction's matrix is singular at t = {self.t + self.dt:.6g} s (info {info})"
@@ -594,10 +664,8 @@ class FreeBoundary(Simulation):
             den = self.gam - p0 / (2.0 * R)
             fbar = 1.0 + (eta_n + 0.5 * de0) / R
             c1 = p0 / R - c0
-        else:
-            den = np.full_like(p0, self.gam)
-            fbar = np.ones_like(p0)
-            c1 = np.full_like(p0, -c0)
+        else:  # γ, 1 and −C0 (scalars, or per node on a network): the values of every node
+            den, fbar, c1 = self.gam, 1.0, -c0
         grow = 2.0 * self._k_area * (R + eta_new)  # ∂(area change)/∂Δη¹ = 2k a^{n+1}
         return den, fbar, c1, de0, grow
 
@@ -730,8 +798,8 @@ class FreeBoundary(Simulation):
         C0 η^n [Pa], the numerator of dΔη/dp̄ [Pa/m] and the s2 of den = γ − s2 p̄ [1/m]: Δη =
         (p̄ f0 − C0 ηⁿ)/den, dΔη/dp̄ = num/den²."""
         c0e = self.C0 * eta_n
-        if not self.deformed:
-            return np.ones_like(eta_n), c0e, np.full_like(eta_n, self.gam), 0.0
+        if not self.deformed:  # (read only: the same arrays every level)
+            return self._linear_law[0], c0e, self._linear_law[1], 0.0
         # num = γ f0 − C0 ηⁿ/(2R) = γ + ηⁿ (γ − C0/2)/R
         return 1.0 + eta_n / self.R, c0e, self.gam + eta_n * self._num_slope, 0.5 / self.R
 
@@ -792,27 +860,35 @@ class FreeBoundary(Simulation):
         update squared (below the rounding once converged; a predictor's feeds c at O(Δt²)).
         The arithmetic writes into the work arrays of ``_nodal`` (a pass is a few dozen
         operations on short vectors: their allocation would be a third of its time)."""
-        from scipy.linalg import lapack  # only the free boundary's Newton steps need SciPy
-
+        lapack = _lapack()
         y0, y1 = self.flux
         k_area = self._k_area
         f0, c0e, num, s2 = law
-        w = self._nodal
-        den, de, dde, area, tmp, diag, dq = (w[k] for k in ("den", "de", "dde", "area", "tmp", "diag", "dq"))
+        den, de, dde, area, tmp, diag, dq = self._nodal
         flows, off = jac
         lo, hi = self.lo, self.hi
         tol = self.tolerance * self._scale_p
         gam = self.gam
         change_p = last_p = math.inf
-        for it in range(1, self.max_iterations + 1):
-            # the law, Δη = (p̄ f0 − C0 ηⁿ)/den, den = γ − s2 p̄ (s2 = 1/(2R) deformed, 0 linear)
-            np.multiply(p, -s2, out=den)
-            den += gam
-            np.multiply(p, f0, out=de)
-            de -= c0e
-            de /= den
+        linear = not self.deformed
+        if linear:  # den = γ and dΔη/dp̄ fixed over the passes: so is the curvature bound's (s2 = 0)
+            den.fill(gam)
             np.divide(num, den, out=dde)
             dde /= den
+            curv_max = float(_max((2.0 * k_area * dde * dde)[lo:hi])) if hi > lo else 0.0
+        for it in range(1, self.max_iterations + 1):
+            # the law, Δη = (p̄ f0 − C0 ηⁿ)/den, den = γ − s2 p̄ (s2 = 1/(2R) deformed, 0 linear)
+            if linear:
+                np.subtract(p, c0e, out=de)  # f0 = 1
+                de /= den
+            else:
+                np.multiply(p, -s2, out=den)
+                den += gam
+                np.multiply(p, f0, out=de)
+                de -= c0e
+                de /= den
+                np.divide(num, den, out=dde)
+                dde /= den
             # the residual: area change plus the flows out of each node's volume
             np.subtract(p[1:], p[:-1], out=dq)
             dq *= cond
@@ -845,8 +921,8 @@ class FreeBoundary(Simulation):
             if it == passes:  # a predictor's pass: the corrector checks what it leads to
                 break
             change_p = float(_max(np.abs(dp))) if dp.size else 0.0
-            # den at the updated p̄ is at least this (|Δp̄| ≤ change_p): the step's check of the law
-            self._den_min = float(_min(den[lo:hi])) - s2 * change_p if hi > lo else gam
+            if not linear:  # den at the updated p̄ is at least this (|Δp̄| ≤ change_p): the step's check of the law
+                self._den_min = float(_min(den[lo:hi])) - s2 * change_p if hi > lo else gam
             if not math.isfinite(change_p):
                 raise SimulationError(f"the free-boundary iteration diverged at t = {self.t + self.dt:.6g} s")
             if change_p <= tol:
@@ -856,8 +932,9 @@ class FreeBoundary(Simulation):
             # second derivative, taken twice for its change over the update), and the Jacobian,
             # an M-matrix dominant by the area term, maps it to a pressure error of at most that
             # over min(dA/dp̄)
-            curv = 2.0 * k_area * dde * dde + tmp * (2.0 * s2) / den
-            if float(_max(curv[lo:hi])) * change_p * change_p <= tol * float(_min(tmp[lo:hi])):
+            if not linear:
+                curv_max = float(_max((2.0 * k_area * dde * dde + tmp * (2.0 * s2) / den)[lo:hi]))
+            if curv_max * change_p * change_p <= tol * float(_min(tmp[lo:hi])):
                 break
             # near a singular law the updates stall at the rounding of the terms: converged
             if it >= 3 and change_p <= 100 * tol and change_p >= 0.5 * last_p:

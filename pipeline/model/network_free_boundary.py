@@ -292,6 +292,12 @@ class NetworkFreeBoundary:
     _geometry_passes: Any = FreeBoundary._geometry_passes
     _convective_source: Any = FreeBoundary._convective_source
     _linearised_law: Any = FreeBoundary._linearised_law
+    # a step's snapshot and the replay of the shooting's last period (``FreeBoundary.replay``)
+    _stepped = tuple(k for k in FreeBoundary._stepped if k not in ("_ends_now", "_gq", "_eps_src"))
+    snapshot: Any = FreeBoundary.snapshot
+    restore: Any = FreeBoundary.restore
+    replay: Any = FreeBoundary.replay
+    _next_level: Any = FreeBoundary._next_level
 
     def __init__(
         self, problem: NetworkProblem, numerics: Numerics, cells: dict[str, int], options: ModelOptions | None = None
@@ -382,6 +388,7 @@ class NetworkFreeBoundary:
         self._A, self._B, self._e, self._c = op.state_coefficients()
         self._stateful_nodes = self.flux_nodes[self._stateful] if self._stateful.size else self._stateful
         self._tree = _ChainSolver(op)
+        self._linear_law = (np.ones(nb.n_nodes), self.gam.copy())  # (``FreeBoundary._law_constants``)
         # the state: η, u at the free radial nodes of every cell, the stateful ends' states
         self.n = 0
         self.state0 = _State(np.zeros(nb.n_nodes), np.zeros((nf, nb.n_cells), order="F"), op.initial_states())
@@ -406,6 +413,7 @@ class NetworkFreeBoundary:
         self.iterations: list[int] = []
         self.corrections: list[int] = []
         self.shooting: ShootingReport | None = None
+        self._replay: list | None = None
         if numerics.start == "periodic":
             self.start_periodic()
 
@@ -525,6 +533,7 @@ class NetworkFreeBoundary:
         """Start from a given state: η at the nodes [m], u at the free (or all) mapped radial
         nodes of every cell [m/s], the stateful ends' states; ``memory`` (:meth:`memory`)
         what the steps before left (:meth:`FreeBoundary.set_state`)."""
+        self._replay = None
         st = self.state0
         st.eta = np.array(eta_m, dtype=float)
         nf = self.unit.n_free
@@ -584,6 +593,7 @@ class NetworkFreeBoundary:
         d : ndarray (N_f,)
             The data part of the flux ends' outflow offsets over the step [m³/s].
         """
+        self._replay = None
         with one_blas_thread():
             self._step(p_old, p_new, d)
 
@@ -785,7 +795,7 @@ class NetworkFreeBoundary:
             ends = self.boundary(ks)
             offs = self.step_offsets(ks)
             for i in range(len(ks) - 1):
-                self.step(ends[i], ends[i + 1], offs[i])
+                self._next_level(ends[i], ends[i + 1], offs[i])
                 if record is not None:
                     record(self.n)
             done += len(ks) - 1

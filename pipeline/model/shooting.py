@@ -93,6 +93,9 @@ SEGMENTS = 3
 DENSE_UNKNOWNS = 1000
 #: the methods of :func:`shoot_periodic`
 METHODS = ("auto", "newton-anderson", "anderson")
+#: the memory a period's levels may take for the run to replay them [bytes]
+#: (:func:`shoot_periodic` keeps the best period's and the current one's)
+REPLAY_BYTES = 128 * 2**20
 
 
 @dataclass
@@ -238,11 +241,26 @@ class _State:
         return max((float(np.max(np.abs(self.block(g, i)))) for i, n in enumerate(self.sizes) if n), default=0.0)
 
 
+def _nbytes(obj) -> int:
+    """The bytes of the arrays a snapshot holds (shared ones counted each time)."""
+    if isinstance(obj, np.ndarray):
+        return obj.nbytes
+    if isinstance(obj, dict):
+        obj = list(obj.values())
+    if isinstance(obj, (tuple, list)):
+        return sum(_nbytes(o) for o in obj)
+    return 0
+
+
 class _Period:
     """One period stepped from a scaled state: the end state, the segments' mean states and the largest
-    magnitude of the state over the period, and (with the ε-correction) T_e of every cell."""
+    magnitude of the state over the period, and (with the ε-correction) T_e of every cell; with
+    ``keep``, every level's snapshot (``levels``; None when they would take more than
+    :data:`REPLAY_BYTES`), for the run to replay."""
 
-    def __init__(self, st: _State, x: np.ndarray, n: int, record: bool, memory=None, segments: int = 1) -> None:
+    def __init__(
+        self, st: _State, x: np.ndarray, n: int, record: bool, memory=None, segments: int = 1, keep: bool = False
+    ) -> None:
         sim = st.sim
         st.set(x, memory)
         self.memory_in = sim.memory()
@@ -257,8 +275,13 @@ class _Period:
         if st.eps and not st.consistent:
             nf, nc = st.shape
             heat = np.broadcast_to(np.eye(nf), (nc, nf, nf)).copy()
+        self.levels: list | None = [] if keep else None
         for i in range(n):
             sim.step(ends[i], ends[i + 1], offs[i])
+            if self.levels is not None:
+                self.levels.append(sim.snapshot())
+                if i == 0 and _nbytes(self.levels[0]) * n > REPLAY_BYTES:
+                    self.levels = None
             if record:
                 now = st.get()
                 self.segment_means[int(np.searchsorted(self.bounds, i, side="right")) - 1] += now
@@ -383,7 +406,8 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1, me
     n = _period_steps(sim)
     st = _State(sim)
     x = st.get()
-    per = _Period(st, x, n, record=True, memory=sim.memory(), segments=segments)
+    per = _Period(st, x, n, record=True, memory=sim.memory(), segments=segments, keep=True)
+    keep = per.levels is not None
     fac = st.rescale(per.magnitude)  # the orbit's scales
     x, per.end = x / fac, per.end / fac
     per.segment_means = [m / fac for m in per.segment_means]
@@ -398,7 +422,7 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1, me
     xs: list[np.ndarray] = []  # the zeroth order's iterates and preconditioned residuals (mixed)
     pgs: list[np.ndarray] = []
     hist: list[float] = []
-    best: tuple[float, np.ndarray, tuple] | None = None
+    best: tuple[float, np.ndarray, tuple, list | None] | None = None
     periods = 1
     while True:
         g = per.end - x
@@ -413,7 +437,9 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1, me
         r = st.residual(g)
         hist.append(r)
         if best is None or r < best[0]:
-            best = (r, cand, per.memory_in)
+            # its period's levels: unless v_z¹ was replaced, or it is the first (the state
+            # returned is its start rescaled, which may differ from it in the last digit)
+            best = (r, cand, per.memory_in, per.levels if cand is x and periods > 1 else None)
         if r < tol or periods >= max_periods:
             break
         xs.append(x0)
@@ -432,7 +458,7 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1, me
             nxt = cand.copy()
             nxt[idx] += step
             try:
-                per = _Period(st, nxt, n, record=False, memory=per.memory)
+                per = _Period(st, nxt, n, record=False, memory=per.memory, keep=keep)
                 break
             except SimulationError:
                 step = 0.5 * step
@@ -442,8 +468,11 @@ def shoot_periodic(sim, tol: float, max_periods: int = 40, segments: int = 1, me
         periods += 1
     assert best is not None
     # with the memory its period started from: a period stepped from it repeats that period's
-    # zeroth order, and v_z¹* is periodic for exactly that
+    # zeroth order, and v_z¹* is periodic for exactly that; the run's first period replays the
+    # levels of that period (the same steps again) where they were kept
     st.set(best[1], best[2])
+    if best[3] is not None:
+        sim.replay(best[3])
     return ShootingReport(
         periods, best[0], best[0] < tol, hist, jac_steps, n, "newton-anderson" if lu is not None else "anderson"
     )
