@@ -660,6 +660,9 @@ class FreeBoundary(Simulation):
         change's 2k a^{n+1} [m²/s]."""
         R, c0 = self.R, self.C0
         de0 = eta_new - eta_n
+        den: np.ndarray | float
+        fbar: np.ndarray | float
+        c1: np.ndarray | float
         if self.deformed:
             den = self.gam - p0 / (2.0 * R)
             fbar = 1.0 + (eta_n + 0.5 * de0) / R
