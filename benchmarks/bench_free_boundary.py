@@ -17,7 +17,14 @@ each run paired with one of the expansion on 16 × 12 with 5 ms
 (errors against the reference every 20 ms): the cost at which it still reaches errors far
 below the expansion's, which cannot do better than its O(δ²) in any grid.
 
-Run: ``python benchmarks/bench_free_boundary.py``.
+``--shipped``: the shipped experiments' free-boundary simulations instead (the aortic
+bifurcation's and the carotid's ``free_boundary`` and ``free_boundary_epsilon``, as
+``pipeline run`` builds them): processor time of each (periodic start and run; one OpenBLAS
+thread, as the ``pipeline`` command runs), the shooting's periods and linearisation steps,
+the steps stepped in all and the processor time per step.
+
+Run: ``python benchmarks/bench_free_boundary.py [--shipped]`` (``--shipped``: with
+``OPENBLAS_NUM_THREADS=1``, as the ``pipeline`` command).
 """
 
 from __future__ import annotations
@@ -84,7 +91,47 @@ def row(label: str, kind: str, cpu: float, ratio: float, its, errs) -> str:
     )
 
 
+def shipped() -> None:
+    """The shipped experiments' free-boundary simulations (``--shipped`` above)."""
+    import os
+
+    from pipeline.experiments import load_experiment
+    from pipeline.model import free_boundary, network_free_boundary
+    from pipeline.runs import simulate
+    from pipeline.validation import _datasets, build_configs, calibrate
+
+    threads = os.environ.get("OPENBLAS_NUM_THREADS")
+    print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared), OPENBLAS_NUM_THREADS={threads}")
+    steps = [0]
+    for cls in (free_boundary.FreeBoundary, network_free_boundary.NetworkFreeBoundary):
+
+        def counted(self, *args, _step=cls.step):
+            steps[0] += 1
+            return _step(self, *args)
+
+        cls.step = counted  # type: ignore[method-assign]
+    for name in ("boileau-aortic-bifurcation", "boileau-common-carotid"):
+        exp = load_experiment(ROOT / "experiments" / f"{name}.toml")
+        data = _datasets(exp, ROOT / "datasets")
+        for label, cfg in build_configs(exp, data, calibrate(exp, data)).items():
+            if cfg.options.formulation != "free-boundary":
+                continue
+            steps[0] = 0
+            t0 = time.process_time()
+            res = simulate(cfg)
+            cpu = time.process_time() - t0
+            shot = res.arrays.periodicity["shooting"]
+            print(
+                f"{name} {label}: {cpu:.2f} s processor time; shooting {shot['method']} {shot['periods']} periods + "
+                f"{shot['jacobian_steps']} linearisation steps of {shot['steps_per_period']}; {steps[0]} steps in all "
+                f"({cpu / steps[0] * 1e3:.2f} ms a step with the observation)"
+            )
+
+
 def main() -> None:
+    if "--shipped" in sys.argv[1:]:
+        shipped()
+        return
     ref, _, _ = run("free-boundary", 64, 16, 1.25e-3)
     print(f"latex tube from rest, delta = {regime.amplitude(ref):.3f}, {CYCLES} cycles;")
     print("errors against the free-boundary reference 64 x 16, dt = 1.25 ms (max over the run, mid-tube)")
