@@ -66,6 +66,44 @@ def shared_once(request):
     return once
 
 
+#: the two small experiments of a user's folder (tests/helpers.user_project): every stage of a
+#: `pipeline run` (simulation, recordings, figure, folder swap, report) at a fraction of the
+#: shipped experiments' cost
+USER_EXPERIMENTS = ["bench-a", "bench-b"]
+
+
+def user_run_args(project: Path, runs: Path) -> list[str]:
+    """`pipeline run` of USER_EXPERIMENTS from the user's folder ``project`` into ``runs``."""
+    return ["run", *USER_EXPERIMENTS, "--root", str(project), "--runs", str(runs), "--quiet"]
+
+
+@pytest.fixture(scope="session")
+def user_folder(shared_once) -> Path:
+    """A user's folder with USER_EXPERIMENTS and a dataset of its own, outside the checkout
+    (one for the session's workers; readers copy what they change)."""
+    from helpers import user_project
+
+    return shared_once("user-project", lambda folder: user_project(folder / "mine")) / "mine"
+
+
+@pytest.fixture(scope="session")
+def user_finished_run(user_folder, shared_once) -> tuple[Path, float]:
+    """A runs folder where USER_EXPERIMENTS have run, as a user runs them (a process of its
+    own), once for the session, and how long that run took [s]. Early in the session, unlike
+    the shipped experiments' run (:func:`main_job`), so the tests that only need some
+    finished run (recordings, a screenshot, interrupts) need not wait for that one."""
+
+    def make(folder: Path) -> None:
+        t0 = time.monotonic()
+        cmd = [sys.executable, "-m", "pipeline", *user_run_args(user_folder, folder / "runs")]
+        proc = subprocess.run(cmd, capture_output=True, cwd=ROOT, timeout=600)
+        assert proc.returncode == 0, proc.stderr.decode()
+        (folder / "seconds").write_text(repr(time.monotonic() - t0))
+
+    folder = shared_once("user-finished-run", make)
+    return folder / "runs", float((folder / "seconds").read_text())
+
+
 @pytest.hookimpl(trylast=True)  # after -k/-m deselection
 def pytest_collection_modifyitems(session, config, items):
     """The tests that read the shipped experiments' runs go last, and that run (``pipeline

@@ -15,17 +15,15 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import small_disk, user_project
+from conftest import USER_EXPERIMENTS, user_run_args
+from helpers import small_disk
 
 from pipeline import cli
 from pipeline.atomic import MARKER, folder_lock
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
-#: two small experiments of a user's folder (tests/helpers.user_project): every stage of a
-#: `pipeline run` (simulation, recordings, figure, folder swap, report) at a fraction of the
-#: shipped experiments' cost
-TWO = ["bench-a", "bench-b"]
+TWO = USER_EXPERIMENTS
 COMPLETE = (
     "metrics.json",
     "run.json",
@@ -52,47 +50,16 @@ def _small_config(tmp_path: Path, duration: float = 1.0) -> Path:
     return cfg
 
 
-@pytest.fixture(scope="module")
-def project(shared_once) -> Path:
-    """A user's folder with the experiments TWO (one for the session's workers)."""
-    return shared_once("faults-project", lambda folder: user_project(folder / "mine")) / "mine"
-
-
-def _run_args(project: Path, runs: Path) -> list[str]:
-    """`pipeline run` of TWO from the user's folder ``project`` into ``runs``."""
-    return ["run", *TWO, "--root", str(project), "--runs", str(runs), "--quiet"]
-
-
 def _run_command(project: Path, runs: Path) -> list[str]:
-    return [sys.executable, "-m", "pipeline", *_run_args(project, runs)]
-
-
-@pytest.fixture(scope="module")
-def finished_run(project, shared_once) -> tuple[Path, float]:
-    """A runs folder where TWO have run (once for the session, as a user runs it: a process of
-    its own) and how long that run took [s] (the interrupts are placed as fractions of it)."""
-
-    def make(folder: Path) -> None:
-        t0 = time.monotonic()
-        proc = subprocess.run(_run_command(project, folder / "runs"), capture_output=True, cwd=ROOT, timeout=600)
-        assert proc.returncode == 0, proc.stderr.decode()
-        (folder / "seconds").write_text(repr(time.monotonic() - t0))
-
-    folder = shared_once("faults-finished", make)
-    return folder / "runs", float((folder / "seconds").read_text())
-
-
-@pytest.fixture(scope="module")
-def finished(finished_run) -> Path:
-    return finished_run[0]
+    return [sys.executable, "-m", "pipeline", *user_run_args(project, runs)]
 
 
 @pytest.fixture
-def earlier_runs(finished, tmp_path):
-    """A runs folder holding two complete, earlier experiment folders."""
+def earlier_runs(user_finished_run, tmp_path):
+    """A runs folder holding two complete, earlier experiment folders (the user's, conftest)."""
     runs = tmp_path / "runs"
     for name in TWO:
-        shutil.copytree(finished / name, runs / name)
+        shutil.copytree(user_finished_run[0] / name, runs / name)
     return runs
 
 
@@ -116,7 +83,7 @@ MOMENTS = [
 
 
 def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_keeps_the_users_files(
-    earlier_runs, project
+    earlier_runs, user_folder
 ):
     """Every earlier folder is replaced, complete and new; the files a user put into an
     experiment folder and into a simulation folder of it stay as they were (one run for both:
@@ -129,7 +96,7 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
     # in this process (its forked workers inherit the imports): the interrupted runs below
     # are the ones that need a process of their own
-    assert cli.main(_run_args(project, earlier_runs)) == 0
+    assert cli.main(user_run_args(user_folder, earlier_runs)) == 0
     for n in TWO:
         assert _complete_and_new(earlier_runs / n, before[n])
     assert (folder / "notes.txt").read_text() == "reviewed"
@@ -140,15 +107,15 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals as on Linux")
 @pytest.mark.parametrize("sig,fraction", MOMENTS, ids=[f"{s.name}-{f}" for s, f in MOMENTS])
 def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(
-    earlier_runs, project, finished_run, sig, fraction
+    earlier_runs, user_folder, user_finished_run, sig, fraction
 ):
     """An interrupt at one moment of a `pipeline run` over two finished experiments (each
     moment its own test, so that they run side by side): every folder is the earlier one byte
     for byte, or complete and new; the line says which."""
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
-    whole = finished_run[1]
+    whole = user_finished_run[1]
     proc = subprocess.Popen(
-        _run_command(project, earlier_runs), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT
+        _run_command(user_folder, earlier_runs), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT
     )
     time.sleep(fraction * whole)
     proc.send_signal(sig)
@@ -194,14 +161,14 @@ def test_a_users_files_in_an_output_folder_are_kept(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
 
 
-def test_a_user_folder_at_a_later_experiments_name_is_refused_before_anything_runs(earlier_runs, project, capsys):
+def test_a_user_folder_at_a_later_experiments_name_is_refused_before_anything_runs(earlier_runs, user_folder, capsys):
     user = earlier_runs / TWO[1]
     shutil.rmtree(user)
     user.mkdir()
     (user / "thesis.tex").write_text("\\chapter{}")
     before = _snapshot(earlier_runs)
     capsys.readouterr()
-    assert cli.main(["run", *TWO, "--root", str(project), "--runs", str(earlier_runs), "--quiet"]) == 2
+    assert cli.main(user_run_args(user_folder, earlier_runs)) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and str(user) in err, err
     assert _snapshot(earlier_runs) == before

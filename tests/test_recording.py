@@ -319,11 +319,14 @@ def _viewer_runs() -> str | None:
 
 
 @pytest.mark.skipif(_viewer_runs() is not None, reason=str(_viewer_runs()))
-def test_screenshot_shows_the_data(main_job, tmp_path, capsys):
+def test_screenshot_shows_the_data(user_finished_run, tmp_path, capsys):
+    """A user's run folder (conftest: made early, beside the shipped run): the headless viewer
+    waits some seconds for its start-up notices to go, which would idle a worker at the end of
+    the session if it had to wait for the shipped run first."""
     from pipeline.screenshot import MAX_NOTICE, MIN_COLOURED, coloured_fraction, notice_fraction
 
     out = tmp_path / "shot.png"
-    assert cli.main(["screenshot", str(main_job / "texas-heart-latex-tube"), "--out", str(out), "--quiet"]) == 0
+    assert cli.main(["screenshot", str(user_finished_run[0] / "bench-a"), "--out", str(out), "--quiet"]) == 0
     assert out.exists() and coloured_fraction(out) > MIN_COLOURED
     assert notice_fraction(out) <= MAX_NOTICE  # no notice over the data
     assert not list(tmp_path.glob(".shot.png.tmp-*"))
