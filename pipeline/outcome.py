@@ -5,12 +5,14 @@ not on each other."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .config import NetworkConfig, SimulationConfig
 from .datasets import Dataset
 from .experiments import Experiment
-from .model import NetworkResult, SimulationResult
+
+if TYPE_CHECKING:  # the network modules load only for a network's run
+    from .model import NetworkResult, SimulationResult
 
 __all__ = ["ExperimentRun"]
 

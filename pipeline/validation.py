@@ -40,7 +40,7 @@ from .datasets import DATASETS_DIR, Dataset, load_dataset
 from .errors import MISSING, ConfigError
 from .experiments import Experiment, MetricSpec
 from .extract import EXTRACTORS, Context
-from .model import make_network_simulation, make_simulation
+from .model import make_simulation
 from .model.parameters import wave_speed_m_s
 from .model.problem import default_corrections
 from .outcome import ExperimentRun
@@ -714,6 +714,8 @@ def run_experiment(
     results: dict[str, Any] = {}
     for label, cfg in configs.items():
         if isinstance(cfg, NetworkConfig):
+            from .model import make_network_simulation  # the network modules, only for a network
+
             sim = make_network_simulation(
                 cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution, cfg.radial_nodes
             )
