@@ -76,3 +76,17 @@ def test_the_tables_interpolant_is_scipys_pchip(seed):
         assert np.abs(ours(t) - ref(t)).max() <= 1e-13 * scale
         assert np.abs(ours.derivative(t) - ref.derivative()(t)).max() <= 1e-12 * scale / np.diff(x).min()
         assert np.isnan(ours(np.array([x[0] - 1.0, x[-1] + 1.0]))).all()
+
+
+def test_a_table_samples_its_spectrum_once():
+    """The spectrum is kept (a network asks for its inflow's once a vessel); what a caller does
+    with the arrays it got does not change the next answer."""
+    t = np.linspace(0.0, 1.0, 41)
+    w = TablePressure(t, np.sin(2 * np.pi * t) + 0.3 * np.cos(6 * np.pi * t), periodic=True)
+    f, a = w.spectrum()
+    expected = a.copy()
+    a[:] = 0.0
+    f2, a2 = w.spectrum()
+    assert np.array_equal(a2, expected) and np.array_equal(f2, f)
+    assert np.array_equal(a2, TablePressure(t, w.pressure_pa, periodic=True).spectrum()[1])
+    assert a2[np.argmax(a2)] == pytest.approx(1.0, rel=1e-3) and f2[np.argmax(a2)] == pytest.approx(1.0)

@@ -92,3 +92,18 @@ def test_parameters_are_immutable():
     v = vessel()
     with pytest.raises(AttributeError):
         v.radius_m = 1.0  # type: ignore[misc]
+
+
+def test_the_shell_at_another_radius_and_thickness_is_2_15_there():
+    """A taper's cross-sections (Segment.at): (2.5)'s C0 and the viscous D0 at the radius and
+    thickness given, the vessel's modulus, Poisson ratio, wall viscosity and prestress."""
+    v = vessel(reference_pressure_pa=1000.0, poisson_ratio=0.45, wall_viscosity_pa_s=2.0e3)
+    E, s, pr = v.young_modulus_pa, 0.45, 1000.0
+    for R, h in ((0.004, 0.0004), (0.0131, 0.0011)):
+        sh = v.shell_at(R, h)
+        c0_from_2_5 = (h * E / (R * (1 - s**2)) + pr) / R + h**3 * E / (12 * (1 - s**2)) / R**4
+        assert sh.C0 == pytest.approx(c0_from_2_5, rel=1e-14)
+        cv = 2.0e3 * R / h
+        assert sh.D0 == pytest.approx(h / R**2 * cv * (1 + h**2 / (12 * R**2)), rel=1e-14)
+        assert sh.D1 == pytest.approx(2 * h**3 / (12 * R**2) * s * cv, rel=1e-14)
+    assert v.shell_at(v.radius_m, v.wall_thickness_m) == v.shell

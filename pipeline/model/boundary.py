@@ -241,6 +241,7 @@ class TablePressure(Waveform):
             )
         self.source = source
         self.column = column
+        self._spectrum: tuple[np.ndarray, np.ndarray] | None = None
         self.periodic = bool(periodic)
         self.time_s = t
         self.pressure_pa = p
@@ -291,22 +292,26 @@ class TablePressure(Waveform):
             )
 
     def spectrum(self) -> tuple[np.ndarray, np.ndarray]:
-        if self.period_s is not None:
-            n = 2048
-            tt = self.time_s[0] + np.arange(n) * self.period_s / n
-            x = self(tt)
-            fs = n / self.period_s
-        else:
-            dt = float(np.min(np.diff(self.time_s)))
-            n = int(min(2**16, max(64, math.ceil((self.time_s[-1] - self.time_s[0]) / dt) + 1)))
-            tt = np.linspace(self.time_s[0], self.time_s[-1], n)
-            x = self(tt)
-            # remove the linear trend so that the ends do not look like a jump
-            x = x - np.polyval(np.polyfit(tt, x, 1), tt)
-            fs = (n - 1) / (self.time_s[-1] - self.time_s[0])
-        amp = 2.0 * np.abs(np.fft.rfft(x)) / n
-        freq = np.fft.rfftfreq(n, 1.0 / fs)
-        return freq[1:], amp[1:]
+        """(the base class's), sampled once and kept: a network's defaults ask every vessel
+        for its root's inflow spectrum (77 times for ADAN56)."""
+        if self._spectrum is None:
+            if self.period_s is not None:
+                n = 2048
+                tt = self.time_s[0] + np.arange(n) * self.period_s / n
+                x = self(tt)
+                fs = n / self.period_s
+            else:
+                dt = float(np.min(np.diff(self.time_s)))
+                n = int(min(2**16, max(64, math.ceil((self.time_s[-1] - self.time_s[0]) / dt) + 1)))
+                tt = np.linspace(self.time_s[0], self.time_s[-1], n)
+                x = self(tt)
+                # remove the linear trend so that the ends do not look like a jump
+                x = x - np.polyval(np.polyfit(tt, x, 1), tt)
+                fs = (n - 1) / (self.time_s[-1] - self.time_s[0])
+            amp = 2.0 * np.abs(np.fft.rfft(x)) / n
+            freq = np.fft.rfftfreq(n, 1.0 / fs)
+            self._spectrum = (freq[1:], amp[1:])
+        return self._spectrum[0].copy(), self._spectrum[1].copy()
 
     def amplitude_pa(self) -> float:
         return float(np.max(np.abs(self.pressure_pa)))

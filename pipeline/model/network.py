@@ -95,9 +95,7 @@ class Segment:
             return np.full(s.shape, r0), np.full(s.shape, sh.C0), np.full(s.shape, sh.D0)
         R = r0 + (r1 - r0) * s
         h = h0 + (h1 - h0) * s
-        shells = [
-            replace(self.vessel, radius_m=float(a), wall_thickness_m=float(b)).shell for a, b in zip(R, h, strict=True)
-        ]
+        shells = [self.vessel.shell_at(float(a), float(b)) for a, b in zip(R, h, strict=True)]
         return R, np.array([c.C0 for c in shells]), np.array([c.D0 for c in shells])
 
 

@@ -34,6 +34,7 @@ which eliminates a tree without fill: cost linear in the cells).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -284,7 +285,6 @@ class NetworkOperator:
         self.coupling = sp.csr_matrix(
             (self._to_coupling @ vals, (self._coup_rows, self._coup_cols)), shape=(na, num.n_dirichlet)
         )
-        self.lu = spla.splu(self.matrix, permc_spec="MMD_AT_PLUS_A")
         # the right-hand side: storage of every node and the cells' Q* into their nodes
         nn, nc = num.n_nodes, num.n_cells
         node_act = num.pid < na
@@ -338,6 +338,12 @@ class NetworkOperator:
         diag_terms = rows == cols
         keep = diag_terms & (rows < na)
         self._to_diag = sp.csr_matrix((sign[keep], (rows[keep], src[keep])), shape=(na, n_src))
+
+    @functools.cached_property
+    def lu(self):
+        """The step's matrix factored (SuperLU, minimum-degree ordering), on the first step: the
+        semi-discrete periodic solution takes no step."""
+        return spla.splu(self.matrix, permc_spec="MMD_AT_PLUS_A")
 
     def _sources(self, node_vals, cell_vals, end_vals) -> np.ndarray:
         return np.concatenate([np.broadcast_to(node_vals, (self.num.n_nodes,)), cell_vals, end_vals])

@@ -38,6 +38,16 @@ MAX_WALL_VISCOSITY_PA_S = 1e9
 MAX_PRESSURE_PA = 1e8
 
 
+def _bending_factor(h: float, R: float) -> float:
+    """1 + h²/(12R²) of a wall of thickness h and radius R [m] (:attr:`Vessel.bending_factor`)."""
+    return 1.0 + h**2 / (12.0 * R**2)
+
+
+def _cv(wall_viscosity_pa_s: float, R: float, h: float) -> float:
+    """C_v of (2.13) of a wall of radius R and thickness h [m] (:attr:`Vessel.cv_pa_s`)."""
+    return wall_viscosity_pa_s * R / h
+
+
 def _require(name: str, value: float, ok: bool, expected: str) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
         raise ParameterError(name, value, expected)
@@ -160,7 +170,7 @@ class Vessel:
     @property
     def bending_factor(self) -> float:
         """The bending correction 1 + h²/(12R²) of (2.15) and (5.2) [-]."""
-        return 1.0 + self.wall_thickness_m**2 / (12.0 * self.radius_m**2)
+        return _bending_factor(self.wall_thickness_m, self.radius_m)
 
     @property
     def membrane_stiffness_pa(self) -> float:
@@ -172,7 +182,7 @@ class Vessel:
     @property
     def cv_pa_s(self) -> float:
         """C_v of (2.13) from the viscous modulus: C_v = (h C_v / R)·R/h [Pa·s]."""
-        return self.wall_viscosity_pa_s * self.radius_m / self.wall_thickness_m
+        return _cv(self.wall_viscosity_pa_s, self.radius_m, self.wall_thickness_m)
 
     @property
     def dv_pa_s(self) -> float:
@@ -182,17 +192,25 @@ class Vessel:
     @property
     def shell(self) -> ShellCoefficients:
         """The six coefficients of (2.15)."""
-        h, R, E, s = self.wall_thickness_m, self.radius_m, self.young_modulus_pa, self.poisson_ratio
+        return self.shell_at(self.radius_m, self.wall_thickness_m)
+
+    def shell_at(self, radius_m: float, wall_thickness_m: float) -> ShellCoefficients:
+        """The six coefficients of (2.15) of this wall at another radius [m] and thickness [m]
+        (a taper's cross-sections: the same numbers as the vessel with those two replaced,
+        without building and checking one per node)."""
+        h, R, E, s = wall_thickness_m, radius_m, self.young_modulus_pa, self.poisson_ratio
         e_eff = E / (1.0 - s * s)
         b = h**3 / 12.0
+        bending = _bending_factor(h, R)
+        cv = _cv(self.wall_viscosity_pa_s, R, h)
         prestress = self.reference_pressure_pa / R if self.prestress_term else 0.0
         return ShellCoefficients(
-            C0=h / R**2 * e_eff * self.bending_factor + prestress,
+            C0=h / R**2 * e_eff * bending + prestress,
             C1=2.0 * b / R**2 * e_eff * s,
             C2=b * e_eff,
-            D0=h / R**2 * self.cv_pa_s * self.bending_factor,
-            D1=2.0 * b / R**2 * self.dv_pa_s,
-            D2=b * self.cv_pa_s,
+            D0=h / R**2 * cv * bending,
+            D1=2.0 * b / R**2 * (s * cv),
+            D2=b * cv,
         )
 
     @property
