@@ -128,24 +128,29 @@ def per_cell_step(n_vessels: int, steps: int = 400) -> tuple[float, float, float
     return step, periodic, orbit, cells
 
 
-def single_vessel(steps: int = 400, cells: int = 16) -> tuple[float, float]:
-    """µs per cell-step of one vessel, single-vessel path and network path."""
+def single_vessel(steps: int = 400, cells: int = 16, repeats: int = 5) -> tuple[float, float, float]:
+    """µs per cell-step of one vessel, single-vessel path and network path, and their ratio:
+    ``repeats`` pairs, the two paths in turn (a shared machine's speed drifts), processor time
+    of this process; the medians of the pairs."""
     v = Vessel(0.01, 0.4, 0.001, 4e5, 0.5, reference_pressure_pa=1e4, prestress_term=False)
     inlet, outlet = FlowEnd(INFLOW, "inlet"), WindkesselEnd(1e7, 1e-9, 1e8, side="outlet")
     dt = 0.005
     num = Numerics(steps * dt, cells, 12, dt, steps * dt, steps * dt, steps * dt, radial_basis="spectral")
-    sim = Simulation(Problem(v, FLUID, inlet, outlet), num, ModelOptions(corrections=()))
-    t0 = time.perf_counter()
-    for _ in sim.advance(steps):
-        pass
-    one = (time.perf_counter() - t0) / (steps * cells) * 1e6
-    net = NetworkSimulation(
-        NetworkProblem((Segment("v", v, None, inlet=inlet, outlet=outlet),), FLUID), num, {"v": cells}
-    )
-    t0 = time.perf_counter()
-    net.advance(steps)
-    two = (time.perf_counter() - t0) / (steps * cells) * 1e6
-    return one, two
+    ones, nets = [], []
+    for _ in range(repeats):
+        sim = Simulation(Problem(v, FLUID, inlet, outlet), num, ModelOptions(corrections=()))
+        t0 = time.process_time()
+        for _ in sim.advance(steps):
+            pass
+        ones.append((time.process_time() - t0) / (steps * cells) * 1e6)
+        net = NetworkSimulation(
+            NetworkProblem((Segment("v", v, None, inlet=inlet, outlet=outlet),), FLUID), num, {"v": cells}
+        )
+        t0 = time.process_time()
+        net.advance(steps)
+        nets.append((time.process_time() - t0) / (steps * cells) * 1e6)
+    ratio = float(np.median(np.array(nets) / np.array(ones)))
+    return float(np.median(ones)), float(np.median(nets)), ratio
 
 
 def _import_adan56(tmp: str) -> Path:
@@ -466,10 +471,10 @@ def main() -> None:
 def scaling() -> None:
     """Item 1: the cost per cell-step against one vessel's, and the trees of 1 to 1000 vessels."""
     for cells in (16, 256, 1024):
-        one, two = single_vessel(cells=cells)
+        one, two, ratio = single_vessel(cells=cells)
         print(
             f"one vessel, {cells:4d} cells x 12 nodes: {one:.3f} us/cell-step (single path), {two:.3f} (network),"
-            f" ratio {two / one:.2f} (goal <= 1.5)"
+            f" ratio {ratio:.2f} (goal <= 1.5; medians of 5 pairs, processor time)"
         )
     for n in (1, 8, 77, 1000):
         step, periodic, orbit, cells = per_cell_step(n)

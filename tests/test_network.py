@@ -30,6 +30,7 @@ from pipeline.model import (
 )
 from pipeline.model.exact import NetworkPeriodicSolution
 from pipeline.model.network import NetworkProblem, Segment
+from pipeline.model.network_operator import NetworkOperator
 from pipeline.model.network_simulation import NetworkSimulation
 
 P_REF = 9466.667
@@ -345,6 +346,68 @@ def test_the_periodic_solve_skips_only_the_harmonics_no_datum_forces(monkeypatch
     assert sum(solved) == 3 + 100  # all but the Nyquist harmonic
     for a, b in zip(few, every, strict=True):
         assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+
+
+@pytest.mark.parametrize("start", ["rest", "periodic"])
+def test_a_few_ends_in_python_floats_step_as_the_arrays(monkeypatch, start):
+    """The step takes up to FEW_ENDS flux ends in Python floats: the same bits as the arrays
+    (the bifurcation's three ends, a flow inlet and two Windkessels; P, Q and the ends' flows
+    of every step and the levels)."""
+    from pipeline.model import network_operator
+
+    def stepped(few: int):
+        monkeypatch.setattr(network_operator, "FEW_ENDS", few)
+        problem = bifurcation(20.0)
+        num = Numerics(0.2, 8, 9, 0.005, 0.005, 0.2, 0.0, start=start, radial_basis="spectral")
+        sim = NetworkSimulation(problem, num, {n: 8 for n in problem.names})
+        report: list = []
+        sim.advance(40, report=report)
+        assert (sim.op._kept.few is not None) == (few > 0)
+        return [a for step in report for a in step] + [sim.eta, sim.w, sim.x]
+
+    for a, b in zip(stepped(4), stepped(0), strict=True):
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_signed_sums_are_the_sparse_products_to_the_last_bit(seed):
+    """linalg.SignedSums (the step's right-hand side) against SciPy's CSR product of the same
+    ±1 matrix, bit for bit: rows of 0 to 6 entries in any stored order, x with signed zeros,
+    opposite values and magnitudes over 30 decades; and the network's own map on a bifurcation."""
+    import scipy.sparse as sp
+
+    from pipeline.model.linalg import SignedSums
+
+    rng = np.random.default_rng(seed)
+    n_rows, n_cols = 40, 70
+    rows, cols = [], []
+    for r in range(n_rows):
+        c = rng.choice(n_cols, size=int(rng.integers(0, 7)), replace=False)
+        rows += [r] * c.size
+        cols += list(c)
+    perm = rng.permutation(len(rows))  # a stored order that is not sorted
+    data = rng.choice([-1.0, 1.0], size=len(rows))
+    A = sp.csr_matrix((n_rows, n_cols))
+    A.indptr = np.searchsorted(np.sort(rows), np.arange(n_rows + 1)).astype(np.int32)
+    order = np.argsort(np.array(rows)[perm], kind="stable")
+    A.indices, A.data = np.array(cols)[perm][order].astype(np.int32), data[perm][order]
+    sums = SignedSums(A.indptr, A.indices, A.data, n_cols)
+    for _ in range(20):
+        x = rng.normal(size=n_cols) * 10.0 ** rng.uniform(-15, 15, size=n_cols)
+        x[rng.random(n_cols) < 0.2] = -0.0
+        x[:10] = -x[10:20]
+        sums.x[:] = x
+        got, want = sums.apply(), A @ x
+        assert got.tobytes() == want.tobytes()
+    # every row one entry (no slot pads a row with 0.0): a sum of one −0.0 is +0.0
+    one = sp.csr_matrix((rng.choice([-1.0, 1.0], size=n_cols), (rng.permutation(n_cols), np.arange(n_cols))))
+    sums = SignedSums(one.indptr, one.indices, one.data, n_cols)
+    sums.x[:] = np.where(rng.random(n_cols) < 0.5, -0.0, 1.0)
+    assert sums.apply().tobytes() == (one @ sums.x).tobytes()
+    op = NetworkOperator(bifurcation(), {"aorta": 8, "iliac_1": 6, "iliac_2": 6}, 9, "spectral", 0.001)
+    x = rng.normal(size=op._rhs_op.shape[1])
+    op._rhs_sums.x[:] = x
+    assert op._rhs_sums.apply().tobytes() == (op._rhs_op @ x).tobytes()
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["SymTridiagonal", "TridiagonalSPD", "DenseSymmetric", "DenseSPD", "thomas", "TreeSolver"]
+__all__ = ["SymTridiagonal", "TridiagonalSPD", "DenseSymmetric", "DenseSPD", "thomas", "TreeSolver", "SignedSums"]
 
 
 class SymTridiagonal:
@@ -290,3 +290,52 @@ class TreeSolver:
         for lv in self.levels[1:]:
             x[lv] = (b[lv] - o[lv] * x[par[lv]]) / d[lv]
         return x
+
+
+class SignedSums:
+    """y = A x for a sparse A whose entries are all ±1 (a network's storage and cell flows into
+    its pressure unknowns), with the very sums of SciPy's CSR product (each row's entries in
+    their stored order, added to 0.0 in turn), in a few NumPy calls over the rows: slot j holds
+    every row's j-th entry, or a zero where the row has fewer (x + 0.0 is x: a sum begun at 0.0
+    is never −0.0). Without SciPy's dispatch around its product: a step of a small network
+    spent more there than in the sums.
+
+    Parameters
+    ----------
+    indptr, indices, data : ndarray
+        The CSR arrays of A (n_rows, n_cols), ``data`` ±1.
+    n_cols : int
+    """
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, n_cols: int) -> None:
+        data = np.asarray(data, dtype=float)
+        if not np.all(np.abs(data) == 1.0):
+            raise ValueError("SignedSums takes a matrix of ±1 entries")
+        counts = np.diff(indptr)
+        n_rows = counts.size
+        self.n_cols = int(n_cols)
+        #: x at [:n], −x at [n:2n], 0.0 at [2n]: the caller writes x into :attr:`x`
+        self._buf = np.zeros(2 * self.n_cols + 1)
+        self.x = self._buf[: self.n_cols]
+        zero = 2 * self.n_cols
+        self._slots = []
+        for j in range(int(counts.max(initial=0))):
+            has = counts > j
+            entry = indptr[:-1][has] + j
+            col = np.asarray(indices)[entry] + np.where(data[entry] < 0, self.n_cols, 0)
+            slot = np.full(n_rows, zero, dtype=np.intp)
+            slot[has] = col
+            self._slots.append(slot)
+        self.n_rows = n_rows
+
+    def apply(self) -> np.ndarray:
+        """A x of the x written into :attr:`x` (a new array)."""
+        buf, n = self._buf, self.n_cols
+        np.negative(buf[:n], out=buf[n : 2 * n])
+        if not self._slots:
+            return np.zeros(self.n_rows)
+        y = buf.take(self._slots[0])
+        y += 0.0  # the sum begins at 0.0 (a −0.0 entry gives +0.0)
+        for slot in self._slots[1:]:
+            y += buf.take(slot)
+        return y

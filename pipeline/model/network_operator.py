@@ -37,6 +37,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -45,11 +46,15 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .ends import BoundEnd
-from .linalg import TreeSolver
+from .linalg import SignedSums, TreeSolver
 from .network import NetworkProblem, Numbering
 from .radial import radial_basis
 
 __all__ = ["NetworkOperator", "RadialGroup", "unit_basis", "vessel_radial_nodes"]
+
+#: at most this many flux ends step in Python floats (a vessel's or a bifurcation's ends: one
+#: NumPy call on one or two elements costs more than the arithmetic), more as arrays
+FEW_ENDS = 4
 
 
 def unit_basis(kind: str, n_nodes: int, no_slip: bool):
@@ -312,6 +317,7 @@ class NetworkOperator:
         self._stateful_idx = np.array(self.stateful, dtype=int)
         self._stateful_nodes = self.flux_nodes[self._stateful_idx]
         self._rhs_op = sp.hstack([self.gather, self.divergence], format="csr")
+        self._rhs_sums = SignedSums(self._rhs_op.indptr, self._rhs_op.indices, self._rhs_op.data, nn + nc)
         # the active unknowns as a tree (edges: the cells between two of them), for the
         # periodic solve's elimination over all harmonics at once (linalg.TreeSolver)
         pl, pr = num.pid[num.left], num.pid[num.right]
@@ -444,9 +450,11 @@ class NetworkOperator:
         The pressures at t^{n+1/2} of every pressure unknown [Pa] (N_a + N_d), the cells'
         Q^{n+1/2} [m³/s], the flux ends' outward flows [m³/s] and the gradients [Pa/m].
         """
+        k = self._kept
         src = src or {}
         q_off, s_node, e_cell = src.get("q"), src.get("s"), src.get("e")
-        qs = np.einsum("ic,ic->c", self.qstar, w)
+        # Q* = Σ_i q*_i w_i of every cell (the same sums as einsum "ic,ic->c", into a kept buffer)
+        qs = np.add.reduce(np.multiply(self.qstar, w, out=k.wq), axis=0, out=k.qs)
         # the cells' flow besides the state's own Q* and the pressure's −S G
         extra = None
         if e_cell is not None or "flux" in src or "load" in src:
@@ -457,31 +465,47 @@ class NetworkOperator:
                 extra += src["flux"]
             if "load" in src:
                 extra += 0.5 * np.einsum("ic,ic->c", self.q_row, src["load"])
-        store = self.storage * eta
+        vec = self._rhs_sums.x  # (the nodes' storage, the cells' flows)
+        store = np.multiply(self.storage, eta, out=vec[: eta.size])
         if q_off is not None:
-            store = store + self.storage / self.C * q_off
+            store += self.storage / self.C * q_off
         if s_node is not None:
-            store = store + self.W * s_node
-        # the nodes' storage and the cells' flows into the pressure unknowns: one sparse product
-        rhs = self._rhs_op @ np.concatenate([store, qs if extra is None else qs + extra])
-        b = d_flux.copy()
-        if self.stateful:
-            A, B, e, c = self._states1 if correction else self._states
-            b[self._stateful_idx] += c * x
-        rhs[self.flux_rows] += b
+            store += self.W * s_node
+        if extra is None:
+            vec[eta.size :] = qs
+        else:
+            np.add(qs, extra, out=vec[eta.size :])
+        # the nodes' storage and the cells' flows into the pressure unknowns: the sums of one
+        # sparse product
+        rhs = self._rhs_sums.apply()
+        A, B, e, c = self._states1 if correction else self._states
+        if k.few is None:
+            b = d_flux.copy()
+            if k.stateful is not None:
+                b[k.stateful] += c * x
+            rhs[self.flux_rows] += b
+        else:  # a few ends: in Python floats (the same operations; NumPy calls on one element cost more)
+            b = [float(d_flux[i]) + (0.0 if j < 0 else float(c[j]) * float(x[j])) for i, _, _, j in k.few]
+            for (_, row, _, _), bi in zip(k.few, b, strict=True):
+                rhs[row] += bi
+        na = self.num.n_active
         if self.num.n_dirichlet:
             rhs -= self.coupling @ p_dir_mid
-        p = np.empty(self.num.n_active + self.num.n_dirichlet)
-        p[: self.num.n_active] = self.lu.solve(rhs)
-        p[self.num.n_active :] = p_dir_mid
-        pn = p[self.num.pid]
-        grad = (pn[self.num.right] - pn[self.num.left]) / self.dz
+            p = np.empty(na + self.num.n_dirichlet)
+            p[:na] = self.lu.solve(rhs)
+            p[na:] = p_dir_mid
+        else:
+            p = self.lu.solve(rhs)
+        pn = p.take(self.num.pid, out=k.pn)
+        # node j's and j + 1's difference is cell left[j]'s (right = left + 1: a vessel's nodes in turn)
+        grad = np.subtract(pn[1:], pn[:-1], out=k.dp)[self.num.left]
+        grad /= self.dz
         forcing = grad if e_cell is None else grad + e_cell
         q_mid = qs - self.S * grad
         if extra is not None:
             q_mid += extra
         w *= self.a
-        w -= self.b * forcing
+        w -= np.multiply(self.b, forcing, out=k.wq)
         if "load" in src:
             w += src["load"]
         eta += (pn - self.C * eta if q_off is None else pn - q_off - self.C * eta) / self.gamma
@@ -491,11 +515,43 @@ class NetworkOperator:
             if "q_new" in src:
                 given = given - src["q_new"][nodes]
             eta[nodes] = given / self.C[nodes]
-        q_out = self._flux_Y * pn[self.flux_nodes] - b
-        if self.stateful:
-            x *= A
-            x += B * pn[self._stateful_nodes] + e
+        if k.few is None:
+            q_out = self._flux_Y * pn[self.flux_nodes] - b
+            if k.stateful is not None:
+                x *= A
+                x += B * pn[self._stateful_nodes] + e
+            return p, q_mid, q_out, grad
+        Y = self._flux_Y
+        q_out = np.array([float(Y[i]) * float(pn[node]) - bi for (i, _, node, _), bi in zip(k.few, b, strict=True)])
+        for _, _, node, j in k.few:
+            if j >= 0:
+                x[j] = float(x[j]) * float(A[j]) + (float(B[j]) * float(pn[node]) + float(e[j]))
         return p, q_mid, q_out, grad
+
+    @functools.cached_property
+    def _kept(self):
+        """The step's kept buffers (written with ``out=``: the same operations as plain
+        expressions, without their allocations) and index choices."""
+        num, n_free = self.num, self.a.shape[0]
+        idx = self._stateful_idx
+        state = {i: j for j, i in enumerate(self.stateful)}  # a flux end's state index
+        contiguous = idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size))
+        return SimpleNamespace(
+            wq=np.empty((n_free, num.n_cells)),
+            qs=np.empty(num.n_cells),
+            pn=np.empty(num.n_nodes),
+            dp=np.empty(max(num.n_nodes - 1, 0)),
+            # the stateful ends' rows of b: a slice where they are consecutive (the outlets)
+            stateful=(slice(int(idx[0]), int(idx[0]) + idx.size) if contiguous else idx) if idx.size else None,
+            # up to FEW_ENDS flux ends on distinct rows: (end, its pressure row, its node, its
+            # state's index or −1) each
+            few=[
+                (i, int(self.flux_rows[i]), int(self.flux_nodes[i]), state.get(i, -1))
+                for i in range(len(self.flux_ends))
+            ]
+            if len(self.flux_ends) <= FEW_ENDS and np.unique(self.flux_rows).size == len(self.flux_ends)
+            else None,
+        )
 
     @property
     def _flux_Y(self) -> np.ndarray:
