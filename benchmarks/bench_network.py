@@ -164,11 +164,13 @@ def _import_adan56(tmp: str) -> Path:
     return next(out.glob("*.toml"))
 
 
-def adan56() -> None:
+def adan56(repeats: int = 3) -> None:
     """The imported ADAN56 to its periodic state, two cycles: the whole `pipeline simulate`
     process, as imported (``periodic_solution`` "semi-discrete", the default) and stepped, with its
     processor time and the machine's load beside the wall time (on a shared machine the wall
-    stretches with the others' load; the processor time much less)."""
+    stretches with the others' load; the processor time much less): the median of ``repeats``
+    runs after one warm-up, with the package's bytecode cached as an installed package has it
+    (in a temporary cache, whatever PYTHONDONTWRITEBYTECODE the shell sets)."""
     import os
     import resource
 
@@ -178,24 +180,27 @@ def adan56() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = _import_adan56(tmp)
         text = cfg.read_text()
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
         # the import as written (the zeroth order started periodic: semi-discrete by default)
         variants = {"semi-discrete (default)": cfg, "stepped": cfg.with_name("stepped.toml")}
         variants["stepped"].write_text(text.replace("[numerics]\n", '[numerics]\nperiodic_solution = "stepped"\n', 1))
         for label, path in variants.items():
+            argv = [sys.executable, "-m", "pipeline", "simulate", str(path), "--out", str(Path(tmp) / label)]
+            subprocess.run(argv, capture_output=True, env=env)  # the warm-up: bytecode written
             load0 = os.getloadavg()[0]
-            cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            t0 = time.perf_counter()
-            r = subprocess.run(
-                [sys.executable, "-m", "pipeline", "simulate", str(path), "--out", str(Path(tmp) / label)],
-                capture_output=True,
-                text=True,
-            )
-            wall = time.perf_counter() - t0
-            cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+            walls, cpus = [], []
+            for _ in range(repeats):
+                cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                r = subprocess.run(argv, capture_output=True, text=True, env=env)
+                walls.append(time.perf_counter() - t0)
+                cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpus.append((cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime))
             print(
-                f"ADAN56 (imported), periodic start, two cycles, {label}, whole process: {wall:.2f} s wall, "
-                f"{cpu:.2f} s processor, load {load0:.1f} -> {os.getloadavg()[0]:.1f}"
+                f"ADAN56 (imported), periodic start, two cycles, {label}, whole process (median of {repeats}): "
+                f"{np.median(walls):.2f} s wall, {np.median(cpus):.2f} s processor, load {load0:.1f} -> "
+                f"{os.getloadavg()[0]:.1f}"
             )
             print("  " + (r.stdout.strip() or r.stderr.strip()[-400:]))
 

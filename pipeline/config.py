@@ -28,7 +28,7 @@ from .model.ends import END_CONDITIONS, EndCondition, ResistanceEnd
 from .model.parameters import SegmentVessel
 from .model.problem import NETWORK_CORRECTIONS, PERIODIC_SOLUTIONS, STARTS, default_corrections
 from .model.radial import RADIAL_BASES
-from .model.resolution import default_numerics
+from .model.resolution import default_numerics, prepare_defaults
 from .units import UNITS, split_column, units_of_dimension
 
 if TYPE_CHECKING:
@@ -875,10 +875,9 @@ def _network_numerics(
     root_inlet = problem.root.inlet
     assert root_inlet is not None
     own_nodes = own_nodes or {}
-    per = {}
-    for s in problem.segments:
-        single = Problem(s.vessel, problem.fluid, root_inlet, ResistanceEnd(1.0))
-        per[s.name] = default_numerics(single, duration, "second-order", **given)
+    singles = {s.name: Problem(s.vessel, problem.fluid, root_inlet, ResistanceEnd(1.0)) for s in problem.segments}
+    prepare_defaults(list(singles.values()))
+    per = {name: default_numerics(single, duration, "second-order", **given) for name, single in singles.items()}
     radial = {name: int(own_nodes.get(name, n.radial_nodes)) for name, n in per.items()}
     shared = dict(given)
     shared.setdefault("time_step_s", min(n.time_step_s for n in per.values()))

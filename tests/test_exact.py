@@ -190,3 +190,21 @@ def test_bessel_ratio_of_f10_equals_scipys_to_round_off():
         z = _I32 * alpha
         ref = jve(1, z) / jve(0, z)
         assert abs(bessel_j1_over_j0(z) - ref) <= 1e-14 * abs(ref), alpha
+
+
+def test_womersley_factors_of_many_vessels_at_once_are_each_alone():
+    """exact.womersley_f10_rows (a network's defaults: every vessel's factors in one Bessel
+    recurrence) keeps for each array the very numbers womersley_f10_many gives it alone."""
+    from pipeline.model import exact
+
+    rng = np.random.default_rng(7)
+    w = np.sort(rng.uniform(1.0, 400.0, 30))
+    alphas = [R * np.sqrt(w * 1060.0 / 4e-3) for R in (0.002, 0.0086, 0.016)] + [np.zeros(3)]
+    exact._F10.clear()
+    alone = [exact.womersley_f10_many(a) for a in alphas]
+    exact._F10.clear()
+    exact.womersley_f10_rows(alphas)
+    assert len(exact._F10) == len(alphas)
+    for a, one in zip(alphas, alone, strict=True):
+        assert exact.womersley_f10_many(a).tobytes() == one.tobytes()
+    assert len(exact._F10) == len(alphas)  # all four answered from what the rows kept

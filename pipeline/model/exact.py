@@ -66,16 +66,48 @@ _F10: dict[bytes, np.ndarray] = {}
 def womersley_f10_many(alpha: np.ndarray) -> np.ndarray:
     """:func:`womersley_f10` of every element of ``alpha`` [-] (finite, ≥ 0)."""
     a = np.asarray(alpha, dtype=float)
-    key = a.tobytes() + str(a.shape).encode()
+    key = _f10_key(a)
     if key not in _F10:
-        lam = _I32 * a
-        out = np.zeros(lam.shape, dtype=complex)
-        nz = lam != 0
-        out[nz] = 1.0 - 2.0 * bessel_j1_over_j0_many(lam[nz]) / lam[nz]
-        if len(_F10) >= 256:
-            _F10.clear()
-        _F10[key] = out
+        _keep_f10(key, _f10_of(a))
     return _F10[key].copy()
+
+
+def womersley_f10_rows(alphas: list[np.ndarray]) -> None:
+    """Compute :func:`womersley_f10_many` of several arrays of α in one pass (one Bessel
+    recurrence over all their elements: each element's value is the same as alone) and keep
+    each as that function's answer: a network's defaults ask for every vessel's."""
+    arrays = [np.asarray(a, dtype=float) for a in alphas]
+    todo = {_f10_key(a): a for a in arrays if _f10_key(a) not in _F10}
+    if not todo or len(todo) > _F10_KEPT:
+        return
+    flat = np.concatenate([a.ravel() for a in todo.values()])
+    values = _f10_of(flat)
+    start = 0
+    for key, a in todo.items():
+        _keep_f10(key, values[start : start + a.size].reshape(a.shape))
+        start += a.size
+
+
+#: the most F₁₀ arrays kept
+_F10_KEPT = 256
+
+
+def _f10_key(a: np.ndarray) -> bytes:
+    return a.tobytes() + str(a.shape).encode()
+
+
+def _f10_of(a: np.ndarray) -> np.ndarray:
+    lam = _I32 * a
+    out = np.zeros(lam.shape, dtype=complex)
+    nz = lam != 0
+    out[nz] = 1.0 - 2.0 * bessel_j1_over_j0_many(lam[nz]) / lam[nz]
+    return out
+
+
+def _keep_f10(key: bytes, value: np.ndarray) -> None:
+    if len(_F10) >= _F10_KEPT:
+        _F10.clear()
+    _F10[key] = value
 
 
 def womersley_f10(alpha: float) -> complex:

@@ -37,10 +37,10 @@ import math
 import numpy as np
 
 from .errors import ParameterError
-from .exact import womersley_f10_many
+from .exact import womersley_f10_many, womersley_f10_rows
 from .problem import Numerics, Problem
 
-__all__ = ["default_numerics", "TARGET"]
+__all__ = ["default_numerics", "prepare_defaults", "TARGET"]
 
 TARGET = 2.0e-4
 #: the largest wave Courant number c Δt/Δz of a run from rest by default (module docstring)
@@ -69,10 +69,27 @@ def _harmonics(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     return f[keep], a[keep] / a.max()
 
 
+def _womersley(w: np.ndarray, R: float, rho: float, mu: float) -> np.ndarray:
+    """α = R √(ωρ/μ) at every ω [rad/s] [-]."""
+    return R * np.sqrt(w * rho / mu)
+
+
+def prepare_defaults(problems: list[Problem]) -> None:
+    """Ready the Womersley factors :func:`default_numerics` will ask for the given problems
+    (a network's vessels), all in one pass (:func:`~pipeline.model.exact.womersley_f10_rows`):
+    the same numbers as one problem at a time."""
+    alphas = []
+    for problem in problems:
+        mu, rho = problem.fluid.viscosity_pa_s, problem.fluid.density_kg_m3
+        if mu > 0:
+            alphas.append(_womersley(2.0 * math.pi * _harmonics(problem)[0], problem.vessel.radius_m, rho, mu))
+    womersley_f10_rows(alphas)
+
+
 def _wavenumbers(w: np.ndarray, R: float, C: float, D: float, rho: float, mu: float) -> np.ndarray:
     """κ of the exact dispersion relation κ² = 2ρω²/(R F₁₀ (C + iωD)) [1/m] at every ω [rad/s]."""
     w = np.asarray(w, dtype=float)
-    f10 = womersley_f10_many(R * np.sqrt(w * rho / mu)) if mu > 0 else np.ones(w.shape, dtype=complex)
+    f10 = womersley_f10_many(_womersley(w, R, rho, mu)) if mu > 0 else np.ones(w.shape, dtype=complex)
     return np.sqrt(2 * rho * w * w / (R * f10 * (C + 1j * w * D)))
 
 
@@ -145,11 +162,11 @@ def default_numerics(problem: Problem, duration_s: float, scheme: str = "second-
     if mu == 0:
         nr = 3  # an inviscid fluid moves as a plug: the profile is exact on any basis
     elif basis == "spectral":
-        alpha = R * np.sqrt(w * rho / mu)
+        alpha = _womersley(w, R, rho, mu)
         need = SPECTRAL_SLOPE * np.sqrt(alpha) + SPECTRAL_OFFSET + 0.7 * np.log10(np.maximum(a, 1e-3))
         nr = int(min(max(SPECTRAL_MIN, math.ceil(float(np.max(need)))), 65))
     else:
-        alpha = R * np.sqrt(w * rho / mu)
+        alpha = _womersley(w, R, rho, mu)
         alpha_eff = np.maximum(alpha, RADIAL_ALPHA_FLOOR)  # below it the profile error stops shrinking with α
         nr = 1 + int(math.ceil(math.sqrt(max(RADIAL_CONSTANT * float(np.max(alpha_eff * a)) / RADIAL_TARGET, 256.0))))
         nr = min(nr, 257)
