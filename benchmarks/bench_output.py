@@ -11,6 +11,14 @@ peak RSS under 120 MB at any duration.
 
 Run: ``python benchmarks/bench_output.py [CYCLES ...]`` (default 1000; e.g. ``200 1000``
 shows memory flat in the duration).
+
+``python benchmarks/bench_output.py --run [RUNS]``: the other output, that of ``pipeline run``
+(what its two workers write beside the simulations): for every finished experiment folder of
+RUNS (default: a fresh ``pipeline run`` of every shipped experiment into a temporary folder), the
+processor time of its report figures (``figure.png``, ``judged.png``, ``network-*.png``), of
+``recording.rrd`` (and of its field maps, the pictures in it) and of ``recording.mcap`` with its
+layout, each drawn again in one process from a copy of the folder, in the order of the names (a
+worker draws several experiments: the figures reused from one to the next are part of the cost).
 """
 
 from __future__ import annotations
@@ -68,5 +76,70 @@ def main(cycles: list[int], repeats: int = 3) -> None:
             )
 
 
+def _timed(module, name: str, spent: dict[str, float]) -> None:
+    """Wrap ``module.name`` to add its processor time [s] to ``spent[name]``."""
+    import time
+
+    inner = getattr(module, name)
+
+    def timed(*args, **kwargs):
+        t0 = time.process_time()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            spent[name] = spent.get(name, 0.0) + time.process_time() - t0
+
+    setattr(module, name, timed)
+
+
+def run_outputs(runs: Path | None) -> None:
+    """Processor time [s] of each output of ``pipeline run`` per experiment folder of ``runs``."""
+    import subprocess
+    import time
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if runs is None:
+            runs = Path(tmp) / "runs"
+            subprocess.run([str(PIPELINE), "run", "--runs", str(runs), "--quiet"], check=True)
+        import pipeline.recording.record as record
+        import pipeline.recording.rerun_writer as rerun_writer
+        from pipeline.report.network_figure import network_figures_for_run
+        from pipeline.report.plots import figure_for_run
+        from pipeline.runfolder import load_run
+
+        spent: dict[str, float] = {}
+        _timed(rerun_writer, "field_map", spent)
+        _timed(record, "write_rrd", spent)
+        _timed(record, "write_mcap", spent)
+        _timed(record, "write_layout", spent)
+        # (what is timed, its column's title and width)
+        columns = (("figures", 8), ("write_rrd", 6), ("field_map", 7), ("write_mcap", 6), ("write_layout", 7))
+        totals = dict.fromkeys((k for k, _ in columns), 0.0)
+        titles = ("figures", "rrd", "(maps)", "mcap", "layout")
+        print(f"{'experiment':28s} " + " ".join(f"{t:>{w}s}" for t, (_, w) in zip(titles, columns, strict=True)))
+        for folder in sorted(p for p in runs.iterdir() if (p / "metrics.json").exists()):
+            copy = Path(tmp) / "copy" / folder.name
+            shutil.copytree(folder, copy, ignore=shutil.ignore_patterns("*.png", "*.rrd", "*.mcap", "foxglove-*"))
+            spent.clear()
+            t0 = time.process_time()
+            content = load_run(copy)
+            figure_for_run(copy, content)
+            transient, configurations = bool(content.metrics.get("transient")), content.metrics.get("configurations")
+            network_figures_for_run(copy, content.simulations, transient, configurations or {})
+            spent["figures"] = time.process_time() - t0
+            record.record_run(copy)
+            print(f"{folder.name:28s} " + " ".join(f"{spent.get(k, 0.0):{w}.2f}" for k, w in columns))
+            for k, _ in columns:
+                totals[k] += spent.get(k, 0.0)
+        print(
+            f"{'all':28s} "
+            + " ".join(f"{totals[k]:{w}.2f}" for k, w in columns)
+            + f"  [s of processor time; load average {os.getloadavg()[0]:.1f}]"
+        )
+
+
 if __name__ == "__main__":
-    main([int(x) for x in sys.argv[1:]] or [1000])
+    if sys.argv[1:2] == ["--run"]:
+        run_outputs(Path(sys.argv[2]) if len(sys.argv) > 2 else None)
+    else:
+        main([int(x) for x in sys.argv[1:]] or [1000])

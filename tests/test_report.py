@@ -95,6 +95,30 @@ def test_the_figures_the_report_takes_from_a_run_folder_are_drawn_afresh_byte_fo
     assert (tmp_path / "net.png").read_bytes() == (img / f"{name}-network-{label}.png").read_bytes()
 
 
+def test_a_figure_on_the_reused_figure_is_as_on_a_new_one(main_job, tmp_path):
+    """experiment_figure and judged_figure draw on one figure per process (plots._experiment_canvas,
+    plots._judged_axes): after other experiments (other simulations, limits, legends, number of
+    bars), each file is byte for byte the one a new figure draws."""
+    from pipeline.report import plots
+    from pipeline.runfolder import load_run
+
+    names = ["elastic-vs-viscoelastic", "armentano-human-femoral", "texas-heart-latex-tube"]
+    contents = {n: load_run(main_job / n) for n in names}
+
+    def new(draw, name):
+        plots._experiment_canvas.cache_clear()
+        plots._judged_axes.cache_clear()
+        draw(contents[name], tmp_path / "new.png")
+        return (tmp_path / "new.png").read_bytes()
+
+    for draw in (plots.experiment_figure, plots.judged_figure):
+        alone = {n: new(draw, n) for n in names}
+        assert len(set(alone.values())) == len(names)
+        for n in [*names[::-1], names[0]]:  # each after another one, the first after all
+            draw(contents[n], tmp_path / "reused.png")
+            assert (tmp_path / "reused.png").read_bytes() == alone[n], (draw.__name__, n)
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
 def test_headless_chromium_renders_the_page(main_job, tmp_path):
     shot = tmp_path / "page.png"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -35,10 +36,11 @@ def experiment_figure(content: RunContent, path: Path) -> None:
     """Six panels: pressure and diameter over the last cycle, the pressure–diameter loop,
     the stress–strain loop (8.1), v_z(r) and v_r(r) at mid-tube, and η(z, t)."""
     sims = sorted(content.simulations.items())
-    fig, ax = plt.subplots(2, 3, figsize=(15, 8.5), dpi=80)
+    fig, ax, a_d, bar = _experiment_canvas()
     a_p, a_loop, a_ss = ax[0]
     a_vz, a_vr, a_eta = ax[1]
-    a_d = a_p.twinx()
+    for a in (*ax.flat, a_d):  # what the previous experiment drew
+        _clear(a)
     for i, (label, s) in enumerate(sims):
         c = COLORS[i % len(COLORS)]
         sel = s.last_cycle()
@@ -142,14 +144,43 @@ def experiment_figure(content: RunContent, path: Path) -> None:
         extent=(s.time_s[0], s.time_s[-1], s.z_m[0] * 1e2, s.z_m[-1] * 1e2),
         interpolation="nearest",
     )
-    fig.colorbar(im, ax=a_eta, label="η [mm]")
+    bar.update_normal(im)
     a_eta.set(xlabel="time [s]", ylabel="z [cm]", title=f"η(z, t), {label}")
     for a in (a_p, a_loop, a_ss, a_vz, a_vr):
         a.grid(alpha=0.3)
+    save_png(fig, path)
+
+
+def _clear(ax) -> None:
+    """Remove what an earlier figure drew on the reused axes ``ax`` (lines, patches, texts,
+    images, legend): its data limits are then those of what is drawn next, as on new axes."""
+    for artist in [*ax.lines, *ax.patches, *ax.texts, *ax.images]:
+        artist.remove()
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    ax.relim()
+
+
+@functools.cache
+def _experiment_canvas():
+    """The figure of :func:`experiment_figure`, made once per process and drawn on again
+    (each drawing clears what the previous one drew, :func:`_clear`): its axes, twin axes,
+    colour bar and tick artists are made once, and its fixed texts are laid out once, about
+    a fifth of the figure's processor time; the picture is the one a new figure draws
+    (tests/test_report.py). Returns (figure, the 2 x 3 axes, the diameter's twin axes, the
+    colour bar of η)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(15, 8.5), dpi=80)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots(2, 3)
+    a_d = ax[0, 0].twinx()
+    first = ax[1, 2].imshow(np.zeros((2, 2)), origin="lower", aspect="auto", cmap="viridis", interpolation="nearest")
+    bar = fig.colorbar(first, ax=ax[1, 2], label="η [mm]")
     # fixed margins: tight_layout would draw the figure once more only to measure it
     fig.subplots_adjust(left=0.05, right=0.96, bottom=0.07, top=0.95, wspace=0.32, hspace=0.32)
-    save_png(fig, path)
-    plt.close(fig)
+    return fig, ax, a_d, bar
 
 
 REFERENCE_STYLES = (("#000000", "-"), ("#7f7f7f", "--"), ("#8c564b", ":"))
@@ -364,7 +395,10 @@ def judged_figure(content: RunContent, path: Path) -> bool:
     if not judged:
         return False
     height = 1.3 + 0.24 * len(judged)  # [in]: the bars, and fixed room for the title and the axis
-    fig, ax = plt.subplots(figsize=(9, height), dpi=80)
+    fig, ax = _judged_axes()
+    _clear(ax)
+    ax.set_xscale("linear")  # the bars are laid out on a linear axis, as on a new figure
+    fig.set_size_inches(9, height)
     y = np.arange(len(judged))[::-1]
     vals = np.array([min(max(float(r), 1e-6), 1e6) for _, r, _ in judged if r is not None])
     colors = [verdict_colour(m) for _, _, m in judged]
@@ -372,12 +406,25 @@ def judged_figure(content: RunContent, path: Path) -> bool:
     ax.axvline(1.0, color="#000000", lw=1.0)
     ax.set_xscale("log")
     ax.set_yticks(y, [i for i, _, _ in judged], fontsize=8)
+    ax.grid(alpha=0.3, axis="x", which="both")
+    fig.subplots_adjust(left=0.3, right=0.98, bottom=0.75 / height, top=1 - 0.35 / height)
+    save_png(fig, path)
+    return True
+
+
+@functools.cache
+def _judged_axes():
+    """The figure of :func:`judged_figure` and its axes, made once per process with their
+    fixed texts and drawn on again at each experiment's height (about a third of the
+    figure's processor time; the picture is the one a new figure draws, tests/test_report.py)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 2), dpi=80)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
     ax.set_xlabel("score / threshold (≤ 1 passes; interval: distance from its middle / half-width) [-]")
     ax.set_title(
         "judged metrics against their thresholds (green pass, red fail, orange declared known gap)", fontsize=9
     )
-    ax.grid(alpha=0.3, axis="x", which="both")
-    fig.subplots_adjust(left=0.3, right=0.98, bottom=0.75 / height, top=1 - 0.35 / height)
-    save_png(fig, path)
-    plt.close(fig)
-    return True
+    return fig, ax
