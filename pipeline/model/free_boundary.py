@@ -260,6 +260,7 @@ class FreeBoundary(Simulation):
         #: the signs of κ per block of the cells' solve, by the number of state blocks
         self._block_signs = {m: np.array([1.0] * (m + 1) + [-1.0])[:, None] for m in (1, 2)}
         self._prev_cells: _Cells | None = None  # the last step's cells (the predictor's operator)
+        self._rest_cells: tuple | None = None  # a start's cells at rest and the radii they are at
         #: the largest |p̄| met [Pa]: the scale of the iteration's tolerance
         self._scale_p = 1e-9 * self.C0 * self.R
         self._den_min = math.inf  # the law's denominator after the last Newton pass [Pa/m]
@@ -722,10 +723,15 @@ class FreeBoundary(Simulation):
         the geometry each produced until it settles. Returns (p̄, Δη, η^{n+1}, the cells)."""
         what_n = hat[:, 0]
         # the predictor: one Newton pass with the last step's cells at ā extrapolated
-        # (at a start, the cells at the geometry of the level, c = 0)
+        # (at a start, the cells at the geometry of the level, c = 0: what the predictor reads
+        # of them, pred, s and the conductances, depends on that geometry alone, so it is kept
+        # for the next start at the same radii, as the linearisation's velocity columns are)
         prev = self._prev_cells
         if prev is None:
-            prev = self._cells(a_n, a_n, hat[:, :1], PREDICTOR_TOLERANCE)
+            rest = self._rest_cells
+            if rest is None or not np.array_equal(rest[0], a_n):
+                rest = self._rest_cells = (a_n.copy(), self._cells(a_n, a_n, hat[:, :1], PREDICTOR_TOLERANCE))
+            prev = rest[1]
         abar = a_n if self._a_before is None else 1.5 * a_n - 0.5 * self._a_before
         # μ̂ᵀŵ^{n+1} at a zero gradient through the last step's adjoint: zᵀ((ρ/Δt − lb) ŵⁿ + κ Ŝ ŵⁿ)
         # = yᵀŵⁿ with y = (ρ/Δt − lb) z − κ Ŝ z (Ŝ skew), μ̂ added
@@ -828,7 +834,8 @@ class FreeBoundary(Simulation):
                 f"the wall collapsed (R + eta <= 0) at z = {self.axial.zc[j]:.4g} m, t = {self.t + self.dt:.6g} s"
             )
         kap = (0.5 * rho_dt) * (a_x - a_n) / abar  # ρ c / 2
-        lb = self.lam_col * ((0.5 * self.mu) / (abar * abar))
+        a2 = abar * abar
+        lb = self.lam_col * ((0.5 * self.mu) / a2)
         dinv = 1.0 / (rho_dt + lb)
         nf, m, nc = hat.shape
         rhs = np.empty((nf, m + 2, nc))
@@ -847,7 +854,7 @@ class FreeBoundary(Simulation):
         q0 = pi_abar * (self.mu_hat @ (hat[:, 0] + x0))
         cond = pi_abar * (self.mu_hat @ x1) / self.axial.dz
         pred = em * z - kap * (self.Shat @ z) + self.mu_col
-        return _Cells(x, abar, x1, q0, cond, pred, cond / (abar * abar), self._conductances(cond))
+        return _Cells(x, abar, x1, q0, cond, pred, cond / a2, self._conductances(cond))
 
     def _newton(
         self, p: np.ndarray, two_a: np.ndarray, law, q0: np.ndarray, cond: np.ndarray, b: list, jac, passes=None

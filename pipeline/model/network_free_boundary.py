@@ -406,6 +406,7 @@ class NetworkFreeBoundary:
         self._a_before: np.ndarray | None = None
         self._what: tuple = (None, None, None, None, None)
         self._prev_cells: Any = None
+        self._rest_cells: tuple | None = None
         self._scale_p = 1e-9 * float(np.max(self.C0 * self.R))
         self._den_min = math.inf
         self._scale_deta = 1e-12 * float(np.max(self.R))
@@ -440,6 +441,15 @@ class NetworkFreeBoundary:
             for s, k in zip(self.problem.segments, nb.cells, strict=True)
         ]
         self._dz_t = sp.csr_matrix(sp.block_diag(blocks).T)
+        # its rows' nonzero terms as padded gathers, in the matrix's order (``_cell_derivative``)
+        d = self._dz_t
+        rows = [np.nonzero(d.data[d.indptr[i] : d.indptr[i + 1]])[0] + d.indptr[i] for i in range(d.shape[0])]
+        width = max((r.size for r in rows), default=0)
+        self._dz_cols = np.zeros((width, d.shape[0]), dtype=int)
+        self._dz_vals = np.zeros((width, d.shape[0]))
+        for i, at in enumerate(rows):
+            self._dz_cols[: at.size, i] = d.indices[at]
+            self._dz_vals[: at.size, i] = d.data[at]
         self._dR_cell = self.R[self.right] - self.R[self.left]
         near = []
         for node in self.op.dir_nodes.tolist():
@@ -454,7 +464,17 @@ class NetworkFreeBoundary:
         ratio = eta[self.right] - eta[self.left]
         ratio += self._dR_cell
         ratio /= a * self.axial.dz  # a_z / a
-        return self._convective_source(a, ratio, u_free, (self._dz_t @ u_free.T).T)
+        return self._convective_source(a, ratio, u_free, self._cell_derivative(u_free))
+
+    def _cell_derivative(self, u: np.ndarray) -> np.ndarray:
+        """∂u/∂z at the cells within each vessel (n_free, N_c): ``u`` times the block-diagonal
+        derivative D, row by row of Dᵀ as its sparse product sums them (its nonzero terms in
+        its order: the zeros it stores and the padding add nothing), without the sparse
+        product's per-call cost."""
+        out = self._dz_vals[0] * u[:, self._dz_cols[0]]
+        for vals, cols in zip(self._dz_vals[1:], self._dz_cols[1:], strict=True):
+            out += vals * u[:, cols]
+        return out
 
     def _dynamic_end_pressure(self, u: np.ndarray) -> np.ndarray:
         """−ρ⟨v_z²⟩/2 at every Dirichlet end [Pa] (N_d,) of the free values ``u`` (n_free, N_c)
