@@ -49,19 +49,23 @@ stepped plus the linearisation's steps as a fraction of a period.
 
 *Large networks.* The dense linearisation costs one step per unknown and segment, the
 matrix power n³ log N and n² memory: on the aortic bifurcation's 821 unknowns 822 steps and
-5.9 s of processor time to 1e-8 in 4 periods, with its consistent ε-correction's 1642 16.2 s in
-6 periods; ADAN56's 64,908 (n_free = 29) would need 65,000 steps and 34 GB a matrix. Beyond
+3.0 s of processor time to 1e-8 in 4 periods, with its consistent ε-correction's 1642 11.4 s in
+7 periods; ADAN56's 64,908 (n_free = 29) would need 65,000 steps and 34 GB a matrix. Beyond
 :data:`DENSE_UNKNOWNS` (``method = "auto"``) the iteration is matrix-free: Anderson
 acceleration of Φ itself (P = I), one period an iteration and DEPTH state vectors of memory.
 On the linearised map it is GMRES on (I − J) x = g with one Jacobian–vector product per period
 (Walker & Ni, above: Anderson(m) and GMRES(m) have the same iterates for linear maps), i.e. a
 Jacobian-free Newton–Krylov method without the outer iteration's extra periods; it needs about
 one period per eigenvalue of J above the tolerance's reach. Measured on the bifurcation to
-1e-8 (``benchmarks/bench_network_free_boundary.py``): 10 periods, 4.6 s against the dense
-5.9 s; with ε 14 periods, 10.4 s against 16.2 s; plain stepping from the same start 20 periods
-(8.2 s), the spectrum of J being 0.64, 0.41, 0.34, … (11 eigenvalues above 0.3, 39 above 0.1).
-The dense path stays where its fewer periods are cheap, the single vessel's (a few hundred
-unknowns) and networks up to :data:`DENSE_UNKNOWNS`.
+1e-8 (``benchmarks/bench_network_free_boundary.py --periodic``, one BLAS thread, load 3.7):
+10 periods, 3.6 s against the dense 3.0 s; with ε 14 periods, 7.4 s against 11.4 s; plain
+stepping from the same start 20 periods (6.3 s), the spectrum of J being 0.64, 0.41, 0.34, …
+(11 eigenvalues above 0.3, 39 above 0.1). The dense path stays where its fewer periods are
+cheap, the single vessel's (a few hundred unknowns) and networks up to :data:`DENSE_UNKNOWNS`.
+
+*The run's first period* is the period stepped last from the returned state: its levels are
+kept as the simulation's snapshots (``sim.snapshot()``, within :data:`REPLAY_BYTES`) and the
+run replays them (``sim.replay``) instead of stepping them again, with the same outputs.
 
 The residual of a state is the largest change over one period of each block (η, v_z, end
 states, v_z¹) relative to that block's largest magnitude over the first period stepped (the
