@@ -96,6 +96,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from operator import attrgetter
 from typing import NamedTuple
 
 import numpy as np
@@ -401,7 +402,7 @@ class FreeBoundary(Simulation):
         a step replaces these arrays, never writes into them, but for the end states: copied)."""
         st, s10 = self.state0, self.state10
         arrays = (st.eta, st.vel, np.array(st.ends, dtype=float), s10.eta, np.array(s10.ends, dtype=float))
-        return (tuple(getattr(self, k) for k in self._stepped), arrays, self.iterations[-1], self.corrections[-1])
+        return (attrgetter(*self._stepped)(self), arrays, self.iterations[-1], self.corrections[-1])
 
     def restore(self, snap: tuple) -> None:
         """Put the simulation at the level of a :meth:`snapshot`, as the step that made it left it."""
