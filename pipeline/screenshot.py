@@ -104,7 +104,10 @@ def screenshot(recording: Path, out: Path, timeout_s: float = 90.0) -> Path:
     :class:`PipelineError` when no picture shows the data within ``timeout_s``.
 
     A headless viewer is spawned and driven through Rerun's viewer client: it opens the file,
-    and pictures are taken until one shows the data (the viewer paints while it loads)."""
+    and pictures are taken a second apart until one shows the data, no start-up notice, and
+    equals the one before: the viewer paints while it loads, and a large recording's later
+    entities (the bifurcation's free-boundary colour scales) came a few seconds after the
+    first series did."""
     import socket
     import time
 
@@ -131,17 +134,32 @@ def screenshot(recording: Path, out: Path, timeout_s: float = 90.0) -> Path:
             client = ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True, executable_path=exe)
         client.open(str(recording.resolve()))
         deadline = time.monotonic() + timeout_s
+        before = None  # the last picture that showed the data and no notice
         while time.monotonic() < deadline:
-            tmp.write_bytes(client.take_screenshot())
+            try:
+                picture = client.take_screenshot()
+            except Exception as exc:  # the viewer answers each picture within 15 s, or says so
+                if "deadline" not in str(exc).lower():
+                    raise
+                # a busy machine's software rasteriser: try again, within timeout_s
+                last, before = "the viewer took longer than 15 s to paint a picture", None
+                continue
+            tmp.write_bytes(picture)
             frac = coloured_fraction(tmp)
+            shown = None
             if frac >= MIN_COLOURED:
                 # the data shows; wait for the viewer's start-up notices to expire (seconds)
                 if notice_fraction(tmp) <= MAX_NOTICE:
-                    os.replace(tmp, out)
-                    return out
-                last = "the viewer's notices still cover the top-right corner"
+                    if picture == before:  # an idle viewer paints the same bytes again
+                        os.replace(tmp, out)
+                        return out
+                    shown = picture
+                    last = "the picture still changed from one second to the next (the viewer loading)"
+                else:
+                    last = "the viewer's notices still cover the top-right corner"
             else:
                 last = f"the picture shows no data yet ({100 * frac:.2f} % coloured pixels)"
+            before = shown
             time.sleep(1.0)
         raise PipelineError(f"{recording}: no screenshot showing the data within {timeout_s:g} s: {last}")
     except PipelineError:

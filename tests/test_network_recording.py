@@ -112,6 +112,31 @@ def test_tree_coloured_on_the_scale(network_run):
     assert all(lo / MMHG_PA - 1e-9 <= x <= hi / MMHG_PA + 1e-9 for x in ticks_mmhg), (ticks_mmhg, lo, hi)
 
 
+def test_each_network_view_opens_on_the_whole_tree_and_its_scale(network_run):
+    """The blueprint gives each tree view its bounds, around every vessel, the colour scale and
+    its tick labels and title (fitted to its contents, one narrow view of the bifurcation cut
+    the scale off where the next did not)."""
+    from pipeline.recording.network_view import network_views
+
+    folder, _ = network_run
+    net = load_network(folder / LABEL, LABEL)
+    views = [v for v in network_views({LABEL: net}) if v.origin.startswith("/network/")]
+    assert len(views) == 2  # pressure and flow
+    for view in views:
+        bounds = view.properties["VisualBounds2D"].range.as_arrow_array().to_pylist()[0]
+        (x0, x1), (y0, y1) = bounds["x_range"], bounds["y_range"]
+        points = []
+        for sub, column in (("vessels", "LineStrips2D:strips"), ("scale/bar", "LineStrips2D:strips")):
+            for b in _chunks(folder / "recording.rrd", f"{view.origin}/{sub}"):
+                if column in b.schema.names:
+                    points += [p for strip in b.column(column).to_pylist()[0] for p in strip]
+        for b in _chunks(folder / "recording.rrd", f"{view.origin}/scale/ticks"):
+            points += b.column("Points2D:positions").to_pylist()[0]
+        xy = np.array(points, dtype=float)
+        assert len(xy) > 3 * len(VESSELS)
+        assert x0 < xy[:, 0].min() and xy[:, 0].max() < x1 and y0 < xy[:, 1].min() and xy[:, 1].max() < y1
+
+
 def test_vessel_topics_in_the_mcap(network_run):
     folder, frames = network_run
     counts: dict[str, int] = {}

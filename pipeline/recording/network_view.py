@@ -152,16 +152,33 @@ def log_networks_rrd(rec, content: RunContent, networks: dict[str, NetworkRun], 
             _colour_bar(rec, base + "/scale", seg, lo * factor, hi * factor, f"{view} [{unit}]")
 
 
+def _bar_place(seg: dict) -> tuple[float, float, float, float, float]:
+    """Where the colour scale stands right of the tree: its x, width, top, height and the
+    tree's right end (x_max) in the layout's units (y grows downwards, the root at the top)."""
+    x_max = max(s.end[0] for s in seg.values())
+    ys = [s.start[1] for s in seg.values()]
+    top, height = min(ys), (max(ys) - min(ys)) or 0.3 * x_max
+    return 1.15 * x_max, 0.04 * x_max, top, height, x_max
+
+
+def _view_bounds(seg: dict) -> tuple[list[float], list[float]]:
+    """The x and y ranges a network view opens on: the tree, the names left of its vessels,
+    the colour scale with its tick labels and the title above it. Given in the blueprint, so
+    that every view opens alike (fitted to its contents, a narrow view cut the scale's
+    labels off in one view and not in the next)."""
+    x, w, top, height, x_max = _bar_place(seg)
+    ys = [y for s in seg.values() for y in (s.start[1], s.end[1])]
+    return [-0.25 * x_max, x + 1.5 * w + 0.3 * x_max], [min(top - 0.25 * height, min(ys)), max(ys) + 0.12 * height]
+
+
 def _colour_bar(rec, path: str, seg: dict, lo: float, hi: float, title: str) -> None:
     """The colour scale: a column of boxes right of the tree (low at the bottom), its ticks and
     title, in display units."""
     import rerun as rr
     from matplotlib.ticker import MaxNLocator
 
-    x_max = max(s.end[0] for s in seg.values())
-    ys = [s.start[1] for s in seg.values()]
-    top, height = min(ys), (max(ys) - min(ys)) or 0.3 * x_max
-    x, w, n = 1.15 * x_max, 0.04 * x_max, 24
+    x, w, top, height, _ = _bar_place(seg)
+    n = 24
     edges = top + height - np.arange(n + 1) * height / n  # from the bottom (lo) up
     rec.log(
         path + "/bar",
@@ -194,8 +211,15 @@ def network_views(networks: dict[str, NetworkRun]) -> list:
 
     views: list = []
     for label in list(networks)[:2]:
+        x_range, y_range = _view_bounds(networks[label].layout())
         for view in QUANTITIES:
-            views.append(rrb.Spatial2DView(origin=f"/network/{label}/{view}", name=f"network {label}: {view}"))
+            views.append(
+                rrb.Spatial2DView(
+                    origin=f"/network/{label}/{view}",
+                    name=f"network {label}: {view}",
+                    visual_bounds=rrb.VisualBounds2D(x_range=x_range, y_range=y_range),
+                )
+            )
     if networks:
         net = next(iter(networks.values()))
         root = next(n for n, v in net.vessels.items() if v.parent is None)
