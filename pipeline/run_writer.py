@@ -370,7 +370,7 @@ def run_simulation(
     from .model import make_simulation
 
     if isinstance(cfg, NetworkConfig):
-        from .model import make_network_simulation  # on first use (scipy.sparse)
+        from .model import make_network_simulation  # on first use: the network's modules
 
         res = make_network_simulation(
             cfg.problem, cfg.numerics, cfg.cells, cfg.options, cfg.periodic_solution, cfg.radial_nodes

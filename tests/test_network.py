@@ -397,17 +397,27 @@ def test_signed_sums_are_the_sparse_products_to_the_last_bit(seed):
         x[rng.random(n_cols) < 0.2] = -0.0
         x[:10] = -x[10:20]
         sums.x[:] = x
-        got, want = sums.apply(), A @ x
+        got, want = sums.apply_kept(), A @ x
         assert got.tobytes() == want.tobytes()
     # every row one entry (no slot pads a row with 0.0): a sum of one −0.0 is +0.0
     one = sp.csr_matrix((rng.choice([-1.0, 1.0], size=n_cols), (rng.permutation(n_cols), np.arange(n_cols))))
     sums = SignedSums(one.indptr, one.indices, one.data, n_cols)
     sums.x[:] = np.where(rng.random(n_cols) < 0.5, -0.0, 1.0)
-    assert sums.apply().tobytes() == (one @ sums.x).tobytes()
+    assert sums.apply_kept().tobytes() == (one @ sums.x).tobytes()
+    assert sums.apply(sums.x).tobytes() == (one @ sums.x).tobytes()
     op = NetworkOperator(bifurcation(), {"aorta": 8, "iliac_1": 6, "iliac_2": 6}, 9, "spectral", 0.001)
     x = rng.normal(size=op._rhs_op.shape[1])
     op._rhs_sums.x[:] = x
-    assert op._rhs_sums.apply().tobytes() == (op._rhs_op @ x).tobytes()
+    assert op._rhs_sums.apply_kept().tobytes() == (op._rhs_op @ x).tobytes()
+    assert op._rhs_sums.apply(x).tobytes() == (op._rhs_op @ x).tobytes()
+    # many columns at once, complex (the harmonic systems' diagonal), built from its entries
+    r_, c_, v_ = sp.find(A)
+    built = SignedSums.of(r_, c_, v_, n_rows, n_cols)
+    X = rng.normal(size=(n_cols, 5)) + 1j * rng.normal(size=(n_cols, 5))
+    X[rng.random((n_cols, 5)) < 0.2] = -0.0
+    canonical = A.copy()
+    canonical.sort_indices()
+    assert built.apply(X).tobytes() == (canonical @ X).tobytes()
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -291,3 +291,51 @@ def test_the_mid_profiles_from_harmonics_are_the_profiles_of_the_levels():
         # relative to that
         scale = problem.segments[v].vessel.radius_m / dz[v, 0] * np.abs(vz).max()
         assert np.abs(got.vr_mid_m_s - vr[:, :, v].T).max() <= 1e-13 * scale
+
+
+def test_a_semi_discrete_network_run_imports_no_scipy(tmp_path):
+    """`pipeline simulate` of an imported openBF model (the bifurcation; semi-discrete periodic
+    state, the import's default): SciPy (a sixth of ADAN56's whole run) stays out of the process,
+    and so do the free boundary's modules; the radial eigenbases come from the table SciPy wrote."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    model = Path(__file__).parent / "data" / "openbf-models" / "ibif.yaml"
+    assert cli.main(["import-openbf", str(model), "--out", str(tmp_path / "cfg")]) == 0
+    cfg = next((tmp_path / "cfg").glob("*.toml"))
+    probe = (
+        "import sys; from pipeline import cli; "
+        f"cli.main(['simulate', {str(cfg)!r}, '--out', sys.argv[1], '--quiet']); "
+        "print(sorted(m for m in ('scipy', 'pipeline.model.free_boundary', 'pipeline.model.network_free_boundary')"
+        " if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe, str(tmp_path / "run")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["periodicity"]["solution"] == "semi-discrete"
+
+
+def test_the_eigenbases_of_the_table_are_scipys():
+    """network_operator.EIGEN_TABLE (tools/radial_eigen_table.py): every spectral basis of 3 to
+    40 nodes is in it, its (Λ, Φ) solve K₁Φ = M₁ΦΛ with Φᵀ M₁ Φ = I and are SciPy's eigh's (to
+    the last bit on the machine that wrote the table; to round-off on another LAPACK); a basis
+    the table does not hold (P1) gets SciPy's own."""
+    import scipy.linalg
+
+    from pipeline.model import network_operator as no
+
+    for n in range(3, 41):
+        _, M1, K1, _ = no.unit_basis("spectral", n, True)
+        lam, phi = no.generalized_eigh(K1, M1)
+        assert f"{no.eigen_key(K1, M1)}_lam" in no._eigen_table
+        ref_lam, ref_phi = scipy.linalg.eigh(K1, M1)
+        assert np.abs(lam - ref_lam).max() <= 1e-12 * np.abs(ref_lam).max()
+        signs = np.sign(np.sum(phi * ref_phi, axis=0))
+        assert np.abs(phi - ref_phi * signs).max() <= 1e-10 * np.abs(ref_phi).max()
+        assert np.abs(K1 @ phi - M1 @ phi * lam).max() <= 1e-9 * np.abs(K1).max() * np.abs(phi).max()
+        assert np.abs(phi.T @ M1 @ phi - np.eye(n - 1)).max() <= 1e-10
+    _, M1, K1, _ = no.unit_basis("p1", 12, True)
+    assert f"{no.eigen_key(K1, M1)}_lam" not in no._eigen_table
+    lam, phi = no.generalized_eigh(K1, M1)
+    assert np.array_equal(lam, scipy.linalg.eigh(K1, M1)[0])

@@ -16,12 +16,12 @@ from .simulation import Simulation, SimulationResult
 if TYPE_CHECKING:
     from .free_boundary import FreeBoundary
     from .network import NetworkProblem, Segment
-    from .network_free_boundary import make_network_simulation
+    from .network_formulation import make_network_simulation
     from .network_simulation import NetworkResult, NetworkSimulation, VesselResult
 
-#: names imported on first use: the network's simulation needs scipy.sparse, whose import
-#: (with SciPy's own) a single vessel's run does not pay; the expansion's run of one vessel
-#: does not import the free boundary (and its shooting) nor the network's problem either
+#: names imported on first use: a single vessel's run does not import the network's modules;
+#: the expansion's run (of one vessel or a network) does not import the free boundary (and its
+#: shooting, and for a network SciPy's sparse solvers)
 _LAZY = {
     "FreeBoundary": "free_boundary",
     "NetworkProblem": "network",
@@ -29,7 +29,7 @@ _LAZY = {
     "NetworkResult": "network_simulation",
     "NetworkSimulation": "network_simulation",
     "VesselResult": "network_simulation",
-    "make_network_simulation": "network_free_boundary",
+    "make_network_simulation": "network_formulation",
 }
 
 

@@ -294,11 +294,11 @@ class TreeSolver:
 
 class SignedSums:
     """y = A x for a sparse A whose entries are all ±1 (a network's storage and cell flows into
-    its pressure unknowns), with the very sums of SciPy's CSR product (each row's entries in
-    their stored order, added to 0.0 in turn), in a few NumPy calls over the rows: slot j holds
-    every row's j-th entry, or a zero where the row has fewer (x + 0.0 is x: a sum begun at 0.0
-    is never −0.0). Without SciPy's dispatch around its product: a step of a small network
-    spent more there than in the sums.
+    its pressure unknowns, a harmonic system's diagonal), with the very sums of SciPy's CSR
+    product (each row's entries in their stored order, added to 0.0 in turn) in a few NumPy
+    calls over the rows: slot j holds every row's j-th entry. Without SciPy: its dispatch
+    around a product cost a small network's step more than the sums, and its import a
+    semi-discrete run a sixth of its time.
 
     Parameters
     ----------
@@ -311,24 +311,42 @@ class SignedSums:
         data = np.asarray(data, dtype=float)
         if not np.all(np.abs(data) == 1.0):
             raise ValueError("SignedSums takes a matrix of ±1 entries")
+        indptr, indices = np.asarray(indptr), np.asarray(indices)
         counts = np.diff(indptr)
         n_rows = counts.size
-        self.n_cols = int(n_cols)
-        #: x at [:n], −x at [n:2n], 0.0 at [2n]: the caller writes x into :attr:`x`
+        self.n_rows, self.n_cols = n_rows, int(n_cols)
+        #: x at [:n], −x at [n:2n], 0.0 at [2n] (:meth:`apply_kept`): the caller writes x into :attr:`x`
         self._buf = np.zeros(2 * self.n_cols + 1)
         self.x = self._buf[: self.n_cols]
         zero = 2 * self.n_cols
+        #: per slot, every row's entry into the buffer (its zero where the row has fewer)
         self._slots = []
+        #: per slot and sign, (rows, or None for all, columns, sign) (:meth:`apply`)
+        self._groups: list[tuple[np.ndarray | None, np.ndarray, float]] = []
         for j in range(int(counts.max(initial=0))):
             has = counts > j
             entry = indptr[:-1][has] + j
-            col = np.asarray(indices)[entry] + np.where(data[entry] < 0, self.n_cols, 0)
+            col = indices[entry] + np.where(data[entry] < 0, self.n_cols, 0)
             slot = np.full(n_rows, zero, dtype=np.intp)
             slot[has] = col
             self._slots.append(slot)
-        self.n_rows = n_rows
+            rows = np.nonzero(has)[0]
+            for sign in (1.0, -1.0):
+                sel = data[entry] == sign
+                if sel.any():
+                    every = bool(sel.all()) and rows.size == n_rows
+                    self._groups.append((None if every else rows[sel], indices[entry[sel]], sign))
 
-    def apply(self) -> np.ndarray:
+    @classmethod
+    def of(cls, rows: np.ndarray, cols: np.ndarray, signs: np.ndarray, n_rows: int, n_cols: int) -> SignedSums:
+        """The sums of the matrix with entries ``signs`` at (``rows``, ``cols``) (no two at one
+        place) in the order of SciPy's canonical CSR form (by row, then column)."""
+        rows, cols = np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)
+        order = np.lexsort((cols, rows))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n_rows))])
+        return cls(indptr, cols[order], np.asarray(signs, dtype=float)[order], n_cols)
+
+    def apply_kept(self) -> np.ndarray:
         """A x of the x written into :attr:`x` (a new array)."""
         buf, n = self._buf, self.n_cols
         np.negative(buf[:n], out=buf[n : 2 * n])
@@ -338,4 +356,22 @@ class SignedSums:
         y += 0.0  # the sum begins at 0.0 (a −0.0 entry gives +0.0)
         for slot in self._slots[1:]:
             y += buf.take(slot)
+        return y
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """A x of any x (n_cols, …) (a new array (n_rows, …)): the same sums, a slot's rows of one
+        sign at a time."""
+        x = np.asarray(x)
+        y = np.zeros((self.n_rows,) + x.shape[1:], dtype=np.result_type(x, float))
+        for rows, cols, sign in self._groups:
+            part = x.take(cols, axis=0)
+            if rows is None:
+                if sign > 0:
+                    y += part
+                else:
+                    y -= part
+            elif sign > 0:
+                y[rows] += part
+            else:
+                y[rows] -= part
         return y

@@ -35,15 +35,14 @@ which eliminates a tree without fill: cost linear in the cells).
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-import scipy.linalg
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .ends import BoundEnd
 from .linalg import SignedSums, TreeSolver
@@ -67,6 +66,34 @@ def unit_basis(kind: str, n_nodes: int, no_slip: bool):
         M = np.diag(basis.mass[0]) + np.diag(basis.mass[1], 1) + np.diag(basis.mass[1], -1)
         K = np.diag(basis.stiff[0]) + np.diag(basis.stiff[1], 1) + np.diag(basis.stiff[1], -1)
     return basis, np.asarray(M, dtype=float)[:nf, :nf], np.asarray(K, dtype=float)[:nf, :nf], basis.load.copy()
+
+
+#: K₁Φ = M₁ΦΛ of the spectral unit bases of 3 to 40 nodes with no slip, as SciPy's
+#: ``scipy.linalg.eigh`` gave them (``tools/radial_eigen_table.py`` writes the file): SciPy's
+#: import is about a sixth of a semi-discrete run (its array-API layer imports NumPy's test and
+#: f2py modules), and this is its only use there
+EIGEN_TABLE = Path(__file__).with_name("radial_eigen.npz")
+_eigen_table: Any = None
+
+
+def eigen_key(K1: np.ndarray, M1: np.ndarray) -> str:
+    """The key of a generalised eigenproblem in :data:`EIGEN_TABLE`: a digest of its matrices."""
+    return hashlib.sha256(np.ascontiguousarray(K1).tobytes() + np.ascontiguousarray(M1).tobytes()).hexdigest()[:24]
+
+
+def generalized_eigh(K1: np.ndarray, M1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Λ, Φ) with K₁Φ = M₁ΦΛ, Φᵀ M₁ Φ = I: from :data:`EIGEN_TABLE` where it holds these very
+    matrices (their digest: a basis built otherwise is never taken for one in the table), else
+    ``scipy.linalg.eigh``."""
+    global _eigen_table
+    if _eigen_table is None:
+        _eigen_table = np.load(EIGEN_TABLE) if EIGEN_TABLE.exists() else {}
+    key = eigen_key(K1, M1)
+    if f"{key}_lam" in _eigen_table:
+        return _eigen_table[f"{key}_lam"], _eigen_table[f"{key}_phi"]
+    import scipy.linalg
+
+    return scipy.linalg.eigh(K1, M1)
 
 
 def vessel_radial_nodes(problem: NetworkProblem, radial_nodes: int | dict[str, int]) -> dict[str, int]:
@@ -136,7 +163,7 @@ class NetworkOperator:
         self.vessel_group = np.zeros(len(problem.segments), dtype=int)
         for n in counts:
             basis, M1, K1, m1 = unit_basis(radial_kind, n, mu > 0)
-            lam, phi = scipy.linalg.eigh(K1, M1)
+            lam, phi = generalized_eigh(K1, M1)
             vs = tuple(v for v, s in enumerate(problem.segments) if nodes[s.name] == n)
             self.vessel_group[list(vs)] = len(self.groups)
             sel = (
@@ -278,34 +305,31 @@ class NetworkOperator:
         uniq, inv = np.unique(key, return_inverse=True)
         self._indices = (uniq % na).astype(np.int32)
         self._indptr = np.searchsorted(uniq // na, np.arange(na + 1)).astype(np.int32)
-        self._to_data = sp.csr_matrix((sign[act], (inv, src[act])), shape=(uniq.size, n_src))
-        self._to_coupling = sp.csr_matrix(
-            (sign[coup], (np.arange(coup.sum()), src[coup])), shape=(int(coup.sum()), n_src)
-        )
+        self._data_terms = (sign[act], inv, src[act], uniq.size)
+        n_coup = int(coup.sum())
+        self._to_coupling = SignedSums.of(np.arange(n_coup), src[coup], sign[coup], n_coup, n_src)
         self._coup_rows, self._coup_cols = rows[coup], cols[coup] - na
-        vals = self._sources(
+        # the step's matrix and its couplings to the Dirichlet unknowns (SciPy's, on first use)
+        self._step_vals = self._sources(
             self.W / (self.gamma * self.dt), self.S / self.dz, np.array([b.Y for _, _, b in self.flux_ends])
-        )
-        self.matrix = self._active(vals)
-        self.coupling = sp.csr_matrix(
-            (self._to_coupling @ vals, (self._coup_rows, self._coup_cols)), shape=(na, num.n_dirichlet)
         )
         # the right-hand side: storage of every node and the cells' Q* into their nodes
         nn, nc = num.n_nodes, num.n_cells
         node_act = num.pid < na
-        self.gather = sp.csr_matrix(
-            (np.ones(node_act.sum()), (num.pid[node_act], np.nonzero(node_act)[0])), shape=(na, nn)
-        )
         r_act, l_act = num.pid[num.right] < na, num.pid[num.left] < na
-        self.divergence = sp.csr_matrix(
-            (
-                np.concatenate([np.ones(r_act.sum()), -np.ones(l_act.sum())]),
-                (
-                    np.concatenate([num.pid[num.right][r_act], num.pid[num.left][l_act]]),
-                    np.concatenate([np.nonzero(r_act)[0], np.nonzero(l_act)[0]]),
-                ),
-            ),
-            shape=(na, nc),
+        self._gather_terms = (num.pid[node_act], np.nonzero(node_act)[0])
+        self._div_terms = (
+            np.concatenate([num.pid[num.right][r_act], num.pid[num.left][l_act]]),
+            np.concatenate([np.nonzero(r_act)[0], np.nonzero(l_act)[0]]),
+            np.concatenate([np.ones(r_act.sum()), -np.ones(l_act.sum())]),
+        )
+        (g_rows, g_cols), (d_rows, d_cols, d_signs) = self._gather_terms, self._div_terms
+        self._rhs_sums = SignedSums.of(
+            np.concatenate([g_rows, d_rows]),
+            np.concatenate([g_cols, nn + d_cols]),
+            np.concatenate([np.ones(g_rows.size), d_signs]),
+            na,
+            nn + nc,
         )
         self.storage = self.W * self.C / (self.gamma * self.dt)
         self.flux_rows = np.array([p for _, p, _ in self.flux_ends], dtype=int)
@@ -316,8 +340,6 @@ class NetworkOperator:
         # index arrays the step uses every time (a list index is converted on every use)
         self._stateful_idx = np.array(self.stateful, dtype=int)
         self._stateful_nodes = self.flux_nodes[self._stateful_idx]
-        self._rhs_op = sp.hstack([self.gather, self.divergence], format="csr")
-        self._rhs_sums = SignedSums(self._rhs_op.indptr, self._rhs_op.indices, self._rhs_op.data, nn + nc)
         # the active unknowns as a tree (edges: the cells between two of them), for the
         # periodic solve's elimination over all harmonics at once (linalg.TreeSolver)
         pl, pr = num.pid[num.left], num.pid[num.right]
@@ -343,18 +365,70 @@ class NetworkOperator:
         self.tree_cell = via
         diag_terms = rows == cols
         keep = diag_terms & (rows < na)
-        self._to_diag = sp.csr_matrix((sign[keep], (rows[keep], src[keep])), shape=(na, n_src))
+        self._to_diag = SignedSums.of(rows[keep], src[keep], sign[keep], na, n_src)
+
+    # -- SciPy's sparse matrices, on first use (the step's factor; the free boundary's and the
+    # corrections' periodic solve): a semi-discrete run builds none ---------------------------
+    @functools.cached_property
+    def _to_data(self):
+        import scipy.sparse as sp
+
+        signs, inv, src, n_data = self._data_terms
+        return sp.csr_matrix((signs, (inv, src)), shape=(n_data, self._n_src))
+
+    @functools.cached_property
+    def matrix(self):
+        """The step's matrix over the active pressure unknowns (CSC)."""
+        return self._active(self._step_vals)
+
+    @functools.cached_property
+    def coupling(self):
+        """The step's couplings of the active unknowns to the Dirichlet ones (CSR)."""
+        import scipy.sparse as sp
+
+        shape = (self.num.n_active, self.num.n_dirichlet)
+        terms = self._to_coupling.apply(self._step_vals)
+        return sp.csr_matrix((terms, (self._coup_rows, self._coup_cols)), shape=shape)
+
+    @functools.cached_property
+    def gather(self):
+        """Every node's term into its pressure unknown (CSR, (N_a, N_n))."""
+        import scipy.sparse as sp
+
+        rows, cols = self._gather_terms
+        return sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(self.num.n_active, self.num.n_nodes))
+
+    @functools.cached_property
+    def divergence(self):
+        """Every cell's flow into its right and out of its left pressure unknown (CSR, (N_a, N_c))."""
+        import scipy.sparse as sp
+
+        rows, cols, signs = self._div_terms
+        return sp.csr_matrix((signs, (rows, cols)), shape=(self.num.n_active, self.num.n_cells))
+
+    @functools.cached_property
+    def _rhs_op(self):
+        """The nodes' storage and the cells' flows into the pressure unknowns (CSR: the matrix
+        whose sums :attr:`_rhs_sums` takes)."""
+        import scipy.sparse as sp
+
+        return sp.hstack([self.gather, self.divergence], format="csr")
 
     @functools.cached_property
     def lu(self):
         """The step's matrix factored (SuperLU, minimum-degree ordering), on the first step: the
         semi-discrete periodic solution takes no step."""
+        import scipy.sparse.linalg as spla
+
         return spla.splu(self.matrix, permc_spec="MMD_AT_PLUS_A")
 
     def _sources(self, node_vals, cell_vals, end_vals) -> np.ndarray:
         return np.concatenate([np.broadcast_to(node_vals, (self.num.n_nodes,)), cell_vals, end_vals])
 
-    def _active(self, vals: np.ndarray) -> sp.csc_matrix:
+    def _active(self, vals: np.ndarray):
+        """The active block of the matrix with the source values ``vals`` (SciPy's CSC)."""
+        import scipy.sparse as sp
+
         na = self.num.n_active
         return sp.csc_matrix((self._to_data @ vals, self._indices, self._indptr), shape=(na, na))
 
@@ -477,7 +551,7 @@ class NetworkOperator:
             np.add(qs, extra, out=vec[eta.size :])
         # the nodes' storage and the cells' flows into the pressure unknowns: the sums of one
         # sparse product
-        rhs = self._rhs_sums.apply()
+        rhs = self._rhs_sums.apply_kept()
         A, B, e, c = self._states1 if correction else self._states
         if k.few is None:
             b = d_flux.copy()
@@ -600,7 +674,7 @@ class NetworkOperator:
         node = self.W[:, None] * (z[None] - 1.0) / (a_z * self.dt)
         cell = sigma / self.dz[:, None]
         vals = np.concatenate([node, cell, ends], axis=0)  # (n_src, K)
-        diag = self._to_diag @ vals
+        diag = self._to_diag.apply(vals)
         off = -cell[self.tree_cell]
         return diag, off, vals, a_z, sigma
 
@@ -613,6 +687,6 @@ class NetworkOperator:
         out = np.zeros((self.num.n_active, vals.shape[1]), dtype=complex)
         if not self.num.n_dirichlet:
             return out
-        coef = self._to_coupling @ vals  # (n_coupling_terms, K)
+        coef = self._to_coupling.apply(vals)  # (n_coupling_terms, K)
         np.add.at(out, self._coup_rows, coef * p_dir[self._coup_cols])
         return out
