@@ -86,8 +86,11 @@ def generalized_eigh(K1: np.ndarray, M1: np.ndarray) -> tuple[np.ndarray, np.nda
     matrices (their digest: a basis built otherwise is never taken for one in the table), else
     ``scipy.linalg.eigh``."""
     global _eigen_table
-    if _eigen_table is None:
-        _eigen_table = np.load(EIGEN_TABLE) if EIGEN_TABLE.exists() else {}
+    if _eigen_table is None:  # read whole and closed: no open file shared with forked workers
+        _eigen_table = {}
+        if EIGEN_TABLE.exists():
+            with np.load(EIGEN_TABLE) as table:
+                _eigen_table = {name: table[name] for name in table.files}
     key = eigen_key(K1, M1)
     if f"{key}_lam" in _eigen_table:
         return _eigen_table[f"{key}_lam"], _eigen_table[f"{key}_phi"]
