@@ -405,10 +405,12 @@ class FreeBoundary(Simulation):
         return (attrgetter(*self._stepped)(self), arrays, self.iterations[-1], self.corrections[-1])
 
     def restore(self, snap: tuple) -> None:
-        """Put the simulation at the level of a :meth:`snapshot`, as the step that made it left it."""
+        """Put the simulation at the level of a :meth:`snapshot`, as the step that made it left it
+        (the tolerances' running scales: the larger of theirs and the current ones, as stepping
+        that level again would leave them)."""
         values, (eta, vel, ends, eta10, ends10), its, corrections = snap
         for k, v in zip(self._stepped, values, strict=True):
-            setattr(self, k, v)
+            setattr(self, k, max(getattr(self, k), v) if k in ("_scale_p", "_scale_deta") else v)
         st, s10 = self.state0, self.state10
         st.eta, st.vel, s10.eta = eta, vel, eta10
         st.ends[...] = ends
