@@ -622,8 +622,13 @@ class FreeBoundary(Simulation):
             dyn_mid = 0.5 * (dyn_old + dyn_new)
         for side, node in self._dirichlet:
             p1[node] = 0.0 if dyn_mid is None else dyn_mid[side]
-        res = grow * (p1 * fbar + e1 * c1) / den + 2.0 * k * e1 * de0
-        dq = q1 - cells.cond * (p1[1:] - p1[:-1])
+        e1c1 = e1 * c1
+        if dyn_mid is None:  # p̄¹ = 0 everywhere: the residual at p̄¹ = 0 without its zero terms
+            res = grow * e1c1 / den + 2.0 * k * e1 * de0
+            dq = q1
+        else:
+            res = grow * (p1 * fbar + e1c1) / den + 2.0 * k * e1 * de0
+            dq = q1 - cells.cond * (p1[1:] - p1[:-1])
         res[:-1] += dq
         res[1:] -= dq
         y0, y1 = self.flux
@@ -643,7 +648,7 @@ class FreeBoundary(Simulation):
         else:
             dp = -res[lo:hi] / diag
         p1[lo:hi] += dp
-        eta1 = e1 + (p1 * fbar + e1 * c1) / den
+        eta1 = e1 + (p1 * fbar + e1c1) / den
         for side, node in self._dirichlet:
             if self.D0 == 0.0:  # the law at t^{n+1}, as the zeroth order's end (``_end_eta``)
                 p1_new = 0.0 if dyn_new is None else float(dyn_new[side])

@@ -350,6 +350,7 @@ class NetworkFreeBoundary:
         # the nodes' wall (R, C0, D0 per node: a taper's), the law's constants
         self.R, self.C0, self.D0 = op.R_node, op.C, op.D
         self.gam = 0.5 * self.C0 + self.D0 / dt
+        self._two_R = 2.0 * self.R
         self._num_slope = (self.gam - 0.5 * self.C0) / self.R
         self.left, self.right = nb.left, nb.right
         self.R_cell = 0.5 * (self.R[self.left] + self.R[self.right])
@@ -623,7 +624,7 @@ class NetworkFreeBoundary:
         eta_n = st.eta
         a_n, hat = self._level_geometry()
         law = self._law_constants(eta_n)
-        two_a = 2.0 * self.R + 2.0 * eta_n
+        two_a = self._two_R + 2.0 * eta_n
         b = np.array(d, dtype=float)
         if self._stateful.size:
             b[self._stateful] += self._c * st.ends
@@ -708,12 +709,20 @@ class NetworkFreeBoundary:
             dyn_mid = 0.5 * (dyn_old + dyn_new)
             p1[self.dir_nodes] = dyn_mid
         cond = cells.cond
-        res = grow * (p1 * fbar + e1 * c1) / den + 2.0 * k * e1 * de0
-        dq = q1 - cond * (p1[right] - p1[left])
-        res[left] += dq
-        res[right] -= dq
-        if y.size:
-            res[fn] += y * p1[fn] - b1
+        e1c1 = e1 * c1
+        if dyn_mid is None:  # p̄¹ = 0 everywhere: the residual at p̄¹ = 0 without its zero terms
+            res = grow * e1c1 / den + 2.0 * k * e1 * de0
+            res[left] += q1
+            res[right] -= q1
+            if y.size:
+                res[fn] -= b1
+        else:
+            res = grow * (p1 * fbar + e1c1) / den + 2.0 * k * e1 * de0
+            dq = q1 - cond * (p1[right] - p1[left])
+            res[left] += dq
+            res[right] -= dq
+            if y.size:
+                res[fn] += y * p1[fn] - b1
         store = grow * fbar / den  # the area change's part of the diagonal
         diag = store.copy()
         diag[left] += cond
@@ -726,7 +735,7 @@ class NetworkFreeBoundary:
             raise SimulationError(
                 f"the epsilon-correction's matrix is singular at t = {self.t + self.dt:.6g} s ({exc})"
             ) from None
-        eta1 = e1 + (p1 * fbar + e1 * c1) / den
+        eta1 = e1 + (p1 * fbar + e1c1) / den
         for i, node in enumerate(self.dir_nodes.tolist()):
             if d0[node] == 0.0:  # the law at t^{n+1}, as the zeroth order's end (``_end_eta``)
                 p1_new = 0.0 if dyn_new is None else float(dyn_new[i])
