@@ -228,7 +228,7 @@ class _State:
             s.state10.eta = eta10.copy()
             s.state10.ends[self.stateful] = ends10
 
-    def levels_at_rest(self, xs: np.ndarray) -> list[tuple]:
+    def start_memories(self, xs: np.ndarray) -> list[tuple]:
         """The memory (:meth:`set`) of L scaled states ``xs`` (L, n) at step 0 with no step
         before: the first iterate of p̄ only, every state's pressure (what the simulation's
         ``set_state`` computes without memory), for all of them at once."""
@@ -347,7 +347,7 @@ def _zeroth_order_jacobian(st: _State, per: _Period, n: int) -> tuple[np.ndarray
         # the mean state and its perturbations, their first iterates of p̄ in one batch
         xs = np.repeat(xbar[None], zeroth.size + 1, axis=0)
         xs[1 + np.arange(zeroth.size), zeroth] += JACOBIAN_STEP
-        memories = st.levels_at_rest(xs)
+        memories = st.start_memories(xs)
         base = one(xbar, memories[0])
         # the zeroth order's columns by forward differences (with the consistent correction's
         # response to them in the same steps); the correction's own columns are the zeroth
