@@ -318,6 +318,7 @@ class SignedSums:
         #: x at [:n], −x at [n:2n], 0.0 at [2n] (:meth:`apply_kept`): the caller writes x into :attr:`x`
         self._buf = np.zeros(2 * self.n_cols + 1)
         self.x = self._buf[: self.n_cols]
+        self._y = np.empty(n_rows)  # :meth:`apply_kept`'s answer, overwritten by the next
         zero = 2 * self.n_cols
         #: per slot, every row's entry into the buffer (its zero where the row has fewer)
         self._slots = []
@@ -347,12 +348,13 @@ class SignedSums:
         return cls(indptr, cols[order], np.asarray(signs, dtype=float)[order], n_cols)
 
     def apply_kept(self) -> np.ndarray:
-        """A x of the x written into :attr:`x` (a new array)."""
-        buf, n = self._buf, self.n_cols
+        """A x of the x written into :attr:`x`, in a kept array (overwritten by the next call)."""
+        buf, n, y = self._buf, self.n_cols, self._y
         np.negative(buf[:n], out=buf[n : 2 * n])
         if not self._slots:
-            return np.zeros(self.n_rows)
-        y = buf.take(self._slots[0])
+            y[:] = 0.0
+            return y
+        buf.take(self._slots[0], out=y)
         y += 0.0  # the sum begins at 0.0 (a −0.0 entry gives +0.0)
         for slot in self._slots[1:]:
             y += buf.take(slot)

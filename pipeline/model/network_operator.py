@@ -630,23 +630,17 @@ class NetworkOperator:
             else None,
         )
 
-    @property
+    @functools.cached_property
     def _flux_Y(self) -> np.ndarray:
-        if not hasattr(self, "_flux_Y_cache"):
-            self._flux_Y_cache = np.array([b.Y for _, _, b in self.flux_ends])
-        return self._flux_Y_cache
+        return np.array([b.Y for _, _, b in self.flux_ends])
 
-    @property
+    @functools.cached_property
     def _states(self):
-        if not hasattr(self, "_state_cache"):
-            self._state_cache = self.state_coefficients()
-        return self._state_cache
+        return self.state_coefficients()
 
-    @property
+    @functools.cached_property
     def _states1(self):
-        if not hasattr(self, "_state_cache1"):
-            self._state_cache1 = self.state_coefficients(correction=True)
-        return self._state_cache1
+        return self.state_coefficients(correction=True)
 
     # -- the periodic solve's systems -------------------------------------------------------
     def harmonic_systems(self, z: np.ndarray, sigma: np.ndarray | None = None):
