@@ -72,7 +72,7 @@ def field_map(
 def _canvas(width_px: int, height_px: int):
     """One figure of this size for every picture of the process, as (canvas, axes, colour
     bar): its axes, colour bar and tick artists are made once and each picture replaces only
-    the field and the texts (about half the processor time of a new figure; the picture is
+    the field and the texts (about 60 % of the processor time of a new figure; the picture is
     the same, tests/test_recording.py)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
