@@ -30,9 +30,10 @@ from pipeline.model import (
     Problem,
     Vessel,
     WindkesselEnd,
+    make_network_simulation,
 )
 from pipeline.model.network import NetworkProblem, Segment
-from pipeline.model.network_free_boundary import NetworkFreeBoundary, make_network_simulation
+from pipeline.model.network_free_boundary import NetworkFreeBoundary
 from pipeline.model.network_simulation import NetworkSimulation
 
 P_REF = 9466.667

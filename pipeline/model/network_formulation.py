@@ -1,6 +1,6 @@
 """The simulation of a network by its formulation: the expansion
 (:class:`~pipeline.model.network_simulation.NetworkSimulation`) or the free-boundary problem
-(:func:`~pipeline.model.network_free_boundary.make_network_simulation`, imported only when asked
+(:func:`~pipeline.model.network_free_boundary.free_boundary_network`, imported only when asked
 for: the expansion's run does not pay the free boundary's, its shooting's and SciPy's sparse
 solvers' import), as :mod:`~pipeline.model.formulation` for one vessel.
 """
@@ -30,7 +30,7 @@ def make_network_simulation(
     """The simulation of a network configuration by ``options.formulation``: the free boundary's
     from its own module (which checks its arguments), else the expansion's."""
     if options is not None and options.formulation == "free-boundary":
-        from .network_free_boundary import make_network_simulation as free_boundary
+        from .network_free_boundary import free_boundary_network
 
-        return free_boundary(problem, numerics, cells, options, periodic_solution, radial_nodes)
+        return free_boundary_network(problem, numerics, cells, options, periodic_solution, radial_nodes)
     return NetworkSimulation(problem, numerics, cells, options, periodic_solution, radial_nodes)

@@ -76,7 +76,7 @@ from .shooting import ShootingReport, shoot_periodic
 from .simulation import PERIODICITY_COLUMNS, cycle_change
 from .threads import one_blas_thread
 
-__all__ = ["NetworkFreeBoundary", "make_network_simulation"]
+__all__ = ["NetworkFreeBoundary", "free_boundary_network"]
 
 _min, _max = np.minimum.reduce, np.maximum.reduce
 
@@ -1293,31 +1293,27 @@ class NetworkFreeBoundary:
         )
 
 
-def make_network_simulation(
+def free_boundary_network(
     problem: NetworkProblem,
     numerics: Numerics,
     cells: dict[str, int],
-    options: ModelOptions | None = None,
+    options: ModelOptions,
     periodic_solution: str = "stepped",
     radial_nodes: dict[str, int] | None = None,
-) -> NetworkSimulation | NetworkFreeBoundary:
-    """The simulation of a network configuration: the expansion (:class:`NetworkSimulation`)
-    or the free-boundary problem (:class:`NetworkFreeBoundary`), by ``options.formulation``
-    (as :func:`~pipeline.model.formulation.make_simulation` for one vessel); both ``run()``
-    to a :class:`~pipeline.model.network_simulation.NetworkResult`; ``periodic_solution`` is
-    the expansion's (:mod:`~pipeline.model.network_orbit`); ``radial_nodes`` per vessel (the
-    free boundary's vessels share one radial basis: one count for all)."""
-    if options is not None and options.formulation == "free-boundary":
-        if periodic_solution != "stepped":
+) -> NetworkFreeBoundary:
+    """The free-boundary problem on a network from a configuration's arguments
+    (:func:`~pipeline.model.network_formulation.make_network_simulation` chooses the formulation):
+    it steps (no semi-discrete periodic solution), and its vessels share one radial basis, so
+    one count of ``radial_nodes`` for all."""
+    if periodic_solution != "stepped":
+        raise ParameterError(
+            "numerics.periodic_solution", periodic_solution, '"stepped" with formulation = "free-boundary"'
+        )
+    if radial_nodes is not None:
+        counts = set(radial_nodes.values())
+        if len(counts) > 1:
             raise ParameterError(
-                "numerics.periodic_solution", periodic_solution, '"stepped" with formulation = "free-boundary"'
+                "radial_nodes", radial_nodes, 'one count for every vessel with formulation = "free-boundary"'
             )
-        if radial_nodes is not None:
-            counts = set(radial_nodes.values())
-            if len(counts) > 1:
-                raise ParameterError(
-                    "radial_nodes", radial_nodes, 'one count for every vessel with formulation = "free-boundary"'
-                )
-            numerics = replace(numerics, radial_nodes=int(counts.pop()))
-        return NetworkFreeBoundary(problem, numerics, cells, options)
-    return NetworkSimulation(problem, numerics, cells, options, periodic_solution, radial_nodes)
+        numerics = replace(numerics, radial_nodes=int(counts.pop()))
+    return NetworkFreeBoundary(problem, numerics, cells, options)
