@@ -192,6 +192,9 @@ class StagedDirectory:
         self.path = Path(tempfile.mkdtemp(prefix=f".{self.final.name}.tmp-{os.getpid()}-", dir=self.final.parent))
         os.chmod(self.path, 0o777 & ~_umask())  # mkdtemp makes it private; give it the usual permissions
         self._open = True
+        #: whether the new folder is in ``final``'s place (an interrupt after that point still
+        #: leaves it there, complete)
+        self.committed = False
 
     def discard(self) -> None:
         """Drop the new folder; ``final`` stays as it was."""
@@ -201,34 +204,43 @@ class StagedDirectory:
 
     def commit(self) -> None:
         """Swap the new folder in: the earlier one is moved aside, the new one into place, the
-        earlier one removed; if a step fails, the earlier result is put back and the new one
-        dropped (a failure raises; an interrupt between the two renames leaves the earlier
-        result under its pid-tagged name, restored by nobody but never half-replaced)."""
+        earlier one removed; if a step fails or an interrupt comes before the new folder is in
+        place, the earlier result is put back and the new one dropped. Once the new folder is in
+        place (:attr:`committed`), the earlier one is removed even if an interrupt comes while
+        it is (then the interrupt goes on): nothing is left under a temporary name."""
         final, tmp = self.final, self.path
+        old = None
         try:
             check_output_folder(final)
             ours = sorted(e.name for e in tmp.iterdir() if e.name != MARKER)
             if final.is_dir():
                 _carry_over(final, tmp)
             (tmp / MARKER).write_text("\n".join([_MARKER_HEAD, *ours]) + "\n", encoding="utf-8")
-            old = None
             if final.exists():
                 old = final.parent / f".{final.name}.old-{os.getpid()}-"
                 shutil.rmtree(old, ignore_errors=True)
                 final.rename(old)
-            try:
-                tmp.rename(final)
-            except BaseException:
-                if old is not None and not final.exists():
-                    old.rename(final)
-                    old = None
-                raise
+            tmp.rename(final)
+            self.committed = True
         except BaseException:
+            if old is not None and not final.exists():
+                old.rename(final)  # the earlier result back in its place
+                old = None
             self.discard()
             raise
+        finally:
+            if old is not None and final.exists() and not tmp.exists():  # the new one is in place
+                _remove_all(old)
         self._open = False
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+
+
+def _remove_all(folder: Path) -> None:
+    """Remove ``folder``; an interrupt while it is removed waits for the removal, then goes on."""
+    try:
+        shutil.rmtree(folder, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
 
 
 @contextlib.contextmanager

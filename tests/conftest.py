@@ -87,21 +87,18 @@ def user_folder(shared_once) -> Path:
 
 
 @pytest.fixture(scope="session")
-def user_finished_run(user_folder, shared_once) -> tuple[Path, float]:
+def user_finished_run(user_folder, shared_once) -> Path:
     """A runs folder where USER_EXPERIMENTS have run, as a user runs them (a process of its
-    own), once for the session, and how long that run took [s]. Early in the session, unlike
-    the shipped experiments' run (:func:`main_job`), so the tests that only need some
-    finished run (recordings, a screenshot, interrupts) need not wait for that one."""
+    own), once for the session. Early in the session, unlike the shipped experiments' run
+    (:func:`main_job`), so the tests that only need some finished run (recordings, a
+    screenshot, interrupts) need not wait for that one."""
 
     def make(folder: Path) -> None:
-        t0 = time.monotonic()
         cmd = [sys.executable, "-m", "pipeline", *user_run_args(user_folder, folder / "runs")]
         proc = subprocess.run(cmd, capture_output=True, cwd=ROOT, timeout=600)
         assert proc.returncode == 0, proc.stderr.decode()
-        (folder / "seconds").write_text(repr(time.monotonic() - t0))
 
-    folder = shared_once("user-finished-run", make)
-    return folder / "runs", float((folder / "seconds").read_text())
+    return shared_once("user-finished-run", make) / "runs"
 
 
 @pytest.hookimpl(trylast=True)  # after -k/-m deselection

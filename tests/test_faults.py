@@ -59,7 +59,7 @@ def earlier_runs(user_finished_run, tmp_path):
     """A runs folder holding two complete, earlier experiment folders (the user's, conftest)."""
     runs = tmp_path / "runs"
     for name in TWO:
-        shutil.copytree(user_finished_run[0] / name, runs / name)
+        shutil.copytree(user_finished_run / name, runs / name)
     return runs
 
 
@@ -68,18 +68,44 @@ def _complete_and_new(folder: Path, before: dict[str, bytes]) -> bool:
     return all(f in now for f in COMPLETE) and now["run.json"] != before["run.json"]
 
 
-#: (signal, moment as a fraction of an uninterrupted run): while simulating, while the
-#: recordings and figures are written, while the folders are swapped and the report written.
-#: Ctrl-C and SIGTERM take one path (:func:`pipeline.children.terminate_as_interrupt`), so
-#: each moment is tried with one of them; SIGKILL, which no handler sees, at two (each run
-#: costs about 8 s of processor time: a Ctrl-C moment at 0.6 and a SIGTERM one at 0.97 were dropped)
+#: (signal, moment): a stage of `pipeline run` over TWO as seen from outside it (a fraction of
+#: a run's measured duration missed the stages whenever that run had met another load):
+#: "started" (its lock on the runs folder taken: the first experiment loads and simulates),
+#: "first simulated" (the second simulates while the first's recordings and figures are
+#: written), "all simulated" (recordings and figures), "first swapped in" (the first folder
+#: complete in its place; the second's swap and the report to come). Ctrl-C and SIGTERM take
+#: one path (:func:`pipeline.children.terminate_as_interrupt`), so each stage is tried with one
+#: of them; SIGKILL, which no handler sees, at two
 MOMENTS = [
-    (signal.SIGINT, 0.2),
-    (signal.SIGTERM, 0.45),
-    (signal.SIGINT, 0.9),
-    (signal.SIGKILL, 0.5),
-    (signal.SIGKILL, 0.85),
+    (signal.SIGINT, "started"),
+    (signal.SIGTERM, "all simulated"),
+    (signal.SIGINT, "first swapped in"),
+    (signal.SIGKILL, "first simulated"),
+    (signal.SIGKILL, "first swapped in"),
 ]
+
+
+def _wait_for(stage: str, proc: subprocess.Popen, runs: Path) -> bool:
+    """Wait until the run reaches ``stage`` (MOMENTS): its lock file names it, or the line its
+    stdout prints at that stage has come; False if it ended first."""
+    if stage == "started":
+        lock, deadline = runs / ".pipeline.lock", time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if lock.exists() and str(proc.pid) in lock.read_text():
+                return True
+            time.sleep(0.01)
+        return False
+    first, last = TWO[0], TWO[-1]
+    want = {
+        "first simulated": lambda line: line.startswith(f"{first}: ") and " metrics, " in line,
+        "all simulated": lambda line: line.startswith(f"{last}: ") and " metrics, " in line,
+        "first swapped in": lambda line: line.startswith(f"{first}: recording.rrd"),
+    }[stage]
+    assert proc.stdout is not None
+    for raw in iter(proc.stdout.readline, b""):
+        if want(raw.decode()):
+            return True
+    return False
 
 
 def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_keeps_the_users_files(
@@ -105,19 +131,22 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals as on Linux")
-@pytest.mark.parametrize("sig,fraction", MOMENTS, ids=[f"{s.name}-{f}" for s, f in MOMENTS])
-def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(
-    earlier_runs, user_folder, user_finished_run, sig, fraction
-):
-    """An interrupt at one moment of a `pipeline run` over two finished experiments (each
+@pytest.mark.parametrize("sig,stage", MOMENTS, ids=[f"{s.name}-{m.replace(' ', '-')}" for s, m in MOMENTS])
+def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(earlier_runs, user_folder, sig, stage):
+    """An interrupt at one stage of a `pipeline run` over two finished experiments (each
     moment its own test, so that they run side by side): every folder is the earlier one byte
     for byte, or complete and new; the line says which."""
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
-    whole = user_finished_run[1]
+    # not --quiet: the lines it prints as it goes mark the stages; unbuffered, as on a terminal
+    cmd = [a for a in _run_command(user_folder, earlier_runs) if a != "--quiet"]
     proc = subprocess.Popen(
-        _run_command(user_folder, earlier_runs), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
-    time.sleep(fraction * whole)
+    assert _wait_for(stage, proc, earlier_runs), f"the run ended before {stage!r}: {proc.communicate()}"
     proc.send_signal(sig)
     # a hang fails here; how fast it answers is a speed figure (benchmarks), not a test
     _, err = proc.communicate(timeout=120)
@@ -125,11 +154,11 @@ def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(
     if sig != signal.SIGKILL and proc.returncode != 0:
         # one line for the interruption (besides the runs' regime warnings, printed as they finish)
         lines = [line for line in text.splitlines() if ": warning: " not in line]
-        assert len(lines) == 1 and "left untouched" in text, (sig, fraction, proc.returncode, text)
+        assert len(lines) == 1 and "left untouched" in text, (sig, stage, proc.returncode, text)
         assert proc.returncode == 128 + sig
     for n in TWO:
         now = _snapshot(earlier_runs / n)
-        assert now == before[n] or _complete_and_new(earlier_runs / n, before[n]), (sig, fraction, n)
+        assert now == before[n] or _complete_and_new(earlier_runs / n, before[n]), (sig, stage, n)
         if sig != signal.SIGKILL and now != before[n] and proc.returncode != 0:
             assert n in text, "the line names the experiments finished and kept"
     if sig != signal.SIGKILL:

@@ -326,7 +326,7 @@ def test_screenshot_shows_the_data(user_finished_run, tmp_path, capsys):
     from pipeline.screenshot import MAX_NOTICE, MIN_COLOURED, coloured_fraction, notice_fraction
 
     out = tmp_path / "shot.png"
-    assert cli.main(["screenshot", str(user_finished_run[0] / "bench-a"), "--out", str(out), "--quiet"]) == 0
+    assert cli.main(["screenshot", str(user_finished_run / "bench-a"), "--out", str(out), "--quiet"]) == 0
     assert out.exists() and coloured_fraction(out) > MIN_COLOURED
     assert notice_fraction(out) <= MAX_NOTICE  # no notice over the data
     assert not list(tmp_path.glob(".shot.png.tmp-*"))

@@ -4,6 +4,7 @@ folder are refused; a failed write (a full disk, a read-only folder) is one line
 every earlier result intact."""
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -218,6 +219,45 @@ def test_a_rename_that_fails_keeps_the_earlier_result(tmp_path, capsys, monkeypa
     assert code == 1 and "\n" not in err and "Input/output error" in err, err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+
+
+@pytest.mark.parametrize("when", ["between the renames", "while the earlier folder is removed"])
+def test_an_interrupt_in_the_swap_leaves_one_complete_folder_and_no_temporary(tmp_path, monkeypatch, when):
+    """Ctrl-C inside StagedDirectory.commit (injected): before the new folder is in place the
+    earlier one is put back; once it is, the earlier one is removed all the same and the stage
+    says it is committed (the run's line names it); nothing is left under a temporary name."""
+    from pipeline import atomic
+    from pipeline.atomic import StagedDirectory
+
+    final = tmp_path / "exp"
+    final.mkdir()
+    (final / "a.txt").write_text("earlier")
+    (final / atomic.MARKER).write_text("x\na.txt\n")
+    stage = StagedDirectory(final)
+    (stage.path / "a.txt").write_text("new")
+    real_rename, real_rmtree, hit = Path.rename, shutil.rmtree, []
+
+    def rename(self, target):
+        if when == "between the renames" and ".tmp-" in self.name and not hit:
+            hit.append(self)
+            raise KeyboardInterrupt
+        return real_rename(self, target)
+
+    def rmtree(path, *args, **kwargs):
+        if when != "between the renames" and ".old-" in Path(path).name and Path(path).exists() and not hit:
+            hit.append(path)
+            raise KeyboardInterrupt
+        return real_rmtree(path, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "rename", rename)
+    monkeypatch.setattr(atomic.shutil, "rmtree", rmtree)
+    with pytest.raises(KeyboardInterrupt):
+        stage.commit()
+    monkeypatch.undo()
+    assert hit, "the interrupt was injected"
+    assert (final / "a.txt").read_text() == ("earlier" if when == "between the renames" else "new")
+    assert stage.committed == (when != "between the renames")
+    assert [p.name for p in tmp_path.iterdir()] == ["exp"]
 
 
 @pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
