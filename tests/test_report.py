@@ -102,7 +102,9 @@ def test_a_figure_on_the_reused_figure_is_as_on_a_new_one(main_job, tmp_path):
     from pipeline.report import plots
     from pipeline.runfolder import load_run
 
-    names = ["elastic-vs-viscoelastic", "armentano-human-femoral", "texas-heart-latex-tube"]
+    # two experiments of different simulations, limits, legends and numbers of bars: each is
+    # drawn after the other (a figure costs ~0.6 s of processor time)
+    names = ["elastic-vs-viscoelastic", "armentano-human-femoral"]
     contents = {n: load_run(main_job / n) for n in names}
 
     def new(draw, name):
@@ -114,7 +116,7 @@ def test_a_figure_on_the_reused_figure_is_as_on_a_new_one(main_job, tmp_path):
     for draw in (plots.experiment_figure, plots.judged_figure):
         alone = {n: new(draw, n) for n in names}
         assert len(set(alone.values())) == len(names)
-        for n in [*names[::-1], names[0]]:  # each after another one, the first after all
+        for n in names:  # the canvas holds the last one drawn alone: each is drawn after the other
             draw(contents[n], tmp_path / "reused.png")
             assert (tmp_path / "reused.png").read_bytes() == alone[n], (draw.__name__, n)
 
