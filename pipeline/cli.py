@@ -176,7 +176,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             out = _report(runs, finished, verification)
     except BaseException as exc:
         for stage in staged.values():
-            kept += [stage.final.name] if stage.committed else []  # swapped in as the interrupt came
+            if stage.committed:  # swapped in as the interrupt came: complete and new
+                kept.append(stage.final.name)
             stage.discard()
         if isinstance(exc, KeyboardInterrupt | OSError | PipelineError) and kept:
             exc.kept = kept  # type: ignore[union-attr]  # named in main()'s one line
