@@ -72,9 +72,14 @@ def shared_once(request):
 USER_EXPERIMENTS = ["bench-a", "bench-b"]
 
 
-def user_run_args(project: Path, runs: Path) -> list[str]:
+def user_run_args(project: Path, runs: Path, quiet: bool = True) -> list[str]:
     """`pipeline run` of USER_EXPERIMENTS from the user's folder ``project`` into ``runs``."""
-    return ["run", *USER_EXPERIMENTS, "--root", str(project), "--runs", str(runs), "--quiet"]
+    return ["run", *USER_EXPERIMENTS, "--root", str(project), "--runs", str(runs)] + (["--quiet"] if quiet else [])
+
+
+def user_run_command(project: Path, runs: Path, quiet: bool = True) -> list[str]:
+    """The same as a process of its own (``python -m pipeline``)."""
+    return [sys.executable, "-m", "pipeline", *user_run_args(project, runs, quiet)]
 
 
 @pytest.fixture(scope="session")
@@ -94,8 +99,9 @@ def user_finished_run(user_folder, shared_once) -> Path:
     screenshot, interrupts) need not wait for that one."""
 
     def make(folder: Path) -> None:
-        cmd = [sys.executable, "-m", "pipeline", *user_run_args(user_folder, folder / "runs")]
-        proc = subprocess.run(cmd, capture_output=True, cwd=ROOT, timeout=600)
+        proc = subprocess.run(
+            user_run_command(user_folder, folder / "runs"), capture_output=True, cwd=ROOT, timeout=600
+        )
         assert proc.returncode == 0, proc.stderr.decode()
 
     return shared_once("user-finished-run", make) / "runs"

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import USER_EXPERIMENTS, user_run_args
+from conftest import USER_EXPERIMENTS, user_run_args, user_run_command
 from helpers import small_disk
 
 from pipeline import cli
@@ -48,10 +48,6 @@ def _small_config(tmp_path: Path, duration: float = 1.0) -> Path:
     for f in BASE.parent.glob("*.csv"):
         shutil.copy(f, tmp_path / f.name)
     return cfg
-
-
-def _run_command(project: Path, runs: Path) -> list[str]:
-    return [sys.executable, "-m", "pipeline", *user_run_args(project, runs)]
 
 
 @pytest.fixture
@@ -138,9 +134,8 @@ def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(ear
     for byte, or complete and new; the line says which."""
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
     # not --quiet: the lines it prints as it goes mark the stages; unbuffered, as on a terminal
-    cmd = [a for a in _run_command(user_folder, earlier_runs) if a != "--quiet"]
     proc = subprocess.Popen(
-        cmd,
+        user_run_command(user_folder, earlier_runs, quiet=False),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         cwd=ROOT,
