@@ -107,13 +107,15 @@ def test_the_periodic_state_with_short_waves_is_the_exact_one_to_the_grids_error
     (``start = "periodic"``, the state a run from rest tends to; from rest the transient needs
     25 cycles here: 2.84e-3 (elastic) after 2.5 s against 2.74e-3 on the orbit) meets the exact
     one to 4e-3 on 512 x 33 cells, 2e-4 s; on a quarter of the cells it misses that bound by 3x
-    (the tolerance is that of the grid: a refinement lowers it, see test_convergence)."""
+    (the tolerance is that of the grid: a refinement lowers it, see test_convergence). One
+    period is run: started on the discrete periodic state, every cycle is that state's (the
+    errors of the second cycle of a 0.2 s run equal the first's to 7 digits, measured)."""
     pr = _problem(**dict(SHORT[name]))
     ex = exact_for(pr)
     assert pr.vessel.length_m / ex.wavelength_m() > 3  # several wavelengths in the tube
     tol = 4e-3
     for nz, meets in ((512, True), (128, False)):
-        res, _ = run(pr, replace(numerics(0.2, nz, 33, 2e-4, out=1e-3), start="periodic"))
+        res, _ = run(pr, replace(numerics(pr.inlet.period_s, nz, 33, 2e-4, out=1e-3), start="periodic"))
         err = last_cycle_errors(res, ex, pr.inlet.period_s)
         worst = max(err[key] for key in ("eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s", "vz"))
         assert (worst < tol) == meets and (err["vr"] < 5 * tol or not meets), (name, nz, err)

@@ -5,8 +5,11 @@ imports nothing but numpy, scipy and itself."""
 from __future__ import annotations
 
 import ast
+import json
 import sys
 from pathlib import Path
+
+import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "pipeline"
 
@@ -16,24 +19,56 @@ def _module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def _imports() -> dict[str, set[str]]:
+def _statements(source: str) -> list[list]:
+    """Every import statement of a file (top-level, inside functions, under TYPE_CHECKING) as
+    ``[level, module, [names]]``; ``level`` is -1 for ``import a, b``, whose names are the
+    modules."""
+    rows: list[list] = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            rows.append([node.level, node.module, [a.name for a in node.names]])
+        elif isinstance(node, ast.Import):
+            rows.append([-1, None, [a.name for a in node.names]])
+    return rows
+
+
+def _import_statements() -> dict[str, list[list]]:
+    """file (relative to the package's parent) -> its :func:`_statements`: parsing the
+    package is most of these tests' time, so it is parsed once for all of them."""
+    return {
+        str(path.relative_to(PACKAGE.parent)): _statements(path.read_text(encoding="utf-8"))
+        for path in sorted(PACKAGE.rglob("*.py"))
+    }
+
+
+@pytest.fixture(scope="module")
+def statements(shared_once) -> dict[str, list[list]]:
+    """:func:`_import_statements` once for the session (every pytest-xdist worker reads it)."""
+
+    def make(folder: Path) -> None:
+        (folder / "imports.json").write_text(json.dumps(_import_statements()))
+
+    return json.loads((shared_once("package-import-statements", make) / "imports.json").read_text())
+
+
+def _imports(statements: dict[str, list[list]]) -> dict[str, set[str]]:
     """module -> the package modules it imports (every import statement in the file)."""
-    modules = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+    modules = {_module_name(PACKAGE.parent / f): PACKAGE.parent / f for f in statements}
     graph: dict[str, set[str]] = {m: set() for m in modules}
     for name, path in modules.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        for level, module, names in statements[str(path.relative_to(PACKAGE.parent))]:
             targets: list[str] = []
-            if isinstance(node, ast.ImportFrom):
-                if node.level:
+            if level >= 0:
+                if level:
                     base = package.split(".")
-                    base = base[: len(base) - (node.level - 1)]
-                    root = ".".join(base + ([node.module] if node.module else []))
+                    base = base[: len(base) - (level - 1)]
+                    root = ".".join(base + ([module] if module else []))
                 else:
-                    root = node.module or ""
-                targets = [root] + [f"{root}.{a.name}" for a in node.names]
-            elif isinstance(node, ast.Import):
-                targets = [a.name for a in node.names]
+                    root = module or ""
+                targets = [root] + [f"{root}.{a}" for a in names]
+            else:
+                targets = names
             for t in targets:
                 if t in modules and t != name:
                     graph[name].add(t)
@@ -81,25 +116,37 @@ def _without_packages(graph: dict[str, set[str]]) -> dict[str, set[str]]:
     return {m: {t for t in deps if t not in packages} for m, deps in graph.items() if m not in packages}
 
 
-def test_no_import_circles():
-    assert _cycles(_without_packages(_imports())) == []
+def test_no_import_circles(statements):
+    assert _cycles(_without_packages(_imports(statements))) == []
 
 
 def test_the_finder_sees_a_circle():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
-def test_model_depends_on_numpy_and_scipy_only():
+def test_the_statements_are_every_import_of_the_file():
+    """What the checks read of a file: relative and absolute imports, inside functions and
+    under TYPE_CHECKING too (a source of this test's own, not the package)."""
+    src = "import os, numpy.linalg\nfrom . import a\nif T:\n    from ..b import c as d\n"
+    src += "def f():\n    from x.y import z\n"
+    assert sorted(_statements(src), key=str) == sorted(
+        [[-1, None, ["os", "numpy.linalg"]], [1, None, ["a"]], [2, "b", ["c"]], [0, "x.y", ["z"]]], key=str
+    )
+
+
+def test_model_depends_on_numpy_and_scipy_only(statements):
     allowed = set(sys.stdlib_module_names) | {"numpy", "scipy"}
-    for path in (PACKAGE / "model").rglob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.Import):
-                roots = {a.name.split(".")[0] for a in node.names}
-            elif isinstance(node, ast.ImportFrom) and not node.level:
-                roots = {(node.module or "").split(".")[0]}
+    model = [f for f in statements if Path(f).parts[:2] == ("pipeline", "model")]
+    assert len(model) == len(list((PACKAGE / "model").rglob("*.py")))
+    for f in model:
+        for level, module, names in statements[f]:
+            if level < 0:
+                roots = {a.split(".")[0] for a in names}
+            elif not level:
+                roots = {(module or "").split(".")[0]}
             else:
                 continue
-            assert roots <= allowed, (path.name, roots - allowed)
+            assert roots <= allowed, (Path(f).name, roots - allowed)
 
 
 def _closure(graph: dict[str, set[str]], start: str) -> set[str]:
@@ -111,11 +158,11 @@ def _closure(graph: dict[str, set[str]], start: str) -> set[str]:
     return seen
 
 
-def test_the_run_folder_reader_and_the_recorder_stand_apart_from_the_model():
+def test_the_run_folder_reader_and_the_recorder_stand_apart_from_the_model(statements):
     """The run folder's reader and every recording module import neither the model nor the
     configuration (which imports the model), even indirectly; the report does not import the
     recorder (data flows load -> simulate -> compare -> record -> report through the files)."""
-    graph = _imports()
+    graph = _imports(statements)
     for start in ["pipeline.runfolder"] + sorted(m for m in graph if m.startswith("pipeline.recording.")):
         reached = _closure(graph, start)
         assert not {m for m in reached if m.startswith("pipeline.model") or m == "pipeline.config"}, start
