@@ -9,6 +9,8 @@ the start from rest puts no weak singularity on the waves (a kink in d2p/dt2 wou
 with an elastic wave and spoil the max-norm orders).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from helpers import fit_order, fluid, numerics, quiet_start, run, vessel
@@ -32,6 +34,18 @@ def _series(res):
     )
 
 
+def _run_series(shared_once, scheme: str, wall: float, nz: int, nr: int, dt: float) -> np.ndarray:
+    """:func:`_series` of one level, run once for the session: the finest level of the z and r
+    studies (32 cells, 33 nodes, 1 ms) is also the finest of second-order's t study, so each
+    scheme and wall would otherwise run it two or three times."""
+
+    def make(folder: Path) -> None:
+        res, _ = run(_problem(wall), numerics(0.5, nz, nr, dt, out=4e-3), scheme=scheme)
+        np.save(folder / "series.npy", _series(res))
+
+    return np.load(shared_once(f"convergence-{scheme}-{wall!r}-{nz}-{nr}-{dt!r}", make) / "series.npy")
+
+
 STUDIES = {
     # direction: (levels, builder(level) -> (nz, nr, dt)); three levels (two differences) fit
     # within 0.03 of the expected order in every study but Douglas-Rachford's t (measured,
@@ -49,19 +63,14 @@ EXPECTED = {("second-order", "t"): 2.0, ("douglas-rachford", "t"): 1.0}
 @pytest.mark.parametrize("scheme", ["second-order", "douglas-rachford"])
 @pytest.mark.parametrize("direction", ["z", "r", "t"])
 @pytest.mark.parametrize("wall", [0.0, 1.0e3])
-def test_observed_order(scheme, direction, wall):
+def test_observed_order(scheme, direction, wall, shared_once):
     levels, build = STUDIES[direction]
     if (scheme, direction) == ("douglas-rachford", "t"):
         # first order is asymptotic only below ~1 ms here; three levels (1 to 0.25 ms) fit
         # 0.929 (no wall viscosity) and 0.991 (1e3 Pa s), the fourth (0.125 ms, half the cost)
         # would make them 0.946 and 0.993
         levels = [lv / 4 for lv in levels]
-    pr = _problem(wall)
-    out = []
-    for lv in levels:
-        nz, nr, dt = build(lv)
-        res, _ = run(pr, numerics(0.5, nz, nr, dt, out=4e-3), scheme=scheme)
-        out.append(_series(res))
+    out = [_run_series(shared_once, scheme, wall, *build(lv)) for lv in levels]
     diffs = [float(np.max(np.abs(a - b))) for a, b in zip(out[:-1], out[1:], strict=True)]
     h = [1.0 / lv if direction != "t" else lv for lv in levels[:-1]]
     if direction == "r":
