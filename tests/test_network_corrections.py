@@ -51,7 +51,9 @@ def test_one_vessel_network_is_the_single_vessels_corrected_run(start, ends, cor
         if kind_out == "pressure"
         else WindkesselEnd(1e7, 1e-9, 1e8, side="outlet")
     )
-    num = Numerics(2.0, 16, 10, 0.005, 0.005, 0.5, 1.0, start=start, radial_basis="spectral")
+    # one period of the 1 Hz forcing (every phase of it; from rest the start-up with it): the
+    # two ways of computing the same run differ by their arithmetic alone, at every step
+    num = Numerics(1.0, 16, 10, 0.005, 0.005, 0.5, 0.5, start=start, radial_basis="spectral")
     opts = ModelOptions(corrections=corrections, pressure_law=law, epsilon_boundary=eps_boundary)
     one = Simulation(Problem(v, f, inlet, outlet), num, opts).run()
     net = NetworkProblem((Segment("tube", v, None, inlet=inlet, outlet=outlet),), f)
