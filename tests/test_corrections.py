@@ -21,11 +21,15 @@ def _steady(amp, scheme, bc):
     # second-order scheme starts on its steady state (the periodic start of a constant forcing)
     # and steps 0.1 s on it: its errors are those of 1 s from rest to 0.03 % (fitted orders
     # within 2e-4: 1.008 2.013 1.822 with the pressure end condition, 1.016 with eta01 = 0);
-    # Douglas-Rachford (no periodic start) comes from rest, which keeps the transient tested
+    # Douglas-Rachford (no periodic start) comes from rest, which keeps the transient tested.
+    # Its steady state does not depend on the step (the splitting's fixed point is the
+    # unsplit steady problem's) and its backward-Euler substeps damp the transient at least as
+    # fast with a longer one: with 10 ms steps (100, not 500) the three errors after 1 s are
+    # those of 2 ms steps after 2 s to 1e-6 of their size (measured; 2 ms after 1 s: 4e-5)
     v, f = vessel(), fluid(viscosity_pa_s=0.5)
     pr = Problem(v, f, FourierPressure(1.0, amp), FourierPressure(1.0, amp / 2))
-    start, duration = ("periodic", 0.1) if scheme == "second-order" else ("rest", 1.0)
-    num = replace(numerics(duration, 32, 17, 2e-3, out=min(0.5, duration)), start=start)
+    start, duration, dt = ("periodic", 0.1, 2e-3) if scheme == "second-order" else ("rest", 1.0, 1e-2)
+    num = replace(numerics(duration, 32, 17, dt, out=min(0.5, duration)), start=start)
     res, _ = run(pr, num, ("delta",), scheme, delta_boundary=bc)
     ex = steady_nonlinear(v, f, amp, amp / 2, v.length_m / 2)
     e0 = abs(res.probes["eta00_mid_m"][-1] - ex["eta_m"]) / ex["eta_m"]
@@ -154,9 +158,11 @@ def test_delta_correction_with_a_flow_inlet_and_a_resistance_outlet_is_second_or
         start = "periodic" if scheme == "second-order" else "rest"
         # 65 radial nodes: P1 error 4e-5. The periodic start is the steady state to round-off
         # (0.1 s as 1 s and 2 s, errors equal to 1e-13); from rest (Douglas-Rachford) the outlet
-        # meets p = R Q to 1e-9 after 2 s.
-        end = 0.1 if start == "periodic" else 2.0
-        num = Numerics(end, 16, 65, 2e-3, min(0.5, end), end, end, start=start)
+        # meets p = R Q to 1e-9 after 2 s. Douglas-Rachford's steady state does not depend on
+        # its step (above, _steady): 10 ms steps (200, not 1000) give the errors of 2 ms to
+        # 1e-10 of their size, the outlet's p = R Q to 3e-11 (measured)
+        end, dt = (0.1, 2e-3) if start == "periodic" else (2.0, 1e-2)
+        num = Numerics(end, 16, 65, dt, min(0.5, end), end, end, start=start)
         for corr, errs in (((), e0), (("delta",), e1)):
             res = Simulation(pr, num, ModelOptions(corr, scheme)).run()
             errs.append(abs(res.probes["pressure_inlet_pa"][-1] - p_in) / (p_in - p_out))
