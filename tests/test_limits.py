@@ -20,7 +20,10 @@ def test_steady_poiseuille_flow_with_linear_pressure(scheme):
     v, f = vessel(), fluid(viscosity_pa_s=0.5)
     p0, pl = 2000.0, 1000.0
     pr = Problem(v, f, FourierPressure(1.0, p0), FourierPressure(1.0, pl))
-    res, sim = run(pr, numerics(3.0, 16, 17, 2e-3, out=0.1), scheme=scheme)
+    # Douglas-Rachford's steady state does not depend on its step (the splitting's fixed point
+    # is the unsplit steady problem's; tests/test_corrections.py::_steady): 10 ms steps
+    dt = 2e-3 if scheme == "second-order" else 1e-2
+    res, sim = run(pr, numerics(3.0, 16, 17, dt, out=0.1), scheme=scheme)
     R, L, mu = v.radius_m, v.length_m, f.viscosity_pa_s
     q_exact = math.pi * R**4 * (p0 - pl) / (8 * mu * L)
     assert res.probes["flow_mid_m3_s"][-1] == pytest.approx(q_exact, rel=1e-3)
