@@ -70,7 +70,8 @@ def test_the_total_meets_the_inflow_and_conserves_mass_where_the_paper_correctio
     pr = _flow_windkessel(wall=wall)
     out = {}
     for corr in (("delta", "epsilon"), ("delta", "epsilon-paper"), ("epsilon",)):
-        res = Simulation(pr, _num(), ModelOptions(corr)).run()
+        # one period: on the periodic state from the start, it is the period the balances judge
+        res = Simulation(pr, _num(duration=1.0), ModelOptions(corr)).run()
         out[corr] = res
     for corr in (("delta", "epsilon"), ("epsilon",)):
         ver = out[corr].verification
