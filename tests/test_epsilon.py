@@ -88,14 +88,17 @@ def test_mass_balance_holds_from_rest_and_converges_with_douglas_rachford():
     step's flow, not the level velocity's, so the level-flow balance is its O(dt) splitting
     error (the zeroth order's alike): it halves with the step, where (5.6)'s does not."""
     pr = _flow_windkessel(wall=1e3, quiet=True)
-    res = Simulation(pr, _num(dt=2.5e-3, duration=1.0, start="rest"), ModelOptions(("delta", "epsilon"))).run()
+    # one cycle of the 2 Hz inflow, the start-up's own (the balance judges the last cycle):
+    # ratios 0.495 and 0.69 (over the second cycle, 1 s from rest, 0.496 and 1.89; 0.498 and
+    # 1.22 at 2.5 and 1.25 ms), both well outside the other's band of 0.05 about one half
+    res = Simulation(pr, _num(dt=2.5e-3, duration=0.5, start="rest"), ModelOptions(("delta", "epsilon"))).run()
     assert abs(res.verification["mass_balance"]) < 1e-12 and res.verification["flow_end_residual"] < 1e-12
     for corr, converges in ((("delta", "epsilon"), True), (("delta", "epsilon-paper"), False)):
         mb = [
-            Simulation(pr, _num(dt=dt, duration=1.0, start="rest"), ModelOptions(corr, "douglas-rachford"))
+            Simulation(pr, _num(dt=dt, duration=0.5, start="rest"), ModelOptions(corr, "douglas-rachford"))
             .run()
             .verification["mass_balance"]
-            for dt in (5e-3, 2.5e-3)  # ratios 0.496 and 1.89 (0.498 and 1.22 at 2.5 and 1.25 ms)
+            for dt in (5e-3, 2.5e-3)
         ]
         assert (abs(mb[1] / mb[0] - 0.5) < 0.05) == converges, (corr, mb)
 
