@@ -69,56 +69,50 @@ def test_two_reports_of_the_same_runs_are_identical_but_for_the_marked_line(main
         assert (main_job / "report" / png).read_bytes() == (again / png).read_bytes()
 
 
-def test_the_figures_the_report_takes_from_a_run_folder_are_drawn_afresh_byte_for_byte(main_job, tmp_path):
-    """The report copies the figures the worker of `pipeline run` drew into the experiment
-    folder (judged.png, network-<label>.png, as figure.png before them): drawn again here from
-    the folder, each is the report's picture byte for byte (the figures are deterministic, and
-    the copies are of this run)."""
+def test_the_reports_figures_are_drawn_afresh_byte_for_byte_on_a_new_and_on_a_reused_figure(main_job, tmp_path):
+    """The report copies the figures the workers of `pipeline run` drew into each experiment
+    folder (figure.png, judged.png, network-<label>.png). Drawn again here from the folders,
+    each is the report's picture byte for byte: the figures are deterministic, the copies are
+    of this run, and a figure drawn on the one figure a process reuses (plots._experiment_canvas,
+    plots._judged_axes) is the one a new figure draws, whatever was drawn on it before.
+
+    The order makes the last claim: the first experiment is drawn here on a new figure and
+    matches the worker's copy, which the worker drew on its reused figure after another
+    experiment (each worker draws every other folder: BackgroundRecorder.submit); the next
+    ones are drawn here on the reused figure after other experiments than in the worker
+    (other simulations, limits, legends and numbers of bars)."""
     from pipeline.network_layout import load_networks
+    from pipeline.report import plots
     from pipeline.report.network_figure import network_figure, pictured
-    from pipeline.report.plots import judged_figure
     from pipeline.runfolder import load_run
 
-    name = "boileau-aortic-bifurcation"
-    folder, img = main_job / name, main_job / "report" / "img"
+    img = main_job / "report" / "img"
+
+    def same(draw, name: str, suffix: str) -> None:
+        draw(load_run(main_job / name), tmp_path / "drawn.png")
+        assert (tmp_path / "drawn.png").read_bytes() == (img / f"{name}{suffix}.png").read_bytes(), (name, suffix)
+
+    plots._experiment_canvas.cache_clear()
+    plots._judged_axes.cache_clear()
+    # a new figure here; in its worker, the figure reused after armentano-canine-aorta's
+    first, then = "elastic-vs-viscoelastic", "texas-heart-latex-tube"
+    assert SHIPPED.index(first) >= 2
+    same(plots.experiment_figure, first, "")
+    same(plots.judged_figure, first, "-judged")
+    # reused here after elastic-vs-viscoelastic; in its worker, after other experiments
+    same(plots.experiment_figure, then, "")
+    same(plots.judged_figure, then, "-judged")
+    name = "boileau-aortic-bifurcation"  # a network figure (drawn on a new figure each time)
+    folder = main_job / name
     content = load_run(folder)
-    assert judged_figure(content, tmp_path / "judged.png")
-    assert (tmp_path / "judged.png").read_bytes() == (img / f"{name}-judged.png").read_bytes()
     nets = load_networks(folder, content.simulations)
     drawn = pictured(nets, content.metrics["configurations"])
     # one figure for the bifurcation's one tree, its zeroth order's; the others not drawn again
     assert list(drawn) == ["zeroth"] and sorted(drawn["zeroth"]) == sorted(nets) and len(nets) > 1
     assert sorted(p.name for p in folder.glob("network-*.png")) == [f"network-{label}.png" for label in drawn]
     label = next(iter(drawn))
-    net = nets[label]
-    network_figure(net, tmp_path / "net.png", net.last_cycle())
+    network_figure(nets[label], tmp_path / "net.png", nets[label].last_cycle())
     assert (tmp_path / "net.png").read_bytes() == (img / f"{name}-network-{label}.png").read_bytes()
-
-
-def test_a_figure_on_the_reused_figure_is_as_on_a_new_one(main_job, tmp_path):
-    """experiment_figure and judged_figure draw on one figure per process (plots._experiment_canvas,
-    plots._judged_axes): after other experiments (other simulations, limits, legends, number of
-    bars), each file is byte for byte the one a new figure draws."""
-    from pipeline.report import plots
-    from pipeline.runfolder import load_run
-
-    # two experiments of different simulations, limits, legends and numbers of bars: each is
-    # drawn after the other (a figure costs ~0.6 s of processor time)
-    names = ["elastic-vs-viscoelastic", "armentano-human-femoral"]
-    contents = {n: load_run(main_job / n) for n in names}
-
-    def new(draw, name):
-        plots._experiment_canvas.cache_clear()
-        plots._judged_axes.cache_clear()
-        draw(contents[name], tmp_path / "new.png")
-        return (tmp_path / "new.png").read_bytes()
-
-    for draw in (plots.experiment_figure, plots.judged_figure):
-        alone = {n: new(draw, n) for n in names}
-        assert len(set(alone.values())) == len(names)
-        for n in names:  # the canvas holds the last one drawn alone: each is drawn after the other
-            draw(contents[n], tmp_path / "reused.png")
-            assert (tmp_path / "reused.png").read_bytes() == alone[n], (draw.__name__, n)
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
