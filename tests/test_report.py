@@ -10,6 +10,7 @@ from html import escape as html_escape
 from pathlib import Path
 
 import pytest
+from conftest import USER_EXPERIMENTS
 
 from pipeline.experiments import EXPERIMENTS_DIR
 from pipeline.report import write_report
@@ -158,16 +159,20 @@ def test_report_reads_as_prose(main_job):
     assert " m (" in diff.split("|")[5]  # the difference carries its unit
 
 
-def test_named_run_rebuilds_the_report_from_every_finished_run(main_job, tmp_path):
+def test_named_run_rebuilds_the_report_from_every_finished_run(user_folder, user_finished_run, tmp_path):
+    """A run of one experiment into a runs folder where others have run rebuilds the report
+    from every finished run, not only the one just made, and its line to rebuild the page
+    names every experiment on it (a user's folder of two, run early in the session, rather
+    than a copy of the shipped set's runs, whose report the tests above read)."""
     from pipeline import cli
 
     runs = tmp_path / "runs"
-    shutil.copytree(main_job, runs, ignore=shutil.ignore_patterns("*.rrd", "*.mcap"))
-    assert cli.main(["run", "armentano-human-femoral", "--runs", str(runs), "--quiet"]) == 0
+    shutil.copytree(user_finished_run, runs, ignore=shutil.ignore_patterns("*.rrd", "*.mcap"))
+    first, other = USER_EXPERIMENTS
+    assert cli.main(["run", first, "--root", str(user_folder), "--runs", str(runs), "--quiet"]) == 0
     md = (runs / "report" / "report.md").read_text()
-    for name in SHIPPED:  # every finished run, not only the one just made
-        assert f"img/{name}.png" in md
-    assert f"pipeline run --runs {runs}" in md  # every experiment, into this runs folder
+    assert f"img/{first}.png" in md and f"img/{other}.png" in md
+    assert f"pipeline run {first} {other} --root {user_folder} --runs {runs}   # these experiments" in md
 
 
 def test_a_named_run_into_a_fresh_folder_is_named_in_the_report(tmp_path):
