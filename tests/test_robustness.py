@@ -104,7 +104,9 @@ def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
             assert all(p.exists() for p in staged)  # nothing could clean up after a SIGKILL
         else:
             assert proc.returncode == 143
-            lines = err.decode().strip().splitlines()
+            # one line for the interruption, besides the run's regime warnings (printed as its
+            # experiment finishes, which on a loaded machine may come before the signal)
+            lines = [line for line in err.decode().strip().splitlines() if ": warning: " not in line]
             assert lines == ["pipeline run: SIGTERM; earlier results left untouched"], lines
             assert not any(p.exists() for p in staged)
     # a killed run's temporary files are removed by the next run, which finishes
