@@ -4,13 +4,15 @@ and, for a sampled sweep, the Sobol indices of every metric."""
 from __future__ import annotations
 
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from ..atomic import atomic_file
 from ..recording.text import fmt
 from ..report.build import render_html, render_markdown
 from .spec import SweepSpec
+
+if TYPE_CHECKING:  # the table is built by pipeline.sweep.run, which imports pandas when it does
+    import pandas as pd
 
 __all__ = ["write_sweep_report"]
 

@@ -19,10 +19,9 @@ import time
 from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..atomic import atomic_file, folder_lock, remove_stale
 from ..errors import ConfigError, SystemFailure
@@ -32,6 +31,9 @@ from .report import write_sweep_report
 from .sensitivity import sobol_indices
 from .spec import SweepSpec, point_key
 from .tasks import run_batch
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["run_sweep", "collect"]
 
@@ -127,6 +129,10 @@ def _store(out: Path, keys: list[str], records: list[dict[str, Any]]) -> None:
 def collect(spec: SweepSpec, out: Path, records: dict[str, dict[str, Any]] | None = None) -> pd.DataFrame:
     """The results table (one row per point, sweep order) from the stored points (``records``
     by point key, else read from ``out``)."""
+    # pandas here, once the points are done: its import (about half a second) is not on the
+    # way to the workers' first points, nor in a sweep that is stopped or refused before
+    import pandas as pd
+
     if records is None:
         records = _stored(out)[0]
     rows = []

@@ -36,7 +36,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import qmc
 
 from ..config import config_from_dict
 from ..errors import MISSING, ConfigError, read_toml
@@ -199,6 +198,10 @@ def load_sweep(path: str | Path) -> SweepSpec:
                 raise ConfigError(p, f"[sweep.sample.ranges] {k}", r, "[low, high] with low < high")
             ranges[k] = (float(r[0]), float(r[1]))
         d = len(keys)
+        # here, not at the top: SciPy's stats package costs about a second of a `pipeline
+        # sweep`'s start-up (half its processor time before the first point), and a grid needs none
+        from scipy.stats import qmc
+
         if method == "sobol":
             unit = qmc.Sobol(d, scramble=True, seed=seed).random(n)
         else:
