@@ -341,14 +341,20 @@ def test_experiment_files(finished, tmp_path, capsys, name):
 
 # -- 4. finished run folders (check, report, record) ---------------------------------------------
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory):
-    out = tmp_path_factory.mktemp("finished")
-    proj = _project(out, EXPERIMENT)
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err):
-        rc = cli.main(["run", "mine", "--root", str(proj), "--runs", str(out / "runs"), "--quiet"])
-    assert rc == 0, err.getvalue()
-    return proj, out / "runs"
+def finished(shared_once):
+    """(project, runs folder) of one `pipeline run` of the corpus' experiment, made once for
+    the session's workers (conftest.shared_once: a module's fixture is made again on each
+    worker that runs one of its tests, and this one is a whole run); readers copy it."""
+
+    def make(out: Path) -> None:
+        proj = _project(out, EXPERIMENT)
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            rc = cli.main(["run", "mine", "--root", str(proj), "--runs", str(out / "runs"), "--quiet"])
+        assert rc == 0, err.getvalue()
+
+    out = shared_once("bad-input-finished", make)
+    return out / "proj", out / "runs"
 
 
 def _break_metrics_key(folder: Path):

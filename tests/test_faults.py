@@ -105,17 +105,26 @@ def _wait_for(stage: str, proc: subprocess.Popen, runs: Path) -> bool:
 
 
 def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_keeps_the_users_files(
-    earlier_runs, user_folder
+    earlier_runs, user_folder, capsys
 ):
     """Every earlier folder is replaced, complete and new; the files a user put into an
-    experiment folder and into a simulation folder of it stay as they were (one run for both:
-    each costs about 8 s of processor time)."""
+    experiment folder and into a simulation folder of it stay as they were. Two runs on one
+    folder are refused, not interleaved: while another holds the runs folder, the run is
+    refused with one line naming the holder and touches nothing; once let go, it goes. (One
+    run for the three claims: each costs some seconds of processor time.)"""
     folder = earlier_runs / TWO[0]
     sim = next(p for p in folder.iterdir() if p.is_dir() and (p / "summary.json").exists())
     (folder / "notes.txt").write_text("reviewed")
     (folder / "screenshot.png").write_bytes(b"\x89PNG picture the user took")
     (sim / "mine.csv").write_text("a,b\n1,2\n")
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
+    with folder_lock(earlier_runs, "a test"):
+        capsys.readouterr()
+        assert cli.main(user_run_args(user_folder, earlier_runs)) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "is writing here" in err and str(os.getpid()) in err, err
+        assert {n: _snapshot(earlier_runs / n) for n in TWO} == before
+    assert not [p for p in earlier_runs.iterdir() if ".tmp-" in p.name]  # nothing staged beside them
     # in this process (its forked workers inherit the imports): the interrupted runs below
     # are the ones that need a process of their own
     assert cli.main(user_run_args(user_folder, earlier_runs)) == 0
@@ -312,8 +321,11 @@ def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_p
 
 
 def test_a_fifo_or_a_bom_in_a_dataset(tmp_path):
-    """A FIFO given as a dataset file is one line, not a hang; a UTF-8 byte-order mark is
-    read as the text it precedes."""
+    """A FIFO given as a dataset file is one line, not a hang (in a process of its own, so
+    that a hang is a timeout, not a stuck test); a UTF-8 byte-order mark is read as the text
+    it precedes (in this process: the same facts as the file without it)."""
+    from pipeline.datasets import load_dataset
+
     data = tmp_path / "data"
     shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", data / "texas-heart-mock-loop")
     folder = data / "texas-heart-mock-loop"
@@ -325,8 +337,8 @@ def test_a_fifo_or_a_bom_in_a_dataset(tmp_path):
         "except ConfigError as e:\n    print(e, file=sys.stderr); sys.exit(2)\n"
     )
     assert cli.main(["dataset-checksums", "texas-heart-mock-loop", "--root", str(data)]) == 0
-    ok = subprocess.run([sys.executable, "-c", code, str(data)], capture_output=True, cwd=ROOT, timeout=60)
-    assert ok.returncode == 0, ok.stderr.decode()
+    with_bom = load_dataset("texas-heart-mock-loop", data).facts
+    assert with_bom.equals(load_dataset("texas-heart-mock-loop", ROOT / "datasets").facts), with_bom.columns
     csv.unlink()
     os.mkfifo(csv)
     bad = subprocess.run([sys.executable, "-c", code, str(data)], capture_output=True, cwd=ROOT, timeout=60)

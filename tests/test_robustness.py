@@ -144,20 +144,6 @@ def test_a_killed_sweep_leaves_no_process(tmp_path):
             assert proc.returncode == 143
 
 
-def test_two_runs_on_one_folder_are_refused_not_interleaved(tmp_path, capsys):
-    """A run on a folder another holds is refused (one line naming the holder); once it is
-    let go, the run goes (a user's small experiment, helpers.user_project)."""
-    from pipeline.atomic import folder_lock
-
-    runs = tmp_path / "runs"
-    argv = ["run", "bench-a", "--root", str(user_project(tmp_path / "mine")), "--runs", str(runs)]
-    with folder_lock(runs, "a test"):
-        assert cli.main(argv) == 2
-        err = capsys.readouterr().err
-        assert "is writing here" in err and str(os.getpid()) in err
-    assert cli.main([*argv, "--quiet"]) == 0
-
-
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
 def test_a_read_only_output_folder_is_one_line(tmp_path, capsys):
     ro = tmp_path / "ro"

@@ -3,28 +3,26 @@
 files git tracks."""
 
 import json
+import shutil
 from pathlib import Path
-
-import pytest
-from helpers import user_project
 
 from pipeline import cli
 
 
-@pytest.fixture(scope="module")
-def user_folder(tmp_path_factory):
-    """A folder with experiments/ and datasets/ of its own (synthetic numbers, marked so)."""
-    return user_project(tmp_path_factory.mktemp("user") / "mine")
-
-
-def test_a_users_folder_runs_checks_and_reports_what_has_run(user_folder, tmp_path, capsys):
+def test_a_users_folder_runs_checks_and_reports_what_has_run(user_folder, user_finished_run, tmp_path, capsys):
+    """The user's folder (conftest.user_folder, helpers.user_project) as `--root`: its
+    experiments run with its dataset (the session's run of them, conftest.user_finished_run:
+    a whole run is some seconds of processor time, and that one is a user's own); `check` and
+    `report` without names act on what has run in a runs folder, here bench-a alone."""
     runs = tmp_path / "runs"
     root = ["--root", str(user_folder), "--runs", str(runs)]
     # nothing has run: report and check say so in one line
     assert cli.main(["report", *root]) == 2
     assert "no finished run" in capsys.readouterr().err
+    assert cli.main(["check", *root]) == 2
+    assert "no finished run" in capsys.readouterr().err
+    shutil.copytree(user_finished_run / "bench-a", runs / "bench-a")
     # the user's dataset is found beside the shipped ones (units from the column names)
-    assert cli.main(["run", "bench-a", *root, "--quiet"]) == 0
     doc = json.loads((runs / "bench-a" / "metrics.json").read_text())
     m = doc["metrics"][0]
     assert m["compared_with"]["dataset"] == "my-catheter" and "reference_pressure_pa = 10654.7 Pa" in m["notes"][0]
@@ -32,6 +30,7 @@ def test_a_users_folder_runs_checks_and_reports_what_has_run(user_folder, tmp_pa
     files = doc["provenance"]["files"]
     assert files and all(v == "outside a git repository" for v in files.values()), files
     assert any(k.endswith("bench-a.toml") for k in files) and any(k.endswith("cath.csv") for k in files)
+    assert all(str(user_folder) in k for k in files if k.endswith((".toml", ".csv"))), files
     capsys.readouterr()
     # only bench-a has run: check and report without names act on it (bench-b is not an error)
     assert cli.main(["check", *root]) == 0
