@@ -6,8 +6,8 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import secrets
 import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
@@ -22,13 +22,51 @@ __all__ = [
     "refuse_if_locked",
     "StagedDirectory",
     "check_output_folder",
+    "remove_own_temporaries",
 ]
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+#: the temporary files and folders this process has made and not yet renamed into place or
+#: removed (:func:`remove_own_temporaries`): a name is put here before the file is made
+_OWN_TEMPORARIES: set[Path] = set()
+
+
+def _temporary(final: Path, make) -> Path:
+    """A new pid-tagged temporary beside ``final`` (``.<name>.tmp-<pid>-<random>``, the form
+    :func:`remove_stale` knows), made by ``make(path)`` (which fails if it exists). Named
+    here, not by :mod:`tempfile`, and noted before it is made: an interrupt that comes once
+    it exists but before its maker returns (mkdtemp's last steps are Python code, where a
+    signal handler runs) would otherwise leave it behind with no one knowing its name."""
+    for _ in range(100):
+        path = final.parent / f".{final.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+        _OWN_TEMPORARIES.add(path)
+        try:
+            make(path)
+            return path
+        except FileExistsError:
+            _OWN_TEMPORARIES.discard(path)
+    raise FileExistsError(f"{final.parent}: no free temporary name for {final.name}")
+
+
+def _settled_temporary(path: Path) -> None:
+    """``path`` renamed into place or removed: no longer this process's to clean up."""
+    _OWN_TEMPORARIES.discard(path)
+
+
+def remove_own_temporaries() -> list[Path]:
+    """Remove every temporary file and folder this process made and did not rename into
+    place (the command calls it when an interrupt ends it: the interrupt may have come
+    between the making of one and the code that would have removed it); what was removed."""
+    removed = []
+    for path in sorted(_OWN_TEMPORARIES):
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+        removed.append(path)
+    _OWN_TEMPORARIES.clear()
+    return removed
 
 
 MARKER = ".pipeline-output"
@@ -189,8 +227,8 @@ class StagedDirectory:
         check_output_folder(self.final)
         self.final.parent.mkdir(parents=True, exist_ok=True)
         remove_stale(self.final.parent)
-        self.path = Path(tempfile.mkdtemp(prefix=f".{self.final.name}.tmp-{os.getpid()}-", dir=self.final.parent))
-        os.chmod(self.path, 0o777 & ~_umask())  # mkdtemp makes it private; give it the usual permissions
+        # the usual permissions (0o777 less the umask), as mkdir gives
+        self.path = _temporary(self.final, lambda path: os.mkdir(path, 0o777))
         self._open = True
         #: whether the new folder is in ``final``'s place (an interrupt after that point still
         #: leaves it there, complete)
@@ -201,6 +239,7 @@ class StagedDirectory:
         if self._open:
             shutil.rmtree(self.path, ignore_errors=True)
             self._open = False
+            _settled_temporary(self.path)
 
     def commit(self) -> None:
         """Swap the new folder in: the earlier one is moved aside, the new one into place, the
@@ -221,6 +260,7 @@ class StagedDirectory:
                 shutil.rmtree(old, ignore_errors=True)
                 final.rename(old)
             tmp.rename(final)
+            _settled_temporary(tmp)
             self.committed = True
         except BaseException:
             if old is not None and not final.exists():
@@ -264,14 +304,17 @@ def atomic_file(final: Path, mode: str = "w") -> Iterator:
     """Open a temporary file beside ``final`` for writing; rename it over ``final`` on success."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent)
+    fds: list[int] = []  # the usual permissions (0o666 less the umask), as open gives
+    name = _temporary(final, lambda path: fds.append(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)))
     try:
-        os.chmod(name, 0o666 & ~_umask())
+        fd = fds[0]
         fh: IO = os.fdopen(fd, mode, encoding="utf-8", newline="") if "b" not in mode else os.fdopen(fd, mode)
         with fh:
             yield fh
         os.replace(name, final)
+        _settled_temporary(name)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(name)
+        _settled_temporary(name)
         raise

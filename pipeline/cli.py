@@ -618,6 +618,11 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt as exc:
         _settled(argv)
+        from .atomic import remove_own_temporaries
+
+        # what an interrupt between the making of a temporary and the code that would remove
+        # it left (every other is removed where it was made)
+        remove_own_temporaries()
         signum = exc.signum if isinstance(exc, Interrupted) else 2
         name = "SIGTERM" if signum == 15 else "interrupted"
         print(f"pipeline {args.command}: {name}; {_kept(exc, 'earlier results left untouched')}", file=sys.stderr)

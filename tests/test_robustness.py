@@ -248,6 +248,55 @@ def test_an_interrupt_in_the_swap_leaves_one_complete_folder_and_no_temporary(tm
     assert [p.name for p in tmp_path.iterdir()] == ["exp"]
 
 
+@pytest.mark.parametrize("when", ["once the folder is made", "once the stage is made", "once the file is made"])
+def test_an_interrupt_as_a_temporary_is_made_leaves_none(tmp_path, monkeypatch, capsys, when):
+    """Ctrl-C (injected) just after a command has made a temporary folder or file, before the
+    code that would remove it on an interrupt holds it (inside its maker, or as the stage is
+    returned to the caller): the command ends with its one line and exit 130, and nothing is
+    left under a temporary name (found by the interrupted runs of test_faults, whose report's
+    folder stayed)."""
+    from pipeline import atomic
+
+    out = tmp_path / "out"
+    real_mkdir, real_open, real_init, hit = os.mkdir, os.open, atomic.StagedDirectory.__init__, []
+
+    def mkdir(path, *args, **kwargs):
+        real_mkdir(path, *args, **kwargs)
+        if when == "once the folder is made" and ".tmp-" in os.fspath(path) and not hit:
+            hit.append(path)
+            raise KeyboardInterrupt
+
+    def open_(path, flags, *args, **kwargs):
+        fd = real_open(path, flags, *args, **kwargs)
+        if when == "once the file is made" and ".tmp-" in os.fspath(path) and flags & os.O_CREAT and not hit:
+            hit.append(path)
+            raise KeyboardInterrupt
+        return fd
+
+    def init(self, final):
+        real_init(self, final)
+        if when == "once the stage is made" and not hit:
+            hit.append(self.path)
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "mkdir", mkdir)
+    monkeypatch.setattr(os, "open", open_)
+    monkeypatch.setattr(atomic.StagedDirectory, "__init__", init)
+    if when == "once the file is made":  # a dataset's manifest is rewritten through atomic_file
+        shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", out / "texas-heart-mock-loop")
+        argv = ["dataset-checksums", "texas-heart-mock-loop", "--root", str(out)]
+    else:
+        argv = ["simulate", str(_small_config(tmp_path, 0.1)), "--out", str(out), "--quiet"]
+    capsys.readouterr()
+    code = cli.main(argv)
+    monkeypatch.undo()
+    err = capsys.readouterr().err.strip()
+    assert hit, "the interrupt was injected"
+    assert code == 130 and "\n" not in err and "interrupted" in err, (code, err)
+    left = [p for p in tmp_path.rglob("*") if ".tmp-" in p.name]
+    assert not left, left
+
+
 @pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
 def test_a_killed_sweep_worker_is_one_line_and_the_finished_points_stay(tmp_path):
     body = SLOW_SWEEP
