@@ -52,6 +52,15 @@ def _figure(folder: str) -> dict:
     return {"figure_s": time.perf_counter() - t0}
 
 
+def _import_what_all_three_read() -> None:
+    """Import, before the workers fork, what this process and both workers read with: the
+    tables' Parquet reader (pyarrow) and the fields' netCDF reader (SciPy's io). This process
+    needs both anyway (it writes the tables and reads every run for the report), later; forked
+    after them, the workers inherit them instead of each importing them again."""
+    import pyarrow.parquet  # noqa: F401
+    import scipy.io  # noqa: F401
+
+
 def _warm_up_recordings() -> None:
     from .recording import record  # noqa: F401  (the Rerun SDK's import, once)
 
@@ -76,6 +85,8 @@ class BackgroundRecorder:
         # fork: the workers start with this process's imports (NumPy, SciPy) already done and
         # only add their own; where there is no fork (Windows), a fresh interpreter
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        if method == "fork":
+            _import_what_all_three_read()
         ctx = multiprocessing.get_context(method)
         me = (os.getpid(),)
         self._pools = {
