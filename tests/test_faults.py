@@ -110,8 +110,10 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
     """Every earlier folder is replaced, complete and new; the files a user put into an
     experiment folder and into a simulation folder of it stay as they were. Two runs on one
     folder are refused, not interleaved: while another holds the runs folder, the run is
-    refused with one line naming the holder and touches nothing; once let go, it goes. (One
-    run for the three claims: each costs some seconds of processor time.)"""
+    refused with one line naming the holder and touches nothing; once let go, it goes, though
+    killed runs left their lock file and staged folders there (as test_robustness's leave
+    them), and removes those. (One run for these claims: each costs some seconds of processor
+    time.)"""
     folder = earlier_runs / TWO[0]
     sim = next(p for p in folder.iterdir() if p.is_dir() and (p / "summary.json").exists())
     (folder / "notes.txt").write_text("reviewed")
@@ -125,9 +127,17 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
         assert "\n" not in err and "is writing here" in err and str(os.getpid()) in err, err
         assert {n: _snapshot(earlier_runs / n) for n in TWO} == before
     assert not [p for p in earlier_runs.iterdir() if ".tmp-" in p.name]  # nothing staged beside them
+    # what a SIGKILLed run leaves: its lock file naming it, what it staged under its pid
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    (earlier_runs / ".pipeline.lock").write_text(f"pipeline process {gone.pid}")
+    for left in (f".{TWO[0]}.tmp-{gone.pid}-a1b2c3d4", f".report.tmp-{gone.pid}-e5f6a7b8"):
+        (earlier_runs / left).mkdir()
+        (earlier_runs / left / "metrics.json").write_text('{"metrics": [')
     # in this process (its forked workers inherit the imports): the interrupted runs below
     # are the ones that need a process of their own
     assert cli.main(user_run_args(user_folder, earlier_runs)) == 0
+    assert not [p for p in earlier_runs.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
     for n in TWO:
         assert _complete_and_new(earlier_runs / n, before[n])
     assert (folder / "notes.txt").read_text() == "reviewed"

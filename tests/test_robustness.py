@@ -81,8 +81,11 @@ def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
     """`pipeline run` killed by SIGKILL, then (in the same runs folder) by SIGTERM, each while
     its two workers record the experiment it has staged: the caller's pipes close, no worker
     outlives it, SIGTERM ends with one line and exit 143 and removes what it staged; what
-    the SIGKILL left is removed by the next run, and a run after both finishes. (The run is of
-    a user's small experiment, helpers.user_project: the steps are those of every run.)"""
+    the SIGKILL left is removed by the next run (the SIGTERM one: gone once that has staged its
+    own folder). (The run is of a user's small experiment, helpers.user_project: the steps are
+    those of every run. That a run in a folder where killed runs left their lock file and
+    staged folders goes and finishes is test_faults' uninterrupted run: a whole run, there
+    for all its claims at once.)"""
     runs, name = tmp_path / "runs", "bench-a"
     argv = ["run", name, "--root", str(user_project(tmp_path / "mine")), "--runs", str(runs), "--quiet"]
     for sig in (signal.SIGKILL, signal.SIGTERM):
@@ -109,10 +112,6 @@ def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
             lines = [line for line in err.decode().strip().splitlines() if ": warning: " not in line]
             assert lines == ["pipeline run: SIGTERM; earlier results left untouched"], lines
             assert not any(p.exists() for p in staged)
-    # a killed run's temporary files are removed by the next run, which finishes
-    assert cli.main(argv) == 0
-    left = [p for p in runs.rglob("*") if ".tmp-" in p.name or ".old-" in p.name]
-    assert not [p for p in left if p.parent == runs or p.parent.name == name], left
 
 #: a sweep that runs for some seconds (each point stepped over 20 cycles: a point on its periodic
 #: orbit takes milliseconds, and these tests need the sweep still running when they act on it)
