@@ -17,9 +17,10 @@ from pathlib import Path
 import pytest
 from conftest import USER_EXPERIMENTS, user_run_args, user_run_command
 from helpers import small_disk
+from test_robustness import _alive, _children
 
 from pipeline import cli
-from pipeline.atomic import MARKER, folder_lock
+from pipeline.atomic import MARKER, folder_lock, remove_stale
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "experiments" / "simulations" / "texas-heart-latex-tube.toml"
@@ -150,7 +151,11 @@ def test_an_uninterrupted_run_replaces_each_earlier_folder_complete_and_new_and_
 def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(earlier_runs, user_folder, sig, stage):
     """An interrupt at one stage of a `pipeline run` over two finished experiments (each
     moment its own test, so that they run side by side): every folder is the earlier one byte
-    for byte, or complete and new; the line says which."""
+    for byte, or complete and new; the line says which. Whatever signal ends it, the caller's
+    pipes close and no worker outlives it (the two record and draw what it has staged from
+    the first simulation on); what a SIGKILL leaves under temporary names is what the next
+    run removes first (:func:`pipeline.atomic.remove_stale`; the uninterrupted run above
+    goes in a folder left so)."""
     before = {n: _snapshot(earlier_runs / n) for n in TWO}
     # not --quiet: the lines it prints as it goes mark the stages; unbuffered, as on a terminal
     proc = subprocess.Popen(
@@ -161,22 +166,35 @@ def test_an_interrupted_run_leaves_each_earlier_folder_identical_or_complete(ear
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
     assert _wait_for(stage, proc, earlier_runs), f"the run ended before {stage!r}: {proc.communicate()}"
+    kids = _children(proc.pid)
+    assert stage == "started" or len(kids) >= 2, ("its recording and figure workers should be running", kids)
     proc.send_signal(sig)
-    # a hang fails here; how fast it answers is a speed figure (benchmarks), not a test
+    # a hang fails here, and so does a worker that outlives the run holding the pipes (it
+    # inherits them); how fast it answers is a speed figure (benchmarks), not a test
     _, err = proc.communicate(timeout=120)
+    deadline = time.monotonic() + 5
+    while any(_alive(k) for k in kids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(k) for k in kids), kids
     text = err.decode().strip()
     if sig != signal.SIGKILL and proc.returncode != 0:
         # one line for the interruption (besides the runs' regime warnings, printed as they finish)
         lines = [line for line in text.splitlines() if ": warning: " not in line]
         assert len(lines) == 1 and "left untouched" in text, (sig, stage, proc.returncode, text)
+        assert lines[0].startswith(f"pipeline run: {'SIGTERM' if sig == signal.SIGTERM else 'interrupted'}; ")
         assert proc.returncode == 128 + sig
     for n in TWO:
         now = _snapshot(earlier_runs / n)
         assert now == before[n] or _complete_and_new(earlier_runs / n, before[n]), (sig, stage, n)
         if sig != signal.SIGKILL and now != before[n] and proc.returncode != 0:
             assert n in text, "the line names the experiments finished and kept"
-    if sig != signal.SIGKILL:
-        assert not [p for p in earlier_runs.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+    left = [p for p in earlier_runs.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+    if sig == signal.SIGKILL:
+        # nothing could clean up after it: the first experiment's staged folder, at least, stays
+        assert stage != "first simulated" or any(p.name.startswith(f".{TWO[0]}.tmp-{proc.pid}-") for p in left), left
+        remove_stale(earlier_runs)
+        left = [p for p in earlier_runs.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+    assert not left, left
 
 
 def test_a_users_files_in_an_output_folder_are_kept(tmp_path, capsys):

@@ -1,7 +1,9 @@
-"""Faults and interruptions: no child outlives its parent, whatever signal ends it; SIGTERM
-ends with one line; a killed run's temporary files are cleaned by the next; two runs on one
-folder are refused; a failed write (a full disk, a read-only folder) is one line and leaves
-every earlier result intact."""
+"""Faults and interruptions: no child of a sweep outlives it, whatever signal ends it; SIGTERM
+ends with one line; two sweeps on one folder are refused; a failed write (a full disk, a
+read-only folder) is one line and leaves every earlier result intact; an interrupt inside the
+folder swap or as a temporary is made leaves no temporary. (`pipeline run` interrupted and
+killed, its workers, the next run after a killed one and two runs on one folder:
+test_faults.py, on a run over earlier results.)"""
 
 import os
 import shutil
@@ -12,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import small_disk, user_project
+from helpers import small_disk
 
 from pipeline import cli
 
@@ -63,55 +65,6 @@ def _cmdline(pid: int) -> str:
     except OSError:
         return ""
 
-
-def _staged(runs: Path, name: str, proc: subprocess.Popen, timeout: float = 120.0) -> list[Path]:
-    """Wait until the run ``proc`` has staged the folder of experiment ``name`` beside its
-    final place (its workers then record it and draw its figures); the staged folder(s)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and proc.poll() is None:
-        found = sorted(runs.glob(f".{name}.tmp-{proc.pid}-*"))
-        if found:
-            return found
-        time.sleep(0.02)
-    return []
-
-
-@pytest.mark.skipif(not Path("/proc").exists() or not sys.platform.startswith("linux"), reason="needs /proc (Linux)")
-def test_a_killed_run_leaves_no_process_and_closes_the_callers_pipes(tmp_path):
-    """`pipeline run` killed by SIGKILL, then (in the same runs folder) by SIGTERM, each while
-    its two workers record the experiment it has staged: the caller's pipes close, no worker
-    outlives it, SIGTERM ends with one line and exit 143 and removes what it staged; what
-    the SIGKILL left is removed by the next run (the SIGTERM one: gone once that has staged its
-    own folder). (The run is of a user's small experiment, helpers.user_project: the steps are
-    those of every run. That a run in a folder where killed runs left their lock file and
-    staged folders goes and finishes is test_faults' uninterrupted run: a whole run, there
-    for all its claims at once.)"""
-    runs, name = tmp_path / "runs", "bench-a"
-    argv = ["run", name, "--root", str(user_project(tmp_path / "mine")), "--runs", str(runs), "--quiet"]
-    for sig in (signal.SIGKILL, signal.SIGTERM):
-        proc = _start([sys.executable, "-m", "pipeline", *argv])
-        staged = _staged(runs, name, proc)
-        kids = _children(proc.pid)
-        assert staged and len(kids) >= 2, ("the run should have staged its folder and started its two workers", kids)
-        if sig == signal.SIGTERM:  # the run after the SIGKILL removed what that one left
-            assert [p.name for p in runs.iterdir() if ".tmp-" in p.name] == [staged[0].name]
-        proc.send_signal(sig)
-        t0 = time.monotonic()
-        _, err = proc.communicate(timeout=20)  # the pipes close: no orphan holds them
-        assert time.monotonic() - t0 < 10
-        deadline = time.monotonic() + 5
-        while any(_alive(k) for k in kids) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not any(_alive(k) for k in kids), kids
-        if sig == signal.SIGKILL:
-            assert all(p.exists() for p in staged)  # nothing could clean up after a SIGKILL
-        else:
-            assert proc.returncode == 143
-            # one line for the interruption, besides the run's regime warnings (printed as its
-            # experiment finishes, which on a loaded machine may come before the signal)
-            lines = [line for line in err.decode().strip().splitlines() if ": warning: " not in line]
-            assert lines == ["pipeline run: SIGTERM; earlier results left untouched"], lines
-            assert not any(p.exists() for p in staged)
 
 #: a sweep that runs for some seconds (each point stepped over 20 cycles: a point on its periodic
 #: orbit takes milliseconds, and these tests need the sweep still running when they act on it)
