@@ -57,16 +57,20 @@ def remove_own_temporaries() -> list[Path]:
     """Remove every temporary file and folder this process made and did not rename into
     place (the command calls it when an interrupt ends it: the interrupt may have come
     between the making of one and the code that would have removed it); what was removed."""
-    removed = []
-    for path in sorted(_OWN_TEMPORARIES):
-        if path.is_dir() and not path.is_symlink():
-            shutil.rmtree(path, ignore_errors=True)
-        else:
-            with contextlib.suppress(FileNotFoundError):
-                path.unlink()
-        removed.append(path)
+    removed = sorted(_OWN_TEMPORARIES)
+    for path in removed:
+        _remove(path)
     _OWN_TEMPORARIES.clear()
     return removed
+
+
+def _remove(entry: Path) -> None:
+    """Remove a temporary file or folder (a symbolic link itself, not what it points to)."""
+    if entry.is_dir() and not entry.is_symlink():
+        shutil.rmtree(entry, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            entry.unlink()
 
 
 MARKER = ".pipeline-output"
@@ -93,11 +97,7 @@ def remove_stale(folder: Path) -> list[Path]:
     for entry in folder.iterdir():
         m = _STALE.match(entry.name)
         if m and int(m.group("pid")) != os.getpid() and not _alive(int(m.group("pid"))):
-            if entry.is_dir() and not entry.is_symlink():
-                shutil.rmtree(entry, ignore_errors=True)
-            else:
-                with contextlib.suppress(FileNotFoundError):
-                    entry.unlink()
+            _remove(entry)
             removed.append(entry)
     return removed
 
