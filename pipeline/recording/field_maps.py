@@ -13,6 +13,7 @@ import functools
 
 import numpy as np
 
+from ..figure_text import fix_titles
 from ..runfolder import SimulatedRun
 
 __all__ = ["FIELD_MAPS", "field_map"]
@@ -63,6 +64,7 @@ def field_map(
     ax.set_xlabel("time in the judged cycle [s]")
     ax.set_ylabel(ylabel)
     ax.set_title(f"{sim.label}: {title}", fontsize=10)
+    fix_titles(canvas.figure)
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
     return np.array(rgba[..., :3])  # a copy: the next picture draws into the same buffer

@@ -76,7 +76,9 @@ def network_figure(net: NetworkRun, path: Path, judged: np.ndarray | None = None
         ax.set_yticks([])
         ax.set_title(f"{net.label}: {title.split(' [')[0]}")
         ax.margins(0.05, 0.12)
-    fig.tight_layout()
+    # fixed margins (tight_layout measured every text of the figure once more for them, a fifth
+    # of its processor time): room for the names left of the root and the colour bars' labels
+    fig.subplots_adjust(left=0.02, right=0.97, bottom=0.11, top=0.93, wspace=0.08)
     save_png(fig, path)
     plt.close(fig)
 

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..display import judged_ratio, verdict_colour  # noqa: E402
+from ..figure_text import plain_log_labels  # noqa: E402
 from ..metrics import stress_strain_8_1  # noqa: E402
 from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
@@ -356,6 +357,8 @@ def sweep_figure(content: RunContent, path: Path) -> None:
             )
         a.set_xlim(xl)
         a.set_ylim(yl)
+        for axis in (a.xaxis, a.yaxis):  # after the last loglog, which labels its axes anew
+            plain_log_labels(axis)
         a.set(xlabel="δ = max|η|/R (free-boundary run) [-]", ylabel="relative error [-]", title=titles.get(q, q))
         a.grid(alpha=0.3, which="both")
     ax[0, 0].legend(fontsize=9, loc="lower right")
@@ -405,6 +408,7 @@ def judged_figure(content: RunContent, path: Path) -> bool:
     ax.barh(y, vals, color=colors, height=0.7)
     ax.axvline(1.0, color="#000000", lw=1.0)
     ax.set_xscale("log")
+    plain_log_labels(ax.xaxis)  # 10⁻⁴ as text, not mathtext (a fifth of this figure's time)
     ax.set_yticks(y, [i for i, _, _ in judged], fontsize=8)
     ax.grid(alpha=0.3, axis="x", which="both")
     fig.subplots_adjust(left=0.3, right=0.98, bottom=0.75 / height, top=1 - 0.35 / height)
