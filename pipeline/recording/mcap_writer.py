@@ -230,11 +230,17 @@ def write_mcap(
         t = _ns(sim.in_last_cycle(ms.time_s))
         w.add_messages(cid, t, _scalar_payloads(_stamps(t), ms.values))
 
+    # the timestamps of each time array given (by identity): a network's vessels share one
+    stamped: dict[int, tuple[np.ndarray, np.ndarray, list[bytes]]] = {}
+
     def scalar_channel(topic: str, col: str, t, values, meta: dict) -> None:
         unit = unit_of_column(col)
         cid = w.register_channel(topic, "json", schema(f"pipeline.Scalar.{col}", _scalar_schema(col, unit)), meta)
-        ns = _ns(t)
-        w.add_messages(cid, ns, _scalar_payloads(_stamps(ns), values))
+        held = stamped.get(id(t))
+        if held is None or held[0] is not t:
+            ns = _ns(t)
+            held = stamped[id(t)] = (t, ns, _stamps(ns))  # holding t, so that its id is not reused
+        w.add_messages(cid, held[1], _scalar_payloads(held[2], values))
 
     nets = networks_of(content) if networks is None else networks
     write_networks_mcap(nets, scalar_channel, w.add_metadata)

@@ -34,6 +34,7 @@ titles name them; the MCAP file keeps SI):
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -188,19 +189,29 @@ def _cycle_index(content: RunContent, sim: SimulatedRun, t: np.ndarray) -> list:
     return [rr.TimeColumn("cycle", duration=np.asarray(t) - start)]
 
 
-def _series(rec: rr.RecordingStream, content: RunContent, sim: SimulatedRun, ent: str, t, values) -> None:
-    """A temporal series on both timelines (the ``cycle`` one holds the judged part)."""
-    t = np.asarray(t, float)
-    rec.send_columns(ent, indexes=[rr.TimeColumn("time", duration=t)], columns=rr.Scalars.columns(scalars=values))
-    sel = _judged_mask(content, sim)
-    lo, hi = sim.time_s[sel][0], sim.time_s[sel][-1]
-    keep = (t >= lo - 1e-12) & (t <= hi + 1e-12)
-    if keep.any():
-        rec.send_columns(
-            ent,
-            indexes=_cycle_index(content, sim, t[keep]),
-            columns=rr.Scalars.columns(scalars=np.asarray(values, float)[keep]),
-        )
+def _series(
+    rec: rr.RecordingStream, content: RunContent, sim: SimulatedRun, ent: str, t, values, indexes: dict | None = None
+) -> None:
+    """A temporal series on both timelines (the ``cycle`` one holds the judged part).
+
+    ``indexes`` keeps the time columns of each time array given (by identity) for the next
+    series on the same times: a run's probes, and a network's hundreds of vessel series,
+    share one time array, whose columns are then built once."""
+    key = (id(sim), id(t))
+    held = indexes.get(key) if indexes is not None else None
+    if held is None or held[0] is not sim or held[1] is not t:
+        times = np.asarray(t, float)
+        sel = _judged_mask(content, sim)
+        lo, hi = sim.time_s[sel][0], sim.time_s[sel][-1]
+        keep = (times >= lo - 1e-12) & (times <= hi + 1e-12)
+        cycle = _cycle_index(content, sim, times[keep]) if keep.any() else None
+        held = (sim, t, [rr.TimeColumn("time", duration=times)], keep, cycle)
+        if indexes is not None:
+            indexes[key] = held  # holding sim and t, so that their ids are not reused meanwhile
+    _, _, whole, keep, cycle = held
+    rec.send_columns(ent, indexes=whole, columns=rr.Scalars.columns(scalars=values))
+    if cycle is not None:
+        rec.send_columns(ent, indexes=cycle, columns=rr.Scalars.columns(scalars=np.asarray(values, float)[keep]))
 
 
 def _loops(content: RunContent, rec: rr.RecordingStream) -> None:
@@ -451,6 +462,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None, n
     stream = rr.binary_stream(recording=rec)
     networks = networks_of(content) if networks is None else networks
     rec.send_blueprint(blueprint(content, networks), make_active=False, make_default=True)
+    indexes: dict = {}  # the time columns of each time array (_series)
     drawn = _in_full(content)
     full, pictured = set(drawn), drawn[:2]  # pictured: the fields the blueprint shows as pictures
     for i, (label, sim) in enumerate(sorted(content.simulations.items())):
@@ -463,7 +475,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None, n
                 rr.SeriesLines(colors=[_shade(color, shade)], names=[f"{label}: {where}"], widths=[1.5]),
                 static=True,
             )
-            _series(rec, content, sim, ent, sim.time_s, sim.probes[col] * _scale(qty))
+            _series(rec, content, sim, ent, sim.time_s, sim.probes[col] * _scale(qty), indexes)
         if label not in full:
             continue
         for ent, arr, dims in (
@@ -498,7 +510,7 @@ def write_rrd(content: RunContent, path, provenance_extra: dict | None = None, n
         _series(rec, content, sim, ent, t, [ref.value * _scale(qty)] * 2)
     _judged_numbers(content, rec)
     _judged_bars(content, rec)
-    log_networks_rrd(rec, content, networks, _series)
+    log_networks_rrd(rec, content, networks, functools.partial(_series, indexes=indexes))
     models = sorted({m.model or "" for m in content.measured if m.group == "reference"})
     for ms in content.measured:
         qty = quantity_of(ms.column)
