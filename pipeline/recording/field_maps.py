@@ -1,6 +1,6 @@
 """Space–time fields as pictures a reviewer reads: η(z, t) and v_z(r, t) at mid-tube over the
 judged part, drawn with their axes in physical units (time in seconds of the cycle, z and r in
-mm) and a colour scale with its unit.
+mm) and a colour scale with its unit; their title is the name of the view that shows them.
 
 Rerun's tensor view shows a field's values on hover but no axis values and no colour scale;
 the recording keeps the tensors (``/fields/...``) for that and adds these pictures
@@ -13,12 +13,12 @@ import functools
 
 import numpy as np
 
-from ..figure_text import fix_titles
 from ..runfolder import SimulatedRun
 
 __all__ = ["FIELD_MAPS", "field_map"]
 
-#: entity name -> (title, colour-bar label, factor from SI, what is down the y axis)
+#: entity name -> (title (of the view that shows the picture), colour-bar label, factor from SI,
+#: what is down the y axis)
 FIELD_MAPS = {
     "eta_zt": ("wall displacement η(z, t)", "η [mm]", 1e3, "z [mm]"),
     "vz_rt": ("axial velocity v_z(r, t) at mid-tube", "v_z [m/s]", 1.0, "r [mm]"),
@@ -46,7 +46,7 @@ def field_map(
     -------
     ndarray of uint8, shape (height_px, width_px, 3)
     """
-    title, bar, factor, ylabel = FIELD_MAPS[name]
+    _, bar, factor, ylabel = FIELD_MAPS[name]
     t = sim.time_s[judged]
     t = t - t[0]
     if name == "eta_zt":
@@ -63,8 +63,6 @@ def field_map(
     colorbar.set_label(bar)
     ax.set_xlabel("time in the judged cycle [s]")
     ax.set_ylabel(ylabel)
-    ax.set_title(f"{sim.label}: {title}", fontsize=10)
-    fix_titles(canvas.figure)
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
     return np.array(rgba[..., :3])  # a copy: the next picture draws into the same buffer
@@ -84,5 +82,7 @@ def _canvas(width_px: int, height_px: int):
     ax = fig.subplots()
     first = ax.pcolormesh([0.0, 1.0], [0.0, 1.0], np.zeros((2, 2)), shading="nearest", cmap="viridis")
     colorbar = fig.colorbar(first, ax=ax, pad=0.02)
-    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.9)
+    # no title: the view that shows the picture is named with it (rerun_writer.blueprint), and
+    # drawing it cost a tenth of the picture's processor time; the field takes its room
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.96)
     return FigureCanvasAgg(fig), ax, colorbar

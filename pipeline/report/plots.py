@@ -409,7 +409,14 @@ def judged_figure(content: RunContent, path: Path) -> bool:
     ax.axvline(1.0, color="#000000", lw=1.0)
     ax.set_xscale("log")
     plain_log_labels(ax.xaxis)  # 10⁻⁴ as text, not mathtext (a fifth of this figure's time)
-    ax.set_yticks(y, [i for i, _, _ in judged], fontsize=8)
+    # the names as texts where matplotlib puts y tick labels (its transform for them): each is
+    # laid out once, where a tick label is laid out three times (for the axis label's place,
+    # the offset text's, then to draw it), a fifth of this figure's processor time
+    ax.set_yticks(y, [""] * len(y))
+    pad = matplotlib.rcParams["ytick.major.pad"] + ax.yaxis.get_tick_padding()  # [pt], as a tick's
+    trans, va, ha = ax.get_yaxis_text1_transform(pad)
+    for yi, (name, _, _) in zip(y, judged, strict=True):
+        ax.text(0.0, yi, name, transform=trans, va=va, ha=ha, fontsize=8)
     ax.grid(alpha=0.3, axis="x", which="both")
     fig.subplots_adjust(left=0.3, right=0.98, bottom=0.75 / height, top=1 - 0.35 / height)
     save_png(fig, path)
