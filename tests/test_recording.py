@@ -95,29 +95,42 @@ def test_a_field_map_draws_the_field_it_is_given(run_dir):
     assert (flat[:, :40] < 200).any()  # the y axis' labels at the left margin
 
 
-def test_a_field_map_on_the_reused_figure_is_as_on_a_new_one(run_dir):
-    """The pictures of a process are drawn on one figure (field_maps._canvas): each picture
-    is the one a new figure draws, whatever was drawn on it before (other limits, other
-    field, other colour range)."""
+def test_a_field_map_colours_each_pixel_by_the_sample_nearest_it(run_dir):
+    """Inside its frame, each pixel of a field map has the colour of the field's sample nearest
+    the pixel's centre in time and in z (as matplotlib's pcolormesh(shading="nearest") draws
+    it), on matplotlib's viridis over the field's range; and a picture depends on its field
+    only (drawn again after another field, it is the same)."""
     import dataclasses
 
+    from matplotlib import colormaps
+
     from pipeline.recording import field_maps
+    from pipeline.recording.network_view import colour_scale
     from pipeline.runfolder import load_run
 
     sim = next(iter(load_run(run_dir).simulations.values()))
     judged = sim.last_cycle()
+    pic = field_maps.field_map(sim, judged, "eta_zt")
+    left, top, right, bottom = field_maps.plot_box(560, 360)
+    t = sim.time_s[judged] - sim.time_s[judged][0]
+    z = sim.z_m * 1e3
+    values = sim.eta_zt_m[judged] * 1e3
+    # the cells' outer edges lie half a spacing beyond the first and last samples
+    t_lo, t_hi = t[0] - (t[1] - t[0]) / 2, t[-1] + (t[-1] - t[-2]) / 2
+    z_lo, z_hi = z[0] - (z[1] - z[0]) / 2, z[-1] + (z[-1] - z[-2]) / 2
+    tc = t_lo + (np.arange(left, right) - left + 0.5) * (t_hi - t_lo) / (right - left)
+    zc = z_hi - (np.arange(top, bottom) - top + 0.5) * (z_hi - z_lo) / (bottom - top)
+    i = np.abs(tc[:, None] - t[None, :]).argmin(axis=1)
+    k = np.abs(zc[:, None] - z[None, :]).argmin(axis=1)
+    expected = colour_scale(values[i][:, k].T, values.min(), values.max())
+    assert np.array_equal(pic[top:bottom, left:right], expected)
+    # colour_scale is matplotlib's viridis (a table of its 256 colours)
+    u = np.random.default_rng(0).uniform(-0.5, 1.5, 10_000)
+    viridis = (255 * colormaps["viridis"](np.clip(u, 0, 1))[:, :3] + 0.5).astype(np.uint8)
+    assert np.array_equal(colour_scale(u, 0.0, 1.0), viridis)
     other = dataclasses.replace(sim, eta_zt_m=-3.0 * sim.eta_zt_m, z_m=2.0 * sim.z_m, time_s=0.5 * sim.time_s)
-
-    def new_figure(s, name):
-        field_maps._canvas.cache_clear()
-        return field_maps.field_map(s, judged, name)
-
-    first, second = new_figure(sim, "eta_zt"), new_figure(other, "eta_zt")
-    assert not np.array_equal(first, second)
-    field_maps._canvas.cache_clear()
-    for s, name in ((sim, "vz_rt"), (sim, "eta_zt"), (other, "eta_zt"), (sim, "eta_zt")):
-        drawn = field_maps.field_map(s, judged, name)
-        assert np.array_equal(drawn, new_figure(s, name) if name == "vz_rt" else first if s is sim else second)
+    assert not np.array_equal(field_maps.field_map(other, judged, "eta_zt"), pic)
+    assert np.array_equal(field_maps.field_map(sim, judged, "eta_zt"), pic)
 
 
 def test_rerun_cli_verifies_the_file(run_dir):

@@ -21,6 +21,7 @@ section, :func:`pipeline.network_layout.load_network`):
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -57,13 +58,28 @@ def networks_of(content: RunContent) -> dict[str, NetworkRun]:
     return {k: nets[k] for k in simplest_first(nets, content.metrics.get("configurations") or {})}
 
 
-def colour_scale(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """RGB (uint8, ``(..., 3)``) of ``values`` on viridis over [lo, hi] (clipped)."""
+@functools.cache
+def _viridis() -> np.ndarray:
+    """matplotlib's viridis as RGB (uint8, (256, 3)): its colours, rounded."""
     from matplotlib import colormaps
 
+    cmap = colormaps["viridis"]
+    return (255 * cmap(np.arange(cmap.N))[:, :3] + 0.5).astype(np.uint8)
+
+
+def colour_scale(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """RGB (uint8, ``(..., 3)``) of ``values`` on viridis over [lo, hi] (clipped; NaN black):
+    the colour of the 256 that matplotlib's colormap picks for each value, taken from a table
+    (the colormap itself works in floats, RGBA, about five times as long)."""
+    lut = _viridis()
     span = hi - lo if hi > lo else 1.0
     u = np.clip((np.asarray(values, float) - lo) / span, 0.0, 1.0)
-    return (255 * colormaps["viridis"](u)[..., :3] + 0.5).astype(np.uint8)
+    bad = np.isnan(u)
+    # as the colormap: the value's bin of 256, the top one holding 1.0 too
+    index = np.minimum((np.where(bad, 0.0, u) * len(lut)).astype(np.intp), len(lut) - 1)
+    rgb = lut[index]
+    rgb[bad] = 0
+    return rgb
 
 
 def _pieces(net: NetworkRun) -> tuple[list[np.ndarray], list[float], list[str]]:
