@@ -228,10 +228,12 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
     ]
     if not network:
         panels.append(("pressure_drop_pa", "P(0) − P(L) [kPa]", 1e-3, False))
+    # the rows of a network share their time axes (each row the same judged cycle): the time's
+    # ticks and label only under the last row, where each row repeated them
     fig, axes = plt.subplots(
-        len(rows), len(panels), figsize=(4.25 * len(panels), 4.2 * len(rows)), dpi=80, squeeze=False
+        len(rows), len(panels), figsize=(4.25 * len(panels), 4.2 * len(rows)), dpi=80, squeeze=False, sharex="col"
     )
-    for ax, (title, members, placed) in zip(axes, rows, strict=True):
+    for row, (ax, (title, members, placed)) in enumerate(zip(axes, rows, strict=True)):
         for k, (label, site) in enumerate(members):
             s = content.simulations[label]
             sel = s.last_cycle()
@@ -272,7 +274,9 @@ def benchmark_figure(content: RunContent, path: Path) -> None:
                     )
         where = f"{title.replace('@', ' at the ')}: " if title else "at mid: "
         for a, (_, unit, _, _) in zip(ax, panels, strict=True):
-            a.set(xlabel="time in the judged cycle [s]", ylabel=where + unit if a is ax[0] else unit)
+            a.set_ylabel(where + unit if a is ax[0] else unit)
+            if row == len(rows) - 1:
+                a.set_xlabel("time in the judged cycle [s]")
             a.set_title(where.rstrip(": ") + ", " + unit.split(" [")[0], fontsize=10)
             a.grid(alpha=0.3)
     if network:  # one legend for every row (the same simulations, in the same colours)
