@@ -99,13 +99,16 @@ def test_the_matrix_power_is_the_repeated_product():
 
 
 @pytest.mark.parametrize("corrections", [[], ["epsilon"], ["epsilon-paper"]])
-def test_the_runs_first_period_replays_the_shootings_last_as_stepping_it_again_would(monkeypatch, corrections):
+def test_the_runs_first_period_replays_the_shootings_last_as_stepping_it_again_would(corrections):
     # the periodic start keeps the levels of the period the shooting stepped last from the
     # state it returns, and the run's first period restores them instead of stepping them
     # again: the same steps from the same level and memory, so every output of the run is the
     # stepped one's exactly ((4.26)'s v_z¹ is set to its periodic state after that period:
-    # nothing to replay)
-    from pipeline.model import shooting
+    # nothing to replay). The twin that steps it again is a copy of the same simulation with
+    # its kept levels dropped (a second shooting would reach the same state and memory; the
+    # shooting that keeps none, beyond shooting.REPLAY_BYTES, is the network's test's:
+    # tests/test_network_free_boundary.py, the same shooting module)
+    import copy
 
     # a shooting of two or three periods (the first period's levels are not replayed), a run
     # of the replayed period and half a stepped one
@@ -115,8 +118,6 @@ def test_the_runs_first_period_replays_the_shootings_last_as_stepping_it_again_w
     assert kept == (0 if corrections == ["epsilon-paper"] else replayed.shooting.steps_per_period)
     if not kept:
         return
-    a = replayed.run()
-    monkeypatch.setattr(shooting, "REPLAY_BYTES", 0)
-    stepped = _coarse_latex(corrections, start="periodic", tol=1e-4, duration_s=1.5)
-    assert stepped._replay is None
-    assert_identical(a, stepped.run())
+    stepped = copy.deepcopy(replayed)
+    stepped._replay = None
+    assert_identical(replayed.run(), stepped.run())
