@@ -28,8 +28,9 @@ FIELDS = ("eta_field_m", "pressure_field_pa", "vz_field_m_s")
 PAIRS = (("pressure_mid_pa", "pressure_pa"), ("flow_mid_m3_s", "flow_m3_s"), ("eta_mid_m", "eta_m"))
 
 
-def _run(problem, dt, solution, nz=16):
-    num = Numerics(2.0, nz, 10, dt, 0.01, 0.25, 1.0, start="periodic", radial_basis="spectral")
+def _run(problem, dt, solution, nz=16, duration=2.0):
+    """A run from the periodic state of ``duration`` [s] (1 Hz forcing), its fields over the last cycle."""
+    num = Numerics(duration, nz, 10, dt, 0.01, 0.25, duration - 1.0, start="periodic", radial_basis="spectral")
     sim = NetworkSimulation(problem, num, {n: nz for n in problem.names}, periodic_solution=solution)
     return sim.run()
 
@@ -69,9 +70,11 @@ def _pressure_driven_taper(wall_viscosity: float) -> NetworkProblem:
     ids=["windkessels-elastic", "windkessels-viscoelastic", "pressures-taper-elastic", "pressures-taper-viscoelastic"],
 )
 def test_the_stepped_run_converges_to_the_semi_discrete_solution_at_order_two(problem):
-    exact = _run(problem, 0.01, "semi-discrete")
+    # one cycle: both start on the periodic state, so every cycle of the stepped run differs from
+    # the semi-discrete one by the same time error (two cycles' errors, measured: the same to 4e-6)
+    exact = _run(problem, 0.01, "semi-discrete", duration=1.0)
     assert exact.steps == 0 and exact.periodicity["solution"] == "semi-discrete"
-    errors = [_difference(_run(problem, dt, "stepped"), exact) for dt in (0.01, 0.005, 0.0025)]
+    errors = [_difference(_run(problem, dt, "stepped", duration=1.0), exact) for dt in (0.01, 0.005, 0.0025)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert errors[-1] < 1e-3
     assert np.all(np.abs(orders - 2.0) < 0.1), (errors, orders)
