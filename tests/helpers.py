@@ -93,6 +93,17 @@ def fit_order(h, err) -> float:
     return float(np.polyfit(np.log(np.asarray(h, float)), np.log(np.asarray(err, float)), 1)[0])
 
 
+def shared_array(shared_once, name: str, make) -> np.ndarray:
+    """The array ``make()`` computed once for the session, by the first pytest-xdist worker that
+    asks (``shared_once``, tests/conftest.py): a refinement study's level that several studies
+    share is run once."""
+
+    def write(folder: Path) -> None:
+        np.save(folder / "array.npy", make())
+
+    return np.load(shared_once(name, write) / "array.npy")
+
+
 @contextlib.contextmanager
 def small_disk(where: Path, size: str) -> Iterator[Path]:
     """A filesystem of ``size`` (a tmpfs, e.g. "400k", "16m") mounted at ``where``, unmounted

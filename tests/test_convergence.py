@@ -9,11 +9,9 @@ the start from rest puts no weak singularity on the waves (a kink in d2p/dt2 wou
 with an elastic wave and spoil the max-norm orders).
 """
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from helpers import fit_order, fluid, numerics, quiet_start, run, vessel
+from helpers import fit_order, fluid, numerics, quiet_start, run, shared_array, vessel
 
 from pipeline.model import Problem
 
@@ -39,11 +37,10 @@ def _run_series(shared_once, scheme: str, wall: float, nz: int, nr: int, dt: flo
     studies (32 cells, 33 nodes, 1 ms) is also the finest of second-order's t study, so each
     scheme and wall would otherwise run it two or three times."""
 
-    def make(folder: Path) -> None:
-        res, _ = run(_problem(wall), numerics(0.5, nz, nr, dt, out=4e-3), scheme=scheme)
-        np.save(folder / "series.npy", _series(res))
+    def make() -> np.ndarray:
+        return _series(run(_problem(wall), numerics(0.5, nz, nr, dt, out=4e-3), scheme=scheme)[0])
 
-    return np.load(shared_once(f"convergence-{scheme}-{wall!r}-{nz}-{nr}-{dt!r}", make) / "series.npy")
+    return shared_array(shared_once, f"convergence-{scheme}-{wall!r}-{nz}-{nr}-{dt!r}", make)
 
 
 STUDIES = {

@@ -3,11 +3,12 @@ Windkessel, against answers known exactly (svOneDSolver's steady tests, the peri
 extended to these ends), observed orders, and the mass and energy balances."""
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
 import pytest
-from helpers import fit_order, fluid, last_cycle_errors, vessel
+from helpers import fit_order, fluid, last_cycle_errors, shared_array, vessel
 
 from pipeline.model import (
     FlowEnd,
@@ -119,26 +120,30 @@ STUDIES = {
 }
 
 
-@pytest.mark.parametrize("direction", list(STUDIES))
-def test_observed_orders_with_a_flow_inlet_and_a_windkessel(direction):
-    levels, build = STUDIES[direction]
+def _level(nz: int, nr: int, dt: float) -> np.ndarray:
+    """The judged series of one level: the z, r and t studies share their finest but one
+    (32 cells, 33 nodes, 1 ms), run once for the session (:func:`shared_array`)."""
     pr = _flow_windkessel(quiet=True)
     pr = Problem(dataclasses.replace(pr.vessel, young_modulus_pa=2e5), pr.fluid, pr.inlet, pr.outlet)
+    res = Simulation(pr, Numerics(0.5, nz, nr, dt, 4e-3, 0.5, 0.5), ModelOptions(())).run()
+    i = np.searchsorted(res.time_s, 0.05)
+    return np.concatenate(
+        [
+            res.probes["eta_mid_m"][i:] / 1e-4,
+            res.probes["flow_mid_m3_s"][i:] / 1e-5,
+            res.probes["pressure_outlet_pa"][i:] / 1e3,
+            res.probes["windkessel_pressure_pa"][i:] / 1e3,
+        ]
+    )
+
+
+@pytest.mark.parametrize("direction", list(STUDIES))
+def test_observed_orders_with_a_flow_inlet_and_a_windkessel(direction, shared_once):
+    levels, build = STUDIES[direction]
     out = []
     for lv in levels:
         nz, nr, dt = build(lv)
-        res = Simulation(pr, Numerics(0.5, nz, nr, dt, 4e-3, 0.5, 0.5), ModelOptions(())).run()
-        i = np.searchsorted(res.time_s, 0.05)
-        out.append(
-            np.concatenate(
-                [
-                    res.probes["eta_mid_m"][i:] / 1e-4,
-                    res.probes["flow_mid_m3_s"][i:] / 1e-5,
-                    res.probes["pressure_outlet_pa"][i:] / 1e3,
-                    res.probes["windkessel_pressure_pa"][i:] / 1e3,
-                ]
-            )
-        )
+        out.append(shared_array(shared_once, f"ends-orders-{nz}-{nr}-{dt!r}", functools.partial(_level, nz, nr, dt)))
     diffs = [float(np.max(np.abs(a - b))) for a, b in zip(out[:-1], out[1:], strict=True)]
     h = [1.0 / (lv - 1) if direction == "r" else (1.0 / lv if direction == "z" else lv) for lv in levels[:-1]]
     assert fit_order(h, diffs) == pytest.approx(2.0, abs=0.25), diffs
