@@ -131,8 +131,11 @@ def test_wall_fit_recovers_known_parameters_from_model_data():
     from pipeline.model import ModelOptions, Problem, Simulation
 
     pr = Problem(vessel(young_modulus_pa=8e5, wall_viscosity_pa_s=3e3), fluid(), sine(3000.0), sine(1500.0))
-    res = Simulation(pr, defaults(pr, 6.0, output_interval_s=2e-3), ModelOptions(("delta", "epsilon"))).run()
-    sel = res.time_s > 5.0 + 1e-9
+    # one cycle on the periodic state (the default start): its fit is the sixth cycle's to 1e-14
+    num = defaults(pr, 1.0, output_interval_s=2e-3)
+    assert num.start == "periodic"
+    res = Simulation(pr, num, ModelOptions(("delta", "epsilon"))).run()
+    sel = res.time_s > 1e-9
     fit = fit_wall(
         res.time_s[sel], res.probes["diameter_mid_m"][sel], res.probes["pressure_mid_pa"][sel], 0.011, 0.0009
     )
