@@ -49,8 +49,10 @@ CASES = [
 @pytest.mark.parametrize("corrections,bc", CASES)
 def test_blocked_path_equals_the_step_by_step_scheme(wall, corrections, bc):
     pr = Problem(vessel(wall_viscosity_pa_s=wall), fluid(), quiet_start(3000.0, 3.0), sine(1000.0, 2.0))
-    # 151 steps: blocks of 16 leave a short last block (the fused schedule's special case)
-    num = Numerics(0.151, 16, 9, 1e-3, 2e-3, 0.05, 0.05)
+    # 71 steps: blocks of 16 leave a short last block (the fused schedule's special case; the
+    # corrections, a block behind, step its rest alone); fields at 20, 40 and 60 steps, inside
+    # the second to fourth blocks (151 steps had five more full blocks before the same short one)
+    num = Numerics(0.071, 16, 9, 1e-3, 2e-3, 0.02, 0.02)
     (a, sa), (b, sb) = _pair(pr, num, corrections, bc, block=16)
     assert np.abs(b.probes["eta_mid_m"]).max() > 0
     assert _worst(a, b) < 1e-11
@@ -122,7 +124,7 @@ def test_blocked_path_equals_the_step_by_step_scheme_with_flux_ends(wall, correc
 
     pr = _flow_windkessel(quiet=True)
     pr = Problem(dataclasses.replace(pr.vessel, wall_viscosity_pa_s=wall), pr.fluid, pr.inlet, pr.outlet)
-    num = Numerics(0.151, 16, 9, 1e-3, 2e-3, 0.05, 0.05)
+    num = Numerics(0.071, 16, 9, 1e-3, 2e-3, 0.02, 0.02)  # as above: a short last block of 16
     (a, _), (b, _) = _pair(pr, num, corrections, block=16)
     assert np.abs(b.probes["windkessel_pressure_pa"]).max() > 0
     assert _worst(a, b) < 1e-11
