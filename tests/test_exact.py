@@ -85,7 +85,8 @@ def test_solver_started_from_rest_reaches_the_exact_periodic_solution(name):
     pr = _problem(**dict(params))
     ex = exact_for(pr)
     assert pr.vessel.length_m / ex.wavelength_m() < 0.1
-    res, _ = run(pr, defaults(pr, duration))
+    # from rest, as the test says (the default start is the periodic state since it exists)
+    res, _ = run(pr, defaults(pr, duration, start="rest"))
     err = last_cycle_errors(res, ex, pr.inlet.period_s)
     for key in ("eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s", "vz"):
         assert err[key] < tol, (name, err)
@@ -123,10 +124,13 @@ def test_the_periodic_state_with_short_waves_is_the_exact_one_to_the_grids_error
 
 def test_latex_tube_with_water_from_rest_long_run():
     """Table 4.1's latex tube with water: the slowest transient (a mean flow decaying at
-    nu j0^2/R^2 = 0.17 1/s) needs a long run, cheap at the default resolution."""
+    nu j0^2/R^2 = 0.17 1/s) needs a long run, cheap at the default resolution. From rest (the
+    default start is the periodic state, where there is no transient to wait for): the last
+    cycle's largest error (v_z) is 1.0e-3 after 45 s, 1.5e-4 after 60 s, 7.8e-5 (the grid's)
+    after 90 s (measured)."""
     pr = _problem()
     ex = exact_for(pr)
-    res, _ = run(pr, defaults(pr, 90.0))
+    res, _ = run(pr, defaults(pr, 60.0, start="rest"))
     err = last_cycle_errors(res, ex, 1.0)
     assert max(err["eta_mid_m"], err["pressure_mid_pa"], err["flow_mid_m3_s"], err["vz"]) < 1e-3, err
 
