@@ -92,7 +92,8 @@ def test_flow_inlet_windkessel_outlet_matches_the_exact_periodic_solution(wall):
     the exact periodic state, each harmonic with the outlet impedance R1 + R2/(1 + iωR2C)."""
     pr = _flow_windkessel(wall, mu=3.5e-2)
     ex = PeriodicSolution(pr.vessel, pr.fluid, 1.0, pr.inlet, pr.outlet)
-    res = Simulation(pr, default_numerics(pr, 12.0), ModelOptions(())).run()
+    # from rest, as said (the default start is the periodic state since it exists)
+    res = Simulation(pr, default_numerics(pr, 12.0, start="rest"), ModelOptions(())).run()
     err = last_cycle_errors(res, ex, 1.0)
     for key in ("eta_mid_m", "pressure_mid_pa", "flow_mid_m3_s", "vz"):
         assert err[key] < 1e-3, err
