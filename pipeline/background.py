@@ -72,9 +72,11 @@ def _warm_up_figures() -> None:
 class BackgroundRecorder:
     """Record run folders and draw their report figures in two worker processes (one for
     the recordings, which imports the Rerun SDK, one for the figures, which imports
-    matplotlib), in the order the folders are submitted; since a figure costs about four
-    recordings, the recording worker also draws every other figure. With the main process's
-    simulations this keeps two cores busy.
+    matplotlib's figures), in the order the folders are submitted. With the main process's
+    simulations this keeps two cores busy. The recording worker draws no figure: one would
+    make it import matplotlib's figures too (its field maps are drawn without them), which
+    cost more than the figures it took over (measured on the user's two small experiments as
+    a process, 4 interleaved pairs: 6.79 -> 5.53 s of processor time, wall 10.5 -> 8.5 s).
 
     Use as a context manager; leaving it waits for the workers (an error or an interrupt
     cancels the work not yet started; each file is written atomically, so nothing
@@ -100,11 +102,7 @@ class BackgroundRecorder:
     def submit(self, folder: str | Path) -> None:
         """Queue the recordings and the figure of a finished run folder."""
         f = str(folder)
-        # a figure takes about four times a recording: every other one goes to the recording
-        # worker, which is idle otherwise (it imports matplotlib once for them; measured: the
-        # six experiments of the session-start main job in 4.2 s instead of 4.9 s)
-        where = "record" if len(self._jobs) % 2 == 1 else "figure"
-        jobs = self._pools["record"].submit(_record, f), self._pools[where].submit(_figure, f)
+        jobs = self._pools["record"].submit(_record, f), self._pools["figure"].submit(_figure, f)
         self._jobs.append((Path(folder), *jobs))
 
     def finish(self) -> list[tuple[Path, dict, float]]:
