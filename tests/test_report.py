@@ -78,10 +78,10 @@ def test_the_reports_figures_are_drawn_afresh_byte_for_byte_on_a_new_and_on_a_re
     plots._judged_axes) is the one a new figure draws, whatever was drawn on it before.
 
     The order makes the last claim: the first experiment is drawn here on a new figure and
-    matches the worker's copy, which the worker drew on its reused figure after another
-    experiment (each worker draws every other folder: BackgroundRecorder.submit); the next
-    ones are drawn here on the reused figure after other experiments than in the worker
-    (other simulations, limits, legends and numbers of bars)."""
+    matches the worker's copy, which the worker drew on its reused figure after other
+    experiments (the one figure worker draws every folder in order: BackgroundRecorder.submit);
+    the next ones are drawn here on the reused figure after other experiments than in the
+    worker (other simulations, limits, legends and numbers of bars)."""
     from pipeline.network_layout import load_networks
     from pipeline.report import plots
     from pipeline.report.network_figure import network_figure, pictured
@@ -95,7 +95,8 @@ def test_the_reports_figures_are_drawn_afresh_byte_for_byte_on_a_new_and_on_a_re
 
     plots._experiment_canvas.cache_clear()
     plots._judged_axes.cache_clear()
-    # a new figure here; in its worker, the figure reused after armentano-canine-aorta's
+    # a new figure here; in the worker, the figure reused after armentano-human-femoral's (the
+    # shipped experiments before it include two drawn on the experiment figure)
     first, then = "elastic-vs-viscoelastic", "texas-heart-latex-tube"
     assert SHIPPED.index(first) >= 2
     same(plots.experiment_figure, first, "")
