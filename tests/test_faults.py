@@ -349,29 +349,45 @@ def test_a_recording_on_a_nearly_full_disk_is_complete_or_absent(main_job, tmp_p
 
 
 def test_a_fifo_or_a_bom_in_a_dataset(tmp_path):
-    """A FIFO given as a dataset file is one line, not a hang (in a process of its own, so
-    that a hang is a timeout, not a stuck test); a UTF-8 byte-order mark is read as the text
-    it precedes (in this process: the same facts as the file without it)."""
+    """A FIFO given as a dataset file is one line, not a hang; a UTF-8 byte-order mark is
+    read as the text it precedes (the same facts as the file without it). Both in this
+    process: the FIFO is read in a thread, and a reader stuck on it is let go by opening it
+    for writing, so that a hang fails the test instead of stopping it (no process needed)."""
+    import threading
+
     from pipeline.datasets import load_dataset
+    from pipeline.errors import ConfigError
 
     data = tmp_path / "data"
     shutil.copytree(ROOT / "datasets" / "texas-heart-mock-loop", data / "texas-heart-mock-loop")
     folder = data / "texas-heart-mock-loop"
     csv = next(folder.glob("*.csv"))
     csv.write_bytes(b"\xef\xbb\xbf" + csv.read_bytes())
-    code = (
-        "import sys; from pipeline.datasets import load_dataset; from pipeline.errors import ConfigError\n"
-        "try:\n    load_dataset('texas-heart-mock-loop', sys.argv[1])\n"
-        "except ConfigError as e:\n    print(e, file=sys.stderr); sys.exit(2)\n"
-    )
     assert cli.main(["dataset-checksums", "texas-heart-mock-loop", "--root", str(data)]) == 0
     with_bom = load_dataset("texas-heart-mock-loop", data).facts
     assert with_bom.equals(load_dataset("texas-heart-mock-loop", ROOT / "datasets").facts), with_bom.columns
     csv.unlink()
     os.mkfifo(csv)
-    bad = subprocess.run([sys.executable, "-c", code, str(data)], capture_output=True, cwd=ROOT, timeout=60)
-    err = bad.stderr.decode().strip()
-    assert bad.returncode == 2 and "\n" not in err and csv.name in err and "regular file" in err, err
+    outcome: list[BaseException | None] = []
+
+    def load() -> None:
+        try:
+            load_dataset("texas-heart-mock-loop", data)
+            outcome.append(None)
+        except BaseException as exc:  # handed to the test's thread
+            outcome.append(exc)
+
+    reader = threading.Thread(target=load, daemon=True)
+    reader.start()
+    reader.join(timeout=30)  # milliseconds when it works
+    hung = reader.is_alive()
+    if hung:  # a writer lets a reader blocked in open() go (it then reads an empty file)
+        os.close(os.open(csv, os.O_WRONLY | os.O_NONBLOCK))
+        reader.join(timeout=60)
+    assert not hung, "reading the FIFO hung"
+    err = str(outcome[0])
+    assert isinstance(outcome[0], ConfigError), outcome
+    assert "\n" not in err and csv.name in err and "regular file" in err, err
 
 
 def test_an_experiment_of_too_many_simulations_is_refused(tmp_path, capsys):
