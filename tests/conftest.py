@@ -93,16 +93,23 @@ def user_folder(shared_once) -> Path:
 
 @pytest.fixture(scope="session")
 def user_finished_run(user_folder, shared_once) -> Path:
-    """A runs folder where USER_EXPERIMENTS have run, as a user runs them (a process of its
-    own), once for the session. Early in the session, unlike the shipped experiments' run
-    (:func:`main_job`), so the tests that only need some finished run (recordings, a
-    screenshot, interrupts) need not wait for that one."""
+    """A runs folder where USER_EXPERIMENTS have run, once for the session. Early in the
+    session, unlike the shipped experiments' run (:func:`main_job`), so the tests that only
+    need some finished run (recordings, a screenshot, interrupts) need not wait for that one.
+    Run in the test process: its forked workers inherit the Rerun SDK and matplotlib imported
+    here (measured on the test that first asks for it: 10.7-10.8 -> 7.9-8.3 s of processor
+    time, with the session's verification status, 3 interleaved pairs); the command as a
+    process of its own is :func:`main_job`'s run, whole, and the fault tests', interrupted."""
+    import contextlib
+    import io
 
     def make(folder: Path) -> None:
-        proc = subprocess.run(
-            user_run_command(user_folder, folder / "runs"), capture_output=True, cwd=ROOT, timeout=600
-        )
-        assert proc.returncode == 0, proc.stderr.decode()
+        from pipeline import cli
+
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            code = cli.main(user_run_args(user_folder, folder / "runs"))
+        assert code == 0, err.getvalue()
 
     return shared_once("user-finished-run", make) / "runs"
 
