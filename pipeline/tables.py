@@ -129,6 +129,20 @@ def write_table(path: Path, columns: dict[str, np.ndarray]) -> Path:
     return t.close()
 
 
+def _floats(column) -> np.ndarray:
+    """A Parquet column read (a pyarrow ChunkedArray) as a writable float array, the same
+    numbers. A float64 column without nulls, as every table here is written, is copied from its
+    buffers: pyarrow's to_numpy imports pandas (about half a second of a command's start-up,
+    for `pipeline record`, `export`, `screenshot`); any other column goes through to_numpy."""
+    import pyarrow as pa
+
+    chunks = column.chunks
+    if not all(c.type == pa.float64() and c.null_count == 0 for c in chunks):
+        return np.array(column.to_numpy(), dtype=float)
+    parts = [np.frombuffer(c.buffers()[1], dtype="<f8", count=len(c), offset=8 * c.offset) for c in chunks]
+    return np.concatenate(parts).astype(float, copy=False) if parts else np.zeros(0)
+
+
 def read_table(path: Path, columns: list[str] | None = None) -> dict[str, np.ndarray]:
     """The columns of a Parquet table as (writable) float arrays, exactly as written. Raises
     OSError or ValueError (pyarrow's ArrowInvalid) for a file that is not a readable Parquet
@@ -141,7 +155,7 @@ def read_table(path: Path, columns: list[str] | None = None) -> dict[str, np.nda
         if missing:
             raise ValueError(f"{path}: no column {missing[0]!r}")
         table = f.read(columns=columns)
-    return {name: np.array(table.column(name).to_numpy(), dtype=float) for name in table.column_names}
+    return {name: _floats(table.column(name)) for name in table.column_names}
 
 
 def write_csv(path: Path, columns: list[str], data: np.ndarray, append: bool = False) -> None:
@@ -184,5 +198,5 @@ def export_csv(parquet: Path, csv: Path) -> Path:
     write_csv(csv, names, np.zeros((0, len(names))))
     for g in range(f.num_row_groups):
         t = f.read_row_group(g)
-        write_csv(csv, names, np.column_stack([t.column(c).to_numpy() for c in names]), append=True)
+        write_csv(csv, names, np.column_stack([_floats(t.column(c)) for c in names]), append=True)
     return csv
