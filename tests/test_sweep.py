@@ -274,6 +274,20 @@ def test_unreachable_scheduler_fails_fast(tmp_path, capsys, monkeypatch):
     assert "no Dask scheduler answered within 1 s" in err, err  # the connect timeout, not the probe's bound
 
 
+def test_a_scheduler_without_dask_installed_is_one_line(tmp_path, capsys, monkeypatch):
+    """Without Dask's distributed installed, a scheduler address is refused at once with the
+    extra to install (found without importing it: no probe is started)."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "distributed" else real(name, *a))
+    s = _sweep(tmp_path, '[sweep.grid]\n"numerics.duration_s" = [1.0]\n')
+    assert cli.main(["sweep", str(s), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "pip install 'arterial-fsi-pipeline[dask]'" in err, err
+    assert not (tmp_path / "o").exists()
+
+
 def test_calibration_by_simulation_recovers_a_known_modulus(tmp_path):
     """Synthetic target made by the model at E = 1.1e6 Pa; the fit over simulations run on
     the sweep executor must return it."""

@@ -25,14 +25,25 @@ SLURM_DEFAULTS: dict = {"cores": 1, "processes": 1, "memory": "2GB", "walltime":
 CONNECT_TIMEOUT_S = 10
 
 
+_NO_DASK = "the Dask scheduler needs the optional extra: pip install 'arterial-fsi-pipeline[dask]'"
+
+
 def _dask():
     try:
         import distributed
     except ImportError:
-        raise PipelineError(
-            "the Dask scheduler needs the optional extra: pip install 'arterial-fsi-pipeline[dask]'"
-        ) from None
+        raise PipelineError(_NO_DASK) from None
     return distributed
+
+
+def _dask_installed() -> None:
+    """Refuse at once when Dask's distributed is not installed, without importing it (about a
+    second of processor time: the probe's child imports it, and this process only once a
+    scheduler has answered)."""
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise PipelineError(_NO_DASK)
 
 
 def check_options(scheduler: str | None, workers: int | None) -> None:
@@ -72,7 +83,7 @@ def probe_scheduler(address: str) -> None:
     import subprocess
     import sys
 
-    _dask()
+    _dask_installed()
 
     def limit() -> None:  # pragma: no cover - runs in the child
         import resource
