@@ -132,8 +132,9 @@ def write_table(path: Path, columns: dict[str, np.ndarray]) -> Path:
 def _floats(column) -> np.ndarray:
     """A Parquet column read (a pyarrow ChunkedArray) as a writable float array, the same
     numbers. A float64 column without nulls, as every table here is written, is copied from its
-    buffers: pyarrow's to_numpy imports pandas (about half a second of a command's start-up,
-    for `pipeline record`, `export`, `screenshot`); any other column goes through to_numpy."""
+    buffers: pyarrow's to_numpy imports pandas (about half a second, which a reader with no
+    other use for pandas, `pipeline export`, spent on it); any other column goes through
+    to_numpy."""
     import pyarrow as pa
 
     chunks = column.chunks
