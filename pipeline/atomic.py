@@ -43,8 +43,10 @@ def _temporary(final: Path, make) -> Path:
         try:
             make(path)
             return path
-        except FileExistsError:
+        except OSError as exc:  # not made: another's of that name, or no room or permission
             _OWN_TEMPORARIES.discard(path)
+            if not isinstance(exc, FileExistsError):
+                raise
     raise FileExistsError(f"{final.parent}: no free temporary name for {final.name}")
 
 
