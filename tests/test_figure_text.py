@@ -1,5 +1,5 @@
 """The texts of the pictures placed and written without matplotlib's costly paths
-(pipeline.figure_text): the same picture where the text is the same, plain text for mathtext."""
+(pipeline.report.figure_text): the same picture where the text is the same, plain text for mathtext."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import io
 import numpy as np
 import pytest
 
-from pipeline.figure_text import fix_titles, plain_log_labels, plain_math
+from pipeline.report.figure_text import fix_titles, plain_log_labels, plain_math
 
 
 def _figure(y):

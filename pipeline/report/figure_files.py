@@ -36,10 +36,10 @@ def network_file(label: str) -> str:
 
 def save_png(fig, path: Path) -> None:
     """Write a matplotlib figure as PNG: its titles placed without measuring its tick labels
-    again (:func:`pipeline.figure_text.fix_titles`), without the software tag (a figure's
+    again (:func:`pipeline.report.figure_text.fix_titles`), without the software tag (a figure's
     bytes do not depend on the matplotlib version's name), at zlib level 3 (the default 6
     takes about 1.7 times as long to encode for files 1-3 % smaller; the pixels are the same)."""
-    from ..figure_text import fix_titles
+    from .figure_text import fix_titles
 
     fix_titles(fig)
     fig.savefig(path, format="png", metadata={"Software": None}, pil_kwargs={"compress_level": 3})

@@ -13,11 +13,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..display import judged_ratio, verdict_colour  # noqa: E402
-from ..figure_text import plain_log_labels  # noqa: E402
 from ..metrics import stress_strain_8_1  # noqa: E402
 from ..runfolder import RunContent  # noqa: E402
 from ..units import MMHG_PA  # noqa: E402
 from .figure_files import FIGURE_FILE, JUDGED_FILE, drawn_png, has_references, save_png  # noqa: E402
+from .figure_text import plain_log_labels  # noqa: E402
 
 __all__ = [
     "experiment_figure",

@@ -1,5 +1,6 @@
-"""Texts of the matplotlib pictures (the report's figures, the recordings' field maps) placed
-and written without the costly parts of matplotlib's text: what a reader sees is the same.
+"""Texts of the report's matplotlib figures placed and written without the costly parts of
+matplotlib's text: what a reader sees is the same (the recordings' field maps draw theirs
+with Pillow, :mod:`pipeline.recording.field_maps`).
 
 matplotlib 3.11 lays out and renders every text glyph by glyph in Python; two of its habits
 cost a picture more than they show (measured on the shipped runs, issue 22):
@@ -10,8 +11,7 @@ cost a picture more than they show (measured on the shipped runs, issue 22):
   (where matplotlib leaves it too) unless the figure has such an offset text;
 * a log axis labels its decades in mathtext (``$\\mathdefault{10^{-4}}$``), parsed by a
   grammar for each label: :func:`plain_log_labels` writes the same labels as plain text with
-  Unicode superscripts (10⁻⁴, 2×10⁻²), about 15 % of the error panel
-  (:func:`plain_log_labels`).
+  Unicode superscripts (10⁻⁴, 2×10⁻²), about 15 % of the error panel.
 
 Neither imports matplotlib at module level: the report imports this module only to draw.
 """
@@ -29,7 +29,7 @@ _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 def fix_titles(fig) -> None:
     """Keep every title of ``fig`` at the top of its axes (plus its pad) at the next draw,
-    without the check that measures the axes' tick labels again (:mod:`pipeline.figure_text`).
+    without the check that measures the axes' tick labels again (:mod:`pipeline.report.figure_text`).
 
     The check only moves a title above an x axis drawn at the top or a y axis's offset text.
     The pictures here have their x axes at the bottom; the offset text of each y axis is
